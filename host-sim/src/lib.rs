@@ -1,0 +1,10 @@
+//! # maglev-host-sim
+//!
+//! The host side of the HIL: scenario loading, the 1 kHz runner (lockstep or realtime), the links
+//! that carry samples to a controller (in-process, iceoryx2, SocketCAN, CAN loopback), and the
+//! outputs (summary, time series, plots, CAN logs). The physics lives in `maglev-plant` and
+//! `maglev-wind`; the control law in `maglev-firmware`.
+#![deny(missing_docs)]
+
+pub mod link;
+pub mod scenario;

@@ -1,0 +1,62 @@
+//! Links carry samples between the runner (plant side) and a controller. The runner is written
+//! once against [`ControllerLink`]; each transport implements it.
+
+use std::time::Instant;
+
+use maglev_shared::{CommandSample, SensorSample};
+
+/// A link failure: names the link and what to do.
+#[derive(Debug, thiserror::Error)]
+pub enum LinkError {
+    /// The peer process is gone or silent past the liveness timeout.
+    #[error("link {link}: controller peer is dead or silent ({detail}); restart it or check its log")]
+    PeerDead {
+        /// Link name.
+        link: String,
+        /// What was observed.
+        detail: String,
+    },
+    /// Setting up or using the transport failed.
+    #[error("link {link}: {detail}")]
+    Transport {
+        /// Link name.
+        link: String,
+        /// What failed and what to do.
+        detail: String,
+    },
+}
+
+/// Counters every link keeps.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct LinkStats {
+    /// Samples sent.
+    pub samples_sent: u64,
+    /// Commands received that answered the expected tick.
+    pub commands_received: u64,
+    /// Commands that arrived after their deadline or answered an old tick.
+    pub commands_late: u64,
+    /// Frames or samples lost (sequence gaps).
+    pub lost: u64,
+    /// Frames or samples repeated.
+    pub repeated: u64,
+    /// Frames with a stale sequence counter.
+    pub stale: u64,
+    /// Frames rejected for a bad checksum or layout.
+    pub corrupt: u64,
+}
+
+/// One way of reaching a controller.
+pub trait ControllerLink {
+    /// The link's name as given on the command line (`inproc`, `iceoryx2`, `can:vcan0`, …).
+    fn name(&self) -> &str;
+    /// Deliver the sample of this tick to the controller.
+    fn send(&mut self, sample: &SensorSample) -> Result<(), LinkError>;
+    /// Wait until `deadline` for the command answering `tick`. `Ok(None)`: nothing in time.
+    fn receive(&mut self, tick: u32, deadline: Instant) -> Result<Option<CommandSample>, LinkError>;
+    /// Counters so far.
+    fn stats(&self) -> LinkStats;
+    /// Stop the peer (if this link started it) and release resources.
+    fn shutdown(&mut self) -> Result<(), LinkError> {
+        Ok(())
+    }
+}

@@ -1,0 +1,53 @@
+//! Status and fault bits carried in [`crate::SensorSample::status`] and
+//! [`crate::CommandSample::status`].
+
+/// Bits of [`crate::SensorSample::status`].
+pub mod sensor {
+    /// `truth_disp_m` / `truth_vel_mps` hold the plant's true vertical state (simulation only).
+    pub const TRUTH_VALID: u32 = 1 << 0;
+    /// `accel_mps2` holds a fresh accelerometer reading.
+    pub const ACCEL_VALID: u32 = 1 << 1;
+    /// Set by a CAN receiver when at least one frame of this tick was missing or rejected
+    /// (the affected values are the last good ones).
+    pub const LINK_DEGRADED: u32 = 1 << 2;
+    /// Bit `MAGNET_VALID_SHIFT + k` set: magnet k's gap and current are fresh this tick.
+    pub const MAGNET_VALID_SHIFT: u32 = 8;
+    /// Mask of all per-magnet valid bits.
+    pub const MAGNET_VALID_MASK: u32 = 0xFF << MAGNET_VALID_SHIFT;
+}
+
+/// Bits of [`crate::CommandSample::status`].
+pub mod command {
+    /// The controller is running its normal law.
+    pub const ACTIVE: u32 = 1 << 0;
+    /// A measured gap was outside its plausible range (or non-finite).
+    pub const FAULT_GAP_IMPLAUSIBLE: u32 = 1 << 1;
+    /// A measured current was outside its plausible range (or non-finite).
+    pub const FAULT_CURRENT_IMPLAUSIBLE: u32 = 1 << 2;
+    /// A sample value was NaN or infinite.
+    pub const FAULT_NON_FINITE: u32 = 1 << 3;
+    /// The sample's tick jumped forward by more than one (samples missing).
+    pub const FAULT_TICK_JUMP: u32 = 1 << 4;
+    /// The sample repeated the previous tick (or went backwards).
+    pub const FAULT_REPEATED: u32 = 1 << 5;
+    /// No fresh sample arrived in time (stale).
+    pub const FAULT_STALE: u32 = 1 << 6;
+    /// The sample had the wrong layout version or magnet count.
+    pub const FAULT_BAD_SAMPLE: u32 = 1 << 7;
+    /// Outputs are held at their last good values this tick.
+    pub const HOLDING: u32 = 1 << 8;
+    /// Outputs are ramping to the safe voltage (persistent fault).
+    pub const SAFE_RAMP: u32 = 1 << 9;
+    /// At least one coil voltage hit the amplifier limit this tick.
+    pub const VOLTAGE_LIMITED: u32 = 1 << 10;
+    /// The LQR actuator force hit its limit this tick.
+    pub const FORCE_LIMITED: u32 = 1 << 11;
+    /// Any fault bit.
+    pub const ANY_FAULT: u32 = FAULT_GAP_IMPLAUSIBLE
+        | FAULT_CURRENT_IMPLAUSIBLE
+        | FAULT_NON_FINITE
+        | FAULT_TICK_JUMP
+        | FAULT_REPEATED
+        | FAULT_STALE
+        | FAULT_BAD_SAMPLE;
+}

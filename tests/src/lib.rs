@@ -1,0 +1,1 @@
+//! Helpers shared by the closed-loop tests in `tests/tests/`.
