@@ -9,3 +9,4 @@
 pub mod controller;
 
 pub use controller::Controller;
+pub mod can_node;

@@ -6,5 +6,11 @@
 //! `maglev-wind`; the control law in `maglev-firmware`.
 #![deny(missing_docs)]
 
+pub mod amplifier;
+pub mod canlog;
+pub mod commands;
+pub mod ctl;
 pub mod link;
+pub mod output;
+pub mod runner;
 pub mod scenario;

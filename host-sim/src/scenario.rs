@@ -62,7 +62,9 @@ pub fn apply_set(table: &mut Table, set: &str) -> Result<()> {
         bail!("--set `{set}`: empty key");
     }
     if !is_known_key(key) {
-        bail!("--set `{key}`: no such scenario field (keys are TOML paths, e.g. `controller.lqr.chi`)");
+        bail!(
+            "--set `{key}`: no such scenario field (keys are TOML paths, e.g. `controller.lqr.chi`)"
+        );
     }
     let value = parse_value(raw);
     let parts: Vec<&str> = key.split('.').collect();
@@ -81,7 +83,9 @@ pub fn apply_set(table: &mut Table, set: &str) -> Result<()> {
 
 fn parse_value(raw: &str) -> Value {
     match toml::from_str::<Table>(&format!("v = {raw}")) {
-        Ok(mut t) => t.remove("v").unwrap_or_else(|| Value::String(raw.to_string())),
+        Ok(mut t) => t
+            .remove("v")
+            .unwrap_or_else(|| Value::String(raw.to_string())),
         Err(_) => Value::String(raw.to_string()),
     }
 }
@@ -92,9 +96,16 @@ mod tests {
 
     #[test]
     fn sets_override_and_validate() {
-        let s = from_toml_str("", &["speed_kmh=450".into(), "controller.loop=paper".into()]).unwrap();
+        let s = from_toml_str(
+            "",
+            &["speed_kmh=450".into(), "controller.loop=paper".into()],
+        )
+        .unwrap();
         assert_eq!(s.speed_kmh, 450.0);
-        assert_eq!(s.controller.loop_form, maglev_shared::config::LoopForm::Paper);
+        assert_eq!(
+            s.controller.loop_form,
+            maglev_shared::config::LoopForm::Paper
+        );
         let s = from_toml_str("", &["sim.duration_s=2.5".into()]).unwrap();
         assert_eq!(s.sim.duration_s, Some(2.5));
     }
@@ -112,6 +123,9 @@ mod tests {
         let e = from_toml_str("[guideway]\nspanz = 3\n", &[]).unwrap_err();
         assert!(format!("{e:#}").contains("spanz"), "{e:#}");
         let e = from_toml_str("speed_kmh = \"fast\"", &[]).unwrap_err();
-        assert!(format!("{e:#}").contains("speed_kmh") || format!("{e:#}").contains("invalid type"), "{e:#}");
+        assert!(
+            format!("{e:#}").contains("speed_kmh") || format!("{e:#}").contains("invalid type"),
+            "{e:#}"
+        );
     }
 }

@@ -374,16 +374,30 @@ fn range(field: &str, v: f64, lo: f64, hi: f64, allowed: &'static str) -> Result
     if v.is_finite() && v >= lo && v <= hi {
         Ok(())
     } else {
-        Err(ConfigError { field: path(field), value: v, allowed })
+        Err(ConfigError {
+            field: path(field),
+            value: v,
+            allowed,
+        })
     }
 }
 
 /// Check `lo < v <= hi`.
-fn range_open(field: &str, v: f64, lo: f64, hi: f64, allowed: &'static str) -> Result<(), ConfigError> {
+fn range_open(
+    field: &str,
+    v: f64,
+    lo: f64,
+    hi: f64,
+    allowed: &'static str,
+) -> Result<(), ConfigError> {
     if v.is_finite() && v > lo && v <= hi {
         Ok(())
     } else {
-        Err(ConfigError { field: path(field), value: v, allowed })
+        Err(ConfigError {
+            field: path(field),
+            value: v,
+            allowed,
+        })
     }
 }
 
@@ -413,11 +427,29 @@ impl Scenario {
 
     /// Check every field; the first offending one is reported.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        range_open("speed_kmh", self.speed_kmh, 0.0, 1500.0, "0 < v <= 1500 km/h")?;
+        range_open(
+            "speed_kmh",
+            self.speed_kmh,
+            0.0,
+            1500.0,
+            "0 < v <= 1500 km/h",
+        )?;
         let v = &self.vehicle;
         range_open("vehicle.length_m", v.length_m, 0.0, 500.0, "0 < l <= 500 m")?;
-        range_open("vehicle.body_mass_per_m_kgpm", v.body_mass_per_m_kgpm, 0.0, 1e6, "0 < m_v <= 1e6 kg/m")?;
-        range("vehicle.magnet_mass_kg", v.magnet_mass_kg, 0.0, 1e6, "0 <= m_w <= 1e6 kg")?;
+        range_open(
+            "vehicle.body_mass_per_m_kgpm",
+            v.body_mass_per_m_kgpm,
+            0.0,
+            1e6,
+            "0 < m_v <= 1e6 kg/m",
+        )?;
+        range(
+            "vehicle.magnet_mass_kg",
+            v.magnet_mass_kg,
+            0.0,
+            1e6,
+            "0 <= m_w <= 1e6 kg",
+        )?;
         if v.magnet_positions_m.is_empty() {
             return Err(ConfigError {
                 field: path("vehicle.magnet_positions_m"),
@@ -435,18 +467,66 @@ impl Scenario {
                 });
             }
         }
-        range("vehicle.top_area_m2", v.top_area_m2, 0.0, 1e4, "0 <= A <= 1e4 m²")?;
-        range("vehicle.reference_height_m", v.reference_height_m, 0.0, 100.0, "0 <= h_v <= 100 m")?;
+        range(
+            "vehicle.top_area_m2",
+            v.top_area_m2,
+            0.0,
+            1e4,
+            "0 <= A <= 1e4 m²",
+        )?;
+        range(
+            "vehicle.reference_height_m",
+            v.reference_height_m,
+            0.0,
+            100.0,
+            "0 <= h_v <= 100 m",
+        )?;
 
         let m = &self.magnets;
-        range_open("magnets.nominal_gap_m", m.nominal_gap_m, 0.0, 1.0, "0 < h0 <= 1 m")?;
-        range_open("magnets.nominal_current_a", m.nominal_current_a, 0.0, 1e5, "0 < i0 <= 1e5 A")?;
-        range_open("magnets.resistance_ohm", m.resistance_ohm, 0.0, 1e4, "0 < R0 <= 1e4 Ω")?;
+        range_open(
+            "magnets.nominal_gap_m",
+            m.nominal_gap_m,
+            0.0,
+            1.0,
+            "0 < h0 <= 1 m",
+        )?;
+        range_open(
+            "magnets.nominal_current_a",
+            m.nominal_current_a,
+            0.0,
+            1e5,
+            "0 < i0 <= 1e5 A",
+        )?;
+        range_open(
+            "magnets.resistance_ohm",
+            m.resistance_ohm,
+            0.0,
+            1e4,
+            "0 < R0 <= 1e4 Ω",
+        )?;
         if let Some(g) = m.inductance_override_hm {
-            range_open("magnets.inductance_override_hm", g, 0.0, 1e6, "0 < Γ0 <= 1e6 H·m")?;
+            range_open(
+                "magnets.inductance_override_hm",
+                g,
+                0.0,
+                1e6,
+                "0 < Γ0 <= 1e6 H·m",
+            )?;
         }
-        range("magnets.voltage_min_v", m.voltage_min_v, -1e5, 0.0, "-1e5 <= V_min <= 0 V")?;
-        range_open("magnets.voltage_max_v", m.voltage_max_v, 0.0, 1e5, "0 < V_max <= 1e5 V")?;
+        range(
+            "magnets.voltage_min_v",
+            m.voltage_min_v,
+            -1e5,
+            0.0,
+            "-1e5 <= V_min <= 0 V",
+        )?;
+        range_open(
+            "magnets.voltage_max_v",
+            m.voltage_max_v,
+            0.0,
+            1e5,
+            "0 < V_max <= 1e5 V",
+        )?;
         let v0 = m.resistance_ohm * m.nominal_current_a;
         if v0 >= m.voltage_max_v {
             return Err(ConfigError {
@@ -460,11 +540,35 @@ impl Scenario {
         range("controller.kp", c.kp, 0.0, 1e6, "0 <= K_p <= 1e6")?;
         range("controller.ki", c.ki, 0.0, 1e6, "0 <= K_i <= 1e6")?;
         range("controller.kd", c.kd, 0.0, 1e6, "0 <= K_d <= 1e6")?;
-        range("controller.derivative_filter_s", c.derivative_filter_s, 0.0, 1.0, "0 <= τ_d <= 1 s")?;
-        range("controller.lqr.chi", c.lqr.chi, 0.0, 1e9, "0 <= χ <= 1e9 N/m")?;
-        range_open("controller.lqr.force_limit_n", c.lqr.force_limit_n, 0.0, 1e9, "0 < g_max <= 1e9 N")?;
+        range(
+            "controller.derivative_filter_s",
+            c.derivative_filter_s,
+            0.0,
+            1.0,
+            "0 <= τ_d <= 1 s",
+        )?;
+        range(
+            "controller.lqr.chi",
+            c.lqr.chi,
+            0.0,
+            1e9,
+            "0 <= χ <= 1e9 N/m",
+        )?;
+        range_open(
+            "controller.lqr.force_limit_n",
+            c.lqr.force_limit_n,
+            0.0,
+            1e9,
+            "0 < g_max <= 1e9 N",
+        )?;
         let s = &c.safety;
-        range_open("controller.safety.gap_min_m", s.gap_min_m, -1.0, 1.0, "-1 < h_min <= 1 m")?;
+        range_open(
+            "controller.safety.gap_min_m",
+            s.gap_min_m,
+            -1.0,
+            1.0,
+            "-1 < h_min <= 1 m",
+        )?;
         if !(s.gap_max_m.is_finite() && s.gap_max_m > s.gap_min_m && s.gap_max_m <= 10.0) {
             return Err(ConfigError {
                 field: path("controller.safety.gap_max_m"),
@@ -472,36 +576,135 @@ impl Scenario {
                 allowed: "gap_min_m < h_max <= 10 m",
             });
         }
-        range_open("controller.safety.current_max_a", s.current_max_a, 0.0, 1e6, "0 < i_max <= 1e6 A")?;
-        range("controller.safety.hold_ticks", s.hold_ticks as f64, 0.0, 10_000.0, "0..=10000 ticks")?;
-        range("controller.safety.safe_voltage_v", s.safe_voltage_v, m.voltage_min_v, m.voltage_max_v, "within [magnets.voltage_min_v, magnets.voltage_max_v]")?;
-        range_open("controller.safety.ramp_s", s.ramp_s, 0.0, 60.0, "0 < ramp <= 60 s")?;
+        range_open(
+            "controller.safety.current_max_a",
+            s.current_max_a,
+            0.0,
+            1e6,
+            "0 < i_max <= 1e6 A",
+        )?;
+        range(
+            "controller.safety.hold_ticks",
+            s.hold_ticks as f64,
+            0.0,
+            10_000.0,
+            "0..=10000 ticks",
+        )?;
+        range(
+            "controller.safety.safe_voltage_v",
+            s.safe_voltage_v,
+            m.voltage_min_v,
+            m.voltage_max_v,
+            "within [magnets.voltage_min_v, magnets.voltage_max_v]",
+        )?;
+        range_open(
+            "controller.safety.ramp_s",
+            s.ramp_s,
+            0.0,
+            60.0,
+            "0 < ramp <= 60 s",
+        )?;
 
         let g = &self.guideway;
-        range_open("guideway.span_length_m", g.span_length_m, 0.0, 1000.0, "0 < L <= 1000 m")?;
-        range("guideway.spans", g.spans as f64, 1.0, 1000.0, "1..=1000 spans")?;
-        range_open("guideway.flexural_rigidity_nm2", g.flexural_rigidity_nm2, 0.0, 1e15, "0 < EI <= 1e15 N·m²")?;
-        range_open("guideway.mass_per_m_kgpm", g.mass_per_m_kgpm, 0.0, 1e7, "0 < m <= 1e7 kg/m")?;
-        range("guideway.damping_nspm2", g.damping_nspm2, 0.0, 1e9, "0 <= c <= 1e9 N·s/m²")?;
-        range("guideway.modes", g.modes as f64, 1.0, 200.0, "1..=200 modes")?;
-        range("guideway.approach_length_m", g.approach_length_m, 0.0, 1e4, "0 <= approach <= 1e4 m")?;
+        range_open(
+            "guideway.span_length_m",
+            g.span_length_m,
+            0.0,
+            1000.0,
+            "0 < L <= 1000 m",
+        )?;
+        range(
+            "guideway.spans",
+            g.spans as f64,
+            1.0,
+            1000.0,
+            "1..=1000 spans",
+        )?;
+        range_open(
+            "guideway.flexural_rigidity_nm2",
+            g.flexural_rigidity_nm2,
+            0.0,
+            1e15,
+            "0 < EI <= 1e15 N·m²",
+        )?;
+        range_open(
+            "guideway.mass_per_m_kgpm",
+            g.mass_per_m_kgpm,
+            0.0,
+            1e7,
+            "0 < m <= 1e7 kg/m",
+        )?;
+        range(
+            "guideway.damping_nspm2",
+            g.damping_nspm2,
+            0.0,
+            1e9,
+            "0 <= c <= 1e9 N·s/m²",
+        )?;
+        range(
+            "guideway.modes",
+            g.modes as f64,
+            1.0,
+            200.0,
+            "1..=200 modes",
+        )?;
+        range(
+            "guideway.approach_length_m",
+            g.approach_length_m,
+            0.0,
+            1e4,
+            "0 <= approach <= 1e4 m",
+        )?;
 
         let r = &self.irregularity;
         range_open("irregularity.a_v_m", r.a_v_m, 0.0, 1.0, "0 < A_v <= 1 m")?;
-        range_open("irregularity.omega_r_radpm", r.omega_r_radpm, 0.0, 100.0, "0 < Ω_r <= 100 rad/m")?;
-        range_open("irregularity.omega_c_radpm", r.omega_c_radpm, 0.0, 100.0, "0 < Ω_c <= 100 rad/m")?;
-        range_open("irregularity.omega_min_radpm", r.omega_min_radpm, 0.0, 100.0, "0 < Ω_min <= 100 rad/m")?;
-        if !(r.omega_max_radpm.is_finite() && r.omega_max_radpm > r.omega_min_radpm && r.omega_max_radpm <= 1000.0) {
+        range_open(
+            "irregularity.omega_r_radpm",
+            r.omega_r_radpm,
+            0.0,
+            100.0,
+            "0 < Ω_r <= 100 rad/m",
+        )?;
+        range_open(
+            "irregularity.omega_c_radpm",
+            r.omega_c_radpm,
+            0.0,
+            100.0,
+            "0 < Ω_c <= 100 rad/m",
+        )?;
+        range_open(
+            "irregularity.omega_min_radpm",
+            r.omega_min_radpm,
+            0.0,
+            100.0,
+            "0 < Ω_min <= 100 rad/m",
+        )?;
+        if !(r.omega_max_radpm.is_finite()
+            && r.omega_max_radpm > r.omega_min_radpm
+            && r.omega_max_radpm <= 1000.0)
+        {
             return Err(ConfigError {
                 field: path("irregularity.omega_max_radpm"),
                 value: r.omega_max_radpm,
                 allowed: "omega_min_radpm < Ω_max <= 1000 rad/m",
             });
         }
-        range("irregularity.frequencies", r.frequencies as f64, 1.0, 1e6, "1..=1e6")?;
+        range(
+            "irregularity.frequencies",
+            r.frequencies as f64,
+            1.0,
+            1e6,
+            "1..=1e6",
+        )?;
 
         let w = &self.wind;
-        range("wind.mean_speed_mps", w.mean_speed_mps, 0.0, 100.0, "0 <= U <= 100 m/s")?;
+        range(
+            "wind.mean_speed_mps",
+            w.mean_speed_mps,
+            0.0,
+            100.0,
+            "0 <= U <= 100 m/s",
+        )?;
         range_open("wind.height_m", w.height_m, 0.0, 1000.0, "0 < z <= 1000 m")?;
         if !(w.roughness_m.is_finite() && w.roughness_m > 0.0 && w.roughness_m < w.height_m) {
             return Err(ConfigError {
@@ -510,24 +713,90 @@ impl Scenario {
                 allowed: "0 < z0 < wind.height_m",
             });
         }
-        range("wind.frequencies", w.frequencies as f64, 1.0, 65536.0, "1..=65536")?;
-        range_open("wind.frequency_step_hz", w.frequency_step_hz, 0.0, 10.0, "0 < Δf <= 10 Hz")?;
-        range_open("wind.time_step_s", w.time_step_s, 0.0, 10.0, "0 < Δt <= 10 s")?;
-        range_open("wind.coherence_decay", w.coherence_decay, 0.0, 100.0, "0 < λ <= 100")?;
-        range("wind.points", w.points as f64, 2.0, 4096.0, "2..=4096 points")?;
-        range_open("wind.point_spacing_m", w.point_spacing_m, 0.0, 1e4, "0 < spacing <= 1e4 m")?;
-        range("wind.transition_length_spans", w.transition_length_spans, 0.0, 1000.0, "0 <= L_w/L <= 1000")?;
-        range_open("wind.air_density_kgpm3", w.air_density_kgpm3, 0.0, 10.0, "0 < ρ <= 10 kg/m³")?;
+        range(
+            "wind.frequencies",
+            w.frequencies as f64,
+            1.0,
+            65536.0,
+            "1..=65536",
+        )?;
+        range_open(
+            "wind.frequency_step_hz",
+            w.frequency_step_hz,
+            0.0,
+            10.0,
+            "0 < Δf <= 10 Hz",
+        )?;
+        range_open(
+            "wind.time_step_s",
+            w.time_step_s,
+            0.0,
+            10.0,
+            "0 < Δt <= 10 s",
+        )?;
+        range_open(
+            "wind.coherence_decay",
+            w.coherence_decay,
+            0.0,
+            100.0,
+            "0 < λ <= 100",
+        )?;
+        range(
+            "wind.points",
+            w.points as f64,
+            2.0,
+            4096.0,
+            "2..=4096 points",
+        )?;
+        range_open(
+            "wind.point_spacing_m",
+            w.point_spacing_m,
+            0.0,
+            1e4,
+            "0 < spacing <= 1e4 m",
+        )?;
+        range(
+            "wind.transition_length_spans",
+            w.transition_length_spans,
+            0.0,
+            1000.0,
+            "0 <= L_w/L <= 1000",
+        )?;
+        range_open(
+            "wind.air_density_kgpm3",
+            w.air_density_kgpm3,
+            0.0,
+            10.0,
+            "0 < ρ <= 10 kg/m³",
+        )?;
         range("wind.alpha0_deg", w.alpha0_deg, -90.0, 90.0, "-90..=90 deg")?;
         validate_table("wind.lift", &w.lift)?;
         validate_table("wind.moment", &w.moment)?;
 
         let s = &self.sim;
-        range_open("sim.control_period_s", s.control_period_s, 0.0, 0.1, "0 < Δt <= 0.1 s")?;
+        range_open(
+            "sim.control_period_s",
+            s.control_period_s,
+            0.0,
+            0.1,
+            "0 < Δt <= 0.1 s",
+        )?;
         range("sim.substeps", s.substeps as f64, 1.0, 1000.0, "1..=1000")?;
         range_open("sim.tolerance", s.tolerance, 0.0, 1e-3, "0 < tol <= 1e-3")?;
-        range("sim.max_iterations", s.max_iterations as f64, 1.0, 1000.0, "1..=1000")?;
-        range("sim.gap_band_min_m", s.gap_band_min_m, -1.0, 10.0, "-1..=10 m")?;
+        range(
+            "sim.max_iterations",
+            s.max_iterations as f64,
+            1.0,
+            1000.0,
+            "1..=1000",
+        )?;
+        range(
+            "sim.gap_band_min_m",
+            s.gap_band_min_m,
+            -1.0,
+            10.0,
+            "-1..=10 m",
+        )?;
         if !(s.gap_band_max_m.is_finite() && s.gap_band_max_m > s.gap_band_min_m) {
             return Err(ConfigError {
                 field: path("sim.gap_band_max_m"),
@@ -540,8 +809,20 @@ impl Scenario {
         }
 
         let b = &self.can;
-        range("can.bitrate_bps", b.bitrate_bps as f64, 10_000.0, 1_000_000.0, "10 kbit/s ..= 1 Mbit/s")?;
-        range("can.data_bitrate_bps", b.data_bitrate_bps as f64, b.bitrate_bps as f64, 8_000_000.0, "can.bitrate_bps ..= 8 Mbit/s")?;
+        range(
+            "can.bitrate_bps",
+            b.bitrate_bps as f64,
+            10_000.0,
+            1_000_000.0,
+            "10 kbit/s ..= 1 Mbit/s",
+        )?;
+        range(
+            "can.data_bitrate_bps",
+            b.data_bitrate_bps as f64,
+            b.bitrate_bps as f64,
+            8_000_000.0,
+            "can.bitrate_bps ..= 8 Mbit/s",
+        )?;
         Ok(())
     }
 }
@@ -563,12 +844,20 @@ fn validate_table(field: &str, t: &CoefficientTable) -> Result<(), ConfigError> 
         if !ok {
             name.clear();
             let _ = write!(name, "{field}.alpha_deg[{i}]");
-            return Err(ConfigError { field: name, value: a, allowed: "finite and strictly increasing" });
+            return Err(ConfigError {
+                field: name,
+                value: a,
+                allowed: "finite and strictly increasing",
+            });
         }
         if !t.value[i].is_finite() {
             name.clear();
             let _ = write!(name, "{field}.value[{i}]");
-            return Err(ConfigError { field: name, value: t.value[i], allowed: "finite" });
+            return Err(ConfigError {
+                field: name,
+                value: t.value[i],
+                allowed: "finite",
+            });
         }
     }
     Ok(())
@@ -657,7 +946,10 @@ impl Default for ControllerConfig {
 
 impl Default for LqrConfig {
     fn default() -> Self {
-        Self { chi: 0.0, force_limit_n: 1.0e5 }
+        Self {
+            chi: 0.0,
+            force_limit_n: 1.0e5,
+        }
     }
 }
 
@@ -707,7 +999,11 @@ impl Default for IrregularityConfig {
 
 impl Default for CoefficientTable {
     fn default() -> Self {
-        Self { alpha_deg: Vec::new(), value: Vec::new(), source: String::new() }
+        Self {
+            alpha_deg: Vec::new(),
+            value: Vec::new(),
+            source: String::new(),
+        }
     }
 }
 
@@ -762,7 +1058,11 @@ impl Default for SimConfig {
 
 impl Default for CanConfig {
     fn default() -> Self {
-        Self { fd: true, bitrate_bps: 1_000_000, data_bitrate_bps: 5_000_000 }
+        Self {
+            fd: true,
+            bitrate_bps: 1_000_000,
+            data_bitrate_bps: 5_000_000,
+        }
     }
 }
 

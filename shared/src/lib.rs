@@ -24,7 +24,7 @@ pub mod params;
 pub mod sample;
 pub mod status;
 
-pub use sample::{CommandSample, SensorSample, MAX_MAGNETS, SAMPLE_VERSION};
+pub use sample::{CommandSample, MAX_MAGNETS, SAMPLE_VERSION, SensorSample};
 
 /// Standard gravity [m/s²].
 pub const GRAVITY_MPS2: f64 = 9.81;

@@ -1,9 +1,9 @@
 //! Numbers derived from a [`Scenario`]: the vehicle's mass properties and the magnets'
 //! equilibrium (Eqs. 1–4), and the LQR gains (Eq. 14, NOTES #10).
 
+use crate::GRAVITY_MPS2;
 use crate::config::{InertiaForm, Scenario};
 use crate::sample::MAX_MAGNETS;
-use crate::GRAVITY_MPS2;
 
 /// Mass properties and magnet equilibrium of one vehicle, in f64 (plant side).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -34,7 +34,11 @@ impl VehicleDerived {
         let k = v.magnet_positions_m.len();
         let body = v.body_mass_per_m_kgpm * v.length_m;
         let total = body + k as f64 * v.magnet_mass_kg;
-        let wheels: f64 = v.magnet_positions_m.iter().map(|d| v.magnet_mass_kg * d * d).sum();
+        let wheels: f64 = v
+            .magnet_positions_m
+            .iter()
+            .map(|d| v.magnet_mass_kg * d * d)
+            .sum();
         let body_inertia = match v.inertia {
             InertiaForm::Physical => body * v.length_m * v.length_m / 12.0,
             InertiaForm::PaperLiteral => v.body_mass_per_m_kgpm * v.length_m * v.length_m / 12.0,
@@ -158,9 +162,18 @@ mod tests {
     fn ems_mg_numbers() {
         let d = VehicleDerived::from_scenario(&Scenario::default());
         assert!((d.total_mass_kg - 53_000.0).abs() < 1e-9);
-        assert!((d.pitch_inertia_kgm2 - (45_000.0 * 625.0 / 12.0 + 2000.0 * 2.0 * (9.375f64.powi(2) + 3.125f64.powi(2)))).abs() < 1e-6);
+        assert!(
+            (d.pitch_inertia_kgm2
+                - (45_000.0 * 625.0 / 12.0 + 2000.0 * 2.0 * (9.375f64.powi(2) + 3.125f64.powi(2))))
+            .abs()
+                < 1e-6
+        );
         // κ0 = f0 (h0/i0)²/K, Γ0 = 2κ0 ≈ 0.166 (NOTES #19)
-        assert!((d.inductance_hm - 0.1664).abs() < 1e-3, "{}", d.inductance_hm);
+        assert!(
+            (d.inductance_hm - 0.1664).abs() < 1e-3,
+            "{}",
+            d.inductance_hm
+        );
         assert!((d.bias_voltage_v - 25.0).abs() < 1e-12);
     }
 }

@@ -31,7 +31,10 @@ pub struct Plant {
 impl Plant {
     /// Build the plant of a validated scenario.
     pub fn new(scenario: &Scenario) -> Result<Self, PlantError> {
-        Ok(Self { state: PlantState::default(), magnet_count: scenario.magnet_count() as u32 })
+        Ok(Self {
+            state: PlantState::default(),
+            magnet_count: scenario.magnet_count() as u32,
+        })
     }
 
     /// What the sensors read now.

@@ -3,6 +3,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+use maglev_host_sim::commands;
 
 #[derive(Parser)]
 #[command(name = "host-sim", version, about = "maglev HIL host simulator")]
@@ -13,6 +14,18 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Cmd {
+    /// Run one scenario closed-loop through a link; writes summary.json, timeseries.csv, plots.
+    Run(commands::run::Args),
+    /// Run a scenario over a range of speeds in parallel.
+    Sweep(commands::sweep::Args),
+    /// Ziegler–Nichols (Section 6.1) and relay auto-tuning of the PID gains.
+    Tune(commands::tune::Args),
+    /// Reproduce the paper's studies into a report with figures.
+    Reproduce(commands::reproduce::Args),
+    /// Natural frequencies of one guideway span, mode by mode, beside the closed form.
+    Modal(commands::modal::Args),
+    /// Generate the turbulent wind field; writes wind.csv and a PSD/coherence plot.
+    Wind(commands::wind::Args),
     /// Validate a scenario and print it back.
     Check {
         /// Scenario TOML.
@@ -26,9 +39,17 @@ enum Cmd {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.cmd {
-        Cmd::Check { scenario, sets } => maglev_host_sim::scenario::load(&scenario, &sets).map(|s| {
-            println!("{s:#?}");
-        }),
+        Cmd::Run(a) => commands::run::execute(a),
+        Cmd::Sweep(a) => commands::sweep::execute(a),
+        Cmd::Tune(a) => commands::tune::execute(a),
+        Cmd::Reproduce(a) => commands::reproduce::execute(a),
+        Cmd::Modal(a) => commands::modal::execute(a),
+        Cmd::Wind(a) => commands::wind::execute(a),
+        Cmd::Check { scenario, sets } => {
+            maglev_host_sim::scenario::load(&scenario, &sets).map(|s| {
+                println!("{s:#?}");
+            })
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -9,7 +9,9 @@ use maglev_shared::{CommandSample, SensorSample};
 #[derive(Debug, thiserror::Error)]
 pub enum LinkError {
     /// The peer process is gone or silent past the liveness timeout.
-    #[error("link {link}: controller peer is dead or silent ({detail}); restart it or check its log")]
+    #[error(
+        "link {link}: controller peer is dead or silent ({detail}); restart it or check its log"
+    )]
     PeerDead {
         /// Link name.
         link: String,
@@ -52,7 +54,8 @@ pub trait ControllerLink {
     /// Deliver the sample of this tick to the controller.
     fn send(&mut self, sample: &SensorSample) -> Result<(), LinkError>;
     /// Wait until `deadline` for the command answering `tick`. `Ok(None)`: nothing in time.
-    fn receive(&mut self, tick: u32, deadline: Instant) -> Result<Option<CommandSample>, LinkError>;
+    fn receive(&mut self, tick: u32, deadline: Instant)
+    -> Result<Option<CommandSample>, LinkError>;
     /// Counters so far.
     fn stats(&self) -> LinkStats;
     /// Stop the peer (if this link started it) and release resources.
@@ -60,3 +63,8 @@ pub trait ControllerLink {
         Ok(())
     }
 }
+
+pub mod can_loopback;
+pub mod iceoryx;
+pub mod inproc;
+pub mod socketcan;

@@ -32,7 +32,11 @@ impl WindField {
 
     /// A field that is zero everywhere (calm air or turbulence off).
     pub fn calm() -> Self {
-        Self { x_m: vec![0.0, 1.0], dt_s: 1.0, series: vec![vec![0.0; 2]; 2] }
+        Self {
+            x_m: vec![0.0, 1.0],
+            dt_s: 1.0,
+            series: vec![vec![0.0; 2]; 2],
+        }
     }
 
     /// w at position `x_m` and time `t_s`, interpolated linearly in space and time
@@ -60,14 +64,26 @@ pub struct Aerodynamics {
 
 impl Aerodynamics {
     /// Build from the wind and vehicle config.
-    pub fn new(wind: &WindConfig, vehicle: &VehicleConfig, span_length_m: f64) -> Result<Self, WindError> {
+    pub fn new(
+        wind: &WindConfig,
+        vehicle: &VehicleConfig,
+        span_length_m: f64,
+    ) -> Result<Self, WindError> {
         let _ = (vehicle, span_length_m);
-        Ok(Self { enabled: wind.enabled })
+        Ok(Self {
+            enabled: wind.enabled,
+        })
     }
 
     /// F_y and M_z (Eq. 26) for car speed v, distance travelled `distance_m` = v t (Eq. 29),
     /// turbulence `w_mps` at the car, and pitch θ_v [rad] (α = α0 + θ_v).
-    pub fn forces(&self, speed_mps: f64, distance_m: f64, w_mps: f64, pitch_rad: f64) -> AeroForces {
+    pub fn forces(
+        &self,
+        speed_mps: f64,
+        distance_m: f64,
+        w_mps: f64,
+        pitch_rad: f64,
+    ) -> AeroForces {
         let _ = (speed_mps, distance_m, w_mps, pitch_rad, self.enabled);
         AeroForces::default()
     }

@@ -1,0 +1,7 @@
+//! The subcommands of `host-sim`; each module has its `Args` (clap) and `execute`.
+pub mod modal;
+pub mod reproduce;
+pub mod run;
+pub mod sweep;
+pub mod tune;
+pub mod wind;

@@ -1,0 +1,1 @@
+//! maglev-ctl over can (not yet implemented).

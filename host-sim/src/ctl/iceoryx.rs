@@ -1,0 +1,1 @@
+//! maglev-ctl over iceoryx (not yet implemented).

@@ -1,0 +1,1 @@
+//! The `can_loopback` link (not yet implemented).

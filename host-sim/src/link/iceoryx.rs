@@ -1,0 +1,1 @@
+//! The `iceoryx` link (not yet implemented).

@@ -1,0 +1,1 @@
+//! The `inproc` link (not yet implemented).

@@ -1,0 +1,1 @@
+//! The `socketcan` link (not yet implemented).

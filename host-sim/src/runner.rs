@@ -1,0 +1,1 @@
+//! The 1 kHz runner: lockstep and realtime (not yet implemented).
