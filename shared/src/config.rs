@@ -326,6 +326,8 @@ pub struct CanConfig {
     pub bitrate_bps: u32,
     /// CAN FD data-phase bit rate [bit/s].
     pub data_bitrate_bps: u32,
+    /// SocketCAN interface used by `--link can` when none is named (`vcan0` desktop, `can0` rig).
+    pub interface: String<16>,
 }
 
 /// A field that failed validation: which one, its value, and what is allowed.
@@ -1062,6 +1064,7 @@ impl Default for CanConfig {
             fd: true,
             bitrate_bps: 1_000_000,
             data_bitrate_bps: 5_000_000,
+            interface: string_of("vcan0"),
         }
     }
 }
