@@ -7,6 +7,7 @@
 #![deny(missing_docs)]
 
 pub mod amplifier;
+pub mod analysis;
 pub mod canlog;
 pub mod commands;
 pub mod ctl;
