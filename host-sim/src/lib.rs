@@ -8,9 +8,11 @@
 
 pub mod amplifier;
 pub mod analysis;
+pub mod batch;
 pub mod canlog;
 pub mod commands;
 pub mod ctl;
+pub mod figures;
 pub mod link;
 pub mod output;
 pub mod runner;
