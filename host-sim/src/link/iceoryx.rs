@@ -1,1 +1,495 @@
-//! The `iceoryx` link (not yet implemented).
+//! The `iceoryx2` link: samples and commands as zero-copy payloads in shared memory, to a
+//! `maglev-ctl --link iceoryx2` process.
+//!
+//! Two publish–subscribe services per run, `maglev-hil/<service>/sensor` (runner → controller)
+//! and `maglev-hil/<service>/command` (controller → runner), history 0, a small buffer that
+//! overwrites the oldest sample (the runner matches commands to ticks and counts the rest as
+//! late).
+//!
+//! **Wake-up strategy: busy-poll with a deadline** (spin, then `sched_yield`), never a blocking
+//! listener. The recipe's figures on these 2-vCPU VMs: both sides busy-polling on their own CPU
+//! round-trip in 1.2–1.4 µs (p50), a Listener/WaitSet wake-up costs 7–8 µs on one CPU and any
+//! blocking hand-off between vCPUs 55–67 µs (p50) and 370–470 µs (p99.9) because waking an idle
+//! vCPU costs ~35–40 µs each way. A 1 ms tick cannot afford the latter, and lockstep throughput
+//! would fall far below the ≥ 50 % of `inproc` goal. Pure spinning on one shared CPU
+//! degenerates to ~8 ms turns at scheduler ticks, so the poll loop yields the CPU after a short
+//! spin (`sched_yield` lets the peer run at once when both share a CPU). The controller side
+//! additionally naps (50 µs) after a configurable idle window so it does not hold a core
+//! between runs.
+//!
+//! Liveness: a command missing for longer than the peer timeout (100 ms by default) is
+//! [`LinkError::PeerDead`], and a spawned controller that exited is reported with its exit
+//! status; the runner never waits forever.
+
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use iceoryx2::node::Node;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use maglev_shared::{CommandSample, SAMPLE_VERSION, SensorSample};
+
+use super::{ControllerLink, LinkError, LinkStats};
+
+const LINK: &str = "iceoryx2";
+
+// The type names below carry the sample layout version; bumping SAMPLE_VERSION without renaming
+// them fails to compile here, so two binaries of different layouts get `IncompatibleTypes`
+// instead of reading garbage.
+const _: () = assert!(SAMPLE_VERSION == 1, "rename the iceoryx2 payload type names");
+
+/// [`SensorPayload::control`]: an ordinary sample of a tick.
+pub const CONTROL_TICK: u32 = 0;
+/// [`SensorPayload::control`]: the run is over; the controller exits cleanly.
+pub const CONTROL_STOP: u32 = 1;
+
+/// What the runner publishes each tick: the plant's [`SensorSample`] plus a control word.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SensorPayload {
+    /// The sample of this tick.
+    pub sample: SensorSample,
+    /// [`CONTROL_TICK`] or [`CONTROL_STOP`].
+    pub control: u32,
+    /// Reserved, zero.
+    pub reserved: u32,
+}
+
+/// What the controller publishes each tick: its [`CommandSample`].
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CommandPayload {
+    /// The command answering `command.tick`.
+    pub command: CommandSample,
+}
+
+// SAFETY: both are #[repr(C)], Copy, fixed size, and contain only u32/f32 fields and arrays of
+// them (no pointers, no references, no padding-dependent invariants), so they are valid when
+// read from shared memory by another process with the same layout; the versioned type name
+// guarantees the layout is the same.
+unsafe impl ZeroCopySend for SensorPayload {
+    unsafe fn type_name() -> &'static str {
+        "maglev-hil::SensorPayload/v1"
+    }
+}
+// SAFETY: see `SensorPayload`.
+unsafe impl ZeroCopySend for CommandPayload {
+    unsafe fn type_name() -> &'static str {
+        "maglev-hil::CommandPayload/v1"
+    }
+}
+
+/// Subscriber buffer depth of both services (a late command is kept until the runner drains it).
+pub const BUFFER_DEPTH: usize = 4;
+
+/// Default liveness timeout: a silent peer past this is dead (issue 5: within 100 ms).
+pub const DEFAULT_PEER_TIMEOUT: Duration = Duration::from_millis(100);
+
+/// The iceoryx2 service names of a run, `maglev-hil/<service>/{sensor,command}`.
+pub fn service_names(service: &str) -> (String, String) {
+    (
+        format!("maglev-hil/{service}/sensor"),
+        format!("maglev-hil/{service}/command"),
+    )
+}
+
+/// A service name unique to this process and moment, so parallel runs never collide.
+pub fn unique_service_name() -> String {
+    use std::sync::atomic::{AtomicU32, Ordering};
+    static COUNTER: AtomicU32 = AtomicU32::new(0);
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.subsec_nanos())
+        .unwrap_or(0);
+    format!(
+        "run-{}-{}-{nanos:09}",
+        std::process::id(),
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    )
+}
+
+/// Remove the shared-memory resources of iceoryx2 nodes whose process died (kill -9, crash).
+/// Returns how many dead nodes were cleaned.
+pub fn cleanup_dead_nodes() -> usize {
+    let mut cleaned = 0;
+    let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+        if let NodeState::Dead(view) = state
+            && view.try_remove_stale_resources().is_ok()
+        {
+            cleaned += 1;
+        }
+        CallbackProgression::Continue
+    });
+    cleaned
+}
+
+fn transport(detail: impl Into<String>) -> LinkError {
+    LinkError::Transport {
+        link: LINK.into(),
+        detail: detail.into(),
+    }
+}
+
+/// How to start the controller process.
+#[derive(Clone, Debug)]
+pub struct SpawnSpec {
+    /// Path of the `maglev-ctl` binary.
+    pub exe: PathBuf,
+    /// The scenario file the runner loaded.
+    pub scenario_path: PathBuf,
+    /// The same `--set` overrides, so both sides build the same controller.
+    pub sets: Vec<String>,
+}
+
+/// Options of the runner side of the link.
+#[derive(Clone, Debug)]
+pub struct IceoryxOptions {
+    /// The run's service name (see [`unique_service_name`]).
+    pub service: String,
+    /// A peer silent for longer than this is dead.
+    pub peer_timeout: Duration,
+    /// How long to wait for the controller to connect at start.
+    pub connect_timeout: Duration,
+    /// Start `maglev-ctl` (None: `--external-controller`, one is already running).
+    pub spawn: Option<SpawnSpec>,
+}
+
+impl IceoryxOptions {
+    /// Defaults: a unique service name, 100 ms peer timeout, 10 s to connect, no spawn.
+    pub fn new(service: Option<String>) -> Self {
+        Self {
+            service: service.unwrap_or_else(unique_service_name),
+            peer_timeout: DEFAULT_PEER_TIMEOUT,
+            connect_timeout: Duration::from_secs(10),
+            spawn: None,
+        }
+    }
+}
+
+/// The path of `maglev-ctl` next to the current executable (or one directory up, for test and
+/// bench binaries that live in `target/<profile>/deps/`).
+pub fn find_controller_exe() -> Result<PathBuf, LinkError> {
+    let exe = std::env::current_exe()
+        .map_err(|e| transport(format!("cannot locate the current executable: {e}")))?;
+    let mut dir = exe.parent().map(|p| p.to_path_buf());
+    for _ in 0..2 {
+        if let Some(d) = dir {
+            let candidate = d.join("maglev-ctl");
+            if candidate.is_file() {
+                return Ok(candidate);
+            }
+            dir = d.parent().map(|p| p.to_path_buf());
+        }
+    }
+    Err(transport(format!(
+        "cannot find `maglev-ctl` next to {}; build it (`cargo build -p maglev-host-sim --bins`) \
+         or start one yourself and pass --external-controller",
+        exe.display()
+    )))
+}
+
+/// The runner side: publishes samples, subscribes to commands.
+pub struct IceoryxLink {
+    name: String,
+    service: String,
+    // Field order = drop order: ports before their node.
+    publisher: Publisher<ipc::Service, SensorPayload, ()>,
+    subscriber: Subscriber<ipc::Service, CommandPayload, ()>,
+    _node: Node<ipc::Service>,
+    child: Option<Child>,
+    peer_timeout: Duration,
+    /// When the oldest sample still without any reply was sent.
+    unanswered_since: Option<Instant>,
+    stats: LinkStats,
+    stopped: bool,
+}
+
+/// Open the link: clean up dead nodes, create the services, start `maglev-ctl` if asked, and
+/// wait until the controller is connected.
+pub fn open(opts: &IceoryxOptions) -> Result<Box<dyn ControllerLink>, LinkError> {
+    Ok(Box::new(IceoryxLink::open(opts)?))
+}
+
+impl IceoryxLink {
+    /// See [`open`].
+    pub fn open(opts: &IceoryxOptions) -> Result<Self, LinkError> {
+        cleanup_dead_nodes();
+        let node_name: NodeName = "host-sim"
+            .try_into()
+            .map_err(|e| transport(format!("node name: {e:?}")))?;
+        let node = NodeBuilder::new()
+            .name(&node_name)
+            // Ctrl-C keeps its default meaning for the runner; stale resources are cleaned up by
+            // the next start.
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| {
+                transport(format!(
+                    "cannot create the iceoryx2 node ({e:?}); check /dev/shm is writable"
+                ))
+            })?;
+        node.try_cleanup_dead_nodes();
+        let (sensor_name, command_name) = service_names(&opts.service);
+        let sensor_service = node
+            .service_builder(
+                &sensor_name
+                    .as_str()
+                    .try_into()
+                    .map_err(|e| transport(format!("service name `{sensor_name}`: {e:?}")))?,
+            )
+            .publish_subscribe::<SensorPayload>()
+            .max_publishers(1)
+            .max_subscribers(2)
+            .history_size(0)
+            .subscriber_max_buffer_size(BUFFER_DEPTH)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| transport(format!("service `{sensor_name}`: {e:?}")))?;
+        let command_service = node
+            .service_builder(
+                &command_name
+                    .as_str()
+                    .try_into()
+                    .map_err(|e| transport(format!("service name `{command_name}`: {e:?}")))?,
+            )
+            .publish_subscribe::<CommandPayload>()
+            .max_publishers(1)
+            .max_subscribers(2)
+            .history_size(0)
+            .subscriber_max_buffer_size(BUFFER_DEPTH)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| transport(format!("service `{command_name}`: {e:?}")))?;
+        let publisher = sensor_service
+            .publisher_builder()
+            .create()
+            .map_err(|e| transport(format!("publisher on `{sensor_name}`: {e:?}")))?;
+        let subscriber = command_service
+            .subscriber_builder()
+            .create()
+            .map_err(|e| transport(format!("subscriber on `{command_name}`: {e:?}")))?;
+
+        let mut child = match &opts.spawn {
+            Some(spec) => {
+                let mut cmd = Command::new(&spec.exe);
+                cmd.arg("--link")
+                    .arg("iceoryx2")
+                    .arg("--service")
+                    .arg(&opts.service)
+                    .arg("--scenario")
+                    .arg(&spec.scenario_path)
+                    .arg("--peer-timeout-ms")
+                    .arg(opts.peer_timeout.as_millis().to_string())
+                    .arg("--exit-with-parent");
+                for s in &spec.sets {
+                    cmd.arg("--set").arg(s);
+                }
+                cmd.stdin(Stdio::null())
+                    .stdout(Stdio::null())
+                    .stderr(Stdio::inherit());
+                Some(cmd.spawn().map_err(|e| {
+                    transport(format!("cannot start {}: {e}", spec.exe.display()))
+                })?)
+            }
+            None => None,
+        };
+
+        // Wait for the controller's subscriber and publisher to appear.
+        let start = Instant::now();
+        loop {
+            let subs = sensor_service.dynamic_config().number_of_subscribers();
+            let pubs = command_service.dynamic_config().number_of_publishers();
+            if subs >= 1 && pubs >= 1 {
+                break;
+            }
+            if let Some(c) = child.as_mut()
+                && let Ok(Some(status)) = c.try_wait()
+            {
+                return Err(LinkError::PeerDead {
+                    link: LINK.into(),
+                    detail: format!("maglev-ctl exited at start with {status}"),
+                });
+            }
+            if start.elapsed() > opts.connect_timeout {
+                if let Some(mut c) = child.take() {
+                    let _ = c.kill();
+                    let _ = c.wait();
+                }
+                return Err(LinkError::PeerDead {
+                    link: LINK.into(),
+                    detail: format!(
+                        "no controller connected to service `{}` within {:?}; start \
+                         `maglev-ctl --link iceoryx2 --service {} --scenario FILE` or drop \
+                         --external-controller",
+                        opts.service, opts.connect_timeout, opts.service
+                    ),
+                });
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        Ok(Self {
+            name: LINK.into(),
+            service: opts.service.clone(),
+            publisher,
+            subscriber,
+            _node: node,
+            child,
+            peer_timeout: opts.peer_timeout,
+            unanswered_since: None,
+            stats: LinkStats::default(),
+            stopped: false,
+        })
+    }
+
+    /// The service name of this run.
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+
+    fn publish(&mut self, payload: SensorPayload) -> Result<usize, LinkError> {
+        let sample = self
+            .publisher
+            .loan_uninit()
+            .map_err(|e| transport(format!("loan failed: {e:?}")))?;
+        sample
+            .write_payload(payload)
+            .send()
+            .map_err(|e| transport(format!("send failed: {e:?}")))
+    }
+
+    fn dead(&mut self, why: &str) -> LinkError {
+        let mut detail = format!(
+            "{why} (service `{}`, timeout {:?})",
+            self.service, self.peer_timeout
+        );
+        if let Some(c) = self.child.as_mut()
+            && let Ok(Some(status)) = c.try_wait()
+        {
+            detail = format!("maglev-ctl exited with {status}; {detail}");
+        }
+        LinkError::PeerDead {
+            link: self.name.clone(),
+            detail,
+        }
+    }
+
+    fn stop_child(&mut self) -> Result<(), LinkError> {
+        if self.stopped {
+            return Ok(());
+        }
+        self.stopped = true;
+        let mut stop = SensorPayload {
+            sample: SensorSample::zeroed(0),
+            control: CONTROL_STOP,
+            reserved: 0,
+        };
+        stop.sample.tick = u32::MAX;
+        let _ = self.publish(stop);
+        if let Some(mut c) = self.child.take() {
+            let start = Instant::now();
+            loop {
+                match c.try_wait() {
+                    Ok(Some(status)) if status.success() => return Ok(()),
+                    Ok(Some(status)) => {
+                        return Err(transport(format!("maglev-ctl ended with {status}")));
+                    }
+                    Ok(None) if start.elapsed() < Duration::from_secs(2) => {
+                        std::thread::sleep(Duration::from_millis(2))
+                    }
+                    _ => {
+                        let _ = c.kill();
+                        let _ = c.wait();
+                        return Err(transport(
+                            "maglev-ctl did not stop within 2 s of the stop message; killed it",
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Poll-loop back-off shared by both sides: spin for the first polls, then yield the CPU.
+#[inline]
+pub fn backoff(polls: u32) {
+    if polls < 256 {
+        std::hint::spin_loop();
+    } else {
+        std::thread::yield_now();
+    }
+}
+
+impl ControllerLink for IceoryxLink {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn send(&mut self, sample: &SensorSample) -> Result<(), LinkError> {
+        let delivered = self.publish(SensorPayload {
+            sample: *sample,
+            control: CONTROL_TICK,
+            reserved: 0,
+        })?;
+        if delivered == 0 {
+            return Err(self.dead("no controller is subscribed any more"));
+        }
+        self.stats.samples_sent += 1;
+        if self.unanswered_since.is_none() {
+            self.unanswered_since = Some(Instant::now());
+        }
+        Ok(())
+    }
+
+    fn receive(
+        &mut self,
+        tick: u32,
+        deadline: Instant,
+    ) -> Result<Option<CommandSample>, LinkError> {
+        let mut polls: u32 = 0;
+        loop {
+            loop {
+                match self.subscriber.receive() {
+                    Ok(Some(s)) => {
+                        let cmd = s.payload().command;
+                        self.unanswered_since = None;
+                        if cmd.tick == tick {
+                            self.stats.commands_received += 1;
+                            return Ok(Some(cmd));
+                        }
+                        self.stats.commands_late += 1;
+                    }
+                    Ok(None) => break,
+                    Err(e) => return Err(transport(format!("receive failed: {e:?}"))),
+                }
+            }
+            let now = Instant::now();
+            if let Some(since) = self.unanswered_since
+                && now.duration_since(since) > self.peer_timeout
+            {
+                return Err(self.dead("no command"));
+            }
+            if now >= deadline {
+                return Ok(None);
+            }
+            backoff(polls);
+            polls = polls.saturating_add(1);
+        }
+    }
+
+    fn stats(&self) -> LinkStats {
+        self.stats
+    }
+
+    fn shutdown(&mut self) -> Result<(), LinkError> {
+        self.stop_child()
+    }
+}
+
+impl Drop for IceoryxLink {
+    fn drop(&mut self) {
+        let _ = self.stop_child();
+    }
+}
