@@ -1,22 +1,470 @@
-//! The controller (skeleton; filled in by issue 2).
-use maglev_shared::params::ControllerParams;
-use maglev_shared::{CommandSample, SensorSample};
+//! The levitation controller: per-magnet PID (Eq. 5, [`crate::pid`]) + LQR actuator (Eq. 14,
+//! [`crate::lqr`]) + vertical estimator ([`crate::estimator`]) + the safety state machine.
+//!
+//! # Safety state machine
+//! Every call of [`Controller::step`] classifies its sample:
+//!
+//! | check | fault bit | sample data used? |
+//! |---|---|---|
+//! | `version != SAMPLE_VERSION` or `magnet_count != K` | `FAULT_BAD_SAMPLE` | no, tick not recorded |
+//! | tick = last tick, or older (wrapping u32 difference ≥ 2³¹) | `FAULT_REPEATED` | no, tick not recorded |
+//! | tick > last tick + 1 (samples missing) | `FAULT_TICK_JUMP` | no (tick recorded) |
+//! | sensor `LINK_DEGRADED` bit (values are the last good ones) | `FAULT_STALE` | no |
+//! | no sample by the deadline ([`Controller::step_missing`]) | `FAULT_STALE` | — |
+//! | gap outside [max(gap_min, 1 µm), gap_max] | `FAULT_GAP_IMPLAUSIBLE` | no |
+//! | \|current\| > current_max | `FAULT_CURRENT_IMPLAUSIBLE` | no |
+//! | NaN/inf in a gap or current (also sets the matching bit above), in the accelerometer reading when `ACCEL_VALID`, or in the truth fields when `ideal_state` and `TRUTH_VALID` | `FAULT_NON_FINITE` | no |
+//!
+//! A tick with any fault bit is *faulty*; the controller's memory (PID, estimator) is not
+//! advanced by it. Modes (bit in `CommandSample::status`):
+//!
+//! * **Normal** (`ACTIVE`): the law runs; its output becomes the *last good output*.
+//! * **Hold** (`HOLDING`): consecutive faulty ticks 1..=`hold_ticks` repeat the last good output
+//!   (voltages and LQR force). The first good sample returns to Normal at once: the integrators
+//!   are kept, the derivative memory is re-seeded (no kick).
+//! * **Ramp** (`SAFE_RAMP`): from faulty tick `hold_ticks + 1` on, the outputs move linearly from
+//!   the last good output to `safe_voltage_v` (LQR force to 0 N) over `ramp_s`, then stay there.
+//!   The ramp keeps progressing on good ticks too; `recover_ticks` consecutive good samples end
+//!   it: a bumpless transfer (each integrator set so that the law's output equals the ramp's
+//!   present output, [`crate::pid::PidGains::bumpless`]) and back to Normal.
+//!
+//! Before the first good sample the "last good output" is the equilibrium command V0 on every
+//! magnet and 0 N. Every output is finite and within the amplifier's limits in every mode.
 
-/// Per-magnet PID + LQR + estimator + safety.
+use maglev_shared::params::ControllerParams;
+use maglev_shared::status::{command, sensor};
+use maglev_shared::{CommandSample, MAX_MAGNETS, SAMPLE_VERSION, SensorSample};
+
+use crate::estimator::{VerticalEstimate, VerticalEstimator};
+use crate::lqr::LqrGains;
+use crate::pid::{PidGains, PidState, clampf, finite_or};
+
+/// Smallest gap the controller accepts whatever `gap_min_m` says [m]; keeps i/h finite.
+pub const GAP_FLOOR_M: f32 = 1.0e-6;
+
+/// The safety mode (module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// The normal law runs.
+    Normal,
+    /// The last good output is held.
+    Hold,
+    /// The outputs ramp to (or stay at) the safe voltage.
+    Ramp,
+}
+
+/// Counters for diagnostics (all saturating).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Diagnostics {
+    /// Calls of `step` and `step_missing`.
+    pub ticks: u32,
+    /// Ticks on which the normal law ran.
+    pub good_ticks: u32,
+    /// Faulty ticks.
+    pub faulty_ticks: u32,
+    /// Ticks with `FAULT_GAP_IMPLAUSIBLE`.
+    pub gap_faults: u32,
+    /// Ticks with `FAULT_CURRENT_IMPLAUSIBLE`.
+    pub current_faults: u32,
+    /// Ticks with `FAULT_NON_FINITE`.
+    pub non_finite_faults: u32,
+    /// Ticks with `FAULT_TICK_JUMP`.
+    pub tick_jumps: u32,
+    /// Samples missed, summed over all tick jumps.
+    pub missed_samples: u32,
+    /// Ticks with `FAULT_REPEATED`.
+    pub repeated: u32,
+    /// Ticks with `FAULT_STALE`.
+    pub stale: u32,
+    /// Ticks with `FAULT_BAD_SAMPLE`.
+    pub bad_samples: u32,
+    /// Ticks on which a voltage hit an amplifier limit.
+    pub voltage_limited: u32,
+    /// Ticks on which the LQR force hit its limit.
+    pub force_limited: u32,
+    /// `ideal_state` ticks without `TRUTH_VALID` (the estimate was used instead).
+    pub truth_missing: u32,
+    /// Ticks whose accelerometer reading was missing or implausible.
+    pub accel_missing: u32,
+    /// Entries into the safe ramp.
+    pub ramps: u32,
+    /// Recoveries from the safe ramp.
+    pub recoveries: u32,
+}
+
+/// Per-magnet PID + LQR + estimator + safety (module docs). Allocation-free; `step` is
+/// deterministic and never panics.
+#[derive(Clone, Debug)]
 pub struct Controller {
     params: ControllerParams,
+    k: usize,
+    gamma0_apm: f32,
+    gap_lo_m: f32,
+    gap_hi_m: f32,
+    current_max_a: f32,
+    pid: PidGains,
+    lqr: LqrGains,
+    estimator: VerticalEstimator,
+    safe_voltage_v: f32,
+    ramp_step: f32,
+    hold_ticks: u32,
+    recover_ticks: u32,
+    ideal_state: bool,
+    // Mutable state.
+    pids: [PidState; MAX_MAGNETS],
+    last_voltage_v: [f32; MAX_MAGNETS],
+    last_force_n: f32,
+    mode: Mode,
+    fault_run: u32,
+    good_run: u32,
+    ramp_frac: f32,
+    last_tick: u32,
+    have_tick: bool,
+    law_started: bool,
+    diag: Diagnostics,
 }
 
 impl Controller {
-    /// A controller at rest for these parameters.
+    /// A controller at rest (equilibrium command, no history) for these parameters. Everything
+    /// per-tick is precomputed here; parameters are sanitised (non-finite → 0, K capped at
+    /// [`MAX_MAGNETS`], a non-positive period → 1 ms) so `step` cannot produce NaN.
     pub fn new(params: ControllerParams) -> Self {
-        Self { params }
+        let k = params.magnet_count.min(MAX_MAGNETS);
+        let t = if params.period_s.is_finite() && params.period_s > 0.0 {
+            params.period_s
+        } else {
+            1.0e-3
+        };
+        let pid = PidGains::new(
+            params.kp,
+            params.ki,
+            params.kd,
+            params.derivative_filter_s,
+            t,
+            params.bias_voltage_v,
+            params.voltage_min_v,
+            params.voltage_max_v,
+        );
+        let lqr = LqrGains::from_gains(
+            params.lqr_k_pos_npm,
+            params.lqr_k_vel_nspm,
+            params.lqr_force_limit_n,
+        );
+        let estimator = VerticalEstimator::new(
+            t,
+            params.estimator_bandwidth_hz,
+            &params.magnet_positions_m,
+            k,
+            params.nominal_gap_m,
+        );
+        let ramp_s = finite_or(params.ramp_s, 0.0);
+        let mut last_voltage_v = [0.0f32; MAX_MAGNETS];
+        for v in last_voltage_v.iter_mut().take(k) {
+            *v = pid.bias_v;
+        }
+        Self {
+            k,
+            gamma0_apm: finite_or(params.gamma0_apm, 0.0),
+            gap_lo_m: finite_or(params.gap_min_m, 0.0).max(GAP_FLOOR_M),
+            gap_hi_m: finite_or(params.gap_max_m, 0.0),
+            current_max_a: finite_or(params.current_max_a, 0.0),
+            pid,
+            lqr,
+            estimator,
+            safe_voltage_v: clampf(
+                finite_or(params.safe_voltage_v, 0.0),
+                pid.voltage_min_v,
+                pid.voltage_max_v,
+            ),
+            ramp_step: if ramp_s > t { t / ramp_s } else { 1.0 },
+            hold_ticks: params.hold_ticks,
+            recover_ticks: params.recover_ticks.max(1),
+            ideal_state: params.ideal_state,
+            pids: [PidState::default(); MAX_MAGNETS],
+            last_voltage_v,
+            last_force_n: 0.0,
+            mode: Mode::Normal,
+            fault_run: 0,
+            good_run: 0,
+            ramp_frac: 0.0,
+            last_tick: 0,
+            have_tick: false,
+            law_started: false,
+            diag: Diagnostics::default(),
+            params,
+        }
     }
 
-    /// One control period: the command answering `sample`.
+    /// Back to the state of [`Controller::new`] with the same parameters.
+    pub fn reset(&mut self) {
+        *self = Self::new(self.params);
+    }
+
+    /// The parameters this controller was built from.
+    pub fn params(&self) -> &ControllerParams {
+        &self.params
+    }
+
+    /// Counters since `new`/`reset`.
+    pub fn diagnostics(&self) -> &Diagnostics {
+        &self.diag
+    }
+
+    /// The current safety mode.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// The measured vertical estimate (u_v, u̇_v, accelerometer bias) after the last good tick.
+    pub fn estimate(&self) -> VerticalEstimate {
+        self.estimator.estimate()
+    }
+
+    /// The discrete PID coefficients in use (Eq. 5, see [`crate::pid`]).
+    pub fn pid_gains(&self) -> &PidGains {
+        &self.pid
+    }
+
+    /// The LQR gains in use (Eq. 14).
+    pub fn lqr_gains(&self) -> &LqrGains {
+        &self.lqr
+    }
+
+    /// One control period: the command answering `sample` (module docs for the faults).
     pub fn step(&mut self, sample: &SensorSample) -> CommandSample {
-        let mut c = CommandSample::zeroed(self.params.magnet_count as u32);
-        c.tick = sample.tick;
-        c
+        self.diag.ticks = self.diag.ticks.saturating_add(1);
+        let mut faults = 0u32;
+        let mut errors = [0.0f32; MAX_MAGNETS];
+        if sample.version != SAMPLE_VERSION || sample.magnet_count as usize != self.k || self.k == 0
+        {
+            faults |= command::FAULT_BAD_SAMPLE;
+        } else {
+            let d = sample.tick.wrapping_sub(self.last_tick);
+            if self.have_tick && (d == 0 || d > i32::MAX as u32) {
+                faults |= command::FAULT_REPEATED;
+            } else {
+                if self.have_tick && d > 1 {
+                    faults |= command::FAULT_TICK_JUMP;
+                    self.diag.missed_samples = self.diag.missed_samples.saturating_add(d - 1);
+                }
+                self.last_tick = sample.tick;
+                self.have_tick = true;
+                faults |= self.check_data(sample, &mut errors);
+            }
+        }
+        if faults == 0 {
+            self.good_tick(sample, &errors)
+        } else {
+            self.faulty_tick(sample.tick, faults)
+        }
+    }
+
+    /// No sample arrived by the deadline: a `FAULT_STALE` tick answering the expected tick
+    /// (last + 1), which is then taken as seen, so a late sample for it counts as repeated.
+    pub fn step_missing(&mut self) -> CommandSample {
+        self.diag.ticks = self.diag.ticks.saturating_add(1);
+        let tick = self.last_tick.wrapping_add(1);
+        if self.have_tick {
+            self.last_tick = tick;
+        }
+        self.faulty_tick(tick, command::FAULT_STALE)
+    }
+
+    /// Plausibility and finiteness of the data; fills the errors e_k = γ0 − i_k/h_k.
+    #[inline]
+    fn check_data(&self, s: &SensorSample, errors: &mut [f32; MAX_MAGNETS]) -> u32 {
+        let mut faults = 0u32;
+        if s.status & sensor::LINK_DEGRADED != 0 {
+            faults |= command::FAULT_STALE;
+        }
+        for ((e, h), i) in errors
+            .iter_mut()
+            .zip(s.gap_m.iter())
+            .zip(s.current_a.iter())
+            .take(self.k)
+        {
+            let (h, i) = (*h, *i);
+            if !(h.is_finite() && i.is_finite()) {
+                faults |= command::FAULT_NON_FINITE;
+            }
+            // Written so that NaN fails the test.
+            if !(h >= self.gap_lo_m && h <= self.gap_hi_m) {
+                faults |= command::FAULT_GAP_IMPLAUSIBLE;
+                continue;
+            }
+            if !(i.abs() <= self.current_max_a) {
+                faults |= command::FAULT_CURRENT_IMPLAUSIBLE;
+                continue;
+            }
+            *e = self.gamma0_apm - i / h;
+        }
+        if s.status & sensor::ACCEL_VALID != 0 && !s.accel_mps2.is_finite() {
+            faults |= command::FAULT_NON_FINITE;
+        }
+        if self.ideal_state
+            && s.status & sensor::TRUTH_VALID != 0
+            && !(s.truth_disp_m.is_finite() && s.truth_vel_mps.is_finite())
+        {
+            faults |= command::FAULT_NON_FINITE;
+        }
+        faults
+    }
+
+    fn good_tick(&mut self, s: &SensorSample, errors: &[f32; MAX_MAGNETS]) -> CommandSample {
+        let accel_ok = s.status & sensor::ACCEL_VALID != 0
+            && s.accel_mps2.abs() <= crate::estimator::ACCEL_PLAUSIBLE_MPS2;
+        if !accel_ok {
+            self.diag.accel_missing = self.diag.accel_missing.saturating_add(1);
+        }
+        self.estimator
+            .update(&s.gap_m, if accel_ok { Some(s.accel_mps2) } else { None });
+        self.fault_run = 0;
+        let mut out = CommandSample::zeroed(self.k as u32);
+        out.tick = s.tick;
+
+        if self.mode == Mode::Ramp {
+            self.good_run = self.good_run.saturating_add(1);
+            if self.good_run < self.recover_ticks {
+                // Still ramping; keep the derivative memory current for a clean restart.
+                for (p, e) in self.pids.iter_mut().zip(errors.iter()).take(self.k) {
+                    self.pid.reseed(p, *e);
+                }
+                return self.ramp_output(out, 0);
+            }
+            // Recover: bumpless transfer from the ramp's present output.
+            self.advance_ramp();
+            let frac = self.ramp_frac;
+            for ((p, e), v_last) in self
+                .pids
+                .iter_mut()
+                .zip(errors.iter())
+                .zip(self.last_voltage_v.iter_mut())
+                .take(self.k)
+            {
+                let v = *v_last + (self.safe_voltage_v - *v_last) * frac;
+                self.pid.bumpless(p, *e, v);
+                *v_last = v;
+            }
+            self.last_force_n *= 1.0 - frac;
+            self.mode = Mode::Normal;
+            self.ramp_frac = 0.0;
+            self.good_run = 0;
+            self.law_started = true;
+            self.diag.recoveries = self.diag.recoveries.saturating_add(1);
+            self.diag.good_ticks = self.diag.good_ticks.saturating_add(1);
+            out.voltage_v = self.last_voltage_v;
+            out.lqr_force_n = self.last_force_n;
+            out.status = command::ACTIVE;
+            return out;
+        }
+
+        let reseed = !self.law_started || self.mode == Mode::Hold;
+        self.mode = Mode::Normal;
+        self.law_started = true;
+        self.good_run = 0;
+        let mut limited = false;
+        for ((p, e), v) in self
+            .pids
+            .iter_mut()
+            .zip(errors.iter())
+            .zip(out.voltage_v.iter_mut())
+            .take(self.k)
+        {
+            if reseed {
+                self.pid.reseed(p, *e);
+            }
+            let (volt, lim) = self.pid.update(p, *e);
+            *v = volt;
+            limited |= lim;
+        }
+        let (disp, vel) = if self.ideal_state && s.status & sensor::TRUTH_VALID != 0 {
+            (s.truth_disp_m, s.truth_vel_mps)
+        } else {
+            if self.ideal_state {
+                self.diag.truth_missing = self.diag.truth_missing.saturating_add(1);
+            }
+            let est = self.estimator.estimate();
+            (est.disp_m, est.vel_mps)
+        };
+        let (force, force_lim) = self.lqr.force(disp, vel);
+        out.lqr_force_n = force;
+        out.status = command::ACTIVE;
+        if limited {
+            out.status |= command::VOLTAGE_LIMITED;
+            self.diag.voltage_limited = self.diag.voltage_limited.saturating_add(1);
+        }
+        if force_lim {
+            out.status |= command::FORCE_LIMITED;
+            self.diag.force_limited = self.diag.force_limited.saturating_add(1);
+        }
+        self.last_voltage_v = out.voltage_v;
+        self.last_force_n = force;
+        self.diag.good_ticks = self.diag.good_ticks.saturating_add(1);
+        out
+    }
+
+    fn faulty_tick(&mut self, tick: u32, faults: u32) -> CommandSample {
+        self.count_faults(faults);
+        self.fault_run = self.fault_run.saturating_add(1);
+        self.good_run = 0;
+        let mut out = CommandSample::zeroed(self.k as u32);
+        out.tick = tick;
+        match self.mode {
+            Mode::Normal | Mode::Hold if self.fault_run <= self.hold_ticks => {
+                self.mode = Mode::Hold;
+                out.voltage_v = self.last_voltage_v;
+                out.lqr_force_n = self.last_force_n;
+                out.status = faults | command::HOLDING;
+                out
+            }
+            Mode::Normal | Mode::Hold => {
+                self.mode = Mode::Ramp;
+                self.ramp_frac = 0.0;
+                self.diag.ramps = self.diag.ramps.saturating_add(1);
+                self.ramp_output(out, faults)
+            }
+            Mode::Ramp => self.ramp_output(out, faults),
+        }
+    }
+
+    fn advance_ramp(&mut self) {
+        self.ramp_frac += self.ramp_step;
+        if !(self.ramp_frac < 1.0) {
+            self.ramp_frac = 1.0;
+        }
+    }
+
+    /// Advance the ramp one tick and write its output.
+    fn ramp_output(&mut self, mut out: CommandSample, faults: u32) -> CommandSample {
+        self.advance_ramp();
+        let frac = self.ramp_frac;
+        for (o, v) in out
+            .voltage_v
+            .iter_mut()
+            .zip(self.last_voltage_v.iter())
+            .take(self.k)
+        {
+            *o = *v + (self.safe_voltage_v - *v) * frac;
+        }
+        out.lqr_force_n = self.last_force_n * (1.0 - frac);
+        out.status = faults | command::SAFE_RAMP;
+        out
+    }
+
+    fn count_faults(&mut self, f: u32) {
+        let d = &mut self.diag;
+        let inc = |c: &mut u32, bit: u32| {
+            if f & bit != 0 {
+                *c = c.saturating_add(1);
+            }
+        };
+        d.faulty_ticks = d.faulty_ticks.saturating_add(1);
+        inc(&mut d.gap_faults, command::FAULT_GAP_IMPLAUSIBLE);
+        inc(&mut d.current_faults, command::FAULT_CURRENT_IMPLAUSIBLE);
+        inc(&mut d.non_finite_faults, command::FAULT_NON_FINITE);
+        inc(&mut d.tick_jumps, command::FAULT_TICK_JUMP);
+        inc(&mut d.repeated, command::FAULT_REPEATED);
+        inc(&mut d.stale, command::FAULT_STALE);
+        inc(&mut d.bad_samples, command::FAULT_BAD_SAMPLE);
     }
 }

@@ -3,10 +3,24 @@
 //! The levitation controller as a pure, allocation-free control law:
 //! [`Controller::step`]`(&SensorSample) -> CommandSample`, run at 1 kHz. It knows nothing of
 //! transports; `can_node` adapts it to a CAN bus through the `embedded_can` traits.
+//!
+//! * [`pid`] — per-magnet PID on e_k = γ0 − i_k/h_k (Eq. 5) with the V0 feed-forward
+//!   (NOTES #7), anti-windup, filtered derivative, voltage limits; the discretisation is
+//!   documented there.
+//! * [`lqr`] — the LQR actuator g = −(√(2 M0 χ) u̇_v + χ u_v) (Eqs. 9–15, NOTES #10).
+//! * [`estimator`] — u_v, u̇_v from the accelerometer and the gaps (3rd-order complementary
+//!   filter), or the plant's truth with `ideal_state`.
+//! * [`controller`] — [`Controller`] and its safety state machine (hold, ramp, recover).
+//!
+//! f32 arithmetic only (the Cortex-M4F FPU is single precision); no heap, no panics in `step`.
 #![no_std]
 #![deny(missing_docs)]
 
 pub mod controller;
+pub mod estimator;
+pub mod lqr;
+pub mod pid;
 
-pub use controller::Controller;
+pub use controller::{Controller, Diagnostics, Mode};
+pub use estimator::VerticalEstimate;
 pub mod can_node;

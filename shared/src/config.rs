@@ -136,6 +136,9 @@ pub struct ControllerConfig {
     pub loop_form: LoopForm,
     /// Source of the LQR's state.
     pub estimator: EstimatorForm,
+    /// Bandwidth of the measured vertical estimator (accelerometer + gaps): its three observer
+    /// poles sit at exp(−2π f T) [Hz]. Used only with `estimator = "measured"`.
+    pub estimator_bandwidth_hz: f64,
     /// The LQR actuator.
     pub lqr: LqrConfig,
     /// Safety thresholds and reactions.
@@ -170,6 +173,8 @@ pub struct SafetyConfig {
     pub safe_voltage_v: f64,
     /// Duration of the ramp to the safe voltage [s].
     pub ramp_s: f64,
+    /// Consecutive good samples needed to leave the safe ramp and resume the normal law.
+    pub recover_ticks: u32,
 }
 
 /// What each magnet's reaction loads on the girder (NOTES #11).
@@ -549,6 +554,13 @@ impl Scenario {
             1.0,
             "0 <= τ_d <= 1 s",
         )?;
+        range_open(
+            "controller.estimator_bandwidth_hz",
+            c.estimator_bandwidth_hz,
+            0.0,
+            50.0,
+            "0 < f_e <= 50 Hz",
+        )?;
         range(
             "controller.lqr.chi",
             c.lqr.chi,
@@ -605,6 +617,13 @@ impl Scenario {
             0.0,
             60.0,
             "0 < ramp <= 60 s",
+        )?;
+        range(
+            "controller.safety.recover_ticks",
+            s.recover_ticks as f64,
+            1.0,
+            100_000.0,
+            "1..=100000 ticks",
         )?;
 
         let g = &self.guideway;
@@ -940,6 +959,7 @@ impl Default for ControllerConfig {
             derivative_filter_s: 0.0,
             loop_form: LoopForm::Sampled,
             estimator: EstimatorForm::Ideal,
+            estimator_bandwidth_hz: 0.2,
             lqr: LqrConfig::default(),
             safety: SafetyConfig::default(),
         }
@@ -964,6 +984,7 @@ impl Default for SafetyConfig {
             hold_ticks: 5,
             safe_voltage_v: 0.0,
             ramp_s: 0.5,
+            recover_ticks: 10,
         }
     }
 }

@@ -114,6 +114,10 @@ pub struct ControllerParams {
     pub safe_voltage_v: f32,
     /// Ramp time to the safe voltage [s].
     pub ramp_s: f32,
+    /// Consecutive good samples that end a safe ramp (the controller resumes its law).
+    pub recover_ticks: u32,
+    /// Bandwidth of the measured vertical estimator [Hz] (observer poles at exp(−2π f T)).
+    pub estimator_bandwidth_hz: f32,
 }
 
 impl ControllerParams {
@@ -150,6 +154,8 @@ impl ControllerParams {
             hold_ticks: c.safety.hold_ticks,
             safe_voltage_v: c.safety.safe_voltage_v as f32,
             ramp_s: c.safety.ramp_s as f32,
+            recover_ticks: c.safety.recover_ticks,
+            estimator_bandwidth_hz: c.estimator_bandwidth_hz as f32,
         }
     }
 }
