@@ -1,0 +1,93 @@
+//! Test vectors replayed by the image: the host's closed loop (plant → host `Controller::step`)
+//! recorded tick by tick by `tests/src/bin/mcu_vectors.rs`.
+//!
+//! Layout (little-endian `u32` words, f32 as bits): `MAGIC, FORMAT_VERSION, SAMPLE_VERSION, K,
+//! ticks, size_of::<SensorSample>(), size_of::<CommandSample>()`, then per tick the
+//! `#[repr(C)]` bytes of the [`SensorSample`] and of the host's [`CommandSample`] for it.
+use maglev_shared::{CommandSample, SAMPLE_VERSION, SensorSample};
+
+/// First word of a vector file ("MGV1").
+pub const MAGIC: u32 = u32::from_le_bytes(*b"MGV1");
+/// Layout version this decoder reads.
+pub const FORMAT_VERSION: u32 = 1;
+const HEADER_BYTES: usize = 7 * 4;
+const SAMPLE_BYTES: usize = core::mem::size_of::<SensorSample>();
+const COMMAND_BYTES: usize = core::mem::size_of::<CommandSample>();
+const RECORD_BYTES: usize = SAMPLE_BYTES + COMMAND_BYTES;
+
+/// Why a vector file was rejected.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VectorError {
+    /// Shorter than its header says.
+    Truncated,
+    /// The first word is not [`MAGIC`].
+    BadMagic,
+    /// Another [`FORMAT_VERSION`] (the value found).
+    FormatVersion(u32),
+    /// Written for another [`SAMPLE_VERSION`] (the value found).
+    SampleVersion(u32),
+    /// The record sizes differ from this build's sample sizes.
+    SampleSize,
+}
+
+/// A parsed vector file, borrowed from flash.
+#[derive(Clone, Copy, Debug)]
+pub struct Vectors {
+    records: &'static [u8],
+    /// Number of magnets K of the case.
+    pub magnet_count: u32,
+    /// Number of ticks recorded.
+    pub ticks: u32,
+}
+
+fn word(bytes: &[u8], i: usize) -> Option<u32> {
+    let b = bytes.get(4 * i..4 * i + 4)?;
+    Some(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+}
+
+impl Vectors {
+    /// Check the header of `bytes` and borrow its records.
+    pub fn parse(bytes: &'static [u8]) -> Result<Self, VectorError> {
+        let w = |i| word(bytes, i).ok_or(VectorError::Truncated);
+        if w(0)? != MAGIC {
+            return Err(VectorError::BadMagic);
+        }
+        let format = w(1)?;
+        if format != FORMAT_VERSION {
+            return Err(VectorError::FormatVersion(format));
+        }
+        let version = w(2)?;
+        if version != SAMPLE_VERSION {
+            return Err(VectorError::SampleVersion(version));
+        }
+        if w(5)? as usize != SAMPLE_BYTES || w(6)? as usize != COMMAND_BYTES {
+            return Err(VectorError::SampleSize);
+        }
+        let ticks = w(4)?;
+        let records = bytes
+            .get(HEADER_BYTES..HEADER_BYTES + ticks as usize * RECORD_BYTES)
+            .ok_or(VectorError::Truncated)?;
+        Ok(Self {
+            records,
+            magnet_count: w(3)?,
+            ticks,
+        })
+    }
+
+    /// Tick `i`'s sensor sample and the host's command for it.
+    pub fn get(&self, i: u32) -> Option<(SensorSample, CommandSample)> {
+        let at = (i as usize).checked_mul(RECORD_BYTES)?;
+        let rec = self.records.get(at..at + RECORD_BYTES)?;
+        // SAFETY: `rec` holds RECORD_BYTES bytes (checked by `get`); both types are `#[repr(C)]`
+        // structs of u32/f32 fields only (no padding, every bit pattern valid), the file was
+        // written from the same layout (SAMPLE_VERSION and sizes checked in `parse`), and
+        // `read_unaligned` does not need alignment.
+        let (s, c) = unsafe {
+            (
+                core::ptr::read_unaligned(rec.as_ptr().cast::<SensorSample>()),
+                core::ptr::read_unaligned(rec.as_ptr().add(SAMPLE_BYTES).cast::<CommandSample>()),
+            )
+        };
+        Some((s, c))
+    }
+}

@@ -1,0 +1,336 @@
+//! `mcu_vectors`: writes the test vectors that the Cortex-M image (`firmware/mcu`) replays under
+//! QEMU, and that its closed-loop check compares against.
+//!
+//! For each case (K = 2, 4, 8 magnets: `eds-mg`, `ems-mg`, `tr06` of `hil-configs/`) it closes the
+//! loop on the host: the plant's [`SensorSample`] (Eqs. 2–4 via `maglev_plant::Plant`, or the
+//! built-in rigid-car model while the plant cannot levitate yet) goes to the host build of
+//! `maglev_firmware::Controller::step`, whose [`CommandSample`] drives the plant for the next
+//! period. It records every tick's sample and command:
+//!
+//! * `k<K>.bin` — header + one record per tick (format below, decoded by
+//!   `firmware/mcu/src/vectors.rs`);
+//! * `k<K>_params.rs` — the case's `ControllerParams` as a Rust expression (`{:?}` of the struct,
+//!   which prints every f32 as its shortest round-trip decimal, so the image gets the same bits).
+//!
+//! File format (all little-endian `u32` words; f32 as their bits):
+//! `MAGIC, FORMAT_VERSION, SAMPLE_VERSION, K, ticks, size_of::<SensorSample>(),
+//! size_of::<CommandSample>()`, then `ticks` records of the `#[repr(C)]` bytes of the
+//! `SensorSample` followed by those of the expected `CommandSample`.
+//!
+//! Usage: `cargo run -p maglev-tests --bin mcu_vectors -- [--out DIR] [--ticks N]
+//! [--source auto|plant|model]` (default `--out tests/vectors --ticks 300 --source auto`).
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use maglev_firmware::Controller;
+use maglev_shared::config::Scenario;
+use maglev_shared::params::{ControllerParams, VehicleDerived};
+use maglev_shared::status::sensor;
+use maglev_shared::{CommandSample, GRAVITY_MPS2, MAX_MAGNETS, SAMPLE_VERSION, SensorSample};
+
+/// First word of a vector file ("MGV1" in little-endian byte order).
+const MAGIC: u32 = u32::from_le_bytes(*b"MGV1");
+/// Version of the vector file layout; `firmware/mcu/src/vectors.rs` checks it.
+const FORMAT_VERSION: u32 = 1;
+
+/// The cases: scenario file (under `hil-configs/`) and its expected magnet count.
+const CASES: [(&str, usize); 3] = [("eds-mg", 2), ("ems-mg", 4), ("tr06", 8)];
+
+/// Where the sensor samples come from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Source {
+    /// `maglev_plant::Plant` (host-sim's plant).
+    Plant,
+    /// The built-in rigid car on a rigid guideway (Eqs. 1–4), see [`RigidCar`].
+    Model,
+    /// The plant if its first sample is a levitating car (gaps near h0), else the model.
+    Auto,
+}
+
+fn main() {
+    if let Err(e) = run() {
+        eprintln!("mcu_vectors: error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run() -> Result<()> {
+    let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = manifest.parent().unwrap_or(manifest).to_path_buf();
+    let mut out = root.join("tests/vectors");
+    let mut ticks: u32 = 300;
+    let mut source = Source::Auto;
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--out" => out = PathBuf::from(args.next().context("--out needs a directory")?),
+            "--ticks" => {
+                let v = args.next().context("--ticks needs a number")?;
+                ticks = v
+                    .parse()
+                    .with_context(|| format!("--ticks: `{v}` is not a tick count"))?;
+                if !(10..=2000).contains(&ticks) {
+                    bail!(
+                        "--ticks: {ticks} outside 10..=2000 (the image's flash holds ~2000 ticks in all)"
+                    );
+                }
+            }
+            "--source" => {
+                source = match args.next().as_deref() {
+                    Some("plant") => Source::Plant,
+                    Some("model") => Source::Model,
+                    Some("auto") => Source::Auto,
+                    other => bail!("--source: expected plant|model|auto, got {other:?}"),
+                }
+            }
+            "-h" | "--help" => {
+                println!("usage: mcu_vectors [--out DIR] [--ticks N] [--source auto|plant|model]");
+                return Ok(());
+            }
+            other => bail!("unknown argument `{other}` (try --help)"),
+        }
+    }
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create `{}`", out.display()))?;
+    for (name, k) in CASES {
+        let path = root.join("hil-configs").join(format!("{name}.toml"));
+        let scenario = maglev_host_sim::scenario::load(&path, &[])?;
+        if scenario.magnet_count() != k {
+            bail!(
+                "{}: vehicle.magnet_positions_m has {} entries, this case needs K = {k}",
+                path.display(),
+                scenario.magnet_count()
+            );
+        }
+        let (records, used) =
+            generate(&scenario, ticks, source).with_context(|| format!("case {name} (K = {k})"))?;
+        write_case(
+            &out,
+            k,
+            &ControllerParams::from_scenario(&scenario),
+            &records,
+        )?;
+        println!(
+            "mcu_vectors: K={k} ({name}): {ticks} ticks from the {used}, written to {}",
+            out.display()
+        );
+    }
+    Ok(())
+}
+
+/// Close the loop for `ticks` periods; returns every (sample, command) pair and the source used.
+fn generate(
+    scenario: &Scenario,
+    ticks: u32,
+    source: Source,
+) -> Result<(Vec<(SensorSample, CommandSample)>, &'static str)> {
+    let params = ControllerParams::from_scenario(scenario);
+    let use_plant = match source {
+        Source::Plant => true,
+        Source::Model => false,
+        Source::Auto => plant_levitates(scenario)?,
+    };
+    let mut controller = Controller::new(params);
+    let mut records = Vec::with_capacity(ticks as usize);
+    if use_plant {
+        let mut plant = maglev_plant::Plant::new(scenario)?;
+        for _ in 0..ticks {
+            let sample = plant.sense();
+            let command = controller.step(&sample);
+            plant.apply(&command);
+            plant.advance()?;
+            records.push((sample, command));
+        }
+        Ok((records, "plant (maglev_plant::Plant)"))
+    } else {
+        let mut car = RigidCar::new(scenario);
+        for _ in 0..ticks {
+            let sample = car.sense();
+            let command = controller.step(&sample);
+            car.apply(&command);
+            car.advance();
+            records.push((sample, command));
+        }
+        Ok((records, "built-in rigid-car model"))
+    }
+}
+
+/// Whether the plant's first sample is a car levitating near h0 (all K gaps within ±50 % of h0).
+fn plant_levitates(scenario: &Scenario) -> Result<bool> {
+    let plant = maglev_plant::Plant::new(scenario)?;
+    let s = plant.sense();
+    let h0 = scenario.magnets.nominal_gap_m as f32;
+    let k = scenario.magnet_count().min(MAX_MAGNETS);
+    Ok(s.magnet_count as usize == k
+        && s.gap_m[..k].iter().all(|h| (h - h0).abs() < 0.5 * h0)
+        && s.current_a[..k].iter().any(|i| *i != 0.0))
+}
+
+/// Write `k<K>.bin` and `k<K>_params.rs` into `out`.
+fn write_case(
+    out: &Path,
+    k: usize,
+    params: &ControllerParams,
+    records: &[(SensorSample, CommandSample)],
+) -> Result<()> {
+    let mut bytes = Vec::new();
+    for w in [
+        MAGIC,
+        FORMAT_VERSION,
+        SAMPLE_VERSION,
+        k as u32,
+        records.len() as u32,
+        size_of::<SensorSample>() as u32,
+        size_of::<CommandSample>() as u32,
+    ] {
+        bytes.extend_from_slice(&w.to_le_bytes());
+    }
+    for (s, c) in records {
+        bytes.extend_from_slice(&sensor_bytes(s));
+        bytes.extend_from_slice(&command_bytes(c));
+    }
+    let bin = out.join(format!("k{k}.bin"));
+    std::fs::write(&bin, &bytes).with_context(|| format!("cannot write `{}`", bin.display()))?;
+    let rs = out.join(format!("k{k}_params.rs"));
+    let text = format!(
+        "// Generated by `cargo run -p maglev-tests --bin mcu_vectors`; do not edit.\n{params:?}\n"
+    );
+    std::fs::write(&rs, text).with_context(|| format!("cannot write `{}`", rs.display()))?;
+    Ok(())
+}
+
+/// The `#[repr(C)]` bytes of a sample, word by word in little-endian order (u32/f32 fields only).
+fn sensor_bytes(s: &SensorSample) -> Vec<u8> {
+    let mut w: Vec<u32> = vec![s.version, s.tick, s.magnet_count, s.status];
+    w.extend(s.gap_m.iter().map(|x| x.to_bits()));
+    w.extend(s.current_a.iter().map(|x| x.to_bits()));
+    w.extend(
+        [s.accel_mps2, s.truth_disp_m, s.truth_vel_mps, s.reserved]
+            .iter()
+            .map(|x| x.to_bits()),
+    );
+    debug_assert_eq!(w.len() * 4, size_of::<SensorSample>());
+    w.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+/// The `#[repr(C)]` bytes of a command, word by word in little-endian order.
+fn command_bytes(c: &CommandSample) -> Vec<u8> {
+    let mut w: Vec<u32> = vec![c.version, c.tick, c.magnet_count, c.status];
+    w.extend(c.voltage_v.iter().map(|x| x.to_bits()));
+    w.push(c.lqr_force_n.to_bits());
+    w.extend(c.reserved.iter().map(|x| x.to_bits()));
+    debug_assert_eq!(w.len() * 4, size_of::<CommandSample>());
+    w.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+/// A rigid car (heave u, pitch θ; Eq. 1) on a rigid guideway with K magnets: gap
+/// h_k = h0 + u + d_k θ (Eq. 2, u_j = r = 0), force G_k = κ0 (i_k/h_k)² (Eq. 3), coil law
+/// Γ0 d(i_k/h_k)/dt + R0 i_k = V_k (Eq. 4), plus the command's LQR force. A lift of 2 % of the
+/// weight acting 2 m ahead of the midpoint from tick 20 on (a gust) makes the controller work.
+/// Integrated with 10 semi-implicit Euler sub-steps per control period. Used only until
+/// `maglev_plant::Plant` levitates (`--source auto`).
+struct RigidCar {
+    k: usize,
+    positions_m: Vec<f64>,
+    h0_m: f64,
+    r0_ohm: f64,
+    kappa0: f64,
+    inductance_hm: f64,
+    mass_kg: f64,
+    inertia_kgm2: f64,
+    weight_n: f64,
+    period_s: f64,
+    /// Flux variable y_k = i_k/h_k [A/m].
+    flux_apm: Vec<f64>,
+    disp_m: f64,
+    vel_mps: f64,
+    pitch_rad: f64,
+    pitch_rate_radps: f64,
+    accel_mps2: f64,
+    voltage_v: Vec<f64>,
+    lqr_force_n: f64,
+    tick: u32,
+}
+
+impl RigidCar {
+    fn new(s: &Scenario) -> Self {
+        let d = VehicleDerived::from_scenario(s);
+        let k = d.magnet_count.min(MAX_MAGNETS);
+        Self {
+            k,
+            positions_m: s.vehicle.magnet_positions_m.iter().copied().collect(),
+            h0_m: s.magnets.nominal_gap_m,
+            r0_ohm: s.magnets.resistance_ohm,
+            kappa0: d.kappa0,
+            inductance_hm: d.inductance_hm,
+            mass_kg: d.total_mass_kg,
+            inertia_kgm2: d.pitch_inertia_kgm2,
+            weight_n: d.weight_n,
+            period_s: s.sim.control_period_s,
+            flux_apm: vec![d.gamma0_apm; k],
+            disp_m: 0.0,
+            vel_mps: 0.0,
+            pitch_rad: 0.0,
+            pitch_rate_radps: 0.0,
+            accel_mps2: 0.0,
+            voltage_v: vec![d.bias_voltage_v; k],
+            lqr_force_n: 0.0,
+            tick: 0,
+        }
+    }
+
+    fn gap_m(&self, j: usize) -> f64 {
+        self.h0_m + self.disp_m + self.positions_m[j] * self.pitch_rad
+    }
+
+    fn sense(&self) -> SensorSample {
+        let mut s = SensorSample::zeroed(self.k as u32);
+        s.tick = self.tick;
+        for j in 0..self.k {
+            let h = self.gap_m(j);
+            s.gap_m[j] = h as f32;
+            s.current_a[j] = (self.flux_apm[j] * h) as f32;
+        }
+        s.accel_mps2 = self.accel_mps2 as f32;
+        s.truth_disp_m = self.disp_m as f32;
+        s.truth_vel_mps = self.vel_mps as f32;
+        s.status = sensor::TRUTH_VALID
+            | sensor::ACCEL_VALID
+            | (((1u32 << self.k) - 1) << sensor::MAGNET_VALID_SHIFT);
+        s
+    }
+
+    fn apply(&mut self, c: &CommandSample) {
+        for j in 0..self.k {
+            self.voltage_v[j] = c.voltage_v[j] as f64;
+        }
+        self.lqr_force_n = c.lqr_force_n as f64;
+    }
+
+    fn advance(&mut self) {
+        const SUB: u32 = 10;
+        let dt = self.period_s / SUB as f64;
+        let gust = if self.tick >= 20 {
+            0.02 * self.weight_n
+        } else {
+            0.0
+        };
+        for _ in 0..SUB {
+            let mut force = gust + self.lqr_force_n - self.mass_kg * GRAVITY_MPS2;
+            let mut moment = gust * 2.0;
+            for j in 0..self.k {
+                let h = self.gap_m(j);
+                let g = self.kappa0 * self.flux_apm[j] * self.flux_apm[j];
+                force += g;
+                moment += self.positions_m[j] * g;
+                let i = self.flux_apm[j] * h;
+                self.flux_apm[j] += dt * (self.voltage_v[j] - self.r0_ohm * i) / self.inductance_hm;
+            }
+            self.accel_mps2 = force / self.mass_kg;
+            self.vel_mps += dt * self.accel_mps2;
+            self.disp_m += dt * self.vel_mps;
+            self.pitch_rate_radps += dt * moment / self.inertia_kgm2;
+            self.pitch_rad += dt * self.pitch_rate_radps;
+        }
+        self.tick += 1;
+    }
+}
