@@ -1,2 +1,324 @@
-//! The CAN / CAN FD wire protocol between the onboard controller and the magnet amplifiers plus
-//! the accelerometer node. (Filled in by the protocol work, issue 2.)
+//! The CAN / CAN FD wire protocol between the onboard controller and the K magnet amplifiers
+//! plus the accelerometer node (issue 2; the full description with tables is
+//! `docs/can-protocol.md`, the machine-readable one `hil-configs/maglev.dbc`).
+//!
+//! * [`frames`] — identifiers, payload layouts, typed messages, [`frames::decode`].
+//! * [`scaling`] — fixed-point scaling, ranges, saturation, the NaN marker.
+//! * [`crc`] — the CRC-8 SAE J1850 end-to-end checksum in byte 0 of every frame.
+//! * [`assembler`] — collect one tick's frames into a [`crate::SensorSample`] (controller side)
+//!   or a [`crate::CommandSample`] (amplifier side), counting lost, repeated, stale and corrupt
+//!   frames.
+//! * [`busload`] — worst-case bus load at 1 kHz.
+//!
+//! Everything goes through [`embedded_can::Frame`], so the same code serves `socketcan` frames
+//! on Linux and an MCU's CAN peripheral. No heap, no panics: constructors and decoders return
+//! `Option` / `Result`.
+
+pub mod assembler;
+pub mod busload;
+pub mod crc;
+pub mod frames;
+pub mod scaling;
+
+pub use assembler::{AssembledCommand, CommandAssembler, LinkCounters, SensorAssembler};
+pub use frames::{DecodeError, Decoded, EncodeError, Encoded, FrameKind, Message, decode};
+
+use embedded_can::{Frame, Id};
+use heapless::Vec;
+
+use crate::status::sensor;
+use crate::{CommandSample, MAX_MAGNETS, SensorSample};
+use frames::{
+    Accel, CommandStatus, CommandVoltages, FdCommand, FdSensor, MagnetSensor, STATUS_WIRE_MASK,
+    SimTruth,
+};
+
+/// Which CAN flavour the bus runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BusMode {
+    /// Classic CAN, ≤ 8-byte frames: one frame per amplifier, packed command frames.
+    Classic,
+    /// CAN FD (bit-rate switch), ≤ 64-byte frames: one frame per tick per direction
+    /// (plus the simulation-only truth frame).
+    Fd,
+}
+
+/// What is on the bus: mode, number of magnets and which optional nodes send.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ProtocolConfig {
+    /// Classic or FD.
+    pub mode: BusMode,
+    /// Number of magnets K (1..=[`MAX_MAGNETS`]).
+    pub magnet_count: u8,
+    /// An accelerometer frame is expected every tick (classic mode; in FD mode the reading is
+    /// part of the sensor frame).
+    pub accel_node: bool,
+    /// The simulation-only truth frame is expected every tick.
+    pub sim_truth: bool,
+}
+
+/// Most frames one tick sends towards the controller (K classic + accelerometer + truth).
+pub const MAX_SENSOR_FRAMES: usize = MAX_MAGNETS + 2;
+/// Most frames one tick sends towards the amplifiers (status + voltage groups).
+pub const MAX_COMMAND_FRAMES: usize = 1 + frames::MAX_VOLTAGE_FRAMES;
+
+impl ProtocolConfig {
+    /// A configuration; None unless 1 ≤ `magnet_count` ≤ [`MAX_MAGNETS`].
+    pub fn new(
+        mode: BusMode,
+        magnet_count: usize,
+        accel_node: bool,
+        sim_truth: bool,
+    ) -> Option<Self> {
+        (1..=MAX_MAGNETS).contains(&magnet_count).then_some(Self {
+            mode,
+            magnet_count: magnet_count as u8,
+            accel_node,
+            sim_truth,
+        })
+    }
+
+    /// K as usize, clamped to 1..=[`MAX_MAGNETS`].
+    pub fn k(&self) -> usize {
+        (self.magnet_count as usize).clamp(1, MAX_MAGNETS)
+    }
+
+    /// Payload lengths of one tick's sensor-direction frames, in sending order.
+    pub fn sensor_frame_lengths(&self) -> Vec<usize, MAX_SENSOR_FRAMES> {
+        let mut v = Vec::new();
+        match self.mode {
+            BusMode::Classic => {
+                for _ in 0..self.k() {
+                    let _ = v.push(frames::LEN_MAGNET_SENSOR);
+                }
+                if self.accel_node {
+                    let _ = v.push(frames::LEN_ACCEL);
+                }
+            }
+            BusMode::Fd => {
+                let _ = v.push(frames::fd_sensor_len(self.k()).unwrap_or(64));
+            }
+        }
+        if self.sim_truth {
+            let _ = v.push(frames::LEN_SIM_TRUTH);
+        }
+        v
+    }
+
+    /// Payload lengths of one tick's command-direction frames, in sending order.
+    pub fn command_frame_lengths(&self) -> Vec<usize, MAX_COMMAND_FRAMES> {
+        let mut v = Vec::new();
+        match self.mode {
+            BusMode::Classic => {
+                let _ = v.push(frames::LEN_COMMAND_STATUS);
+                for j in 0..frames::MAX_VOLTAGE_FRAMES {
+                    if let Some(n) = frames::voltage_frame_len(j, self.k()) {
+                        let _ = v.push(n);
+                    }
+                }
+            }
+            BusMode::Fd => {
+                let _ = v.push(frames::fd_command_len(self.k()).unwrap_or(64));
+            }
+        }
+        v
+    }
+}
+
+/// Totals over all frames of one sample.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct EncodeReport {
+    /// Frames produced.
+    pub frames: u8,
+    /// Signals saturated to a range limit.
+    pub saturated: u8,
+    /// Signals sent as the invalid (NaN) marker.
+    pub non_finite: u8,
+}
+
+impl EncodeReport {
+    fn add<F>(&mut self, e: &Encoded<F>) {
+        self.frames += 1;
+        self.saturated += e.saturated;
+        self.non_finite += e.non_finite;
+    }
+}
+
+fn push<F: Frame, const N: usize>(
+    out: &mut Vec<F, N>,
+    rep: &mut EncodeReport,
+    e: Encoded<F>,
+) -> Result<(), EncodeError> {
+    rep.add(&e);
+    out.push(e.frame).map_err(|f| EncodeError::FrameRejected {
+        id: match f.id() {
+            Id::Standard(s) => s.as_raw(),
+            Id::Extended(_) => 0,
+        },
+        len: f.data().len(),
+    })
+}
+
+/// Encode one tick's sensor-direction frames (the amplifiers' / accelerometer's / simulator's
+/// side) for `sample`, tick `sample.tick`, into `out` (cleared first). The truth frame is sent
+/// only when `cfg.sim_truth` and the sample has [`sensor::TRUTH_VALID`]; the accelerometer's
+/// valid flag follows [`sensor::ACCEL_VALID`].
+pub fn encode_sensor_sample<F: Frame>(
+    cfg: &ProtocolConfig,
+    sample: &SensorSample,
+    out: &mut Vec<F, MAX_SENSOR_FRAMES>,
+) -> Result<EncodeReport, EncodeError> {
+    out.clear();
+    let mut rep = EncodeReport::default();
+    let k = cfg.k();
+    let tick = sample.tick;
+    let accel_valid = sample.status & sensor::ACCEL_VALID != 0;
+    match cfg.mode {
+        BusMode::Classic => {
+            for i in 0..k {
+                let m = MagnetSensor::new(i, sample.gap_m[i], sample.current_a[i])
+                    .ok_or(EncodeError::BadMagnet { value: i })?;
+                push(out, &mut rep, m.encode(tick)?)?;
+            }
+            if cfg.accel_node {
+                push(
+                    out,
+                    &mut rep,
+                    Accel::new(sample.accel_mps2, accel_valid).encode(tick)?,
+                )?;
+            }
+        }
+        BusMode::Fd => {
+            let f = FdSensor::new(
+                k,
+                sample.gap_m,
+                sample.current_a,
+                sample.accel_mps2,
+                accel_valid,
+            )
+            .ok_or(EncodeError::BadMagnet { value: k })?;
+            push(out, &mut rep, f.encode(tick)?)?;
+        }
+    }
+    if cfg.sim_truth && sample.status & sensor::TRUTH_VALID != 0 {
+        let t = SimTruth {
+            disp_m: sample.truth_disp_m,
+            vel_mps: sample.truth_vel_mps,
+        };
+        push(out, &mut rep, t.encode(tick)?)?;
+    }
+    Ok(rep)
+}
+
+/// Encode one tick's command-direction frames (the controller's side) for `cmd`, tick
+/// `cmd.tick`, into `out` (cleared first). Status bits above 14 are not carried.
+pub fn encode_command_sample<F: Frame>(
+    cfg: &ProtocolConfig,
+    cmd: &CommandSample,
+    out: &mut Vec<F, MAX_COMMAND_FRAMES>,
+) -> Result<EncodeReport, EncodeError> {
+    out.clear();
+    let mut rep = EncodeReport::default();
+    let k = cfg.k();
+    let tick = cmd.tick;
+    let status = (cmd.status & STATUS_WIRE_MASK) as u16;
+    match cfg.mode {
+        BusMode::Classic => {
+            let mut groups: Vec<Encoded<F>, { frames::MAX_VOLTAGE_FRAMES }> = Vec::new();
+            let mut sat = false;
+            for j in 0..frames::MAX_VOLTAGE_FRAMES {
+                if let Some(g) = CommandVoltages::new(j, k, &cmd.voltage_v) {
+                    let e = g.encode(tick)?;
+                    sat |= e.saturated > 0;
+                    let _ = groups.push(e);
+                }
+            }
+            let s = CommandStatus {
+                lqr_force_n: cmd.lqr_force_n,
+                status,
+            };
+            push(out, &mut rep, s.encode(tick, sat)?)?;
+            for g in groups {
+                push(out, &mut rep, g)?;
+            }
+        }
+        BusMode::Fd => {
+            let f = FdCommand::new(k, cmd.voltage_v, cmd.lqr_force_n, status)
+                .ok_or(EncodeError::BadMagnet { value: k })?;
+            push(out, &mut rep, f.encode(tick)?)?;
+        }
+    }
+    Ok(rep)
+}
+
+/// A plain, heap-free CAN / CAN FD frame (standard or extended id, ≤ 64 data bytes) implementing
+/// [`embedded_can::Frame`], for tests, in-process loopback links and logs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RawFrame {
+    id: Id,
+    len: u8,
+    remote: bool,
+    data: [u8; 64],
+}
+
+impl RawFrame {
+    /// True if the payload is longer than 8 bytes (needs CAN FD).
+    pub fn is_fd(&self) -> bool {
+        self.len > 8
+    }
+}
+
+impl Frame for RawFrame {
+    /// A data frame; None if `data` is longer than 64 bytes or not a CAN FD DLC length.
+    fn new(id: impl Into<Id>, data: &[u8]) -> Option<Self> {
+        if !frames::FD_LENGTHS.contains(&data.len()) {
+            return None;
+        }
+        let mut d = [0u8; 64];
+        d.get_mut(..data.len())?.copy_from_slice(data);
+        Some(Self {
+            id: id.into(),
+            len: data.len() as u8,
+            remote: false,
+            data: d,
+        })
+    }
+
+    /// A classic remote frame; None if `dlc` > 8.
+    fn new_remote(id: impl Into<Id>, dlc: usize) -> Option<Self> {
+        (dlc <= 8).then_some(Self {
+            id: id.into(),
+            len: dlc as u8,
+            remote: true,
+            data: [0; 64],
+        })
+    }
+
+    fn is_extended(&self) -> bool {
+        matches!(self.id, Id::Extended(_))
+    }
+
+    fn is_remote_frame(&self) -> bool {
+        self.remote
+    }
+
+    fn id(&self) -> Id {
+        self.id
+    }
+
+    /// The DLC code (0–15; for FD lengths > 8 the code, not the length).
+    fn dlc(&self) -> usize {
+        frames::FD_LENGTHS
+            .iter()
+            .position(|&l| l == self.len as usize)
+            .unwrap_or(0)
+    }
+
+    fn data(&self) -> &[u8] {
+        if self.remote {
+            &[]
+        } else {
+            self.data.get(..self.len as usize).unwrap_or(&[])
+        }
+    }
+}

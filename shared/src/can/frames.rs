@@ -1,0 +1,832 @@
+//! Frame identifiers, payload layouts and the typed messages, encoded and decoded through
+//! [`embedded_can::Frame`].
+//!
+//! Every payload starts with the same two bytes: byte 0 = CRC-8 SAE J1850 over
+//! `[id_lo, id_hi, payload[1..]]` ([`super::crc::frame_crc`]), byte 1 = rolling counter = the
+//! low 8 bits of the tick the frame belongs to. Multi-byte signals are little-endian (DBC `@1`).
+
+use embedded_can::{Frame, Id, StandardId};
+
+use super::crc::frame_crc;
+use super::scaling::{self, Quantised, Scale};
+use crate::MAX_MAGNETS;
+
+/// FD command frame, controller → amplifiers + LQR actuator (all magnets).
+pub const ID_FD_COMMAND: u16 = 0x0F0;
+/// Classic command status frame, controller → LQR actuator + amplifiers: force and status.
+pub const ID_COMMAND_STATUS: u16 = 0x100;
+/// Classic command voltage frames, controller → amplifiers: `0x101 + j` carries magnets 3j … 3j+2.
+pub const ID_COMMAND_VOLTAGE_BASE: u16 = 0x101;
+/// FD sensor frame, magnet control unit → controller (all magnets + accelerometer).
+pub const ID_FD_SENSOR: u16 = 0x170;
+/// Classic sensor frames, amplifier k → controller: `0x180 + k`.
+pub const ID_MAGNET_SENSOR_BASE: u16 = 0x180;
+/// Classic accelerometer frame, accelerometer node → controller.
+pub const ID_ACCEL: u16 = 0x190;
+/// **Simulation only**: plant truth (u_v, du_v/dt) for the ideal-state estimator option.
+pub const ID_SIM_TRUTH: u16 = 0x1F0;
+
+/// Voltages per classic command voltage frame.
+pub const VOLTAGES_PER_FRAME: usize = 3;
+/// Number of classic command voltage frames needed for [`MAX_MAGNETS`].
+pub const MAX_VOLTAGE_FRAMES: usize = MAX_MAGNETS.div_ceil(VOLTAGES_PER_FRAME);
+
+/// Classic magnet sensor payload length [bytes].
+pub const LEN_MAGNET_SENSOR: usize = 8;
+/// Accelerometer payload length [bytes].
+pub const LEN_ACCEL: usize = 6;
+/// Simulation truth payload length [bytes].
+pub const LEN_SIM_TRUTH: usize = 8;
+/// Classic command status payload length [bytes].
+pub const LEN_COMMAND_STATUS: usize = 7;
+/// Bytes before the per-magnet blocks of the FD frames.
+pub const FD_HEADER_LEN: usize = 8;
+/// Bytes per magnet in the FD sensor frame (gap u24 + current i16).
+pub const FD_SENSOR_BLOCK: usize = 5;
+/// Bytes per magnet in the FD command frame (voltage i16).
+pub const FD_COMMAND_BLOCK: usize = 2;
+
+/// Flag bit (magnet sensor byte 7): the gap was saturated on encode.
+pub const FLAG_GAP_SATURATED: u8 = 1 << 0;
+/// Flag bit (magnet sensor byte 7): the current was saturated on encode.
+pub const FLAG_CURRENT_SATURATED: u8 = 1 << 1;
+/// Flag bit (accelerometer flags byte): the acceleration was saturated on encode.
+pub const FLAG_ACCEL_SATURATED: u8 = 1 << 0;
+/// Flag bit (accelerometer flags byte): the accelerometer reading is valid.
+pub const FLAG_ACCEL_VALID: u8 = 1 << 1;
+/// Bit 15 of the 16-bit command status word: a value of this command was saturated on encode.
+pub const STATUS_ENCODE_SATURATED: u16 = 1 << 15;
+/// Bits of [`crate::CommandSample::status`] carried on the wire (bits 0–14).
+pub const STATUS_WIRE_MASK: u32 = 0x7FFF;
+
+/// The CAN FD payload lengths a DLC can express.
+pub const FD_LENGTHS: [usize; 16] = [0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64];
+
+/// Smallest CAN FD payload length ≥ `n` (None above 64).
+pub fn fd_padded_len(n: usize) -> Option<usize> {
+    FD_LENGTHS.iter().copied().find(|&l| l >= n)
+}
+
+/// FD sensor payload length for `k` magnets (8 + 5k, padded to a DLC length).
+pub fn fd_sensor_len(k: usize) -> Option<usize> {
+    fd_padded_len(FD_HEADER_LEN + FD_SENSOR_BLOCK * k)
+}
+
+/// FD command payload length for `k` magnets (8 + 2k, padded to a DLC length).
+pub fn fd_command_len(k: usize) -> Option<usize> {
+    fd_padded_len(FD_HEADER_LEN + FD_COMMAND_BLOCK * k)
+}
+
+/// Classic command voltage payload length of group `j` for `k` magnets (2 + 2·n_j).
+pub fn voltage_frame_len(group: usize, k: usize) -> Option<usize> {
+    let n = k
+        .checked_sub(group * VOLTAGES_PER_FRAME)?
+        .min(VOLTAGES_PER_FRAME);
+    if n == 0 { None } else { Some(2 + 2 * n) }
+}
+
+/// Which frame an identifier names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FrameKind {
+    /// [`ID_FD_COMMAND`].
+    FdCommand,
+    /// [`ID_COMMAND_STATUS`].
+    CommandStatus,
+    /// [`ID_COMMAND_VOLTAGE_BASE`] + group.
+    CommandVoltages(u8),
+    /// [`ID_FD_SENSOR`].
+    FdSensor,
+    /// [`ID_MAGNET_SENSOR_BASE`] + magnet.
+    MagnetSensor(u8),
+    /// [`ID_ACCEL`].
+    Accel,
+    /// [`ID_SIM_TRUTH`] (simulation only).
+    SimTruth,
+}
+
+/// Direction of a frame on the bus.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Direction {
+    /// Amplifiers / accelerometer / simulator → controller.
+    Sensor,
+    /// Controller → amplifiers / actuator.
+    Command,
+}
+
+impl FrameKind {
+    /// The frame kind an 11-bit identifier names, if any.
+    pub fn from_id(id: u16) -> Option<Self> {
+        match id {
+            ID_FD_COMMAND => Some(Self::FdCommand),
+            ID_COMMAND_STATUS => Some(Self::CommandStatus),
+            ID_FD_SENSOR => Some(Self::FdSensor),
+            ID_ACCEL => Some(Self::Accel),
+            ID_SIM_TRUTH => Some(Self::SimTruth),
+            _ if (ID_COMMAND_VOLTAGE_BASE..ID_COMMAND_VOLTAGE_BASE + MAX_VOLTAGE_FRAMES as u16)
+                .contains(&id) =>
+            {
+                Some(Self::CommandVoltages((id - ID_COMMAND_VOLTAGE_BASE) as u8))
+            }
+            _ if (ID_MAGNET_SENSOR_BASE..ID_MAGNET_SENSOR_BASE + MAX_MAGNETS as u16)
+                .contains(&id) =>
+            {
+                Some(Self::MagnetSensor((id - ID_MAGNET_SENSOR_BASE) as u8))
+            }
+            _ => None,
+        }
+    }
+
+    /// The raw 11-bit identifier.
+    pub fn raw_id(self) -> u16 {
+        match self {
+            Self::FdCommand => ID_FD_COMMAND,
+            Self::CommandStatus => ID_COMMAND_STATUS,
+            Self::CommandVoltages(j) => ID_COMMAND_VOLTAGE_BASE + j as u16,
+            Self::FdSensor => ID_FD_SENSOR,
+            Self::MagnetSensor(k) => ID_MAGNET_SENSOR_BASE + k as u16,
+            Self::Accel => ID_ACCEL,
+            Self::SimTruth => ID_SIM_TRUTH,
+        }
+    }
+
+    /// Which way the frame travels.
+    pub fn direction(self) -> Direction {
+        match self {
+            Self::FdCommand | Self::CommandStatus | Self::CommandVoltages(_) => Direction::Command,
+            _ => Direction::Sensor,
+        }
+    }
+}
+
+/// Why a frame could not be built.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EncodeError {
+    /// `Frame::new` refused the identifier/length (e.g. a classic-only frame type given a
+    /// 12…64-byte FD payload).
+    FrameRejected {
+        /// Identifier of the refused frame.
+        id: u16,
+        /// Its payload length [bytes].
+        len: usize,
+    },
+    /// Magnet index or magnet count outside 1..=[`MAX_MAGNETS`] (or the group it implies).
+    BadMagnet {
+        /// The offending index or count.
+        value: usize,
+    },
+}
+
+impl core::fmt::Display for EncodeError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::FrameRejected { id, len } => write!(
+                f,
+                "CAN frame 0x{id:03X} with {len} bytes refused by the frame type"
+            ),
+            Self::BadMagnet { value } => write!(
+                f,
+                "magnet index/count {value} outside 0..{MAX_MAGNETS} (or 1..={MAX_MAGNETS})"
+            ),
+        }
+    }
+}
+
+/// Why a received frame was rejected.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DecodeError {
+    /// An extended (29-bit) identifier, a remote frame, or an identifier not in the protocol.
+    UnknownId {
+        /// The raw identifier (29-bit for extended frames).
+        id: u32,
+    },
+    /// The payload length does not match the frame's layout.
+    BadLength {
+        /// Identifier.
+        id: u16,
+        /// Received length [bytes].
+        len: usize,
+        /// Expected length [bytes].
+        expected: usize,
+    },
+    /// The checksum in byte 0 does not match.
+    BadCrc {
+        /// Identifier.
+        id: u16,
+        /// CRC carried in the frame.
+        received: u8,
+        /// CRC computed over the frame.
+        computed: u8,
+    },
+    /// A field has an impossible value (e.g. an FD magnet count of 0 or > 8).
+    BadContent {
+        /// Identifier.
+        id: u16,
+    },
+}
+
+impl core::fmt::Display for DecodeError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::UnknownId { id } => write!(f, "CAN id 0x{id:X} is not part of the protocol"),
+            Self::BadLength { id, len, expected } => write!(
+                f,
+                "CAN frame 0x{id:03X}: length {len} bytes, layout needs {expected}"
+            ),
+            Self::BadCrc {
+                id,
+                received,
+                computed,
+            } => write!(
+                f,
+                "CAN frame 0x{id:03X}: CRC 0x{received:02X} received, 0x{computed:02X} computed"
+            ),
+            Self::BadContent { id } => write!(f, "CAN frame 0x{id:03X}: impossible field value"),
+        }
+    }
+}
+
+/// An encoded frame and what the encoder had to clamp.
+#[derive(Clone, Debug)]
+pub struct Encoded<F> {
+    /// The frame.
+    pub frame: F,
+    /// Number of signals saturated to their range limit.
+    pub saturated: u8,
+    /// Number of signals sent as the invalid (NaN) marker.
+    pub non_finite: u8,
+}
+
+/// Saturation bookkeeping while packing one payload.
+#[derive(Clone, Copy, Debug, Default)]
+struct Tally {
+    saturated: u8,
+    non_finite: u8,
+}
+
+impl Tally {
+    fn add(&mut self, q: Quantised) -> bool {
+        self.saturated += q.saturated as u8;
+        self.non_finite += q.non_finite as u8;
+        q.saturated
+    }
+}
+
+fn put(buf: &mut [u8], off: usize, s: &Scale, v: f32, t: &mut Tally) -> bool {
+    // Offsets are compile-time layout constants within the buffer, so this never fails; a
+    // failure would only drop the value (no panic).
+    match s.encode_into(buf, off, v) {
+        Some(q) => t.add(q),
+        None => false,
+    }
+}
+
+fn get(buf: &[u8], off: usize, s: &Scale) -> f32 {
+    s.decode_from(buf, off).unwrap_or(f32::NAN)
+}
+
+fn finish<F: Frame>(
+    id: u16,
+    payload: &mut [u8],
+    tick: u32,
+    t: Tally,
+) -> Result<Encoded<F>, EncodeError> {
+    let len = payload.len();
+    if let Some(c) = payload.get_mut(1) {
+        *c = tick as u8;
+    }
+    let crc = frame_crc(id, payload);
+    if let Some(c) = payload.get_mut(0) {
+        *c = crc;
+    }
+    let sid = StandardId::new(id).ok_or(EncodeError::FrameRejected { id, len })?;
+    let frame = F::new(sid, payload).ok_or(EncodeError::FrameRejected { id, len })?;
+    Ok(Encoded {
+        frame,
+        saturated: t.saturated,
+        non_finite: t.non_finite,
+    })
+}
+
+/// Classic sensor frame of one magnet amplifier (`0x180 + k`, 8 bytes):
+/// `[0] CRC, [1] counter, [2..5] gap u24 (GAP), [5..7] current i16 (CURRENT), [7] flags`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MagnetSensor {
+    /// Magnet index k (0-based).
+    pub magnet: u8,
+    /// Gap h_k [m].
+    pub gap_m: f32,
+    /// Coil current i_k [A].
+    pub current_a: f32,
+    /// Flags ([`FLAG_GAP_SATURATED`], [`FLAG_CURRENT_SATURATED`]); set by the encoder.
+    pub flags: u8,
+}
+
+impl MagnetSensor {
+    /// A magnet reading; None if `magnet` ≥ [`MAX_MAGNETS`].
+    pub fn new(magnet: usize, gap_m: f32, current_a: f32) -> Option<Self> {
+        (magnet < MAX_MAGNETS).then_some(Self {
+            magnet: magnet as u8,
+            gap_m,
+            current_a,
+            flags: 0,
+        })
+    }
+
+    /// Encode for `tick`.
+    pub fn encode<F: Frame>(&self, tick: u32) -> Result<Encoded<F>, EncodeError> {
+        if self.magnet as usize >= MAX_MAGNETS {
+            return Err(EncodeError::BadMagnet {
+                value: self.magnet as usize,
+            });
+        }
+        let id = ID_MAGNET_SENSOR_BASE + self.magnet as u16;
+        let mut p = [0u8; LEN_MAGNET_SENSOR];
+        let mut t = Tally::default();
+        let mut flags = 0;
+        if put(&mut p, 2, &scaling::GAP, self.gap_m, &mut t) {
+            flags |= FLAG_GAP_SATURATED;
+        }
+        if put(&mut p, 5, &scaling::CURRENT, self.current_a, &mut t) {
+            flags |= FLAG_CURRENT_SATURATED;
+        }
+        p[7] = flags;
+        finish(id, &mut p, tick, t)
+    }
+
+    fn decode(magnet: u8, p: &[u8]) -> Self {
+        Self {
+            magnet,
+            gap_m: get(p, 2, &scaling::GAP),
+            current_a: get(p, 5, &scaling::CURRENT),
+            flags: p.get(7).copied().unwrap_or(0),
+        }
+    }
+}
+
+/// Classic accelerometer frame (`0x190`, 6 bytes):
+/// `[0] CRC, [1] counter, [2..5] accel i24 (ACCEL), [5] flags`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Accel {
+    /// Car-body vertical acceleration, positive up, gravity removed [m/s²].
+    pub accel_mps2: f32,
+    /// The reading is valid ([`FLAG_ACCEL_VALID`]).
+    pub valid: bool,
+    /// Flags as received ([`FLAG_ACCEL_SATURATED`], [`FLAG_ACCEL_VALID`]); set by the encoder.
+    pub flags: u8,
+}
+
+impl Accel {
+    /// An accelerometer reading.
+    pub fn new(accel_mps2: f32, valid: bool) -> Self {
+        Self {
+            accel_mps2,
+            valid,
+            flags: 0,
+        }
+    }
+
+    /// Encode for `tick`.
+    pub fn encode<F: Frame>(&self, tick: u32) -> Result<Encoded<F>, EncodeError> {
+        let mut p = [0u8; LEN_ACCEL];
+        let mut t = Tally::default();
+        let mut flags = if self.valid { FLAG_ACCEL_VALID } else { 0 };
+        if put(&mut p, 2, &scaling::ACCEL, self.accel_mps2, &mut t) {
+            flags |= FLAG_ACCEL_SATURATED;
+        }
+        p[5] = flags;
+        finish(ID_ACCEL, &mut p, tick, t)
+    }
+
+    fn decode(p: &[u8]) -> Self {
+        let flags = p.get(5).copied().unwrap_or(0);
+        Self {
+            accel_mps2: get(p, 2, &scaling::ACCEL),
+            valid: flags & FLAG_ACCEL_VALID != 0,
+            flags,
+        }
+    }
+}
+
+/// **Simulation-only** plant-truth frame (`0x1F0`, 8 bytes), never sent by real hardware:
+/// `[0] CRC, [1] counter, [2..5] u_v i24 (TRUTH_DISP), [5..8] du_v/dt i24 (TRUTH_VEL)`.
+/// A saturated value arrives at its range limit (no flag byte; the encoder reports it).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimTruth {
+    /// True car midpoint displacement u_v from equilibrium [m].
+    pub disp_m: f32,
+    /// True car midpoint vertical velocity [m/s].
+    pub vel_mps: f32,
+}
+
+impl SimTruth {
+    /// Encode for `tick`.
+    pub fn encode<F: Frame>(&self, tick: u32) -> Result<Encoded<F>, EncodeError> {
+        let mut p = [0u8; LEN_SIM_TRUTH];
+        let mut t = Tally::default();
+        put(&mut p, 2, &scaling::TRUTH_DISP, self.disp_m, &mut t);
+        put(&mut p, 5, &scaling::TRUTH_VEL, self.vel_mps, &mut t);
+        finish(ID_SIM_TRUTH, &mut p, tick, t)
+    }
+
+    fn decode(p: &[u8]) -> Self {
+        Self {
+            disp_m: get(p, 2, &scaling::TRUTH_DISP),
+            vel_mps: get(p, 5, &scaling::TRUTH_VEL),
+        }
+    }
+}
+
+/// Classic command status frame (`0x100`, 7 bytes):
+/// `[0] CRC, [1] counter, [2..5] LQR force i24 (LQR_FORCE), [5..7] status u16`
+/// (bits 0–14 = [`crate::status::command`] bits 0–14, bit 15 = [`STATUS_ENCODE_SATURATED`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CommandStatus {
+    /// LQR actuator force g [N] (Eq. 14).
+    pub lqr_force_n: f32,
+    /// 16-bit status word as on the wire.
+    pub status: u16,
+}
+
+impl CommandStatus {
+    /// Encode for `tick`. `saturated_elsewhere` sets [`STATUS_ENCODE_SATURATED`] for a voltage
+    /// saturated in the companion voltage frames.
+    pub fn encode<F: Frame>(
+        &self,
+        tick: u32,
+        saturated_elsewhere: bool,
+    ) -> Result<Encoded<F>, EncodeError> {
+        let mut p = [0u8; LEN_COMMAND_STATUS];
+        let mut t = Tally::default();
+        let sat = put(&mut p, 2, &scaling::LQR_FORCE, self.lqr_force_n, &mut t);
+        let mut status = self.status & !STATUS_ENCODE_SATURATED;
+        if sat || saturated_elsewhere {
+            status |= STATUS_ENCODE_SATURATED;
+        }
+        p[5..7].copy_from_slice(&status.to_le_bytes());
+        finish(ID_COMMAND_STATUS, &mut p, tick, t)
+    }
+
+    fn decode(p: &[u8]) -> Self {
+        Self {
+            lqr_force_n: get(p, 2, &scaling::LQR_FORCE),
+            status: u16::from_le_bytes([
+                p.get(5).copied().unwrap_or(0),
+                p.get(6).copied().unwrap_or(0),
+            ]),
+        }
+    }
+}
+
+/// Classic command voltage frame of group j (`0x101 + j`, 2 + 2n bytes, n ≤ 3):
+/// `[0] CRC, [1] counter, [2+2i..4+2i] V_{3j+i} i16 (VOLTAGE)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CommandVoltages {
+    /// Group j: magnets 3j … 3j + count − 1.
+    pub group: u8,
+    /// Number of voltages carried (1..=3).
+    pub count: u8,
+    /// Coil voltages [V].
+    pub voltage_v: [f32; VOLTAGES_PER_FRAME],
+}
+
+impl CommandVoltages {
+    /// Group `group` of a command for `magnet_count` magnets taken from `voltage_v`; None if the
+    /// group is beyond the magnets.
+    pub fn new(group: usize, magnet_count: usize, voltage_v: &[f32]) -> Option<Self> {
+        if magnet_count > MAX_MAGNETS {
+            return None;
+        }
+        let len = voltage_frame_len(group, magnet_count)?;
+        let count = (len - 2) / 2;
+        let mut v = [0.0; VOLTAGES_PER_FRAME];
+        for (i, slot) in v.iter_mut().enumerate().take(count) {
+            *slot = *voltage_v.get(group * VOLTAGES_PER_FRAME + i)?;
+        }
+        Some(Self {
+            group: group as u8,
+            count: count as u8,
+            voltage_v: v,
+        })
+    }
+
+    /// Encode for `tick`.
+    pub fn encode<F: Frame>(&self, tick: u32) -> Result<Encoded<F>, EncodeError> {
+        let n = self.count as usize;
+        if n == 0 || n > VOLTAGES_PER_FRAME || self.group as usize >= MAX_VOLTAGE_FRAMES {
+            return Err(EncodeError::BadMagnet {
+                value: self.group as usize * VOLTAGES_PER_FRAME + n,
+            });
+        }
+        let mut buf = [0u8; 2 + 2 * VOLTAGES_PER_FRAME];
+        let mut t = Tally::default();
+        for (i, v) in self.voltage_v.iter().enumerate().take(n) {
+            put(&mut buf, 2 + 2 * i, &scaling::VOLTAGE, *v, &mut t);
+        }
+        let id = ID_COMMAND_VOLTAGE_BASE + self.group as u16;
+        finish(id, &mut buf[..2 + 2 * n], tick, t)
+    }
+
+    fn decode(group: u8, p: &[u8]) -> Self {
+        let count = (p.len().saturating_sub(2) / 2).min(VOLTAGES_PER_FRAME);
+        let mut v = [0.0; VOLTAGES_PER_FRAME];
+        for (i, slot) in v.iter_mut().enumerate().take(count) {
+            *slot = get(p, 2 + 2 * i, &scaling::VOLTAGE);
+        }
+        Self {
+            group,
+            count: count as u8,
+            voltage_v: v,
+        }
+    }
+}
+
+/// CAN FD sensor frame (`0x170`, 8 + 5K bytes padded to a DLC length: K=2 → 20, 4 → 32, 8 → 48):
+/// `[0] CRC, [1] counter, [2] K, [3] accel flags, [4..7] accel i24 (ACCEL),
+/// [7] saturated-magnet mask (bit k), then per magnet k at 8+5k: gap u24 (GAP), current i16
+/// (CURRENT)`; padding bytes are zero.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FdSensor {
+    /// Number of magnets K.
+    pub magnet_count: u8,
+    /// Gaps h_k [m].
+    pub gap_m: [f32; MAX_MAGNETS],
+    /// Coil currents i_k [A].
+    pub current_a: [f32; MAX_MAGNETS],
+    /// Car-body vertical acceleration [m/s²].
+    pub accel_mps2: f32,
+    /// The accelerometer reading is valid.
+    pub accel_valid: bool,
+    /// Accelerometer flags byte as received.
+    pub accel_flags: u8,
+    /// Bit k: magnet k had a saturated value on encode.
+    pub saturated_mask: u8,
+}
+
+impl FdSensor {
+    /// An FD sensor frame for `magnet_count` magnets; None unless 1 ≤ K ≤ [`MAX_MAGNETS`].
+    pub fn new(
+        magnet_count: usize,
+        gap_m: [f32; MAX_MAGNETS],
+        current_a: [f32; MAX_MAGNETS],
+        accel_mps2: f32,
+        accel_valid: bool,
+    ) -> Option<Self> {
+        (1..=MAX_MAGNETS).contains(&magnet_count).then_some(Self {
+            magnet_count: magnet_count as u8,
+            gap_m,
+            current_a,
+            accel_mps2,
+            accel_valid,
+            accel_flags: 0,
+            saturated_mask: 0,
+        })
+    }
+
+    /// Encode for `tick`.
+    pub fn encode<F: Frame>(&self, tick: u32) -> Result<Encoded<F>, EncodeError> {
+        let k = self.magnet_count as usize;
+        let len = fd_sensor_len(k)
+            .filter(|_| (1..=MAX_MAGNETS).contains(&k))
+            .ok_or(EncodeError::BadMagnet { value: k })?;
+        let mut buf = [0u8; 64];
+        let mut t = Tally::default();
+        buf[2] = k as u8;
+        let mut flags = if self.accel_valid {
+            FLAG_ACCEL_VALID
+        } else {
+            0
+        };
+        if put(&mut buf, 4, &scaling::ACCEL, self.accel_mps2, &mut t) {
+            flags |= FLAG_ACCEL_SATURATED;
+        }
+        buf[3] = flags;
+        let mut mask = 0u8;
+        for i in 0..k {
+            let off = FD_HEADER_LEN + FD_SENSOR_BLOCK * i;
+            let g = put(&mut buf, off, &scaling::GAP, self.gap_m[i], &mut t);
+            let c = put(
+                &mut buf,
+                off + 3,
+                &scaling::CURRENT,
+                self.current_a[i],
+                &mut t,
+            );
+            if g || c {
+                mask |= 1 << i;
+            }
+        }
+        buf[7] = mask;
+        finish(ID_FD_SENSOR, &mut buf[..len], tick, t)
+    }
+
+    fn decode(p: &[u8]) -> Result<Self, DecodeError> {
+        let bad = DecodeError::BadContent { id: ID_FD_SENSOR };
+        let k = *p.get(2).ok_or(bad)? as usize;
+        if !(1..=MAX_MAGNETS).contains(&k) {
+            return Err(bad);
+        }
+        let expected = fd_sensor_len(k).ok_or(bad)?;
+        if p.len() != expected {
+            return Err(DecodeError::BadLength {
+                id: ID_FD_SENSOR,
+                len: p.len(),
+                expected,
+            });
+        }
+        let mut s = Self {
+            magnet_count: k as u8,
+            gap_m: [0.0; MAX_MAGNETS],
+            current_a: [0.0; MAX_MAGNETS],
+            accel_mps2: get(p, 4, &scaling::ACCEL),
+            accel_valid: p[3] & FLAG_ACCEL_VALID != 0,
+            accel_flags: p[3],
+            saturated_mask: p[7],
+        };
+        for i in 0..k {
+            let off = FD_HEADER_LEN + FD_SENSOR_BLOCK * i;
+            s.gap_m[i] = get(p, off, &scaling::GAP);
+            s.current_a[i] = get(p, off + 3, &scaling::CURRENT);
+        }
+        Ok(s)
+    }
+}
+
+/// CAN FD command frame (`0x0F0`, 8 + 2K bytes padded: K=2 → 12, 4 → 16, 8 → 24):
+/// `[0] CRC, [1] counter, [2..4] status u16 (as [`CommandStatus`]), [4..7] LQR force i24
+/// (LQR_FORCE), [7] K, then per magnet k at 8+2k: voltage i16 (VOLTAGE)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FdCommand {
+    /// Number of magnets K.
+    pub magnet_count: u8,
+    /// Coil voltages V_k [V].
+    pub voltage_v: [f32; MAX_MAGNETS],
+    /// LQR actuator force g [N].
+    pub lqr_force_n: f32,
+    /// 16-bit status word as on the wire.
+    pub status: u16,
+}
+
+impl FdCommand {
+    /// An FD command for `magnet_count` magnets; None unless 1 ≤ K ≤ [`MAX_MAGNETS`].
+    pub fn new(
+        magnet_count: usize,
+        voltage_v: [f32; MAX_MAGNETS],
+        lqr_force_n: f32,
+        status: u16,
+    ) -> Option<Self> {
+        (1..=MAX_MAGNETS).contains(&magnet_count).then_some(Self {
+            magnet_count: magnet_count as u8,
+            voltage_v,
+            lqr_force_n,
+            status,
+        })
+    }
+
+    /// Encode for `tick`.
+    pub fn encode<F: Frame>(&self, tick: u32) -> Result<Encoded<F>, EncodeError> {
+        let k = self.magnet_count as usize;
+        let len = fd_command_len(k)
+            .filter(|_| (1..=MAX_MAGNETS).contains(&k))
+            .ok_or(EncodeError::BadMagnet { value: k })?;
+        let mut buf = [0u8; 64];
+        let mut t = Tally::default();
+        let mut sat = put(&mut buf, 4, &scaling::LQR_FORCE, self.lqr_force_n, &mut t);
+        buf[7] = k as u8;
+        for i in 0..k {
+            sat |= put(
+                &mut buf,
+                FD_HEADER_LEN + FD_COMMAND_BLOCK * i,
+                &scaling::VOLTAGE,
+                self.voltage_v[i],
+                &mut t,
+            );
+        }
+        let mut status = self.status & !STATUS_ENCODE_SATURATED;
+        if sat {
+            status |= STATUS_ENCODE_SATURATED;
+        }
+        buf[2..4].copy_from_slice(&status.to_le_bytes());
+        finish(ID_FD_COMMAND, &mut buf[..len], tick, t)
+    }
+
+    fn decode(p: &[u8]) -> Result<Self, DecodeError> {
+        let bad = DecodeError::BadContent { id: ID_FD_COMMAND };
+        let k = *p.get(7).ok_or(bad)? as usize;
+        if !(1..=MAX_MAGNETS).contains(&k) {
+            return Err(bad);
+        }
+        let expected = fd_command_len(k).ok_or(bad)?;
+        if p.len() != expected {
+            return Err(DecodeError::BadLength {
+                id: ID_FD_COMMAND,
+                len: p.len(),
+                expected,
+            });
+        }
+        let mut c = Self {
+            magnet_count: k as u8,
+            voltage_v: [0.0; MAX_MAGNETS],
+            lqr_force_n: get(p, 4, &scaling::LQR_FORCE),
+            status: u16::from_le_bytes([p[2], p[3]]),
+        };
+        for i in 0..k {
+            c.voltage_v[i] = get(p, FD_HEADER_LEN + FD_COMMAND_BLOCK * i, &scaling::VOLTAGE);
+        }
+        Ok(c)
+    }
+}
+
+/// A decoded protocol message.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Message {
+    /// Classic amplifier reading.
+    MagnetSensor(MagnetSensor),
+    /// Classic accelerometer reading.
+    Accel(Accel),
+    /// Simulation-only plant truth.
+    SimTruth(SimTruth),
+    /// Classic command force + status.
+    CommandStatus(CommandStatus),
+    /// Classic command voltages of one group.
+    CommandVoltages(CommandVoltages),
+    /// FD sensor frame (all magnets + accelerometer).
+    FdSensor(FdSensor),
+    /// FD command frame (all magnets + force + status).
+    FdCommand(FdCommand),
+}
+
+/// A checked frame: its kind, rolling counter and content.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Decoded {
+    /// Which frame.
+    pub kind: FrameKind,
+    /// Rolling counter (low 8 bits of the tick).
+    pub counter: u8,
+    /// Content.
+    pub message: Message,
+}
+
+/// Check identifier, length and CRC of any frame and decode it. Never panics, whatever the bytes.
+pub fn decode<F: Frame>(frame: &F) -> Result<Decoded, DecodeError> {
+    let raw = match frame.id() {
+        Id::Standard(s) => s.as_raw(),
+        Id::Extended(e) => return Err(DecodeError::UnknownId { id: e.as_raw() }),
+    };
+    if frame.is_remote_frame() {
+        return Err(DecodeError::UnknownId { id: raw as u32 });
+    }
+    let kind = FrameKind::from_id(raw).ok_or(DecodeError::UnknownId { id: raw as u32 })?;
+    let p = frame.data();
+    let fixed = match kind {
+        FrameKind::MagnetSensor(_) => Some(LEN_MAGNET_SENSOR),
+        FrameKind::Accel => Some(LEN_ACCEL),
+        FrameKind::SimTruth => Some(LEN_SIM_TRUTH),
+        FrameKind::CommandStatus => Some(LEN_COMMAND_STATUS),
+        _ => None,
+    };
+    let bad_len = |expected| DecodeError::BadLength {
+        id: raw,
+        len: p.len(),
+        expected,
+    };
+    match (kind, fixed) {
+        (_, Some(n)) if p.len() != n => return Err(bad_len(n)),
+        // 1..=3 voltages: 4, 6 or 8 bytes.
+        (FrameKind::CommandVoltages(_), _)
+            if !(p.len() >= 4 && p.len() <= 2 + 2 * VOLTAGES_PER_FRAME && p.len() % 2 == 0) =>
+        {
+            return Err(bad_len(2 + 2 * VOLTAGES_PER_FRAME));
+        }
+        (FrameKind::FdSensor, _) if p.len() < FD_HEADER_LEN + FD_SENSOR_BLOCK => {
+            return Err(bad_len(FD_HEADER_LEN + FD_SENSOR_BLOCK));
+        }
+        (FrameKind::FdCommand, _) if p.len() < FD_HEADER_LEN + FD_COMMAND_BLOCK => {
+            return Err(bad_len(FD_HEADER_LEN + FD_COMMAND_BLOCK));
+        }
+        _ => {}
+    }
+    let computed = frame_crc(raw, p);
+    let received = p[0];
+    if computed != received {
+        return Err(DecodeError::BadCrc {
+            id: raw,
+            received,
+            computed,
+        });
+    }
+    let counter = p[1];
+    let message = match kind {
+        FrameKind::MagnetSensor(k) => Message::MagnetSensor(MagnetSensor::decode(k, p)),
+        FrameKind::Accel => Message::Accel(Accel::decode(p)),
+        FrameKind::SimTruth => Message::SimTruth(SimTruth::decode(p)),
+        FrameKind::CommandStatus => Message::CommandStatus(CommandStatus::decode(p)),
+        FrameKind::CommandVoltages(j) => Message::CommandVoltages(CommandVoltages::decode(j, p)),
+        FrameKind::FdSensor => Message::FdSensor(FdSensor::decode(p)?),
+        FrameKind::FdCommand => Message::FdCommand(FdCommand::decode(p)?),
+    };
+    Ok(Decoded {
+        kind,
+        counter,
+        message,
+    })
+}
