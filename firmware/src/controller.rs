@@ -6,7 +6,7 @@
 //!
 //! | check | fault bit | sample data used? |
 //! |---|---|---|
-//! | `version != SAMPLE_VERSION` or `magnet_count != K` | `FAULT_BAD_SAMPLE` | no, tick not recorded |
+//! | `version != SAMPLE_VERSION` or `magnet_count != K` | `FAULT_BAD_SAMPLE` | no, tick not recorded (the next good sample after it is a tick jump unless it reuses that tick) |
 //! | tick = last tick, or older (wrapping u32 difference ≥ 2³¹) | `FAULT_REPEATED` | no, tick not recorded |
 //! | tick > last tick + 1 (samples missing) | `FAULT_TICK_JUMP` | no (tick recorded) |
 //! | sensor `LINK_DEGRADED` bit (values are the last good ones) | `FAULT_STALE` | no |
@@ -23,7 +23,8 @@
 //!   (voltages and LQR force). The first good sample returns to Normal at once: the integrators
 //!   are kept, the derivative memory is re-seeded (no kick).
 //! * **Ramp** (`SAFE_RAMP`): from faulty tick `hold_ticks + 1` on, the outputs move linearly from
-//!   the last good output to `safe_voltage_v` (LQR force to 0 N) over `ramp_s`, then stay there.
+//!   the last good output to `safe_voltage_v` (LQR force to 0 N) over ceil(`ramp_s`/T) ticks,
+//!   then stay there.
 //!   The ramp keeps progressing on good ticks too; `recover_ticks` consecutive good samples end
 //!   it: a bumpless transfer (each integrator set so that the law's output equals the ramp's
 //!   present output, [`crate::pid::PidGains::bumpless`]) and back to Normal.
@@ -106,6 +107,7 @@ pub struct Controller {
     lqr: LqrGains,
     estimator: VerticalEstimator,
     safe_voltage_v: f32,
+    ramp_ticks: u32,
     ramp_step: f32,
     hold_ticks: u32,
     recover_ticks: u32,
@@ -117,6 +119,7 @@ pub struct Controller {
     mode: Mode,
     fault_run: u32,
     good_run: u32,
+    ramp_n: u32,
     ramp_frac: f32,
     last_tick: u32,
     have_tick: bool,
@@ -158,6 +161,8 @@ impl Controller {
             params.nominal_gap_m,
         );
         let ramp_s = finite_or(params.ramp_s, 0.0);
+        // ceil(ramp_s / T) ticks, at least 1 (f32 → u32 casts saturate).
+        let ramp_ticks = (libm::ceilf(ramp_s / t - 1.0e-3) as u32).max(1);
         let mut last_voltage_v = [0.0f32; MAX_MAGNETS];
         for v in last_voltage_v.iter_mut().take(k) {
             *v = pid.bias_v;
@@ -176,7 +181,8 @@ impl Controller {
                 pid.voltage_min_v,
                 pid.voltage_max_v,
             ),
-            ramp_step: if ramp_s > t { t / ramp_s } else { 1.0 },
+            ramp_ticks,
+            ramp_step: 1.0 / ramp_ticks as f32,
             hold_ticks: params.hold_ticks,
             recover_ticks: params.recover_ticks.max(1),
             ideal_state: params.ideal_state,
@@ -186,6 +192,7 @@ impl Controller {
             mode: Mode::Normal,
             fault_run: 0,
             good_run: 0,
+            ramp_n: 0,
             ramp_frac: 0.0,
             last_tick: 0,
             have_tick: false,
@@ -347,6 +354,7 @@ impl Controller {
             }
             self.last_force_n *= 1.0 - frac;
             self.mode = Mode::Normal;
+            self.ramp_n = 0;
             self.ramp_frac = 0.0;
             self.good_run = 0;
             self.law_started = true;
@@ -419,6 +427,7 @@ impl Controller {
             }
             Mode::Normal | Mode::Hold => {
                 self.mode = Mode::Ramp;
+                self.ramp_n = 0;
                 self.ramp_frac = 0.0;
                 self.diag.ramps = self.diag.ramps.saturating_add(1);
                 self.ramp_output(out, faults)
@@ -428,10 +437,12 @@ impl Controller {
     }
 
     fn advance_ramp(&mut self) {
-        self.ramp_frac += self.ramp_step;
-        if !(self.ramp_frac < 1.0) {
-            self.ramp_frac = 1.0;
-        }
+        self.ramp_n = self.ramp_n.saturating_add(1);
+        self.ramp_frac = if self.ramp_n >= self.ramp_ticks {
+            1.0
+        } else {
+            self.ramp_n as f32 * self.ramp_step
+        };
     }
 
     /// Advance the ramp one tick and write its output.

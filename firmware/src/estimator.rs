@@ -49,6 +49,7 @@ pub struct VerticalEstimator {
     half_t2: f32,
     gain: [f32; 3],
     gap_weights: [f32; MAX_MAGNETS],
+    magnet_count: usize,
     nominal_gap_m: f32,
     state: VerticalEstimate,
     initialised: bool,
@@ -88,6 +89,7 @@ impl VerticalEstimator {
             half_t2: 0.5 * t * t,
             gain,
             gap_weights: gap_weights(positions_m, magnet_count),
+            magnet_count: magnet_count.min(MAX_MAGNETS),
             nominal_gap_m: finite_or(nominal_gap_m, 0.0),
             state: VerticalEstimate::default(),
             initialised: false,
@@ -115,12 +117,18 @@ impl VerticalEstimator {
         self.state
     }
 
-    /// One tick: gaps `gap_m` [m] (finite, checked by the caller; entries past K have weight 0)
+    /// One tick: gaps `gap_m` [m] (the first K finite, checked by the caller; entries past K
+    /// are not read)
     /// and the accelerometer reading `accel_mps2` [m/s²] if valid.
     #[inline]
     pub fn update(&mut self, gap_m: &[f32; MAX_MAGNETS], accel_mps2: Option<f32>) {
         let mut y = 0.0f32;
-        for (w, h) in self.gap_weights.iter().zip(gap_m.iter()) {
+        for (w, h) in self
+            .gap_weights
+            .iter()
+            .zip(gap_m.iter())
+            .take(self.magnet_count)
+        {
             y += *w * (*h - self.nominal_gap_m);
         }
         if !self.initialised {
