@@ -79,5 +79,99 @@ if [ "$MODE" = smoke ]; then
   exit $?
 fi
 
-echo "guest-test: full mode not wired yet"
-exit 1
+# ---- full mode ---------------------------------------------------------------------------------
+HS="$BIN/host-sim" CTL="$BIN/maglev-ctl"
+for b in "$HS" "$CTL"; do [ -x "$b" ] || { echo "guest-test: FAIL: $b missing"; exit 1; }; done
+[ -f "$SCEN" ] || { echo "guest-test: FAIL: scenario $SCEN missing"; exit 1; }
+# The same scenario in both bus modes (both sides read the file, so both agree on the mode).
+grep -qE '^fd *= *(true|false)' "$SCEN" || { echo "guest-test: FAIL: $SCEN has no [can] fd = line"; exit 1; }
+sed -E 's/^fd *= *(true|false)/fd = true/' "$SCEN" > "$OUT/scenario-fd.toml"
+sed -E 's/^fd *= *(true|false)/fd = false/' "$SCEN" > "$OUT/scenario-classic.toml"
+
+# A field of summary.json (numbers and booleans; busybox has no jq).
+json_num() { tr -d ' \n' < "$1" | sed -n "s/.*\"$2\":\([-0-9.eE+a-z]*\).*/\1/p" | head -1; }
+# A counter of maglev-ctl's closing line `maglev-ctl: can counters lost=.. repeated=.. stale=.. corrupt=..`.
+ctl_counter() { grep -a 'maglev-ctl: can counters' "$1" | tail -1 | sed -n "s/.* $2=\([0-9]*\).*/\1/p"; }
+
+check_run() { # $1 = name, $2 = out dir, $3 = host-sim rc, $4 = log with maglev-ctl's output
+  if [ "$3" != 0 ]; then fail "$1: host-sim exited $3"; tail -20 "$2.out"; return; fi
+  sum="$2/summary.json"
+  [ -s "$sum" ] || { fail "$1: no summary.json"; return; }
+  ticks=$(json_num "$sum" ticks); wall=$(json_num "$sum" wall_s); gmin=$(json_num "$sum" gap_min_m)
+  gmax=$(json_num "$sum" gap_max_m)
+  echo "guest-test: $1: ticks=$ticks wall_s=$wall gap_min_m=$gmin gap_max_m=$gmax"
+  awk -v g="$gmin" 'BEGIN { exit !(g > 0.0) }' && ok "$1: levitating (gap_min_m $gmin > 0)" || fail "$1: gap_min_m = '$gmin'"
+  if tr -d ' \n' < "$sum" | grep -qi '"contact'; then fail "$1: contact event in summary"; else ok "$1: no contact event"; fi
+  awk -v t="$ticks" -v w="$wall" -v n="$1" 'BEGIN { if (w > 0) printf "VCAN-GUEST-FIGURE: %s lockstep_ticks_per_s=%.0f ticks=%d wall_s=%.3f\n", n, t / w, t, w }'
+  grep -a 'maglev-ctl: can counters' "$4" | tail -1 | sed 's/^/guest-test: /'
+}
+
+start_candump "$OUT/candump.log"
+
+# Run A: CAN FD + BRS, lockstep, host-sim starts maglev-ctl; cansend injects two bad frames.
+echo "guest-test: run A (CAN FD, host-sim starts maglev-ctl)"
+t0=$(now_ms)
+"$HS" run "$OUT/scenario-fd.toml" --link "can:$IFACE" --mode lockstep --out "$OUT/fd" \
+  --can-log "$OUT/fd-host.log" > "$OUT/fd.out" 2>&1 &
+HS_PID=$!
+# Wait until the loop has run a few hundred ticks, then replay an old amplifier frame
+# (valid CRC, stale sequence counter) and send a fresh one with a payload byte flipped.
+waited=0 injected=0
+while kill -0 "$HS_PID" 2>/dev/null && [ "$waited" -lt 600 ]; do
+  n=$(grep -c " $IFACE 170##" "$OUT/candump.log")
+  if [ "$n" -ge 400 ]; then
+    old=$(grep " $IFACE 170##" "$OUT/candump.log" | sed -n 100p | cut -d' ' -f3)
+    new=$(grep " $IFACE 170##" "$OUT/candump.log" | tail -1 | cut -d' ' -f3)
+    # ID##F + byte0 (CRC) + byte1 ...: flip the high nibble of payload byte 2 (ID##F = 6 chars).
+    c=$(echo "$new" | cut -c11)
+    f=$(echo "$c" | tr '0123456789ABCDEF' '89ABCDEF01234567')
+    bad="$(echo "$new" | cut -c1-10)$f$(echo "$new" | cut -c12-)"
+    cansend "$IFACE" "$old" && cansend "$IFACE" "$bad" && injected=1
+    echo "guest-test: injected stale $old"
+    echo "guest-test: injected corrupt $bad"
+    break
+  fi
+  usleep 20000; waited=$((waited + 1))
+done
+wait "$HS_PID"; rc=$?
+echo "guest-test: run A took $(( $(now_ms) - t0 )) ms"
+check_run fd "$OUT/fd" "$rc" "$OUT/fd.out"
+[ "$injected" = 1 ] && ok "fd: injected a stale and a corrupt frame" || fail "fd: run ended before the injection"
+st=$(ctl_counter "$OUT/fd.out" stale); co=$(ctl_counter "$OUT/fd.out" corrupt)
+[ "${st:-0}" -ge 1 ] && ok "fd: controller counted stale=$st" || fail "fd: controller stale counter '${st}'"
+[ "${co:-0}" -ge 1 ] && ok "fd: controller counted corrupt=$co" || fail "fd: controller corrupt counter '${co}'"
+
+# Run B: classic CAN, maglev-ctl started here, host-sim with --external-controller.
+echo "guest-test: run B (classic CAN, external maglev-ctl)"
+"$CTL" --link "can:$IFACE" --scenario "$OUT/scenario-classic.toml" > "$OUT/classic-ctl.out" 2>&1 &
+CTL_PID=$!
+t0=$(now_ms)
+"$HS" run "$OUT/scenario-classic.toml" --link "can:$IFACE" --external-controller --mode lockstep \
+  --out "$OUT/classic" --can-log "$OUT/classic-host.log" > "$OUT/classic.out" 2>&1
+rc=$?
+echo "guest-test: run B took $(( $(now_ms) - t0 )) ms"
+kill -TERM "$CTL_PID" 2>/dev/null; wait "$CTL_PID"; crc=$?
+[ "$crc" = 0 ] && ok "classic: maglev-ctl stopped cleanly" || { fail "classic: maglev-ctl exited $crc"; tail -5 "$OUT/classic-ctl.out"; }
+check_run classic "$OUT/classic" "$rc" "$OUT/classic-ctl.out"
+for c in lost repeated stale corrupt; do
+  v=$(ctl_counter "$OUT/classic-ctl.out" $c)
+  [ "$v" = 0 ] && ok "classic: controller $c=0" || fail "classic: controller $c='$v' on a clean bus"
+done
+
+stop_candump
+check_log_format "$OUT/candump.log"
+for pat in '170##' '0F0##' '180#' '100#'; do
+  grep -q " $IFACE $pat" "$OUT/candump.log" && ok "candump saw $pat frames" || fail "candump saw no $pat frames"
+done
+# candump (a real peer) and host-sim's --can-log must have seen exactly the same frames.
+cut -d' ' -f3 "$OUT/candump.log" | sort > "$OUT/candump.frames"
+cat "$OUT/fd-host.log" "$OUT/classic-host.log" | cut -d' ' -f3 | sort > "$OUT/host.frames"
+if cmp -s "$OUT/candump.frames" "$OUT/host.frames"; then
+  ok "host-sim --can-log = candump -L: $(wc -l < "$OUT/host.frames") frames"
+else
+  fail "host-sim --can-log and candump differ ($(wc -l < "$OUT/host.frames") vs $(wc -l < "$OUT/candump.frames") frames)"
+fi
+check_log_format "$OUT/fd-host.log"
+dump_out candump.log "$OUT/candump.log"
+echo "guest-test: $FAILS failure(s)"
+[ "$FAILS" = 0 ]

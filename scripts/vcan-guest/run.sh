@@ -107,7 +107,7 @@ cp "$HERE/guest-test.sh" "$RD/opt/maglev/guest-test.sh"
 if [ "$MODE" = full ]; then
   cp "$BIN_DIR/host-sim" "$BIN_DIR/maglev-ctl" "$RD/opt/maglev/"
   strip "$RD/opt/maglev/host-sim" "$RD/opt/maglev/maglev-ctl" 2>/dev/null || true
-  SCEN="${MAGLEV_GUEST_SCENARIO:-$ROOT/hil-configs/ems-mg.toml}"
+  SCEN="${MAGLEV_GUEST_SCENARIO:-$ROOT/hil-configs/rig-vcan.toml}"
   [ -f "$SCEN" ] || die "scenario $SCEN missing (set MAGLEV_GUEST_SCENARIO)"
   cp "$SCEN" "$RD/opt/maglev/scenario.toml"
 fi

@@ -1,1 +1,363 @@
-//! The `can_loopback` link (not yet implemented).
+//! The `can-loopback` link: every sample crosses the real CAN codec and the controller's
+//! embedded-can code path, in-process, on an in-memory bus — no kernel, so it runs everywhere.
+//!
+//! Per tick: the emulated amplifiers / accelerometer / truth node ([`Amplifiers`]) encode the
+//! plant's `SensorSample` into frames (shared codec), the frames cross a [`MemBus`] (which
+//! implements `embedded_can::nb::Can` and `blocking::Can` for both ends, as a board's FDCAN
+//! driver would), the controller node ([`CtlNode`]: sensor assembler → `Controller::step`
+//! (Eqs. 5, 14) → command encoder) answers on the same bus, and the amplifiers assemble the
+//! command. The only change to the numbers is the protocol's fixed-point quantisation (gap
+//! 0.1 µm, current 0.01 A, acceleration 10 µm/s², truth 0.1 µm and 1 µm/s, voltage 0.02 V,
+//! force 0.1 N; `maglev_shared::can::scaling`).
+//!
+//! Faults can be injected ([`CanLoopback::inject`]) to test that both sides count and reject
+//! them. `--can-log` writes every frame with the simulated time (tick × 1 ms) as time stamp, on
+//! interface `loop0`, so a log of a lockstep run is deterministic.
+
+use std::cell::RefCell;
+use std::collections::VecDeque;
+use std::path::Path;
+use std::rc::Rc;
+use std::time::{Duration, Instant};
+
+use maglev_shared::can::LinkCounters;
+use maglev_shared::config::Scenario;
+use maglev_shared::{CommandSample, SensorSample};
+
+use super::{ControllerLink, LinkError, LinkStats};
+use crate::amplifier::{self, Amplifiers, BusFrame};
+use crate::canlog::CanLog;
+use crate::ctl::can::CtlNode;
+
+/// Interface name written in the `--can-log` of a `can-loopback` run.
+pub const LOOP_IFACE: &str = "loop0";
+
+/// Frames a receive queue holds; more are dropped (and show up as lost), like a full FIFO.
+pub const QUEUE_FRAMES: usize = 256;
+
+/// Which end of the in-memory bus.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    /// The amplifiers, accelerometer and truth nodes (plant side).
+    Amplifiers,
+    /// The onboard controller.
+    Controller,
+}
+
+/// An in-memory CAN bus between two ends: a frame one end transmits is received by the other
+/// (as on a real bus, a sender does not receive its own frames).
+pub struct MemBus {
+    to_controller: VecDeque<BusFrame>,
+    to_amplifiers: VecDeque<BusFrame>,
+    log: Option<CanLog>,
+    time: Duration,
+    /// Frames dropped because a receive queue was full.
+    pub dropped: u64,
+    /// Frames carried.
+    pub carried: u64,
+}
+
+impl MemBus {
+    /// An empty bus; `log` gets every frame.
+    pub fn new(log: Option<CanLog>) -> Rc<RefCell<Self>> {
+        Rc::new(RefCell::new(Self {
+            to_controller: VecDeque::with_capacity(QUEUE_FRAMES),
+            to_amplifiers: VecDeque::with_capacity(QUEUE_FRAMES),
+            log,
+            time: Duration::ZERO,
+            dropped: 0,
+            carried: 0,
+        }))
+    }
+
+    /// Set the time stamp of the frames that follow (simulated time).
+    pub fn set_time(&mut self, time: Duration) {
+        self.time = time;
+    }
+
+    fn deliver(&mut self, from: Side, frame: &BusFrame) {
+        if let Some(log) = self.log.as_mut() {
+            log.record(self.time, frame, frame.fd_flags());
+        }
+        let q = match from {
+            Side::Amplifiers => &mut self.to_controller,
+            Side::Controller => &mut self.to_amplifiers,
+        };
+        if q.len() >= QUEUE_FRAMES {
+            self.dropped += 1;
+        } else {
+            q.push_back(frame.clone());
+            self.carried += 1;
+        }
+    }
+
+    fn take(&mut self, at: Side) -> Option<BusFrame> {
+        match at {
+            Side::Amplifiers => self.to_amplifiers.pop_front(),
+            Side::Controller => self.to_controller.pop_front(),
+        }
+    }
+
+    fn flush_log(&mut self) -> Result<(), String> {
+        match self.log.as_mut() {
+            Some(l) => l.flush(),
+            None => Ok(()),
+        }
+    }
+}
+
+/// One end of a [`MemBus`].
+pub struct MemPort {
+    bus: Rc<RefCell<MemBus>>,
+    side: Side,
+}
+
+impl MemPort {
+    /// The `side` end of `bus`.
+    pub fn new(bus: &Rc<RefCell<MemBus>>, side: Side) -> Self {
+        Self {
+            bus: bus.clone(),
+            side,
+        }
+    }
+}
+
+/// Errors of a [`MemPort`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MemBusError {
+    /// `blocking::Can::receive` on an empty queue (an in-memory bus cannot wait).
+    Empty,
+}
+
+impl embedded_can::Error for MemBusError {
+    fn kind(&self) -> embedded_can::ErrorKind {
+        embedded_can::ErrorKind::Other
+    }
+}
+
+impl embedded_can::nb::Can for MemPort {
+    type Frame = BusFrame;
+    type Error = MemBusError;
+
+    fn transmit(&mut self, frame: &BusFrame) -> nb::Result<Option<BusFrame>, MemBusError> {
+        self.bus.borrow_mut().deliver(self.side, frame);
+        Ok(None)
+    }
+
+    fn receive(&mut self) -> nb::Result<BusFrame, MemBusError> {
+        self.bus
+            .borrow_mut()
+            .take(self.side)
+            .ok_or(nb::Error::WouldBlock)
+    }
+}
+
+impl embedded_can::blocking::Can for MemPort {
+    type Frame = BusFrame;
+    type Error = MemBusError;
+
+    fn transmit(&mut self, frame: &BusFrame) -> Result<(), MemBusError> {
+        self.bus.borrow_mut().deliver(self.side, frame);
+        Ok(())
+    }
+
+    fn receive(&mut self) -> Result<BusFrame, MemBusError> {
+        self.bus
+            .borrow_mut()
+            .take(self.side)
+            .ok_or(MemBusError::Empty)
+    }
+}
+
+/// A fault to inject into the sensor frames of the next tick (towards the controller).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Fault {
+    /// A copy of the tick's first frame with payload byte 2 flipped (checksum mismatch), sent
+    /// before the good frames: counted as corrupt.
+    Corrupt,
+    /// The first frame of two ticks ago sent again before the tick's frames (valid checksum,
+    /// old sequence counter): counted as stale.
+    Stale,
+    /// The tick's first frame sent twice: counted as repeated.
+    Repeat,
+    /// The tick's first frame not sent: counted as lost; the controller closes the tick as
+    /// degraded and its safety rules react.
+    Drop,
+}
+
+/// The `can-loopback` link (see the module doc).
+pub struct CanLoopback {
+    bus: Rc<RefCell<MemBus>>,
+    amp_port: MemPort,
+    ctl_port: MemPort,
+    amps: Amplifiers,
+    node: CtlNode,
+    k: usize,
+    period: Duration,
+    faults: VecDeque<Fault>,
+    history: VecDeque<BusFrame>,
+    stats: LinkStats,
+}
+
+fn transport(detail: impl Into<String>) -> LinkError {
+    LinkError::Transport {
+        link: "can-loopback".to_string(),
+        detail: detail.into(),
+    }
+}
+
+impl CanLoopback {
+    /// A loopback bus with fresh amplifiers and a fresh controller node for the scenario.
+    pub fn new(scenario: &Scenario, can_log: Option<&Path>) -> Result<Self, LinkError> {
+        let cfg = amplifier::protocol_config(scenario).map_err(transport)?;
+        let log = match can_log {
+            Some(p) => Some(CanLog::create(p, LOOP_IFACE).map_err(transport)?),
+            None => None,
+        };
+        let bus = MemBus::new(log);
+        let node = CtlNode::new(scenario).map_err(transport)?;
+        let period_s = scenario.sim.control_period_s;
+        let period = if period_s.is_finite() && period_s > 0.0 {
+            Duration::from_secs_f64(period_s)
+        } else {
+            Duration::from_millis(1)
+        };
+        Ok(Self {
+            amp_port: MemPort::new(&bus, Side::Amplifiers),
+            ctl_port: MemPort::new(&bus, Side::Controller),
+            bus,
+            amps: Amplifiers::new(cfg),
+            node,
+            k: cfg.k(),
+            period,
+            faults: VecDeque::new(),
+            history: VecDeque::new(),
+            stats: LinkStats::default(),
+        })
+    }
+
+    /// Inject `fault` into the next tick's sensor frames.
+    pub fn inject(&mut self, fault: Fault) {
+        self.faults.push_back(fault);
+    }
+
+    /// The controller side's counters (sensor frames: lost, repeated, stale, corrupt).
+    pub fn controller_counters(&self) -> LinkCounters {
+        *self.node.counters()
+    }
+
+    /// The amplifier side's counters (command frames).
+    pub fn amplifier_counters(&self) -> LinkCounters {
+        *self.amps.counters()
+    }
+
+    /// The controller node (its controller's diagnostics).
+    pub fn node(&self) -> &CtlNode {
+        &self.node
+    }
+
+    fn send_frames(&mut self, frames: &[BusFrame]) {
+        use embedded_can::nb::Can;
+        let mut out: Vec<BusFrame> = frames.to_vec();
+        while let Some(fault) = self.faults.pop_front() {
+            let Some(first) = frames.first() else { break };
+            match fault {
+                Fault::Corrupt => {
+                    let mut bad = first.clone();
+                    if let Some(b) = bad.data_mut().get_mut(2) {
+                        *b ^= 0x80;
+                    }
+                    out.insert(0, bad);
+                }
+                Fault::Stale => {
+                    // history holds the first frames of the last ticks, newest last.
+                    if self.history.len() >= 2 {
+                        let old = self.history[self.history.len() - 2].clone();
+                        out.insert(0, old);
+                    }
+                }
+                Fault::Repeat => out.insert(1, first.clone()),
+                Fault::Drop => {
+                    out.remove(0);
+                }
+            }
+        }
+        for f in &out {
+            let _ = self.amp_port.transmit(f);
+        }
+        if let Some(first) = frames.first() {
+            self.history.push_back(first.clone());
+            if self.history.len() > 4 {
+                self.history.pop_front();
+            }
+        }
+    }
+}
+
+/// Open the `can-loopback` link for a scenario (`can_log`: write every frame, candump -L).
+pub fn open(
+    scenario: &Scenario,
+    can_log: Option<&Path>,
+) -> Result<Box<dyn ControllerLink>, LinkError> {
+    Ok(Box::new(CanLoopback::new(scenario, can_log)?))
+}
+
+impl ControllerLink for CanLoopback {
+    fn name(&self) -> &str {
+        "can-loopback"
+    }
+
+    fn send(&mut self, sample: &SensorSample) -> Result<(), LinkError> {
+        use embedded_can::nb::Can;
+        self.bus.borrow_mut().set_time(self.period * sample.tick);
+        let frames = self.amps.encode(sample).map_err(transport)?;
+        self.send_frames(&frames);
+        self.stats.samples_sent += 1;
+        // The controller node: every frame that arrived, then every complete sample answered.
+        while let Ok(f) = self.ctl_port.receive() {
+            self.node.push(&f);
+            self.node.service(&mut self.ctl_port);
+        }
+        // In-process nothing else can arrive: an open tick's deadline has passed.
+        if self.node.tick_open() {
+            self.node.expire(&mut self.ctl_port);
+        }
+        Ok(())
+    }
+
+    fn receive(
+        &mut self,
+        tick: u32,
+        _deadline: Instant,
+    ) -> Result<Option<CommandSample>, LinkError> {
+        use embedded_can::nb::Can;
+        while let Ok(f) = self.amp_port.receive() {
+            self.amps.push(&f);
+        }
+        let mut answer = None;
+        while let Some(c) = self.amps.pop_ready() {
+            if c.sample.tick == tick {
+                answer = Some(amplifier::command_of(&c, self.k));
+            } else {
+                self.stats.commands_late += 1;
+            }
+        }
+        if answer.is_some() {
+            self.stats.commands_received += 1;
+        }
+        let (c, a) = (self.node.counters(), self.amps.counters());
+        self.stats.lost = u64::from(c.lost) + u64::from(a.lost);
+        self.stats.repeated = u64::from(c.repeated) + u64::from(a.repeated);
+        self.stats.stale = u64::from(c.stale) + u64::from(a.stale);
+        self.stats.corrupt = u64::from(c.corrupt()) + u64::from(a.corrupt());
+        Ok(answer)
+    }
+
+    fn stats(&self) -> LinkStats {
+        self.stats
+    }
+
+    fn shutdown(&mut self) -> Result<(), LinkError> {
+        self.bus.borrow_mut().flush_log().map_err(transport)
+    }
+}
