@@ -2,7 +2,8 @@
 //! one-sided periodograms, cross-periodograms and log-band averaging.
 
 use rustfft::FftPlanner;
-use rustfft::num_complex::Complex;
+/// The complex type of the spectra (re-exported from `rustfft`).
+pub use rustfft::num_complex::Complex;
 
 /// The forward DFT X_k = Σ_p x_p e^{−2πi kp/M} of each series (all of length M).
 pub fn spectra(series: &[&[f64]]) -> Vec<Vec<Complex<f64>>> {
