@@ -101,7 +101,6 @@ fn variance_is_integral_of_spectrum_per_hz() {
 #[test]
 fn ensemble_psd_matches_kaimal_in_energetic_band() {
     let cfg = paper();
-    let spec = WindSpectrum::from_config(&cfg);
     let fields = ensemble(&cfg, 32);
     let mut acc: Vec<f64> = Vec::new();
     let mut freq = Vec::new();
@@ -119,7 +118,13 @@ fn ensemble_psd_matches_kaimal_in_energetic_band() {
         }
     }
     acc.iter_mut().for_each(|a| *a /= count);
-    let target: Vec<f64> = freq.iter().map(|&n| spec.psd_per_hz(n)).collect();
+    // Target written out independently of the crate (Eq. 24 per Hz, NOTES #18).
+    let us = 0.4 * cfg.mean_speed_mps / (cfg.height_m / cfg.roughness_m).ln();
+    let zu = cfg.height_m / cfg.mean_speed_mps;
+    let target: Vec<f64> = freq
+        .iter()
+        .map(|&n| 200.0 * us * us * zu / (1.0 + 50.0 * n * zu).powf(5.0 / 3.0))
+        .collect();
     let (centres, means) = band_average(&freq, &[acc, target], 0.02, 1.0, 5);
     let mut worst: f64 = 0.0;
     for (k, n) in centres.iter().enumerate() {
@@ -138,7 +143,6 @@ fn ensemble_psd_matches_kaimal_in_energetic_band() {
 #[test]
 fn ensemble_coherence_matches_target() {
     let cfg = paper();
-    let spec = WindSpectrum::from_config(&cfg);
     let fields = ensemble(&cfg, 16);
     for lag in [1usize, 5] {
         let d = lag as f64 * cfg.point_spacing_m;
@@ -164,7 +168,11 @@ fn ensemble_coherence_matches_target() {
                 }
             }
         }
-        let target: Vec<f64> = freq.iter().map(|&n| spec.coherence(n, d)).collect();
+        // Target written out independently of the crate: Davenport exp(−λ n ℓ / U), n in Hz.
+        let target: Vec<f64> = freq
+            .iter()
+            .map(|&n| (-cfg.coherence_decay * n * d / cfg.mean_speed_mps).exp())
+            .collect();
         let (centres, m) = band_average(&freq, &[co, paa, pbb, target], 0.01, 1.0, 5);
         let mut worst: f64 = 0.0;
         for k in 0..centres.len() {
