@@ -271,12 +271,12 @@ pub fn open_link(scenario: &Scenario, opts: &RunOptions) -> Result<Box<dyn Contr
             }
             Ok(iceoryx::open(&io)?)
         }
-        LinkSpec::CanLoopback => bail!(
-            "link can-loopback: not available yet (the CAN links are being written, issue 5)"
-        ),
-        LinkSpec::Can(iface) => bail!(
-            "link can:{iface}: not available yet (the CAN links are being written, issue 5)"
-        ),
+        LinkSpec::CanLoopback => {
+            bail!("link can-loopback: not available yet (the CAN links are being written, issue 5)")
+        }
+        LinkSpec::Can(iface) => {
+            bail!("link can:{iface}: not available yet (the CAN links are being written, issue 5)")
+        }
     }
 }
 
@@ -384,9 +384,13 @@ fn percentile(sorted: &[u64], q: f64) -> u64 {
     sorted[idx]
 }
 
-/// Advance the plant one control period; returns whether the plant asks the run to stop.
-fn advance_plant(plant: &mut Plant) -> Result<bool, String> {
-    plant.advance().map(|_| false).map_err(|e| e.to_string())
+/// Advance the plant one control period; returns whether the plant asks the run to stop
+/// (a stopping event) and whether it reached t_end.
+fn advance_plant(plant: &mut Plant) -> Result<(bool, bool), String> {
+    plant
+        .advance()
+        .map(|r| (r.stop, r.finished))
+        .map_err(|e| e.to_string())
 }
 
 /// Progress indication on stderr from a separate thread (hidden when stderr is not a TTY).
@@ -453,9 +457,12 @@ pub fn run_scenario(scenario: &Scenario, opts: &RunOptions) -> Result<RunResult>
         );
     }
     let mut plant = Plant::new(scenario).map_err(|e| anyhow!("{e}"))?;
-    let ticks_planned = planned_ticks(scenario);
+    let ticks_planned = u64::from(plant.total_ticks());
     if ticks_planned == 0 {
-        bail!("the scenario has no ticks to run (duration {} s)", scenario.duration_s());
+        bail!(
+            "the scenario has no ticks to run (duration {} s)",
+            scenario.duration_s()
+        );
     }
     if ticks_planned > 100_000_000 {
         bail!(
@@ -483,7 +490,12 @@ pub fn run_scenario(scenario: &Scenario, opts: &RunOptions) -> Result<RunResult>
         opts.progress,
         ticks_planned,
         counter.clone(),
-        format!("{} {} {}", scenario.name.as_str(), link_name, opts.mode.as_str()),
+        format!(
+            "{} {} {}",
+            scenario.name.as_str(),
+            link_name,
+            opts.mode.as_str()
+        ),
     );
 
     let k = scenario.magnet_count() as u32;
@@ -552,8 +564,8 @@ pub fn run_scenario(scenario: &Scenario, opts: &RunOptions) -> Result<RunResult>
             plant.apply(&command);
         }
         last_cmd = command;
-        let stop = match advance_plant(&mut plant) {
-            Ok(stop) => stop,
+        let (stop, finished) = match advance_plant(&mut plant) {
+            Ok(x) => x,
             Err(e) => {
                 error = Some(format!("tick {tick}: {e}"));
                 break;
@@ -568,6 +580,9 @@ pub fn run_scenario(scenario: &Scenario, opts: &RunOptions) -> Result<RunResult>
         counter.store(tick + 1, Ordering::Relaxed);
         if stop {
             stopped_by_event = true;
+            break;
+        }
+        if finished || plant.is_finished() {
             break;
         }
     }

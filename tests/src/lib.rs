@@ -1,1 +1,88 @@
 //! Helpers shared by the closed-loop tests in `tests/tests/`.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+/// The workspace root (the directory holding `hil-configs/`).
+pub fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from(".."))
+}
+
+/// A scenario file of `hil-configs/`, e.g. `hil_config("ems-mg.toml")`.
+pub fn hil_config(name: &str) -> PathBuf {
+    workspace_root().join("hil-configs").join(name)
+}
+
+/// The directory of the test binary's profile (`target/<profile>/`), where cargo puts the
+/// workspace's binaries.
+pub fn profile_dir() -> PathBuf {
+    let exe = std::env::current_exe().unwrap_or_default();
+    // target/<profile>/deps/<test>-<hash>
+    exe.parent()
+        .and_then(Path::parent)
+        .map(Path::to_path_buf)
+        .unwrap_or_default()
+}
+
+/// Paths of the `host-sim` and `maglev-ctl` binaries, building them first when they are missing
+/// (`cargo test --workspace` builds them itself; `cargo test -p maglev-tests` does not).
+/// Returns an error message when they cannot be built.
+pub fn host_sim_bins() -> Result<(PathBuf, PathBuf), String> {
+    static BINS: OnceLock<Result<(PathBuf, PathBuf), String>> = OnceLock::new();
+    BINS.get_or_init(|| {
+        let dir = profile_dir();
+        let host_sim = dir.join("host-sim");
+        let ctl = dir.join("maglev-ctl");
+        if !(host_sim.is_file() && ctl.is_file()) {
+            let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+            let status = Command::new(cargo)
+                .args(["build", "-p", "maglev-host-sim", "--bins"])
+                .current_dir(workspace_root())
+                .status()
+                .map_err(|e| format!("cannot run cargo to build the binaries: {e}"))?;
+            if !status.success() {
+                return Err(format!("building host-sim/maglev-ctl failed: {status}"));
+            }
+        }
+        if host_sim.is_file() && ctl.is_file() {
+            Ok((host_sim, ctl))
+        } else {
+            Err(format!(
+                "host-sim / maglev-ctl not found in {} after building",
+                dir.display()
+            ))
+        }
+    })
+    .clone()
+}
+
+/// A fresh, empty temporary directory for one test.
+pub fn temp_dir(tag: &str) -> PathBuf {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos())
+        .unwrap_or(0);
+    let dir =
+        std::env::temp_dir().join(format!("maglev-tests-{tag}-{}-{nanos}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::create_dir_all(&dir);
+    dir
+}
+
+/// A summary.json as a JSON object without the keys that legitimately differ between links and
+/// runs (wall time and what derives from it, the link's name, the service name).
+pub fn comparable_summary(json: &str) -> Result<serde_json::Value, String> {
+    let mut v: serde_json::Value =
+        serde_json::from_str(json).map_err(|e| format!("summary.json is not JSON: {e}"))?;
+    let obj = v
+        .as_object_mut()
+        .ok_or_else(|| "summary.json is not an object".to_string())?;
+    for key in ["wall_s", "realtime_factor", "link", "service"] {
+        obj.remove(key);
+    }
+    Ok(v)
+}

@@ -1,15 +1,118 @@
-//! `host-sim run` (not yet implemented).
+//! `host-sim run <scenario.toml> --link … [--mode lockstep|realtime] --out DIR`: one scenario
+//! closed-loop through a link; writes `summary.json`, `timeseries.csv` and PNG plots into DIR and
+//! prints a one-line result. A run that fails mid-way still writes everything recorded, with
+//! `"status": "failed"` in the summary, and exits non-zero.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::{Result, bail};
+
+use crate::runner::{self, LinkSpec, Mode, RealtimeOptions, RunOptions};
 
 /// Arguments of `host-sim run`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Remaining arguments.
-    #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
-    pub rest: Vec<String>,
+    /// Scenario TOML (e.g. `hil-configs/ems-mg.toml`).
+    pub scenario: PathBuf,
+    /// `inproc`, `iceoryx2`, `can:<iface>` or `can-loopback`. With `controller.loop = paper`
+    /// only `inproc` is accepted (the plant closes the loop itself; no controller runs).
+    #[arg(long, default_value = "inproc")]
+    pub link: String,
+    /// `lockstep` (deterministic, as fast as possible) or `realtime` (paced at 1 kHz).
+    #[arg(long, default_value = "lockstep")]
+    pub mode: String,
+    /// Output directory (created).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Override a scenario field by its TOML path, e.g. `--set speed_kmh=450`.
+    #[arg(long = "set")]
+    pub sets: Vec<String>,
+    /// A controller process is already running (iceoryx2 / CAN): do not start one.
+    #[arg(long)]
+    pub external_controller: bool,
+    /// iceoryx2 service name (default: unique per run).
+    #[arg(long)]
+    pub service: Option<String>,
+    /// Write every CAN frame in candump -L format to this file (CAN links).
+    #[arg(long)]
+    pub can_log: Option<PathBuf>,
+    /// A controller silent for longer than this is dead [ms].
+    #[arg(long, default_value_t = 100)]
+    pub peer_timeout_ms: u64,
+    /// Realtime: run the tick loop under SCHED_FIFO at this priority (1–99; needs privileges).
+    #[arg(long)]
+    pub rt_priority: Option<i32>,
+    /// Realtime: sleep to this long before each deadline, then spin [µs] (0 = sleep only).
+    #[arg(long, default_value_t = 200)]
+    pub spin_us: u64,
+    /// Realtime: a command not in within this time after its tick started is late [µs].
+    #[arg(long, default_value_t = 500)]
+    pub command_budget_us: u64,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// Run the subcommand.
-pub fn execute(args: Args) -> anyhow::Result<()> {
-    let _ = args;
-    anyhow::bail!("`host-sim run` is not implemented yet")
+pub fn execute(args: Args) -> Result<()> {
+    let link: LinkSpec = args.link.parse()?;
+    let mode: Mode = args.mode.parse()?;
+    if let Some(p) = args.rt_priority
+        && !(1..=99).contains(&p)
+    {
+        bail!("--rt-priority {p}: expected 1..=99");
+    }
+    if args.command_budget_us == 0 || args.command_budget_us >= 1000 {
+        bail!(
+            "--command-budget-us {}: expected 1..999 (within the 1 ms tick)",
+            args.command_budget_us
+        );
+    }
+    if args.peer_timeout_ms == 0 {
+        bail!("--peer-timeout-ms must be positive");
+    }
+    if args.out.exists() && !args.out.is_dir() {
+        bail!(
+            "--out `{}` exists and is not a directory",
+            args.out.display()
+        );
+    }
+    let scenario = crate::scenario::load(&args.scenario, &args.sets)?;
+    let opts = RunOptions {
+        link,
+        mode,
+        scenario_path: Some(args.scenario.clone()),
+        sets: args.sets.clone(),
+        service: args.service.clone(),
+        external_controller: args.external_controller,
+        controller_exe: None,
+        can_log: args.can_log.clone(),
+        progress: !args.quiet,
+        realtime: RealtimeOptions {
+            fifo_priority: args.rt_priority,
+            spin_before: Duration::from_micros(args.spin_us),
+            command_budget: Duration::from_micros(args.command_budget_us),
+        },
+        peer_timeout: Duration::from_millis(args.peer_timeout_ms),
+    };
+    let result = runner::run_scenario(&scenario, &opts)?;
+    let (summary, written) = crate::output::write_run(&args.out, &scenario, &result)?;
+    println!("{}", summary.one_line());
+    eprintln!(
+        "host-sim: wrote {}, {} and {} plots in {}",
+        written.summary.display(),
+        written.timeseries.display(),
+        written.plots.len(),
+        args.out.display()
+    );
+    if let Some(e) = &result.error {
+        bail!(
+            "run failed after {} of {} ticks: {e} (everything recorded so far is in {})",
+            result.ticks,
+            result.ticks_planned,
+            args.out.display()
+        );
+    }
+    Ok(())
 }

@@ -38,7 +38,10 @@ const LINK: &str = "iceoryx2";
 // The type names below carry the sample layout version; bumping SAMPLE_VERSION without renaming
 // them fails to compile here, so two binaries of different layouts get `IncompatibleTypes`
 // instead of reading garbage.
-const _: () = assert!(SAMPLE_VERSION == 1, "rename the iceoryx2 payload type names");
+const _: () = assert!(
+    SAMPLE_VERSION == 1,
+    "rename the iceoryx2 payload type names"
+);
 
 /// [`SensorPayload::control`]: an ordinary sample of a tick.
 pub const CONTROL_TICK: u32 = 0;
@@ -271,30 +274,31 @@ impl IceoryxLink {
             .create()
             .map_err(|e| transport(format!("subscriber on `{command_name}`: {e:?}")))?;
 
-        let mut child = match &opts.spawn {
-            Some(spec) => {
-                let mut cmd = Command::new(&spec.exe);
-                cmd.arg("--link")
-                    .arg("iceoryx2")
-                    .arg("--service")
-                    .arg(&opts.service)
-                    .arg("--scenario")
-                    .arg(&spec.scenario_path)
-                    .arg("--peer-timeout-ms")
-                    .arg(opts.peer_timeout.as_millis().to_string())
-                    .arg("--exit-with-parent");
-                for s in &spec.sets {
-                    cmd.arg("--set").arg(s);
+        let mut child =
+            match &opts.spawn {
+                Some(spec) => {
+                    let mut cmd = Command::new(&spec.exe);
+                    cmd.arg("--link")
+                        .arg("iceoryx2")
+                        .arg("--service")
+                        .arg(&opts.service)
+                        .arg("--scenario")
+                        .arg(&spec.scenario_path)
+                        .arg("--peer-timeout-ms")
+                        .arg(opts.peer_timeout.as_millis().to_string())
+                        .arg("--exit-with-parent");
+                    for s in &spec.sets {
+                        cmd.arg("--set").arg(s);
+                    }
+                    cmd.stdin(Stdio::null())
+                        .stdout(Stdio::null())
+                        .stderr(Stdio::inherit());
+                    Some(cmd.spawn().map_err(|e| {
+                        transport(format!("cannot start {}: {e}", spec.exe.display()))
+                    })?)
                 }
-                cmd.stdin(Stdio::null())
-                    .stdout(Stdio::null())
-                    .stderr(Stdio::inherit());
-                Some(cmd.spawn().map_err(|e| {
-                    transport(format!("cannot start {}: {e}", spec.exe.display()))
-                })?)
-            }
-            None => None,
-        };
+                None => None,
+            };
 
         // Wait for the controller's subscriber and publisher to appear.
         let start = Instant::now();

@@ -55,6 +55,16 @@ fn decimate(t: &[f64], y: &[f64]) -> Vec<(f64, f64)> {
     out
 }
 
+/// Tick label: fixed decimals fitted to the axis span, or exponent form for tiny/huge axes.
+fn label(v: f64, span: f64, max_abs: f64) -> String {
+    if span > 0.0 && span >= 1e-3 && max_abs < 1e6 {
+        let decimals = (2.0 - span.log10().floor()).clamp(0.0, 5.0) as usize;
+        format!("{v:.decimals$}")
+    } else {
+        format!("{v:.2e}")
+    }
+}
+
 /// Draw `series` against `t_s` into a PNG at `path`.
 pub fn time_history(
     path: &Path,
@@ -104,7 +114,7 @@ pub fn time_history(
         .configure_mesh()
         .x_desc("t [s]")
         .y_desc(y_label)
-        .y_label_formatter(&|v| format!("{v:.3e}"))
+        .y_label_formatter(&|v| label(*v, y1 - y0, y0.abs().max(y1.abs())))
         .label_style(("sans-serif", 15))
         .draw()
         .map_err(|e| err(&e))?;
@@ -116,7 +126,7 @@ pub fn time_history(
             .label(name)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
     }
-    if series.len() > 1 || series.first().is_some_and(|s| !s.name.is_empty()) {
+    if series.iter().any(|s| !s.name.is_empty()) {
         chart
             .configure_series_labels()
             .position(SeriesLabelPosition::UpperRight)
