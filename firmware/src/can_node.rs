@@ -1,1 +1,442 @@
-//! Controller side of the CAN protocol, generic over `embedded_can` (filled in by issue 2).
+//! Controller side of the CAN protocol ([`maglev_shared::can`]), generic over
+//! [`embedded_can::nb::Can`], so the same node runs on the emulated board (a loopback or
+//! socketcan adapter) and on a real MCU's (FD)CAN driver.
+//!
+//! Per control period:
+//! 1. [`CanNode::poll`] (call it often, e.g. from the RX interrupt or the main loop) drains the
+//!    receive FIFO (at most [`RX_BUDGET`] frames per call) into the [`SensorAssembler`]; each
+//!    tick that completes is handed to [`Controller::step`] and the command frames are queued
+//!    and transmitted.
+//! 2. [`CanNode::deadline`] (call it once per period from the 1 kHz timer, at the latest moment
+//!    a command may leave) closes a tick for which no command was produced yet: a partial tick
+//!    is stepped as a degraded sample (`LINK_DEGRADED` → the controller's `FAULT_STALE` hold), a
+//!    tick with nothing received calls [`Controller::step_missing`]. Either way a command goes
+//!    out every period.
+//!
+//! No heap: the transmit queue is a fixed [`heapless::Deque`] of [`TX_QUEUE`] frames (oldest
+//! dropped and counted when the bus cannot keep up). No panics: driver errors are counted in
+//! [`NodeStats`], never propagated as panics.
+
+use embedded_can::nb::Can;
+use embedded_can::{Error as _, ErrorKind};
+use heapless::{Deque, Vec};
+use maglev_shared::can::{
+    EncodeError, LinkCounters, MAX_COMMAND_FRAMES, ProtocolConfig, SensorAssembler,
+    encode_command_sample,
+};
+use maglev_shared::status::sensor;
+use maglev_shared::{CommandSample, SensorSample};
+
+use crate::Controller;
+
+/// Most frames read from the driver per [`CanNode::poll`] call.
+pub const RX_BUDGET: usize = 32;
+/// Capacity of the transmit queue [frames] (two ticks of classic command frames).
+pub const TX_QUEUE: usize = 2 * MAX_COMMAND_FRAMES;
+
+/// Counters of the node (wrapping).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct NodeStats {
+    /// Frames received from the driver.
+    pub rx_frames: u32,
+    /// Receive errors reported by the driver (e.g. overrun).
+    pub rx_errors: u32,
+    /// Frames handed to the driver.
+    pub tx_frames: u32,
+    /// Transmit errors reported by the driver (the frame is dropped).
+    pub tx_errors: u32,
+    /// Frames dropped because the transmit queue was full.
+    pub tx_dropped: u32,
+    /// Frames the driver evicted for a higher-priority one and that were queued again.
+    pub tx_requeued: u32,
+    /// Command samples that could not be encoded.
+    pub encode_errors: u32,
+    /// Controller steps on a complete tick.
+    pub steps_complete: u32,
+    /// Controller steps forced by the deadline (partial tick or none).
+    pub steps_deadline: u32,
+    /// Kind of the last driver error.
+    pub last_error: Option<ErrorKind>,
+}
+
+fn inc(c: &mut u32) {
+    *c = c.wrapping_add(1);
+}
+
+/// The controller's CAN node: assembler → [`Controller`] → command frames.
+pub struct CanNode<C: Can> {
+    can: C,
+    controller: Controller,
+    proto: ProtocolConfig,
+    assembler: SensorAssembler,
+    tx: Deque<C::Frame, TX_QUEUE>,
+    stats: NodeStats,
+    stepped_since_deadline: bool,
+    last_command: Option<CommandSample>,
+}
+
+impl<C: Can> CanNode<C> {
+    /// A node on `can` running `controller` for the bus layout `proto`.
+    pub fn new(can: C, controller: Controller, proto: ProtocolConfig) -> Self {
+        Self {
+            can,
+            controller,
+            proto,
+            assembler: SensorAssembler::new(proto),
+            tx: Deque::new(),
+            stats: NodeStats::default(),
+            stepped_since_deadline: false,
+            last_command: None,
+        }
+    }
+
+    /// Service the bus: receive, step the controller on each completed tick, transmit.
+    /// Returns the last command produced by this call.
+    pub fn poll(&mut self) -> Option<CommandSample> {
+        self.flush_tx();
+        for _ in 0..RX_BUDGET {
+            match self.can.receive() {
+                Ok(frame) => {
+                    inc(&mut self.stats.rx_frames);
+                    self.assembler.push(&frame);
+                }
+                Err(nb::Error::WouldBlock) => break,
+                Err(nb::Error::Other(e)) => {
+                    inc(&mut self.stats.rx_errors);
+                    self.stats.last_error = Some(e.kind());
+                }
+            }
+        }
+        let mut out = None;
+        while let Some(sample) = self.assembler.pop_ready() {
+            inc(&mut self.stats.steps_complete);
+            out = Some(self.step(Some(&sample)));
+        }
+        self.flush_tx();
+        out
+    }
+
+    /// The period's deadline: if no command was produced since the previous deadline, close
+    /// the current tick and step the controller on what there is (module docs). Returns that
+    /// command, or None if a command already went out this period.
+    pub fn deadline(&mut self) -> Option<CommandSample> {
+        let out = if self.stepped_since_deadline {
+            None
+        } else {
+            let sample = self.assembler.expire();
+            inc(&mut self.stats.steps_deadline);
+            let nothing_fresh = sample.status == sensor::LINK_DEGRADED;
+            let cmd = self.step(if nothing_fresh { None } else { Some(&sample) });
+            self.flush_tx();
+            Some(cmd)
+        };
+        self.stepped_since_deadline = false;
+        out
+    }
+
+    fn step(&mut self, sample: Option<&SensorSample>) -> CommandSample {
+        let cmd = match sample {
+            Some(s) => self.controller.step(s),
+            None => self.controller.step_missing(),
+        };
+        self.stepped_since_deadline = true;
+        self.last_command = Some(cmd);
+        let mut frames: Vec<C::Frame, MAX_COMMAND_FRAMES> = Vec::new();
+        match encode_command_sample(&self.proto, &cmd, &mut frames) {
+            Ok(_) => {
+                for f in frames {
+                    if self.tx.is_full() {
+                        let _ = self.tx.pop_front();
+                        inc(&mut self.stats.tx_dropped);
+                    }
+                    let _ = self.tx.push_back(f);
+                }
+            }
+            Err(EncodeError::FrameRejected { .. }) | Err(EncodeError::BadMagnet { .. }) => {
+                inc(&mut self.stats.encode_errors);
+            }
+        }
+        cmd
+    }
+
+    fn flush_tx(&mut self) {
+        // Each frame is tried at most a few times per call; bounded even if the driver keeps
+        // evicting frames.
+        for _ in 0..2 * TX_QUEUE {
+            let Some(front) = self.tx.front() else { break };
+            match self.can.transmit(front) {
+                Ok(replaced) => {
+                    let _ = self.tx.pop_front();
+                    inc(&mut self.stats.tx_frames);
+                    if let Some(r) = replaced {
+                        inc(&mut self.stats.tx_requeued);
+                        if self.tx.push_front(r).is_err() {
+                            inc(&mut self.stats.tx_dropped);
+                        }
+                    }
+                }
+                Err(nb::Error::WouldBlock) => break,
+                Err(nb::Error::Other(e)) => {
+                    let _ = self.tx.pop_front();
+                    inc(&mut self.stats.tx_errors);
+                    self.stats.last_error = Some(e.kind());
+                }
+            }
+        }
+    }
+
+    /// Node counters.
+    pub fn stats(&self) -> &NodeStats {
+        &self.stats
+    }
+
+    /// The assembler's link counters (lost, repeated, stale, corrupt frames).
+    pub fn link_counters(&self) -> &LinkCounters {
+        self.assembler.counters()
+    }
+
+    /// The last command produced.
+    pub fn last_command(&self) -> Option<&CommandSample> {
+        self.last_command.as_ref()
+    }
+
+    /// Frames waiting for the driver.
+    pub fn tx_pending(&self) -> usize {
+        self.tx.len()
+    }
+
+    /// The controller.
+    pub fn controller(&self) -> &Controller {
+        &self.controller
+    }
+
+    /// The driver (e.g. to read its error counters).
+    pub fn can_mut(&mut self) -> &mut C {
+        &mut self.can
+    }
+
+    /// Take the node apart: driver and controller.
+    pub fn release(self) -> (C, Controller) {
+        (self.can, self.controller)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use embedded_can::Frame;
+    use maglev_shared::can::{
+        BusMode, CommandAssembler, MAX_SENSOR_FRAMES, RawFrame, encode_sensor_sample,
+    };
+    use maglev_shared::config::Scenario;
+    use maglev_shared::params::ControllerParams;
+    use maglev_shared::status::command;
+    use std::collections::VecDeque;
+    use std::vec::Vec as StdVec;
+
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    struct MockError(ErrorKind);
+    impl embedded_can::Error for MockError {
+        fn kind(&self) -> ErrorKind {
+            self.0
+        }
+    }
+
+    /// A bus: frames to deliver, frames sent, a transmit mailbox that can be "full".
+    #[derive(Default)]
+    struct MockCan {
+        rx: VecDeque<Result<RawFrame, MockError>>,
+        sent: StdVec<RawFrame>,
+        /// Mailbox slots free; None = unlimited.
+        tx_free: Option<usize>,
+    }
+
+    impl Can for MockCan {
+        type Frame = RawFrame;
+        type Error = MockError;
+        fn transmit(&mut self, frame: &RawFrame) -> nb::Result<Option<RawFrame>, MockError> {
+            match &mut self.tx_free {
+                Some(0) => return Err(nb::Error::WouldBlock),
+                Some(n) => *n -= 1,
+                None => {}
+            }
+            self.sent.push(*frame);
+            Ok(None)
+        }
+        fn receive(&mut self) -> nb::Result<RawFrame, MockError> {
+            match self.rx.pop_front() {
+                Some(Ok(f)) => Ok(f),
+                Some(Err(e)) => Err(nb::Error::Other(e)),
+                None => Err(nb::Error::WouldBlock),
+            }
+        }
+    }
+
+    fn params() -> ControllerParams {
+        ControllerParams::from_scenario(&Scenario::default())
+    }
+
+    fn sample(k: usize, tick: u32) -> SensorSample {
+        let mut s = SensorSample::zeroed(k as u32);
+        s.tick = tick;
+        for i in 0..k {
+            // Near equilibrium, slightly different per tick and magnet.
+            s.gap_m[i] = 0.02 + 1e-5 * ((tick + i as u32) % 7) as f32;
+            s.current_a[i] = 25.0 - 0.01 * (i as f32);
+        }
+        s.accel_mps2 = 0.01;
+        s.status = sensor::ACCEL_VALID;
+        s
+    }
+
+    fn frames_of(proto: &ProtocolConfig, s: &SensorSample) -> Vec<RawFrame, MAX_SENSOR_FRAMES> {
+        let mut v = Vec::new();
+        encode_sensor_sample(proto, s, &mut v).unwrap();
+        v
+    }
+
+    fn check_sent_matches(proto: &ProtocolConfig, sent: &[RawFrame], cmds: &[CommandSample]) {
+        let mut asm = CommandAssembler::new(*proto);
+        let mut assembled = StdVec::new();
+        for f in sent {
+            asm.push(f);
+            while let Some(a) = asm.pop_ready() {
+                assembled.push(a);
+            }
+        }
+        assert_eq!(
+            assembled.len(),
+            cmds.len(),
+            "one assembled command per step"
+        );
+        for (got, want) in assembled.iter().zip(cmds) {
+            assert_eq!(got.sample.tick, want.tick);
+            assert!(!got.degraded);
+            assert_eq!(got.sample.status, want.status & 0x7FFF);
+            for k in 0..proto.k() {
+                assert!((got.sample.voltage_v[k] - want.voltage_v[k]).abs() <= 0.01 + 1e-4);
+            }
+            assert!((got.sample.lqr_force_n - want.lqr_force_n).abs() <= 0.05 + 1e-3);
+        }
+        assert_eq!(asm.counters().corrupt(), 0);
+    }
+
+    #[test]
+    fn complete_ticks_step_the_controller_and_send_its_commands() {
+        for mode in [BusMode::Classic, BusMode::Fd] {
+            let p = params();
+            let k = p.magnet_count;
+            let proto = ProtocolConfig::new(mode, k, true, false).unwrap();
+            let mut node = CanNode::new(MockCan::default(), Controller::new(p), proto);
+            // Reference: the same frames through an independent assembler and controller.
+            let mut ref_asm = SensorAssembler::new(proto);
+            let mut ref_ctl = Controller::new(params());
+            let mut cmds = StdVec::new();
+            for tick in 0..200u32 {
+                let frames = frames_of(&proto, &sample(k, tick));
+                for f in frames.iter() {
+                    node.can_mut().rx.push_back(Ok(*f));
+                    ref_asm.push(f);
+                }
+                let cmd = node.poll().expect("complete tick → command");
+                let want = ref_ctl.step(&ref_asm.pop_ready().unwrap());
+                assert_eq!(cmd, want, "{mode:?} tick {tick}");
+                assert_eq!(node.deadline(), None, "already answered");
+                cmds.push(cmd);
+            }
+            assert_eq!(cmds.last().unwrap().status & command::ANY_FAULT, 0);
+            let sent = node.can_mut().sent.clone();
+            assert_eq!(sent.len(), 200 * proto.command_frame_lengths().len());
+            check_sent_matches(&proto, &sent, &cmds);
+            assert_eq!(node.stats().steps_complete, 200);
+            assert_eq!(node.stats().steps_deadline, 0);
+        }
+    }
+
+    #[test]
+    fn missing_frames_are_answered_at_the_deadline() {
+        let p = params();
+        let k = p.magnet_count;
+        let proto = ProtocolConfig::new(BusMode::Classic, k, true, false).unwrap();
+        let mut node = CanNode::new(MockCan::default(), Controller::new(p), proto);
+        for tick in 0..20u32 {
+            let frames = frames_of(&proto, &sample(k, tick));
+            for (i, f) in frames.iter().enumerate() {
+                // Tick 10 loses magnet 1; tick 15 loses everything.
+                if (tick == 10 && i == 1) || tick == 15 {
+                    continue;
+                }
+                node.can_mut().rx.push_back(Ok(*f));
+            }
+            let polled = node.poll();
+            let late = node.deadline();
+            match tick {
+                10 | 15 => {
+                    assert!(polled.is_none());
+                    let c = late.expect("deadline answers the incomplete tick");
+                    assert_eq!(c.tick, tick);
+                    assert_ne!(c.status & command::FAULT_STALE, 0);
+                    assert_ne!(c.status & command::HOLDING, 0);
+                }
+                _ => {
+                    assert!(late.is_none());
+                    let c = polled.unwrap();
+                    assert_eq!(c.tick, tick);
+                    if tick > 16 {
+                        assert_eq!(c.status & command::ANY_FAULT, 0, "recovered");
+                    }
+                }
+            }
+        }
+        let l = node.link_counters();
+        assert_eq!(l.lost, 1 + proto.sensor_frame_lengths().len() as u32);
+        assert_eq!(l.lost_ticks, 1);
+        assert_eq!(node.stats().steps_deadline, 2);
+        assert_eq!(
+            node.can_mut().sent.len(),
+            20 * proto.command_frame_lengths().len()
+        );
+    }
+
+    #[test]
+    fn tx_backpressure_and_driver_errors_never_panic() {
+        let p = params();
+        let k = p.magnet_count;
+        let proto = ProtocolConfig::new(BusMode::Classic, k, true, false).unwrap();
+        let mut can = MockCan {
+            tx_free: Some(0),
+            ..Default::default()
+        };
+        can.rx.push_back(Err(MockError(ErrorKind::Overrun)));
+        let mut node = CanNode::new(can, Controller::new(p), proto);
+        let per_tick = proto.command_frame_lengths().len();
+        for tick in 0..3u32 {
+            for f in frames_of(&proto, &sample(k, tick)).iter() {
+                node.can_mut().rx.push_back(Ok(*f));
+            }
+            // Garbage in between.
+            let junk =
+                RawFrame::new(embedded_can::StandardId::new(0x181).unwrap(), &[1, 2, 3]).unwrap();
+            node.can_mut().rx.push_back(Ok(junk));
+            assert!(node.poll().is_some());
+        }
+        assert_eq!(node.stats().rx_errors, 1);
+        assert_eq!(node.stats().last_error, Some(ErrorKind::Overrun));
+        assert_eq!(node.link_counters().bad_length, 3);
+        // Mailbox full: nothing sent, queue holds the newest TX_QUEUE frames.
+        assert!(node.can_mut().sent.is_empty());
+        assert_eq!(node.tx_pending(), TX_QUEUE.min(3 * per_tick));
+        assert_eq!(
+            node.stats().tx_dropped as usize,
+            (3 * per_tick).saturating_sub(TX_QUEUE)
+        );
+        // The bus frees up: the queue drains in order, the newest tick last.
+        node.can_mut().tx_free = None;
+        assert!(node.poll().is_none());
+        assert_eq!(node.tx_pending(), 0);
+        let sent = node.can_mut().sent.clone();
+        assert_eq!(sent.len(), TX_QUEUE.min(3 * per_tick));
+        assert_eq!(sent.last().unwrap().data()[1], 2, "counter of tick 2");
+    }
+}
