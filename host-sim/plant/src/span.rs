@@ -151,7 +151,20 @@ impl ModeMap {
     /// particular solution x_p(τ) = ((f₀ + sτ)/ω² − 2ζω s/ω⁴, s/ω²), s = (f₁ − f₀)/h.
     fn exact(omega: f64, cm: f64, h: f64) -> Self {
         let w2 = omega * omega;
-        let a = expm2([[0.0, 1.0], [-w2, -cm]], h);
+        let sigma = 0.5 * cm;
+        let a = if sigma < omega {
+            // underdamped: e^{Mh} = e^{−σh} [cos(ω_d h) I + sin(ω_d h)/ω_d (M + σ I)]
+            let wd = (w2 - sigma * sigma).sqrt();
+            let e = (-sigma * h).exp();
+            let (s, c) = (wd * h).sin_cos();
+            let sw = s / wd;
+            [
+                [e * (c + sigma * sw), e * sw],
+                [-e * w2 * sw, e * (c - sigma * sw)],
+            ]
+        } else {
+            expm2([[0.0, 1.0], [-w2, -cm]], h)
+        };
         // x1 = xp(h) + A (x0 - xp(0)); xp is linear in (f0, f1).
         let xp = |f0: f64, f1: f64, tau: f64| -> [f64; 2] {
             let s = (f1 - f0) / h;
