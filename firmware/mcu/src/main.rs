@@ -1,14 +1,20 @@
 //! The emulated-board image: replays the host's closed-loop vectors for K = 2, 4, 8 through the
 //! 1 kHz SysTick loop on QEMU mps2-an386 and reports through semihosting.
 //!
-//! Per tick, inside the SysTick handler: the emulated amplifiers deliver the tick's
-//! `SensorSample` (from `tests/vectors/k<K>.bin`), the control tick runs (counted in SysTick
-//! counts, which under `-icount` are instruction counts), and the command it produced is
-//! compared with the host build's command for the same sample. Output lines (parsed by
-//! `scripts/mcu/run.sh`):
+//! Per tick, inside the SysTick handler: the emulated amplifiers encode the tick's
+//! `SensorSample` (from `tests/vectors/k<K>.bin`) into CAN frames on the software CAN endpoint;
+//! the control tick (`CanControlNode`: receive → `Controller::step` → transmit, through
+//! `embedded_can::nb::Can`) runs, counted in SysTick counts, which under `-icount` are
+//! instruction counts; the controller's command is compared with the host build's command for
+//! the same sample (f32 round-off), and the command frames it sent, decoded by the amplifiers'
+//! `CommandAssembler`, with the host's command (one quantisation step). Any lost, corrupt,
+//! repeated or stale frame on either side fails the case. Output lines (parsed by
+//! `scripts/mcu/budget.sh`):
 //!
 //! * `calibration: nops=<n> systicks=<t>` — a straight run of `n` `nop`s;
-//! * `case K=<k> ticks=<n> mismatches=<m> max_ulp=<u> missed=<x> systicks_sum=<s> systicks_max=<a> systicks_min=<b> late_starts=<l>`;
+//! * `case K=<k> bus=<fd|classic> ticks=<n> mismatches=<m> wire_mismatches=<w> link_errors=<e>
+//!   max_ulp=<u> systicks_sum=<s> systicks_max=<a> systicks_min=<b> late_starts=<l>`;
+//! * `phases K=<k> rx_max=.. step_max=.. tx_max=.. rx_sum=.. step_sum=.. tx_sum=..`;
 //! * `MCU_RESULT PASS` / `MCU_RESULT FAIL`, then exit status 0 / 1.
 #![no_std]
 #![no_main]
@@ -18,9 +24,16 @@ use core::sync::atomic::{AtomicBool, Ordering};
 use cortex_m::peripheral::SYST;
 use cortex_m_rt::{entry, exception};
 use cortex_m_semihosting::{debug, hprintln};
+use heapless::Vec;
 use maglev_mcu::board::{self, elapsed};
-use maglev_mcu::tick::ControlNode;
+use maglev_mcu::soft_can::SoftCan;
+use maglev_mcu::tick::CanControlNode;
 use maglev_mcu::vectors::Vectors;
+use maglev_shared::can::frames::STATUS_WIRE_MASK;
+use maglev_shared::can::scaling::{LQR_FORCE, VOLTAGE};
+use maglev_shared::can::{
+    CommandAssembler, LinkCounters, MAX_SENSOR_FRAMES, RawFrame, encode_sensor_sample,
+};
 use maglev_shared::params::ControllerParams;
 use maglev_shared::{CommandSample, MAX_MAGNETS};
 
@@ -54,14 +67,21 @@ const CALIBRATION_NOPS: u32 = 2000;
 
 /// What the SysTick handler works on during one case.
 struct App {
-    node: ControlNode,
+    node: CanControlNode,
+    can: SoftCan<RawFrame, 16>,
+    amplifiers: CommandAssembler,
     vectors: Vectors,
     next: u32,
     mismatches: u32,
+    wire_mismatches: u32,
+    bus_errors: u32,
     max_ulp: u32,
     systicks_sum: u64,
     systicks_max: u32,
     systicks_min: u32,
+    /// Worst and total counts of the three phases (receive, step, transmit).
+    phase_max: [u32; 3],
+    phase_sum: [u64; 3],
     /// Ticks whose handler started more than half a period late.
     late_starts: u32,
 }
@@ -105,6 +125,30 @@ fn compare(got: &CommandSample, want: &CommandSample) -> (bool, u32) {
     (ok, ulp)
 }
 
+/// Link errors of one assembler: every count that is not a clean delivery.
+fn link_errors(c: &LinkCounters) -> u32 {
+    c.lost
+        .wrapping_add(c.repeated)
+        .wrapping_add(c.stale)
+        .wrapping_add(c.corrupt())
+        .wrapping_add(c.foreign)
+        .wrapping_add(c.ticks_degraded)
+        .wrapping_add(c.overrun)
+}
+
+/// The command as the amplifiers decoded it vs the host's: one quantisation step (plus f32
+/// round-off) per value, wire status bits and tick exact.
+fn wire_close(got: &CommandSample, want: &CommandSample) -> bool {
+    let k = (want.magnet_count as usize).min(MAX_MAGNETS);
+    let v_ok = got.voltage_v[..k]
+        .iter()
+        .zip(&want.voltage_v[..k])
+        .all(|(g, w)| (g - w).abs() <= 0.5 * VOLTAGE.factor * (1.0 + REL_TOLERANCE) + 1.0e-4);
+    let f_ok =
+        (got.lqr_force_n - want.lqr_force_n).abs() <= 0.5 * LQR_FORCE.factor * (1.0 + REL_TOLERANCE) + 1.0e-3;
+    v_ok && f_ok && got.tick == want.tick && got.status == want.status & STATUS_WIRE_MASK
+}
+
 #[exception]
 fn SysTick() {
     // SAFETY: see `APP`.
@@ -115,36 +159,73 @@ fn SysTick() {
         DONE.store(true, Ordering::Release);
         return;
     };
-    // The emulated amplifiers and accelerometer node deliver this tick's measurements.
-    app.node.inbox = Some(sample);
+    // The emulated amplifiers and accelerometer node put this tick's measurements on the bus.
+    let mut frames: Vec<RawFrame, MAX_SENSOR_FRAMES> = Vec::new();
+    match encode_sensor_sample(&app.vectors.protocol, &sample, &mut frames) {
+        Ok(_) => {
+            for f in frames {
+                if app.can.inject(f).is_err() {
+                    app.bus_errors += 1;
+                }
+            }
+        }
+        Err(_) => app.bus_errors += 1,
+    }
+    // The control tick, phase by phase (CanControlNode::tick is these three calls).
     let t0 = SYST::get_current();
-    app.node.tick();
+    app.node.receive(&mut app.can);
     let t1 = SYST::get_current();
-    let n = elapsed(t0, t1, board::CONTROL_RELOAD);
-    if t0 < board::CONTROL_RELOAD / 2 {
+    app.node.step();
+    let t2 = SYST::get_current();
+    app.node.transmit(&mut app.can);
+    let t3 = SYST::get_current();
+    let reload = board::CONTROL_RELOAD;
+    let phases = [elapsed(t0, t1, reload), elapsed(t1, t2, reload), elapsed(t2, t3, reload)];
+    let n = elapsed(t0, t3, reload);
+    if t0 < reload / 2 {
         app.late_starts += 1;
     }
     app.systicks_sum += u64::from(n);
     app.systicks_max = app.systicks_max.max(n);
     app.systicks_min = app.systicks_min.min(n);
-    match app.node.outbox.take() {
-        Some(got) => {
-            let (ok, ulp) = compare(&got, &want);
-            app.max_ulp = app.max_ulp.max(ulp);
-            if !ok {
-                if app.mismatches == 0 {
-                    hprintln!(
-                        "first mismatch K={} tick={}: image {:?} host {:?}",
-                        want.magnet_count,
-                        app.next,
-                        got,
-                        want
-                    );
-                }
-                app.mismatches += 1;
-            }
+    for (i, p) in phases.iter().enumerate() {
+        app.phase_max[i] = app.phase_max[i].max(*p);
+        app.phase_sum[i] += u64::from(*p);
+    }
+    // The controller's own output vs the host's (f32 round-off).
+    let got = *app.node.command();
+    let (ok, ulp) = compare(&got, &want);
+    app.max_ulp = app.max_ulp.max(ulp);
+    if !ok {
+        if app.mismatches == 0 {
+            hprintln!(
+                "first mismatch K={} tick={}: image {:?} host {:?}",
+                want.magnet_count,
+                app.next,
+                got,
+                want
+            );
         }
-        None => app.mismatches += 1,
+        app.mismatches += 1;
+    }
+    // The amplifiers receive the command frames and decode them.
+    while let Some(f) = app.can.take_sent() {
+        app.amplifiers.push(&f);
+    }
+    match app.amplifiers.pop_ready() {
+        Some(a) if wire_close(&a.sample, &want) && !a.degraded => {}
+        other => {
+            if app.wire_mismatches == 0 {
+                hprintln!(
+                    "first wire mismatch K={} tick={}: amplifiers got {:?}, host {:?}",
+                    want.magnet_count,
+                    app.next,
+                    other,
+                    want
+                );
+            }
+            app.wire_mismatches += 1;
+        }
     }
     app.next += 1;
 }
@@ -174,11 +255,17 @@ fn run_case(syst: &mut SYST, case: &Case) -> bool {
         }
     };
     let app = App {
-        node: ControlNode::new(case.params),
+        node: CanControlNode::new(case.params, vectors.protocol),
+        can: SoftCan::new(),
+        amplifiers: CommandAssembler::new(vectors.protocol),
         vectors,
         next: 0,
         mismatches: 0,
+        wire_mismatches: 0,
+        bus_errors: 0,
         max_ulp: 0,
+        phase_max: [0; 3],
+        phase_sum: [0; 3],
         systicks_sum: 0,
         systicks_max: 0,
         systicks_min: u32::MAX,
@@ -196,19 +283,48 @@ fn run_case(syst: &mut SYST, case: &Case) -> bool {
     let Some(app) = (unsafe { (*&raw mut APP).take() }) else {
         return false;
     };
+    let link = link_errors(app.node.link())
+        .wrapping_add(link_errors(app.amplifiers.counters()))
+        .wrapping_add(app.node.counters().expired_ticks)
+        .wrapping_add(app.node.counters().tx_refused)
+        .wrapping_add(app.node.counters().encode_failed)
+        .wrapping_add(app.bus_errors)
+        .wrapping_add(app.can.overruns);
     hprintln!(
-        "case K={} ticks={} mismatches={} max_ulp={} missed={} systicks_sum={} systicks_max={} systicks_min={} late_starts={}",
+        "case K={} bus={} ticks={} mismatches={} wire_mismatches={} link_errors={} max_ulp={} systicks_sum={} systicks_max={} systicks_min={} late_starts={}",
         vectors.magnet_count,
+        match vectors.protocol.mode {
+            maglev_shared::can::BusMode::Fd => "fd",
+            maglev_shared::can::BusMode::Classic => "classic",
+        },
         app.next,
         app.mismatches,
+        app.wire_mismatches,
+        link,
         app.max_ulp,
-        app.node.missed_samples,
         app.systicks_sum,
         app.systicks_max,
         app.systicks_min,
         app.late_starts
     );
-    app.mismatches == 0 && app.next == vectors.ticks && vectors.ticks > 0
+    hprintln!(
+        "phases K={} rx_max={} step_max={} tx_max={} rx_sum={} step_sum={} tx_sum={}",
+        vectors.magnet_count,
+        app.phase_max[0],
+        app.phase_max[1],
+        app.phase_max[2],
+        app.phase_sum[0],
+        app.phase_sum[1],
+        app.phase_sum[2]
+    );
+    if link != 0 {
+        hprintln!("case K={}: link counters: controller {:?} {:?}; amplifiers {:?}", vectors.magnet_count, app.node.link(), app.node.counters(), app.amplifiers.counters());
+    }
+    app.mismatches == 0
+        && app.wire_mismatches == 0
+        && link == 0
+        && app.next == vectors.ticks
+        && vectors.ticks > 0
 }
 
 #[entry]

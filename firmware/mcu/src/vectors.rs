@@ -2,15 +2,18 @@
 //! recorded tick by tick by `tests/src/bin/mcu_vectors.rs`.
 //!
 //! Layout (little-endian `u32` words, f32 as bits): `MAGIC, FORMAT_VERSION, SAMPLE_VERSION, K,
-//! ticks, size_of::<SensorSample>(), size_of::<CommandSample>()`, then per tick the
-//! `#[repr(C)]` bytes of the [`SensorSample`] and of the host's [`CommandSample`] for it.
+//! ticks, size_of::<SensorSample>(), size_of::<CommandSample>(), bus`, then per tick the
+//! `#[repr(C)]` bytes of the plant's [`SensorSample`] and of the host's [`CommandSample`] for it
+//! (the host passed the sample through the CAN protocol first, as the image does). `bus`: bit 0
+//! CAN FD, bit 1 accelerometer node, bit 2 simulation truth frame ([`ProtocolConfig`]).
+use maglev_shared::can::{BusMode, ProtocolConfig};
 use maglev_shared::{CommandSample, SAMPLE_VERSION, SensorSample};
 
 /// First word of a vector file ("MGV1").
 pub const MAGIC: u32 = u32::from_le_bytes(*b"MGV1");
 /// Layout version this decoder reads.
-pub const FORMAT_VERSION: u32 = 1;
-const HEADER_BYTES: usize = 7 * 4;
+pub const FORMAT_VERSION: u32 = 2;
+const HEADER_BYTES: usize = 8 * 4;
 const SAMPLE_BYTES: usize = core::mem::size_of::<SensorSample>();
 const COMMAND_BYTES: usize = core::mem::size_of::<CommandSample>();
 const RECORD_BYTES: usize = SAMPLE_BYTES + COMMAND_BYTES;
@@ -28,6 +31,8 @@ pub enum VectorError {
     SampleVersion(u32),
     /// The record sizes differ from this build's sample sizes.
     SampleSize,
+    /// K outside 1..=MAX_MAGNETS.
+    MagnetCount(u32),
 }
 
 /// A parsed vector file, borrowed from flash.
@@ -38,6 +43,8 @@ pub struct Vectors {
     pub magnet_count: u32,
     /// Number of ticks recorded.
     pub ticks: u32,
+    /// The bus the samples travel on.
+    pub protocol: ProtocolConfig,
 }
 
 fn word(bytes: &[u8], i: usize) -> Option<u32> {
@@ -67,10 +74,16 @@ impl Vectors {
         let records = bytes
             .get(HEADER_BYTES..HEADER_BYTES + ticks as usize * RECORD_BYTES)
             .ok_or(VectorError::Truncated)?;
+        let k = w(3)?;
+        let bus = w(7)?;
+        let mode = if bus & 1 != 0 { BusMode::Fd } else { BusMode::Classic };
+        let protocol = ProtocolConfig::new(mode, k as usize, bus & 2 != 0, bus & 4 != 0)
+            .ok_or(VectorError::MagnetCount(k))?;
         Ok(Self {
             records,
-            magnet_count: w(3)?,
+            magnet_count: k,
             ticks,
+            protocol,
         })
     }
 

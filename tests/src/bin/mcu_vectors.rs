@@ -3,9 +3,11 @@
 //!
 //! For each case (K = 2, 4, 8 magnets: `eds-mg`, `ems-mg`, `tr06` of `hil-configs/`) it closes the
 //! loop on the host: the plant's [`SensorSample`] (Eqs. 2–4 via `maglev_plant::Plant`, or the
-//! built-in rigid-car model while the plant cannot levitate yet) goes to the host build of
-//! `maglev_firmware::Controller::step`, whose [`CommandSample`] drives the plant for the next
-//! period. It records every tick's sample and command:
+//! built-in rigid-car model while the plant cannot levitate yet) crosses the CAN protocol as it
+//! does on the MCU (`encode_sensor_sample` → `SensorAssembler`, so the controller sees the same
+//! quantised values), goes to the host build of `maglev_firmware::Controller::step`, and the
+//! [`CommandSample`] drives the plant for the next period. It records every tick's plant sample
+//! (the MCU's emulated amplifiers encode it again) and the host's command:
 //!
 //! * `k<K>.bin` — header + one record per tick (format below, decoded by
 //!   `firmware/mcu/src/vectors.rs`);
@@ -14,8 +16,9 @@
 //!
 //! File format (all little-endian `u32` words; f32 as their bits):
 //! `MAGIC, FORMAT_VERSION, SAMPLE_VERSION, K, ticks, size_of::<SensorSample>(),
-//! size_of::<CommandSample>()`, then `ticks` records of the `#[repr(C)]` bytes of the
-//! `SensorSample` followed by those of the expected `CommandSample`.
+//! size_of::<CommandSample>(), bus` (bit 0 CAN FD, bit 1 accelerometer node, bit 2 truth frame),
+//! then `ticks` records of the `#[repr(C)]` bytes of the `SensorSample` followed by those of the
+//! expected `CommandSample`.
 //!
 //! Usage: `cargo run -p maglev-tests --bin mcu_vectors -- [--out DIR] [--ticks N]
 //! [--source auto|plant|model]` (default `--out tests/vectors --ticks 300 --source auto`).
@@ -23,6 +26,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use maglev_firmware::Controller;
+use maglev_shared::can::{
+    BusMode, ProtocolConfig, RawFrame, SensorAssembler, encode_sensor_sample,
+};
 use maglev_shared::config::Scenario;
 use maglev_shared::params::{ControllerParams, VehicleDerived};
 use maglev_shared::status::sensor;
@@ -31,7 +37,7 @@ use maglev_shared::{CommandSample, GRAVITY_MPS2, MAX_MAGNETS, SAMPLE_VERSION, Se
 /// First word of a vector file ("MGV1" in little-endian byte order).
 const MAGIC: u32 = u32::from_le_bytes(*b"MGV1");
 /// Version of the vector file layout; `firmware/mcu/src/vectors.rs` checks it.
-const FORMAT_VERSION: u32 = 1;
+const FORMAT_VERSION: u32 = 2;
 
 /// The cases: scenario file (under `hil-configs/`) and its expected magnet count.
 const CASES: [(&str, usize); 3] = [("eds-mg", 2), ("ems-mg", 4), ("tr06", 8)];
@@ -103,14 +109,20 @@ fn run() -> Result<()> {
         }
         let (records, used) =
             generate(&scenario, ticks, source).with_context(|| format!("case {name} (K = {k})"))?;
+        let cfg = protocol(&scenario)?;
+        let bus = u32::from(cfg.mode == BusMode::Fd)
+            | (u32::from(cfg.accel_node) << 1)
+            | (u32::from(cfg.sim_truth) << 2);
         write_case(
             &out,
             k,
+            bus,
             &ControllerParams::from_scenario(&scenario),
             &records,
         )?;
         println!(
-            "mcu_vectors: K={k} ({name}): {ticks} ticks from the {used}, written to {}",
+            "mcu_vectors: K={k} ({name}): {} ticks from the {used}, written to {}",
+            records.len(),
             out.display()
         );
     }
@@ -130,27 +142,86 @@ fn generate(
         Source::Auto => plant_levitates(scenario)?,
     };
     let mut controller = Controller::new(params);
+    let mut bus = HostBus::new(protocol(scenario)?);
     let mut records = Vec::with_capacity(ticks as usize);
     if use_plant {
         let mut plant = maglev_plant::Plant::new(scenario)?;
         for _ in 0..ticks {
             let sample = plant.sense();
-            let command = controller.step(&sample);
+            let command = controller.step(&bus.carry(&sample)?);
             plant.apply(&command);
-            plant.advance()?;
             records.push((sample, command));
+            if let Err(e) = plant.advance() {
+                // The run ended (t_end or a stopping event such as contact): keep what was
+                // recorded; a replay of that many ticks is still a full comparison.
+                if records.len() < 50 {
+                    return Err(e).context("the plant stopped within 50 ticks");
+                }
+                eprintln!(
+                    "mcu_vectors: plant stopped after {} ticks ({e}); keeping them",
+                    records.len()
+                );
+                break;
+            }
         }
         Ok((records, "plant (maglev_plant::Plant)"))
     } else {
         let mut car = RigidCar::new(scenario);
         for _ in 0..ticks {
             let sample = car.sense();
-            let command = controller.step(&sample);
+            let command = controller.step(&bus.carry(&sample)?);
             car.apply(&command);
             car.advance();
             records.push((sample, command));
         }
         Ok((records, "built-in rigid-car model"))
+    }
+}
+
+/// The bus of a scenario: FD or classic per `can.fd`, with the accelerometer node and the
+/// simulation truth frame (the ideal-state LQR option needs it).
+fn protocol(scenario: &Scenario) -> Result<ProtocolConfig> {
+    let mode = if scenario.can.fd {
+        BusMode::Fd
+    } else {
+        BusMode::Classic
+    };
+    ProtocolConfig::new(mode, scenario.magnet_count(), true, true)
+        .with_context(|| format!("no CAN protocol for K = {}", scenario.magnet_count()))
+}
+
+/// The sensor direction of the CAN protocol, as the MCU runs it: the emulated amplifiers encode
+/// the plant's sample, the controller's `SensorAssembler` rebuilds it (`CanControlNode::receive`
+/// in `firmware/mcu/src/tick.rs` does the same steps).
+struct HostBus {
+    cfg: ProtocolConfig,
+    assembler: SensorAssembler,
+}
+
+impl HostBus {
+    fn new(cfg: ProtocolConfig) -> Self {
+        Self {
+            cfg,
+            assembler: SensorAssembler::new(cfg),
+        }
+    }
+
+    fn carry(&mut self, sample: &SensorSample) -> Result<SensorSample> {
+        // heapless::Vec<RawFrame, MAX_SENSOR_FRAMES>, named through the signature.
+        let mut frames = Default::default();
+        encode_sensor_sample::<RawFrame>(&self.cfg, sample, &mut frames)
+            .map_err(|e| anyhow::anyhow!("tick {}: cannot encode: {e:?}", sample.tick))?;
+        for f in &frames {
+            self.assembler.push(f);
+        }
+        let mut latest = None;
+        while let Some(s) = self.assembler.pop_ready() {
+            latest = Some(s);
+        }
+        Ok(match latest {
+            Some(s) => s,
+            None => self.assembler.expire(),
+        })
     }
 }
 
@@ -169,6 +240,7 @@ fn plant_levitates(scenario: &Scenario) -> Result<bool> {
 fn write_case(
     out: &Path,
     k: usize,
+    bus: u32,
     params: &ControllerParams,
     records: &[(SensorSample, CommandSample)],
 ) -> Result<()> {
@@ -181,6 +253,7 @@ fn write_case(
         records.len() as u32,
         size_of::<SensorSample>() as u32,
         size_of::<CommandSample>() as u32,
+        bus,
     ] {
         bytes.extend_from_slice(&w.to_le_bytes());
     }

@@ -1,9 +1,11 @@
 //! `tick-proof`: the link-time proof that the control tick cannot panic.
 //!
-//! This image contains the production control path only — `ControlNode::new` (→
-//! `Controller::new`) once, and in the SysTick handler `ControlNode::tick` (→
-//! `Controller::step`) on samples read with `read_volatile`, so the optimiser can assume nothing
-//! about them — and a `#[panic_handler]` that calls a function that exists nowhere. Built with
+//! This image contains the production control path only — `CanControlNode::new` (→
+//! `Controller::new`) once, and in the SysTick handler `CanControlNode::tick` (CAN receive and
+//! `SensorAssembler` → `Controller::step` → `encode_command_sample` and transmit) on a software
+//! CAN endpoint whose received frames are built from bytes read with `read_volatile` (so the
+//! optimiser can assume nothing about ids, lengths or contents) — and a `#[panic_handler]` that
+//! calls a function that exists nowhere. Built with
 //! the release profile (LTO, the same as the image), every panic site that survives
 //! optimisation keeps the handler alive and the link fails with
 //! `undefined symbol: maglev_mcu_panic_reachable_from_the_control_tick`, naming the caller.
@@ -15,32 +17,60 @@ use core::sync::atomic::{AtomicU32, Ordering};
 
 use cortex_m_rt::{entry, exception};
 use cortex_m_semihosting::debug;
+use embedded_can::{Frame, StandardId};
 use maglev_mcu::board;
-use maglev_mcu::tick::ControlNode;
+use maglev_mcu::soft_can::SoftCan;
+use maglev_mcu::tick::CanControlNode;
+use maglev_shared::can::{BusMode, ProtocolConfig, RawFrame};
 use maglev_shared::params::ControllerParams;
-use maglev_shared::{CommandSample, SensorSample};
 
 /// Parameters (K = 4); read volatile, so nothing is folded into the code.
 static PARAMS: ControllerParams =
     include!(concat!(env!("MAGLEV_MCU_VECTORS_DIR"), "/k4_params.rs"));
-/// Where the "bus" leaves the next sample; read volatile every tick.
-static mut SAMPLE_IN: SensorSample = SensorSample::zeroed(4);
-/// The last command; written volatile so the step is not dead code.
-static mut COMMAND_OUT: CommandSample = CommandSample::zeroed(4);
-static mut NODE: Option<ControlNode> = None;
+/// Bus configuration as (FD?, K, accelerometer node, truth frame); read volatile.
+static mut BUS: (u8, u8, bool, bool) = (1, 4, true, true);
+/// What arrives on the bus per tick: (count, [(id, length, payload)]); read volatile.
+static mut RX: (u8, [(u16, u8, [u8; 64]); 4]) = (0, [(0, 0, [0; 64]); 4]);
+/// What the node sent last; written volatile so the transmit path is not dead code.
+static mut TX: [u8; 64] = [0; 64];
+/// The node and its bus.
+struct Proof {
+    node: CanControlNode,
+    can: SoftCan<RawFrame, 16>,
+}
+static mut NODE: Option<Proof> = None;
 static TICKS: AtomicU32 = AtomicU32::new(0);
 
 #[exception]
 fn SysTick() {
     // SAFETY: NODE is written by main before SysTick starts; the handler does not nest.
-    let Some(node) = (unsafe { (*&raw mut NODE).as_mut() }) else {
+    let Some(p) = (unsafe { (*&raw mut NODE).as_mut() }) else {
         return;
     };
-    // SAFETY: plain data, only this handler touches them once SysTick runs.
-    node.inbox = Some(unsafe { core::ptr::read_volatile(&raw const SAMPLE_IN) });
-    node.tick();
-    if let Some(c) = node.outbox.take() {
-        unsafe { core::ptr::write_volatile(&raw mut COMMAND_OUT, c) };
+    // SAFETY: plain data, only this handler touches it once SysTick runs.
+    let (n, frames) = unsafe { core::ptr::read_volatile(&raw const RX) };
+    for (id, len, data) in frames.iter().take(n as usize) {
+        let frame = StandardId::new(*id).and_then(|id| RawFrame::new(id, data.get(..*len as usize)?));
+        if let Some(f) = frame {
+            let _ = p.can.inject(f);
+        }
+    }
+    p.node.tick(&mut p.can);
+    while let Some(f) = p.can.take_sent() {
+        let mut out = [0u8; 64];
+        for (o, d) in out.iter_mut().zip(f.data()) {
+            *o = *d;
+        }
+        // SAFETY: as above.
+        unsafe { core::ptr::write_volatile(&raw mut TX, out) };
+    }
+    #[cfg(feature = "planted-panic")]
+    {
+        // A bounds-checked index on a runtime value: keeps the panic handler reachable.
+        let table = [1u32, 2, 3, 4];
+        // SAFETY: plain data.
+        let i = unsafe { core::ptr::read_volatile(&raw const RX) }.0 as usize;
+        TICKS.fetch_add(table[i], Ordering::Relaxed);
     }
     TICKS.fetch_add(1, Ordering::Relaxed);
 }
@@ -49,7 +79,20 @@ fn SysTick() {
 fn main() -> ! {
     // SAFETY: SysTick is not running yet.
     let params = unsafe { core::ptr::read_volatile(&raw const PARAMS) };
-    unsafe { *&raw mut NODE = Some(ControlNode::new(params)) };
+    let (mode, k, accel, truth) = unsafe { core::ptr::read_volatile(&raw const BUS) };
+    let mode = if mode != 0 { BusMode::Fd } else { BusMode::Classic };
+    let Some(cfg) = ProtocolConfig::new(mode, k as usize, accel, truth) else {
+        debug::exit(debug::EXIT_FAILURE);
+        loop {
+            cortex_m::asm::wfi();
+        }
+    };
+    unsafe {
+        *&raw mut NODE = Some(Proof {
+            node: CanControlNode::new(params, cfg),
+            can: SoftCan::new(),
+        })
+    };
     if let Some(mut cp) = cortex_m::Peripherals::take() {
         board::start_control_tick(&mut cp.SYST);
         while TICKS.load(Ordering::Relaxed) < 10 {
@@ -64,6 +107,15 @@ fn main() -> ! {
     }
 }
 
+#[cfg(feature = "diagnose-panics")]
+#[panic_handler]
+fn panic(_: &core::panic::PanicInfo) -> ! {
+    loop {
+        cortex_m::asm::wfi();
+    }
+}
+
+#[cfg(not(feature = "diagnose-panics"))]
 #[panic_handler]
 fn panic(_: &core::panic::PanicInfo) -> ! {
     unsafe extern "C" {

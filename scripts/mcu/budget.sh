@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# Instruction budget of the control tick on the emulated Cortex-M4F, for K = 2, 4, 8.
+# usage: scripts/mcu/budget.sh [--check] [--no-build]
+#
+# Runs the image under QEMU mps2-an386 with `-icount shift=N,sleep=off` (every guest instruction
+# advances virtual time by 2^N ns, idle time jumps to the next timer deadline) and reads what the
+# image measured with SysTick (core clock 25 MHz → one count = 40 ns = 40 × 2^-N instructions).
+# Each case's figure is the WORST tick of the replayed closed loop, counted around the control
+# tick (sample in → Controller::step → command out), at shift 6 (0.625 instructions per count),
+# cross-checked against shift 0 (40 per count). A nop-run calibration verifies the ratio at
+# both shifts first. Prints, per case:   instructions_per_tick K=<k>: <n>
+# --check: exit 1 if a count exceeds its budget below (set from the measured figures with
+# headroom; see firmware/mcu/README.md).
+set -euo pipefail
+source "$(dirname "$0")/env.sh"
+declare -A BUDGET=([2]=750 [4]=1000 [8]=1500)
+check=0; build=1
+for a in "$@"; do
+  case "$a" in
+    --check) check=1 ;;
+    --no-build) build=0 ;;
+    *) echo "usage: $0 [--check] [--no-build]" >&2; exit 2 ;;
+  esac
+done
+if [ $build -eq 1 ]; then
+  log="$(bash "$(dirname "$0")/build.sh" 2>&1)" || { echo "$log"; echo "budget: build failed" >&2; exit 1; }
+fi
+fine=6
+out0="$(bash "$(dirname "$0")/run.sh" 0)" || { echo "$out0"; echo "budget: image failed at shift 0" >&2; exit 1; }
+outf="$(bash "$(dirname "$0")/run.sh" $fine)" || { echo "$outf"; echo "budget: image failed at shift $fine" >&2; exit 1; }
+fail=0
+for pair in "0:$out0" "$fine:$outf"; do
+  n="${pair%%:*}"; text="${pair#*:}"
+  cal="$(grep -o 'calibration: nops=[0-9]* systicks=[0-9]*' <<<"$text")"
+  nops="$(sed 's/.*nops=\([0-9]*\).*/\1/' <<<"$cal")"; t="$(sed 's/.*systicks=\([0-9]*\)/\1/' <<<"$cal")"
+  # expected counts = nops × 2^n / 40, plus at most 3 counts for the reads themselves
+  if ! awk -v nops="$nops" -v t="$t" -v n="$n" 'BEGIN { e = nops * 2^n / 40; exit !(t >= e - 1 && t <= e + 3) }'; then
+    echo "budget: calibration at shift $n: $nops nops took $t SysTick counts, expected $nops×2^$n/40" >&2
+    fail=1
+  fi
+  awk -v nops="$nops" -v t="$t" -v n="$n" 'BEGIN { printf "# calibration shift=%d: %d nops = %d SysTick counts = %.4f instructions per count (expected 40×2^-%d = %.4f)\n", n, nops, t, nops / t, n, 40 / 2^n }'
+done
+for k in 2 4 8; do
+  lf="$(grep "^case K=$k " <<<"$outf")"; l0="$(grep "^case K=$k " <<<"$out0")"
+  get() { sed "s/.* $2=\([0-9]*\).*/\1/" <<<"$1"; }
+  ticks="$(get "$lf" ticks)"
+  worst="$(awk -v c="$(get "$lf" systicks_max)" -v n=$fine 'BEGIN { printf "%d", c * 40 / 2^n + 0.5 }')"
+  mean="$(awk -v c="$(get "$lf" systicks_sum)" -v t="$ticks" -v n=$fine 'BEGIN { printf "%.1f", c * 40 / 2^n / t }')"
+  best="$(awk -v c="$(get "$lf" systicks_min)" -v n=$fine 'BEGIN { printf "%d", c * 40 / 2^n + 0.5 }')"
+  worst0="$(( $(get "$l0" systicks_max) * 40 ))"
+  echo "# K=$k: worst $worst, mean $mean, best $best instructions over $ticks ticks (shift $fine); shift 0: worst $worst0 (±40); budget ${BUDGET[$k]}"
+  if [ $(( worst > worst0 + 40 || worst + 40 < worst0 )) -eq 1 ]; then
+    echo "budget: K=$k: shift $fine ($worst) and shift 0 ($worst0) disagree by more than one count" >&2; fail=1
+  fi
+  echo "instructions_per_tick K=$k: $worst"
+  if [ "$worst" -gt "${BUDGET[$k]}" ]; then
+    echo "budget: K=$k: $worst instructions per tick exceed the budget of ${BUDGET[$k]}" >&2
+    [ $check -eq 1 ] && fail=1
+  fi
+done
+exit $fail
