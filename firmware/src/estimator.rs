@@ -10,9 +10,11 @@
 //!   guideway-contaminated position measurement.
 //!
 //! # Filter: a third-order complementary filter (a steady-state Kalman-type observer)
-//! State x = (u, v, b); model over one period T with the accelerometer as input:
-//! u⁺ = u + T v + T²/2 (a_m − b), v⁺ = v + T (a_m − b), b⁺ = b (F = [[1, T, −T²/2],
-//! [0, 1, −T], [0, 0, 1]]). Each tick: predict with a_m, then correct with the innovation
+//! State x = (u, v, b); model over one period T with the accelerometer as input, taken as
+//! varying linearly between the previous reading a⁻ and this one a (net ā⁻ = a⁻ − b,
+//! ā = a − b): u⁺ = u + T v + T²/6 (2ā⁻ + ā), v⁺ = v + T/2 (ā⁻ + ā), b⁺ = b (for the error
+//! dynamics F = [[1, T, −T²/2], [0, 1, −T], [0, 0, 1]]; the trapezoid removes the half-sample
+//! lead a rectangle rule would give). Each tick: predict with a_m, then correct with the innovation
 //! r = y − u⁻: x += L r. The gain L is chosen in [`VerticalEstimator::new`] by pole placement so
 //! that the error dynamics F(I − L C) have a triple pole at p = exp(−2π f_e T), f_e =
 //! `estimator_bandwidth_hz`: with q = 1 − p, the predictor gain L' = (3q, (3q² − q³/2)/T,
@@ -46,12 +48,14 @@ pub struct VerticalEstimate {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct VerticalEstimator {
     period_s: f32,
-    half_t2: f32,
+    half_t: f32,
+    sixth_t2: f32,
     gain: [f32; 3],
     gap_weights: [f32; MAX_MAGNETS],
     magnet_count: usize,
     nominal_gap_m: f32,
     state: VerticalEstimate,
+    prev_accel_mps2: Option<f32>,
     initialised: bool,
 }
 
@@ -86,12 +90,14 @@ impl VerticalEstimator {
         let gain = [l1p - t * l2p - 0.5 * t * t * l3p, l2p + t * l3p, l3p];
         Self {
             period_s: t,
-            half_t2: 0.5 * t * t,
+            half_t: 0.5 * t,
+            sixth_t2: t * t / 6.0,
             gain,
             gap_weights: gap_weights(positions_m, magnet_count),
             magnet_count: magnet_count.min(MAX_MAGNETS),
             nominal_gap_m: finite_or(nominal_gap_m, 0.0),
             state: VerticalEstimate::default(),
+            prev_accel_mps2: None,
             initialised: false,
         }
     }
@@ -109,6 +115,7 @@ impl VerticalEstimator {
     /// Forget the state; the next update re-initialises from the gaps.
     pub fn reset(&mut self) {
         self.state = VerticalEstimate::default();
+        self.prev_accel_mps2 = None;
         self.initialised = false;
     }
 
@@ -131,6 +138,12 @@ impl VerticalEstimator {
         {
             y += *w * (*h - self.nominal_gap_m);
         }
+        let accel = match accel_mps2 {
+            Some(a) if a.abs() <= ACCEL_PLAUSIBLE_MPS2 => Some(a),
+            _ => None,
+        };
+        let prev = self.prev_accel_mps2;
+        self.prev_accel_mps2 = accel;
         if !self.initialised {
             self.state = VerticalEstimate {
                 disp_m: y,
@@ -141,12 +154,13 @@ impl VerticalEstimator {
             return;
         }
         let s = &mut self.state;
-        let (net, adapt) = match accel_mps2 {
-            Some(a) if a.abs() <= ACCEL_PLAUSIBLE_MPS2 => (a - s.accel_bias_mps2, 1.0),
-            _ => (0.0, 0.0),
+        let (net, net_prev, adapt) = match (accel, prev) {
+            (Some(a), Some(p)) => (a - s.accel_bias_mps2, p - s.accel_bias_mps2, 1.0),
+            (Some(a), None) => (a - s.accel_bias_mps2, a - s.accel_bias_mps2, 1.0),
+            _ => (0.0, 0.0, 0.0),
         };
-        let u = s.disp_m + self.period_s * s.vel_mps + self.half_t2 * net;
-        let v = s.vel_mps + self.period_s * net;
+        let u = s.disp_m + self.period_s * s.vel_mps + self.sixth_t2 * (2.0 * net_prev + net);
+        let v = s.vel_mps + self.half_t * (net_prev + net);
         let r = y - u;
         s.disp_m = u + self.gain[0] * r;
         s.vel_mps = v + self.gain[1] * r;
