@@ -88,7 +88,10 @@ pub fn transition_factor(distance_m: f64, transition_length_m: f64) -> f64 {
     if distance_m < 0.0 {
         return 0.0;
     }
-    if !(transition_length_m > 0.0) || distance_m >= transition_length_m {
+    if transition_length_m.is_nan()
+        || transition_length_m <= 0.0
+        || distance_m >= transition_length_m
+    {
         return 1.0;
     }
     let s = distance_m / transition_length_m;
