@@ -26,7 +26,7 @@ use maglev_shared::config::Scenario;
 use maglev_shared::{CommandSample, SensorSample};
 
 use super::{ControllerLink, LinkError, LinkStats};
-use crate::amplifier::BusFrame;
+use crate::amplifier::{Amplifiers, BusFrame};
 use crate::canlog::{self, CanLog, FdFlags};
 
 /// Receive buffer asked for on every socket [bytes]: ~14 000 FD frames, far more than a tick.
@@ -35,9 +35,6 @@ const RCVBUF_BYTES: libc::c_int = 1 << 20;
 /// How long host-sim waits for the first command after the controller process started (it has
 /// to load the scenario and open its socket) [s].
 const CONNECT_TIMEOUT: Duration = Duration::from_secs(20);
-
-/// A controller that sent commands before and then none for this long is gone.
-const PEER_TIMEOUT: Duration = Duration::from_millis(500);
 
 /// Transmit retries on a full queue (ENOBUFS) before the bus counts as blocked.
 const TX_RETRY: Duration = Duration::from_millis(20);
@@ -305,5 +302,305 @@ impl SocketPort {
     /// Frames written to the log so far.
     pub fn logged_frames(&self) -> u64 {
         self.log.as_ref().map_or(0, |l| l.frames())
+    }
+}
+
+/// Interval of re-sending the first tick's frames while no controller has answered yet (its
+/// socket may not have been open when they were first sent; vcan keeps nothing).
+const CONNECT_RESEND: Duration = Duration::from_millis(200);
+
+/// The `can:<iface>` link: emulated amplifiers on a SocketCAN interface (see the module doc).
+pub struct SocketCanLink {
+    name: String,
+    port: SocketPort,
+    amps: Amplifiers,
+    k: usize,
+    child: Option<Child>,
+    child_scenario: Option<PathBuf>,
+    opened_at: Instant,
+    answered: bool,
+    last_frames: Vec<BusFrame>,
+    accepted_at_answer: u32,
+    stats: LinkStats,
+    /// Commands closed as degraded by the amplifiers (a frame of the tick missing at the
+    /// deadline; the missing voltages are the last good ones).
+    pub degraded_commands: u64,
+}
+
+/// Write the effective scenario (file + every `--set`) for the controller process, so both
+/// sides derive the same parameters and bus mode whatever overrides the runner got.
+fn write_effective_scenario(scenario: &Scenario, link: &str) -> Result<PathBuf, LinkError> {
+    static SEQ: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    let text = toml::to_string(scenario).map_err(|e| {
+        transport(
+            link,
+            format!("cannot serialise the scenario for maglev-ctl: {e}"),
+        )
+    })?;
+    let n = SEQ.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let path = std::env::temp_dir().join(format!("maglev-ctl-{}-{n}.toml", std::process::id()));
+    std::fs::write(&path, text).map_err(|e| {
+        transport(
+            link,
+            format!(
+                "cannot write the controller's scenario `{}`: {e}",
+                path.display()
+            ),
+        )
+    })?;
+    Ok(path)
+}
+
+/// Open the `can:<iface>` link. Unless `spawn_controller` is false, start
+/// `maglev-ctl --link can:<iface> --scenario <effective scenario>` found next to the current
+/// executable (the effective scenario is `scenario` as loaded, overrides included, written to a
+/// temporary file; `scenario_path` names the original in messages). `can_log`: candump -L log
+/// of every frame host-sim sends and receives.
+pub fn open(
+    iface: &str,
+    scenario_path: &Path,
+    scenario: &Scenario,
+    can_log: Option<&Path>,
+    spawn_controller: bool,
+) -> Result<Box<dyn ControllerLink>, LinkError> {
+    let name = format!("can:{iface}");
+    let cfg = crate::amplifier::protocol_config(scenario).map_err(|e| transport(&name, e))?;
+    let port = SocketPort::open(iface, scenario.can.fd, can_log, &name)?;
+    let mut link = SocketCanLink {
+        name: name.clone(),
+        port,
+        amps: Amplifiers::new(cfg),
+        k: cfg.k(),
+        child: None,
+        child_scenario: None,
+        opened_at: Instant::now(),
+        answered: false,
+        last_frames: Vec::new(),
+        accepted_at_answer: 0,
+        stats: LinkStats::default(),
+        degraded_commands: 0,
+    };
+    if spawn_controller {
+        let exe = super::iceoryx::find_controller_exe().map_err(|e| match e {
+            LinkError::Transport { detail, .. } => transport(&name, detail),
+            other => other,
+        })?;
+        let path = write_effective_scenario(scenario, &name)?;
+        let child = Command::new(&exe)
+            .arg("--link")
+            .arg(&name)
+            .arg("--scenario")
+            .arg(&path)
+            .arg("--exit-with-parent")
+            .stdin(Stdio::null())
+            .spawn()
+            .map_err(|e| {
+                transport(
+                    &name,
+                    format!(
+                        "cannot start `{}` for scenario `{}`: {e}; build it or use \
+                         --external-controller",
+                        exe.display(),
+                        scenario_path.display()
+                    ),
+                )
+            })?;
+        link.child = Some(child);
+        link.child_scenario = Some(path);
+    }
+    link.opened_at = Instant::now();
+    Ok(Box::new(link))
+}
+
+impl SocketCanLink {
+    fn dead(&self, detail: impl Into<String>) -> LinkError {
+        LinkError::PeerDead {
+            link: self.name.clone(),
+            detail: detail.into(),
+        }
+    }
+
+    /// If the controller process this link started has exited, why.
+    fn child_exit(&mut self) -> Option<String> {
+        let child = self.child.as_mut()?;
+        match child.try_wait() {
+            Ok(Some(status)) => Some(format!(
+                "maglev-ctl exited ({status}); see its message above"
+            )),
+            _ => None,
+        }
+    }
+
+    fn update_stats(&mut self) {
+        let a = self.amps.counters();
+        self.stats.lost = u64::from(a.lost);
+        self.stats.repeated = u64::from(a.repeated);
+        self.stats.stale = u64::from(a.stale);
+        self.stats.corrupt = u64::from(a.corrupt());
+    }
+
+    fn take_answer(&mut self, tick: u32) -> Option<CommandSample> {
+        let mut answer = None;
+        while let Some(c) = self.amps.pop_ready() {
+            if c.sample.tick == tick {
+                answer = Some(crate::amplifier::command_of(&c, self.k));
+            } else {
+                self.stats.commands_late += 1;
+            }
+        }
+        if answer.is_some() {
+            self.accepted_at_answer = self.amps.counters().accepted;
+        }
+        answer
+    }
+
+    fn stop_child(&mut self) -> Result<(), LinkError> {
+        let mut result = Ok(());
+        if let Some(mut child) = self.child.take() {
+            let exited_early = child.try_wait().ok().flatten();
+            if let Some(status) = exited_early {
+                if !status.success() {
+                    result = Err(self.dead(format!("maglev-ctl exited early ({status})")));
+                }
+            } else {
+                // SAFETY: kill(2) on the pid of a child we own and have not reaped.
+                unsafe {
+                    libc::kill(child.id() as libc::pid_t, libc::SIGTERM);
+                }
+                let t0 = Instant::now();
+                loop {
+                    match child.try_wait() {
+                        Ok(Some(status)) => {
+                            if !status.success() {
+                                result = Err(self
+                                    .dead(format!("maglev-ctl did not stop cleanly ({status})")));
+                            }
+                            break;
+                        }
+                        Ok(None) if t0.elapsed() < Duration::from_secs(3) => {
+                            std::thread::sleep(Duration::from_millis(10));
+                        }
+                        _ => {
+                            let _ = child.kill();
+                            let _ = child.wait();
+                            result = Err(self.dead("maglev-ctl ignored SIGTERM for 3 s; killed"));
+                            break;
+                        }
+                    }
+                }
+            }
+        }
+        if let Some(p) = self.child_scenario.take() {
+            let _ = std::fs::remove_file(p);
+        }
+        result
+    }
+}
+
+impl ControllerLink for SocketCanLink {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn send(&mut self, sample: &SensorSample) -> Result<(), LinkError> {
+        let frames = self
+            .amps
+            .encode(sample)
+            .map_err(|e| transport(&self.name, e))?;
+        for f in frames.iter() {
+            self.port.transmit(f)?;
+        }
+        self.last_frames.clear();
+        self.last_frames.extend(frames.iter().cloned());
+        self.stats.samples_sent += 1;
+        Ok(())
+    }
+
+    fn receive(
+        &mut self,
+        tick: u32,
+        deadline: Instant,
+    ) -> Result<Option<CommandSample>, LinkError> {
+        // Until the controller first answers, wait up to the connect timeout and re-send.
+        let connecting = !self.answered;
+        let deadline = if connecting {
+            deadline.max(self.opened_at + CONNECT_TIMEOUT)
+        } else {
+            deadline
+        };
+        let mut next_resend = Instant::now() + CONNECT_RESEND;
+        loop {
+            if let Some(c) = self.take_answer(tick) {
+                self.answered = true;
+                self.stats.commands_received += 1;
+                self.update_stats();
+                return Ok(Some(c));
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                break;
+            }
+            let wait_until = if connecting {
+                deadline.min(next_resend)
+            } else {
+                deadline
+            };
+            match self.port.receive_until(Some(wait_until))? {
+                Some(f) => self.amps.push(&f),
+                None if connecting && Instant::now() >= next_resend => {
+                    if let Some(why) = self.child_exit() {
+                        return Err(self.dead(why));
+                    }
+                    let frames = self.last_frames.clone();
+                    for f in &frames {
+                        self.port.transmit(f)?;
+                    }
+                    next_resend = Instant::now() + CONNECT_RESEND;
+                }
+                None => {}
+            }
+        }
+        self.update_stats();
+        if let Some(why) = self.child_exit() {
+            return Err(self.dead(why));
+        }
+        if connecting {
+            return Err(self.dead(format!(
+                "no command within {} s of start; is `maglev-ctl --link {}` running on the same \
+                 interface and bus mode (can.fd = {})?",
+                CONNECT_TIMEOUT.as_secs(),
+                self.name,
+                self.port.is_fd()
+            )));
+        }
+        // Frames of this tick arrived but not all of them: the amplifiers close the tick and
+        // hold the last good voltages for the missing ones.
+        if self.amps.counters().accepted != self.accepted_at_answer
+            && self.amps.current_tick() == tick
+        {
+            let c = self.amps.expire();
+            self.accepted_at_answer = self.amps.counters().accepted;
+            self.degraded_commands += 1;
+            self.stats.commands_received += 1;
+            self.update_stats();
+            return Ok(Some(crate::amplifier::command_of(&c, self.k)));
+        }
+        Ok(None)
+    }
+
+    fn stats(&self) -> LinkStats {
+        self.stats
+    }
+
+    fn shutdown(&mut self) -> Result<(), LinkError> {
+        let stopped = self.stop_child();
+        let logged = self.port.flush_log().map_err(|e| transport(&self.name, e));
+        stopped.and(logged)
+    }
+}
+
+impl Drop for SocketCanLink {
+    fn drop(&mut self) {
+        let _ = self.stop_child();
     }
 }

@@ -1,0 +1,500 @@
+//! The CAN links (issue 5): `can-loopback` carries every sample through the real CAN codec and
+//! the controller's embedded-can node, in-process.
+//!
+//! * **Quantisation bound.** can-loopback and inproc differ only by the protocol's fixed-point
+//!   quantisation (`maglev_shared::can::scaling`: gap 0.1 µm, current 0.01 A, acceleration
+//!   10 µm/s², truth 0.1 µm / 1 µm/s, voltage 0.02 V, force 0.1 N, each rounded to the nearest
+//!   step). That this is the *only* difference is checked exactly: an in-process reference link
+//!   that rounds the same fields with the same `Scale`s and calls the same `Controller` gives
+//!   bit-identical samples, commands and summary to can-loopback. Per tick, the voltage the
+//!   plant receives differs from the one the controller computed by at most half a voltage
+//!   step (0.01 V), the force by at most 0.05 N (+ f32 rounding).
+//!   Against plain (unrounded) inproc the rounding acts as a bounded measurement / actuation
+//!   noise on a stable loop with integral action: the dominant term is the current step,
+//!   whose half (0.005 A) is, in the PID's error e = γ0 − i/h, worth h0·0.005/i0 = 4 µm of gap
+//!   for EMS-MG (h0 = 20 mm, i0 = 25 A). Measured on this scenario: gap extremes 13.9 µm apart,
+//!   a_v,max 1.0 % apart. Asserted bound: gap extremes within 25 µm (≈ 6 × 4 µm), peak
+//!   accelerations, deflection and force within 5 % + 1 mm/s²; the difference must be non-zero
+//!   (identical to inproc would mean the codec was bypassed).
+//! * **Faults.** A corrupt, a stale, a repeated and a dropped frame injected into the sensor
+//!   direction are each counted once by the controller's assembler and rejected; the dropped
+//!   frame makes the controller hold (`FAULT_STALE | HOLDING`) for that tick; the car keeps
+//!   levitating and the trajectory stays within 20 µm of the clean run (measured 5.5 µm).
+//! * **candump log.** Every frame is logged in candump -L format, one line per frame, time
+//!   stamps = tick × 1 ms, and every logged frame decodes with the protocol decoder.
+//! * **SocketCAN errors.** A missing interface is a clear error naming the link and the fix.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use maglev_host_sim::link::can_loopback::{CanLoopback, Fault, LOOP_IFACE};
+use maglev_host_sim::link::inproc::InprocLink;
+use maglev_host_sim::link::{ControllerLink, LinkStats};
+use maglev_host_sim::output::Summary;
+use maglev_host_sim::runner::{Mode, RunResult, TickRecord};
+use maglev_plant::Plant;
+use maglev_shared::can::frames::FD_LENGTHS;
+use maglev_shared::config::Scenario;
+use maglev_shared::status::command;
+use maglev_tests::{hil_config, temp_dir};
+
+/// EMS-MG at 300 km/h, 0.4 s (400 ticks), wind and irregularity as in the file, CAN FD.
+fn short_scenario(extra: &[&str]) -> Scenario {
+    let mut sets = vec!["sim.duration_s=0.4".to_string(), "seed=7".to_string()];
+    sets.extend(extra.iter().map(|s| s.to_string()));
+    maglev_host_sim::scenario::load(&hil_config("ems-mg.toml"), &sets).expect("ems-mg.toml loads")
+}
+
+/// A lockstep loop over any link, returning what the runner would (so `Summary` applies).
+/// `hook(tick, link)` runs before each tick's sample is sent. Also returns, per tick, the
+/// controller's own (unquantised) command when `ctl_cmd` can see it.
+fn run_link<L: ControllerLink>(
+    scenario: &Scenario,
+    link: &mut L,
+    mut hook: impl FnMut(u32, &mut L),
+    mut ctl_cmd: impl FnMut(&L) -> Option<maglev_shared::CommandSample>,
+) -> (RunResult, Vec<Option<maglev_shared::CommandSample>>) {
+    let mut plant = Plant::new(scenario).expect("plant builds");
+    let planned = u64::from(plant.total_ticks());
+    let mut records = Vec::new();
+    let mut ctl = Vec::new();
+    let start = Instant::now();
+    let mut error = None;
+    for _ in 0..planned {
+        let sample = plant.sense();
+        hook(sample.tick, link);
+        link.send(&sample).expect("send");
+        let cmd = match link.receive(sample.tick, Instant::now() + Duration::from_millis(100)) {
+            Ok(Some(c)) => c,
+            other => {
+                error = Some(format!("tick {}: no command: {other:?}", sample.tick));
+                break;
+            }
+        };
+        ctl.push(ctl_cmd(link));
+        plant.apply(&cmd);
+        let report = plant.advance().expect("advance");
+        records.push(TickRecord {
+            sample,
+            command: cmd,
+            lateness_ns: 0,
+            command_late: false,
+        });
+        if report.stop || report.finished || plant.is_finished() {
+            break;
+        }
+    }
+    let wall_s = start.elapsed().as_secs_f64();
+    let link_stats: LinkStats = link.stats();
+    link.shutdown().expect("shutdown");
+    let r = RunResult {
+        plant,
+        ticks: records.len() as u64,
+        records,
+        ticks_planned: planned,
+        wall_s,
+        link: link.name().to_string(),
+        link_stats,
+        mode: Mode::Lockstep,
+        lateness: None,
+        service: None,
+        error,
+        stopped_by_event: false,
+    };
+    (r, ctl)
+}
+
+/// The reference for can-loopback: the same `Controller`, in-process, with every field the CAN
+/// protocol carries rounded by the protocol's own `Scale`s (no frames, no assembler).
+struct QuantisedInproc {
+    controller: maglev_firmware::Controller,
+    pending: Option<maglev_shared::CommandSample>,
+    k: usize,
+}
+
+fn q(scale: &maglev_shared::can::scaling::Scale, v: f32) -> f32 {
+    scale.physical(scale.quantise(v).raw)
+}
+
+impl ControllerLink for QuantisedInproc {
+    fn name(&self) -> &str {
+        "inproc-quantised"
+    }
+    fn send(
+        &mut self,
+        sample: &maglev_shared::SensorSample,
+    ) -> Result<(), maglev_host_sim::link::LinkError> {
+        use maglev_shared::can::scaling::*;
+        use maglev_shared::status::sensor;
+        let mut s = *sample;
+        for k in 0..self.k {
+            s.gap_m[k] = q(&GAP, s.gap_m[k]);
+            s.current_a[k] = q(&CURRENT, s.current_a[k]);
+        }
+        s.accel_mps2 = q(&ACCEL, s.accel_mps2);
+        s.truth_disp_m = q(&TRUTH_DISP, s.truth_disp_m);
+        s.truth_vel_mps = q(&TRUTH_VEL, s.truth_vel_mps);
+        // What the assembler marks fresh: every magnet, and the accelerometer / truth flags.
+        s.status = (sample.status & (sensor::ACCEL_VALID | sensor::TRUTH_VALID))
+            | ((((1u32 << self.k) - 1) << sensor::MAGNET_VALID_SHIFT) & sensor::MAGNET_VALID_MASK);
+        let mut c = self.controller.step(&s);
+        for k in 0..self.k {
+            c.voltage_v[k] = q(&VOLTAGE, c.voltage_v[k]);
+        }
+        c.lqr_force_n = q(&LQR_FORCE, c.lqr_force_n);
+        c.status &= 0x7FFF;
+        self.pending = Some(c);
+        Ok(())
+    }
+    fn receive(
+        &mut self,
+        _tick: u32,
+        _deadline: Instant,
+    ) -> Result<Option<maglev_shared::CommandSample>, maglev_host_sim::link::LinkError> {
+        Ok(self.pending.take())
+    }
+    fn stats(&self) -> LinkStats {
+        LinkStats::default()
+    }
+}
+
+#[test]
+fn can_loopback_is_exactly_inproc_with_the_protocols_rounding() {
+    for fd in ["can.fd=true", "can.fd=false"] {
+        let s = short_scenario(&[fd]);
+        let mut reference = QuantisedInproc {
+            controller: maglev_firmware::Controller::new(
+                maglev_shared::params::ControllerParams::from_scenario(&s),
+            ),
+            pending: None,
+            k: s.magnet_count(),
+        };
+        let (a, _) = run_link(&s, &mut reference, |_, _| {}, |_| None);
+        let mut can = CanLoopback::new(&s, None).expect("opens");
+        let (b, _) = run_link(&s, &mut can, |_, _| {}, |_| None);
+        assert_eq!((a.ticks, b.ticks), (400, 400), "{fd}");
+        for (i, (ra, rb)) in a.records.iter().zip(&b.records).enumerate() {
+            assert_eq!(ra.sample, rb.sample, "{fd}: tick {i}: plant diverged");
+            let (ca, cb) = (&ra.command, &rb.command);
+            assert!(
+                ca.voltage_v.map(f32::to_bits) == cb.voltage_v.map(f32::to_bits)
+                    && ca.lqr_force_n.to_bits() == cb.lqr_force_n.to_bits()
+                    && ca.status == cb.status,
+                "{fd}: tick {i}: reference {ca:?} vs can-loopback {cb:?}"
+            );
+        }
+        let (sa, sb) = (Summary::new(&s, &a), Summary::new(&s, &b));
+        assert_eq!(sa.gap_min_m.to_bits(), sb.gap_min_m.to_bits(), "{fd}");
+        assert_eq!(sa.a_v_max_mps2.to_bits(), sb.a_v_max_mps2.to_bits(), "{fd}");
+    }
+}
+
+fn close(a: f64, b: f64, abs: f64, rel: f64) -> bool {
+    (a - b).abs() <= abs + rel * a.abs().max(b.abs())
+}
+
+fn check_against_inproc(extra: &[&str]) {
+    let s = short_scenario(extra);
+    let mut inproc = InprocLink::new(&s);
+    let (a, _) = run_link(&s, &mut inproc, |_, _| {}, |_| None);
+    let mut can = CanLoopback::new(&s, None).expect("can-loopback opens");
+    let (b, ctl) = run_link(&s, &mut can, |_, _| {}, |l| l.node().last_command);
+    assert_eq!(a.error, None);
+    assert_eq!(b.error, None, "can-loopback failed");
+    assert_eq!(a.ticks, 400);
+    assert_eq!(b.ticks, a.ticks);
+
+    // Exact per-tick bound: what the plant got = the controller's command rounded to the step.
+    let mut max_dv = 0.0f32;
+    for (rec, c) in b.records.iter().zip(&ctl) {
+        let c = c.expect("controller answered every tick");
+        assert_eq!(rec.command.tick, c.tick);
+        assert_eq!(
+            rec.command.status & 0x7FFF,
+            c.status & 0x7FFF,
+            "status bits differ"
+        );
+        for k in 0..s.magnet_count() {
+            let dv = (rec.command.voltage_v[k] - c.voltage_v[k]).abs();
+            max_dv = max_dv.max(dv);
+            assert!(
+                dv <= 0.01 + 1e-6 * c.voltage_v[k].abs(),
+                "tick {}: V{k} {} on the bus vs {} computed",
+                c.tick,
+                rec.command.voltage_v[k],
+                c.voltage_v[k]
+            );
+        }
+        let df = (rec.command.lqr_force_n - c.lqr_force_n).abs();
+        assert!(
+            df <= 0.05 + 1e-6 * c.lqr_force_n.abs(),
+            "tick {}: force {df} N off",
+            c.tick
+        );
+    }
+    assert!(
+        max_dv > 0.0,
+        "voltages bit-identical: the codec was bypassed"
+    );
+
+    // The controller did real work.
+    let active = b
+        .records
+        .iter()
+        .filter(|r| r.command.voltage_v[0] != 0.0)
+        .count();
+    assert!(
+        active > 300,
+        "controller commanded 0 V in {} of 400 ticks",
+        400 - active
+    );
+
+    // Summary: same events and ticks, values within the stated quantisation bound.
+    let (sa, sb) = (Summary::new(&s, &a), Summary::new(&s, &b));
+    assert_eq!(
+        sa.events.len(),
+        sb.events.len(),
+        "events differ: {:?} vs {:?}",
+        sa.events,
+        sb.events
+    );
+    assert_eq!(sa.ticks, sb.ticks);
+    let d_gap = (sa.gap_min_m - sb.gap_min_m)
+        .abs()
+        .max((sa.gap_max_m - sb.gap_max_m).abs());
+    eprintln!(
+        "{extra:?}: gap extremes differ by {:.3e} m, a_v_max {:.6} vs {:.6} m/s², max |dV| {max_dv:.4} V",
+        d_gap, sa.a_v_max_mps2, sb.a_v_max_mps2
+    );
+    assert!(
+        d_gap <= 25.0e-6,
+        "gap extremes differ by {d_gap} m (> 25 µm)"
+    );
+    assert!(d_gap > 0.0 || max_dv > 0.0);
+    for (name, x, y) in [
+        ("a_v_max_mps2", sa.a_v_max_mps2, sb.a_v_max_mps2),
+        (
+            "a_car_mid_max_mps2",
+            sa.a_car_mid_max_mps2,
+            sb.a_car_mid_max_mps2,
+        ),
+        ("mid_disp_max_m", sa.mid_disp_max_m, sb.mid_disp_max_m),
+        ("lqr_force_max_n", sa.lqr_force_max_n, sb.lqr_force_max_n),
+    ] {
+        assert!(
+            close(x, y, 1e-3, 0.05),
+            "{name}: inproc {x} vs can-loopback {y}"
+        );
+    }
+    // Clean bus: nothing lost, repeated, stale or corrupt.
+    assert_eq!(b.link_stats.lost + b.link_stats.repeated, 0);
+    assert_eq!(b.link_stats.stale + b.link_stats.corrupt, 0);
+    assert_eq!(b.link_stats.commands_received, 400);
+}
+
+#[test]
+fn can_loopback_fd_matches_inproc_within_quantisation() {
+    check_against_inproc(&["can.fd=true"]);
+}
+
+#[test]
+fn can_loopback_classic_matches_inproc_within_quantisation() {
+    check_against_inproc(&["can.fd=false"]);
+}
+
+#[test]
+fn injected_faults_are_counted_rejected_and_the_car_keeps_levitating() {
+    for fd in ["can.fd=true", "can.fd=false"] {
+        let s = short_scenario(&[fd]);
+        let mut clean = CanLoopback::new(&s, None).expect("opens");
+        let (a, _) = run_link(&s, &mut clean, |_, _| {}, |_| None);
+        let mut faulty = CanLoopback::new(&s, None).expect("opens");
+        let (b, _) = run_link(
+            &s,
+            &mut faulty,
+            |tick, l| match tick {
+                100 => l.inject(Fault::Corrupt),
+                150 => l.inject(Fault::Stale),
+                200 => l.inject(Fault::Repeat),
+                250 => l.inject(Fault::Drop),
+                _ => {}
+            },
+            |_| None,
+        );
+        assert_eq!(b.error, None, "{fd}: run failed");
+        assert_eq!(b.ticks, 400, "{fd}");
+        let c = faulty.controller_counters();
+        assert_eq!(c.bad_crc, 1, "{fd}: corrupt frames counted: {c:?}");
+        assert_eq!(c.corrupt(), 1, "{fd}: {c:?}");
+        assert_eq!(c.stale, 1, "{fd}: stale frames counted: {c:?}");
+        assert_eq!(c.repeated, 1, "{fd}: repeated frames counted: {c:?}");
+        assert_eq!(c.lost, 1, "{fd}: lost frames counted: {c:?}");
+        assert_eq!(c.ticks_degraded, 1, "{fd}: {c:?}");
+        assert_eq!(clean.controller_counters().corrupt(), 0);
+        // The link's stats carry the same counts.
+        assert_eq!(
+            (
+                b.link_stats.corrupt,
+                b.link_stats.stale,
+                b.link_stats.repeated,
+                b.link_stats.lost
+            ),
+            (1, 1, 1, 1),
+            "{fd}"
+        );
+        // Rejected frames change nothing: up to the drop, commands are identical to the clean run.
+        for t in 0..250 {
+            assert_eq!(
+                a.records[t].command, b.records[t].command,
+                "{fd}: tick {t} differs"
+            );
+        }
+        // The dropped frame: the controller holds its last output for that tick.
+        let st = b.records[250].command.status;
+        assert!(
+            st & command::FAULT_STALE != 0,
+            "{fd}: tick 250 status {st:#x}"
+        );
+        assert!(st & command::HOLDING != 0, "{fd}: tick 250 status {st:#x}");
+        assert_eq!(
+            b.records[250].command.voltage_v,
+            b.records[249].command.voltage_v
+        );
+        assert_eq!(
+            b.records[251].command.status & command::ANY_FAULT,
+            0,
+            "{fd}: recovers"
+        );
+        // Still levitating, close to the clean run.
+        let sb = Summary::new(&s, &b);
+        assert!(sb.events.is_empty(), "{fd}: events {:?}", sb.events);
+        let mut max_dh = 0.0f32;
+        for (ra, rb) in a.records.iter().zip(&b.records) {
+            for k in 0..s.magnet_count() {
+                max_dh = max_dh.max((ra.sample.gap_m[k] - rb.sample.gap_m[k]).abs());
+            }
+        }
+        // One held tick (1 ms of the previous voltages) is a small kick: measured 5.5 µm.
+        assert!(
+            max_dh < 20e-6,
+            "{fd}: gaps deviate {max_dh} m from the clean run"
+        );
+        assert!(
+            sb.gap_min_m > 0.5 * s.magnets.nominal_gap_m,
+            "{fd}: gap_min {}",
+            sb.gap_min_m
+        );
+    }
+}
+
+/// Parse `(s.us) iface ID#HEX` / `ID##FHEX`; returns (time, id, data, fd flags).
+fn parse_candump(line: &str) -> Option<(f64, u32, Vec<u8>, Option<u8>)> {
+    let rest = line.strip_prefix('(')?;
+    let (ts, rest) = rest.split_once(") ")?;
+    let (sec, us) = ts.split_once('.')?;
+    if us.len() != 6 || !sec.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    let t: f64 = ts.parse().ok()?;
+    let (iface, frame) = rest.split_once(' ')?;
+    if iface != LOOP_IFACE {
+        return None;
+    }
+    let (id, fd, hex) = if let Some((id, rest)) = frame.split_once("##") {
+        let flags = u8::from_str_radix(rest.get(..1)?, 16).ok()?;
+        (id, Some(flags), rest.get(1..)?)
+    } else {
+        let (id, hex) = frame.split_once('#')?;
+        (id, None, hex)
+    };
+    if !(id.len() == 3 || id.len() == 8) || hex.len() % 2 != 0 {
+        return None;
+    }
+    let upper = |s: &str| {
+        s.bytes()
+            .all(|b| b.is_ascii_digit() || (b'A'..=b'F').contains(&b))
+    };
+    if !upper(id) || !upper(hex) {
+        return None;
+    }
+    let id = u32::from_str_radix(id, 16).ok()?;
+    let data: Option<Vec<u8>> = (0..hex.len() / 2)
+        .map(|i| u8::from_str_radix(&hex[2 * i..2 * i + 2], 16).ok())
+        .collect();
+    Some((t, id, data?, fd))
+}
+
+fn check_log(path: &Path, s: &Scenario, ticks: u64) {
+    use maglev_host_sim::amplifier::{BusFrame, protocol_config};
+    let text = std::fs::read_to_string(path).expect("log written");
+    let cfg = protocol_config(s).expect("cfg");
+    let per_tick = cfg.sensor_frame_lengths().len() + cfg.command_frame_lengths().len();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(
+        lines.len() as u64,
+        per_tick as u64 * ticks,
+        "one line per frame"
+    );
+    for (i, line) in lines.iter().enumerate() {
+        let (t, id, data, fd) =
+            parse_candump(line).unwrap_or_else(|| panic!("line {i} not candump -L: {line:?}"));
+        let tick = i / per_tick;
+        assert!(
+            (t - tick as f64 * 1e-3).abs() < 1e-6,
+            "line {i}: time {t} for tick {tick}"
+        );
+        if s.can.fd {
+            assert_eq!(fd, Some(5), "line {i}: FD frames carry FDF|BRS: {line}");
+            assert!(FD_LENGTHS.contains(&data.len()));
+        } else {
+            assert_eq!(fd, None, "line {i}: classic frame expected: {line}");
+            assert!(data.len() <= 8);
+        }
+        let sid = embedded_can::StandardId::new(id as u16).expect("standard id");
+        let f = BusFrame::classic(sid, &data)
+            .or_else(|| BusFrame::fd(sid, &data, Default::default()))
+            .expect("frame");
+        let d = maglev_shared::can::decode(&f)
+            .unwrap_or_else(|e| panic!("line {i} does not decode: {e:?}: {line}"));
+        assert_eq!(
+            u32::from(d.counter),
+            (tick as u32) & 0xFF,
+            "line {i}: sequence counter"
+        );
+    }
+}
+
+#[test]
+fn candump_log_of_can_loopback_has_the_candump_format() {
+    for fd in ["can.fd=true", "can.fd=false"] {
+        let s = short_scenario(&[fd, "sim.duration_s=0.05"]);
+        let dir = temp_dir("canlog");
+        let path = dir.join("bus.log");
+        let mut link = CanLoopback::new(&s, Some(&path)).expect("opens");
+        let (r, _) = run_link(&s, &mut link, |_, _| {}, |_| None);
+        assert_eq!(r.error, None);
+        assert_eq!(r.ticks, 50);
+        drop(link);
+        check_log(&path, &s, r.ticks);
+    }
+}
+
+#[test]
+fn socketcan_missing_interface_is_a_clear_error() {
+    let s = short_scenario(&[]);
+    let err = match maglev_host_sim::link::socketcan::open(
+        "nocan7",
+        &hil_config("ems-mg.toml"),
+        &s,
+        None,
+        false,
+    ) {
+        Ok(_) => panic!("an interface named nocan7 should not exist"),
+        Err(e) => e.to_string(),
+    };
+    assert!(err.contains("can:nocan7"), "names the link: {err}");
+    assert!(
+        err.contains("does not exist") && err.contains("ip link add"),
+        "says what to do: {err}"
+    );
+}
