@@ -238,7 +238,8 @@ fn plot(
         .map_err(|e| pe(&e))?;
 
     // Right: co-coherence for two separations, averaged over every pair and 10 bands/decade.
-    let lags = if ns > 5 { [1, 5] } else { [1, ns - 1] };
+    let mut lags = if ns > 5 { vec![1, 5] } else { vec![1, ns - 1] };
+    lags.dedup();
     let mut chart = ChartBuilder::on(&panels[1])
         .caption(
             "Sample coherence vs target exp(−λ n ℓ / U) (Eq. 25)",
