@@ -830,3 +830,9 @@ pub fn decode<F: Frame>(frame: &F) -> Result<Decoded, DecodeError> {
         message,
     })
 }
+
+#[cfg(feature = "std")]
+impl std::error::Error for EncodeError {}
+
+#[cfg(feature = "std")]
+impl std::error::Error for DecodeError {}

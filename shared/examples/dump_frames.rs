@@ -1,0 +1,281 @@
+//! Writes frames produced by the Rust encoder, with the physical values it was asked to encode,
+//! for the independent cantools cross-check (`scripts/dbc_crosscheck.py`, `hil-configs/maglev.dbc`).
+//!
+//! `cargo run -p maglev-shared --example dump_frames -- [--json FILE] [--candump FILE]`
+//!
+//! JSON lines (default: stdout): `{"id", "data" (hex), "tick", "signals": {name: value|null},
+//! "steps": {name: quantisation step}}`; `null` means NaN/∞ (sent as the Invalid marker).
+//! Expected values are the inputs clamped to the documented range (the encoder saturates);
+//! the signal names are the DBC's. The optional candump -L log holds the same frames.
+
+use std::fmt::Write as _;
+use std::io::Write;
+
+use embedded_can::{Frame, Id};
+use maglev_shared::MAX_MAGNETS;
+use maglev_shared::can::RawFrame;
+use maglev_shared::can::frames::{
+    Accel, CommandStatus, CommandVoltages, FdCommand, FdSensor, MagnetSensor, SimTruth,
+};
+use maglev_shared::can::scaling::{self, Scale};
+use serde_json::{Map, Value, json};
+
+struct Rng(u64);
+impl Rng {
+    fn unit(&mut self) -> f32 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 40) as f32 / (1u64 << 24) as f32
+    }
+}
+
+/// Values to send for one scale: limits, one step inside, zero, random, beyond the limits, NaN.
+fn values(s: &Scale, rng: &mut Rng) -> Vec<f32> {
+    let span = s.max() - s.min();
+    let mut v = vec![
+        s.min(),
+        s.max(),
+        s.min() + s.factor,
+        s.max() - s.factor,
+        if s.min() < 0.0 {
+            0.0
+        } else {
+            s.min() + 0.5 * span
+        },
+        s.max() + 0.25 * span,
+        s.min() - 0.25 * span,
+        f32::NAN,
+    ];
+    for _ in 0..8 {
+        v.push(s.min() + span * rng.unit());
+    }
+    v
+}
+
+/// The value the encoder is specified to put on the wire: clamped to the range; NaN stays NaN.
+fn expected(s: &Scale, v: f32) -> Value {
+    if v.is_finite() {
+        json!(v.clamp(s.min(), s.max()) as f64)
+    } else {
+        Value::Null
+    }
+}
+
+struct Out {
+    json: Vec<String>,
+    candump: String,
+    n: u32,
+}
+
+impl Out {
+    fn add(
+        &mut self,
+        f: &RawFrame,
+        tick: u32,
+        sig: Vec<(String, &Scale, f32)>,
+        ints: Vec<(String, u64)>,
+    ) {
+        let id = match f.id() {
+            Id::Standard(s) => s.as_raw() as u32,
+            Id::Extended(e) => e.as_raw(),
+        };
+        let hex: String = f.data().iter().fold(String::new(), |mut a, b| {
+            let _ = write!(a, "{b:02X}");
+            a
+        });
+        let mut signals = Map::new();
+        let mut steps = Map::new();
+        for (name, s, v) in sig {
+            signals.insert(name.clone(), expected(s, v));
+            steps.insert(name, json!(s.factor as f64));
+        }
+        for (name, v) in ints {
+            signals.insert(name, json!(v));
+        }
+        signals.insert("Counter".into(), json!(tick & 0xFF));
+        self.json.push(
+            json!({"id": id, "data": hex, "tick": tick, "signals": signals, "steps": steps})
+                .to_string(),
+        );
+        let sep = if f.data().len() > 8 { "##1" } else { "#" };
+        let _ = writeln!(
+            self.candump,
+            "({}.{:06}) vcan0 {id:03X}{sep}{hex}",
+            1_700_000_000 + self.n / 1000,
+            (self.n % 1000) * 1000
+        );
+        self.n += 1;
+    }
+}
+
+fn sat(s: &Scale, v: f32) -> bool {
+    v.is_finite() && (v > s.max() + 0.5 * s.factor || v < s.min() - 0.5 * s.factor)
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().collect();
+    let arg = |name: &str| {
+        args.iter()
+            .position(|a| a == name)
+            .and_then(|i| args.get(i + 1).cloned())
+    };
+    let mut rng = Rng(0x5EED_CAFE_F00D_1234);
+    let mut out = Out {
+        json: Vec::new(),
+        candump: String::new(),
+        n: 0,
+    };
+    let gaps = values(&scaling::GAP, &mut rng);
+    let curs = values(&scaling::CURRENT, &mut rng);
+    let accs = values(&scaling::ACCEL, &mut rng);
+    let volts = values(&scaling::VOLTAGE, &mut rng);
+    let forces = values(&scaling::LQR_FORCE, &mut rng);
+    let disps = values(&scaling::TRUTH_DISP, &mut rng);
+    let vels = values(&scaling::TRUTH_VEL, &mut rng);
+    let n = gaps.len();
+    let mut tick: u32 = 250; // crosses the 8-bit counter wrap
+    for i in 0..n {
+        // Classic sensor frames.
+        for k in 0..MAX_MAGNETS {
+            let (g, c) = (gaps[(i + k) % n], curs[(i + 2 * k) % n]);
+            let m = MagnetSensor::new(k, g, c).ok_or("magnet")?;
+            let e = m.encode::<RawFrame>(tick)?;
+            let flags =
+                u64::from(sat(&scaling::GAP, g)) | u64::from(sat(&scaling::CURRENT, c)) << 1;
+            out.add(
+                &e.frame,
+                tick,
+                vec![
+                    ("Gap".into(), &scaling::GAP, g),
+                    ("Current".into(), &scaling::CURRENT, c),
+                ],
+                vec![
+                    ("GapSat".into(), flags & 1),
+                    ("CurrentSat".into(), flags >> 1),
+                ],
+            );
+        }
+        let a = accs[i];
+        let valid = i % 3 != 1;
+        let e = Accel::new(a, valid).encode::<RawFrame>(tick)?;
+        out.add(
+            &e.frame,
+            tick,
+            vec![("Accel".into(), &scaling::ACCEL, a)],
+            vec![
+                ("AccelSat".into(), u64::from(sat(&scaling::ACCEL, a))),
+                ("AccelValid".into(), u64::from(valid)),
+            ],
+        );
+        let t = SimTruth {
+            disp_m: disps[i],
+            vel_mps: vels[(i + 5) % n],
+        };
+        let e = t.encode::<RawFrame>(tick)?;
+        out.add(
+            &e.frame,
+            tick,
+            vec![
+                ("TruthDisp".into(), &scaling::TRUTH_DISP, t.disp_m),
+                ("TruthVel".into(), &scaling::TRUTH_VEL, t.vel_mps),
+            ],
+            vec![],
+        );
+        // Classic command frames, K = 8 (all three voltage groups; group 2 has 2 voltages).
+        let mut v = [0.0f32; MAX_MAGNETS];
+        for (k, x) in v.iter_mut().enumerate() {
+            *x = volts[(i + 3 * k) % n];
+        }
+        let f = forces[i];
+        let status = (i as u16 * 0x0123) & 0x7FFF;
+        let mut any_v_sat = false;
+        for j in 0..3 {
+            let g = CommandVoltages::new(j, MAX_MAGNETS, &v).ok_or("group")?;
+            let e = g.encode::<RawFrame>(tick)?;
+            let mut sig = Vec::new();
+            for q in 0..g.count as usize {
+                let idx = 3 * j + q;
+                any_v_sat |= sat(&scaling::VOLTAGE, v[idx]);
+                sig.push((format!("Voltage{idx}"), &scaling::VOLTAGE, v[idx]));
+            }
+            out.add(&e.frame, tick, sig, vec![]);
+        }
+        let e = CommandStatus {
+            lqr_force_n: f,
+            status,
+        }
+        .encode::<RawFrame>(tick, any_v_sat)?;
+        let s_sat = any_v_sat || sat(&scaling::LQR_FORCE, f);
+        out.add(
+            &e.frame,
+            tick,
+            vec![("LqrForce".into(), &scaling::LQR_FORCE, f)],
+            vec![
+                ("Status".into(), u64::from(status)),
+                ("EncodeSat".into(), u64::from(s_sat)),
+            ],
+        );
+        // FD frames for K = 1 … 8.
+        let k = i % MAX_MAGNETS + 1;
+        let mut g = [0.0f32; MAX_MAGNETS];
+        let mut c = [0.0f32; MAX_MAGNETS];
+        for q in 0..MAX_MAGNETS {
+            g[q] = gaps[(i + q) % n];
+            c[q] = curs[(i + 5 * q) % n];
+        }
+        let e = FdSensor::new(k, g, c, a, valid)
+            .ok_or("fd sensor")?
+            .encode::<RawFrame>(tick)?;
+        let mut sig = vec![("Accel".to_string(), &scaling::ACCEL, a)];
+        let mut mask = 0u64;
+        for q in 0..k {
+            sig.push((format!("Gap{q}"), &scaling::GAP, g[q]));
+            sig.push((format!("Current{q}"), &scaling::CURRENT, c[q]));
+            if sat(&scaling::GAP, g[q]) || sat(&scaling::CURRENT, c[q]) {
+                mask |= 1 << q;
+            }
+        }
+        out.add(
+            &e.frame,
+            tick,
+            sig,
+            vec![
+                ("MagnetCount".into(), k as u64),
+                ("AccelSat".into(), u64::from(sat(&scaling::ACCEL, a))),
+                ("AccelValid".into(), u64::from(valid)),
+                ("SatMask".into(), mask),
+            ],
+        );
+        let e = FdCommand::new(k, v, f, status)
+            .ok_or("fd command")?
+            .encode::<RawFrame>(tick)?;
+        let mut sig = vec![("LqrForce".to_string(), &scaling::LQR_FORCE, f)];
+        let mut fsat = sat(&scaling::LQR_FORCE, f);
+        for q in 0..k {
+            sig.push((format!("Voltage{q}"), &scaling::VOLTAGE, v[q]));
+            fsat |= sat(&scaling::VOLTAGE, v[q]);
+        }
+        out.add(
+            &e.frame,
+            tick,
+            sig,
+            vec![
+                ("MagnetCount".into(), k as u64),
+                ("Status".into(), u64::from(status)),
+                ("EncodeSat".into(), u64::from(fsat)),
+            ],
+        );
+        tick = tick.wrapping_add(1);
+    }
+    let json = out.json.join("\n") + "\n";
+    match arg("--json") {
+        Some(p) => std::fs::write(p, json)?,
+        None => std::io::stdout().write_all(json.as_bytes())?,
+    }
+    if let Some(p) = arg("--candump") {
+        std::fs::write(p, &out.candump)?;
+    }
+    eprintln!("dump_frames: {} frames", out.n);
+    Ok(())
+}
