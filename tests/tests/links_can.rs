@@ -198,7 +198,7 @@ fn check_against_inproc(extra: &[&str]) {
     let mut inproc = InprocLink::new(&s);
     let (a, _) = run_link(&s, &mut inproc, |_, _| {}, |_| None);
     let mut can = CanLoopback::new(&s, None).expect("can-loopback opens");
-    let (b, ctl) = run_link(&s, &mut can, |_, _| {}, |l| l.node().last_command);
+    let (b, ctl) = run_link(&s, &mut can, |_, _| {}, |l| l.node().last_command());
     assert_eq!(a.error, None);
     assert_eq!(b.error, None, "can-loopback failed");
     assert_eq!(a.ticks, 400);

@@ -1,13 +1,13 @@
 //! `maglev-ctl --link can:<iface>`: the firmware [`Controller`] on a real SocketCAN interface.
 //!
 //! [`CtlNode`] is the controller side of the CAN protocol over any `embedded_can::nb::Can`
-//! port: amplifier / accelerometer / truth frames go into the shared `SensorAssembler`
-//! (which counts lost, repeated, stale and corrupt frames), each complete sample runs
-//! [`Controller::step`] (PID Eq. 5, LQR Eq. 14, safety), and the command is encoded with the
-//! shared codec and transmitted. The same node serves `can-loopback` (in-memory bus) and
-//! [`run`] (SocketCAN). A sample that stays incomplete past [`TICK_EXPIRY`] is closed as
-//! degraded (`LINK_DEGRADED`, last good values) and the controller's safety rules decide (hold,
-//! ramp).
+//! port: the firmware's own `CanNode` (the code that runs on the MCU: shared `SensorAssembler`
+//! counting lost, repeated, stale and corrupt frames → [`Controller::step`] (PID Eq. 5, LQR
+//! Eq. 14, safety) → command frames through the shared codec), plus the host's notion of a
+//! control period. The same node serves `can-loopback` (in-memory bus) and [`run`]
+//! (SocketCAN). A tick that stays incomplete past [`TICK_EXPIRY`] is closed by the firmware's
+//! deadline path as degraded (`LINK_DEGRADED`, last good values) and the controller's safety
+//! rules decide (hold, ramp).
 //!
 //! [`run`] stops cleanly on SIGTERM / SIGINT (and when the runner that started it dies) and
 //! prints one closing line, `maglev-ctl: can counters lost=… repeated=… stale=… corrupt=…
@@ -16,12 +16,12 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use embedded_can::Frame;
 use maglev_firmware::Controller;
-use maglev_shared::can::{self, LinkCounters, MAX_COMMAND_FRAMES, ProtocolConfig, SensorAssembler};
+use maglev_firmware::can_node::{CanNode, NodeStats};
+use maglev_shared::CommandSample;
+use maglev_shared::can::{LinkCounters, ProtocolConfig};
 use maglev_shared::config::Scenario;
 use maglev_shared::params::ControllerParams;
-use maglev_shared::{CommandSample, SensorSample};
 
 use crate::amplifier::{self, BusFrame};
 use crate::link::socketcan::SocketPort;
@@ -31,34 +31,24 @@ use crate::link::socketcan::SocketPort;
 /// really lost frame leaves a tick open; far below the runner's peer timeout.
 pub const TICK_EXPIRY: Duration = Duration::from_millis(5);
 
-/// The controller side of the CAN protocol, generic over the port.
-pub struct CtlNode {
+/// The controller side of the CAN protocol on a host: the firmware's
+/// [`maglev_firmware::can_node::CanNode`] (the code that runs on the MCU) plus the lockstep
+/// notion of a control period — a period ends when its command went out, or when a tick stays
+/// open past its deadline ([`CtlNode::expire`]).
+pub struct CtlNode<P: embedded_can::nb::Can<Frame = BusFrame>> {
     cfg: ProtocolConfig,
-    assembler: SensorAssembler,
-    controller: Controller,
-    /// Samples assembled and run through the controller.
-    pub samples: u64,
-    /// Commands transmitted (one per sample).
-    pub commands: u64,
-    /// Commands the port refused (transmit error or full mailbox).
-    pub tx_errors: u64,
-    /// The last command computed.
-    pub last_command: Option<CommandSample>,
+    node: CanNode<P>,
     accepted_at_answer: u32,
 }
 
-impl CtlNode {
-    /// A node with a fresh controller for this scenario.
-    pub fn new(scenario: &Scenario) -> Result<Self, String> {
+impl<P: embedded_can::nb::Can<Frame = BusFrame>> CtlNode<P> {
+    /// A node on `port` with a fresh controller for this scenario.
+    pub fn new(scenario: &Scenario, port: P) -> Result<Self, String> {
         let cfg = amplifier::protocol_config(scenario)?;
+        let controller = Controller::new(ControllerParams::from_scenario(scenario));
         Ok(Self {
             cfg,
-            assembler: SensorAssembler::new(cfg),
-            controller: Controller::new(ControllerParams::from_scenario(scenario)),
-            samples: 0,
-            commands: 0,
-            tx_errors: 0,
-            last_command: None,
+            node: CanNode::new(port, controller, cfg),
             accepted_at_answer: 0,
         })
     }
@@ -70,12 +60,27 @@ impl CtlNode {
 
     /// The sensor assembler's counters (lost, repeated, stale, corrupt, …).
     pub fn counters(&self) -> &LinkCounters {
-        self.assembler.counters()
+        self.node.link_counters()
+    }
+
+    /// The firmware node's counters (frames, driver errors, steps).
+    pub fn stats(&self) -> &NodeStats {
+        self.node.stats()
     }
 
     /// The controller (diagnostics, mode).
     pub fn controller(&self) -> &Controller {
-        &self.controller
+        self.node.controller()
+    }
+
+    /// The last command the controller computed (before the wire's rounding).
+    pub fn last_command(&self) -> Option<CommandSample> {
+        self.node.last_command().copied()
+    }
+
+    /// The port.
+    pub fn port_mut(&mut self) -> &mut P {
+        self.node.can_mut()
     }
 
     /// Whether frames of a tick not yet answered have been accepted (a tick is open and
@@ -84,83 +89,47 @@ impl CtlNode {
         self.counters().accepted != self.accepted_at_answer
     }
 
-    /// Feed one received frame.
-    pub fn push<F: Frame>(&mut self, frame: &F) {
-        self.assembler.push(frame);
-    }
-
-    /// Run the controller on every sample that is complete and transmit its command.
-    /// Returns the number of commands sent.
-    pub fn service<P>(&mut self, port: &mut P) -> u32
-    where
-        P: embedded_can::nb::Can<Frame = BusFrame>,
-    {
-        let mut sent = 0;
-        while let Some(sample) = self.assembler.pop_ready() {
-            self.answer(&sample, port);
-            sent += 1;
+    /// Receive what the port has, step the controller on each complete tick, transmit.
+    /// Returns the last command produced, if any; a command ends the control period.
+    pub fn poll(&mut self) -> Option<CommandSample> {
+        let cmd = self.node.poll();
+        if cmd.is_some() {
+            // The period is over: the firmware's deadline finds a command sent and only
+            // re-arms (returns None).
+            let _ = self.node.deadline();
+            self.accepted_at_answer = self.counters().accepted;
         }
-        sent
+        cmd
     }
 
-    /// The current tick's deadline passed: close it as degraded, run the controller on it and
-    /// transmit the command.
-    pub fn expire<P>(&mut self, port: &mut P)
-    where
-        P: embedded_can::nb::Can<Frame = BusFrame>,
-    {
-        let sample = self.assembler.expire();
-        self.answer(&sample, port);
-    }
-
-    fn answer<P>(&mut self, sample: &SensorSample, port: &mut P)
-    where
-        P: embedded_can::nb::Can<Frame = BusFrame>,
-    {
-        let cmd = self.controller.step(sample);
-        self.samples += 1;
+    /// The open tick's deadline passed: the firmware closes it as degraded (`LINK_DEGRADED`
+    /// → the controller's `FAULT_STALE` hold) and sends a command for it.
+    pub fn expire(&mut self) -> Option<CommandSample> {
+        let cmd = self.node.deadline();
         self.accepted_at_answer = self.counters().accepted;
-        self.last_command = Some(cmd);
-        let mut out: heapless::Vec<BusFrame, MAX_COMMAND_FRAMES> = heapless::Vec::new();
-        if can::encode_command_sample(&self.cfg, &cmd, &mut out).is_err() {
-            self.tx_errors += 1;
-            return;
-        }
-        for f in out.iter() {
-            // A full mailbox is retried a bounded number of times, then counted.
-            let mut tries = 0u32;
-            loop {
-                match port.transmit(f) {
-                    Ok(_) => break,
-                    Err(nb::Error::WouldBlock) if tries < 1000 => {
-                        tries += 1;
-                        std::hint::spin_loop();
-                    }
-                    Err(_) => {
-                        self.tx_errors += 1;
-                        break;
-                    }
-                }
-            }
-        }
-        self.commands += 1;
+        cmd
     }
 
     /// The closing line of `maglev-ctl` (parsed by the vcan guest test).
     pub fn counters_line(&self) -> String {
         let c = self.counters();
+        let n = self.stats();
         format!(
             "maglev-ctl: can counters lost={} repeated={} stale={} corrupt={} bad_crc={} \
-             samples={} commands={} tx_errors={} degraded_ticks={}",
+             rx_frames={} tx_frames={} steps_complete={} steps_deadline={} rx_errors={} \
+             tx_errors={} tx_dropped={}",
             c.lost,
             c.repeated,
             c.stale,
             c.corrupt(),
             c.bad_crc,
-            self.samples,
-            self.commands,
-            self.tx_errors,
-            c.ticks_degraded
+            n.rx_frames,
+            n.tx_frames,
+            n.steps_complete,
+            n.steps_deadline,
+            n.rx_errors,
+            n.tx_errors,
+            n.tx_dropped
         )
     }
 }
@@ -181,15 +150,16 @@ fn install_stop_handlers() {
     }
 }
 
-/// A `SocketPort` seen through `embedded_can::nb::Can`, as the node (and an MCU driver) sees it.
-struct NbPort<'a> {
-    port: &'a mut SocketPort,
+/// A `SocketPort` seen through `embedded_can::nb::Can`, as the firmware node (and an MCU
+/// driver) sees it. A port error is kept in `error` and ends the loop.
+pub struct NbSocket {
+    port: SocketPort,
     error: Option<String>,
 }
 
-/// Error of [`NbPort`]: the port's message is kept in `NbPort::error`.
+/// Error of [`NbSocket`]: the message is kept in the socket.
 #[derive(Debug)]
-struct PortFailed;
+pub struct PortFailed;
 
 impl embedded_can::Error for PortFailed {
     fn kind(&self) -> embedded_can::ErrorKind {
@@ -197,7 +167,7 @@ impl embedded_can::Error for PortFailed {
     }
 }
 
-impl embedded_can::nb::Can for NbPort<'_> {
+impl embedded_can::nb::Can for NbSocket {
     type Frame = BusFrame;
     type Error = PortFailed;
 
@@ -205,7 +175,7 @@ impl embedded_can::nb::Can for NbPort<'_> {
         match self.port.transmit(frame) {
             Ok(()) => Ok(None),
             Err(e) => {
-                self.error = Some(e.to_string());
+                self.error.get_or_insert(e.to_string());
                 Err(nb::Error::Other(PortFailed))
             }
         }
@@ -216,7 +186,7 @@ impl embedded_can::nb::Can for NbPort<'_> {
             Ok(Some(f)) => Ok(f),
             Ok(None) => Err(nb::Error::WouldBlock),
             Err(e) => {
-                self.error = Some(e.to_string());
+                self.error.get_or_insert(e.to_string());
                 Err(nb::Error::Other(PortFailed))
             }
         }
@@ -230,64 +200,40 @@ impl embedded_can::nb::Can for NbPort<'_> {
 pub fn run(iface: &str, scenario: &Scenario) -> anyhow::Result<()> {
     install_stop_handlers();
     let link = format!("can:{iface}");
-    let mut node = CtlNode::new(scenario).map_err(|e| anyhow::anyhow!("link {link}: {e}"))?;
-    let mut port = SocketPort::open(iface, scenario.can.fd, None, &link)?;
+    let port = SocketPort::open(iface, scenario.can.fd, None, &link)?;
+    let fd = port.is_fd();
+    let sock = NbSocket { port, error: None };
+    let mut node = CtlNode::new(scenario, sock).map_err(|e| anyhow::anyhow!("link {link}: {e}"))?;
     eprintln!(
         "maglev-ctl: on {link} ({}, K = {}), waiting for amplifier frames",
-        if port.is_fd() {
-            "CAN FD + BRS"
-        } else {
-            "classic CAN"
-        },
+        if fd { "CAN FD + BRS" } else { "classic CAN" },
         node.config().k()
     );
-    let mut partial_since: Option<Instant> = None;
+    let mut open_since: Option<Instant> = None;
     let mut failure: Option<String> = None;
     while !STOP.load(Ordering::SeqCst) {
-        // Wake at least every 50 ms to notice a stop request; sooner when a tick is open.
-        let wait = match partial_since {
-            Some(t) => (t + TICK_EXPIRY).max(Instant::now()),
+        // Wake at least every 50 ms to notice a stop request; at the deadline of an open tick.
+        let wake = match open_since {
+            Some(t) => t + TICK_EXPIRY,
             None => Instant::now() + Duration::from_millis(50),
         };
-        match port.receive_until(Some(wait)) {
-            Ok(Some(frame)) => {
-                node.push(&frame);
-                let mut nb = NbPort {
-                    port: &mut port,
-                    error: None,
-                };
-                node.service(&mut nb);
-                if !node.tick_open() {
-                    partial_since = None;
-                } else if partial_since.is_none() {
-                    partial_since = Some(Instant::now());
-                }
-                if let Some(e) = nb.error.take() {
-                    failure = Some(e);
-                    break;
-                }
+        if let Err(e) = node.port_mut().port.wait_readable_until(wake) {
+            failure = Some(e.to_string());
+            break;
+        }
+        node.poll();
+        if node.tick_open() {
+            let since = *open_since.get_or_insert_with(Instant::now);
+            if since.elapsed() >= TICK_EXPIRY {
+                node.expire();
+                open_since = None;
             }
-            Ok(None) => {
-                if let Some(t) = partial_since
-                    && t.elapsed() >= TICK_EXPIRY
-                    && node.tick_open()
-                {
-                    let mut nb = NbPort {
-                        port: &mut port,
-                        error: None,
-                    };
-                    node.expire(&mut nb);
-                    partial_since = None;
-                    if let Some(e) = nb.error.take() {
-                        failure = Some(e);
-                        break;
-                    }
-                }
-            }
-            Err(e) => {
-                failure = Some(e.to_string());
-                break;
-            }
+        } else {
+            open_since = None;
+        }
+        if let Some(e) = node.port_mut().error.take() {
+            failure = Some(e);
+            break;
         }
     }
     eprintln!("{}", node.counters_line());

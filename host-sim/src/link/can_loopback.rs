@@ -91,6 +91,14 @@ impl MemBus {
         }
     }
 
+    /// Frames waiting to be received at `at`.
+    pub fn pending(&self, at: Side) -> usize {
+        match at {
+            Side::Amplifiers => self.to_amplifiers.len(),
+            Side::Controller => self.to_controller.len(),
+        }
+    }
+
     fn take(&mut self, at: Side) -> Option<BusFrame> {
         match at {
             Side::Amplifiers => self.to_amplifiers.pop_front(),
@@ -189,9 +197,8 @@ pub enum Fault {
 pub struct CanLoopback {
     bus: Rc<RefCell<MemBus>>,
     amp_port: MemPort,
-    ctl_port: MemPort,
     amps: Amplifiers,
-    node: CtlNode,
+    node: CtlNode<MemPort>,
     k: usize,
     period: Duration,
     faults: VecDeque<Fault>,
@@ -215,7 +222,8 @@ impl CanLoopback {
             None => None,
         };
         let bus = MemBus::new(log);
-        let node = CtlNode::new(scenario).map_err(transport)?;
+        let node =
+            CtlNode::new(scenario, MemPort::new(&bus, Side::Controller)).map_err(transport)?;
         let period_s = scenario.sim.control_period_s;
         let period = if period_s.is_finite() && period_s > 0.0 {
             Duration::from_secs_f64(period_s)
@@ -224,7 +232,6 @@ impl CanLoopback {
         };
         Ok(Self {
             amp_port: MemPort::new(&bus, Side::Amplifiers),
-            ctl_port: MemPort::new(&bus, Side::Controller),
             bus,
             amps: Amplifiers::new(cfg),
             node,
@@ -252,7 +259,7 @@ impl CanLoopback {
     }
 
     /// The controller node (its controller's diagnostics).
-    pub fn node(&self) -> &CtlNode {
+    pub fn node(&self) -> &CtlNode<MemPort> {
         &self.node
     }
 
@@ -308,19 +315,17 @@ impl ControllerLink for CanLoopback {
     }
 
     fn send(&mut self, sample: &SensorSample) -> Result<(), LinkError> {
-        use embedded_can::nb::Can;
         self.bus.borrow_mut().set_time(self.period * sample.tick);
         let frames = self.amps.encode(sample).map_err(transport)?;
         self.send_frames(&frames);
         self.stats.samples_sent += 1;
-        // The controller node: every frame that arrived, then every complete sample answered.
-        while let Ok(f) = self.ctl_port.receive() {
-            self.node.push(&f);
-            self.node.service(&mut self.ctl_port);
+        // The firmware node: receive everything, answer every complete tick.
+        while self.bus.borrow().pending(Side::Controller) > 0 {
+            self.node.poll();
         }
         // In-process nothing else can arrive: an open tick's deadline has passed.
         if self.node.tick_open() {
-            self.node.expire(&mut self.ctl_port);
+            self.node.expire();
         }
         Ok(())
     }

@@ -269,6 +269,15 @@ impl SocketPort {
         }
     }
 
+    /// Block until a frame can be read or `deadline` passes (returns at once if one is queued).
+    pub fn wait_readable_until(&self, deadline: Instant) -> Result<(), LinkError> {
+        let now = Instant::now();
+        if now >= deadline {
+            return Ok(());
+        }
+        self.wait_readable(deadline - now)
+    }
+
     fn wait_readable(&self, timeout: Duration) -> Result<(), LinkError> {
         let mut pfd = libc::pollfd {
             fd: self.sock.as_raw_fd(),
