@@ -323,3 +323,104 @@ fn rigid_guideway_paper_loop_stays_in_equilibrium() {
     assert!(m.a_v_max_mps2 < 1e-9, "{}", m.a_v_max_mps2);
     assert!((m.gap_min_m - 0.02).abs() < 1e-12 && (m.gap_max_m - 0.02).abs() < 1e-12);
 }
+
+fn eds_paper(speed_kmh: f64) -> Scenario {
+    let mut s = ems_paper(speed_kmh, 24, 20);
+    s.vehicle.magnet_positions_m.clear();
+    let _ = s.vehicle.magnet_positions_m.push(12.5);
+    let _ = s.vehicle.magnet_positions_m.push(-12.5);
+    s.vehicle.magnet_mass_kg = 4000.0;
+    s.magnets.nominal_gap_m = 0.15;
+    s.controller.ki = 16.0;
+    s.controller.kd = 0.036;
+    s
+}
+
+/// The linearised vertical loop of NOTES #19 (rigid guideway, K identical magnets, paper law):
+/// M0 ü = −(2 f0/γ0) e, Γ' ė + (K_p + R0 h0) e + K_i E = R0 γ0 u, Ė = e, integrated by RK4.
+fn linear_vertical(s: &Scenario, u0: f64, t_end: f64, dt: f64) -> Vec<f64> {
+    let d = maglev_shared::params::VehicleDerived::from_scenario(s);
+    let (m0, f0, g0) = (d.total_mass_kg, d.weight_n, d.gamma0_apm);
+    let gp = d.inductance_hm + s.controller.kd;
+    let (kp, ki) = (s.controller.kp, s.controller.ki);
+    let (r0, h0) = (s.magnets.resistance_ohm, s.magnets.nominal_gap_m);
+    let f = |x: [f64; 4]| -> [f64; 4] {
+        [
+            x[1],
+            -(2.0 * f0 / g0) * x[2] / m0,
+            (r0 * g0 * x[0] - (kp + r0 * h0) * x[2] - ki * x[3]) / gp,
+            x[2],
+        ]
+    };
+    let mut x = [u0, 0.0, 0.0, 0.0];
+    let sub = 10;
+    let h = dt / sub as f64;
+    let mut out = vec![u0];
+    for _ in 0..(t_end / dt).round() as usize {
+        for _ in 0..sub {
+            let k1 = f(x);
+            let k2 = f(std::array::from_fn(|i| x[i] + 0.5 * h * k1[i]));
+            let k3 = f(std::array::from_fn(|i| x[i] + 0.5 * h * k2[i]));
+            let k4 = f(std::array::from_fn(|i| x[i] + h * k3[i]));
+            for i in 0..4 {
+                x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+        }
+        out.push(x[0]);
+    }
+    out
+}
+
+/// NOTES #19: the plant's paper loop on a rigid guideway, started from a small vertical
+/// displacement, must follow the linearised loop (EMS-MG stable, EDS-MG slowly divergent,
+/// +0.34 ± 1.12i: the envelope grows ≈ e^{0.34 t}).
+#[test]
+fn vertical_response_matches_linearised_loop() {
+    for (name, mut s, u0, secs) in [
+        ("ems", ems_paper(300.0, 24, 20), 1e-5, 4.0),
+        ("eds", eds_paper(300.0), 1e-6, 20.0),
+    ] {
+        s.sim.duration_s = Some(secs);
+        let mut plant = Plant::with_options(
+            &s,
+            PlantOptions {
+                rigid_guideway: true,
+                ..PlantOptions::default()
+            },
+        )
+        .unwrap();
+        plant.state.car.u_m = u0;
+        for g in plant.state.gap_m.iter_mut() {
+            *g += u0;
+        }
+        run(&mut plant);
+        let rec = plant.recording();
+        let u = rec.col(rec.cols.u[0]);
+        let lin = linear_vertical(&s, u0, secs, 1e-3);
+        let peak = lin.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        // row 0 was recorded before the perturbation was set
+        let err = u
+            .iter()
+            .zip(lin.iter())
+            .skip(1)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        // envelope growth over the last 10 s (EDS) / decay to the neutral offset (EMS)
+        let late = |from: f64| {
+            lin.iter()
+                .skip((from * 1000.0) as usize)
+                .fold(0.0f64, |m, v| m.max(v.abs()))
+        };
+        println!(
+            "{name}: max |u| {peak:.3e} m, plant vs linear max error {:.2e} of peak, |u| max after 10 s {:.3e}",
+            err / peak,
+            late(secs.min(10.0) - 1.0)
+        );
+        assert!(err < 0.02 * peak, "{name}: {err} vs {peak}");
+        if name == "eds" {
+            // e^{0.34·20} ≈ 900: the 1 µm start has grown by more than two decades
+            assert!(peak > 100.0 * u0, "EDS-MG should diverge: {peak}");
+        } else {
+            assert!(peak < 2.0 * u0, "EMS-MG should not grow: {peak}");
+        }
+    }
+}
