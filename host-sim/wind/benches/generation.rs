@@ -40,6 +40,21 @@ fn bench(c: &mut Criterion) {
     );
     g.finish();
 
+    // The plant's per-tick lookup: 1000 calls along a 150 km/h trajectory.
+    let field = WindField::generate(&cfg, RUN_S, 1).ok();
+    if let Some(field) = &field {
+        c.bench_function("wind_field_at_x1000", |b| {
+            b.iter(|| {
+                let mut acc = 0.0;
+                for k in 0..1000 {
+                    let t = k as f64 * 1e-3 + 3.0;
+                    acc += field.at(black_box(t * 150.0 / 3.6 + 12.5), black_box(t));
+                }
+                acc
+            })
+        });
+    }
+
     // The ratio in the same run (median of a few timings each), direct scaled to 151 samples.
     let time = |f: &dyn Fn()| {
         let mut v: Vec<f64> = (0..5)
