@@ -158,6 +158,7 @@ fn round_trips(n: usize) -> Result<()> {
             exe: controller_exe()?,
             scenario_path: scenario_path(),
             sets: vec![],
+            extra_args: vec![],
         });
         o.peer_timeout = Duration::from_secs(2);
         let mut link = IceoryxLink::open(&o)?;

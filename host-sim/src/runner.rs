@@ -252,6 +252,9 @@ pub fn open_link(scenario: &Scenario, opts: &RunOptions) -> Result<Box<dyn Contr
         LinkSpec::Iceoryx2 => {
             let mut io = IceoryxOptions::new(opts.service.clone());
             io.peer_timeout = opts.peer_timeout;
+            if opts.mode == Mode::Realtime {
+                io.wait_nap = Some(Duration::from_micros(10));
+            }
             if !opts.external_controller {
                 let scenario_path = opts.scenario_path.clone().ok_or_else(|| {
                     anyhow!(
@@ -263,19 +266,37 @@ pub fn open_link(scenario: &Scenario, opts: &RunOptions) -> Result<Box<dyn Contr
                     Some(p) => p.clone(),
                     None => iceoryx::find_controller_exe()?,
                 };
+                // Realtime: let the controller sleep between ticks (see ctl::iceoryx).
+                let mut extra_args = Vec::new();
+                if opts.mode == Mode::Realtime {
+                    extra_args.extend(["--spin-us", "30", "--nap-us", "20"].map(String::from));
+                    if let Some(p) = opts.realtime.fifo_priority {
+                        extra_args.extend(["--rt-priority".to_string(), p.to_string()]);
+                    }
+                }
                 io.spawn = Some(SpawnSpec {
                     exe,
                     scenario_path,
                     sets: opts.sets.clone(),
+                    extra_args,
                 });
             }
             Ok(iceoryx::open(&io)?)
         }
-        LinkSpec::CanLoopback => {
-            bail!("link can-loopback: not available yet (the CAN links are being written, issue 5)")
-        }
+        LinkSpec::CanLoopback => Ok(crate::link::can_loopback::open(
+            scenario,
+            opts.can_log.as_deref(),
+        )?),
         LinkSpec::Can(iface) => {
-            bail!("link can:{iface}: not available yet (the CAN links are being written, issue 5)")
+            // The controller process gets the effective scenario (file + --set) from the link.
+            let path = opts.scenario_path.clone().unwrap_or_default();
+            Ok(crate::link::socketcan::open(
+                iface,
+                &path,
+                scenario,
+                opts.can_log.as_deref(),
+                !opts.external_controller,
+            )?)
         }
     }
 }

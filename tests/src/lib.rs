@@ -28,19 +28,64 @@ pub fn profile_dir() -> PathBuf {
         .unwrap_or_default()
 }
 
-/// Paths of the `host-sim` and `maglev-ctl` binaries, building them first when they are missing
-/// (`cargo test --workspace` builds them itself; `cargo test -p maglev-tests` does not).
-/// Returns an error message when they cannot be built.
+/// Newest modification time of the Rust sources the binaries are built from.
+fn newest_source() -> Option<std::time::SystemTime> {
+    fn walk(dir: &Path, newest: &mut Option<std::time::SystemTime>) {
+        let Ok(rd) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for e in rd.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(&p, newest);
+            } else if p.extension().is_some_and(|x| x == "rs" || x == "toml")
+                && let Ok(m) = e.metadata().and_then(|m| m.modified())
+                && newest.is_none_or(|n| m > n)
+            {
+                *newest = Some(m);
+            }
+        }
+    }
+    let root = workspace_root();
+    let mut newest = None;
+    for d in [
+        "shared",
+        "firmware/src",
+        "host-sim/src",
+        "host-sim/plant",
+        "host-sim/wind",
+    ] {
+        walk(&root.join(d), &mut newest);
+    }
+    newest
+}
+
+/// Paths of the `host-sim` and `maglev-ctl` binaries, building them (test profile) first when
+/// they are missing or older than the sources (`cargo test --workspace` builds them itself;
+/// `cargo test -p maglev-tests` does not). Returns an error message when they cannot be built.
 pub fn host_sim_bins() -> Result<(PathBuf, PathBuf), String> {
     static BINS: OnceLock<Result<(PathBuf, PathBuf), String>> = OnceLock::new();
     BINS.get_or_init(|| {
         let dir = profile_dir();
         let host_sim = dir.join("host-sim");
         let ctl = dir.join("maglev-ctl");
-        if !(host_sim.is_file() && ctl.is_file()) {
+        let built = |p: &Path| p.metadata().and_then(|m| m.modified()).ok();
+        let stale = match (built(&host_sim), built(&ctl), newest_source()) {
+            (Some(a), Some(b), Some(src)) => a.min(b) < src,
+            (Some(_), Some(_), None) => false,
+            _ => true,
+        };
+        if stale {
             let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
             let status = Command::new(cargo)
-                .args(["build", "-p", "maglev-host-sim", "--bins"])
+                .args([
+                    "build",
+                    "--profile",
+                    "test",
+                    "-p",
+                    "maglev-host-sim",
+                    "--bins",
+                ])
                 .current_dir(workspace_root())
                 .status()
                 .map_err(|e| format!("cannot run cargo to build the binaries: {e}"))?;

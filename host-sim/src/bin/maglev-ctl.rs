@@ -41,6 +41,12 @@ struct Cli {
     /// Busy-poll this long after a sample before napping in 50 µs steps [µs].
     #[arg(long, default_value_t = 2000)]
     spin_us: u64,
+    /// Nap length once idle past the spin window [µs].
+    #[arg(long, default_value_t = 50)]
+    nap_us: u64,
+    /// Run under SCHED_FIFO at this priority (1–99; needs privileges; use with short naps).
+    #[arg(long)]
+    rt_priority: Option<i32>,
     /// Exit when the parent process exits (set by `host-sim run` when it spawns us).
     #[arg(long)]
     exit_with_parent: bool,
@@ -62,6 +68,25 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     if cli.exit_with_parent {
         exit_with_parent();
     }
+    // SAFETY: PR_SET_TIMERSLACK takes an integer; 1 ns slack so short naps stay short.
+    unsafe {
+        libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong);
+    }
+    if let Some(prio) = cli.rt_priority {
+        if !(1..=99).contains(&prio) {
+            anyhow::bail!("--rt-priority {prio}: expected 1..=99");
+        }
+        let p = libc::sched_param {
+            sched_priority: prio,
+        };
+        // SAFETY: sets the policy of this process from a valid param struct.
+        if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &p) } != 0 {
+            eprintln!(
+                "maglev-ctl: cannot set SCHED_FIFO {prio} ({}); running with normal scheduling",
+                std::io::Error::last_os_error()
+            );
+        }
+    }
     let scenario = maglev_host_sim::scenario::load(&cli.scenario, &cli.sets)?;
     if !cli.connect_timeout_s.is_finite() || cli.connect_timeout_s <= 0.0 {
         anyhow::bail!("--connect-timeout-s must be a positive number of seconds");
@@ -75,6 +100,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             peer_timeout: Duration::from_millis(cli.peer_timeout_ms),
             connect_timeout: Duration::from_secs_f64(cli.connect_timeout_s),
             spin_window: Duration::from_micros(cli.spin_us),
+            nap: Duration::from_micros(cli.nap_us.max(1)),
         };
         let report = ctl::iceoryx::run(&scenario, &opts)?;
         eprintln!(

@@ -4,8 +4,11 @@
 //! One process serves one run: it waits (bounded) for the first sample, answers every sample with
 //! `Controller::step`, and ends on the runner's stop message, on SIGTERM/SIGINT, or with an error
 //! when the runner falls silent for longer than the peer timeout (never an infinite wait).
-//! Wake-up: busy-poll (spin, then `sched_yield`), and 50 µs naps once idle for longer than the
-//! spin window — see the module docs of [`crate::link::iceoryx`] for why.
+//! Wake-up: busy-poll (spin, then `sched_yield`), and short naps once idle for longer than the
+//! spin window — see the module docs of [`crate::link::iceoryx`] for why. In realtime runs the
+//! runner starts it with a short spin window and 20 µs naps: a process that sleeps between
+//! ticks is woken promptly by the scheduler, whereas one that spins for the whole millisecond
+//! is treated as a CPU hog and preempted for milliseconds by other work on a loaded machine.
 
 use std::time::{Duration, Instant};
 
@@ -31,6 +34,8 @@ pub struct CtlOptions {
     pub connect_timeout: Duration,
     /// Busy-poll this long after the last sample before napping.
     pub spin_window: Duration,
+    /// Length of one nap once idle past the spin window.
+    pub nap: Duration,
 }
 
 /// What the controller process did.
@@ -46,6 +51,7 @@ pub struct CtlReport {
 
 /// Serve one run; returns when the runner sends its stop message.
 pub fn run(scenario: &Scenario, opts: &CtlOptions) -> Result<CtlReport> {
+    crate::link::iceoryx::quiet_iceoryx_logs();
     let mut report = CtlReport {
         dead_nodes_cleaned: cleanup_dead_nodes(),
         ..CtlReport::default()
@@ -167,7 +173,7 @@ pub fn run(scenario: &Scenario, opts: &CtlOptions) -> Result<CtlReport> {
             }
         };
         if idle > opts.spin_window {
-            node.wait(Duration::from_micros(50))
+            node.wait(opts.nap)
                 .map_err(|e| anyhow!("stopped by signal: {e:?}"))
                 .context("maglev-ctl")?;
         } else {

@@ -113,6 +113,12 @@ pub fn unique_service_name() -> String {
     )
 }
 
+/// Keep iceoryx2's log to errors (it warns about the missing optional config file on every
+/// start) unless `IOX2_LOG_LEVEL` asks for more.
+pub fn quiet_iceoryx_logs() {
+    set_log_level_from_env_or(LogLevel::Error);
+}
+
 /// Remove the shared-memory resources of iceoryx2 nodes whose process died (kill -9, crash).
 /// Returns how many dead nodes were cleaned.
 pub fn cleanup_dead_nodes() -> usize {
@@ -144,6 +150,8 @@ pub struct SpawnSpec {
     pub scenario_path: PathBuf,
     /// The same `--set` overrides, so both sides build the same controller.
     pub sets: Vec<String>,
+    /// Further `maglev-ctl` arguments (wake-up tuning, `--rt-priority`).
+    pub extra_args: Vec<String>,
 }
 
 /// Options of the runner side of the link.
@@ -157,6 +165,10 @@ pub struct IceoryxOptions {
     pub connect_timeout: Duration,
     /// Start `maglev-ctl` (None: `--external-controller`, one is already running).
     pub spawn: Option<SpawnSpec>,
+    /// While waiting for a command, nap this long between polls after a short spin instead of
+    /// `sched_yield` (realtime runs: a SCHED_FIFO runner that yields never lets a normal
+    /// controller on its CPU run — priority inversion).
+    pub wait_nap: Option<Duration>,
 }
 
 impl IceoryxOptions {
@@ -167,6 +179,7 @@ impl IceoryxOptions {
             peer_timeout: DEFAULT_PEER_TIMEOUT,
             connect_timeout: Duration::from_secs(10),
             spawn: None,
+            wait_nap: None,
         }
     }
 }
@@ -203,6 +216,7 @@ pub struct IceoryxLink {
     _node: Node<ipc::Service>,
     child: Option<Child>,
     peer_timeout: Duration,
+    wait_nap: Option<Duration>,
     /// When the oldest sample still without any reply was sent.
     unanswered_since: Option<Instant>,
     stats: LinkStats,
@@ -218,6 +232,7 @@ pub fn open(opts: &IceoryxOptions) -> Result<Box<dyn ControllerLink>, LinkError>
 impl IceoryxLink {
     /// See [`open`].
     pub fn open(opts: &IceoryxOptions) -> Result<Self, LinkError> {
+        quiet_iceoryx_logs();
         cleanup_dead_nodes();
         let node_name: NodeName = "host-sim"
             .try_into()
@@ -290,6 +305,7 @@ impl IceoryxLink {
                     for s in &spec.sets {
                         cmd.arg("--set").arg(s);
                     }
+                    cmd.args(&spec.extra_args);
                     cmd.stdin(Stdio::null())
                         .stdout(Stdio::null())
                         .stderr(Stdio::inherit());
@@ -341,6 +357,7 @@ impl IceoryxLink {
             _node: node,
             child,
             peer_timeout: opts.peer_timeout,
+            wait_nap: opts.wait_nap,
             unanswered_since: None,
             stats: LinkStats::default(),
             stopped: false,
@@ -478,7 +495,12 @@ impl ControllerLink for IceoryxLink {
             if now >= deadline {
                 return Ok(None);
             }
-            backoff(polls);
+            match self.wait_nap {
+                Some(nap) if polls >= 64 => {
+                    std::thread::sleep(nap.min(deadline.saturating_duration_since(now)))
+                }
+                _ => backoff(polls),
+            }
             polls = polls.saturating_add(1);
         }
     }
