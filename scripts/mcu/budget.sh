@@ -5,15 +5,20 @@
 # Runs the image under QEMU mps2-an386 with `-icount shift=N,sleep=off` (every guest instruction
 # advances virtual time by 2^N ns, idle time jumps to the next timer deadline) and reads what the
 # image measured with SysTick (core clock 25 MHz → one count = 40 ns = 40 × 2^-N instructions).
-# Each case's figure is the WORST tick of the replayed closed loop, counted around the control
-# tick (sample in → Controller::step → command out), at shift 6 (0.625 instructions per count),
-# cross-checked against shift 0 (40 per count). A nop-run calibration verifies the ratio at
-# both shifts first. Prints, per case:   instructions_per_tick K=<k>: <n>
+# Each case's figure is the WORST tick of the replayed closed loop, counted around the whole
+# control tick (the firmware's CanNode poll + deadline: CAN receive + SensorAssembler →
+# Controller::step → encode + transmit), at
+# shift 6 (0.625 instructions per count), cross-checked against shift 0 (40 per count). A
+# nop-run calibration verifies the ratio at both shifts first. Prints, per case:
+#   instructions_per_tick K=<k>: <n>      (the whole control tick)
+#   instructions_per_step K=<k>: <n>      (Controller::step alone, its worst tick)
 # --check: exit 1 if a count exceeds its budget below (set from the measured figures with
-# headroom; see firmware/mcu/README.md).
+# ~25 % headroom; the step's K=4 budget is the 1000-instruction goal; README.md).
 set -euo pipefail
 source "$(dirname "$0")/env.sh"
-declare -A BUDGET=([2]=750 [4]=1000 [8]=1500)
+# measured (worst tick): tick 4461 / 4959 / 6028, step 432 / 642 / 1061 for K = 2 / 4 / 8
+declare -A BUDGET=([2]=5600 [4]=6200 [8]=7500)
+declare -A STEP_BUDGET=([2]=600 [4]=1000 [8]=1400)
 check=0; build=1
 for a in "$@"; do
   case "$a" in
@@ -40,21 +45,29 @@ for pair in "0:$out0" "$fine:$outf"; do
   fi
   awk -v nops="$nops" -v t="$t" -v n="$n" 'BEGIN { printf "# calibration shift=%d: %d nops = %d SysTick counts = %.4f instructions per count (expected 40×2^-%d = %.4f)\n", n, nops, t, nops / t, n, 40 / 2^n }'
 done
+conv() { awk -v c="$1" -v n="$2" 'BEGIN { printf "%d", c * 40 / 2^n + 0.5 }'; }
 for k in 2 4 8; do
   lf="$(grep "^case K=$k " <<<"$outf")"; l0="$(grep "^case K=$k " <<<"$out0")"
+  pf="$(grep "^step K=$k " <<<"$outf")"; p0="$(grep "^step K=$k " <<<"$out0")"
+  [ -n "$lf" ] && [ -n "$pf" ] && [ -n "$l0" ] && [ -n "$p0" ] || { echo "budget: no figures for K=$k" >&2; fail=1; continue; }
   get() { sed "s/.* $2=\([0-9]*\).*/\1/" <<<"$1"; }
   ticks="$(get "$lf" ticks)"
-  worst="$(awk -v c="$(get "$lf" systicks_max)" -v n=$fine 'BEGIN { printf "%d", c * 40 / 2^n + 0.5 }')"
+  worst="$(conv "$(get "$lf" systicks_max)" $fine)"
   mean="$(awk -v c="$(get "$lf" systicks_sum)" -v t="$ticks" -v n=$fine 'BEGIN { printf "%.1f", c * 40 / 2^n / t }')"
-  best="$(awk -v c="$(get "$lf" systicks_min)" -v n=$fine 'BEGIN { printf "%d", c * 40 / 2^n + 0.5 }')"
-  worst0="$(( $(get "$l0" systicks_max) * 40 ))"
-  echo "# K=$k: worst $worst, mean $mean, best $best instructions over $ticks ticks (shift $fine); shift 0: worst $worst0 (±40); budget ${BUDGET[$k]}"
-  if [ $(( worst > worst0 + 40 || worst + 40 < worst0 )) -eq 1 ]; then
-    echo "budget: K=$k: shift $fine ($worst) and shift 0 ($worst0) disagree by more than one count" >&2; fail=1
-  fi
+  best="$(conv "$(get "$lf" systicks_min)" $fine)"
+  st="$(conv "$(get "$pf" step_max)" $fine)"
+  worst0="$(( $(get "$l0" systicks_max) * 40 ))"; st0="$(( $(get "$p0" step_max) * 40 ))"
+  echo "# K=$k ($(sed 's/.* bus=\([a-z]*\).*/\1/' <<<"$lf") CAN): tick worst $worst, mean $mean, best $best over $ticks ticks; Controller::step worst $st (shift $fine); shift 0: tick $worst0, step $st0 (±40); budgets: tick ${BUDGET[$k]}, step ${STEP_BUDGET[$k]}"
+  for pair in "$worst:$worst0" "$st:$st0"; do
+    a="${pair%%:*}"; b="${pair#*:}"
+    if [ $(( a > b + 80 || a + 80 < b )) -eq 1 ]; then
+      echo "budget: K=$k: shift $fine ($a) and shift 0 ($b) disagree by more than the shift-0 resolution" >&2; fail=1
+    fi
+  done
   echo "instructions_per_tick K=$k: $worst"
-  if [ "$worst" -gt "${BUDGET[$k]}" ]; then
-    echo "budget: K=$k: $worst instructions per tick exceed the budget of ${BUDGET[$k]}" >&2
+  echo "instructions_per_step K=$k: $st"
+  if [ "$worst" -gt "${BUDGET[$k]}" ] || [ "$st" -gt "${STEP_BUDGET[$k]}" ]; then
+    echo "budget: K=$k: tick $worst (budget ${BUDGET[$k]}) / step $st (budget ${STEP_BUDGET[$k]}): over budget" >&2
     [ $check -eq 1 ] && fail=1
   fi
 done

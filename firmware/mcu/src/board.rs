@@ -38,3 +38,37 @@ pub fn elapsed(earlier: u32, later: u32, reload: u32) -> u32 {
         earlier + (reload & SYST_MASK) + 1 - later
     }
 }
+
+/// Fill pattern of [`paint_stack`].
+const STACK_PAINT: u32 = 0x5AC3_5AC3;
+
+unsafe extern "C" {
+    /// End of `.uninit` / start of the free RAM below the stack (cortex-m-rt's `link.x`).
+    static mut __sheap: u32;
+}
+
+/// Fill the free RAM between the end of the statics and (the current stack pointer − 64 bytes)
+/// with a pattern, so that [`stack_peak_bytes`] can later find how deep the stack went.
+#[inline(never)]
+pub fn paint_stack() {
+    let bottom = (&raw mut __sheap) as usize;
+    let top = cortex_m::register::msp::read() as usize - 64;
+    let mut p = bottom;
+    while p + 4 <= top {
+        // SAFETY: [__sheap, sp − 64) is RAM that nothing uses yet (no heap in this image).
+        unsafe { core::ptr::write_volatile(p as *mut u32, STACK_PAINT) };
+        p += 4;
+    }
+}
+
+/// Deepest stack use since [`paint_stack`] [bytes from the top of RAM], found as the lowest
+/// overwritten word of the painted region; `ram_end` is cortex-m-rt's `_stack_start`.
+pub fn stack_peak_bytes(ram_end: usize) -> usize {
+    let bottom = (&raw mut __sheap) as usize;
+    let mut p = bottom;
+    // SAFETY: reads of the painted region only.
+    while p < ram_end && unsafe { core::ptr::read_volatile(p as *const u32) } == STACK_PAINT {
+        p += 4;
+    }
+    ram_end.saturating_sub(p)
+}

@@ -3,9 +3,11 @@
 //!
 //! Per tick, inside the SysTick handler: the emulated amplifiers encode the tick's
 //! `SensorSample` (from `tests/vectors/k<K>.bin`) into CAN frames on the software CAN endpoint;
-//! the control tick (`CanControlNode`: receive → `Controller::step` → transmit, through
-//! `embedded_can::nb::Can`) runs, counted in SysTick counts, which under `-icount` are
-//! instruction counts; the controller's command is compared with the host build's command for
+//! the control tick (`control_tick`: the firmware's `CanNode` poll + deadline — receive →
+//! `Controller::step` → transmit, through `embedded_can::nb::Can`) runs, counted in SysTick
+//! counts, which under `-icount` are instruction counts; a shadow `SensorAssembler` +
+//! `Controller` on the same frames times `Controller::step` alone and must agree with the node
+//! bit for bit; the controller's command is compared with the host build's command for
 //! the same sample (f32 round-off), and the command frames it sent, decoded by the amplifiers'
 //! `CommandAssembler`, with the host's command (one quantisation step). Any lost, corrupt,
 //! repeated or stale frame on either side fails the case. Output lines (parsed by
@@ -14,7 +16,8 @@
 //! * `calibration: nops=<n> systicks=<t>` — a straight run of `n` `nop`s;
 //! * `case K=<k> bus=<fd|classic> ticks=<n> mismatches=<m> wire_mismatches=<w> link_errors=<e>
 //!   max_ulp=<u> systicks_sum=<s> systicks_max=<a> systicks_min=<b> late_starts=<l>`;
-//! * `phases K=<k> rx_max=.. step_max=.. tx_max=.. rx_sum=.. step_sum=.. tx_sum=..`;
+//! * `step K=<k> step_max=.. step_sum=.. shadow_mismatches=..`;
+//! * `stack: peak <n> bytes` (painted-stack high-water mark of the whole run, harness included);
 //! * `MCU_RESULT PASS` / `MCU_RESULT FAIL`, then exit status 0 / 1.
 #![no_std]
 #![no_main]
@@ -25,14 +28,17 @@ use cortex_m::peripheral::SYST;
 use cortex_m_rt::{entry, exception};
 use cortex_m_semihosting::{debug, hprintln};
 use heapless::Vec;
+use maglev_firmware::Controller;
+use maglev_firmware::can_node::CanNode;
 use maglev_mcu::board::{self, elapsed};
 use maglev_mcu::soft_can::SoftCan;
-use maglev_mcu::tick::CanControlNode;
+use maglev_mcu::tick::{control_node, control_tick};
 use maglev_mcu::vectors::Vectors;
 use maglev_shared::can::frames::STATUS_WIRE_MASK;
 use maglev_shared::can::scaling::{LQR_FORCE, VOLTAGE};
 use maglev_shared::can::{
-    CommandAssembler, LinkCounters, MAX_SENSOR_FRAMES, RawFrame, encode_sensor_sample,
+    CommandAssembler, LinkCounters, MAX_SENSOR_FRAMES, RawFrame, SensorAssembler,
+    encode_sensor_sample,
 };
 use maglev_shared::params::ControllerParams;
 use maglev_shared::{CommandSample, MAX_MAGNETS};
@@ -67,9 +73,13 @@ const CALIBRATION_NOPS: u32 = 2000;
 
 /// What the SysTick handler works on during one case.
 struct App {
-    node: CanControlNode,
-    can: SoftCan<RawFrame, 16>,
+    node: CanNode<SoftCan<RawFrame, 16>>,
     amplifiers: CommandAssembler,
+    /// A second assembler and controller on the same frames: times `Controller::step` alone
+    /// and must agree with the node bit for bit.
+    shadow_assembler: SensorAssembler,
+    shadow: Controller,
+    shadow_mismatches: u32,
     vectors: Vectors,
     next: u32,
     mismatches: u32,
@@ -79,9 +89,9 @@ struct App {
     systicks_sum: u64,
     systicks_max: u32,
     systicks_min: u32,
-    /// Worst and total counts of the three phases (receive, step, transmit).
-    phase_max: [u32; 3],
-    phase_sum: [u64; 3],
+    /// Worst and total counts of `Controller::step` alone (the shadow's).
+    step_max: u32,
+    step_sum: u64,
     /// Ticks whose handler started more than half a period late.
     late_starts: u32,
 }
@@ -100,6 +110,22 @@ fn ulp_distance(a: f32, b: f32) -> u32 {
         if b < 0 { i32::MIN.wrapping_sub(b) } else { b }
     };
     key(a).wrapping_sub(key(b)).unsigned_abs()
+}
+
+/// Largest ulp distance over the f32 outputs, or u32::MAX if a word field differs.
+fn ulp_distance_max(a: &CommandSample, b: &CommandSample) -> u32 {
+    if (a.version, a.tick, a.magnet_count, a.status)
+        != (b.version, b.tick, b.magnet_count, b.status)
+    {
+        return u32::MAX;
+    }
+    a.voltage_v
+        .iter()
+        .zip(&b.voltage_v)
+        .chain(core::iter::once((&a.lqr_force_n, &b.lqr_force_n)))
+        .map(|(x, y)| ulp_distance(*x, *y))
+        .max()
+        .unwrap_or(0)
 }
 
 fn close(a: f32, b: f32) -> bool {
@@ -144,8 +170,8 @@ fn wire_close(got: &CommandSample, want: &CommandSample) -> bool {
         .iter()
         .zip(&want.voltage_v[..k])
         .all(|(g, w)| (g - w).abs() <= 0.5 * VOLTAGE.factor * (1.0 + REL_TOLERANCE) + 1.0e-4);
-    let f_ok =
-        (got.lqr_force_n - want.lqr_force_n).abs() <= 0.5 * LQR_FORCE.factor * (1.0 + REL_TOLERANCE) + 1.0e-3;
+    let f_ok = (got.lqr_force_n - want.lqr_force_n).abs()
+        <= 0.5 * LQR_FORCE.factor * (1.0 + REL_TOLERANCE) + 1.0e-3;
     v_ok && f_ok && got.tick == want.tick && got.status == want.status & STATUS_WIRE_MASK
 }
 
@@ -163,37 +189,49 @@ fn SysTick() {
     let mut frames: Vec<RawFrame, MAX_SENSOR_FRAMES> = Vec::new();
     match encode_sensor_sample(&app.vectors.protocol, &sample, &mut frames) {
         Ok(_) => {
-            for f in frames {
-                if app.can.inject(f).is_err() {
+            for f in &frames {
+                app.shadow_assembler.push(f);
+                if app.node.can_mut().inject(*f).is_err() {
                     app.bus_errors += 1;
                 }
             }
         }
         Err(_) => app.bus_errors += 1,
     }
-    // The control tick, phase by phase (CanControlNode::tick is these three calls).
+    // The control tick.
     let t0 = SYST::get_current();
-    app.node.receive(&mut app.can);
+    control_tick(&mut app.node);
     let t1 = SYST::get_current();
-    app.node.step();
-    let t2 = SYST::get_current();
-    app.node.transmit(&mut app.can);
-    let t3 = SYST::get_current();
     let reload = board::CONTROL_RELOAD;
-    let phases = [elapsed(t0, t1, reload), elapsed(t1, t2, reload), elapsed(t2, t3, reload)];
-    let n = elapsed(t0, t3, reload);
+    let n = elapsed(t0, t1, reload);
     if t0 < reload / 2 {
         app.late_starts += 1;
     }
     app.systicks_sum += u64::from(n);
     app.systicks_max = app.systicks_max.max(n);
     app.systicks_min = app.systicks_min.min(n);
-    for (i, p) in phases.iter().enumerate() {
-        app.phase_max[i] = app.phase_max[i].max(*p);
-        app.phase_sum[i] += u64::from(*p);
+    // Controller::step alone, on the same sample (the shadow assembler saw the same frames).
+    let shadow_cmd = match app.shadow_assembler.pop_ready() {
+        Some(s) => {
+            let t0 = SYST::get_current();
+            let c = app.shadow.step(&s);
+            let t1 = SYST::get_current();
+            let n = elapsed(t0, t1, reload);
+            app.step_max = app.step_max.max(n);
+            app.step_sum += u64::from(n);
+            Some(c)
+        }
+        None => None,
+    };
+    let Some(got) = app.node.last_command().copied() else {
+        app.mismatches += 1;
+        app.next += 1;
+        return;
+    };
+    if shadow_cmd.map(|c| ulp_distance_max(&c, &got)) != Some(0) {
+        app.shadow_mismatches += 1;
     }
     // The controller's own output vs the host's (f32 round-off).
-    let got = *app.node.command();
     let (ok, ulp) = compare(&got, &want);
     app.max_ulp = app.max_ulp.max(ulp);
     if !ok {
@@ -209,7 +247,7 @@ fn SysTick() {
         app.mismatches += 1;
     }
     // The amplifiers receive the command frames and decode them.
-    while let Some(f) = app.can.take_sent() {
+    while let Some(f) = app.node.can_mut().take_sent() {
         app.amplifiers.push(&f);
     }
     match app.amplifiers.pop_ready() {
@@ -255,17 +293,19 @@ fn run_case(syst: &mut SYST, case: &Case) -> bool {
         }
     };
     let app = App {
-        node: CanControlNode::new(case.params, vectors.protocol),
-        can: SoftCan::new(),
+        node: control_node(SoftCan::new(), case.params, vectors.protocol),
         amplifiers: CommandAssembler::new(vectors.protocol),
+        shadow_assembler: SensorAssembler::new(vectors.protocol),
+        shadow: Controller::new(case.params),
+        shadow_mismatches: 0,
         vectors,
         next: 0,
         mismatches: 0,
         wire_mismatches: 0,
         bus_errors: 0,
         max_ulp: 0,
-        phase_max: [0; 3],
-        phase_sum: [0; 3],
+        step_max: 0,
+        step_sum: 0,
         systicks_sum: 0,
         systicks_max: 0,
         systicks_min: u32::MAX,
@@ -280,16 +320,19 @@ fn run_case(syst: &mut SYST, case: &Case) -> bool {
     }
     board::stop_control_tick(syst);
     // SAFETY: SysTick is stopped again.
-    let Some(app) = (unsafe { (*&raw mut APP).take() }) else {
+    let Some(mut app) = (unsafe { (*&raw mut APP).take() }) else {
         return false;
     };
-    let link = link_errors(app.node.link())
+    let st = app.node.stats();
+    let link = link_errors(app.node.link_counters())
         .wrapping_add(link_errors(app.amplifiers.counters()))
-        .wrapping_add(app.node.counters().expired_ticks)
-        .wrapping_add(app.node.counters().tx_refused)
-        .wrapping_add(app.node.counters().encode_failed)
+        .wrapping_add(st.rx_errors)
+        .wrapping_add(st.tx_errors)
+        .wrapping_add(st.tx_dropped)
+        .wrapping_add(st.encode_errors)
+        .wrapping_add(st.steps_deadline)
         .wrapping_add(app.bus_errors)
-        .wrapping_add(app.can.overruns);
+        .wrapping_add(app.node.can_mut().overruns);
     hprintln!(
         "case K={} bus={} ticks={} mismatches={} wire_mismatches={} link_errors={} max_ulp={} systicks_sum={} systicks_max={} systicks_min={} late_starts={}",
         vectors.magnet_count,
@@ -308,19 +351,23 @@ fn run_case(syst: &mut SYST, case: &Case) -> bool {
         app.late_starts
     );
     hprintln!(
-        "phases K={} rx_max={} step_max={} tx_max={} rx_sum={} step_sum={} tx_sum={}",
+        "step K={} step_max={} step_sum={} shadow_mismatches={}",
         vectors.magnet_count,
-        app.phase_max[0],
-        app.phase_max[1],
-        app.phase_max[2],
-        app.phase_sum[0],
-        app.phase_sum[1],
-        app.phase_sum[2]
+        app.step_max,
+        app.step_sum,
+        app.shadow_mismatches
     );
     if link != 0 {
-        hprintln!("case K={}: link counters: controller {:?} {:?}; amplifiers {:?}", vectors.magnet_count, app.node.link(), app.node.counters(), app.amplifiers.counters());
+        hprintln!(
+            "case K={}: link counters: controller {:?} {:?}; amplifiers {:?}",
+            vectors.magnet_count,
+            app.node.link_counters(),
+            app.node.stats(),
+            app.amplifiers.counters()
+        );
     }
     app.mismatches == 0
+        && app.shadow_mismatches == 0
         && app.wire_mismatches == 0
         && link == 0
         && app.next == vectors.ticks
@@ -331,6 +378,7 @@ fn run_case(syst: &mut SYST, case: &Case) -> bool {
 fn main() -> ! {
     let mut ok = false;
     if let Some(mut cp) = cortex_m::Peripherals::take() {
+        board::paint_stack();
         let t = calibrate(&mut cp.SYST);
         hprintln!("calibration: nops={} systicks={}", CALIBRATION_NOPS, t);
         ok = true;
@@ -338,6 +386,11 @@ fn main() -> ! {
             ok &= run_case(&mut cp.SYST, case);
         }
     }
+    unsafe extern "C" {
+        static _stack_start: u32;
+    }
+    let ram_end = (&raw const _stack_start) as usize;
+    hprintln!("stack: peak {} bytes", board::stack_peak_bytes(ram_end));
     hprintln!("MCU_RESULT {}", if ok { "PASS" } else { "FAIL" });
     debug::exit(if ok {
         debug::EXIT_SUCCESS

@@ -76,7 +76,11 @@ impl Vectors {
             .ok_or(VectorError::Truncated)?;
         let k = w(3)?;
         let bus = w(7)?;
-        let mode = if bus & 1 != 0 { BusMode::Fd } else { BusMode::Classic };
+        let mode = if bus & 1 != 0 {
+            BusMode::Fd
+        } else {
+            BusMode::Classic
+        };
         let protocol = ProtocolConfig::new(mode, k as usize, bus & 2 != 0, bus & 4 != 0)
             .ok_or(VectorError::MagnetCount(k))?;
         Ok(Self {

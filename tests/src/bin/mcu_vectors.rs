@@ -4,8 +4,8 @@
 //! For each case (K = 2, 4, 8 magnets: `eds-mg`, `ems-mg`, `tr06` of `hil-configs/`) it closes the
 //! loop on the host: the plant's [`SensorSample`] (Eqs. 2–4 via `maglev_plant::Plant`, or the
 //! built-in rigid-car model while the plant cannot levitate yet) crosses the CAN protocol as it
-//! does on the MCU (`encode_sensor_sample` → `SensorAssembler`, so the controller sees the same
-//! quantised values), goes to the host build of `maglev_firmware::Controller::step`, and the
+//! does on the MCU (`encode_sensor_sample` → the firmware's `CanNode`: `SensorAssembler` →
+//! `Controller::step`, so the controller sees the same quantised values), and the host build's
 //! [`CommandSample`] drives the plant for the next period. It records every tick's plant sample
 //! (the MCU's emulated amplifiers encode it again) and the host's command:
 //!
@@ -26,9 +26,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use maglev_firmware::Controller;
-use maglev_shared::can::{
-    BusMode, ProtocolConfig, RawFrame, SensorAssembler, encode_sensor_sample,
-};
+use maglev_firmware::can_node::CanNode;
+use maglev_shared::can::{BusMode, ProtocolConfig, RawFrame, encode_sensor_sample};
 use maglev_shared::config::Scenario;
 use maglev_shared::params::{ControllerParams, VehicleDerived};
 use maglev_shared::status::sensor;
@@ -141,14 +140,13 @@ fn generate(
         Source::Model => false,
         Source::Auto => plant_levitates(scenario)?,
     };
-    let mut controller = Controller::new(params);
-    let mut bus = HostBus::new(protocol(scenario)?);
+    let mut bus = HostBus::new(protocol(scenario)?, params);
     let mut records = Vec::with_capacity(ticks as usize);
     if use_plant {
         let mut plant = maglev_plant::Plant::new(scenario)?;
         for _ in 0..ticks {
             let sample = plant.sense();
-            let command = controller.step(&bus.carry(&sample)?);
+            let command = bus.tick(&sample)?;
             plant.apply(&command);
             records.push((sample, command));
             if let Err(e) = plant.advance() {
@@ -169,7 +167,7 @@ fn generate(
         let mut car = RigidCar::new(scenario);
         for _ in 0..ticks {
             let sample = car.sense();
-            let command = controller.step(&bus.carry(&sample)?);
+            let command = bus.tick(&sample)?;
             car.apply(&command);
             car.advance();
             records.push((sample, command));
@@ -190,38 +188,68 @@ fn protocol(scenario: &Scenario) -> Result<ProtocolConfig> {
         .with_context(|| format!("no CAN protocol for K = {}", scenario.magnet_count()))
 }
 
-/// The sensor direction of the CAN protocol, as the MCU runs it: the emulated amplifiers encode
-/// the plant's sample, the controller's `SensorAssembler` rebuilds it (`CanControlNode::receive`
-/// in `firmware/mcu/src/tick.rs` does the same steps).
+/// The controller's CAN side exactly as the MCU runs it: the emulated amplifiers encode the
+/// plant's sample into frames on a loopback endpoint, and the firmware's
+/// [`CanNode`] (`poll` then `deadline`, as `firmware/mcu/src/tick.rs::control_tick`) assembles
+/// them, steps the controller and transmits the command frames.
 struct HostBus {
     cfg: ProtocolConfig,
-    assembler: SensorAssembler,
+    node: CanNode<Loopback>,
 }
 
 impl HostBus {
-    fn new(cfg: ProtocolConfig) -> Self {
+    fn new(cfg: ProtocolConfig, params: ControllerParams) -> Self {
         Self {
             cfg,
-            assembler: SensorAssembler::new(cfg),
+            node: CanNode::new(Loopback::default(), Controller::new(params), cfg),
         }
     }
 
-    fn carry(&mut self, sample: &SensorSample) -> Result<SensorSample> {
+    /// One period: `sample` on the bus, the node's tick; returns the command it produced.
+    fn tick(&mut self, sample: &SensorSample) -> Result<CommandSample> {
         // heapless::Vec<RawFrame, MAX_SENSOR_FRAMES>, named through the signature.
         let mut frames = Default::default();
         encode_sensor_sample::<RawFrame>(&self.cfg, sample, &mut frames)
             .map_err(|e| anyhow::anyhow!("tick {}: cannot encode: {e:?}", sample.tick))?;
-        for f in &frames {
-            self.assembler.push(f);
-        }
-        let mut latest = None;
-        while let Some(s) = self.assembler.pop_ready() {
-            latest = Some(s);
-        }
-        Ok(match latest {
-            Some(s) => s,
-            None => self.assembler.expire(),
-        })
+        self.node.can_mut().rx.extend(frames.iter().copied());
+        let _ = self.node.poll();
+        let _ = self.node.deadline();
+        self.node.can_mut().tx.clear();
+        self.node
+            .last_command()
+            .copied()
+            .with_context(|| format!("tick {}: the CAN node produced no command", sample.tick))
+    }
+}
+
+/// A host loopback CAN endpoint (the MCU's `SoftCan`): frames in, frames out, never full.
+#[derive(Default)]
+struct Loopback {
+    rx: std::collections::VecDeque<RawFrame>,
+    tx: Vec<RawFrame>,
+}
+
+/// [`Loopback`] cannot fail.
+#[derive(Debug)]
+struct Never;
+
+impl embedded_can::Error for Never {
+    fn kind(&self) -> embedded_can::ErrorKind {
+        embedded_can::ErrorKind::Other
+    }
+}
+
+impl embedded_can::nb::Can for Loopback {
+    type Frame = RawFrame;
+    type Error = Never;
+
+    fn transmit(&mut self, frame: &RawFrame) -> nb::Result<Option<RawFrame>, Never> {
+        self.tx.push(*frame);
+        Ok(None)
+    }
+
+    fn receive(&mut self) -> nb::Result<RawFrame, Never> {
+        self.rx.pop_front().ok_or(nb::Error::WouldBlock)
     }
 }
 

@@ -1,8 +1,9 @@
 //! `tick-proof`: the link-time proof that the control tick cannot panic.
 //!
-//! This image contains the production control path only — `CanControlNode::new` (→
-//! `Controller::new`) once, and in the SysTick handler `CanControlNode::tick` (CAN receive and
-//! `SensorAssembler` → `Controller::step` → `encode_command_sample` and transmit) on a software
+//! This image contains the production control path only — `control_node` (→ `CanNode::new`,
+//! `Controller::new`) once, and in the SysTick handler `control_tick` (`CanNode::poll` and
+//! `deadline`: CAN receive and `SensorAssembler` → `Controller::step` / `step_missing` →
+//! `encode_command_sample` and transmit) on a software
 //! CAN endpoint whose received frames are built from bytes read with `read_volatile` (so the
 //! optimiser can assume nothing about ids, lengths or contents) — and a `#[panic_handler]` that
 //! calls a function that exists nowhere. Built with
@@ -18,9 +19,10 @@ use core::sync::atomic::{AtomicU32, Ordering};
 use cortex_m_rt::{entry, exception};
 use cortex_m_semihosting::debug;
 use embedded_can::{Frame, StandardId};
+use maglev_firmware::can_node::CanNode;
 use maglev_mcu::board;
 use maglev_mcu::soft_can::SoftCan;
-use maglev_mcu::tick::CanControlNode;
+use maglev_mcu::tick::{control_node, control_tick};
 use maglev_shared::can::{BusMode, ProtocolConfig, RawFrame};
 use maglev_shared::params::ControllerParams;
 
@@ -33,30 +35,27 @@ static mut BUS: (u8, u8, bool, bool) = (1, 4, true, true);
 static mut RX: (u8, [(u16, u8, [u8; 64]); 4]) = (0, [(0, 0, [0; 64]); 4]);
 /// What the node sent last; written volatile so the transmit path is not dead code.
 static mut TX: [u8; 64] = [0; 64];
-/// The node and its bus.
-struct Proof {
-    node: CanControlNode,
-    can: SoftCan<RawFrame, 16>,
-}
-static mut NODE: Option<Proof> = None;
+/// The node on its bus.
+static mut NODE: Option<CanNode<SoftCan<RawFrame, 16>>> = None;
 static TICKS: AtomicU32 = AtomicU32::new(0);
 
 #[exception]
 fn SysTick() {
     // SAFETY: NODE is written by main before SysTick starts; the handler does not nest.
-    let Some(p) = (unsafe { (*&raw mut NODE).as_mut() }) else {
+    let Some(node) = (unsafe { (*&raw mut NODE).as_mut() }) else {
         return;
     };
     // SAFETY: plain data, only this handler touches it once SysTick runs.
     let (n, frames) = unsafe { core::ptr::read_volatile(&raw const RX) };
     for (id, len, data) in frames.iter().take(n as usize) {
-        let frame = StandardId::new(*id).and_then(|id| RawFrame::new(id, data.get(..*len as usize)?));
+        let frame =
+            StandardId::new(*id).and_then(|id| RawFrame::new(id, data.get(..*len as usize)?));
         if let Some(f) = frame {
-            let _ = p.can.inject(f);
+            let _ = node.can_mut().inject(f);
         }
     }
-    p.node.tick(&mut p.can);
-    while let Some(f) = p.can.take_sent() {
+    control_tick(node);
+    while let Some(f) = node.can_mut().take_sent() {
         let mut out = [0u8; 64];
         for (o, d) in out.iter_mut().zip(f.data()) {
             *o = *d;
@@ -80,19 +79,18 @@ fn main() -> ! {
     // SAFETY: SysTick is not running yet.
     let params = unsafe { core::ptr::read_volatile(&raw const PARAMS) };
     let (mode, k, accel, truth) = unsafe { core::ptr::read_volatile(&raw const BUS) };
-    let mode = if mode != 0 { BusMode::Fd } else { BusMode::Classic };
+    let mode = if mode != 0 {
+        BusMode::Fd
+    } else {
+        BusMode::Classic
+    };
     let Some(cfg) = ProtocolConfig::new(mode, k as usize, accel, truth) else {
         debug::exit(debug::EXIT_FAILURE);
         loop {
             cortex_m::asm::wfi();
         }
     };
-    unsafe {
-        *&raw mut NODE = Some(Proof {
-            node: CanControlNode::new(params, cfg),
-            can: SoftCan::new(),
-        })
-    };
+    unsafe { *&raw mut NODE = Some(control_node(SoftCan::new(), params, cfg)) };
     if let Some(mut cp) = cortex_m::Peripherals::take() {
         board::start_control_tick(&mut cp.SYST);
         while TICKS.load(Ordering::Relaxed) < 10 {
