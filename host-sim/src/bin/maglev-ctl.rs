@@ -109,9 +109,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         );
         Ok(())
     } else if let Some(iface) = cli.link.strip_prefix("can:") {
-        // TODO(issue 5, CAN engineer): switch to `ctl::can::run(iface, &scenario)` once it lands.
-        let _ = &scenario;
-        anyhow::bail!("--link can:{iface}: the CAN controller side is not available yet")
+        ctl::can::run(iface, &scenario)
     } else {
         anyhow::bail!(
             "--link `{}`: expected `iceoryx2` or `can:<iface>`",
