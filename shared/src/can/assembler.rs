@@ -418,7 +418,7 @@ impl CommandAssembler {
         let expected = match cfg.mode {
             BusMode::Classic => {
                 let groups = k.div_ceil(frames::VOLTAGES_PER_FRAME);
-                (1u16 << SLOT_STATUS) | ((((1u16 << groups) - 1) as u16) << SLOT_VOLTAGE0)
+                (1u16 << SLOT_STATUS) | (((1u16 << groups) - 1) << SLOT_VOLTAGE0)
             }
             BusMode::Fd => 1 << SLOT_FD_COMMAND,
         };

@@ -793,7 +793,7 @@ pub fn decode<F: Frame>(frame: &F) -> Result<Decoded, DecodeError> {
         (_, Some(n)) if p.len() != n => return Err(bad_len(n)),
         // 1..=3 voltages: 4, 6 or 8 bytes.
         (FrameKind::CommandVoltages(_), _)
-            if !(p.len() >= 4 && p.len() <= 2 + 2 * VOLTAGES_PER_FRAME && p.len() % 2 == 0) =>
+            if !(p.len() >= 4 && p.len() <= 2 + 2 * VOLTAGES_PER_FRAME && p.len().is_multiple_of(2)) =>
         {
             return Err(bad_len(2 + 2 * VOLTAGES_PER_FRAME));
         }
