@@ -299,7 +299,7 @@ impl Controller {
                 faults |= command::FAULT_GAP_IMPLAUSIBLE;
                 continue;
             }
-            if !(i.abs() <= self.current_max_a) {
+            if i.is_nan() || i.abs() > self.current_max_a {
                 faults |= command::FAULT_CURRENT_IMPLAUSIBLE;
                 continue;
             }

@@ -57,7 +57,7 @@ impl LqrGains {
             (self.force_limit_n, true)
         } else if g < -self.force_limit_n {
             (-self.force_limit_n, true)
-        } else if g == g {
+        } else if !g.is_nan() {
             (g, false)
         } else {
             (0.0, true)
