@@ -228,3 +228,26 @@ fn ideal_state_uses_the_truth_fields() {
     assert_eq!(cmd.lqr_force_n, 0.0); // estimate: at rest
     assert_eq!(c.diagnostics().truth_missing, 1);
 }
+
+/// The LQR force is clamped to ±`lqr_force_limit_n` and FORCE_LIMITED is raised.
+#[test]
+fn lqr_force_is_clamped_and_flagged() {
+    let mut p = params(0.2);
+    p.ideal_state = true;
+    p.lqr_force_limit_n = 5.0;
+    let mut c = Controller::new(p);
+    let mut s = sample(0, 0.0, 0.0);
+    s.status |= sensor::TRUTH_VALID;
+    for (n, (u, want)) in [(0.1f32, -5.0f32), (-0.1, 5.0), (0.01, -1.0)]
+        .into_iter()
+        .enumerate()
+    {
+        s.tick = n as u32;
+        s.truth_disp_m = u;
+        let cmd = c.step(&s);
+        assert_eq!(cmd.lqr_force_n, want);
+        let limited = cmd.status & command::FORCE_LIMITED != 0;
+        assert_eq!(limited, want.abs() == 5.0, "u {u}");
+    }
+    assert_eq!(c.diagnostics().force_limited, 2);
+}
