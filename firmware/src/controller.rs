@@ -15,6 +15,9 @@
 //! | \|current\| > current_max | `FAULT_CURRENT_IMPLAUSIBLE` | no |
 //! | NaN/inf in a gap or current (also sets the matching bit above), in the accelerometer reading when `ACCEL_VALID`, or in the truth fields when `ideal_state` and `TRUTH_VALID` | `FAULT_NON_FINITE` | no |
 //!
+//! The per-magnet `MAGNET_VALID` bits are not required (a plant may leave them clear); a CAN
+//! receiver reports a missing or rejected frame through `LINK_DEGRADED`, which is enough.
+//!
 //! A tick with any fault bit is *faulty*; the controller's memory (PID, estimator) is not
 //! advanced by it. Modes (bit in `CommandSample::status`):
 //!
