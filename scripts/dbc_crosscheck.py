@@ -154,9 +154,9 @@ def parse_candump(path):
             yield no, int(ident, 16), bytes.fromhex(rest)
 
 
-def check_candump(db, path, t):
+def check_candump(db, path, t, ignore_unknown=False):
     last_counter = {}
-    gaps = 0
+    gaps = unknown = 0
     for no, fid, data in parse_candump(path):
         where = f"{os.path.basename(path)}:{no} 0x{fid:03X}"
         if data is None:
@@ -165,7 +165,9 @@ def check_candump(db, path, t):
         try:
             msg = db.get_message_by_frame_id(fid)
         except KeyError:
-            t.check(False, f"{where}: id not in the DBC")
+            unknown += 1
+            if not ignore_unknown:
+                t.check(False, f"{where}: id not in the DBC")
             continue
         if not t.check(len(data) == expected_len(msg, data), f"{where}: length {len(data)}"):
             continue
@@ -176,11 +178,20 @@ def check_candump(db, path, t):
             continue
         t.check(dec.get("CRC") == frame_crc(fid, data),
                 f"{where}: CRC 0x{data[0]:02X}, computed 0x{frame_crc(fid, data):02X}")
+        for s in msg.signals:
+            v = dec.get(s.name)
+            if v is None or isinstance(v, str) or str(v) == "Invalid":
+                continue
+            half = 0.5 * abs(s.scale)
+            if s.minimum is not None and s.maximum is not None:
+                t.check(s.minimum - half <= float(v) <= s.maximum + half,
+                        f"{where}: {msg.name}.{s.name} = {v} outside [{s.minimum}, {s.maximum}]")
         c = dec.get("Counter")
         if fid in last_counter and c != (last_counter[fid] + 1) & 0xFF:
             gaps += 1
         last_counter[fid] = c
-    print(f"candump: {len(last_counter)} frame ids, {gaps} counter discontinuities (lost/repeated frames)")
+    print(f"candump: {len(last_counter)} frame ids, {gaps} counter discontinuities (lost/repeated frames)"
+          + (f", {unknown} frames with ids outside the DBC" if unknown else ""))
 
 
 def main():
@@ -188,11 +199,13 @@ def main():
     ap.add_argument("--dbc", default=DBC)
     ap.add_argument("--frames", help="JSON-lines dump from the dump_frames example")
     ap.add_argument("--candump", help="candump -L log to decode and CRC-check")
+    ap.add_argument("--ignore-unknown", action="store_true",
+                    help="candump mode: count frames with ids outside the DBC instead of failing")
     a = ap.parse_args()
     db = cantools.database.load_file(a.dbc)  # strict: overlapping / out-of-frame signals fail
     t = Tally()
     if a.candump:
-        check_candump(db, a.candump, t)
+        check_candump(db, a.candump, t, a.ignore_unknown)
     else:
         if a.frames:
             with open(a.frames) as f:
