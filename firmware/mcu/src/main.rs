@@ -16,13 +16,14 @@
 //! * `calibration: nops=<n> systicks=<t>` — a straight run of `n` `nop`s;
 //! * `case K=<k> bus=<fd|classic> ticks=<n> mismatches=<m> wire_mismatches=<w> link_errors=<e>
 //!   max_ulp=<u> systicks_sum=<s> systicks_max=<a> systicks_min=<b> late_starts=<l>`;
-//! * `step K=<k> step_max=.. step_sum=.. shadow_mismatches=..`;
+//! * `step K=<k> step_max=.. step_sum=.. shadow_mismatches=.. handler_stack=..` (bytes of stack
+//!   the SysTick handler — control tick and harness — used below its entry);
 //! * `stack: peak <n> bytes` (painted-stack high-water mark of the whole run, harness included);
 //! * `MCU_RESULT PASS` / `MCU_RESULT FAIL`, then exit status 0 / 1.
 #![no_std]
 #![no_main]
 
-use core::sync::atomic::{AtomicBool, Ordering};
+use core::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 
 use cortex_m::peripheral::SYST;
 use cortex_m_rt::{entry, exception};
@@ -100,6 +101,8 @@ struct App {
 /// handler only while it runs; the handler does not nest.
 static mut APP: Option<App> = None;
 static DONE: AtomicBool = AtomicBool::new(false);
+/// The stack pointer at the SysTick handler's entry (for its own stack depth).
+static HANDLER_SP: AtomicU32 = AtomicU32::new(0);
 
 fn ulp_distance(a: f32, b: f32) -> u32 {
     if a.to_bits() == b.to_bits() {
@@ -177,6 +180,7 @@ fn wire_close(got: &CommandSample, want: &CommandSample) -> bool {
 
 #[exception]
 fn SysTick() {
+    HANDLER_SP.store(cortex_m::register::msp::read(), Ordering::Relaxed);
     // SAFETY: see `APP`.
     let Some(app) = (unsafe { (*&raw mut APP).as_mut() }) else {
         return;
@@ -284,6 +288,14 @@ fn calibrate(syst: &mut SYST) -> u32 {
     elapsed(t0, t1, board::SYST_MASK)
 }
 
+/// The top of RAM, where the stack starts (cortex-m-rt's `_stack_start`).
+fn ram_end() -> usize {
+    unsafe extern "C" {
+        static _stack_start: u32;
+    }
+    (&raw const _stack_start) as usize
+}
+
 fn run_case(syst: &mut SYST, case: &Case) -> bool {
     let vectors = match Vectors::parse(case.bytes) {
         Ok(v) => v,
@@ -314,11 +326,17 @@ fn run_case(syst: &mut SYST, case: &Case) -> bool {
     // SAFETY: SysTick is stopped (see `APP`).
     unsafe { *&raw mut APP = Some(app) };
     DONE.store(false, Ordering::Release);
+    // Re-paint below the current frame: the peak of this case is main's frame at `wfi` plus the
+    // SysTick handler (the control tick and the harness around it).
+    board::paint_stack();
     board::start_control_tick(syst);
     while !DONE.load(Ordering::Acquire) {
         cortex_m::asm::wfi();
     }
     board::stop_control_tick(syst);
+    let low = ram_end() - board::stack_peak_bytes(ram_end());
+    // Bytes the handler (exception frame excluded) used below its entry SP.
+    let case_stack = (HANDLER_SP.load(Ordering::Relaxed) as usize).saturating_sub(low);
     // SAFETY: SysTick is stopped again.
     let Some(mut app) = (unsafe { (*&raw mut APP).take() }) else {
         return false;
@@ -351,11 +369,12 @@ fn run_case(syst: &mut SYST, case: &Case) -> bool {
         app.late_starts
     );
     hprintln!(
-        "step K={} step_max={} step_sum={} shadow_mismatches={}",
+        "step K={} step_max={} step_sum={} shadow_mismatches={} handler_stack={}",
         vectors.magnet_count,
         app.step_max,
         app.step_sum,
-        app.shadow_mismatches
+        app.shadow_mismatches,
+        case_stack
     );
     if link != 0 {
         hprintln!(
@@ -386,11 +405,7 @@ fn main() -> ! {
             ok &= run_case(&mut cp.SYST, case);
         }
     }
-    unsafe extern "C" {
-        static _stack_start: u32;
-    }
-    let ram_end = (&raw const _stack_start) as usize;
-    hprintln!("stack: peak {} bytes", board::stack_peak_bytes(ram_end));
+    hprintln!("stack: peak {} bytes", board::stack_peak_bytes(ram_end()));
     hprintln!("MCU_RESULT {}", if ok { "PASS" } else { "FAIL" });
     debug::exit(if ok {
         debug::EXIT_SUCCESS
