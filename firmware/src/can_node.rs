@@ -31,7 +31,7 @@ use crate::Controller;
 
 /// Most frames read from the driver per [`CanNode::poll`] call.
 pub const RX_BUDGET: usize = 32;
-/// Capacity of the transmit queue [frames] (two ticks of classic command frames).
+/// Capacity of the transmit queue \[frames\] (two ticks of classic command frames).
 pub const TX_QUEUE: usize = 2 * MAX_COMMAND_FRAMES;
 
 /// Counters of the node (wrapping).

@@ -14,7 +14,7 @@
 use super::{BusMode, ProtocolConfig};
 
 /// Worst-case length of a classic CAN data frame with an 11-bit id and `n` data bytes,
-/// including the interframe space [bits].
+/// including the interframe space \[bits\].
 pub const fn classic_frame_bits(n: usize) -> u32 {
     let n = n as u32;
     8 * n + 47 + (33 + 8 * n) / 4
@@ -32,7 +32,7 @@ pub const fn fd_frame_bits(n: usize) -> (u32, u32) {
     (nominal, data)
 }
 
-/// Bus time of one frame [s] for the given mode and bit rates.
+/// Bus time of one frame \[s\] for the given mode and bit rates.
 pub fn frame_time_s(mode: BusMode, n: usize, nominal_bps: u32, data_bps: u32) -> f64 {
     match mode {
         BusMode::Classic => classic_frame_bits(n) as f64 / nominal_bps.max(1) as f64,
@@ -50,9 +50,9 @@ pub struct BusLoad {
     pub sensor_frames: usize,
     /// Frames towards the amplifiers per tick.
     pub command_frames: usize,
-    /// Bus time of the sensor frames [s].
+    /// Bus time of the sensor frames \[s\].
     pub sensor_time_s: f64,
-    /// Bus time of the command frames [s].
+    /// Bus time of the command frames \[s\].
     pub command_time_s: f64,
     /// (sensor + command time) / period: the fraction of the period the bus is busy (> 1: does
     /// not fit).

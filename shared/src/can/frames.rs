@@ -31,13 +31,13 @@ pub const VOLTAGES_PER_FRAME: usize = 3;
 /// Number of classic command voltage frames needed for [`MAX_MAGNETS`].
 pub const MAX_VOLTAGE_FRAMES: usize = MAX_MAGNETS.div_ceil(VOLTAGES_PER_FRAME);
 
-/// Classic magnet sensor payload length [bytes].
+/// Classic magnet sensor payload length \[bytes\].
 pub const LEN_MAGNET_SENSOR: usize = 8;
-/// Accelerometer payload length [bytes].
+/// Accelerometer payload length \[bytes\].
 pub const LEN_ACCEL: usize = 6;
-/// Simulation truth payload length [bytes].
+/// Simulation truth payload length \[bytes\].
 pub const LEN_SIM_TRUTH: usize = 8;
-/// Classic command status payload length [bytes].
+/// Classic command status payload length \[bytes\].
 pub const LEN_COMMAND_STATUS: usize = 7;
 /// Bytes before the per-magnet blocks of the FD frames.
 pub const FD_HEADER_LEN: usize = 8;
@@ -166,7 +166,7 @@ pub enum EncodeError {
     FrameRejected {
         /// Identifier of the refused frame.
         id: u16,
-        /// Its payload length [bytes].
+        /// Its payload length \[bytes\].
         len: usize,
     },
     /// Magnet index or magnet count outside 1..=[`MAX_MAGNETS`] (or the group it implies).
@@ -203,9 +203,9 @@ pub enum DecodeError {
     BadLength {
         /// Identifier.
         id: u16,
-        /// Received length [bytes].
+        /// Received length \[bytes\].
         len: usize,
-        /// Expected length [bytes].
+        /// Expected length \[bytes\].
         expected: usize,
     },
     /// The checksum in byte 0 does not match.
@@ -313,9 +313,9 @@ fn finish<F: Frame>(
 pub struct MagnetSensor {
     /// Magnet index k (0-based).
     pub magnet: u8,
-    /// Gap h_k [m].
+    /// Gap h_k \[m\].
     pub gap_m: f32,
-    /// Coil current i_k [A].
+    /// Coil current i_k \[A\].
     pub current_a: f32,
     /// Flags ([`FLAG_GAP_SATURATED`], [`FLAG_CURRENT_SATURATED`]); set by the encoder.
     pub flags: u8,
@@ -367,7 +367,7 @@ impl MagnetSensor {
 /// `[0] CRC, [1] counter, [2..5] accel i24 (ACCEL), [5] flags`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Accel {
-    /// Car-body vertical acceleration, positive up, gravity removed [m/s²].
+    /// Car-body vertical acceleration, positive up, gravity removed \[m/s²\].
     pub accel_mps2: f32,
     /// The reading is valid ([`FLAG_ACCEL_VALID`]).
     pub valid: bool,
@@ -412,9 +412,9 @@ impl Accel {
 /// A saturated value arrives at its range limit (no flag byte; the encoder reports it).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SimTruth {
-    /// True car midpoint displacement u_v from equilibrium [m].
+    /// True car midpoint displacement u_v from equilibrium \[m\].
     pub disp_m: f32,
-    /// True car midpoint vertical velocity [m/s].
+    /// True car midpoint vertical velocity \[m/s\].
     pub vel_mps: f32,
 }
 
@@ -441,7 +441,7 @@ impl SimTruth {
 /// (bits 0–14 = [`crate::status::command`] bits 0–14, bit 15 = [`STATUS_ENCODE_SATURATED`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CommandStatus {
-    /// LQR actuator force g [N] (Eq. 14).
+    /// LQR actuator force g \[N\] (Eq. 14).
     pub lqr_force_n: f32,
     /// 16-bit status word as on the wire.
     pub status: u16,
@@ -485,7 +485,7 @@ pub struct CommandVoltages {
     pub group: u8,
     /// Number of voltages carried (1..=3).
     pub count: u8,
-    /// Coil voltages [V].
+    /// Coil voltages \[V\].
     pub voltage_v: [f32; VOLTAGES_PER_FRAME],
 }
 
@@ -548,11 +548,11 @@ impl CommandVoltages {
 pub struct FdSensor {
     /// Number of magnets K.
     pub magnet_count: u8,
-    /// Gaps h_k [m].
+    /// Gaps h_k \[m\].
     pub gap_m: [f32; MAX_MAGNETS],
-    /// Coil currents i_k [A].
+    /// Coil currents i_k \[A\].
     pub current_a: [f32; MAX_MAGNETS],
-    /// Car-body vertical acceleration [m/s²].
+    /// Car-body vertical acceleration \[m/s²\].
     pub accel_mps2: f32,
     /// The accelerometer reading is valid.
     pub accel_valid: bool,
@@ -658,9 +658,9 @@ impl FdSensor {
 pub struct FdCommand {
     /// Number of magnets K.
     pub magnet_count: u8,
-    /// Coil voltages V_k [V].
+    /// Coil voltages V_k \[V\].
     pub voltage_v: [f32; MAX_MAGNETS],
-    /// LQR actuator force g [N].
+    /// LQR actuator force g \[N\].
     pub lqr_force_n: f32,
     /// 16-bit status word as on the wire.
     pub status: u16,
@@ -793,7 +793,9 @@ pub fn decode<F: Frame>(frame: &F) -> Result<Decoded, DecodeError> {
         (_, Some(n)) if p.len() != n => return Err(bad_len(n)),
         // 1..=3 voltages: 4, 6 or 8 bytes.
         (FrameKind::CommandVoltages(_), _)
-            if !(p.len() >= 4 && p.len() <= 2 + 2 * VOLTAGES_PER_FRAME && p.len().is_multiple_of(2)) =>
+            if !(p.len() >= 4
+                && p.len() <= 2 + 2 * VOLTAGES_PER_FRAME
+                && p.len().is_multiple_of(2)) =>
         {
             return Err(bad_len(2 + 2 * VOLTAGES_PER_FRAME));
         }

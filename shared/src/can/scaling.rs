@@ -12,7 +12,7 @@
 pub struct Scale {
     /// Physical value of one raw step (the quantisation step, the DBC factor).
     pub factor: f32,
-    /// Width on the wire [bits]: 8, 16 or 24.
+    /// Width on the wire \[bits\]: 8, 16 or 24.
     pub bits: u8,
     /// Two's-complement signed raw value.
     pub signed: bool,
