@@ -4,6 +4,7 @@
 # 2. build the image with them and run it under QEMU with semihosting: every command the image's
 #    Controller produces must equal the host build's within f32 round-off (exit status 0 AND the
 #    MCU_RESULT PASS marker; a timeout or a missing marker fails);
+#    a negative control (one expected voltage perturbed) must make the image report FAIL;
 # 3. the instruction budget per control tick for K = 2, 4, 8 (scripts/mcu/budget.sh --check).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -21,6 +22,25 @@ if ! cmp -s "$vec/k4.bin" tests/vectors/k4.bin || ! cmp -s "$vec/k4_params.rs" t
        "(refresh: cargo run -p maglev-tests --bin mcu_vectors)"
 fi
 t1=$(date +%s)
+echo "40-mcu-qemu: negative control: one expected voltage off by 0.05 V must fail the run"
+bad="target/mcu-vectors-bad"
+rm -rf "$bad"; cp -r "$vec" "$bad"
+python3 - "$bad/k4.bin" <<'PY'
+import struct, sys
+path = sys.argv[1]
+b = bytearray(open(path, 'rb').read())
+header, sample, command = 8 * 4, 96, 64
+off = header + 100 * (sample + command) + sample + 16   # tick 100, command.voltage_v[0]
+v = struct.unpack_from('<f', b, off)[0]
+struct.pack_into('<f', b, off, v + 0.05)
+open(path, 'wb').write(bytes(b))
+PY
+log="$(bash scripts/mcu/build.sh "$bad" 2>&1)" || { echo "$log"; echo "40-mcu-qemu: image build failed" >&2; exit 1; }
+set +e; neg="$(bash scripts/mcu/run.sh 0 2>&1)"; rc=$?; set -e
+if [ $rc -ne 1 ] || ! grep -q "^first mismatch K=4 tick=100:" <<<"$neg" || ! grep -q "^MCU_RESULT FAIL" <<<"$neg"; then
+  echo "$neg"; echo "40-mcu-qemu: the negative control did not fail as it must (exit $rc)" >&2; exit 1
+fi
+echo "40-mcu-qemu: negative control failed as it must: $(grep '^case K=4' <<<"$neg" | cut -d' ' -f1-6)"
 log="$(bash scripts/mcu/build.sh "$vec" 2>&1)" || { echo "$log"; echo "40-mcu-qemu: image build failed" >&2; exit 1; }
 grep -E 'text|maglev-mcu$' <<<"$log" || true
 t2=$(date +%s)
