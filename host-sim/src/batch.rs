@@ -39,7 +39,10 @@ pub fn run_point(s: &Scenario, keep: &[&str]) -> Result<PointResult> {
     let t = rec.column("t_s").map(|c| c.to_vec()).unwrap_or_default();
     let histories = keep
         .iter()
-        .filter_map(|name| rec.column(name).map(|c| (name.to_string(), t.clone(), c.to_vec())))
+        .filter_map(|name| {
+            rec.column(name)
+                .map(|c| (name.to_string(), t.clone(), c.to_vec()))
+        })
         .collect();
     Ok(PointResult {
         scenario: s.clone(),
@@ -53,17 +56,25 @@ pub fn run_point(s: &Scenario, keep: &[&str]) -> Result<PointResult> {
 
 /// Run every scenario on `jobs` threads; results come back in input order. `label` heads the
 /// progress bar (drawn on stderr when it is a terminal, otherwise one line per 10 %).
-pub fn run_many(scenarios: &[Scenario], keep: &[&str], jobs: usize, label: &str) -> Vec<Result<PointResult>> {
+pub fn run_many(
+    scenarios: &[Scenario],
+    keep: &[&str],
+    jobs: usize,
+    label: &str,
+) -> Vec<Result<PointResult>> {
     let n = scenarios.len();
     let jobs = jobs.clamp(1, n.max(1));
     let next = AtomicUsize::new(0);
     let done = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<PointResult>>>> = Mutex::new((0..n).map(|_| None).collect());
+    let results: Mutex<Vec<Option<Result<PointResult>>>> =
+        Mutex::new((0..n).map(|_| None).collect());
     let bar = ProgressBar::with_draw_target(Some(n as u64), ProgressDrawTarget::stderr());
     bar.set_style(
-        ProgressStyle::with_template("{prefix:>12} [{bar:40}] {pos}/{len} runs, {elapsed} elapsed, eta {eta}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
+        ProgressStyle::with_template(
+            "{prefix:>12} [{bar:40}] {pos}/{len} runs, {elapsed} elapsed, eta {eta}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
     );
     bar.set_prefix(label.to_string());
     let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
@@ -99,5 +110,7 @@ pub fn run_many(scenarios: &[Scenario], keep: &[&str], jobs: usize, label: &str)
 
 /// The default number of worker threads: the machine's cores.
 pub fn default_jobs() -> usize {
-    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
+    std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
 }

@@ -18,12 +18,20 @@ pub struct Series {
 impl Series {
     /// A line with markers.
     pub fn new(label: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
-        Self { label: label.into(), points, markers: true }
+        Self {
+            label: label.into(),
+            points,
+            markers: true,
+        }
     }
 
     /// A plain line (time histories).
     pub fn line(label: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
-        Self { label: label.into(), points, markers: false }
+        Self {
+            label: label.into(),
+            points,
+            markers: false,
+        }
     }
 }
 
@@ -45,12 +53,23 @@ pub fn line_chart(
     reference: Option<&Reference>,
 ) -> Result<()> {
     let finite = |p: &&(f64, f64)| p.0.is_finite() && p.1.is_finite();
-    let pts: Vec<(f64, f64)> = series.iter().flat_map(|s| s.points.iter().filter(finite).copied()).collect();
+    let pts: Vec<(f64, f64)> = series
+        .iter()
+        .flat_map(|s| s.points.iter().filter(finite).copied())
+        .collect();
     if pts.is_empty() {
         return Err(anyhow!("{}: nothing to plot", path.display()));
     }
-    let (mut x0, mut x1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.0), b.max(p.0)));
-    let (mut y0, mut y1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
+    let (mut x0, mut x1) = pts
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.0), b.max(p.0))
+        });
+    let (mut y0, mut y1) = pts
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.1), b.max(p.1))
+        });
     if let Some(r) = reference {
         y0 = y0.min(r.y);
         y1 = y1.max(r.y);
@@ -85,7 +104,9 @@ pub fn line_chart(
             .draw_series(LineSeries::new(p.clone(), color.stroke_width(2)))
             .map_err(|e| anyhow!("{e}"))?
             .label(s.label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+            });
         if s.markers {
             chart
                 .draw_series(p.iter().map(|q| Circle::new(*q, 3, color.filled())))

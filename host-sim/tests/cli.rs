@@ -21,7 +21,10 @@ fn tmp(name: &str) -> PathBuf {
 fn fails(args: &[&str]) -> String {
     let out = host_sim().args(args).output().expect("spawn host-sim");
     let stderr = String::from_utf8_lossy(&out.stderr).to_string();
-    assert!(!out.status.success(), "{args:?} should fail; stderr: {stderr}");
+    assert!(
+        !out.status.success(),
+        "{args:?} should fail; stderr: {stderr}"
+    );
     assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
     stderr
 }
@@ -48,11 +51,28 @@ fn bad_set_key_range_and_file_are_clear_errors() {
         assert!(e.contains("guideway.spans"), "{e}");
         let e = fails(&with(&["--set", "speed_kmh"]));
         assert!(e.contains("key=value"), "{e}");
-        assert!(!out.join("summary.json").exists() && !out.join("sweep.csv").exists(), "partial output left in {o}");
+        assert!(
+            !out.join("summary.json").exists() && !out.join("sweep.csv").exists(),
+            "partial output left in {o}"
+        );
     }
-    let e = fails(&["run", "no-such-scenario.toml", "--link", "inproc", "--out", tmp("missing").to_str().unwrap()]);
+    let e = fails(&[
+        "run",
+        "no-such-scenario.toml",
+        "--link",
+        "inproc",
+        "--out",
+        tmp("missing").to_str().unwrap(),
+    ]);
     assert!(e.contains("no-such-scenario.toml"), "{e}");
-    let e = fails(&["sweep", ems, "--speeds", "600:150:10", "--out", tmp("range").to_str().unwrap()]);
+    let e = fails(&[
+        "sweep",
+        ems,
+        "--speeds",
+        "600:150:10",
+        "--out",
+        tmp("range").to_str().unwrap(),
+    ]);
     assert!(e.contains("--speeds"), "{e}");
     let e = fails(&["check", ems, "--set", "wind.lift.alpha_deg=[1.0, 0.0, 2.0]"]);
     assert!(e.contains("wind.lift.alpha_deg[1]"), "{e}");
@@ -60,8 +80,15 @@ fn bad_set_key_range_and_file_are_clear_errors() {
 
 #[test]
 fn modal_prints_closed_form_frequencies() {
-    let out = host_sim().args(["modal", configs().join("ems-mg.toml").to_str().unwrap()]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = host_sim()
+        .args(["modal", configs().join("ems-mg.toml").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = String::from_utf8_lossy(&out.stdout);
     // f1 = (π/2L²)√(EI/m) = 6.48 Hz for Table 1 (NOTES #13)
     assert!(text.contains("6.48"), "{text}");

@@ -31,11 +31,19 @@ pub struct Args {
 
 /// Parse `start:stop:step` into the list of values (inclusive of stop within 1e-9).
 pub fn parse_speeds(s: &str) -> Result<Vec<f64>> {
-    let bad = || anyhow!("--speeds `{s}`: expected start:stop:step in km/h with 0 < start <= stop and step > 0");
+    let bad = || {
+        anyhow!(
+            "--speeds `{s}`: expected start:stop:step in km/h with 0 < start <= stop and step > 0"
+        )
+    };
     let parts: Vec<&str> = s.split(':').collect();
     let v: Vec<f64> = match parts.len() {
         1 => vec![parts[0].trim().parse().map_err(|_| bad())?],
-        3 => parts.iter().map(|p| p.trim().parse::<f64>()).collect::<Result<_, _>>().map_err(|_| bad())?,
+        3 => parts
+            .iter()
+            .map(|p| p.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| bad())?,
         _ => return Err(bad()),
     };
     if v.len() == 1 {
@@ -78,7 +86,10 @@ pub fn row(speed_kmh: f64, r: &Result<PointResult>) -> Vec<String> {
     match r {
         Ok(p) => {
             let m = &p.metrics;
-            let contact = m.events.iter().any(|e| format!("{:?}", e.kind).to_lowercase().contains("contact"));
+            let contact = m
+                .events
+                .iter()
+                .any(|e| format!("{:?}", e.kind).to_lowercase().contains("contact"));
             vec![
                 format!("{speed_kmh}"),
                 format!("{:.6e}", m.a_v_max_mps2),
@@ -107,7 +118,8 @@ pub fn row(speed_kmh: f64, r: &Result<PointResult>) -> Vec<String> {
 
 /// Write a sweep CSV.
 pub fn write_csv(path: &Path, speeds: &[f64], results: &[Result<PointResult>]) -> Result<()> {
-    let mut w = csv::Writer::from_path(path).with_context(|| format!("cannot write `{}`", path.display()))?;
+    let mut w = csv::Writer::from_path(path)
+        .with_context(|| format!("cannot write `{}`", path.display()))?;
     w.write_record(COLUMNS)?;
     for (v, r) in speeds.iter().zip(results) {
         w.write_record(row(*v, r))?;
@@ -130,7 +142,11 @@ pub fn scenarios(base: &Scenario, speeds: &[f64]) -> Result<Vec<Scenario>> {
 }
 
 /// Points (speed, metric) of the successful runs.
-pub fn curve(speeds: &[f64], results: &[Result<PointResult>], f: impl Fn(&PointResult) -> f64) -> Vec<(f64, f64)> {
+pub fn curve(
+    speeds: &[f64],
+    results: &[Result<PointResult>],
+    f: impl Fn(&PointResult) -> f64,
+) -> Vec<(f64, f64)> {
     speeds
         .iter()
         .zip(results)
@@ -143,29 +159,45 @@ pub fn execute(args: Args) -> Result<()> {
     let base = crate::scenario::load(&args.scenario, &args.sets)?;
     let speeds = parse_speeds(&args.speeds)?;
     let list = scenarios(&base, &speeds)?;
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create `{}`", args.out.display()))?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create `{}`", args.out.display()))?;
     let jobs = args.jobs.unwrap_or_else(default_jobs).max(1);
     let start = std::time::Instant::now();
     let results = run_many(&list, &[], jobs, &format!("sweep {}", base.name));
     let csv_path = args.out.join("sweep.csv");
     write_csv(&csv_path, &speeds, &results)?;
-    let comfort = Reference { label: "0.05 g ride comfort".into(), y: 0.05 * 9.81 };
+    let comfort = Reference {
+        label: "0.05 g ride comfort".into(),
+        y: 0.05 * 9.81,
+    };
     line_chart(
         &args.out.join("a_v_max-v.png"),
         &format!("{}: a_v,max against speed (Eq. 31, cf. Fig. 11)", base.name),
         "v [km/h]",
         "a_v,max [m/s²]",
-        &[Series::new(base.name.as_str(), curve(&speeds, &results, |p| p.metrics.a_v_max_mps2))],
+        &[Series::new(
+            base.name.as_str(),
+            curve(&speeds, &results, |p| p.metrics.a_v_max_mps2),
+        )],
         Some(&comfort),
     )?;
     line_chart(
         &args.out.join("a_max-v.png"),
-        &format!("{}: largest mid-span acceleration against speed (cf. Fig. 12)", base.name),
+        &format!(
+            "{}: largest mid-span acceleration against speed (cf. Fig. 12)",
+            base.name
+        ),
         "v [km/h]",
         "a_max [m/s²]",
         &[
-            Series::new("all modes", curve(&speeds, &results, |p| p.metrics.a_mid_max_mps2)),
-            Series::new("modes <= 100 Hz", curve(&speeds, &results, |p| p.metrics.a_mid_max_le100hz_mps2)),
+            Series::new(
+                "all modes",
+                curve(&speeds, &results, |p| p.metrics.a_mid_max_mps2),
+            ),
+            Series::new(
+                "modes <= 100 Hz",
+                curve(&speeds, &results, |p| p.metrics.a_mid_max_le100hz_mps2),
+            ),
         ],
         None,
     )?;
@@ -180,7 +212,11 @@ pub fn execute(args: Args) -> Result<()> {
         csv_path.display()
     );
     if failed > 0 {
-        bail!("{failed} of {} runs failed (see the error column of {})", speeds.len(), csv_path.display());
+        bail!(
+            "{failed} of {} runs failed (see the error column of {})",
+            speeds.len(),
+            csv_path.display()
+        );
     }
     Ok(())
 }

@@ -47,7 +47,7 @@ pub struct Args {
     #[arg(long, default_value_t = 3.0)]
     pub duration_s: f64,
     /// Relay amplitude d [V] (around the bias V0).
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = 25.0)]
     pub relay_v: f64,
     /// Output directory.
     #[arg(long, default_value = "out/tune")]
@@ -101,6 +101,8 @@ pub struct TuneReport {
     pub scenario_gains_stability: LinearStability,
     /// Linear stability with the relay-derived gains.
     pub relay_gains_stability: Option<LinearStability>,
+    /// The relay-derived gains tried in the sampled closed loop: (contact, largest |ē|).
+    pub relay_gains_closed_loop: Option<(bool, f64)>,
 }
 
 fn parse_range(s: &str) -> Result<Vec<f64>> {
@@ -130,7 +132,11 @@ fn average_error(s: &SensorSample, k: usize, gamma0: f64) -> f64 {
     let mut sum = 0.0;
     for m in 0..k {
         let h = s.gap_m[m] as f64;
-        let e = if h != 0.0 { gamma0 - s.current_a[m] as f64 / h } else { 0.0 };
+        let e = if h != 0.0 {
+            gamma0 - s.current_a[m] as f64 / h
+        } else {
+            0.0
+        };
         sum += e;
     }
     sum / (k as f64 * gamma0)
@@ -139,19 +145,33 @@ fn average_error(s: &SensorSample, k: usize, gamma0: f64) -> f64 {
 /// The law used for one tuning run.
 enum Law {
     Pid(Box<Controller>),
-    Relay { amplitude_v: f64, bias_v: f64, gamma0: f64, state: [f64; 8] },
+    Relay {
+        amplitude_v: f64,
+        bias_v: f64,
+        gamma0: f64,
+        state: [f64; 8],
+    },
 }
 
 impl Law {
     fn step(&mut self, s: &SensorSample, k: usize) -> CommandSample {
         match self {
             Law::Pid(c) => c.step(s),
-            Law::Relay { amplitude_v, bias_v, gamma0, state } => {
+            Law::Relay {
+                amplitude_v,
+                bias_v,
+                gamma0,
+                state,
+            } => {
                 let mut cmd = CommandSample::zeroed(k as u32);
                 cmd.tick = s.tick;
                 for m in 0..k {
                     let h = s.gap_m[m] as f64;
-                    let e = if h > 0.0 { *gamma0 - s.current_a[m] as f64 / h } else { 0.0 };
+                    let e = if h > 0.0 {
+                        *gamma0 - s.current_a[m] as f64 / h
+                    } else {
+                        0.0
+                    };
                     // relay with a small hysteresis (1e-4 of γ0) against chattering on noise
                     let eps = 1e-4 * *gamma0;
                     if e > eps {
@@ -197,36 +217,72 @@ fn simulate(s: &Scenario, mut law: Law, duration_s: f64) -> Result<(Vec<f64>, Ve
 }
 
 /// Period, growth and amplitude of the oscillation of `y(t)` after `skip_s`.
+///
+/// The signal is detrended (mean removed), then cut into half-cycles at zero crossings with a
+/// hysteresis of 10 % of its RMS, so sample-to-sample noise does not count as an oscillation.
+/// The period is the mean spacing of upward crossings, the growth rate a least-squares fit of
+/// ln(peak |y|) of each half-cycle against its time.
 pub fn analyse(t: &[f64], y: &[f64], skip_s: f64) -> Oscillation {
-    let start = t.iter().position(|x| *x >= skip_s).unwrap_or(t.len());
-    let mean = if start < y.len() {
-        y[start..].iter().sum::<f64>() / (y.len() - start) as f64
-    } else {
-        0.0
+    let none = Oscillation {
+        period_s: f64::NAN,
+        growth_per_s: f64::NAN,
+        amplitude: 0.0,
+        peaks: 0,
     };
-    let mut peaks: Vec<(f64, f64)> = Vec::new(); // (time, |deviation|) of maxima of |y - mean|
-    let mut max_times: Vec<f64> = Vec::new();
-    for i in start.max(1)..y.len().saturating_sub(1) {
-        let (a, b, c) = (y[i - 1] - mean, y[i] - mean, y[i + 1] - mean);
-        if b > a && b >= c && b > 0.0 {
-            peaks.push((t[i], b));
-            max_times.push(t[i]);
-        } else if b < a && b <= c && b < 0.0 {
-            peaks.push((t[i], -b));
-        }
+    let start = t.iter().position(|x| *x >= skip_s).unwrap_or(t.len());
+    if y.len() < start + 8 {
+        return none;
     }
-    let period_s = if max_times.len() >= 2 {
-        (max_times[max_times.len() - 1] - max_times[0]) / (max_times.len() - 1) as f64
+    let (t, y) = (&t[start..], &y[start..]);
+    let n = y.len() as f64;
+    let mean = y.iter().sum::<f64>() / n;
+    let rms = (y.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n).sqrt();
+    if !(rms > 0.0 && rms.is_finite()) {
+        return none;
+    }
+    let band = 0.1 * rms;
+    let mut sign = 0i8;
+    let mut ups: Vec<f64> = Vec::new();
+    let mut peaks: Vec<(f64, f64)> = Vec::new();
+    let mut cur: Option<(f64, f64)> = None;
+    for (ti, yi) in t.iter().zip(y) {
+        let d = yi - mean;
+        let s = if d > band {
+            1
+        } else if d < -band {
+            -1
+        } else {
+            sign
+        };
+        if s != sign && sign != 0 {
+            if let Some(p) = cur.take() {
+                peaks.push(p);
+            }
+            if s > 0 {
+                ups.push(*ti);
+            }
+        }
+        if s != 0 {
+            cur = match cur {
+                Some((pt, pv)) if pv >= d.abs() => Some((pt, pv)),
+                _ => Some((*ti, d.abs())),
+            };
+        }
+        sign = s;
+    }
+    let period_s = if ups.len() >= 2 {
+        (ups[ups.len() - 1] - ups[0]) / (ups.len() - 1) as f64
     } else {
         f64::NAN
     };
     let growth_per_s = if peaks.len() >= 3 {
         let n = peaks.len() as f64;
-        let (sx, sy) = peaks.iter().fold((0.0, 0.0), |(a, b), (x, p)| (a + x, b + p.max(1e-300).ln()));
-        let (mx, my) = (sx / n, sy / n);
+        let (mx, my) = peaks
+            .iter()
+            .fold((0.0, 0.0), |(a, b), (x, p)| (a + x / n, b + p.ln() / n));
         let (mut num, mut den) = (0.0, 0.0);
         for (x, p) in &peaks {
-            num += (x - mx) * (p.max(1e-300).ln() - my);
+            num += (x - mx) * (p.ln() - my);
             den += (x - mx) * (x - mx);
         }
         if den > 0.0 { num / den } else { f64::NAN }
@@ -234,7 +290,12 @@ pub fn analyse(t: &[f64], y: &[f64], skip_s: f64) -> Oscillation {
         f64::NAN
     };
     let amplitude = peaks.iter().rev().take(4).map(|p| p.1).fold(0.0, f64::max);
-    Oscillation { period_s, growth_per_s, amplitude, peaks: peaks.len() }
+    Oscillation {
+        period_s,
+        growth_per_s,
+        amplitude,
+        peaks: peaks.len(),
+    }
 }
 
 fn tuning_scenario(base: &Scenario, speed_kmh: f64) -> Scenario {
@@ -249,6 +310,20 @@ fn tuning_scenario(base: &Scenario, speed_kmh: f64) -> Scenario {
 
 /// Run the whole procedure.
 pub fn tune(base: &Scenario, args: &Args) -> Result<(TuneReport, Vec<(f64, Vec<f64>, Vec<f64>)>)> {
+    let (r, traces, _) = tune_with_relay_trace(base, args)?;
+    Ok((r, traces))
+}
+
+/// [`tune`], also returning the relay test's (t, ē).
+#[allow(clippy::type_complexity)]
+pub fn tune_with_relay_trace(
+    base: &Scenario,
+    args: &Args,
+) -> Result<(
+    TuneReport,
+    Vec<(f64, Vec<f64>, Vec<f64>)>,
+    (Vec<f64>, Vec<f64>),
+)> {
     let kps = parse_range(&args.kp)?;
     let s0 = tuning_scenario(base, args.speed_kmh);
     s0.validate().map_err(|e| anyhow!("{e}"))?;
@@ -259,10 +334,19 @@ pub fn tune(base: &Scenario, args: &Args) -> Result<(TuneReport, Vec<(f64, Vec<f
         s.controller.kp = kp;
         s.controller.ki = 0.0;
         s.controller.kd = 0.0;
-        let law = Law::Pid(Box::new(Controller::new(ControllerParams::from_scenario(&s))));
+        let law = Law::Pid(Box::new(Controller::new(ControllerParams::from_scenario(
+            &s,
+        ))));
         let (t, e, contact) = simulate(&s, law, args.duration_s)?;
         let osc = analyse(&t, &e, 0.2);
-        let lin = linear_stability(&s, Gains { kp, ki: 0.0, kd: 0.0 });
+        let lin = linear_stability(
+            &s,
+            Gains {
+                kp,
+                ki: 0.0,
+                kd: 0.0,
+            },
+        );
         p_only.push(PRun {
             kp,
             oscillation: osc,
@@ -275,24 +359,55 @@ pub fn tune(base: &Scenario, args: &Args) -> Result<(TuneReport, Vec<(f64, Vec<f
     // K_cr: the first K_p whose envelope neither decays nor grows faster than 5 %/period.
     let zn_critical = p_only.iter().find_map(|r| {
         let o = &r.oscillation;
-        let steady = o.period_s.is_finite() && (o.growth_per_s * o.period_s).abs() < 0.05 && !r.contact;
+        // at least three cycles, no faster than 10 ticks, envelope within ±5 % per second
+        let steady = o.period_s.is_finite()
+            && o.period_s > 10.0 * s0.sim.control_period_s
+            && o.peaks >= 6
+            && o.growth_per_s.abs() < 0.05
+            && !r.contact;
         steady.then_some((r.kp, o.period_s))
     });
     let zn_gains = zn_critical.map(|(k, t)| ziegler_nichols(k, t));
 
     // Relay test.
     let d = VehicleDerived::from_scenario(&s0);
-    let law = Law::Relay { amplitude_v: args.relay_v, bias_v: d.bias_voltage_v, gamma0: d.gamma0_apm, state: [1.0; 8] };
-    let (t, e, _contact) = simulate(&s0, law, args.duration_s.min(1.0))?;
+    let law = Law::Relay {
+        amplitude_v: args.relay_v,
+        bias_v: d.bias_voltage_v,
+        gamma0: d.gamma0_apm,
+        state: [1.0; 8],
+    };
+    let (t, e, _contact) = simulate(&s0, law, args.duration_s)?;
     // ē is normalised by γ0: the amplitude of e itself is a·γ0.
-    let osc = analyse(&t, &e, 0.1);
+    let osc = analyse(&t, &e, 0.5);
     let relay_critical = (osc.period_s.is_finite() && osc.amplitude > 0.0).then(|| {
         let a_e = osc.amplitude * d.gamma0_apm;
-        (4.0 * args.relay_v / (std::f64::consts::PI * a_e), osc.period_s)
+        (
+            4.0 * args.relay_v / (std::f64::consts::PI * a_e),
+            osc.period_s,
+        )
     });
     let relay_gains = relay_critical.map(|(k, t)| ziegler_nichols(k, t));
     let relay_gains_stability = relay_gains.map(|g| linear_stability(&s0, g));
-    let own = Gains { kp: base.controller.kp, ki: base.controller.ki, kd: base.controller.kd };
+    let relay_gains_closed_loop = match relay_gains {
+        Some(g) => {
+            let mut s = s0.clone();
+            s.controller.kp = g.kp;
+            s.controller.ki = g.ki;
+            s.controller.kd = g.kd;
+            let law = Law::Pid(Box::new(Controller::new(ControllerParams::from_scenario(
+                &s,
+            ))));
+            let (_, e, contact) = simulate(&s, law, args.duration_s)?;
+            Some((contact, e.iter().fold(0.0f64, |m, v| m.max(v.abs()))))
+        }
+        None => None,
+    };
+    let own = Gains {
+        kp: base.controller.kp,
+        ki: base.controller.ki,
+        kd: base.controller.kd,
+    };
     Ok((
         TuneReport {
             scenario: base.name.to_string(),
@@ -303,15 +418,21 @@ pub fn tune(base: &Scenario, args: &Args) -> Result<(TuneReport, Vec<(f64, Vec<f
             relay_gains,
             scenario_gains_stability: linear_stability(&s0, own),
             relay_gains_stability,
+            relay_gains_closed_loop,
         },
         traces,
+        (t, e),
     ))
 }
 
 fn plot(traces: &[(f64, Vec<f64>, Vec<f64>)], path: &std::path::Path, title: &str) -> Result<()> {
     let root = BitMapBackend::new(path, (1000, 600)).into_drawing_area();
     root.fill(&WHITE)?;
-    let tmax = traces.iter().filter_map(|t| t.1.last()).fold(0.0f64, |a, b| a.max(*b)).max(1e-3);
+    let tmax = traces
+        .iter()
+        .filter_map(|t| t.1.last())
+        .fold(0.0f64, |a, b| a.max(*b))
+        .max(1e-3);
     let ymax = traces
         .iter()
         .flat_map(|t| t.2.iter())
@@ -323,15 +444,26 @@ fn plot(traces: &[(f64, Vec<f64>, Vec<f64>)], path: &std::path::Path, title: &st
         .x_label_area_size(40)
         .y_label_area_size(80)
         .build_cartesian_2d(0.0..tmax, -ymax..ymax)?;
-    chart.configure_mesh().x_desc("t [s]").y_desc("Σe_k/(Kγ0) [-]").draw()?;
+    chart
+        .configure_mesh()
+        .x_desc("t [s]")
+        .y_desc("Σe_k/(Kγ0) [-]")
+        .draw()?;
     for (i, (kp, t, e)) in traces.iter().enumerate() {
         let color = Palette99::pick(i).to_rgba();
         chart
-            .draw_series(LineSeries::new(t.iter().copied().zip(e.iter().copied()), color.stroke_width(2)))?
+            .draw_series(LineSeries::new(
+                t.iter().copied().zip(e.iter().copied()),
+                color.stroke_width(2),
+            ))?
             .label(format!("Kp = {kp:.2}"))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
     }
-    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
     root.present()?;
     Ok(())
 }
@@ -339,14 +471,25 @@ fn plot(traces: &[(f64, Vec<f64>, Vec<f64>)], path: &std::path::Path, title: &st
 /// Run the subcommand.
 pub fn execute(args: Args) -> Result<()> {
     let base = crate::scenario::load(&args.scenario, &args.sets)?;
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create `{}`", args.out.display()))?;
-    let (report, traces) = tune(&base, &args)?;
-    println!("Ziegler–Nichols (P only, {} km/h, wind off), average control error Σe_k/(Kγ0):", args.speed_kmh);
-    println!("  {:>6}  {:>10}  {:>12}  {:>12}  {:>8}", "Kp", "period_s", "growth_1/s", "linear_1/s", "contact");
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create `{}`", args.out.display()))?;
+    let (report, traces, relay) = tune_with_relay_trace(&base, &args)?;
+    println!(
+        "Ziegler–Nichols (P only, {} km/h, wind off), average control error Σe_k/(Kγ0):",
+        args.speed_kmh
+    );
+    println!(
+        "  {:>6}  {:>10}  {:>12}  {:>12}  {:>8}",
+        "Kp", "period_s", "growth_1/s", "linear_1/s", "contact"
+    );
     for r in &report.p_only {
         println!(
             "  {:>6.2}  {:>10.3}  {:>12.3}  {:>12.3}  {:>8}",
-            r.kp, r.oscillation.period_s, r.oscillation.growth_per_s, r.linear_growth_per_s, r.contact
+            r.kp,
+            r.oscillation.period_s,
+            r.oscillation.growth_per_s,
+            r.linear_growth_per_s,
+            r.contact
         );
     }
     match (report.zn_critical, report.zn_gains) {
@@ -358,16 +501,27 @@ pub fn execute(args: Args) -> Result<()> {
             "  no steady oscillation: P-only control of this model has no stable region (the s^1 term vanishes, NOTES #19), so K_cr is undefined here"
         ),
     }
-    println!("  paper (Table 3): K_cr = 2.0, T_cr = 0.16 s (EMS-MG) / 0.15 s (EDS-MG) -> Kp 1.2, Ki 15/16, Kd 0.040/0.036");
+    println!(
+        "  paper (Table 3): K_cr = 2.0, T_cr = 0.16 s (EMS-MG) / 0.15 s (EDS-MG) -> Kp 1.2, Ki 15/16, Kd 0.040/0.036"
+    );
     match (report.relay_critical, report.relay_gains) {
         (Some((k, t)), Some(g)) => {
             println!(
                 "Relay (Åström–Hägglund, d = {} V): K_u = {k:.3}, T_u = {t:.4} s  ->  Kp = {:.3}, Ki = {:.3}, Kd = {:.5}",
                 args.relay_v, g.kp, g.ki, g.kd
             );
+            if let Some((contact, emax)) = report.relay_gains_closed_loop {
+                println!(
+                    "  sampled closed loop with these gains ({} s at {} km/h): {}, max |Σe_k/(Kγ0)| = {:.2e}",
+                    args.duration_s,
+                    args.speed_kmh,
+                    if contact { "CONTACT" } else { "no contact" },
+                    emax
+                );
+            }
             if let Some(st) = &report.relay_gains_stability {
                 println!(
-                    "  linear model with these gains: {} (largest real part {:.3} 1/s)",
+                    "  linear model with these gains: {} (largest real part {:.3e} 1/s)",
                     if st.is_stable() { "stable" } else { "UNSTABLE" },
                     st.max_growth_per_s()
                 );
@@ -387,9 +541,28 @@ pub fn execute(args: Args) -> Result<()> {
     );
     let json = serde_json::to_string_pretty(&report)?;
     std::fs::write(args.out.join("tune.json"), json)?;
-    let pick: Vec<_> = traces.iter().step_by((traces.len() / 4).max(1)).cloned().collect();
-    plot(&pick, &args.out.join("tune-zn.png"), &format!("{}: P-only, average control error (cf. Fig. 10)", base.name))?;
-    println!("wrote {}/tune.json, tune-zn.png", args.out.display());
+    let pick: Vec<_> = traces
+        .iter()
+        .step_by((traces.len() / 4).max(1))
+        .cloned()
+        .collect();
+    plot(
+        &pick,
+        &args.out.join("tune-zn.png"),
+        &format!("{}: P-only, average control error (cf. Fig. 10)", base.name),
+    )?;
+    plot(
+        &[(args.relay_v, relay.0, relay.1)],
+        &args.out.join("tune-relay.png"),
+        &format!(
+            "{}: relay test (d = {} V), average control error",
+            base.name, args.relay_v
+        ),
+    )?;
+    println!(
+        "wrote {}/tune.json, tune-zn.png, tune-relay.png",
+        args.out.display()
+    );
     Ok(())
 }
 
@@ -400,7 +573,10 @@ mod tests {
     #[test]
     fn analyse_finds_period_and_growth() {
         let t: Vec<f64> = (0..5000).map(|i| i as f64 * 1e-3).collect();
-        let y: Vec<f64> = t.iter().map(|t| (0.5 * t).exp() * (2.0 * std::f64::consts::PI * t / 0.25).sin()).collect();
+        let y: Vec<f64> = t
+            .iter()
+            .map(|t| (0.5 * t).exp() * (2.0 * std::f64::consts::PI * t / 0.25).sin())
+            .collect();
         let o = analyse(&t, &y, 0.0);
         assert!((o.period_s - 0.25).abs() < 2e-3, "{o:?}");
         assert!((o.growth_per_s - 0.5).abs() < 0.02, "{o:?}");
