@@ -46,29 +46,39 @@ for pair in "0:$out0" "$fine:$outf"; do
   awk -v nops="$nops" -v t="$t" -v n="$n" 'BEGIN { printf "# calibration shift=%d: %d nops = %d SysTick counts = %.4f instructions per count (expected 40×2^-%d = %.4f)\n", n, nops, t, nops / t, n, 40 / 2^n }'
 done
 conv() { awk -v c="$1" -v n="$2" 'BEGIN { printf "%d", c * 40 / 2^n + 0.5 }'; }
+get() { sed "s/.* $2=\([0-9]*\).*/\1/" <<<"$1"; }
+for bus in fd classic; do
 for k in 2 4 8; do
-  lf="$(grep "^case K=$k " <<<"$outf")"; l0="$(grep "^case K=$k " <<<"$out0")"
-  pf="$(grep "^step K=$k " <<<"$outf")"; p0="$(grep "^step K=$k " <<<"$out0")"
-  [ -n "$lf" ] && [ -n "$pf" ] && [ -n "$l0" ] && [ -n "$p0" ] || { echo "budget: no figures for K=$k" >&2; fail=1; continue; }
-  get() { sed "s/.* $2=\([0-9]*\).*/\1/" <<<"$1"; }
+  lf="$(grep "^case K=$k bus=$bus " <<<"$outf" || true)"; l0="$(grep "^case K=$k bus=$bus " <<<"$out0" || true)"
+  pf="$(grep "^step K=$k bus=$bus " <<<"$outf" || true)"; p0="$(grep "^step K=$k bus=$bus " <<<"$out0" || true)"
+  if [ -z "$lf" ] || [ -z "$pf" ] || [ -z "$l0" ] || [ -z "$p0" ]; then
+    [ $bus = fd ] && { echo "budget: no figures for K=$k" >&2; fail=1; }
+    continue
+  fi
   ticks="$(get "$lf" ticks)"
   worst="$(conv "$(get "$lf" systicks_max)" $fine)"
   mean="$(awk -v c="$(get "$lf" systicks_sum)" -v t="$ticks" -v n=$fine 'BEGIN { printf "%.1f", c * 40 / 2^n / t }')"
   best="$(conv "$(get "$lf" systicks_min)" $fine)"
   st="$(conv "$(get "$pf" step_max)" $fine)"
   worst0="$(( $(get "$l0" systicks_max) * 40 ))"; st0="$(( $(get "$p0" step_max) * 40 ))"
-  echo "# K=$k ($(sed 's/.* bus=\([a-z]*\).*/\1/' <<<"$lf") CAN): tick worst $worst, mean $mean, best $best over $ticks ticks; Controller::step worst $st (shift $fine); shift 0: tick $worst0, step $st0 (±40); budgets: tick ${BUDGET[$k]}, step ${STEP_BUDGET[$k]}"
   for pair in "$worst:$worst0" "$st:$st0"; do
     a="${pair%%:*}"; b="${pair#*:}"
     if [ $(( a > b + 80 || a + 80 < b )) -eq 1 ]; then
-      echo "budget: K=$k: shift $fine ($a) and shift 0 ($b) disagree by more than the shift-0 resolution" >&2; fail=1
+      echo "budget: K=$k $bus: shift $fine ($a) and shift 0 ($b) disagree by more than the shift-0 resolution" >&2; fail=1
     fi
   done
+  if [ $bus = classic ]; then
+    # classic CAN: more, shorter frames; reported, not budgeted (the scenarios run FD)
+    echo "# K=$k (classic CAN): tick worst $worst, mean $mean, best $best over $ticks ticks; Controller::step worst $st; shift 0: tick $worst0"
+    continue
+  fi
+  echo "# K=$k (fd CAN): tick worst $worst, mean $mean, best $best over $ticks ticks; Controller::step worst $st (shift $fine); shift 0: tick $worst0, step $st0 (±40); budgets: tick ${BUDGET[$k]}, step ${STEP_BUDGET[$k]}"
   echo "instructions_per_tick K=$k: $worst"
   echo "instructions_per_step K=$k: $st"
   if [ "$worst" -gt "${BUDGET[$k]}" ] || [ "$st" -gt "${STEP_BUDGET[$k]}" ]; then
     echo "budget: K=$k: tick $worst (budget ${BUDGET[$k]}) / step $st (budget ${STEP_BUDGET[$k]}): over budget" >&2
     [ $check -eq 1 ] && fail=1
   fi
+done
 done
 exit $fail

@@ -16,7 +16,7 @@
 //! * `calibration: nops=<n> systicks=<t>` — a straight run of `n` `nop`s;
 //! * `case K=<k> bus=<fd|classic> ticks=<n> mismatches=<m> wire_mismatches=<w> link_errors=<e>
 //!   max_ulp=<u> systicks_sum=<s> systicks_max=<a> systicks_min=<b> late_starts=<l>`;
-//! * `step K=<k> step_max=.. step_sum=.. shadow_mismatches=.. handler_stack=..` (bytes of stack
+//! * `step K=<k> bus=<fd|classic> step_max=.. step_sum=.. shadow_mismatches=.. handler_stack=..` (bytes of stack
 //!   the SysTick handler — control tick and harness — used below its entry);
 //! * `stack: peak <n> bytes` (painted-stack high-water mark of the whole run, harness included);
 //! * `MCU_RESULT PASS` / `MCU_RESULT FAIL`, then exit status 0 / 1.
@@ -64,6 +64,8 @@ macro_rules! case {
     };
 }
 
+/// Replayed on CAN FD (the scenarios' bus), then on classic CAN where the host found the same
+/// commands (vector header bit 3).
 const CASES: [Case; 3] = [case!("2"), case!("4"), case!("8")];
 
 /// Largest difference accepted between the image's and the host's f32 outputs, relative to
@@ -288,6 +290,13 @@ fn calibrate(syst: &mut SYST) -> u32 {
     elapsed(t0, t1, board::SYST_MASK)
 }
 
+fn bus_name(v: &Vectors) -> &'static str {
+    match v.protocol.mode {
+        maglev_shared::can::BusMode::Fd => "fd",
+        maglev_shared::can::BusMode::Classic => "classic",
+    }
+}
+
 /// The top of RAM, where the stack starts (cortex-m-rt's `_stack_start`).
 fn ram_end() -> usize {
     unsafe extern "C" {
@@ -296,14 +305,20 @@ fn ram_end() -> usize {
     (&raw const _stack_start) as usize
 }
 
-fn run_case(syst: &mut SYST, case: &Case) -> bool {
-    let vectors = match Vectors::parse(case.bytes) {
+fn run_case(syst: &mut SYST, case: &Case, classic: bool) -> bool {
+    let mut vectors = match Vectors::parse(case.bytes) {
         Ok(v) => v,
         Err(e) => {
             hprintln!("case K={}: bad vectors: {:?}", case.params.magnet_count, e);
             return false;
         }
     };
+    if classic {
+        if !vectors.classic_too {
+            return true;
+        }
+        vectors.protocol.mode = maglev_shared::can::BusMode::Classic;
+    }
     let app = App {
         node: control_node(SoftCan::new(), case.params, vectors.protocol),
         amplifiers: CommandAssembler::new(vectors.protocol),
@@ -354,10 +369,7 @@ fn run_case(syst: &mut SYST, case: &Case) -> bool {
     hprintln!(
         "case K={} bus={} ticks={} mismatches={} wire_mismatches={} link_errors={} max_ulp={} systicks_sum={} systicks_max={} systicks_min={} late_starts={}",
         vectors.magnet_count,
-        match vectors.protocol.mode {
-            maglev_shared::can::BusMode::Fd => "fd",
-            maglev_shared::can::BusMode::Classic => "classic",
-        },
+        bus_name(&vectors),
         app.next,
         app.mismatches,
         app.wire_mismatches,
@@ -369,8 +381,9 @@ fn run_case(syst: &mut SYST, case: &Case) -> bool {
         app.late_starts
     );
     hprintln!(
-        "step K={} step_max={} step_sum={} shadow_mismatches={} handler_stack={}",
+        "step K={} bus={} step_max={} step_sum={} shadow_mismatches={} handler_stack={}",
         vectors.magnet_count,
+        bus_name(&vectors),
         app.step_max,
         app.step_sum,
         app.shadow_mismatches,
@@ -402,7 +415,10 @@ fn main() -> ! {
         hprintln!("calibration: nops={} systicks={}", CALIBRATION_NOPS, t);
         ok = true;
         for case in &CASES {
-            ok &= run_case(&mut cp.SYST, case);
+            ok &= run_case(&mut cp.SYST, case, false);
+        }
+        for case in &CASES {
+            ok &= run_case(&mut cp.SYST, case, true);
         }
     }
     hprintln!("stack: peak {} bytes", board::stack_peak_bytes(ram_end()));

@@ -5,7 +5,8 @@
 //! ticks, size_of::<SensorSample>(), size_of::<CommandSample>(), bus`, then per tick the
 //! `#[repr(C)]` bytes of the plant's [`SensorSample`] and of the host's [`CommandSample`] for it
 //! (the host passed the sample through the CAN protocol first, as the image does). `bus`: bit 0
-//! CAN FD, bit 1 accelerometer node, bit 2 simulation truth frame ([`ProtocolConfig`]).
+//! CAN FD, bit 1 accelerometer node, bit 2 simulation truth frame ([`ProtocolConfig`]), bit 3 the
+//! host got the same commands over classic CAN (so the image replays the case on both buses).
 use maglev_shared::can::{BusMode, ProtocolConfig};
 use maglev_shared::{CommandSample, SAMPLE_VERSION, SensorSample};
 
@@ -45,6 +46,8 @@ pub struct Vectors {
     pub ticks: u32,
     /// The bus the samples travel on.
     pub protocol: ProtocolConfig,
+    /// The host found that classic CAN gives the same commands (bus bit 3): replay on both.
+    pub classic_too: bool,
 }
 
 fn word(bytes: &[u8], i: usize) -> Option<u32> {
@@ -88,6 +91,7 @@ impl Vectors {
             magnet_count: k,
             ticks,
             protocol,
+            classic_too: bus & 8 != 0,
         })
     }
 

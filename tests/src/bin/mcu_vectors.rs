@@ -16,7 +16,8 @@
 //!
 //! File format (all little-endian `u32` words; f32 as their bits):
 //! `MAGIC, FORMAT_VERSION, SAMPLE_VERSION, K, ticks, size_of::<SensorSample>(),
-//! size_of::<CommandSample>(), bus` (bit 0 CAN FD, bit 1 accelerometer node, bit 2 truth frame),
+//! size_of::<CommandSample>(), bus` (bit 0 CAN FD, bit 1 accelerometer node, bit 2 truth frame,
+//! bit 3 classic CAN gives the same commands, so the image replays the case on classic too),
 //! then `ticks` records of the `#[repr(C)]` bytes of the `SensorSample` followed by those of the
 //! expected `CommandSample`.
 //!
@@ -109,9 +110,16 @@ fn run() -> Result<()> {
         let (records, used) =
             generate(&scenario, ticks, source).with_context(|| format!("case {name} (K = {k})"))?;
         let cfg = protocol(&scenario)?;
+        let classic = classic_agrees(&scenario, &records)?;
         let bus = u32::from(cfg.mode == BusMode::Fd)
             | (u32::from(cfg.accel_node) << 1)
-            | (u32::from(cfg.sim_truth) << 2);
+            | (u32::from(cfg.sim_truth) << 2)
+            | (u32::from(classic) << 3);
+        if !classic {
+            eprintln!(
+                "mcu_vectors: K={k}: classic CAN gives other commands than FD; no classic replay"
+            );
+        }
         write_case(
             &out,
             k,
@@ -251,6 +259,23 @@ impl embedded_can::nb::Can for Loopback {
     fn receive(&mut self) -> nb::Result<RawFrame, Never> {
         self.rx.pop_front().ok_or(nb::Error::WouldBlock)
     }
+}
+
+/// Whether the same samples over classic CAN (one frame per amplifier, packed command frames)
+/// give bit-identical commands: then the image replays the case on a classic bus too, against
+/// the same expected commands (both layouts use the same scalings).
+fn classic_agrees(scenario: &Scenario, records: &[(SensorSample, CommandSample)]) -> Result<bool> {
+    let fd = protocol(scenario)?;
+    let cfg = ProtocolConfig::new(BusMode::Classic, fd.k(), fd.accel_node, fd.sim_truth)
+        .context("no classic CAN protocol for this K")?;
+    let mut bus = HostBus::new(cfg, ControllerParams::from_scenario(scenario));
+    for (sample, want) in records {
+        let got = bus.tick(sample)?;
+        if command_bytes(&got) != command_bytes(want) {
+            return Ok(false);
+        }
+    }
+    Ok(true)
 }
 
 /// Whether the plant's first sample is a car levitating near h0 (all K gaps within ±50 % of h0).
