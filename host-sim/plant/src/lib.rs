@@ -136,7 +136,7 @@ pub struct StepReport {
     pub iterations: u32,
     /// Largest final residual among the sub-steps.
     pub residual: f64,
-    /// Events detected during this control period.
+    /// Events since the previous report (this period's, and bad commands given to `apply`).
     pub events: Vec<Event>,
     /// The run must stop (an event configured to stop, or a non-finite state).
     pub stop: bool,
@@ -212,6 +212,7 @@ pub struct Plant {
     ws: Workspace,
     recording: Recording,
     total_ticks: u32,
+    events_reported: usize,
 }
 
 impl Plant {
@@ -361,6 +362,7 @@ impl Plant {
             ws,
             recording,
             total_ticks,
+            events_reported: 0,
         };
         plant.init_equilibrium();
         plant.record_row();
@@ -549,14 +551,14 @@ impl Plant {
         if self.is_finished() {
             return Err(PlantError::Finished(self.state.tick));
         }
-        let events_before = self.recording.events.len();
+        let events_before = self.events_reported.min(self.recording.events.len());
         let mut report = StepReport::default();
         let mut non_finite = false;
         for sub in 0..self.p.substeps {
             let (iters, resid, converged) = self.substep();
             report.iterations = report.iterations.max(iters);
             report.residual = report.residual.max(resid);
-            if !converged {
+            if !converged && resid.is_finite() {
                 self.recording.not_converged_steps += 1;
                 if !self.state.not_converged_run {
                     self.push_event(EventKind::NotConverged, None, resid);
@@ -602,6 +604,7 @@ impl Plant {
         }
         report.tick = self.state.tick;
         report.events = self.recording.events[events_before..].to_vec();
+        self.events_reported = self.recording.events.len();
         report.stop = stop;
         report.finished = self.is_finished();
         Ok(report)
@@ -877,6 +880,8 @@ impl Plant {
         row[c.theta[1]] = st.car.dtheta_radps;
         row[c.theta[2]] = st.car.ddtheta_radps2;
         for i in 0..self.p.k {
+            row[c.disp_magnet + i] = st.car.u_m + self.p.d[i] * st.car.theta_rad;
+            row[c.vel_magnet + i] = st.car.du_mps + self.p.d[i] * st.car.dtheta_radps;
             row[c.accel_magnet + i] = st.car.ddu_mps2 + self.p.d[i] * st.car.ddtheta_radps2;
             row[c.gap + i] = st.gap_m[i];
             row[c.current + i] = st.gamma_apm[i] * st.gap_m[i];

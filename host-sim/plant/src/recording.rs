@@ -43,7 +43,11 @@ pub struct Columns {
     pub u: [usize; 3],
     /// θ_v [rad], θ̇_v [rad/s], θ̈_v [rad/s²] (Eq. 1).
     pub theta: [usize; 3],
-    /// ü_v + d_k θ̈_v at each magnet [m/s²] (Eq. 31).
+    /// u_v + d_k θ_v at each magnet [m], K columns from here.
+    pub disp_magnet: usize,
+    /// u̇_v + d_k θ̇_v at each magnet [m/s], K columns.
+    pub vel_magnet: usize,
+    /// ü_v + d_k θ̈_v at each magnet [m/s²] (Eq. 31), K columns.
     pub accel_magnet: usize,
     /// Gap h_k [m] (Eq. 2), K columns from here.
     pub gap: usize,
@@ -99,6 +103,8 @@ impl Columns {
             }
             first
         };
+        let disp_magnet = block("u_magnet", "m", magnets);
+        let vel_magnet = block("du_magnet", "mps", magnets);
         let accel_magnet = block("a_magnet", "mps2", magnets);
         let gap = block("gap", "m", magnets);
         let current = block("current", "a", magnets);
@@ -128,6 +134,8 @@ impl Columns {
                 x,
                 u,
                 theta,
+                disp_magnet,
+                vel_magnet,
                 accel_magnet,
                 gap,
                 current,
