@@ -265,12 +265,12 @@ fn saturation_is_flagged_and_nan_is_marked() {
     };
     assert_eq!((r.gap_m, r.flags), (0.0, frames::FLAG_GAP_SATURATED));
     // Half a step above the limit is still in range.
-    let e = MagnetSensor::new(0, 0.1, 320.004)
+    let e = MagnetSensor::new(0, 0.1, 520.0004)
         .unwrap()
         .encode::<RawFrame>(1)
         .unwrap();
     assert_eq!(e.saturated, 0);
-    let e = MagnetSensor::new(0, 0.1, 320.006)
+    let e = MagnetSensor::new(0, 0.1, 520.0006)
         .unwrap()
         .encode::<RawFrame>(1)
         .unwrap();
@@ -310,7 +310,7 @@ fn saturation_is_flagged_and_nan_is_marked() {
             panic!()
         };
         assert!(r.gap_m.is_nan() && r.current_a.is_nan());
-        assert_eq!(&e.frame.data()[2..7], &[0xFF, 0xFF, 0xFF, 0x00, 0x80]);
+        assert_eq!(&e.frame.data()[2..7], &[0xFF, 0xFF, 0x0F, 0x00, 0x80]);
     }
 }
 
@@ -394,7 +394,7 @@ fn sensor_sample(k: usize, tick: u32, rng: &mut Rng) -> SensorSample {
     s.tick = tick;
     for i in 0..k {
         s.gap_m[i] = rng.range(0.0, 0.5);
-        s.current_a[i] = rng.range(-320.0, 320.0);
+        s.current_a[i] = rng.range(-520.0, 520.0);
     }
     s.accel_mps2 = rng.range(-80.0, 80.0);
     s.truth_disp_m = rng.range(-0.8, 0.8);

@@ -31,6 +31,10 @@ pub const VOLTAGES_PER_FRAME: usize = 3;
 /// Number of classic command voltage frames needed for [`MAX_MAGNETS`].
 pub const MAX_VOLTAGE_FRAMES: usize = MAX_MAGNETS.div_ceil(VOLTAGES_PER_FRAME);
 
+/// Start bit of the gap in the classic magnet sensor frame (u20, bytes 2–4.5).
+pub const BIT_GAP: usize = 16;
+/// Start bit of the current in the classic magnet sensor frame (i20, bytes 4.5–6).
+pub const BIT_CURRENT: usize = 36;
 /// Classic magnet sensor payload length \[bytes\].
 pub const LEN_MAGNET_SENSOR: usize = 8;
 /// Accelerometer payload length \[bytes\].
@@ -41,7 +45,7 @@ pub const LEN_SIM_TRUTH: usize = 8;
 pub const LEN_COMMAND_STATUS: usize = 7;
 /// Bytes before the per-magnet blocks of the FD frames.
 pub const FD_HEADER_LEN: usize = 8;
-/// Bytes per magnet in the FD sensor frame (gap u24 + current i16).
+/// Bytes per magnet in the FD sensor frame (gap u20 + current i20).
 pub const FD_SENSOR_BLOCK: usize = 5;
 /// Bytes per magnet in the FD command frame (voltage i16).
 pub const FD_COMMAND_BLOCK: usize = 2;
@@ -271,17 +275,19 @@ impl Tally {
     }
 }
 
-fn put(buf: &mut [u8], off: usize, s: &Scale, v: f32, t: &mut Tally) -> bool {
+/// Quantise `v` into `buf` at bit `bit` (Intel order).
+fn put(buf: &mut [u8], bit: usize, s: &Scale, v: f32, t: &mut Tally) -> bool {
     // Offsets are compile-time layout constants within the buffer, so this never fails; a
     // failure would only drop the value (no panic).
-    match s.encode_into(buf, off, v) {
+    match s.encode_into(buf, bit, v) {
         Some(q) => t.add(q),
         None => false,
     }
 }
 
-fn get(buf: &[u8], off: usize, s: &Scale) -> f32 {
-    s.decode_from(buf, off).unwrap_or(f32::NAN)
+/// Physical value at bit `bit` (Intel order).
+fn get(buf: &[u8], bit: usize, s: &Scale) -> f32 {
+    s.decode_from(buf, bit).unwrap_or(f32::NAN)
 }
 
 fn finish<F: Frame>(
@@ -308,7 +314,7 @@ fn finish<F: Frame>(
 }
 
 /// Classic sensor frame of one magnet amplifier (`0x180 + k`, 8 bytes):
-/// `[0] CRC, [1] counter, [2..5] gap u24 (GAP), [5..7] current i16 (CURRENT), [7] flags`.
+/// `[0] CRC, [1] counter, bits 16–35 gap u20 (GAP), bits 36–55 current i20 (CURRENT), [7] flags`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MagnetSensor {
     /// Magnet index k (0-based).
@@ -343,10 +349,16 @@ impl MagnetSensor {
         let mut p = [0u8; LEN_MAGNET_SENSOR];
         let mut t = Tally::default();
         let mut flags = 0;
-        if put(&mut p, 2, &scaling::GAP, self.gap_m, &mut t) {
+        if put(&mut p, BIT_GAP, &scaling::GAP, self.gap_m, &mut t) {
             flags |= FLAG_GAP_SATURATED;
         }
-        if put(&mut p, 5, &scaling::CURRENT, self.current_a, &mut t) {
+        if put(
+            &mut p,
+            BIT_CURRENT,
+            &scaling::CURRENT,
+            self.current_a,
+            &mut t,
+        ) {
             flags |= FLAG_CURRENT_SATURATED;
         }
         p[7] = flags;
@@ -356,8 +368,8 @@ impl MagnetSensor {
     fn decode(magnet: u8, p: &[u8]) -> Self {
         Self {
             magnet,
-            gap_m: get(p, 2, &scaling::GAP),
-            current_a: get(p, 5, &scaling::CURRENT),
+            gap_m: get(p, BIT_GAP, &scaling::GAP),
+            current_a: get(p, BIT_CURRENT, &scaling::CURRENT),
             flags: p.get(7).copied().unwrap_or(0),
         }
     }
@@ -390,7 +402,7 @@ impl Accel {
         let mut p = [0u8; LEN_ACCEL];
         let mut t = Tally::default();
         let mut flags = if self.valid { FLAG_ACCEL_VALID } else { 0 };
-        if put(&mut p, 2, &scaling::ACCEL, self.accel_mps2, &mut t) {
+        if put(&mut p, 16, &scaling::ACCEL, self.accel_mps2, &mut t) {
             flags |= FLAG_ACCEL_SATURATED;
         }
         p[5] = flags;
@@ -400,7 +412,7 @@ impl Accel {
     fn decode(p: &[u8]) -> Self {
         let flags = p.get(5).copied().unwrap_or(0);
         Self {
-            accel_mps2: get(p, 2, &scaling::ACCEL),
+            accel_mps2: get(p, 16, &scaling::ACCEL),
             valid: flags & FLAG_ACCEL_VALID != 0,
             flags,
         }
@@ -423,15 +435,15 @@ impl SimTruth {
     pub fn encode<F: Frame>(&self, tick: u32) -> Result<Encoded<F>, EncodeError> {
         let mut p = [0u8; LEN_SIM_TRUTH];
         let mut t = Tally::default();
-        put(&mut p, 2, &scaling::TRUTH_DISP, self.disp_m, &mut t);
-        put(&mut p, 5, &scaling::TRUTH_VEL, self.vel_mps, &mut t);
+        put(&mut p, 16, &scaling::TRUTH_DISP, self.disp_m, &mut t);
+        put(&mut p, 40, &scaling::TRUTH_VEL, self.vel_mps, &mut t);
         finish(ID_SIM_TRUTH, &mut p, tick, t)
     }
 
     fn decode(p: &[u8]) -> Self {
         Self {
-            disp_m: get(p, 2, &scaling::TRUTH_DISP),
-            vel_mps: get(p, 5, &scaling::TRUTH_VEL),
+            disp_m: get(p, 16, &scaling::TRUTH_DISP),
+            vel_mps: get(p, 40, &scaling::TRUTH_VEL),
         }
     }
 }
@@ -457,7 +469,7 @@ impl CommandStatus {
     ) -> Result<Encoded<F>, EncodeError> {
         let mut p = [0u8; LEN_COMMAND_STATUS];
         let mut t = Tally::default();
-        let sat = put(&mut p, 2, &scaling::LQR_FORCE, self.lqr_force_n, &mut t);
+        let sat = put(&mut p, 16, &scaling::LQR_FORCE, self.lqr_force_n, &mut t);
         let mut status = self.status & !STATUS_ENCODE_SATURATED;
         if sat || saturated_elsewhere {
             status |= STATUS_ENCODE_SATURATED;
@@ -468,7 +480,7 @@ impl CommandStatus {
 
     fn decode(p: &[u8]) -> Self {
         Self {
-            lqr_force_n: get(p, 2, &scaling::LQR_FORCE),
+            lqr_force_n: get(p, 16, &scaling::LQR_FORCE),
             status: u16::from_le_bytes([
                 p.get(5).copied().unwrap_or(0),
                 p.get(6).copied().unwrap_or(0),
@@ -520,7 +532,7 @@ impl CommandVoltages {
         let mut buf = [0u8; 2 + 2 * VOLTAGES_PER_FRAME];
         let mut t = Tally::default();
         for (i, v) in self.voltage_v.iter().enumerate().take(n) {
-            put(&mut buf, 2 + 2 * i, &scaling::VOLTAGE, *v, &mut t);
+            put(&mut buf, 8 * (2 + 2 * i), &scaling::VOLTAGE, *v, &mut t);
         }
         let id = ID_COMMAND_VOLTAGE_BASE + self.group as u16;
         finish(id, &mut buf[..2 + 2 * n], tick, t)
@@ -530,7 +542,7 @@ impl CommandVoltages {
         let count = (p.len().saturating_sub(2) / 2).min(VOLTAGES_PER_FRAME);
         let mut v = [0.0; VOLTAGES_PER_FRAME];
         for (i, slot) in v.iter_mut().enumerate().take(count) {
-            *slot = get(p, 2 + 2 * i, &scaling::VOLTAGE);
+            *slot = get(p, 8 * (2 + 2 * i), &scaling::VOLTAGE);
         }
         Self {
             group,
@@ -542,8 +554,8 @@ impl CommandVoltages {
 
 /// CAN FD sensor frame (`0x170`, 8 + 5K bytes padded to a DLC length: K=2 → 20, 4 → 32, 8 → 48):
 /// `[0] CRC, [1] counter, [2] K, [3] accel flags, [4..7] accel i24 (ACCEL),
-/// [7] saturated-magnet mask (bit k), then per magnet k at 8+5k: gap u24 (GAP), current i16
-/// (CURRENT)`; padding bytes are zero.
+/// [7] saturated-magnet mask (bit k), then per magnet k at byte 8+5k: gap u20 (GAP) in its
+/// first 20 bits, current i20 (CURRENT) in the next 20`; padding bytes are zero.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FdSensor {
     /// Number of magnets K.
@@ -596,17 +608,17 @@ impl FdSensor {
         } else {
             0
         };
-        if put(&mut buf, 4, &scaling::ACCEL, self.accel_mps2, &mut t) {
+        if put(&mut buf, 32, &scaling::ACCEL, self.accel_mps2, &mut t) {
             flags |= FLAG_ACCEL_SATURATED;
         }
         buf[3] = flags;
         let mut mask = 0u8;
         for i in 0..k {
             let off = FD_HEADER_LEN + FD_SENSOR_BLOCK * i;
-            let g = put(&mut buf, off, &scaling::GAP, self.gap_m[i], &mut t);
+            let g = put(&mut buf, 8 * off, &scaling::GAP, self.gap_m[i], &mut t);
             let c = put(
                 &mut buf,
-                off + 3,
+                8 * off + 20,
                 &scaling::CURRENT,
                 self.current_a[i],
                 &mut t,
@@ -637,15 +649,15 @@ impl FdSensor {
             magnet_count: k as u8,
             gap_m: [0.0; MAX_MAGNETS],
             current_a: [0.0; MAX_MAGNETS],
-            accel_mps2: get(p, 4, &scaling::ACCEL),
+            accel_mps2: get(p, 32, &scaling::ACCEL),
             accel_valid: p[3] & FLAG_ACCEL_VALID != 0,
             accel_flags: p[3],
             saturated_mask: p[7],
         };
         for i in 0..k {
             let off = FD_HEADER_LEN + FD_SENSOR_BLOCK * i;
-            s.gap_m[i] = get(p, off, &scaling::GAP);
-            s.current_a[i] = get(p, off + 3, &scaling::CURRENT);
+            s.gap_m[i] = get(p, 8 * off, &scaling::GAP);
+            s.current_a[i] = get(p, 8 * off + 20, &scaling::CURRENT);
         }
         Ok(s)
     }
@@ -690,12 +702,12 @@ impl FdCommand {
             .ok_or(EncodeError::BadMagnet { value: k })?;
         let mut buf = [0u8; 64];
         let mut t = Tally::default();
-        let mut sat = put(&mut buf, 4, &scaling::LQR_FORCE, self.lqr_force_n, &mut t);
+        let mut sat = put(&mut buf, 32, &scaling::LQR_FORCE, self.lqr_force_n, &mut t);
         buf[7] = k as u8;
         for i in 0..k {
             sat |= put(
                 &mut buf,
-                FD_HEADER_LEN + FD_COMMAND_BLOCK * i,
+                8 * (FD_HEADER_LEN + FD_COMMAND_BLOCK * i),
                 &scaling::VOLTAGE,
                 self.voltage_v[i],
                 &mut t,
@@ -726,11 +738,15 @@ impl FdCommand {
         let mut c = Self {
             magnet_count: k as u8,
             voltage_v: [0.0; MAX_MAGNETS],
-            lqr_force_n: get(p, 4, &scaling::LQR_FORCE),
+            lqr_force_n: get(p, 32, &scaling::LQR_FORCE),
             status: u16::from_le_bytes([p[2], p[3]]),
         };
         for i in 0..k {
-            c.voltage_v[i] = get(p, FD_HEADER_LEN + FD_COMMAND_BLOCK * i, &scaling::VOLTAGE);
+            c.voltage_v[i] = get(
+                p,
+                8 * (FD_HEADER_LEN + FD_COMMAND_BLOCK * i),
+                &scaling::VOLTAGE,
+            );
         }
         Ok(c)
     }

@@ -1,4 +1,4 @@
-//! Fixed-point scaling of every signal: physical = raw · factor, little-endian, byte-aligned.
+//! Fixed-point scaling of every signal: physical = raw · factor, Intel (little-endian) bit order.
 //!
 //! Each signal has a documented physical range `[raw_min·factor, raw_max·factor]`. The encoder
 //! rounds to the nearest step; a value outside the range is **saturated** to the nearest limit
@@ -12,7 +12,7 @@
 pub struct Scale {
     /// Physical value of one raw step (the quantisation step, the DBC factor).
     pub factor: f32,
-    /// Width on the wire \[bits\]: 8, 16 or 24.
+    /// Width on the wire \[bits\] (1..=32).
     pub bits: u8,
     /// Two's-complement signed raw value.
     pub signed: bool,
@@ -94,66 +94,89 @@ impl Scale {
         }
     }
 
-    /// Write `raw` little-endian at `buf[offset..offset + bits/8]`; false if it does not fit.
-    pub fn put(&self, buf: &mut [u8], offset: usize, raw: i32) -> bool {
-        let n = (self.bits / 8) as usize;
-        let bytes = (raw as u32).to_le_bytes();
-        match (buf.get_mut(offset..offset + n), bytes.get(..n)) {
-            (Some(dst), Some(src)) => {
-                dst.copy_from_slice(src);
-                true
-            }
-            _ => false,
+    /// The bytes `buf[first..first + n]` holding bits `start .. start + bits`, the shift of the
+    /// signal inside them and its mask; None if out of range.
+    fn window(&self, len: usize, start: usize) -> Option<(usize, usize, u32, u64)> {
+        let bits = self.bits as usize;
+        if bits == 0 || bits > 32 || start + bits > len * 8 {
+            return None;
         }
+        let shift = start % 8;
+        let n = (shift + bits).div_ceil(8);
+        Some((start / 8, n, shift as u32, (1u64 << bits) - 1))
     }
 
-    /// Read a raw value little-endian from `buf[offset..]` (sign-extended for signed signals).
-    pub fn get(&self, buf: &[u8], offset: usize) -> Option<i32> {
-        let n = (self.bits / 8) as usize;
-        let src = buf.get(offset..offset + n)?;
-        let mut b = [0u8; 4];
-        b.get_mut(..n)?.copy_from_slice(src);
-        let u = u32::from_le_bytes(b);
-        let shift = 32 - self.bits as u32;
+    /// Write the low `bits` bits of `raw` at bit `start` (Intel / little-endian bit order, DBC
+    /// `@1`: bit b is bit b % 8 of byte b / 8); false if it does not fit.
+    pub fn put(&self, buf: &mut [u8], start: usize, raw: i32) -> bool {
+        let Some((first, n, shift, mask)) = self.window(buf.len(), start) else {
+            return false;
+        };
+        let Some(dst) = buf.get_mut(first..first + n) else {
+            return false;
+        };
+        let mut w = 0u64;
+        for (i, b) in dst.iter().enumerate() {
+            w |= u64::from(*b) << (8 * i);
+        }
+        w = (w & !(mask << shift)) | ((u64::from(raw as u32) & mask) << shift);
+        for (i, b) in dst.iter_mut().enumerate() {
+            *b = (w >> (8 * i)) as u8;
+        }
+        true
+    }
+
+    /// Read `bits` bits at bit `start` (bit order as [`Scale::put`]), sign-extended for signed
+    /// signals.
+    pub fn get(&self, buf: &[u8], start: usize) -> Option<i32> {
+        let (first, n, shift, mask) = self.window(buf.len(), start)?;
+        let src = buf.get(first..first + n)?;
+        let mut w = 0u64;
+        for (i, b) in src.iter().enumerate() {
+            w |= u64::from(*b) << (8 * i);
+        }
+        let u = ((w >> shift) & mask) as u32;
+        let s = 32 - u32::from(self.bits);
         Some(if self.signed {
-            ((u << shift) as i32) >> shift
+            ((u << s) as i32) >> s
         } else {
             u as i32
         })
     }
 
-    /// Quantise and write; returns the quantisation result, or None if it does not fit.
-    pub fn encode_into(&self, buf: &mut [u8], offset: usize, value: f32) -> Option<Quantised> {
+    /// Quantise and write at bit `start`; the quantisation result, or None if it does not fit.
+    pub fn encode_into(&self, buf: &mut [u8], start: usize, value: f32) -> Option<Quantised> {
         let q = self.quantise(value);
-        if self.put(buf, offset, q.raw) {
+        if self.put(buf, start, q.raw) {
             Some(q)
         } else {
             None
         }
     }
 
-    /// Read and convert to a physical value.
-    pub fn decode_from(&self, buf: &[u8], offset: usize) -> Option<f32> {
-        self.get(buf, offset).map(|r| self.physical(r))
+    /// Read at bit `start` and convert to a physical value.
+    pub fn decode_from(&self, buf: &[u8], start: usize) -> Option<f32> {
+        self.get(buf, start).map(|r| self.physical(r))
     }
 }
 
-/// Levitation gap h_k (Eq. 2): 0.1 µm steps over 0 … 0.5 m, unsigned 24 bit.
+/// Levitation gap h_k (Eq. 2): 0.5 µm steps over 0 … 0.5 m, unsigned 20 bit.
 pub const GAP: Scale = Scale {
-    factor: 1.0e-7,
-    bits: 24,
+    factor: 5.0e-7,
+    bits: 20,
     signed: false,
     raw_min: 0,
-    raw_max: 5_000_000,
+    raw_max: 1_000_000,
 };
 
-/// Coil current i_k: 0.01 A steps over −320 … +320 A, signed 16 bit.
+/// Coil current i_k: 1 mA steps over ±520 A (covers the controller's default 500 A
+/// plausibility limit and the 500 A a ±500 V amplifier drives through R0 = 1 Ω), signed 20 bit.
 pub const CURRENT: Scale = Scale {
-    factor: 0.01,
-    bits: 16,
+    factor: 1.0e-3,
+    bits: 20,
     signed: true,
-    raw_min: -32_000,
-    raw_max: 32_000,
+    raw_min: -520_000,
+    raw_max: 520_000,
 };
 
 /// Car-body vertical acceleration: 10 µm/s² steps over ±80 m/s², signed 24 bit.
@@ -200,3 +223,26 @@ pub const TRUTH_VEL: Scale = Scale {
     raw_min: -8_000_000,
     raw_max: 8_000_000,
 };
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bit_packing_is_intel_order_and_leaves_neighbours_alone() {
+        // A 20-bit signal at bit 36: low nibble in byte 4's high half, then bytes 5 and 6.
+        let mut b = [0xAAu8; 8];
+        assert!(CURRENT.put(&mut b, 36, -2));
+        assert_eq!(b, [0xAA, 0xAA, 0xAA, 0xAA, 0xEA, 0xFF, 0xFF, 0xAA]);
+        assert_eq!(CURRENT.get(&b, 36), Some(-2));
+        // Unsigned 20 bits at bit 16.
+        assert!(GAP.put(&mut b, 16, 0x12345));
+        assert_eq!(&b[2..5], &[0x45, 0x23, 0xE1]);
+        assert_eq!(GAP.get(&b, 16), Some(0x12345));
+        assert_eq!(CURRENT.get(&b, 36), Some(-2));
+        // Out of range.
+        assert!(!CURRENT.put(&mut b, 45, 0));
+        assert_eq!(CURRENT.get(&b, 45), None);
+        assert_eq!(ACCEL.get(&b, 48), None);
+    }
+}
