@@ -13,8 +13,9 @@
 #     sends a copy with one payload byte flipped (checksum mismatch = corrupt);
 #   * run B, classic CAN: the same with `--external-controller`, maglev-ctl started by this script;
 #   * checks: both runs exit 0, no contact / gap event, the controller counted >= 1 stale and
-#     >= 1 corrupt frame in run A and kept levitating (gap_min_m > 0), and every candump line has
-#     the -L format. Prints `VCAN-GUEST-FIGURE:` lines (ticks/s over vcan) and, in the guest, the
+#     >= 1 corrupt frame in run A and kept levitating (gap_min_m > 0), counted nothing in the
+#     clean run B, every candump line has the -L format, and candump (a real peer) saw exactly
+#     the frames host-sim logged with --can-log. Prints `VCAN-GUEST-FIGURE:` lines (ticks/s over vcan) and, in the guest, the
 #     candump log as gzip+base64 between markers for run.sh to decode with the DBC on the host.
 # Smoke mode (--mode smoke): only candump/cansend round trips of a classic and an FD+BRS frame.
 # Exit status 0 = pass.
@@ -94,7 +95,11 @@ json_num() { tr -d ' \n' < "$1" | sed -n "s/.*\"$2\":\([-0-9.eE+a-z]*\).*/\1/p" 
 ctl_counter() { grep -a 'maglev-ctl: can counters' "$1" | tail -1 | sed -n "s/.* $2=\([0-9]*\).*/\1/p"; }
 
 check_run() { # $1 = name, $2 = out dir, $3 = host-sim rc, $4 = log with maglev-ctl's output
-  if [ "$3" != 0 ]; then fail "$1: host-sim exited $3"; tail -20 "$2.out"; return; fi
+  if [ "$3" != 0 ]; then
+    fail "$1: host-sim exited $3"; tail -20 "$2.out"; dmesg | tail -5
+    [ -s "$2/summary.json" ] && head -c 1500 "$2/summary.json"
+    return
+  fi
   sum="$2/summary.json"
   [ -s "$sum" ] || { fail "$1: no summary.json"; return; }
   ticks=$(json_num "$sum" ticks); wall=$(json_num "$sum" wall_s); gmin=$(json_num "$sum" gap_min_m)
@@ -106,35 +111,41 @@ check_run() { # $1 = name, $2 = out dir, $3 = host-sim rc, $4 = log with maglev-
   grep -a 'maglev-ctl: can counters' "$4" | tail -1 | sed 's/^/guest-test: /'
 }
 
-start_candump "$OUT/candump.log"
-
 # Run A: CAN FD + BRS, lockstep, host-sim starts maglev-ctl; cansend injects two bad frames.
 echo "guest-test: run A (CAN FD, host-sim starts maglev-ctl)"
+start_candump "$OUT/candump-fd.log"
 t0=$(now_ms)
 "$HS" run "$OUT/scenario-fd.toml" --link "can:$IFACE" --mode lockstep --out "$OUT/fd" \
   --can-log "$OUT/fd-host.log" > "$OUT/fd.out" 2>&1 &
 HS_PID=$!
-# Wait until the loop has run a few hundred ticks, then replay an old amplifier frame
-# (valid CRC, stale sequence counter) and send a fresh one with a payload byte flipped.
+# Once the loop has run a few hundred ticks, pause host-sim between two ticks (SIGSTOP: the
+# controller has answered the last tick and the bus is quiet), take the newest amplifier frame
+# on the bus and send (inject.awk) a copy with its sequence counter 5 ticks back and a valid
+# CRC (stale) and a copy with payload byte 5 flipped (corrupt: CRC mismatch), then resume it.
+# Pausing makes the frame's age exact: without it the shell's latency under TCG (~100 ticks)
+# can push an "old" 8-bit counter into the window of future ticks.
+HERE_DIR=$(dirname "$0")
 waited=0 injected=0
-while kill -0 "$HS_PID" 2>/dev/null && [ "$waited" -lt 600 ]; do
-  n=$(grep -c " $IFACE 170##" "$OUT/candump.log")
-  if [ "$n" -ge 400 ]; then
-    old=$(grep " $IFACE 170##" "$OUT/candump.log" | sed -n 100p | cut -d' ' -f3)
-    new=$(grep " $IFACE 170##" "$OUT/candump.log" | tail -1 | cut -d' ' -f3)
-    # ID##F + byte0 (CRC) + byte1 ...: flip the high nibble of payload byte 2 (ID##F = 6 chars).
-    c=$(echo "$new" | cut -c11)
-    f=$(echo "$c" | tr '0123456789ABCDEF' '89ABCDEF01234567')
-    bad="$(echo "$new" | cut -c1-10)$f$(echo "$new" | cut -c12-)"
-    cansend "$IFACE" "$old" && cansend "$IFACE" "$bad" && injected=1
-    echo "guest-test: injected stale $old"
+while kill -0 "$HS_PID" 2>/dev/null && [ "$waited" -lt 1500 ]; do
+  n=$(tail -n 4 "$OUT/candump-fd.log" | grep -c " $IFACE 170##")
+  lines=$(wc -l < "$OUT/candump-fd.log")
+  if [ "$n" -ge 1 ] && [ "$lines" -ge 600 ]; then
+    kill -STOP "$HS_PID"; usleep 50000
+    tail -n 8 "$OUT/candump-fd.log" | awk -v AGE=5 -f "$HERE_DIR/inject.awk" > "$OUT/injected.txt" || {
+      fail "inject.awk failed: $(cat "$OUT/injected.txt")"; kill -CONT "$HS_PID"; break; }
+    stale=$(awk '$1 == "stale" {print $2}' "$OUT/injected.txt")
+    bad=$(awk '$1 == "corrupt" {print $2}' "$OUT/injected.txt")
+    cansend "$IFACE" "$stale" && cansend "$IFACE" "$bad" && injected=1
+    usleep 50000; kill -CONT "$HS_PID"
+    echo "guest-test: injected stale $stale"
     echo "guest-test: injected corrupt $bad"
     break
   fi
-  usleep 20000; waited=$((waited + 1))
+  usleep 10000; waited=$((waited + 1))
 done
 wait "$HS_PID"; rc=$?
 echo "guest-test: run A took $(( $(now_ms) - t0 )) ms"
+stop_candump
 check_run fd "$OUT/fd" "$rc" "$OUT/fd.out"
 [ "$injected" = 1 ] && ok "fd: injected a stale and a corrupt frame" || fail "fd: run ended before the injection"
 st=$(ctl_counter "$OUT/fd.out" stale); co=$(ctl_counter "$OUT/fd.out" corrupt)
@@ -143,6 +154,7 @@ st=$(ctl_counter "$OUT/fd.out" stale); co=$(ctl_counter "$OUT/fd.out" corrupt)
 
 # Run B: classic CAN, maglev-ctl started here, host-sim with --external-controller.
 echo "guest-test: run B (classic CAN, external maglev-ctl)"
+start_candump "$OUT/candump-classic.log"
 "$CTL" --link "can:$IFACE" --scenario "$OUT/scenario-classic.toml" > "$OUT/classic-ctl.out" 2>&1 &
 CTL_PID=$!
 t0=$(now_ms)
@@ -159,19 +171,28 @@ for c in lost repeated stale corrupt; do
 done
 
 stop_candump
-check_log_format "$OUT/candump.log"
-for pat in '170##' '0F0##' '180#' '100#'; do
-  grep -q " $IFACE $pat" "$OUT/candump.log" && ok "candump saw $pat frames" || fail "candump saw no $pat frames"
+
+same_frames() { # $1 = candump log, $2 = host-sim --can-log: exactly the same frames
+  cut -d' ' -f3 "$1" | sort > "$1.frames"
+  cut -d' ' -f3 "$2" | sort > "$2.frames"
+  if cmp -s "$1.frames" "$2.frames"; then
+    ok "host-sim --can-log = candump -L: $(wc -l < "$2.frames") frames"
+  else
+    fail "$2 and $1 differ ($(wc -l < "$2.frames") vs $(wc -l < "$1.frames") frames)"
+  fi
+}
+for run in fd classic; do
+  check_log_format "$OUT/candump-$run.log"
+  check_log_format "$OUT/$run-host.log"
+  same_frames "$OUT/candump-$run.log" "$OUT/$run-host.log"
 done
-# candump (a real peer) and host-sim's --can-log must have seen exactly the same frames.
-cut -d' ' -f3 "$OUT/candump.log" | sort > "$OUT/candump.frames"
-cat "$OUT/fd-host.log" "$OUT/classic-host.log" | cut -d' ' -f3 | sort > "$OUT/host.frames"
-if cmp -s "$OUT/candump.frames" "$OUT/host.frames"; then
-  ok "host-sim --can-log = candump -L: $(wc -l < "$OUT/host.frames") frames"
-else
-  fail "host-sim --can-log and candump differ ($(wc -l < "$OUT/host.frames") vs $(wc -l < "$OUT/candump.frames") frames)"
-fi
-check_log_format "$OUT/fd-host.log"
-dump_out candump.log "$OUT/candump.log"
+grep -q " $IFACE 170##5" "$OUT/candump-fd.log" && ok "run A: FD sensor frames with BRS" || fail "run A: no FD+BRS sensor frames"
+grep -q " $IFACE 0F0##5" "$OUT/candump-fd.log" && ok "run A: FD command frames with BRS" || fail "run A: no FD+BRS command frames"
+grep -q " $IFACE 180#" "$OUT/candump-classic.log" && ok "run B: classic amplifier frames" || fail "run B: no classic amplifier frames"
+grep -q " $IFACE 100#" "$OUT/candump-classic.log" && ok "run B: classic command frames" || fail "run B: no classic command frames"
+if grep -q "##" "$OUT/candump-classic.log"; then fail "run B: FD frames on a classic run"; fi
+dump_out candump-fd.log "$OUT/candump-fd.log"
+dump_out candump-classic.log "$OUT/candump-classic.log"
+[ -f "$OUT/injected.txt" ] && dump_out injected.txt "$OUT/injected.txt"
 echo "guest-test: $FAILS failure(s)"
 [ "$FAILS" = 0 ]

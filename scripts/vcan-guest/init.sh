@@ -5,7 +5,7 @@
 # isa-debug-exit (QEMU exit status = rc*2+1, so 1 = pass).
 /bin/busybox mkdir -p /bin /sbin /usr/bin /usr/sbin
 /bin/busybox --install -s
-export PATH=/usr/bin:/bin:/sbin:/usr/sbin
+export PATH=/usr/bin:/bin:/sbin:/usr/sbin HOME=/tmp XDG_CACHE_HOME=/tmp/cache RUST_BACKTRACE=1
 mount -t proc proc /proc
 mount -t sysfs sysfs /sys
 mount -t devtmpfs devtmpfs /dev

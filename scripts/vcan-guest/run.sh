@@ -4,11 +4,11 @@
 #
 #   scripts/vcan-guest/run.sh [--no-build] [--smoke]
 #
-# 1. builds static host-sim + maglev-ctl (target/guest, crt-static glibc);
+# 1. builds host-sim + maglev-ctl (the workspace's dev build, normally already there);
 # 2. fetches the Debian kernel package with `apt-get download` (cached in .guest/cache),
 #    extracts the uncompressed vmlinux and the four CAN modules;
 # 3. packs an initramfs: busybox-static, can-utils' candump/cansend with their shared libs,
-#    the binaries, a short scenario, /init and guest-test.sh;
+#    the binaries with their shared libraries, a short scenario, /init and guest-test.sh;
 # 4. boots qemu-system-x86_64 (TCG, recipe flags) under `timeout`; /init runs guest-test.sh
 #    (the same script a desktop with vcan runs natively), prints a result line and exits QEMU
 #    through isa-debug-exit;
@@ -39,14 +39,18 @@ for tool in qemu-system-x86_64 busybox candump cansend gzip xz dpkg-deb apt-cach
 done
 ldd "$(command -v busybox)" >/dev/null 2>&1 && die "busybox is dynamic: install busybox-static"
 
-# ---- 1. static binaries ----------------------------------------------------------------------
-BIN_DIR="$ROOT/target/guest/x86_64-unknown-linux-gnu/release"
+# ---- 1. binaries ----------------------------------------------------------------------------
+# The workspace's own host-sim and maglev-ctl (the test stage before this one has built them,
+# so this is normally a no-op), copied into the guest with the shared libraries they load.
+# (A crt-static build as in the recipe needs a second full build of the dependency tree and,
+# with the plots' freetype/fontconfig archives, segfaulted at start; see README.md.)
+PROFILE="${MAGLEV_GUEST_PROFILE:-debug}"
+BIN_DIR="$ROOT/target/$PROFILE"
 if [ "$BUILD" = 1 ]; then
-  log "building static host-sim + maglev-ctl (target/guest)"
+  log "building host-sim + maglev-ctl ($PROFILE)"
   b0=$(date +%s)
-  (cd "$ROOT" && RUSTFLAGS="-C target-feature=+crt-static" cargo build --release --locked \
-      --target x86_64-unknown-linux-gnu --target-dir target/guest -p maglev-host-sim --bins) ||
-    die "static build failed"
+  rel=""; [ "$PROFILE" = release ] && rel="--release"
+  (cd "$ROOT" && cargo build --locked $rel -p maglev-host-sim --bins) || die "build failed"
   log "build took $(( $(date +%s) - b0 )) s"
 fi
 if [ "$MODE" = full ]; then
@@ -93,20 +97,31 @@ RD="$GUEST_DIR/initramfs"
 rm -rf "$RD" && mkdir -p "$RD"/{bin,sbin,usr/bin,lib/modules,lib64,lib/x86_64-linux-gnu,proc,sys,dev,tmp,run,opt/maglev}
 cp "$(command -v busybox)" "$RD/bin/busybox"
 cp "$KDIR"/*.ko "$RD/lib/modules/"
-for tool in candump cansend; do
-  src="$(command -v "$tool")"
-  cp "$src" "$RD/usr/bin/$tool"
-  # can-utils are dynamic: copy the shared libraries they need (libc and the loader).
-  ldd "$src" | awk '/=>/ {print $3} /^\t\/lib/ {print $1}' | while read -r lib; do
+# Copy an executable and every shared library it loads (ldd) into the initramfs.
+copy_libs() {
+  ldd "$1" | awk '/=>/ {print $3} /^\t\/lib/ {print $1}' | while read -r lib; do
     [ -n "$lib" ] && [ -e "$lib" ] || continue
-    mkdir -p "$RD$(dirname "$lib")" && cp -L "$lib" "$RD$lib"
+    [ -e "$RD$lib" ] || { mkdir -p "$RD$(dirname "$lib")" && cp -L "$lib" "$RD$lib"; }
   done
+}
+for tool in candump cansend; do
+  cp "$(command -v "$tool")" "$RD/usr/bin/$tool"
+  copy_libs "$(command -v "$tool")"
 done
 cp "$HERE/init.sh" "$RD/init" && chmod +x "$RD/init"
-cp "$HERE/guest-test.sh" "$RD/opt/maglev/guest-test.sh"
+cp "$HERE/guest-test.sh" "$HERE/inject.awk" "$RD/opt/maglev/"
 if [ "$MODE" = full ]; then
-  cp "$BIN_DIR/host-sim" "$BIN_DIR/maglev-ctl" "$RD/opt/maglev/"
-  strip "$RD/opt/maglev/host-sim" "$RD/opt/maglev/maglev-ctl" 2>/dev/null || true
+  for b in host-sim maglev-ctl; do
+    strip -o "$RD/opt/maglev/$b" "$BIN_DIR/$b" 2>/dev/null || cp "$BIN_DIR/$b" "$RD/opt/maglev/$b"
+    copy_libs "$BIN_DIR/$b"
+  done
+  # host-sim run draws PNG plots: fontconfig needs its configuration and a sans-serif font.
+  if [ -d /etc/fonts ]; then
+    mkdir -p "$RD/etc" && cp -rL /etc/fonts "$RD/etc/fonts"
+  fi
+  font="$(fc-match sans-serif --format='%{file}' 2>/dev/null || true)"
+  [ -n "$font" ] && [ -f "$font" ] || die "no sans-serif font for the plots (apt-get install fonts-dejavu-core fontconfig)"
+  mkdir -p "$RD$(dirname "$font")" && cp -L "$font" "$RD$font"
   SCEN="${MAGLEV_GUEST_SCENARIO:-$ROOT/hil-configs/rig-vcan.toml}"
   [ -f "$SCEN" ] || die "scenario $SCEN missing (set MAGLEV_GUEST_SCENARIO)"
   cp "$SCEN" "$RD/opt/maglev/scenario.toml"
@@ -115,11 +130,14 @@ fi
 log "initramfs $(du -h "$GUEST_DIR/initramfs.cpio.gz" | cut -f1)"
 
 # ---- 4. boot ---------------------------------------------------------------------------------
+# The recipe's machine, plus SSSE3/SSE4.x on the qemu64 model: the plots' font rasteriser
+# (pathfinder_simd via font-kit) uses SSE4.1 unconditionally and trapped (invalid opcode) on
+# plain qemu64.
 CONSOLE="$GUEST_DIR/console.log"
 log "booting the guest (TCG, timeout ${TIMEOUT_S} s); console in $CONSOLE"
 b0=$(date +%s)
 set +e
-timeout "$TIMEOUT_S" qemu-system-x86_64 -accel tcg -M pc -cpu qemu64 -m 512 -smp 1 \
+timeout "$TIMEOUT_S" qemu-system-x86_64 -accel tcg -M pc -cpu qemu64,+ssse3,+sse4.1,+sse4.2,+popcnt -m 512 -smp 1 \
   -nographic -nodefaults -no-user-config -no-reboot -serial stdio \
   -device isa-debug-exit,iobase=0xf4,iosize=0x04 \
   -kernel "$KDIR/vmlinux" -initrd "$GUEST_DIR/initramfs.cpio.gz" \
@@ -151,10 +169,31 @@ for name in $(tr -d '\r' < "$CONSOLE" | sed -n 's/^=== CANDUMP-BEGIN \([a-z0-9_.
   log "copied $name out of the guest: $(wc -l < "$OUT/$name") frames"
 done
 if [ "$MODE" = full ]; then
-  [ -s "$OUT/candump.log" ] || die "the guest's candump log is missing"
-  [ -f "$ROOT/scripts/dbc_crosscheck.py" ] || die "scripts/dbc_crosscheck.py missing: cannot decode the candump log"
-  log "decoding the guest's candump -L log with the DBC (cantools)"
-  python3 "$ROOT/scripts/dbc_crosscheck.py" --candump "$OUT/candump.log" || die "candump log does not decode with hil-configs/maglev.dbc"
+  # The independent decoder (cantools + the DBC) on the real peer's recordings: the clean run
+  # decodes without a failure; the FD run too once the two injected frames are taken out; and
+  # the injected corrupt frame alone must fail it.
+  for f in candump-fd.log candump-classic.log injected.txt; do
+    [ -s "$OUT/$f" ] || die "the guest's $f is missing"
+  done
+  [ -f "$ROOT/scripts/dbc_crosscheck.py" ] || die "scripts/dbc_crosscheck.py missing: cannot decode the candump logs"
+  xcheck() { python3 "$ROOT/scripts/dbc_crosscheck.py" --candump "$1" > "$1.dbc.txt" 2>&1; }
+  xcheck "$OUT/candump-classic.log" || { cat "$OUT/candump-classic.log.dbc.txt"; die "classic candump log does not decode with hil-configs/maglev.dbc"; }
+  log "DBC decode, classic run: $(tail -1 "$OUT/candump-classic.log.dbc.txt")"
+  stale="$(awk '$1 == "stale" {print $2}' "$OUT/injected.txt")"
+  # The stale frame is well-formed (valid CRC, old counter): the DBC decoder must accept it.
+  grep -F " $stale" "$OUT/candump-fd.log" | head -1 > "$OUT/stale-only.log"
+  [ -s "$OUT/stale-only.log" ] || die "the injected stale frame is not in the FD candump log"
+  xcheck "$OUT/stale-only.log" || { cat "$OUT/stale-only.log.dbc.txt"; die "cantools rejects the injected stale frame (its CRC should be valid)"; }
+  corrupt="$(awk '$1 == "corrupt" {print $2}' "$OUT/injected.txt")"
+  [ -n "$stale" ] && [ -n "$corrupt" ] || die "injected.txt incomplete"
+  grep -v -F -e " $stale" -e " $corrupt" "$OUT/candump-fd.log" > "$OUT/candump-fd-clean.log"
+  [ "$(( $(wc -l < "$OUT/candump-fd.log") - $(wc -l < "$OUT/candump-fd-clean.log") ))" -ge 2 ] ||
+    die "the injected frames are not in the FD candump log"
+  xcheck "$OUT/candump-fd-clean.log" || { cat "$OUT/candump-fd-clean.log.dbc.txt"; die "FD candump log does not decode with hil-configs/maglev.dbc"; }
+  log "DBC decode, FD run without the 2 injected frames: $(tail -1 "$OUT/candump-fd-clean.log.dbc.txt")"
+  grep -F " $corrupt" "$OUT/candump-fd.log" | head -1 > "$OUT/corrupt-only.log"
+  if xcheck "$OUT/corrupt-only.log"; then die "cantools accepted the injected corrupt frame $corrupt"; fi
+  log "DBC decode of the injected corrupt frame fails as it must: $(grep -m1 FAIL "$OUT/corrupt-only.log.dbc.txt")"
 fi
 [ -s "$OUT/figures.txt" ] && sed 's/^/vcan-guest: figure: /' "$OUT/figures.txt"
 log "PASS ($MODE) in $(( $(date +%s) - t0 )) s"

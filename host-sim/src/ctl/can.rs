@@ -27,9 +27,13 @@ use crate::amplifier::{self, BusFrame};
 use crate::link::socketcan::SocketPort;
 
 /// A tick whose frames started arriving but did not complete within this time is closed as
-/// degraded. Generous, because in lockstep a tick's frames are sent back to back and only a
-/// really lost frame leaves a tick open; far below the runner's peer timeout.
-pub const TICK_EXPIRY: Duration = Duration::from_millis(5);
+/// degraded. Generous on purpose: a tick's frames are sent back to back, but a loaded or
+/// emulated machine (the vcan guest runs with a 4 ms scheduler tick) can pause the sender
+/// between two of them for several ms, and 5 ms closed 115 of 1500 complete ticks there. It
+/// never delays the plant: in realtime the runner replaces a command later than its 0.5 ms
+/// budget anyway, and a frame of a newer tick closes the open tick at once. Far below the
+/// runner's peer timeout.
+pub const TICK_EXPIRY: Duration = Duration::from_millis(50);
 
 /// The controller side of the CAN protocol on a host: the firmware's
 /// [`maglev_firmware::can_node::CanNode`] (the code that runs on the MCU) plus the lockstep

@@ -180,7 +180,7 @@ impl embedded_can::blocking::Can for MemPort {
 /// A fault to inject into the sensor frames of the next tick (towards the controller).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Fault {
-    /// A copy of the tick's first frame with payload byte 2 flipped (checksum mismatch), sent
+    /// A copy of the tick's first frame with payload byte 5 flipped (checksum mismatch), sent
     /// before the good frames: counted as corrupt.
     Corrupt,
     /// The first frame of two ticks ago sent again before the tick's frames (valid checksum,
@@ -271,7 +271,7 @@ impl CanLoopback {
             match fault {
                 Fault::Corrupt => {
                     let mut bad = first.clone();
-                    if let Some(b) = bad.data_mut().get_mut(2) {
+                    if let Some(b) = bad.data_mut().get_mut(5) {
                         *b ^= 0x80;
                     }
                     out.insert(0, bad);

@@ -539,6 +539,11 @@ impl ControllerLink for SocketCanLink {
         };
         let mut next_resend = Instant::now() + CONNECT_RESEND;
         loop {
+            // Everything already queued first, so a process descheduled past its deadline
+            // still finds an answer that did arrive.
+            while let Some(f) = self.port.receive_until(None)? {
+                self.amps.push(&f);
+            }
             if let Some(c) = self.take_answer(tick) {
                 self.answered = true;
                 self.stats.commands_received += 1;
@@ -554,19 +559,16 @@ impl ControllerLink for SocketCanLink {
             } else {
                 deadline
             };
-            match self.port.receive_until(Some(wait_until))? {
-                Some(f) => self.amps.push(&f),
-                None if connecting && Instant::now() >= next_resend => {
-                    if let Some(why) = self.child_exit() {
-                        return Err(self.dead(why));
-                    }
-                    let frames = self.last_frames.clone();
-                    for f in &frames {
-                        self.port.transmit(f)?;
-                    }
-                    next_resend = Instant::now() + CONNECT_RESEND;
+            self.port.wait_readable_until(wait_until)?;
+            if connecting && Instant::now() >= next_resend {
+                if let Some(why) = self.child_exit() {
+                    return Err(self.dead(why));
                 }
-                None => {}
+                let frames = self.last_frames.clone();
+                for f in &frames {
+                    self.port.transmit(f)?;
+                }
+                next_resend = Instant::now() + CONNECT_RESEND;
             }
         }
         self.update_stats();
