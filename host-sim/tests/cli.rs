@@ -18,7 +18,7 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 /// Run, expect failure; return stderr.
-fn fails(args: &[&str]) -> String {
+fn fails<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(args: &[S]) -> String {
     let out = host_sim().args(args).output().expect("spawn host-sim");
     let stderr = String::from_utf8_lossy(&out.stderr).to_string();
     assert!(
@@ -40,10 +40,8 @@ fn bad_set_key_range_and_file_are_clear_errors() {
         if sub == "run" {
             base.extend(["--link", "inproc"]);
         }
-        let with = |extra: &[&str]| {
-            let mut v = base.clone();
-            v.extend_from_slice(extra);
-            v
+        let with = |extra: &[&'static str]| -> Vec<String> {
+            base.iter().chain(extra.iter()).map(|s| s.to_string()).collect()
         };
         let e = fails(&with(&["--set", "controller.lqr.chii=100"]));
         assert!(e.contains("controller.lqr.chii"), "{e}");
