@@ -1,5 +1,5 @@
 //! Runs the default EMS-MG (or EDS-MG with `eds`) in the paper loop and prints the metrics.
-//! `cargo run --release -p maglev-plant --example quick -- [eds] [modes] [speed_kmh] [spans]`
+//! `cargo run --release -p maglev-plant --example quick -- [eds] [wind] [irr] [modes] [speed_kmh] [spans]`
 use maglev_plant::Plant;
 use maglev_shared::config::{LoopForm, Scenario};
 
@@ -26,6 +26,8 @@ fn main() {
         s.guideway.spans = *n as u32;
     }
     s.controller.loop_form = LoopForm::Paper;
+    s.wind.enabled = args.iter().any(|a| a == "wind");
+    s.irregularity.enabled = args.iter().any(|a| a == "irr");
     let mut p = match Plant::new(&s) {
         Ok(p) => p,
         Err(e) => {

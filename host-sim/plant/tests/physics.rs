@@ -424,3 +424,61 @@ fn vertical_response_matches_linearised_loop() {
         }
     }
 }
+
+/// Section 3.2: F_y and M_z are evaluated at the iterated pitch (α = α0 + θ_v, Eq. 26 with the
+/// table of Eq. 27); NOTES #8: the steady lift makes the force-holding loop drift upwards.
+#[test]
+fn aerodynamic_forces_follow_pitch_and_steady_lift_drifts_the_car() {
+    let mut s = ems_paper(300.0, 24, 20);
+    s.wind.enabled = true;
+    s.wind.turbulence = false;
+    let mut plant = Plant::new(&s).unwrap();
+    run(&mut plant);
+    let rec = plant.recording();
+    let c = &rec.cols;
+    let interp = |t: &maglev_shared::config::CoefficientTable, a: f64| {
+        let (x, y) = (&t.alpha_deg, &t.value);
+        let i = (0..x.len() - 1)
+            .find(|&i| a <= x[i + 1])
+            .unwrap_or(x.len() - 2);
+        y[i] + (y[i + 1] - y[i]) * (a - x[i]) / (x[i + 1] - x[i])
+    };
+    let v = s.speed_mps();
+    let lw = s.wind.transition_length_spans * s.guideway.span_length_m;
+    let mut checked = 0;
+    for i in (0..rec.len()).step_by(97) {
+        if rec.col(c.x)[i] <= lw {
+            continue;
+        }
+        let th = rec.col(c.theta[0])[i];
+        let alpha = s.wind.alpha0_deg + th.to_degrees();
+        let q = 0.5
+            * s.wind.air_density_kgpm3
+            * s.vehicle.top_area_m2
+            * (v + s.wind.mean_speed_mps).powi(2);
+        let fy = q * interp(&s.wind.lift, alpha);
+        let mz = q * s.vehicle.reference_height_m * interp(&s.wind.moment, alpha);
+        assert!(
+            (rec.col(c.aero[0])[i] - fy).abs() < 1e-9 * fy.abs().max(1.0),
+            "F_y at {i}"
+        );
+        assert!(
+            (rec.col(c.aero[1])[i] - mz).abs() < 1e-9 * mz.abs().max(1.0),
+            "M_z at {i}"
+        );
+        checked += 1;
+    }
+    assert!(checked > 10);
+    let m = plant.metrics();
+    let du = rec.col(c.u[1]);
+    println!(
+        "steady lift {:.3e} N: gap max {:.4} m, final du_v {:.3e} m/s",
+        rec.col(c.aero[0])[rec.len() - 1],
+        m.gap_max_m,
+        du[du.len() - 1]
+    );
+    assert!(
+        du[du.len() - 1] > 0.0 && m.gap_max_m > 0.03,
+        "NOTES #8 drift"
+    );
+}
