@@ -37,6 +37,12 @@ FAILS=0
 fail() { echo "guest-test: FAIL: $*"; FAILS=$((FAILS + 1)); }
 ok() { echo "guest-test: ok: $*"; }
 now_ms() { awk '{printf "%d", $1 * 1000}' /proc/uptime; }
+# Microsecond naps (busybox usleep in the guest; fractional sleep elsewhere).
+nap() { usleep "$1" 2>/dev/null || sleep "$(awk -v u="$1" 'BEGIN { print u / 1e6 }')"; }
+# inject.awk needs xor/and/lshift: busybox awk or gawk (mawk has none).
+if command -v gawk >/dev/null 2>&1; then BITAWK=gawk
+elif busybox awk 'BEGIN { exit xor(1, 1) }' 2>/dev/null; then BITAWK="busybox awk"
+else BITAWK=awk; fi
 mkdir -p "$OUT"
 [ -e "/sys/class/net/$IFACE" ] || { echo "guest-test: FAIL: interface $IFACE missing (see scripts/vcan-guest/README.md)"; exit 1; }
 
@@ -130,18 +136,18 @@ while kill -0 "$HS_PID" 2>/dev/null && [ "$waited" -lt 1500 ]; do
   n=$(tail -n 4 "$OUT/candump-fd.log" | grep -c " $IFACE 170##")
   lines=$(wc -l < "$OUT/candump-fd.log")
   if [ "$n" -ge 1 ] && [ "$lines" -ge 600 ]; then
-    kill -STOP "$HS_PID"; usleep 50000
-    tail -n 8 "$OUT/candump-fd.log" | awk -v AGE=5 -f "$HERE_DIR/inject.awk" > "$OUT/injected.txt" || {
+    kill -STOP "$HS_PID"; nap 50000
+    tail -n 8 "$OUT/candump-fd.log" | $BITAWK -v AGE=5 -f "$HERE_DIR/inject.awk" > "$OUT/injected.txt" || {
       fail "inject.awk failed: $(cat "$OUT/injected.txt")"; kill -CONT "$HS_PID"; break; }
     stale=$(awk '$1 == "stale" {print $2}' "$OUT/injected.txt")
     bad=$(awk '$1 == "corrupt" {print $2}' "$OUT/injected.txt")
     cansend "$IFACE" "$stale" && cansend "$IFACE" "$bad" && injected=1
-    usleep 50000; kill -CONT "$HS_PID"
+    nap 50000; kill -CONT "$HS_PID"
     echo "guest-test: injected stale $stale"
     echo "guest-test: injected corrupt $bad"
     break
   fi
-  usleep 10000; waited=$((waited + 1))
+  nap 10000; waited=$((waited + 1))
 done
 wait "$HS_PID"; rc=$?
 echo "guest-test: run A took $(( $(now_ms) - t0 )) ms"
@@ -194,5 +200,13 @@ if grep -q "##" "$OUT/candump-classic.log"; then fail "run B: FD frames on a cla
 dump_out candump-fd.log "$OUT/candump-fd.log"
 dump_out candump-classic.log "$OUT/candump-classic.log"
 [ -f "$OUT/injected.txt" ] && dump_out injected.txt "$OUT/injected.txt"
+# Natively (a desktop with vcan) the DBC decode runs here; in the guest run.sh does it on the host.
+if [ "$GUEST" = 0 ]; then
+  if python3 -c 'import cantools' 2>/dev/null; then
+    bash "$HERE_DIR/dbc-check.sh" "$OUT" || fail "candump logs do not decode with the DBC"
+  else
+    fail "python3 with cantools is needed for the DBC decode (pip install cantools)"
+  fi
+fi
 echo "guest-test: $FAILS failure(s)"
 [ "$FAILS" = 0 ]

@@ -169,31 +169,7 @@ for name in $(tr -d '\r' < "$CONSOLE" | sed -n 's/^=== CANDUMP-BEGIN \([a-z0-9_.
   log "copied $name out of the guest: $(wc -l < "$OUT/$name") frames"
 done
 if [ "$MODE" = full ]; then
-  # The independent decoder (cantools + the DBC) on the real peer's recordings: the clean run
-  # decodes without a failure; the FD run too once the two injected frames are taken out; and
-  # the injected corrupt frame alone must fail it.
-  for f in candump-fd.log candump-classic.log injected.txt; do
-    [ -s "$OUT/$f" ] || die "the guest's $f is missing"
-  done
-  [ -f "$ROOT/scripts/dbc_crosscheck.py" ] || die "scripts/dbc_crosscheck.py missing: cannot decode the candump logs"
-  xcheck() { python3 "$ROOT/scripts/dbc_crosscheck.py" --candump "$1" > "$1.dbc.txt" 2>&1; }
-  xcheck "$OUT/candump-classic.log" || { cat "$OUT/candump-classic.log.dbc.txt"; die "classic candump log does not decode with hil-configs/maglev.dbc"; }
-  log "DBC decode, classic run: $(tail -1 "$OUT/candump-classic.log.dbc.txt")"
-  stale="$(awk '$1 == "stale" {print $2}' "$OUT/injected.txt")"
-  # The stale frame is well-formed (valid CRC, old counter): the DBC decoder must accept it.
-  grep -F " $stale" "$OUT/candump-fd.log" | head -1 > "$OUT/stale-only.log"
-  [ -s "$OUT/stale-only.log" ] || die "the injected stale frame is not in the FD candump log"
-  xcheck "$OUT/stale-only.log" || { cat "$OUT/stale-only.log.dbc.txt"; die "cantools rejects the injected stale frame (its CRC should be valid)"; }
-  corrupt="$(awk '$1 == "corrupt" {print $2}' "$OUT/injected.txt")"
-  [ -n "$stale" ] && [ -n "$corrupt" ] || die "injected.txt incomplete"
-  grep -v -F -e " $stale" -e " $corrupt" "$OUT/candump-fd.log" > "$OUT/candump-fd-clean.log"
-  [ "$(( $(wc -l < "$OUT/candump-fd.log") - $(wc -l < "$OUT/candump-fd-clean.log") ))" -ge 2 ] ||
-    die "the injected frames are not in the FD candump log"
-  xcheck "$OUT/candump-fd-clean.log" || { cat "$OUT/candump-fd-clean.log.dbc.txt"; die "FD candump log does not decode with hil-configs/maglev.dbc"; }
-  log "DBC decode, FD run without the 2 injected frames: $(tail -1 "$OUT/candump-fd-clean.log.dbc.txt")"
-  grep -F " $corrupt" "$OUT/candump-fd.log" | head -1 > "$OUT/corrupt-only.log"
-  if xcheck "$OUT/corrupt-only.log"; then die "cantools accepted the injected corrupt frame $corrupt"; fi
-  log "DBC decode of the injected corrupt frame fails as it must: $(grep -m1 FAIL "$OUT/corrupt-only.log.dbc.txt")"
+  bash "$HERE/dbc-check.sh" "$OUT" || die "the guest's candump logs do not decode as they must with hil-configs/maglev.dbc"
 fi
 [ -s "$OUT/figures.txt" ] && sed 's/^/vcan-guest: figure: /' "$OUT/figures.txt"
 log "PASS ($MODE) in $(( $(date +%s) - t0 )) s"
