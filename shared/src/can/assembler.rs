@@ -320,9 +320,11 @@ impl SensorAssembler {
             }
             Message::FdSensor(f) => {
                 let k = (f.magnet_count as usize).min(MAX_MAGNETS);
-                for i in 0..k {
-                    s.gap_m[i] = f.gap_m[i];
-                    s.current_a[i] = f.current_a[i];
+                let dst = s.gap_m.iter_mut().zip(s.current_a.iter_mut());
+                let src = f.gap_m.iter().zip(f.current_a.iter());
+                for (i, ((g, c), (fg, fc))) in dst.zip(src).enumerate().take(k) {
+                    *g = *fg;
+                    *c = *fc;
                     self.fresh |= 1 << (sensor::MAGNET_VALID_SHIFT + i as u32);
                 }
                 if f.accel_valid {
@@ -528,16 +530,19 @@ impl CommandAssembler {
             }
             Message::CommandVoltages(v) => {
                 let base = v.group as usize * frames::VOLTAGES_PER_FRAME;
-                for i in 0..(v.count as usize).min(frames::VOLTAGES_PER_FRAME) {
+                let n = (v.count as usize).min(frames::VOLTAGES_PER_FRAME);
+                for (i, src) in v.voltage_v.iter().enumerate().take(n) {
                     if let Some(dst) = c.voltage_v.get_mut(base + i) {
-                        *dst = v.voltage_v[i];
+                        *dst = *src;
                         self.fresh_v |= 1 << (base + i);
                     }
                 }
             }
             Message::FdCommand(f) => {
                 let k = (f.magnet_count as usize).min(MAX_MAGNETS);
-                c.voltage_v[..k].copy_from_slice(&f.voltage_v[..k]);
+                for (dst, src) in c.voltage_v.iter_mut().zip(f.voltage_v.iter()).take(k) {
+                    *dst = *src;
+                }
                 self.fresh_v = ((1u16 << k) - 1) as u8;
                 c.lqr_force_n = f.lqr_force_n;
                 c.status = u32::from(f.status & !STATUS_ENCODE_SATURATED);

@@ -535,7 +535,11 @@ impl CommandVoltages {
             put(&mut buf, 8 * (2 + 2 * i), &scaling::VOLTAGE, *v, &mut t);
         }
         let id = ID_COMMAND_VOLTAGE_BASE + self.group as u16;
-        finish(id, &mut buf[..2 + 2 * n], tick, t)
+        let len = 2 + 2 * n;
+        let payload = buf
+            .get_mut(..len)
+            .ok_or(EncodeError::FrameRejected { id, len })?;
+        finish(id, payload, tick, t)
     }
 
     fn decode(group: u8, p: &[u8]) -> Self {
@@ -613,22 +617,21 @@ impl FdSensor {
         }
         buf[3] = flags;
         let mut mask = 0u8;
-        for i in 0..k {
-            let off = FD_HEADER_LEN + FD_SENSOR_BLOCK * i;
-            let g = put(&mut buf, 8 * off, &scaling::GAP, self.gap_m[i], &mut t);
-            let c = put(
-                &mut buf,
-                8 * off + 20,
-                &scaling::CURRENT,
-                self.current_a[i],
-                &mut t,
-            );
+        let magnets = self.gap_m.iter().zip(self.current_a.iter());
+        for (i, (gap, cur)) in magnets.enumerate().take(k) {
+            let off = 8 * (FD_HEADER_LEN + FD_SENSOR_BLOCK * i);
+            let g = put(&mut buf, off, &scaling::GAP, *gap, &mut t);
+            let c = put(&mut buf, off + 20, &scaling::CURRENT, *cur, &mut t);
             if g || c {
                 mask |= 1 << i;
             }
         }
         buf[7] = mask;
-        finish(ID_FD_SENSOR, &mut buf[..len], tick, t)
+        let payload = buf.get_mut(..len).ok_or(EncodeError::FrameRejected {
+            id: ID_FD_SENSOR,
+            len,
+        })?;
+        finish(ID_FD_SENSOR, payload, tick, t)
     }
 
     fn decode(p: &[u8]) -> Result<Self, DecodeError> {
@@ -645,19 +648,21 @@ impl FdSensor {
                 expected,
             });
         }
+        let flags = p.get(3).copied().unwrap_or(0);
         let mut s = Self {
             magnet_count: k as u8,
             gap_m: [0.0; MAX_MAGNETS],
             current_a: [0.0; MAX_MAGNETS],
             accel_mps2: get(p, 32, &scaling::ACCEL),
-            accel_valid: p[3] & FLAG_ACCEL_VALID != 0,
-            accel_flags: p[3],
-            saturated_mask: p[7],
+            accel_valid: flags & FLAG_ACCEL_VALID != 0,
+            accel_flags: flags,
+            saturated_mask: p.get(7).copied().unwrap_or(0),
         };
-        for i in 0..k {
-            let off = FD_HEADER_LEN + FD_SENSOR_BLOCK * i;
-            s.gap_m[i] = get(p, 8 * off, &scaling::GAP);
-            s.current_a[i] = get(p, 8 * off + 20, &scaling::CURRENT);
+        let magnets = s.gap_m.iter_mut().zip(s.current_a.iter_mut());
+        for (i, (gap, cur)) in magnets.enumerate().take(k) {
+            let off = 8 * (FD_HEADER_LEN + FD_SENSOR_BLOCK * i);
+            *gap = get(p, off, &scaling::GAP);
+            *cur = get(p, off + 20, &scaling::CURRENT);
         }
         Ok(s)
     }
@@ -704,21 +709,20 @@ impl FdCommand {
         let mut t = Tally::default();
         let mut sat = put(&mut buf, 32, &scaling::LQR_FORCE, self.lqr_force_n, &mut t);
         buf[7] = k as u8;
-        for i in 0..k {
-            sat |= put(
-                &mut buf,
-                8 * (FD_HEADER_LEN + FD_COMMAND_BLOCK * i),
-                &scaling::VOLTAGE,
-                self.voltage_v[i],
-                &mut t,
-            );
+        for (i, v) in self.voltage_v.iter().enumerate().take(k) {
+            let off = 8 * (FD_HEADER_LEN + FD_COMMAND_BLOCK * i);
+            sat |= put(&mut buf, off, &scaling::VOLTAGE, *v, &mut t);
         }
         let mut status = self.status & !STATUS_ENCODE_SATURATED;
         if sat {
             status |= STATUS_ENCODE_SATURATED;
         }
         buf[2..4].copy_from_slice(&status.to_le_bytes());
-        finish(ID_FD_COMMAND, &mut buf[..len], tick, t)
+        let payload = buf.get_mut(..len).ok_or(EncodeError::FrameRejected {
+            id: ID_FD_COMMAND,
+            len,
+        })?;
+        finish(ID_FD_COMMAND, payload, tick, t)
     }
 
     fn decode(p: &[u8]) -> Result<Self, DecodeError> {
@@ -739,10 +743,13 @@ impl FdCommand {
             magnet_count: k as u8,
             voltage_v: [0.0; MAX_MAGNETS],
             lqr_force_n: get(p, 32, &scaling::LQR_FORCE),
-            status: u16::from_le_bytes([p[2], p[3]]),
+            status: u16::from_le_bytes([
+                p.get(2).copied().unwrap_or(0),
+                p.get(3).copied().unwrap_or(0),
+            ]),
         };
-        for i in 0..k {
-            c.voltage_v[i] = get(
+        for (i, v) in c.voltage_v.iter_mut().enumerate().take(k) {
+            *v = get(
                 p,
                 8 * (FD_HEADER_LEN + FD_COMMAND_BLOCK * i),
                 &scaling::VOLTAGE,
@@ -823,8 +830,10 @@ pub fn decode<F: Frame>(frame: &F) -> Result<Decoded, DecodeError> {
         }
         _ => {}
     }
+    let (Some(&received), Some(&counter)) = (p.first(), p.get(1)) else {
+        return Err(bad_len(2));
+    };
     let computed = frame_crc(raw, p);
-    let received = p[0];
     if computed != received {
         return Err(DecodeError::BadCrc {
             id: raw,
@@ -832,7 +841,6 @@ pub fn decode<F: Frame>(frame: &F) -> Result<Decoded, DecodeError> {
             computed,
         });
     }
-    let counter = p[1];
     let message = match kind {
         FrameKind::MagnetSensor(k) => Message::MagnetSensor(MagnetSensor::decode(k, p)),
         FrameKind::Accel => Message::Accel(Accel::decode(p)),

@@ -191,9 +191,9 @@ pub fn encode_sensor_sample<F: Frame>(
     let accel_valid = sample.status & sensor::ACCEL_VALID != 0;
     match cfg.mode {
         BusMode::Classic => {
-            for i in 0..k {
-                let m = MagnetSensor::new(i, sample.gap_m[i], sample.current_a[i])
-                    .ok_or(EncodeError::BadMagnet { value: i })?;
+            let magnets = sample.gap_m.iter().zip(sample.current_a.iter());
+            for (i, (g, c)) in magnets.enumerate().take(k) {
+                let m = MagnetSensor::new(i, *g, *c).ok_or(EncodeError::BadMagnet { value: i })?;
                 push(out, &mut rep, m.encode(tick)?)?;
             }
             if cfg.accel_node {
