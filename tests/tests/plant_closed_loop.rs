@@ -153,3 +153,46 @@ fn eds_mg_300kmh_levitates_but_the_literal_loop_diverges() {
     );
     assert!(slow.is_finished() && (m.ticks as u32) < slow.total_ticks());
 }
+
+/// Section 6.6: with the LQR actuator (χ = 100) the paper loop inside the plant and the
+/// firmware's sampled LQR (ideal state) must agree, and the actuator must act (g_max > 0).
+#[test]
+fn lqr_actuator_agrees_between_paper_and_sampled_loops() {
+    for file in ["ems-mg.toml", "eds-mg.toml"] {
+        let paper = run(&scenario(
+            file,
+            &["controller.loop=paper", "controller.lqr.chi=100"],
+        ));
+        let sampled = run(&scenario(
+            file,
+            &[
+                "controller.loop=sampled",
+                "controller.lqr.chi=100",
+                "controller.estimator=ideal",
+            ],
+        ));
+        let (mp, ms) = (paper.metrics(), sampled.metrics());
+        println!(
+            "{file} chi=100: g_max/f0 paper {:.4e} sampled {:.4e}; a_v_max paper {:.4e} sampled {:.4e}",
+            mp.g_max_over_f0, ms.g_max_over_f0, mp.a_v_max_mps2, ms.a_v_max_mps2
+        );
+        assert!(mp.g_max_over_f0 > 0.0 && mp.g_max_over_f0 < 0.01);
+        assert!(
+            (ms.g_max_over_f0 / mp.g_max_over_f0 - 1.0).abs() < 0.05,
+            "{file}: g_max"
+        );
+        assert!(
+            (ms.a_v_max_mps2 / mp.a_v_max_mps2 - 1.0).abs() < 0.25,
+            "{file}: a_v_max"
+        );
+        // the recorded force is the law g = −(χ u_v + √(2 M0 χ) u̇_v) of Eq. 14
+        let r = paper.recording();
+        let m0 = maglev_shared::params::VehicleDerived::from_scenario(&scenario(file, &[]))
+            .total_mass_kg;
+        let kv = (2.0 * m0 * 100.0f64).sqrt();
+        for i in (1..r.len()).step_by(501) {
+            let g = -(100.0 * r.col(r.cols.u[0])[i] + kv * r.col(r.cols.u[1])[i]);
+            assert!((r.col(r.cols.lqr)[i] - g).abs() < 1e-9 * g.abs().max(1.0));
+        }
+    }
+}

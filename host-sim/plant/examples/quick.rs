@@ -1,5 +1,5 @@
 //! Runs the default EMS-MG (or EDS-MG with `eds`) in the paper loop and prints the metrics.
-//! `cargo run --release -p maglev-plant --example quick -- [eds] [wind] [irr] [modes] [speed_kmh] [spans]`
+//! `cargo run --release -p maglev-plant --example quick -- [eds] [wind] [irr] [newmark] [modes] [speed_kmh] [spans]`
 use maglev_plant::Plant;
 use maglev_shared::config::{LoopForm, Scenario};
 
@@ -28,7 +28,15 @@ fn main() {
     s.controller.loop_form = LoopForm::Paper;
     s.wind.enabled = args.iter().any(|a| a == "wind");
     s.irregularity.enabled = args.iter().any(|a| a == "irr");
-    let mut p = match Plant::new(&s) {
+    let opts = maglev_plant::PlantOptions {
+        modal_scheme: if args.iter().any(|a| a == "newmark") {
+            maglev_plant::ModalScheme::Newmark
+        } else {
+            maglev_plant::ModalScheme::Exact
+        },
+        ..Default::default()
+    };
+    let mut p = match Plant::with_options(&s, opts) {
         Ok(p) => p,
         Err(e) => {
             eprintln!("{e}");
