@@ -22,7 +22,7 @@ use iceoryx2::prelude::*;
 use maglev_host_sim::link::ControllerLink;
 use maglev_host_sim::link::iceoryx::{
     self, CONTROL_STOP, CommandPayload, IceoryxLink, IceoryxOptions, SensorPayload, SpawnSpec,
-    backoff, service_names,
+    WakeUp, backoff, service_names,
 };
 use maglev_host_sim::runner::{LinkSpec, Mode, RunOptions, run_scenario};
 use maglev_plant::Plant;
@@ -151,9 +151,10 @@ fn round_trips(n: usize) -> Result<()> {
     let plant = Plant::new(&scenario).map_err(|e| anyhow!("{e}"))?;
     let base = plant.sense();
 
-    // (a) iceoryx2 to maglev-ctl: a whole tick of the controller.
-    {
+    // (a) iceoryx2 to maglev-ctl: a whole tick of the controller, both wake-up strategies.
+    for wakeup in [WakeUp::BusyPoll, WakeUp::Event] {
         let mut o = IceoryxOptions::new(None);
+        o.wakeup = wakeup;
         o.spawn = Some(SpawnSpec {
             exe: controller_exe()?,
             scenario_path: scenario_path(),
@@ -178,7 +179,10 @@ fn round_trips(n: usize) -> Result<()> {
             }
         }
         link.shutdown()?;
-        print_rt("iceoryx2 tick to maglev-ctl (busy-poll)", v);
+        print_rt(
+            &format!("iceoryx2 tick to maglev-ctl, wake-up {}", wakeup.as_str()),
+            v,
+        );
     }
     // (b) raw iceoryx2 ping-pong, echo process.
     {
@@ -244,8 +248,13 @@ fn throughput() -> Result<()> {
     println!("== lockstep throughput, ems-mg.toml at 300 km/h, full run (24 spans)");
     let scenario = maglev_host_sim::scenario::load(&scenario_path(), &[])?;
     let mut rates = Vec::new();
-    for link in [LinkSpec::Inproc, LinkSpec::Iceoryx2] {
+    for (link, wakeup) in [
+        (LinkSpec::Inproc, WakeUp::Event),
+        (LinkSpec::Iceoryx2, WakeUp::BusyPoll),
+        (LinkSpec::Iceoryx2, WakeUp::Event),
+    ] {
         let mut o = RunOptions::new(link.clone());
+        o.wakeup = Some(wakeup);
         o.scenario_path = Some(scenario_path());
         o.controller_exe = Some(controller_exe()?);
         o.peer_timeout = Duration::from_secs(2);
@@ -257,22 +266,25 @@ fn throughput() -> Result<()> {
             }
             best = best.max(r.ticks as f64 / r.wall_s);
         }
-        println!(
-            "  {:<12} {best:>10.0} ticks/s (best of 3)",
-            link.to_string()
-        );
+        let label = match link {
+            LinkSpec::Iceoryx2 => format!("iceoryx2 ({})", wakeup.as_str()),
+            l => l.to_string(),
+        };
+        println!("  {label:<18} {best:>10.0} ticks/s (best of 3)");
         rates.push(best);
     }
     println!(
-        "  iceoryx2 / inproc = {:.1} % (goal ≥ 50 %)",
-        100.0 * rates[1] / rates[0]
+        "  iceoryx2 / inproc = {:.1} % (poll), {:.1} % (event) (goal ≥ 50 %)",
+        100.0 * rates[1] / rates[0],
+        100.0 * rates[2] / rates[0]
     );
     Ok(())
 }
 
-fn realtime(seconds: f64, fifo: Option<i32>) -> Result<()> {
+fn realtime(seconds: f64, fifo: Option<i32>, wakeup: WakeUp) -> Result<()> {
     println!(
-        "== realtime 1 kHz over {seconds} s through iceoryx2 (spin 200 µs, budget 500 µs, SCHED_FIFO {fifo:?})"
+        "== realtime 1 kHz over {seconds} s through iceoryx2 (wake-up {}, runner sleep-then-spin 200 µs, command budget 500 µs, SCHED_FIFO {fifo:?} on both processes)",
+        wakeup.as_str()
     );
     let sets = vec![format!("sim.duration_s={seconds}")];
     let scenario = maglev_host_sim::scenario::load(&scenario_path(), &sets)?;
@@ -282,6 +294,7 @@ fn realtime(seconds: f64, fifo: Option<i32>) -> Result<()> {
     o.sets = sets;
     o.controller_exe = Some(controller_exe()?);
     o.realtime.fifo_priority = fifo;
+    o.wakeup = Some(wakeup);
     let r = run_scenario(&scenario, &o)?;
     if let Some(e) = &r.error {
         println!("  run failed: {e}");
@@ -320,7 +333,11 @@ fn main() -> Result<()> {
     round_trips(n)?;
     throughput()?;
     if !args.iter().any(|a| a == "--skip-realtime") {
-        realtime(rt_s, fifo)?;
+        let wakeup = match arg("--wakeup").as_deref() {
+            Some("poll") => WakeUp::BusyPoll,
+            _ => WakeUp::Event,
+        };
+        realtime(rt_s, fifo, wakeup)?;
     }
     Ok(())
 }

@@ -27,7 +27,7 @@ use maglev_plant::Plant;
 use maglev_shared::config::{LoopForm, Scenario};
 use maglev_shared::{CommandSample, SensorSample};
 
-use crate::link::iceoryx::{self, IceoryxOptions, SpawnSpec};
+use crate::link::iceoryx::{self, IceoryxOptions, SpawnSpec, WakeUp};
 use crate::link::{ControllerLink, LinkError, LinkStats, inproc};
 
 /// How the tick loop is paced.
@@ -150,6 +150,10 @@ pub struct RunOptions {
     pub realtime: RealtimeOptions,
     /// A peer silent for longer than this is dead.
     pub peer_timeout: Duration,
+    /// iceoryx2 wake-up strategy of both sides (see [`crate::link::iceoryx`]); None = by mode:
+    /// busy-poll in lockstep (fastest hand-off while both sides are busy), event in realtime
+    /// (both sides sleep between ticks and are woken promptly even on a loaded machine).
+    pub wakeup: Option<WakeUp>,
 }
 
 impl RunOptions {
@@ -167,6 +171,7 @@ impl RunOptions {
             progress: false,
             realtime: RealtimeOptions::default(),
             peer_timeout: iceoryx::DEFAULT_PEER_TIMEOUT,
+            wakeup: None,
         }
     }
 }
@@ -199,7 +204,7 @@ pub struct Lateness {
     pub missed_ticks: u64,
     /// Ticks whose command was late and replaced by the previous one.
     pub late_commands: u64,
-    /// SCHED_FIFO priority used (None: normal scheduling, or it could not be set).
+    /// SCHED_FIFO priority of the tick loop (None: normal scheduling, or it could not be set).
     pub fifo_priority: Option<i32>,
     /// Sleep-then-spin margin [µs].
     pub spin_before_us: f64,
@@ -252,6 +257,10 @@ pub fn open_link(scenario: &Scenario, opts: &RunOptions) -> Result<Box<dyn Contr
         LinkSpec::Iceoryx2 => {
             let mut io = IceoryxOptions::new(opts.service.clone());
             io.peer_timeout = opts.peer_timeout;
+            io.wakeup = opts.wakeup.unwrap_or(match opts.mode {
+                Mode::Lockstep => WakeUp::BusyPoll,
+                Mode::Realtime => WakeUp::Event,
+            });
             if opts.mode == Mode::Realtime {
                 io.wait_nap = Some(Duration::from_micros(10));
             }
@@ -492,19 +501,26 @@ pub fn run_scenario(scenario: &Scenario, opts: &RunOptions) -> Result<RunResult>
         );
     }
     let mut records: Vec<TickRecord> = Vec::with_capacity(ticks_planned as usize);
+    // Fix the iceoryx2 service name here so the summary can name it.
+    let service = match opts.link {
+        LinkSpec::Iceoryx2 if !paper => Some(
+            opts.service
+                .clone()
+                .unwrap_or_else(iceoryx::unique_service_name),
+        ),
+        _ => None,
+    };
+    let mut link_opts = opts.clone();
+    link_opts.service = service.clone();
     let mut link: Option<Box<dyn ControllerLink>> = if paper {
         None
     } else {
-        Some(open_link(scenario, opts)?)
+        Some(open_link(scenario, &link_opts)?)
     };
     let link_name = link
         .as_ref()
         .map(|l| l.name().to_string())
         .unwrap_or_else(|| "none (paper loop)".to_string());
-    let service = match (&opts.link, &opts.service) {
-        (LinkSpec::Iceoryx2, s) => s.clone().or(Some("(unique per run)".into())),
-        _ => None,
-    };
 
     let counter = Arc::new(AtomicU64::new(0));
     let progress = Progress::start(
@@ -608,6 +624,7 @@ pub fn run_scenario(scenario: &Scenario, opts: &RunOptions) -> Result<RunResult>
         }
     }
     let wall_s = start.elapsed().as_secs_f64();
+    let fifo_applied = rt_guard.as_ref().and_then(|g| g.fifo);
     drop(rt_guard);
     drop(progress);
 
@@ -632,7 +649,7 @@ pub fn run_scenario(scenario: &Scenario, opts: &RunOptions) -> Result<RunResult>
             max_us: us(lat.last().copied().unwrap_or(0)),
             missed_ticks: lat.iter().filter(|&&l| l > period_ns).count() as u64,
             late_commands: records.iter().filter(|r| r.command_late).count() as u64,
-            fifo_priority: opts.realtime.fifo_priority.filter(|_| true),
+            fifo_priority: fifo_applied,
             spin_before_us: opts.realtime.spin_before.as_secs_f64() * 1e6,
             command_budget_us: budget.as_secs_f64() * 1e6,
         })

@@ -9,6 +9,7 @@
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+use maglev_host_sim::link::iceoryx::WakeUp;
 use maglev_host_sim::output;
 use maglev_host_sim::runner::{LinkSpec, RunOptions, RunResult, run_scenario};
 use maglev_shared::config::Scenario;
@@ -22,8 +23,15 @@ fn short_scenario() -> (Scenario, Vec<String>) {
     (s, sets)
 }
 
-fn run(link: LinkSpec, s: &Scenario, sets: &[String], ctl: &std::path::Path) -> RunResult {
+fn run(
+    link: LinkSpec,
+    wakeup: Option<WakeUp>,
+    s: &Scenario,
+    sets: &[String],
+    ctl: &std::path::Path,
+) -> RunResult {
     let mut opts = RunOptions::new(link);
+    opts.wakeup = wakeup;
     opts.scenario_path = Some(hil_config("ems-mg.toml"));
     opts.sets = sets.to_vec();
     opts.controller_exe = Some(ctl.to_path_buf());
@@ -36,8 +44,15 @@ fn run(link: LinkSpec, s: &Scenario, sets: &[String], ctl: &std::path::Path) -> 
 fn inproc_and_iceoryx2_are_bit_identical() {
     let (_, ctl) = host_sim_bins().expect("binaries");
     let (s, sets) = short_scenario();
-    let a = run(LinkSpec::Inproc, &s, &sets, &ctl);
-    let b = run(LinkSpec::Iceoryx2, &s, &sets, &ctl);
+    let a = run(LinkSpec::Inproc, None, &s, &sets, &ctl);
+    let b = run(LinkSpec::Iceoryx2, Some(WakeUp::BusyPoll), &s, &sets, &ctl);
+    // The event wake-up moves the same bytes: identical records too.
+    let e = run(LinkSpec::Iceoryx2, Some(WakeUp::Event), &s, &sets, &ctl);
+    assert_eq!(e.error, None, "iceoryx2 (event) failed");
+    assert!(
+        b.records == e.records,
+        "iceoryx2 poll and event wake-ups gave different records"
+    );
     assert_eq!(a.error, None, "inproc failed");
     assert_eq!(b.error, None, "iceoryx2 failed");
     assert_eq!(a.ticks, 400);

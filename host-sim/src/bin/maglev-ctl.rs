@@ -41,6 +41,11 @@ struct Cli {
     /// Busy-poll this long after a sample before napping in 50 µs steps [µs].
     #[arg(long, default_value_t = 2000)]
     spin_us: u64,
+    /// Wake-up strategy: `event` (block on an iceoryx2 listener, notify the runner) or `poll`
+    /// (spin/yield/nap). Match the runner's (`host-sim run` passes its own when it spawns us);
+    /// a mismatch still works, with up to 1 ms extra latency.
+    #[arg(long, default_value = "event")]
+    wakeup: String,
     /// Nap length once idle past the spin window [µs].
     #[arg(long, default_value_t = 50)]
     nap_us: u64,
@@ -101,6 +106,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             connect_timeout: Duration::from_secs_f64(cli.connect_timeout_s),
             spin_window: Duration::from_micros(cli.spin_us),
             nap: Duration::from_micros(cli.nap_us.max(1)),
+            wakeup: cli
+                .wakeup
+                .parse()
+                .map_err(|e: String| anyhow::anyhow!("--wakeup: {e}"))?,
         };
         let report = ctl::iceoryx::run(&scenario, &opts)?;
         eprintln!(

@@ -49,6 +49,11 @@ pub struct Args {
     /// Realtime: a command not in within this time after its tick started is late [µs].
     #[arg(long, default_value_t = 500)]
     pub command_budget_us: u64,
+    /// iceoryx2 wake-up: `auto` (poll in lockstep, event in realtime), `event` (spin 20 µs,
+    /// then block on an iceoryx2 listener; robust on a loaded machine) or `poll` (spin/yield;
+    /// fastest while both sides are busy).
+    #[arg(long, default_value = "auto")]
+    pub wakeup: String,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -58,6 +63,13 @@ pub struct Args {
 pub fn execute(args: Args) -> Result<()> {
     let link: LinkSpec = args.link.parse()?;
     let mode: Mode = args.mode.parse()?;
+    let wakeup: Option<crate::link::iceoryx::WakeUp> = match args.wakeup.as_str() {
+        "auto" => None,
+        w => Some(
+            w.parse()
+                .map_err(|e: String| anyhow::anyhow!("--wakeup: {e}"))?,
+        ),
+    };
     if let Some(p) = args.rt_priority
         && !(1..=99).contains(&p)
     {
@@ -95,14 +107,16 @@ pub fn execute(args: Args) -> Result<()> {
             command_budget: Duration::from_micros(args.command_budget_us),
         },
         peer_timeout: Duration::from_millis(args.peer_timeout_ms),
+        wakeup,
     };
     let result = runner::run_scenario(&scenario, &opts)?;
     let (summary, written) = crate::output::write_run(&args.out, &scenario, &result)?;
     println!("{}", summary.one_line());
     eprintln!(
-        "host-sim: wrote {}, {} and {} plots in {}",
+        "host-sim: wrote {}, {}, {} and {} plots in {}",
         written.summary.display(),
         written.timeseries.display(),
+        written.mcap.display(),
         written.plots.len(),
         args.out.display()
     );

@@ -19,8 +19,8 @@ use maglev_shared::config::Scenario;
 use maglev_shared::params::ControllerParams;
 
 use crate::link::iceoryx::{
-    BUFFER_DEPTH, CONTROL_STOP, CommandPayload, SensorPayload, backoff, cleanup_dead_nodes,
-    service_names,
+    BUFFER_DEPTH, CONTROL_STOP, CommandPayload, EVENT_SPIN, SensorPayload, WakeUp, backoff,
+    cleanup_dead_nodes, event_names, open_doorbell, service_names,
 };
 
 /// Options of the controller side.
@@ -34,8 +34,10 @@ pub struct CtlOptions {
     pub connect_timeout: Duration,
     /// Busy-poll this long after the last sample before napping.
     pub spin_window: Duration,
-    /// Length of one nap once idle past the spin window.
+    /// Length of one nap once idle past the spin window ([`WakeUp::BusyPoll`]).
     pub nap: Duration,
+    /// Wake-up strategy (the runner's `--wakeup`).
+    pub wakeup: WakeUp,
 }
 
 /// What the controller process did.
@@ -105,6 +107,10 @@ pub fn run(scenario: &Scenario, opts: &CtlOptions) -> Result<CtlReport> {
         .create()
         .map_err(|e| anyhow!("publisher on `{command_name}`: {e:?}"))?;
 
+    let (ev_sensor, ev_command) = event_names(&opts.service);
+    let (notifier, listener) =
+        open_doorbell(&node, &ev_command, &ev_sensor).map_err(|e| anyhow!("{e}"))?;
+
     let mut controller = Controller::new(ControllerParams::from_scenario(scenario));
     let started = Instant::now();
     let mut last_sample: Option<Instant> = None;
@@ -135,6 +141,11 @@ pub fn run(scenario: &Scenario, opts: &CtlOptions) -> Result<CtlReport> {
                 loan.write_payload(CommandPayload { command })
                     .send()
                     .map_err(|e| anyhow!("send on `{command_name}`: {e:?}"))?;
+                if opts.wakeup == WakeUp::Event {
+                    notifier
+                        .notify()
+                        .map_err(|e| anyhow!("notify on `{ev_command}`: {e:?}"))?;
+                }
                 report.samples += 1;
                 last_sample = Some(Instant::now());
                 polls = 0;
@@ -172,7 +183,16 @@ pub fn run(scenario: &Scenario, opts: &CtlOptions) -> Result<CtlReport> {
                 idle
             }
         };
-        if idle > opts.spin_window {
+        if opts.wakeup == WakeUp::Event && idle > EVENT_SPIN.min(opts.spin_window) {
+            let woken = listener
+                .timed_wait(|_| {}, Duration::from_millis(1))
+                .map_err(|e| anyhow!("listener on `{ev_sensor}`: {e:?}"))?;
+            if woken == 0 {
+                node.wait(Duration::ZERO)
+                    .map_err(|e| anyhow!("stopped by signal: {e:?}"))
+                    .context("maglev-ctl")?;
+            }
+        } else if idle > opts.spin_window {
             node.wait(opts.nap)
                 .map_err(|e| anyhow!("stopped by signal: {e:?}"))
                 .context("maglev-ctl")?;

@@ -90,6 +90,85 @@ pub const BUFFER_DEPTH: usize = 4;
 /// Default liveness timeout: a silent peer past this is dead (issue 5: within 100 ms).
 pub const DEFAULT_PEER_TIMEOUT: Duration = Duration::from_millis(100);
 
+/// How a waiting side learns that the peer has published.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WakeUp {
+    /// Poll the subscriber: spin, then `sched_yield` (fastest on an idle machine with a CPU
+    /// per process: ~1.3 µs round trips in the recipe).
+    BusyPoll,
+    /// Spin briefly, then block on an iceoryx2 event listener that the peer notifies after
+    /// each publish (robust on a loaded machine: a sleeping waiter is woken at once, while a
+    /// spinning one competes with every other runnable task for its time slice).
+    Event,
+}
+
+impl WakeUp {
+    /// The name used on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            WakeUp::BusyPoll => "poll",
+            WakeUp::Event => "event",
+        }
+    }
+}
+
+impl std::str::FromStr for WakeUp {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "poll" => Ok(WakeUp::BusyPoll),
+            "event" => Ok(WakeUp::Event),
+            _ => Err(format!("wake-up `{s}`: expected `poll` or `event`")),
+        }
+    }
+}
+
+/// Spin this long before blocking on the event listener ([`WakeUp::Event`]).
+pub const EVENT_SPIN: Duration = Duration::from_micros(20);
+
+/// The event services of a run: `…/sensor-ready` (runner notifies) and `…/command-ready`
+/// (controller notifies).
+pub fn event_names(service: &str) -> (String, String) {
+    (
+        format!("maglev-hil/{service}/sensor-ready"),
+        format!("maglev-hil/{service}/command-ready"),
+    )
+}
+
+/// An event notifier (to the peer) and listener (from the peer).
+pub type Doorbell = (
+    iceoryx2::port::notifier::Notifier<ipc::Service>,
+    iceoryx2::port::listener::Listener<ipc::Service>,
+);
+
+/// Open the notifier on `notify_name` and the listener on `listen_name`.
+pub fn open_doorbell(
+    node: &Node<ipc::Service>,
+    notify_name: &str,
+    listen_name: &str,
+) -> Result<Doorbell, String> {
+    let open = |name: &str| {
+        let sn: ServiceName = name
+            .try_into()
+            .map_err(|e| format!("service name `{name}`: {e:?}"))?;
+        node.service_builder(&sn)
+            .event()
+            .max_notifiers(2)
+            .max_listeners(2)
+            .open_or_create()
+            .map_err(|e| format!("event service `{name}`: {e:?}"))
+    };
+    let n = open(notify_name)?
+        .notifier_builder()
+        .create()
+        .map_err(|e| format!("notifier on `{notify_name}`: {e:?}"))?;
+    let l = open(listen_name)?
+        .listener_builder()
+        .create()
+        .map_err(|e| format!("listener on `{listen_name}`: {e:?}"))?;
+    Ok((n, l))
+}
+
 /// The iceoryx2 service names of a run, `maglev-hil/<service>/{sensor,command}`.
 pub fn service_names(service: &str) -> (String, String) {
     (
@@ -169,6 +248,8 @@ pub struct IceoryxOptions {
     /// `sched_yield` (realtime runs: a SCHED_FIFO runner that yields never lets a normal
     /// controller on its CPU run — priority inversion).
     pub wait_nap: Option<Duration>,
+    /// Wake-up strategy of both sides.
+    pub wakeup: WakeUp,
 }
 
 impl IceoryxOptions {
@@ -180,6 +261,7 @@ impl IceoryxOptions {
             connect_timeout: Duration::from_secs(10),
             spawn: None,
             wait_nap: None,
+            wakeup: WakeUp::BusyPoll,
         }
     }
 }
@@ -217,6 +299,9 @@ pub struct IceoryxLink {
     child: Option<Child>,
     peer_timeout: Duration,
     wait_nap: Option<Duration>,
+    wakeup: WakeUp,
+    notifier: iceoryx2::port::notifier::Notifier<ipc::Service>,
+    listener: iceoryx2::port::listener::Listener<ipc::Service>,
     /// When the oldest sample still without any reply was sent.
     unanswered_since: Option<Instant>,
     stats: LinkStats,
@@ -289,6 +374,10 @@ impl IceoryxLink {
             .create()
             .map_err(|e| transport(format!("subscriber on `{command_name}`: {e:?}")))?;
 
+        let (ev_sensor, ev_command) = event_names(&opts.service);
+        let (notifier, listener) =
+            open_doorbell(&node, &ev_sensor, &ev_command).map_err(transport)?;
+
         let mut child =
             match &opts.spawn {
                 Some(spec) => {
@@ -305,6 +394,7 @@ impl IceoryxLink {
                     for s in &spec.sets {
                         cmd.arg("--set").arg(s);
                     }
+                    cmd.arg("--wakeup").arg(opts.wakeup.as_str());
                     cmd.args(&spec.extra_args);
                     cmd.stdin(Stdio::null())
                         .stdout(Stdio::null())
@@ -358,6 +448,9 @@ impl IceoryxLink {
             child,
             peer_timeout: opts.peer_timeout,
             wait_nap: opts.wait_nap,
+            wakeup: opts.wakeup,
+            notifier,
+            listener,
             unanswered_since: None,
             stats: LinkStats::default(),
             stopped: false,
@@ -457,6 +550,11 @@ impl ControllerLink for IceoryxLink {
         if delivered == 0 {
             return Err(self.dead("no controller is subscribed any more"));
         }
+        if self.wakeup == WakeUp::Event {
+            self.notifier
+                .notify()
+                .map_err(|e| transport(format!("notify failed: {e:?}")))?;
+        }
         self.stats.samples_sent += 1;
         if self.unanswered_since.is_none() {
             self.unanswered_since = Some(Instant::now());
@@ -470,6 +568,7 @@ impl ControllerLink for IceoryxLink {
         deadline: Instant,
     ) -> Result<Option<CommandSample>, LinkError> {
         let mut polls: u32 = 0;
+        let wait_start = Instant::now();
         loop {
             loop {
                 match self.subscriber.receive() {
@@ -495,11 +594,29 @@ impl ControllerLink for IceoryxLink {
             if now >= deadline {
                 return Ok(None);
             }
-            match self.wait_nap {
-                Some(nap) if polls >= 64 => {
+            match (self.wakeup, self.wait_nap) {
+                (WakeUp::Event, _) if now.duration_since(wait_start) >= EVENT_SPIN => {
+                    // Wake on the controller's notification, at the latest at the deadline or
+                    // when the peer timeout expires.
+                    let mut limit = deadline.saturating_duration_since(now);
+                    if let Some(since) = self.unanswered_since {
+                        limit = limit.min(
+                            (since + self.peer_timeout + Duration::from_micros(100))
+                                .saturating_duration_since(now),
+                        );
+                    }
+                    // Capped at 1 ms, so a peer that does not notify (an external controller
+                    // started with another --wakeup) is still seen within a millisecond.
+                    let limit = limit.clamp(Duration::from_micros(1), Duration::from_millis(1));
+                    self.listener
+                        .timed_wait(|_| {}, limit)
+                        .map_err(|e| transport(format!("listener wait failed: {e:?}")))?;
+                }
+                (WakeUp::Event, _) => backoff(polls.min(255)),
+                (WakeUp::BusyPoll, Some(nap)) if polls >= 64 => {
                     std::thread::sleep(nap.min(deadline.saturating_duration_since(now)))
                 }
-                _ => backoff(polls),
+                (WakeUp::BusyPoll, _) => backoff(polls),
             }
             polls = polls.saturating_add(1);
         }

@@ -3,6 +3,7 @@
 //! [`write_run`] writes everything a [`RunResult`] holds, also for a failed run (the summary then
 //! says `"status": "failed"` and carries the error), so nothing recorded is lost.
 
+pub mod mcap_log;
 pub mod plots;
 
 use std::fs::File;
@@ -188,9 +189,12 @@ pub struct Written {
     pub timeseries: PathBuf,
     /// PNG plots.
     pub plots: Vec<PathBuf>,
+    /// samples.mcap
+    pub mcap: PathBuf,
 }
 
-/// Write `summary.json`, `timeseries.csv` and the plots of a run into `dir` (created).
+/// Write `summary.json`, `timeseries.csv`, `samples.mcap` and the plots of a run into `dir`
+/// (created).
 /// Plot failures do not lose the data: they are reported after the data files are written.
 pub fn write_run(dir: &Path, scenario: &Scenario, r: &RunResult) -> Result<(Summary, Written)> {
     std::fs::create_dir_all(dir)
@@ -203,6 +207,8 @@ pub fn write_run(dir: &Path, scenario: &Scenario, r: &RunResult) -> Result<(Summ
     let ts_path = dir.join("timeseries.csv");
     write_timeseries(&ts_path, r)
         .with_context(|| format!("cannot write `{}`", ts_path.display()))?;
+    let mcap = dir.join("samples.mcap");
+    mcap_log::write(&mcap, &r.records, scenario.sim.control_period_s)?;
     let plots = write_plots(dir, r)?;
     Ok((
         summary,
@@ -210,6 +216,7 @@ pub fn write_run(dir: &Path, scenario: &Scenario, r: &RunResult) -> Result<(Summ
             summary: summary_path,
             timeseries: ts_path,
             plots,
+            mcap,
         },
     ))
 }

@@ -1,0 +1,137 @@
+//! `samples.mcap`: every [`maglev_shared::SensorSample`] and [`maglev_shared::CommandSample`]
+//! of a run as JSON messages on the topics `/sensor` and `/command` (viewable in Foxglove),
+//! stamped with the simulated time t = tick · Δt (so two runs of one scenario give the same
+//! stamps).
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::Path;
+
+use anyhow::{Result, anyhow};
+use serde_json::json;
+
+use crate::runner::TickRecord;
+
+const SENSOR_SCHEMA: &str = r#"{"type":"object","title":"maglev SensorSample v1","properties":{"tick":{"type":"integer"},"status":{"type":"integer"},"gap_m":{"type":"array","items":{"type":"number"}},"current_a":{"type":"array","items":{"type":"number"}},"accel_mps2":{"type":"number"},"truth_disp_m":{"type":"number"},"truth_vel_mps":{"type":"number"}}}"#;
+const COMMAND_SCHEMA: &str = r#"{"type":"object","title":"maglev CommandSample v1","properties":{"tick":{"type":"integer"},"status":{"type":"integer"},"voltage_v":{"type":"array","items":{"type":"number"}},"lqr_force_n":{"type":"number"},"late":{"type":"boolean"},"lateness_us":{"type":"number"}}}"#;
+
+/// Write the records of a run to `path` (zstd-compressed chunks).
+pub fn write(path: &Path, records: &[TickRecord], control_period_s: f64) -> Result<()> {
+    let err = |e: mcap::McapError| anyhow!("mcap `{}`: {e}", path.display());
+    let file =
+        File::create(path).map_err(|e| anyhow!("cannot create `{}`: {e}", path.display()))?;
+    let mut w = mcap::Writer::new(BufWriter::new(file)).map_err(err)?;
+    let s_schema = w
+        .add_schema(
+            "maglev.SensorSample.v1",
+            "jsonschema",
+            SENSOR_SCHEMA.as_bytes(),
+        )
+        .map_err(err)?;
+    let c_schema = w
+        .add_schema(
+            "maglev.CommandSample.v1",
+            "jsonschema",
+            COMMAND_SCHEMA.as_bytes(),
+        )
+        .map_err(err)?;
+    let meta = BTreeMap::new();
+    let s_chan = w
+        .add_channel(s_schema, "/sensor", "json", &meta)
+        .map_err(err)?;
+    let c_chan = w
+        .add_channel(c_schema, "/command", "json", &meta)
+        .map_err(err)?;
+    for (seq, r) in records.iter().enumerate() {
+        let k = (r.sample.magnet_count as usize).min(maglev_shared::MAX_MAGNETS);
+        let t_ns = (r.sample.tick as f64 * control_period_s * 1e9).round() as u64;
+        let s = json!({
+            "tick": r.sample.tick,
+            "status": r.sample.status,
+            "gap_m": &r.sample.gap_m[..k],
+            "current_a": &r.sample.current_a[..k],
+            "accel_mps2": r.sample.accel_mps2,
+            "truth_disp_m": r.sample.truth_disp_m,
+            "truth_vel_mps": r.sample.truth_vel_mps,
+        });
+        let kc = (r.command.magnet_count as usize).min(maglev_shared::MAX_MAGNETS);
+        let c = json!({
+            "tick": r.command.tick,
+            "status": r.command.status,
+            "voltage_v": &r.command.voltage_v[..kc],
+            "lqr_force_n": r.command.lqr_force_n,
+            "late": r.command_late,
+            "lateness_us": r.lateness_ns as f64 / 1e3,
+        });
+        for (chan, v) in [(s_chan, s), (c_chan, c)] {
+            let data = serde_json::to_vec(&v)?;
+            w.write_to_known_channel(
+                &mcap::records::MessageHeader {
+                    channel_id: chan,
+                    sequence: seq as u32,
+                    log_time: t_ns,
+                    publish_time: t_ns,
+                },
+                &data,
+            )
+            .map_err(err)?;
+        }
+    }
+    w.finish().map_err(err)?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use maglev_shared::{CommandSample, SensorSample};
+
+    #[test]
+    fn round_trips_through_the_mcap_reader() {
+        let mut recs = Vec::new();
+        for i in 0..50u32 {
+            let mut s = SensorSample::zeroed(4);
+            s.tick = i;
+            s.gap_m[2] = 0.02 + i as f32 * 1e-5;
+            let mut c = CommandSample::zeroed(4);
+            c.tick = i;
+            c.voltage_v[1] = -3.5 * i as f32;
+            recs.push(TickRecord {
+                sample: s,
+                command: c,
+                lateness_ns: 0,
+                command_late: i == 7,
+            });
+        }
+        let path = std::env::temp_dir().join(format!("mcap-test-{}.mcap", std::process::id()));
+        write(&path, &recs, 1e-3).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let _ = std::fs::remove_file(&path);
+        let mut n = (0, 0);
+        for m in mcap::MessageStream::new(&bytes).unwrap() {
+            let m = m.unwrap();
+            let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+            let tick = v["tick"].as_u64().unwrap();
+            assert_eq!(m.log_time, tick * 1_000_000);
+            match m.channel.topic.as_str() {
+                "/sensor" => {
+                    n.0 += 1;
+                    let g = v["gap_m"][2].as_f64().unwrap() as f32;
+                    assert_eq!(g, 0.02 + tick as f32 * 1e-5);
+                    assert_eq!(v["gap_m"].as_array().unwrap().len(), 4);
+                }
+                "/command" => {
+                    n.1 += 1;
+                    assert_eq!(
+                        v["voltage_v"][1].as_f64().unwrap() as f32,
+                        -3.5 * tick as f32
+                    );
+                    assert_eq!(v["late"].as_bool().unwrap(), tick == 7);
+                }
+                t => panic!("unexpected topic {t}"),
+            }
+        }
+        assert_eq!(n, (50, 50));
+    }
+}
