@@ -37,7 +37,7 @@ if nm_out="$(arm-none-eabi-nm "$MCU_ELF_DIR/tick-proof" 2>/dev/null)"; then
     echo "proof: FAILED: panic symbols present in tick-proof:" >&2; grep -iE 'panic|rust_begin_unwind' <<<"$nm_out" >&2; exit 1
   fi
 fi
-echo "proof: tick-proof links: no panic path reachable from ControlNode::tick / Controller::step"
+echo "proof: tick-proof links: no panic path reachable from control_tick (CanNode::poll/deadline → SensorAssembler, Controller::step, encode_command_sample, the CAN endpoint)"
 if mcu_cargo build --release --target "$MCU_TARGET" -Zbuild-std=core --bin tick-proof --features planted-panic >"$log" 2>&1; then
   echo "proof: FAILED: the negative control (planted-panic) linked; the check would not catch a panic" >&2
   exit 1

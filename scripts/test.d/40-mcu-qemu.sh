@@ -13,10 +13,7 @@ mcu_need
 vec="target/mcu-vectors"
 t0=$(date +%s)
 echo "40-mcu-qemu: vectors from the host closed loop -> $vec"
-if ! log="$(cargo run -q ${MCU_CARGO_LOCKED---locked} --profile test -p maglev-tests --bin mcu_vectors -- --out "$vec" 2>&1)"; then
-  echo "$log"; echo "40-mcu-qemu: mcu_vectors failed" >&2; exit 1
-fi
-grep '^mcu_vectors' <<<"$log" || true
+bash scripts/mcu/vectors.sh "$vec"
 if ! cmp -s "$vec/k4.bin" tests/vectors/k4.bin || ! cmp -s "$vec/k4_params.rs" tests/vectors/k4_params.rs; then
   echo "40-mcu-qemu: note: tests/vectors/ is an older snapshot than the current controller/plant" \
        "(refresh: cargo run -p maglev-tests --bin mcu_vectors)"
