@@ -35,8 +35,9 @@ fn bench_loop(c: &mut Criterion, name: &str, s: Scenario) {
             let mut done = 0;
             while done < iters {
                 if plant.is_finished() {
-                    if let Ok(p) = Plant::new(&s) {
-                        plant = p;
+                    match Plant::new(&s) {
+                        Ok(p) => plant = p,
+                        Err(_) => break,
                     }
                 }
                 let t = Instant::now();

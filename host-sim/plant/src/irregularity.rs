@@ -53,7 +53,8 @@ impl Irregularity {
         let n = cfg.frequencies as usize;
         let span = x_end_m - x_start_m;
         if n == 0
-            || !(cfg.omega_max_radpm > cfg.omega_min_radpm)
+            || cfg.omega_max_radpm.partial_cmp(&cfg.omega_min_radpm)
+                != Some(core::cmp::Ordering::Greater)
             || !(span.is_finite() && span > 0.0)
         {
             return Err(PlantError::Invalid(format!(
@@ -122,7 +123,7 @@ impl Irregularity {
     #[inline]
     pub fn at(&self, x_m: f64) -> f64 {
         let n = self.values_m.len();
-        if n == 0 || !(x_m > self.x0_m) {
+        if n == 0 || x_m.is_nan() || x_m <= self.x0_m {
             return 0.0;
         }
         let s = (x_m - self.x0_m) / self.dx_m;

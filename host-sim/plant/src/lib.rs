@@ -258,7 +258,7 @@ impl Plant {
         )?;
         let duration = s.duration_s();
         let total = ((duration / period) - 1e-9).ceil();
-        if !(total.is_finite() && total >= 1.0 && total < 2.0e8) {
+        if !(1.0..2.0e8).contains(&total) {
             return Err(PlantError::Invalid(format!(
                 "run length {duration} s at control period {period} s gives {total} ticks"
             )));
@@ -469,7 +469,7 @@ impl Plant {
             return None;
         }
         let rel = x - self.p.approach;
-        if !(rel >= 0.0) {
+        if rel.is_nan() || rel < 0.0 {
             return None;
         }
         let j = (rel / self.p.span_length) as usize;
@@ -765,8 +765,10 @@ impl Plant {
             self.ws.load[slot].iter_mut().for_each(|v| *v = 0.0);
         }
         for i in 0..k {
-            if let Some((j, xi)) = self.ws.span1[i] {
-                if active.contains(&j) {
+            if let Some((j, xi)) = self.ws.span1[i]
+                && active.contains(&j)
+            {
+                {
                     let mut p = self.ws.g1[i];
                     if self.p.paper_load {
                         p += aero.lift_n / k as f64 + aero.moment_nm / self.p.d[i];

@@ -328,6 +328,7 @@ impl SpanModel {
     /// Advance `state` by one step to the new modal load `load_end` (per unit mass) at the end
     /// of the step; `state.load_mps2` is the load at the start. Writes the end state to `out`.
     #[inline]
+    #[allow(clippy::needless_range_loop)]
     pub fn step_into(&self, state: &SpanState, load_end: &[f64], out: &mut SpanState) {
         for n in 0..self.maps.len() {
             let m = &self.maps[n];
