@@ -537,6 +537,29 @@ fn sensor_assembler_counts_lost_repeated_stale() {
 }
 
 #[test]
+fn truth_frame_without_truth_completes_the_tick() {
+    let mut rng = Rng(12);
+    for mode in [BusMode::Classic, BusMode::Fd] {
+        let cfg = ProtocolConfig::new(mode, 4, true, true).unwrap();
+        let mut asm = SensorAssembler::new(cfg);
+        let mut s = sensor_sample(4, 0, &mut rng);
+        s.status &= !sensor::TRUTH_VALID;
+        let frames = encode_s(&cfg, &s);
+        assert_eq!(frames.len(), cfg.sensor_frame_lengths().len());
+        for f in frames.iter() {
+            asm.push(f);
+        }
+        let r = asm.pop_ready().expect("complete without truth");
+        assert_eq!(r.status & (sensor::TRUTH_VALID | sensor::LINK_DEGRADED), 0);
+        assert_eq!(
+            (r.truth_disp_m, r.truth_vel_mps),
+            (0.0, 0.0),
+            "last good (none yet)"
+        );
+    }
+}
+
+#[test]
 fn counter_wraps_across_256_ticks() {
     let mut rng = Rng(8);
     let cfg = ProtocolConfig::new(BusMode::Fd, 8, true, true).unwrap();

@@ -314,9 +314,12 @@ impl SensorAssembler {
                 }
             }
             Message::SimTruth(t) => {
-                s.truth_disp_m = t.disp_m;
-                s.truth_vel_mps = t.vel_mps;
-                self.fresh |= sensor::TRUTH_VALID;
+                // The Invalid marker (NaN) means "no truth this tick".
+                if t.disp_m.is_finite() && t.vel_mps.is_finite() {
+                    s.truth_disp_m = t.disp_m;
+                    s.truth_vel_mps = t.vel_mps;
+                    self.fresh |= sensor::TRUTH_VALID;
+                }
             }
             Message::FdSensor(f) => {
                 let k = (f.magnet_count as usize).min(MAX_MAGNETS);

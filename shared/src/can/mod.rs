@@ -177,8 +177,8 @@ fn push<F: Frame, const N: usize>(
 
 /// Encode one tick's sensor-direction frames (the amplifiers' / accelerometer's / simulator's
 /// side) for `sample`, tick `sample.tick`, into `out` (cleared first). The truth frame is sent
-/// only when `cfg.sim_truth` and the sample has [`sensor::TRUTH_VALID`]; the accelerometer's
-/// valid flag follows [`sensor::ACCEL_VALID`].
+/// whenever `cfg.sim_truth` (NaN values when the sample lacks [`sensor::TRUTH_VALID`]); the
+/// accelerometer's valid flag follows [`sensor::ACCEL_VALID`].
 pub fn encode_sensor_sample<F: Frame>(
     cfg: &ProtocolConfig,
     sample: &SensorSample,
@@ -216,10 +216,17 @@ pub fn encode_sensor_sample<F: Frame>(
             push(out, &mut rep, f.encode(tick)?)?;
         }
     }
-    if cfg.sim_truth && sample.status & sensor::TRUTH_VALID != 0 {
+    if cfg.sim_truth {
+        // Always sent when configured, so the tick completes; without TRUTH_VALID it carries
+        // the Invalid marker and the receiver leaves TRUTH_VALID clear.
+        let valid = sample.status & sensor::TRUTH_VALID != 0;
         let t = SimTruth {
-            disp_m: sample.truth_disp_m,
-            vel_mps: sample.truth_vel_mps,
+            disp_m: if valid { sample.truth_disp_m } else { f32::NAN },
+            vel_mps: if valid {
+                sample.truth_vel_mps
+            } else {
+                f32::NAN
+            },
         };
         push(out, &mut rep, t.encode(tick)?)?;
     }
