@@ -38,6 +38,15 @@ if nm_out="$(arm-none-eabi-nm "$MCU_ELF_DIR/tick-proof" 2>/dev/null)"; then
   fi
 fi
 echo "proof: tick-proof links: no panic path reachable from control_tick (CanNode::poll/deadline → SensorAssembler, Controller::step, encode_command_sample, the CAN endpoint)"
+# The production-shaped image also boots and ticks: 10 SysTick periods, then semihosting exit 0.
+if ! timeout 20 qemu-system-arm -machine mps2-an386 -cpu cortex-m4 -nographic -monitor none \
+     -semihosting-config enable=on,target=native -icount shift=0,sleep=off \
+     -kernel "$MCU_ELF_DIR/tick-proof" >/dev/null 2>&1; then
+  echo "proof: FAILED: tick-proof did not run 10 control ticks under QEMU" >&2; exit 1
+fi
+if command -v arm-none-eabi-size >/dev/null; then
+  echo "proof: tick-proof (the production tick path alone): $(arm-none-eabi-size "$MCU_ELF_DIR/tick-proof" | awk 'NR == 2 { printf "flash %d B (text %d + data %d), static RAM %d B (data + bss)", $1 + $2, $1, $2, $2 + $3 }')"
+fi
 if mcu_cargo build --release --target "$MCU_TARGET" -Zbuild-std=core --bin tick-proof --features planted-panic >"$log" 2>&1; then
   echo "proof: FAILED: the negative control (planted-panic) linked; the check would not catch a panic" >&2
   exit 1

@@ -14,7 +14,8 @@
 #![no_std]
 #![no_main]
 
-use core::sync::atomic::{AtomicU32, Ordering};
+use core::mem::MaybeUninit;
+use core::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 
 use cortex_m_rt::{entry, exception};
 use cortex_m_semihosting::debug;
@@ -35,16 +36,19 @@ static mut BUS: (u8, u8, bool, bool) = (1, 4, true, true);
 static mut RX: (u8, [(u16, u8, [u8; 64]); 4]) = (0, [(0, 0, [0; 64]); 4]);
 /// What the node sent last; written volatile so the transmit path is not dead code.
 static mut TX: [u8; 64] = [0; 64];
-/// The node on its bus.
-static mut NODE: Option<CanNode<SoftCan<RawFrame, 16>>> = None;
+/// The node on its bus: in `.bss` (an `Option` with a non-zero `None` would put a 4 KiB
+/// initialiser into flash), valid once `NODE_READY` is set.
+static mut NODE: MaybeUninit<CanNode<SoftCan<RawFrame, 16>>> = MaybeUninit::uninit();
+static NODE_READY: AtomicBool = AtomicBool::new(false);
 static TICKS: AtomicU32 = AtomicU32::new(0);
 
 #[exception]
 fn SysTick() {
-    // SAFETY: NODE is written by main before SysTick starts; the handler does not nest.
-    let Some(node) = (unsafe { (*&raw mut NODE).as_mut() }) else {
+    if !NODE_READY.load(Ordering::Acquire) {
         return;
-    };
+    }
+    // SAFETY: initialised (NODE_READY), and only this handler uses it from now on.
+    let node = unsafe { (*&raw mut NODE).assume_init_mut() };
     // SAFETY: plain data, only this handler touches it once SysTick runs.
     let (n, frames) = unsafe { core::ptr::read_volatile(&raw const RX) };
     for (id, len, data) in frames.iter().take(n as usize) {
@@ -90,7 +94,9 @@ fn main() -> ! {
             cortex_m::asm::wfi();
         }
     };
-    unsafe { *&raw mut NODE = Some(control_node(SoftCan::new(), params, cfg)) };
+    // SAFETY: SysTick is not running yet; nothing else touches NODE.
+    unsafe { (*&raw mut NODE).write(control_node(SoftCan::new(), params, cfg)) };
+    NODE_READY.store(true, Ordering::Release);
     if let Some(mut cp) = cortex_m::Peripherals::take() {
         board::start_control_tick(&mut cp.SYST);
         while TICKS.load(Ordering::Relaxed) < 10 {
