@@ -75,9 +75,9 @@ fn run() -> Result<()> {
                 ticks = v
                     .parse()
                     .with_context(|| format!("--ticks: `{v}` is not a tick count"))?;
-                if !(10..=2000).contains(&ticks) {
+                if !(10..=350).contains(&ticks) {
                     bail!(
-                        "--ticks: {ticks} outside 10..=2000 (the image's flash holds ~2000 ticks in all)"
+                        "--ticks: {ticks} outside 10..=350 (3 cases of 160 bytes per tick must fit the 256 KiB flash beside the code)"
                     );
                 }
             }
