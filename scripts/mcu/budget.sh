@@ -16,7 +16,7 @@
 # ~25 % headroom; the step's K=4 budget is the 1000-instruction goal; README.md).
 set -euo pipefail
 source "$(dirname "$0")/env.sh"
-# measured (worst tick, FD bus): tick 3857 / 4437 / 5551, step 439 / 658 / 1092 for K = 2 / 4 / 8
+# measured (worst tick, FD bus): tick 3870 / 4450 / 5559, step 439 / 658 / 1088 for K = 2 / 4 / 8
 declare -A BUDGET=([2]=4800 [4]=5500 [8]=6900)
 declare -A STEP_BUDGET=([2]=600 [4]=1000 [8]=1400)
 check=0; build=1
