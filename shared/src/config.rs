@@ -295,6 +295,17 @@ pub enum EventAction {
     Continue,
 }
 
+/// How each guideway modal equation is advanced over a plant step (NOTES #20).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
+pub enum ModalIntegration {
+    /// Exact solution of each modal equation for a load linear over the step (default).
+    Exact,
+    /// Newmark constant average acceleration, as in Section 4 of the paper.
+    Newmark,
+}
+
 /// Integration and run control (Section 4).
 #[derive(Clone, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
@@ -318,6 +329,8 @@ pub struct SimConfig {
     pub on_gap_band: EventAction,
     /// Run length override [s]; `None` runs to t_end = (N L + l)/v.
     pub duration_s: Option<f64>,
+    /// Integration of the guideway's modal equations (NOTES #20).
+    pub modal_scheme: ModalIntegration,
 }
 
 /// CAN bus settings.
@@ -1075,6 +1088,7 @@ impl Default for SimConfig {
             on_contact: EventAction::Stop,
             on_gap_band: EventAction::Continue,
             duration_s: None,
+            modal_scheme: ModalIntegration::Exact,
         }
     }
 }

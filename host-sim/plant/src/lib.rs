@@ -31,7 +31,7 @@ pub mod irregularity;
 pub mod recording;
 pub mod span;
 
-use maglev_shared::config::{EventAction, GuidewayLoadForm, LoopForm, Scenario};
+use maglev_shared::config::{EventAction, GuidewayLoadForm, LoopForm, ModalIntegration, Scenario};
 use maglev_shared::params::{VehicleDerived, lqr_gains};
 use maglev_shared::sample::MAX_MAGNETS;
 use maglev_shared::status::sensor;
@@ -220,10 +220,21 @@ impl Plant {
     /// (`maglev_shared::params::VehicleDerived`), the irregularity profile (Eq. 30), the wind
     /// field (Eqs. 23–25, only when `wind.enabled`), and the equilibrium initial state.
     pub fn new(scenario: &Scenario) -> Result<Self, PlantError> {
-        Self::with_options(scenario, PlantOptions::default())
+        let modal_scheme = match scenario.sim.modal_scheme {
+            ModalIntegration::Exact => ModalScheme::Exact,
+            ModalIntegration::Newmark => ModalScheme::Newmark,
+        };
+        Self::with_options(
+            scenario,
+            PlantOptions {
+                modal_scheme,
+                rigid_guideway: false,
+            },
+        )
     }
 
-    /// [`Plant::new`] with non-scenario options.
+    /// [`Plant::new`] with explicit options (`opts.modal_scheme` overrides
+    /// `sim.modal_scheme`).
     pub fn with_options(scenario: &Scenario, opts: PlantOptions) -> Result<Self, PlantError> {
         scenario
             .validate()
