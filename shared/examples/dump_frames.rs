@@ -7,6 +7,7 @@
 //! "steps": {name: quantisation step}}`; `null` means NaN/∞ (sent as the Invalid marker).
 //! Expected values are the inputs clamped to the documented range (the encoder saturates);
 //! the signal names are the DBC's. The optional candump -L log holds the same frames.
+#![allow(clippy::needless_range_loop)]
 
 use std::fmt::Write as _;
 use std::io::Write;

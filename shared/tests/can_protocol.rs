@@ -1,5 +1,6 @@
 //! Protocol tests: round trips at the range limits, saturation, NaN marker, rejection of corrupt,
 //! stale and repeated frames, loss counting, garbage input, bus load against hand-counted bits.
+#![allow(clippy::needless_range_loop)]
 
 use embedded_can::{ExtendedId, Frame, StandardId};
 use heapless::Vec;
@@ -430,7 +431,7 @@ fn sensor_assembler_round_trip_all_configs() {
                         assert_close("gap", s.gap_m[i], r.gap_m[i], &scaling::GAP);
                         assert_close("current", s.current_a[i], r.current_a[i], &scaling::CURRENT);
                     }
-                    let mut want = (((1u32 << k) - 1) << sensor::MAGNET_VALID_SHIFT) as u32;
+                    let mut want = ((1u32 << k) - 1) << sensor::MAGNET_VALID_SHIFT;
                     if accel || mode == BusMode::Fd {
                         want |= sensor::ACCEL_VALID;
                         assert_close("accel", s.accel_mps2, r.accel_mps2, &scaling::ACCEL);
@@ -597,7 +598,7 @@ fn command_assembler_round_trip_and_loss() {
                     c.voltage_v[i] = rng.range(-650.0, 650.0);
                 }
                 c.lqr_force_n = rng.range(-8.0e5, 8.0e5);
-                c.status = (tick & 0x7FF) as u32;
+                c.status = tick & 0x7FF;
                 let mut out: Vec<RawFrame, MAX_COMMAND_FRAMES> = Vec::new();
                 encode_command_sample(&cfg, &c, &mut out).unwrap();
                 let drop = mode == BusMode::Classic && k > 3 && tick % 10 == 0;

@@ -313,13 +313,11 @@ impl SensorAssembler {
                     inc(&mut self.counters.saturated);
                 }
             }
-            Message::SimTruth(t) => {
-                // The Invalid marker (NaN) means "no truth this tick".
-                if t.disp_m.is_finite() && t.vel_mps.is_finite() {
-                    s.truth_disp_m = t.disp_m;
-                    s.truth_vel_mps = t.vel_mps;
-                    self.fresh |= sensor::TRUTH_VALID;
-                }
+            // The Invalid marker (NaN) means "no truth this tick".
+            Message::SimTruth(t) if t.disp_m.is_finite() && t.vel_mps.is_finite() => {
+                s.truth_disp_m = t.disp_m;
+                s.truth_vel_mps = t.vel_mps;
+                self.fresh |= sensor::TRUTH_VALID;
             }
             Message::FdSensor(f) => {
                 let k = (f.magnet_count as usize).min(MAX_MAGNETS);
