@@ -25,6 +25,9 @@ pub struct PointResult {
     pub stopped_by_event: bool,
     /// Set when the run failed (the metrics cover what was recorded).
     pub error: Option<String>,
+    /// Time of the first tick on which the controller's safety logic acted (a fault bit, hold
+    /// or ramp in its command), if any [s].
+    pub safety_trip_s: Option<f64>,
     /// Selected time histories `(name, t, values)`, when asked for.
     pub histories: Vec<(String, Vec<f64>, Vec<f64>)>,
 }
@@ -34,6 +37,14 @@ pub fn run_point(s: &Scenario, keep: &[&str]) -> Result<PointResult> {
     let start = Instant::now();
     let opts = RunOptions::new(LinkSpec::Inproc);
     let r = run_scenario(s, &opts)?;
+    let fault_bits = maglev_shared::status::command::ANY_FAULT
+        | maglev_shared::status::command::HOLDING
+        | maglev_shared::status::command::SAFE_RAMP;
+    let safety_trip_s = r
+        .records
+        .iter()
+        .position(|t| t.command.status & fault_bits != 0)
+        .map(|i| i as f64 * s.sim.control_period_s);
     let rec = r.plant.recording();
     let metrics = rec.metrics();
     let t = rec.column("t_s").map(|c| c.to_vec()).unwrap_or_default();
@@ -50,6 +61,7 @@ pub fn run_point(s: &Scenario, keep: &[&str]) -> Result<PointResult> {
         wall_s: start.elapsed().as_secs_f64(),
         stopped_by_event: r.stopped_by_event,
         error: r.error.clone(),
+        safety_trip_s,
         histories,
     })
 }

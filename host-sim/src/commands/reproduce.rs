@@ -46,6 +46,9 @@ pub struct Args {
 
 const COMFORT_MPS2: f64 = 0.05 * GRAVITY_MPS2;
 
+/// LQR weights χ [N/m] of the extra study "what χ keeps 0.05 g" (600 km/h, U = 15 m/s).
+const CHIS: [f64; 7] = [0.0, 1.0e2, 1.0e3, 1.0e4, 1.0e5, 1.0e6, 1.0e7];
+
 /// Which study a run belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Study {
@@ -56,6 +59,7 @@ enum Study {
     WindNoLqr,
     WindLqr,
     History,
+    Chi,
 }
 
 struct Job {
@@ -193,6 +197,19 @@ pub fn execute(args: Args) -> Result<()> {
                 study: Study::WindSpeed,
                 vehicle: vi,
                 x: u,
+                scenario: s,
+            });
+        }
+        for chi in CHIS {
+            let mut s = base.clone();
+            s.speed_kmh = 600.0;
+            s.wind.enabled = true;
+            s.wind.mean_speed_mps = 15.0;
+            s.controller.lqr.chi = chi;
+            jobs.push(Job {
+                study: Study::Chi,
+                vehicle: vi,
+                x: chi,
                 scenario: s,
             });
         }
@@ -652,7 +669,7 @@ pub fn execute(args: Args) -> Result<()> {
             format!("Fig. 14 {name}"),
             "L_w = 0 amplifies a_v,max; it converges by L_w = 12 L".into(),
             format!(
-                "a(0)/a(12L) = {:.2}, |a(11L) − a(12L)|/a(12L) = {:.1} %",
+                "a(0)/a(12L) = {:.2}, abs(a(11L) − a(12L))/a(12L) = {:.1} %",
                 a0 / a12,
                 100.0 * (a11 - a12).abs() / a12
             ),
@@ -832,6 +849,70 @@ pub fn execute(args: Args) -> Result<()> {
         verdict(max_y(&gm[1]) > max_y(&gm[0])).into(),
     ));
 
+    // ---- extra: which χ keeps the ride within 0.05 g -----------------------------------------
+    let cs: Vec<Vec<(f64, f64)>> = (0..2)
+        .map(|v| {
+            series(Study::Chi, v, &av)
+                .into_iter()
+                .filter(|p| p.0 > 0.0)
+                .map(|(x, y)| (x.log10(), y))
+                .collect()
+        })
+        .collect();
+    line_chart(
+        &out.join("extra-chi.png"),
+        "a_v,max against the LQR weight χ, 600 km/h, U = 15 m/s (not in the paper)",
+        "log10 χ [N/m]",
+        "a_v,max [m/s²]",
+        &[
+            Series::new("EMS-MG", cs[0].clone()),
+            Series::new("EDS-MG", cs[1].clone()),
+        ],
+        Some(&comfort),
+    )?;
+    let _ = writeln!(
+        md,
+        "## Extra: the LQR weight χ that keeps 0.05 g (600 km/h, U = 15 m/s)\n\n![](extra-chi.png)\n"
+    );
+    let _ = writeln!(
+        md,
+        "With R = k_w/χ² the LQR is a spring χ and a damper √(2 M0 χ) on the car's heave (Eq. 15). χ = 100 N/m on a \
+         {:.0} t car is a 0.007 Hz spring and a {:.0} N·s/m damper: too weak to matter, unless the paper's χ is in other units.\n",
+        VehicleDerived::from_scenario(&vehicles[0]).total_mass_kg / 1e3,
+        (2.0 * VehicleDerived::from_scenario(&vehicles[0]).total_mass_kg * 100.0).sqrt()
+    );
+    for (vi, name) in names.iter().enumerate() {
+        let runs = pick(Study::Chi, vi);
+        let first_ok = runs
+            .iter()
+            .find(|(c, p)| *c > 0.0 && p.metrics.a_v_max_mps2 <= COMFORT_MPS2)
+            .map(|(c, _)| *c);
+        let row = runs
+            .iter()
+            .map(|(c, p)| {
+                format!(
+                    "χ={c:.0e}: {:.3}{}",
+                    p.metrics.a_v_max_mps2,
+                    if p.safety_trip_s.is_some() {
+                        " (safety trip)"
+                    } else {
+                        ""
+                    }
+                )
+            })
+            .collect::<Vec<_>>()
+            .join(", ");
+        let _ = writeln!(md, "{name}: a_v,max [m/s²] {row}.\n");
+        table.push((
+            format!("extra χ {name}"),
+            "(not in the paper) smallest χ within 0.05 g at 600 km/h".into(),
+            first_ok
+                .map(|c| format!("χ = {c:.0e} N/m"))
+                .unwrap_or_else(|| "none up to 1e7 N/m".into()),
+            "—".into(),
+        ));
+    }
+
     // ---- Figs. 20–21 time histories, gap histories ---------------------------------------
     let _ = writeln!(
         md,
@@ -907,7 +988,7 @@ pub fn execute(args: Args) -> Result<()> {
         if peaks.len() == 2 {
             let _ = writeln!(
                 md,
-                "{name}: peak |ü_v| {:.3} m/s² without, {:.3} m/s² with the LQR ({:.0} %).\n",
+                "{name}: peak abs(ü_v) {:.3} m/s² without, {:.3} m/s² with the LQR ({:.0} %).\n",
                 peaks[0],
                 peaks[1],
                 100.0 * peaks[1] / peaks[0]
@@ -921,7 +1002,7 @@ pub fn execute(args: Args) -> Result<()> {
         table.push((
             format!("Fig. {} {name}", if vi == 1 { 20 } else { 21 }),
             "the LQR suppresses the car's acceleration (more for EDS-MG)".into(),
-            format!("peak |ü_v| with/without LQR = {:.2}", reduction),
+            format!("peak abs(ü_v) with/without LQR = {:.2}", reduction),
             verdict(reduction < 1.0).into(),
         ));
     }
@@ -938,12 +1019,16 @@ pub fn execute(args: Args) -> Result<()> {
         md,
         "The PID regulates γ = i/h, i.e. the force, not the gap (NOTES #8): a steady lift makes the car drift. \
          Smallest gap over all runs: EMS-MG {:.2} mm (h0 = {:.0} mm), EDS-MG {:.2} mm (h0 = {:.0} mm); \
-         runs with a contact event: {} of {}.\n",
+         runs with a contact event: {} of {}; runs in which the controller's safety logic acted (implausible \
+         gap or current: fault bits, hold, ramp to the safe voltage): {} of {}. A trip is the controller's defined \
+         reaction to the drift, and the acceleration peaks it causes dominate a_v,max in those runs.\n",
         gap_min(0) * 1e3,
         vehicles[0].magnets.nominal_gap_m * 1e3,
         gap_min(1) * 1e3,
         vehicles[1].magnets.nominal_gap_m * 1e3,
         contact_count(&all),
+        all.len(),
+        all.iter().filter(|p| p.safety_trip_s.is_some()).count(),
         all.len()
     );
     table.push((
