@@ -482,3 +482,67 @@ fn aerodynamic_forces_follow_pitch_and_steady_lift_drifts_the_car() {
         "NOTES #8 drift"
     );
 }
+
+/// The control period may be sub-stepped: the car's response converges with the step
+/// (Newmark is second order), so 1 and 4 sub-steps agree closely.
+#[test]
+fn substeps_converge() {
+    let mut out = Vec::new();
+    for sub in [1, 4] {
+        let mut s = ems_paper(300.0, 4, 20);
+        s.sim.substeps = sub;
+        let mut plant = Plant::new(&s).unwrap();
+        run(&mut plant);
+        out.push(plant.metrics());
+    }
+    println!(
+        "substeps 1 vs 4: a_v_max {:.6e} / {:.6e}, mid disp {:.6e} / {:.6e}, a_mid<=100Hz {:.5e} / {:.5e}",
+        out[0].a_v_max_mps2,
+        out[1].a_v_max_mps2,
+        out[0].mid_disp_max_m,
+        out[1].mid_disp_max_m,
+        out[0].a_mid_max_le100hz_mps2,
+        out[1].a_mid_max_le100hz_mps2
+    );
+    assert!((out[0].a_v_max_mps2 / out[1].a_v_max_mps2 - 1.0).abs() < 0.01);
+    assert!((out[0].mid_disp_max_m / out[1].mid_disp_max_m - 1.0).abs() < 1e-3);
+    assert!((out[0].a_mid_max_le100hz_mps2 / out[1].a_mid_max_le100hz_mps2 - 1.0).abs() < 0.01);
+}
+
+/// NOTES #11: the paper's girder load G_k + F_y/K + M_z/d_k is selectable and recorded. With
+/// a steady lift the extra F_y/K pushes the girder down by about its static effect.
+#[test]
+fn paper_load_form_adds_the_aerodynamic_terms() {
+    let mut res = Vec::new();
+    for form in [
+        maglev_shared::config::GuidewayLoadForm::Physical,
+        maglev_shared::config::GuidewayLoadForm::Paper,
+    ] {
+        let mut s = ems_paper(300.0, 24, 20);
+        s.wind.enabled = true;
+        s.wind.turbulence = false;
+        s.guideway.load_form = form;
+        let mut plant = Plant::new(&s).unwrap();
+        run(&mut plant);
+        let rec = plant.recording();
+        // the last span: the lift has reached its steady value (L_w = 12 L)
+        let mid = rec.col(rec.cols.mid_disp + 23);
+        let peak = mid.iter().fold(0.0f64, |m, v| m.min(*v));
+        let lift = rec.col(rec.cols.aero[0])[rec.len() - 1];
+        res.push((rec.load_form, peak, lift));
+    }
+    println!("{res:?}");
+    assert_eq!(res[0].0, "physical");
+    assert_eq!(res[1].0, "paper");
+    // extra static deflection of F_y spread over the 4 magnets of the centred car (same
+    // influence line as the weight); M_z/d_k cancels pairwise for the symmetric layout
+    let extra: f64 = [3.125, 9.375, 15.625, 21.875]
+        .iter()
+        .map(|a| static_mid(res[1].2 / 4.0, *a))
+        .sum();
+    let diff = res[1].1 - res[0].1;
+    assert!(
+        (diff / extra - 1.0).abs() < 0.1,
+        "diff {diff:.3e} vs static {extra:.3e}"
+    );
+}
