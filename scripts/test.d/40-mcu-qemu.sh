@@ -26,7 +26,7 @@ python3 - "$bad/k4.bin" <<'PY'
 import struct, sys
 path = sys.argv[1]
 b = bytearray(open(path, 'rb').read())
-header, sample, command = 8 * 4, 96, 64
+header, sample, command = 11 * 4, 96, 64   # vectors FORMAT_VERSION 3
 off = header + 100 * (sample + command) + sample + 16   # tick 100, command.voltage_v[0]
 v = struct.unpack_from('<f', b, off)[0]
 struct.pack_into('<f', b, off, v + 0.05)

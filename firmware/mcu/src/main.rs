@@ -156,14 +156,17 @@ fn compare(got: &CommandSample, want: &CommandSample) -> (bool, u32) {
     (ok, ulp)
 }
 
-/// Link errors of one assembler: every count that is not a clean delivery.
-fn link_errors(c: &LinkCounters) -> u32 {
+/// Link errors of one assembler: every count that is not a clean delivery, except the losses
+/// of planned outage ticks (`lost_ticks` whole ticks of `frames_per_tick` frames each).
+fn link_errors(c: &LinkCounters, frames_per_tick: u32) -> u32 {
+    let planned = c.lost_ticks;
     c.lost
+        .abs_diff(planned.wrapping_mul(frames_per_tick))
+        .wrapping_add(c.ticks_degraded.abs_diff(planned))
         .wrapping_add(c.repeated)
         .wrapping_add(c.stale)
         .wrapping_add(c.corrupt())
         .wrapping_add(c.foreign)
-        .wrapping_add(c.ticks_degraded)
         .wrapping_add(c.overrun)
 }
 
@@ -193,7 +196,10 @@ fn SysTick() {
     };
     // The emulated amplifiers and accelerometer node put this tick's measurements on the bus.
     let mut frames: Vec<RawFrame, MAX_SENSOR_FRAMES> = Vec::new();
+    let outage = app.next == app.vectors.outage_tick;
     match encode_sensor_sample(&app.vectors.protocol, &sample, &mut frames) {
+        // The outage tick: the bus stays silent this period.
+        Ok(_) if outage => {}
         Ok(_) => {
             for f in &frames {
                 app.shadow_assembler.push(f);
@@ -227,6 +233,8 @@ fn SysTick() {
             app.step_sum += u64::from(n);
             Some(c)
         }
+        // The outage tick: the node answered with the stale-sample hold; so does the shadow.
+        None if outage => Some(app.shadow.step_missing()),
         None => None,
     };
     let Some(got) = app.node.last_command().copied() else {
@@ -357,13 +365,17 @@ fn run_case(syst: &mut SYST, case: &Case, classic: bool) -> bool {
         return false;
     };
     let st = app.node.stats();
-    let link = link_errors(app.node.link_counters())
-        .wrapping_add(link_errors(app.amplifiers.counters()))
+    let per_tick = vectors.protocol.sensor_frame_lengths().len() as u32;
+    // The node must have met the outage exactly as the host's did, and nothing else.
+    let outage_ok = st.steps_deadline == vectors.host_deadline_steps
+        && app.node.link_counters().lost_ticks == vectors.host_lost_ticks;
+    let link = link_errors(app.node.link_counters(), per_tick)
+        .wrapping_add(link_errors(app.amplifiers.counters(), 0))
+        .wrapping_add(u32::from(!outage_ok))
         .wrapping_add(st.rx_errors)
         .wrapping_add(st.tx_errors)
         .wrapping_add(st.tx_dropped)
         .wrapping_add(st.encode_errors)
-        .wrapping_add(st.steps_deadline)
         .wrapping_add(app.bus_errors)
         .wrapping_add(app.node.can_mut().overruns);
     hprintln!(

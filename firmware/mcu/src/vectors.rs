@@ -6,15 +6,17 @@
 //! `#[repr(C)]` bytes of the plant's [`SensorSample`] and of the host's [`CommandSample`] for it
 //! (the host passed the sample through the CAN protocol first, as the image does). `bus`: bit 0
 //! CAN FD, bit 1 accelerometer node, bit 2 simulation truth frame ([`ProtocolConfig`]), bit 3 the
-//! host got the same commands over classic CAN (so the image replays the case on both buses).
+//! host got the same commands over classic CAN (so the image replays the case on both buses);
+//! then `outage` (the tick at which the bus stays silent, `u32::MAX` = none) and the host node's
+//! deadline steps and lost ticks at the end, which the image's node must reproduce.
 use maglev_shared::can::{BusMode, ProtocolConfig};
 use maglev_shared::{CommandSample, SAMPLE_VERSION, SensorSample};
 
 /// First word of a vector file ("MGV1").
 pub const MAGIC: u32 = u32::from_le_bytes(*b"MGV1");
 /// Layout version this decoder reads.
-pub const FORMAT_VERSION: u32 = 2;
-const HEADER_BYTES: usize = 8 * 4;
+pub const FORMAT_VERSION: u32 = 3;
+const HEADER_BYTES: usize = 11 * 4;
 const SAMPLE_BYTES: usize = core::mem::size_of::<SensorSample>();
 const COMMAND_BYTES: usize = core::mem::size_of::<CommandSample>();
 const RECORD_BYTES: usize = SAMPLE_BYTES + COMMAND_BYTES;
@@ -48,6 +50,12 @@ pub struct Vectors {
     pub protocol: ProtocolConfig,
     /// The host found that classic CAN gives the same commands (bus bit 3): replay on both.
     pub classic_too: bool,
+    /// The tick at which no sensor frame is sent (`u32::MAX`: none).
+    pub outage_tick: u32,
+    /// The host node's deadline steps at the end of the case.
+    pub host_deadline_steps: u32,
+    /// The host node's lost ticks at the end of the case.
+    pub host_lost_ticks: u32,
 }
 
 fn word(bytes: &[u8], i: usize) -> Option<u32> {
@@ -92,6 +100,9 @@ impl Vectors {
             ticks,
             protocol,
             classic_too: bus & 8 != 0,
+            outage_tick: w(8)?,
+            host_deadline_steps: w(9)?,
+            host_lost_ticks: w(10)?,
         })
     }
 

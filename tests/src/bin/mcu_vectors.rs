@@ -6,7 +6,8 @@
 //! built-in rigid-car model while the plant cannot levitate yet) crosses the CAN protocol as it
 //! does on the MCU (`encode_sensor_sample` → the firmware's `CanNode`: `SensorAssembler` →
 //! `Controller::step`, so the controller sees the same quantised values), and the host build's
-//! [`CommandSample`] drives the plant for the next period. It records every tick's plant sample
+//! [`CommandSample`] drives the plant for the next period. At tick 150 ([`OUTAGE_TICK`]) no
+//! sensor frame is sent: the node's deadline path answers with the stale-sample hold. It records every tick's plant sample
 //! (the MCU's emulated amplifiers encode it again) and the host's command:
 //!
 //! * `k<K>.bin` — header + one record per tick (format below, decoded by
@@ -18,6 +19,8 @@
 //! `MAGIC, FORMAT_VERSION, SAMPLE_VERSION, K, ticks, size_of::<SensorSample>(),
 //! size_of::<CommandSample>(), bus` (bit 0 CAN FD, bit 1 accelerometer node, bit 2 truth frame,
 //! bit 3 classic CAN gives the same commands, so the image replays the case on classic too),
+//! outage tick (no frame sent that period; `u32::MAX` = none), and the host node's counts at the
+//! end — deadline steps and lost ticks — which the image's node must reproduce,
 //! then `ticks` records of the `#[repr(C)]` bytes of the `SensorSample` followed by those of the
 //! expected `CommandSample`.
 //!
@@ -37,7 +40,11 @@ use maglev_shared::{CommandSample, GRAVITY_MPS2, MAX_MAGNETS, SAMPLE_VERSION, Se
 /// First word of a vector file ("MGV1" in little-endian byte order).
 const MAGIC: u32 = u32::from_le_bytes(*b"MGV1");
 /// Version of the vector file layout; `firmware/mcu/src/vectors.rs` checks it.
-const FORMAT_VERSION: u32 = 2;
+const FORMAT_VERSION: u32 = 3;
+/// The tick at which the whole bus goes silent for one period (no sensor frame arrives): the
+/// node's deadline path answers it (`Controller::step_missing`, the stale-sample hold), on the
+/// host and on the MCU alike.
+const OUTAGE_TICK: u32 = 150;
 
 /// The cases: scenario file (under `hil-configs/`) and its expected magnet count.
 const CASES: [(&str, usize); 3] = [("eds-mg", 2), ("ems-mg", 4), ("tr06", 8)];
@@ -107,10 +114,11 @@ fn run() -> Result<()> {
                 scenario.magnet_count()
             );
         }
-        let (records, used) =
+        let g =
             generate(&scenario, ticks, source).with_context(|| format!("case {name} (K = {k})"))?;
+        let (records, used) = (&g.records, g.source);
         let cfg = protocol(&scenario)?;
-        let classic = classic_agrees(&scenario, &records)?;
+        let classic = classic_agrees(&scenario, records)?;
         let bus = u32::from(cfg.mode == BusMode::Fd)
             | (u32::from(cfg.accel_node) << 1)
             | (u32::from(cfg.sim_truth) << 2)
@@ -125,7 +133,8 @@ fn run() -> Result<()> {
             k,
             bus,
             &ControllerParams::from_scenario(&scenario),
-            &records,
+            records,
+            g.counts,
         )?;
         println!(
             "mcu_vectors: K={k} ({name}): {} ticks from the {used}, written to {}",
@@ -136,12 +145,16 @@ fn run() -> Result<()> {
     Ok(())
 }
 
-/// Close the loop for `ticks` periods; returns every (sample, command) pair and the source used.
-fn generate(
-    scenario: &Scenario,
-    ticks: u32,
-    source: Source,
-) -> Result<(Vec<(SensorSample, CommandSample)>, &'static str)> {
+/// What one case produced.
+struct Generated {
+    records: Vec<(SensorSample, CommandSample)>,
+    source: &'static str,
+    /// The host node's deadline steps and lost ticks at the end.
+    counts: [u32; 2],
+}
+
+/// Close the loop for `ticks` periods, with the bus silent at [`OUTAGE_TICK`].
+fn generate(scenario: &Scenario, ticks: u32, source: Source) -> Result<Generated> {
     let params = ControllerParams::from_scenario(scenario);
     let use_plant = match source {
         Source::Plant => true,
@@ -154,7 +167,7 @@ fn generate(
         let mut plant = maglev_plant::Plant::new(scenario)?;
         for _ in 0..ticks {
             let sample = plant.sense();
-            let command = bus.tick(&sample)?;
+            let command = bus.tick(&sample, records.len() as u32 == OUTAGE_TICK)?;
             plant.apply(&command);
             records.push((sample, command));
             if let Err(e) = plant.advance() {
@@ -170,17 +183,25 @@ fn generate(
                 break;
             }
         }
-        Ok((records, "plant (maglev_plant::Plant)"))
+        Ok(Generated {
+            records,
+            source: "plant (maglev_plant::Plant)",
+            counts: bus.counts(),
+        })
     } else {
         let mut car = RigidCar::new(scenario);
         for _ in 0..ticks {
             let sample = car.sense();
-            let command = bus.tick(&sample)?;
+            let command = bus.tick(&sample, records.len() as u32 == OUTAGE_TICK)?;
             car.apply(&command);
             car.advance();
             records.push((sample, command));
         }
-        Ok((records, "built-in rigid-car model"))
+        Ok(Generated {
+            records,
+            source: "built-in rigid-car model",
+            counts: bus.counts(),
+        })
     }
 }
 
@@ -213,13 +234,16 @@ impl HostBus {
         }
     }
 
-    /// One period: `sample` on the bus, the node's tick; returns the command it produced.
-    fn tick(&mut self, sample: &SensorSample) -> Result<CommandSample> {
+    /// One period: `sample` on the bus (unless `silent`), the node's tick; returns the command
+    /// it produced.
+    fn tick(&mut self, sample: &SensorSample, silent: bool) -> Result<CommandSample> {
         // heapless::Vec<RawFrame, MAX_SENSOR_FRAMES>, named through the signature.
         let mut frames = Default::default();
         encode_sensor_sample::<RawFrame>(&self.cfg, sample, &mut frames)
             .map_err(|e| anyhow::anyhow!("tick {}: cannot encode: {e:?}", sample.tick))?;
-        self.node.can_mut().rx.extend(frames.iter().copied());
+        if !silent {
+            self.node.can_mut().rx.extend(frames.iter().copied());
+        }
         let _ = self.node.poll();
         let _ = self.node.deadline();
         self.node.can_mut().tx.clear();
@@ -227,6 +251,14 @@ impl HostBus {
             .last_command()
             .copied()
             .with_context(|| format!("tick {}: the CAN node produced no command", sample.tick))
+    }
+
+    /// Deadline steps and lost ticks so far.
+    fn counts(&self) -> [u32; 2] {
+        [
+            self.node.stats().steps_deadline,
+            self.node.link_counters().lost_ticks,
+        ]
     }
 }
 
@@ -269,8 +301,8 @@ fn classic_agrees(scenario: &Scenario, records: &[(SensorSample, CommandSample)]
     let cfg = ProtocolConfig::new(BusMode::Classic, fd.k(), fd.accel_node, fd.sim_truth)
         .context("no classic CAN protocol for this K")?;
     let mut bus = HostBus::new(cfg, ControllerParams::from_scenario(scenario));
-    for (sample, want) in records {
-        let got = bus.tick(sample)?;
+    for (i, (sample, want)) in records.iter().enumerate() {
+        let got = bus.tick(sample, i as u32 == OUTAGE_TICK)?;
         if command_bytes(&got) != command_bytes(want) {
             return Ok(false);
         }
@@ -296,7 +328,13 @@ fn write_case(
     bus: u32,
     params: &ControllerParams,
     records: &[(SensorSample, CommandSample)],
+    counts: [u32; 2],
 ) -> Result<()> {
+    let outage = if (OUTAGE_TICK as usize) < records.len() {
+        OUTAGE_TICK
+    } else {
+        u32::MAX
+    };
     let mut bytes = Vec::new();
     for w in [
         MAGIC,
@@ -307,6 +345,9 @@ fn write_case(
         size_of::<SensorSample>() as u32,
         size_of::<CommandSample>() as u32,
         bus,
+        outage,
+        counts[0],
+        counts[1],
     ] {
         bytes.extend_from_slice(&w.to_le_bytes());
     }
