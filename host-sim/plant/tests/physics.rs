@@ -546,3 +546,38 @@ fn paper_load_form_adds_the_aerodynamic_terms() {
         "diff {diff:.3e} vs static {extra:.3e}"
     );
 }
+
+/// Eq. 2: h_k = h0 + u_v + d_k θ_v − u_j(x_k) + r(x_k). On a rigid guideway the recorded gap
+/// minus h0 + u_v + d_k θ_v is exactly the irregularity at the magnet (0 on the approach).
+#[test]
+fn gap_contains_the_irregularity_at_each_magnet() {
+    let mut s = ems_paper(300.0, 4, 20);
+    s.irregularity.enabled = true;
+    let mut plant = Plant::with_options(
+        &s,
+        PlantOptions {
+            rigid_guideway: true,
+            ..PlantOptions::default()
+        },
+    )
+    .unwrap();
+    run(&mut plant);
+    let rec = plant.recording();
+    let c = &rec.cols;
+    let mut largest: f64 = 0.0;
+    for k in 0..4 {
+        let d = s.vehicle.magnet_positions_m[k];
+        for i in (0..rec.len()).step_by(7) {
+            let x = rec.col(c.x)[i] - 12.5 + d;
+            let r = plant.irregularity().at(x);
+            let h = rec.col(c.gap + k)[i];
+            let um = rec.col(c.disp_magnet + k)[i];
+            assert!((h - (0.02 + um + r)).abs() < 1e-12, "magnet {k} tick {i}");
+            if x < 0.0 {
+                assert_eq!(r, 0.0);
+            }
+            largest = largest.max(r.abs());
+        }
+    }
+    assert!(largest > 1e-4, "the profile should be felt: {largest}");
+}
