@@ -481,6 +481,16 @@ fn aerodynamic_forces_follow_pitch_and_steady_lift_drifts_the_car() {
         du[du.len() - 1] > 0.0 && m.gap_max_m > 0.03,
         "NOTES #8 drift"
     );
+    // steady drift of the linearised loop: (K_p + R0 h0) ė + K_i e = R0 γ0 u̇ with ė = 0 and
+    // (2 f0/γ0) e = F_y gives u̇ = F_y K_i / (2 f0 R0)
+    let f0 = 53_000.0 * 9.80665;
+    let fy = rec.col(c.aero[0])[rec.len() - 1];
+    let drift = fy * s.controller.ki / (2.0 * f0 * s.magnets.resistance_ohm);
+    println!(
+        "drift velocity {:.4e} m/s, linear prediction {drift:.4e}",
+        du[du.len() - 1]
+    );
+    assert!((du[du.len() - 1] / drift - 1.0).abs() < 0.05);
 }
 
 /// The control period may be sub-stepped: the car's response converges with the step
