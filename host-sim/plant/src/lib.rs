@@ -565,7 +565,7 @@ impl Plant {
         let events_before = self.events_reported.min(self.recording.events.len());
         let mut report = StepReport::default();
         let mut non_finite = false;
-        for sub in 0..self.p.substeps {
+        for _ in 0..self.p.substeps {
             let (iters, resid, converged) = self.substep();
             report.iterations = report.iterations.max(iters);
             report.residual = report.residual.max(resid);
@@ -580,9 +580,6 @@ impl Plant {
             }
             if !self.state_is_finite() {
                 non_finite = true;
-                break;
-            }
-            if sub + 1 == self.p.substeps {
                 break;
             }
         }
