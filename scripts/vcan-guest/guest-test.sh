@@ -17,6 +17,8 @@
 #     clean run B, every candump line has the -L format, and candump (a real peer) saw exactly
 #     the frames host-sim logged with --can-log. Prints `VCAN-GUEST-FIGURE:` lines (ticks/s over vcan) and, in the guest, the
 #     candump log as gzip+base64 between markers for run.sh to decode with the DBC on the host.
+#   * run C: maglev-ctl is killed mid-run; host-sim must fail with an error naming the link and
+#     the dead peer and keep a failed summary.json on disk.
 # Smoke mode (--mode smoke): only candump/cansend round trips of a classic and an FD+BRS frame.
 # Exit status 0 = pass.
 set -u
@@ -177,6 +179,34 @@ for c in lost repeated stale corrupt; do
 done
 
 stop_candump
+
+# Run C: the controller dies mid-run (SIGKILL): host-sim must stop with a clear error naming the
+# link, within the peer timeout, and keep what it recorded on disk.
+echo "guest-test: run C (CAN FD, maglev-ctl killed mid-run)"
+"$HS" run "$OUT/scenario-fd.toml" --link "can:$IFACE" --mode lockstep --out "$OUT/killed" \
+  > "$OUT/killed.out" 2>&1 &
+HS_PID=$!
+waited=0 killed=0
+while kill -0 "$HS_PID" 2>/dev/null && [ "$waited" -lt 1500 ]; do
+  c=$(pidof maglev-ctl || true)
+  if [ -n "$c" ] && [ -s "$OUT/killed.out" ] && grep -q "waiting for amplifier frames" "$OUT/killed.out"; then
+    nap 300000; kill -KILL $c && killed=1; break
+  fi
+  nap 10000; waited=$((waited + 1))
+done
+t0=$(now_ms)
+wait "$HS_PID"; rc=$?
+echo "guest-test: run C: host-sim ended $(( $(now_ms) - t0 )) ms after the kill, rc $rc"
+tail -2 "$OUT/killed.out"
+[ "$killed" = 1 ] || fail "killed: maglev-ctl was not found to kill"
+[ "$rc" != 0 ] && ok "killed: host-sim failed (rc $rc)" || fail "killed: host-sim exited 0 without its controller"
+grep -q "link can:$IFACE: controller peer is dead" "$OUT/killed.out" && ok "killed: error names the link and the dead peer" ||
+  fail "killed: no dead-peer error naming can:$IFACE"
+if [ -s "$OUT/killed/summary.json" ] && tr -d ' \n' < "$OUT/killed/summary.json" | grep -q '"status":"failed"'; then
+  ok "killed: summary.json kept on disk, status failed, ticks $(json_num "$OUT/killed/summary.json" ticks)"
+else
+  fail "killed: no failed summary.json on disk"
+fi
 
 same_frames() { # $1 = candump log, $2 = host-sim --can-log: exactly the same frames
   cut -d' ' -f3 "$1" | sort > "$1.frames"

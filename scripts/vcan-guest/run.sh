@@ -44,13 +44,14 @@ ldd "$(command -v busybox)" >/dev/null 2>&1 && die "busybox is dynamic: install 
 # so this is normally a no-op), copied into the guest with the shared libraries they load.
 # (A crt-static build as in the recipe needs a second full build of the dependency tree and,
 # with the plots' freetype/fontconfig archives, segfaulted at start; see README.md.)
-PROFILE="${MAGLEV_GUEST_PROFILE:-debug}"
-BIN_DIR="$ROOT/target/$PROFILE"
+# Profile `test` by default: the one `cargo test --workspace` (stage 10) built them with, so
+# this build is a no-op in the test command (it lands in target/debug like the dev profile).
+PROFILE="${MAGLEV_GUEST_PROFILE:-test}"
+case "$PROFILE" in test|dev) BIN_DIR="$ROOT/target/debug" ;; *) BIN_DIR="$ROOT/target/$PROFILE" ;; esac
 if [ "$BUILD" = 1 ]; then
-  log "building host-sim + maglev-ctl ($PROFILE)"
+  log "building host-sim + maglev-ctl (profile $PROFILE)"
   b0=$(date +%s)
-  rel=""; [ "$PROFILE" = release ] && rel="--release"
-  (cd "$ROOT" && cargo build --locked $rel -p maglev-host-sim --bins) || die "build failed"
+  (cd "$ROOT" && cargo build --locked --profile "$PROFILE" -p maglev-host-sim --bins) || die "build failed"
   log "build took $(( $(date +%s) - b0 )) s"
 fi
 if [ "$MODE" = full ]; then

@@ -498,3 +498,25 @@ fn socketcan_missing_interface_is_a_clear_error() {
         "says what to do: {err}"
     );
 }
+
+#[test]
+fn socketcan_on_a_non_can_interface_is_a_clear_error() {
+    // `lo` exists everywhere: without AF_CAN the socket cannot be made; with it, a CAN socket
+    // cannot bind to a non-CAN device. Either way the message names the link and a remedy.
+    let s = short_scenario(&[]);
+    let err = match maglev_host_sim::link::socketcan::open(
+        "lo",
+        &hil_config("ems-mg.toml"),
+        &s,
+        None,
+        true,
+    ) {
+        Ok(_) => panic!("a CAN link on lo should not open"),
+        Err(e) => e.to_string(),
+    };
+    assert!(err.contains("can:lo"), "names the link: {err}");
+    assert!(
+        err.contains("AF_CAN") || err.contains("does not exist") || err.contains("ip link"),
+        "says what to do: {err}"
+    );
+}
