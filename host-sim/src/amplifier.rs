@@ -11,6 +11,12 @@
 use embedded_can::{Frame, Id};
 
 use crate::canlog::FdFlags;
+use maglev_shared::can::{
+    self, AssembledCommand, BusMode, CommandAssembler, LinkCounters, MAX_SENSOR_FRAMES,
+    ProtocolConfig,
+};
+use maglev_shared::config::{EstimatorForm, Scenario};
+use maglev_shared::{CommandSample, SensorSample};
 
 /// The valid CAN FD payload lengths (ISO 11898-1:2015).
 const FD_LENGTHS: [usize; 16] = [0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64];
@@ -133,38 +139,6 @@ impl Frame for BusFrame {
     }
 }
 
-#[cfg(test)]
-mod frame_tests {
-    use super::*;
-    use embedded_can::StandardId;
-
-    #[test]
-    fn fd_lengths_pad_to_valid_dlc() {
-        let id = StandardId::ZERO;
-        let f = BusFrame::fd(id, &[1u8; 9], FdFlags::default());
-        let f = f.as_ref().map(|f| (f.data().len(), f.dlc()));
-        assert_eq!(f, Some((12, 9)));
-        let f = BusFrame::fd(id, &[1u8; 49], FdFlags::default()).map(|f| (f.data().len(), f.dlc()));
-        assert_eq!(f, Some((64, 15)));
-        assert!(BusFrame::fd(id, &[0u8; 65], FdFlags::default()).is_none());
-        assert!(BusFrame::classic(id, &[0u8; 9]).is_none());
-        let c = BusFrame::new(id, &[7u8; 8]);
-        assert_eq!(c.as_ref().map(|c| c.is_fd()), Some(false));
-        let d = BusFrame::new(id, &[7u8; 20]);
-        assert_eq!(
-            d.as_ref().and_then(|d| d.fd_flags()).map(|f| f.brs),
-            Some(true)
-        );
-    }
-}
-
-use maglev_shared::can::{
-    self, AssembledCommand, BusMode, CommandAssembler, LinkCounters, MAX_SENSOR_FRAMES,
-    ProtocolConfig,
-};
-use maglev_shared::config::{EstimatorForm, Scenario};
-use maglev_shared::{CommandSample, SensorSample};
-
 /// The protocol configuration a scenario implies: FD or classic from `can.fd`, K from the
 /// vehicle's magnet layout, the accelerometer node always present, and the simulation-only truth
 /// frame exactly when the controller uses the plant's true state (`controller.estimator =
@@ -278,4 +252,29 @@ pub fn command_of(cmd: &AssembledCommand, magnet_count: usize) -> CommandSample 
     c.version = maglev_shared::SAMPLE_VERSION;
     c.magnet_count = magnet_count as u32;
     c
+}
+
+#[cfg(test)]
+mod frame_tests {
+    use super::*;
+    use embedded_can::StandardId;
+
+    #[test]
+    fn fd_lengths_pad_to_valid_dlc() {
+        let id = StandardId::ZERO;
+        let f = BusFrame::fd(id, &[1u8; 9], FdFlags::default());
+        let f = f.as_ref().map(|f| (f.data().len(), f.dlc()));
+        assert_eq!(f, Some((12, 9)));
+        let f = BusFrame::fd(id, &[1u8; 49], FdFlags::default()).map(|f| (f.data().len(), f.dlc()));
+        assert_eq!(f, Some((64, 15)));
+        assert!(BusFrame::fd(id, &[0u8; 65], FdFlags::default()).is_none());
+        assert!(BusFrame::classic(id, &[0u8; 9]).is_none());
+        let c = BusFrame::new(id, &[7u8; 8]);
+        assert_eq!(c.as_ref().map(|c| c.is_fd()), Some(false));
+        let d = BusFrame::new(id, &[7u8; 20]);
+        assert_eq!(
+            d.as_ref().and_then(|d| d.fd_flags()).map(|f| f.brs),
+            Some(true)
+        );
+    }
 }

@@ -128,11 +128,11 @@ impl CanLog {
 
     /// Flush to disk; returns the first error of the whole log, if any.
     pub fn flush(&mut self) -> Result<(), String> {
-        if let Some(out) = self.out.as_mut() {
-            if let Err(e) = out.flush() {
-                self.error = Some(format!("flushing CAN log `{}`: {e}", self.path.display()));
-                self.out = None;
-            }
+        if let Some(out) = self.out.as_mut()
+            && let Err(e) = out.flush()
+        {
+            self.error = Some(format!("flushing CAN log `{}`: {e}", self.path.display()));
+            self.out = None;
         }
         match &self.error {
             Some(e) => Err(e.clone()),
