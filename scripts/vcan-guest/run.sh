@@ -62,7 +62,14 @@ fi
 
 # ---- 2. kernel + CAN modules -----------------------------------------------------------------
 mkdir -p "$GUEST_DIR/cache"
-KPKG="$(apt-cache depends linux-image-amd64 2>/dev/null | awk '/Depends: linux-image-/ {print $2; exit}')"
+resolve_kpkg() { apt-cache depends linux-image-amd64 2>/dev/null | awk '/Depends: linux-image-/ {print $2; exit}'; }
+KPKG="$(resolve_kpkg)"
+if [ -z "$KPKG" ] && ! ls "$GUEST_DIR"/cache/linux-image-*-amd64_*.deb >/dev/null 2>&1; then
+  log "apt lists are empty: apt-get update"
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO=sudo
+  $SUDO apt-get update -qq >/dev/null 2>&1 || true
+  KPKG="$(resolve_kpkg)"
+fi
 if [ -z "$KPKG" ]; then
   KPKG="$(ls "$GUEST_DIR"/cache/linux-image-*-amd64_*.deb 2>/dev/null | head -1 | xargs -r basename | cut -d_ -f1)"
   [ -n "$KPKG" ] || die "cannot resolve the kernel package: run 'apt-get update' first"

@@ -520,3 +520,27 @@ fn socketcan_on_a_non_can_interface_is_a_clear_error() {
         "says what to do: {err}"
     );
 }
+
+#[test]
+fn runner_can_loopback_with_can_log_matches_the_direct_loop() {
+    // The path `host-sim run --link can-loopback --can-log FILE` takes: the runner opens the
+    // link; its records must equal the direct loop's, and the log must hold every frame.
+    use maglev_host_sim::runner::{LinkSpec, RunOptions, run_scenario};
+    let s = short_scenario(&["can.fd=true"]);
+    let dir = temp_dir("runner-canlog");
+    let path = dir.join("bus.log");
+    let mut o = RunOptions::new(LinkSpec::CanLoopback);
+    o.can_log = Some(path.clone());
+    let r = run_scenario(&s, &o).expect("run starts");
+    assert_eq!(r.error, None);
+    assert_eq!(r.ticks, 400);
+    assert_eq!(r.link, "can-loopback");
+    assert_eq!(r.link_stats.commands_received, 400);
+    let mut direct = CanLoopback::new(&s, None).expect("opens");
+    let (d, _) = run_link(&s, &mut direct, |_, _| {}, |_| None);
+    for (i, (a, b)) in r.records.iter().zip(&d.records).enumerate() {
+        assert_eq!(a.command, b.command, "tick {i}");
+        assert_eq!(a.sample, b.sample, "tick {i}");
+    }
+    check_log(&path, &s, r.ticks);
+}
