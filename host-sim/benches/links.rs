@@ -9,7 +9,9 @@
 //!
 //! ```text
 //! cargo build --release -p maglev-host-sim --bins
-//! cargo bench -p maglev-host-sim --bench links -- [--round-trips N] [--realtime-s S] [--skip-realtime]
+//! cargo bench -p maglev-host-sim --bench links -- [--round-trips N] [--realtime-s S]
+//!     [--rt-priority P] [--wakeup event|poll] [--skip-round-trips] [--skip-throughput]
+//!     [--skip-realtime]
 //! ```
 //! The echo processes are this binary re-run with `--echo-iox SERVICE` / `--echo-udp PORT`.
 
@@ -286,7 +288,13 @@ fn realtime(seconds: f64, fifo: Option<i32>, wakeup: WakeUp) -> Result<()> {
         "== realtime 1 kHz over {seconds} s through iceoryx2 (wake-up {}, runner sleep-then-spin 200 µs, command budget 500 µs, SCHED_FIFO {fifo:?} on both processes)",
         wakeup.as_str()
     );
-    let sets = vec![format!("sim.duration_s={seconds}")];
+    // Pacing is measured over the whole duration whatever the physics does (the car may leave
+    // the guideway or touch down in a long run): events are recorded, not stopping.
+    let sets = vec![
+        format!("sim.duration_s={seconds}"),
+        "sim.on_contact=\"continue\"".to_string(),
+        "sim.on_gap_band=\"continue\"".to_string(),
+    ];
     let scenario = maglev_host_sim::scenario::load(&scenario_path(), &sets)?;
     let mut o = RunOptions::new(LinkSpec::Iceoryx2);
     o.mode = Mode::Realtime;
@@ -330,8 +338,12 @@ fn main() -> Result<()> {
         .transpose()?
         .unwrap_or(60.0);
     let fifo: Option<i32> = arg("--rt-priority").map(|s| s.parse()).transpose()?;
-    round_trips(n)?;
-    throughput()?;
+    if !args.iter().any(|a| a == "--skip-round-trips") {
+        round_trips(n)?;
+    }
+    if !args.iter().any(|a| a == "--skip-throughput") {
+        throughput()?;
+    }
     if !args.iter().any(|a| a == "--skip-realtime") {
         let wakeup = match arg("--wakeup").as_deref() {
             Some("poll") => WakeUp::BusyPoll,

@@ -478,6 +478,24 @@ impl Drop for Progress {
 /// call from several threads at once (each call owns its plant, controller and link; iceoryx2
 /// runs get unique service names unless `opts.service` is set).
 pub fn run_scenario(scenario: &Scenario, opts: &RunOptions) -> Result<RunResult> {
+    run_scenario_inner(scenario, opts, None)
+}
+
+/// [`run_scenario`] through a link the caller built (tests, custom transports); `opts.link`
+/// is then only used in the summary's name of the link.
+pub fn run_scenario_with_link(
+    scenario: &Scenario,
+    opts: &RunOptions,
+    link: Box<dyn ControllerLink>,
+) -> Result<RunResult> {
+    run_scenario_inner(scenario, opts, Some(link))
+}
+
+fn run_scenario_inner(
+    scenario: &Scenario,
+    opts: &RunOptions,
+    given_link: Option<Box<dyn ControllerLink>>,
+) -> Result<RunResult> {
     let paper = scenario.controller.loop_form == LoopForm::Paper;
     if paper && opts.link != LinkSpec::Inproc {
         bail!(
@@ -512,10 +530,10 @@ pub fn run_scenario(scenario: &Scenario, opts: &RunOptions) -> Result<RunResult>
     };
     let mut link_opts = opts.clone();
     link_opts.service = service.clone();
-    let mut link: Option<Box<dyn ControllerLink>> = if paper {
-        None
-    } else {
-        Some(open_link(scenario, &link_opts)?)
+    let mut link: Option<Box<dyn ControllerLink>> = match (paper, given_link) {
+        (true, _) => None,
+        (false, Some(l)) => Some(l),
+        (false, None) => Some(open_link(scenario, &link_opts)?),
     };
     let link_name = link
         .as_ref()

@@ -213,3 +213,103 @@ fn killed_controller_is_reported_and_data_kept() {
     eprintln!("dead controller noticed {noticed_after:?} after the kill, {ticks} ticks kept");
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// The controller in-process, but every sample and command rounded exactly as the CAN codec
+/// rounds it (`maglev_shared::can::scaling`: quantise to the signal's step, saturate to its
+/// range). If `can-loopback` changes nothing but the quantisation, it must equal this bit for
+/// bit — which is the "exact reason" for its difference from `inproc`.
+struct QuantisedInproc {
+    controller: maglev_firmware::Controller,
+    pending: Option<maglev_shared::CommandSample>,
+    stats: maglev_host_sim::link::LinkStats,
+}
+
+fn q(scale: &maglev_shared::can::scaling::Scale, v: f32) -> f32 {
+    scale.physical(scale.quantise(v).raw)
+}
+
+impl maglev_host_sim::link::ControllerLink for QuantisedInproc {
+    fn name(&self) -> &str {
+        "inproc-quantised"
+    }
+    fn send(
+        &mut self,
+        sample: &maglev_shared::SensorSample,
+    ) -> Result<(), maglev_host_sim::link::LinkError> {
+        use maglev_shared::can::scaling::*;
+        let mut s = *sample;
+        let k = s.magnet_count as usize;
+        for i in 0..k {
+            s.gap_m[i] = q(&GAP, s.gap_m[i]);
+            s.current_a[i] = q(&CURRENT, s.current_a[i]);
+        }
+        s.accel_mps2 = q(&ACCEL, s.accel_mps2);
+        s.truth_disp_m = q(&TRUTH_DISP, s.truth_disp_m);
+        s.truth_vel_mps = q(&TRUTH_VEL, s.truth_vel_mps);
+        let mut c = self.controller.step(&s);
+        for i in 0..k {
+            c.voltage_v[i] = q(&VOLTAGE, c.voltage_v[i]);
+        }
+        c.lqr_force_n = q(&LQR_FORCE, c.lqr_force_n);
+        self.pending = Some(c);
+        self.stats.samples_sent += 1;
+        Ok(())
+    }
+    fn receive(
+        &mut self,
+        tick: u32,
+        _deadline: Instant,
+    ) -> Result<Option<maglev_shared::CommandSample>, maglev_host_sim::link::LinkError> {
+        Ok(self.pending.take().filter(|c| c.tick == tick).inspect(|_| {
+            self.stats.commands_received += 1;
+        }))
+    }
+    fn stats(&self) -> maglev_host_sim::link::LinkStats {
+        self.stats
+    }
+}
+
+#[test]
+fn can_loopback_is_inproc_plus_exactly_the_can_quantisation() {
+    let (s, _) = short_scenario();
+    let opts = RunOptions::new(LinkSpec::CanLoopback);
+    let can = run_scenario(&s, &opts).expect("can-loopback starts");
+    assert_eq!(can.error, None, "can-loopback failed");
+    let quantised = maglev_host_sim::runner::run_scenario_with_link(
+        &s,
+        &opts,
+        Box::new(QuantisedInproc {
+            controller: maglev_firmware::Controller::new(
+                maglev_shared::params::ControllerParams::from_scenario(&s),
+            ),
+            pending: None,
+            stats: Default::default(),
+        }),
+    )
+    .expect("quantised inproc starts");
+    let exact = run_scenario(&s, &RunOptions::new(LinkSpec::Inproc)).expect("inproc");
+    assert_eq!(can.ticks, 400);
+    assert_eq!(can.ticks, quantised.ticks);
+    let (rc, rq, ri) = (
+        can.plant.recording(),
+        quantised.plant.recording(),
+        exact.plant.recording(),
+    );
+    for (name, (x, y)) in rc.names().iter().zip(rc.columns().iter().zip(rq.columns())) {
+        let xb: Vec<u64> = x.iter().map(|v| v.to_bits()).collect();
+        let yb: Vec<u64> = y.iter().map(|v| v.to_bits()).collect();
+        assert!(
+            xb == yb,
+            "column {name}: can-loopback differs from inproc with CAN quantisation"
+        );
+    }
+    // For the record: how far the quantisation moves the gaps from the unquantised run.
+    let c = &rc.cols;
+    let mut worst = 0.0f64;
+    for k in 0..c.magnets {
+        for (a, b) in rc.col(c.gap + k).iter().zip(ri.col(c.gap + k)) {
+            worst = worst.max((a - b).abs());
+        }
+    }
+    eprintln!("can-loopback vs inproc over 0.4 s: largest gap difference {worst:.3e} m");
+}
