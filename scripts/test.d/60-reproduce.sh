@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# End to end through the CLI: `host-sim reproduce --quick` (all the paper's studies on a coarse
+# grid) and a short `host-sim sweep`, with the binaries stage 10 built (profile test, optimised).
+# The physics behind the report's findings is asserted in tests/tests/studies.rs; here the report
+# must be complete: every section and figure present, no failed run.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+cargo build -q --locked --profile test -p maglev-host-sim --bins
+B=target/debug/host-sim
+out=target/ci-reproduce
+rm -rf "$out" target/ci-sweep
+$B reproduce --quick --out "$out" >"$out.log" 2>&1 || { cat "$out.log"; echo "reproduce failed"; exit 1; }
+tail -n 1 "$out.log"
+pass=0; fail=0
+check() { if eval "$2"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: $1"; fi; }
+for sec in "TR06 verification" "Ziegler–Nichols tuning" "No wind, 150–600" "Transition length" "Mean wind speed" \
+           "with and without the LQR" "Time histories at 350" "Stability of the literal model" "claims and this run"; do
+  check "REPORT.md section '$sec'" "grep -q \"$sec\" $out/REPORT.md"
+done
+for png in fig07-tr06-midspan fig08-tr06-accel fig10-ems-mg-zn fig11-av-v-nowind fig12-amid-v-nowind fig14-transition \
+           fig16-wind-speed fig17-av-v-wind fig18-amid-v-wind fig19-gmax fig20-eds-mg-accel fig21-ems-mg-accel gaps-ems-mg extra-chi; do
+  check "$png.png is a PNG" "head -c 8 $out/$png.png | od -An -tx1 | grep -q '89 50 4e 47'"
+done
+check "no failed runs" "! grep -q 'runs failed' $out/REPORT.md"
+$B sweep hil-configs/ems-mg.toml --speeds 150:600:150 --set guideway.spans=4 --jobs 2 --out target/ci-sweep >/dev/null 2>&1
+check "sweep.csv has a header and 4 rows" "[ \$(wc -l < target/ci-sweep/sweep.csv) -eq 5 ]"
+check "sweep plots" "[ -s target/ci-sweep/a_v_max-v.png ] && [ -s target/ci-sweep/a_max-v.png ]"
+echo "$pass passed, $fail failed"
+[ "$fail" -eq 0 ]
