@@ -208,6 +208,18 @@ else
   fail "killed: no failed summary.json on disk"
 fi
 
+# Run D (a benchmark, not a check): the same FD loop paced to the wall clock at 1 kHz. Under
+# TCG one tick's round trip costs more than 1 ms, so this mostly measures the emulator.
+echo "guest-test: run D (CAN FD, realtime 1 kHz, benchmark only)"
+"$HS" run "$OUT/scenario-fd.toml" --link "can:$IFACE" --mode realtime --set sim.duration_s=1.0 \
+  --out "$OUT/realtime" > "$OUT/realtime.out" 2>&1
+rc=$?
+tail -1 "$OUT/realtime.out"
+if [ -s "$OUT/realtime/summary.json" ]; then
+  r="$OUT/realtime/summary.json"
+  echo "VCAN-GUEST-FIGURE: fd realtime_1khz rc=$rc ticks=$(json_num "$r" ticks) lateness_p50_us=$(json_num "$r" p50_us) p99_us=$(json_num "$r" p99_us) max_us=$(json_num "$r" max_us) missed_ticks=$(json_num "$r" missed_ticks) late_commands=$(json_num "$r" late_commands) gap_min_m=$(json_num "$r" gap_min_m)"
+fi
+
 same_frames() { # $1 = candump log, $2 = host-sim --can-log: exactly the same frames
   cut -d' ' -f3 "$1" | sort > "$1.frames"
   cut -d' ' -f3 "$2" | sort > "$2.frames"

@@ -209,9 +209,10 @@ pub fn run(iface: &str, scenario: &Scenario) -> anyhow::Result<()> {
     let sock = NbSocket { port, error: None };
     let mut node = CtlNode::new(scenario, sock).map_err(|e| anyhow::anyhow!("link {link}: {e}"))?;
     eprintln!(
-        "maglev-ctl: on {link} ({}, K = {}), waiting for amplifier frames",
+        "maglev-ctl: on {link} ({}, K = {}), {}",
         if fd { "CAN FD + BRS" } else { "classic CAN" },
-        node.config().k()
+        node.config().k(),
+        crate::link::socketcan::READY_LINE
     );
     let mut open_since: Option<Instant> = None;
     let mut failure: Option<String> = None;

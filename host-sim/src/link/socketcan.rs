@@ -314,6 +314,9 @@ impl SocketPort {
     }
 }
 
+/// What `maglev-ctl --link can:<iface>` prints on stderr once its socket is open.
+pub const READY_LINE: &str = "waiting for amplifier frames";
+
 /// Interval of re-sending the first tick's frames while no controller has answered yet (its
 /// socket may not have been open when they were first sent; vcan keeps nothing).
 const CONNECT_RESEND: Duration = Duration::from_millis(200);
@@ -402,6 +405,7 @@ pub fn open(
             .arg(&path)
             .arg("--exit-with-parent")
             .stdin(Stdio::null())
+            .stderr(Stdio::piped())
             .spawn()
             .map_err(|e| {
                 transport(
@@ -414,8 +418,49 @@ pub fn open(
                     ),
                 )
             })?;
-        link.child = Some(child);
         link.child_scenario = Some(path);
+        let mut child = child;
+        // maglev-ctl says READY_LINE on stderr once its socket is open; its stderr is passed
+        // on line by line. Waiting for it here keeps the controller's start-up out of the first
+        // tick (a realtime run's clock starts after `open`).
+        let (tx, rx) = std::sync::mpsc::channel::<()>();
+        if let Some(err) = child.stderr.take() {
+            std::thread::spawn(move || {
+                use std::io::BufRead;
+                let mut tx = Some(tx);
+                for line in std::io::BufReader::new(err).lines().map_while(Result::ok) {
+                    eprintln!("{line}");
+                    if line.contains(READY_LINE)
+                        && let Some(t) = tx.take()
+                    {
+                        let _ = t.send(());
+                    }
+                }
+            });
+        }
+        link.child = Some(child);
+        let t0 = Instant::now();
+        loop {
+            match rx.recv_timeout(Duration::from_millis(20)) {
+                Ok(()) => break,
+                Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                    // stderr closed without the line: it exited (or cannot say); fall through
+                    // to the first tick's checks.
+                    break;
+                }
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                    if let Some(why) = link.child_exit() {
+                        return Err(link.dead(why));
+                    }
+                    if t0.elapsed() > CONNECT_TIMEOUT {
+                        return Err(link.dead(format!(
+                            "maglev-ctl did not open {iface} within {} s",
+                            CONNECT_TIMEOUT.as_secs()
+                        )));
+                    }
+                }
+            }
+        }
     }
     link.opened_at = Instant::now();
     Ok(Box::new(link))
