@@ -254,6 +254,7 @@ fn throughput() -> Result<()> {
         (LinkSpec::Inproc, WakeUp::Event),
         (LinkSpec::Iceoryx2, WakeUp::BusyPoll),
         (LinkSpec::Iceoryx2, WakeUp::Event),
+        (LinkSpec::CanLoopback, WakeUp::Event),
     ] {
         let mut o = RunOptions::new(link.clone());
         o.wakeup = Some(wakeup);
@@ -279,6 +280,10 @@ fn throughput() -> Result<()> {
         "  iceoryx2 / inproc = {:.1} % (poll), {:.1} % (event) (goal ≥ 50 %)",
         100.0 * rates[1] / rates[0],
         100.0 * rates[2] / rates[0]
+    );
+    println!(
+        "  can-loopback / inproc = {:.1} %",
+        100.0 * rates[3] / rates[0]
     );
     Ok(())
 }

@@ -313,3 +313,69 @@ fn can_loopback_is_inproc_plus_exactly_the_can_quantisation() {
     }
     eprintln!("can-loopback vs inproc over 0.4 s: largest gap difference {worst:.3e} m");
 }
+
+#[test]
+fn controller_notices_a_killed_runner() {
+    let (host_sim, ctl) = host_sim_bins().expect("binaries");
+    let scenario = hil_config("ems-mg.toml");
+    let service = format!("runner-kill-test-{}", std::process::id());
+    let out = temp_dir("runner-killed");
+    let mut controller = Command::new(&ctl)
+        .args(["--link", "iceoryx2", "--service", &service, "--scenario"])
+        .arg(&scenario)
+        .args(["--set", "sim.duration_s=5"])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start maglev-ctl");
+    let mut runner = Command::new(&host_sim)
+        .arg("run")
+        .arg(&scenario)
+        .args([
+            "--set",
+            "sim.duration_s=5",
+            "--link",
+            "iceoryx2",
+            "--mode",
+            "realtime",
+        ])
+        .args([
+            "--external-controller",
+            "--service",
+            &service,
+            "--quiet",
+            "--out",
+        ])
+        .arg(&out)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start host-sim");
+    std::thread::sleep(Duration::from_millis(1000));
+    let _ = runner.kill();
+    let _ = runner.wait();
+    let killed_at = Instant::now();
+    let status = loop {
+        if let Ok(Some(st)) = controller.try_wait() {
+            break st;
+        }
+        if killed_at.elapsed() > Duration::from_secs(3) {
+            let _ = controller.kill();
+            panic!("maglev-ctl did not notice the dead runner within 3 s");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    let stderr = controller
+        .wait_with_output()
+        .map(|o| String::from_utf8_lossy(&o.stderr).into_owned())
+        .unwrap_or_default();
+    assert!(!status.success(), "maglev-ctl must exit non-zero: {stderr}");
+    assert!(stderr.contains("runner silent"), "stderr: {stderr}");
+    eprintln!(
+        "dead runner noticed {:?} after the kill",
+        killed_at.elapsed()
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
