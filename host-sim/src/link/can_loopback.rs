@@ -193,7 +193,10 @@ pub enum Fault {
     Drop,
 }
 
-/// The `can-loopback` link (see the module doc).
+/// The `can-loopback` link (see the module doc). Its [`LinkStats`] `lost`, `repeated`,
+/// `stale` and `corrupt` are the sums of both sides' assembler counters (sensor frames at the
+/// controller, command frames at the amplifiers); each side's own are
+/// [`CanLoopback::controller_counters`] and [`CanLoopback::amplifier_counters`].
 pub struct CanLoopback {
     bus: Rc<RefCell<MemBus>>,
     amp_port: MemPort,

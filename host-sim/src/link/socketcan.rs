@@ -322,6 +322,8 @@ pub const READY_LINE: &str = "waiting for amplifier frames";
 const CONNECT_RESEND: Duration = Duration::from_millis(200);
 
 /// The `can:<iface>` link: emulated amplifiers on a SocketCAN interface (see the module doc).
+/// Its [`LinkStats`] frame counters are the amplifier side's (command frames); the controller
+/// process counts the sensor frames and prints them when it stops (`maglev-ctl: can counters`).
 pub struct SocketCanLink {
     name: String,
     port: SocketPort,
