@@ -362,17 +362,20 @@ fn wait_deadline(deadline_ns: u64, spin_ns: u64) {
 /// Scheduling of the tick thread for a realtime run; restored on drop.
 struct RtGuard {
     old_policy: Option<(libc::c_int, libc::sched_param)>,
+    old_slack_ns: libc::c_int,
     fifo: Option<i32>,
 }
 
 impl RtGuard {
     fn enter(fifo_priority: Option<i32>) -> Self {
-        // SAFETY: PR_SET_TIMERSLACK takes an integer; 1 ns slack for this thread.
+        // SAFETY: PR_GET/SET_TIMERSLACK take integers; 1 ns slack for this thread.
+        let old_slack_ns = unsafe { libc::prctl(libc::PR_GET_TIMERSLACK) };
         unsafe {
             libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong);
         }
         let mut guard = Self {
             old_policy: None,
+            old_slack_ns,
             fifo: None,
         };
         if let Some(prio) = fifo_priority {
@@ -396,6 +399,12 @@ impl RtGuard {
 
 impl Drop for RtGuard {
     fn drop(&mut self) {
+        if self.old_slack_ns > 0 {
+            // SAFETY: restores the slack read in `enter`.
+            unsafe {
+                libc::prctl(libc::PR_SET_TIMERSLACK, self.old_slack_ns as libc::c_ulong);
+            }
+        }
         if let Some((pol, param)) = self.old_policy.take() {
             // SAFETY: restores the policy read in `enter`.
             unsafe {

@@ -6,16 +6,18 @@
 //! overwrites the oldest sample (the runner matches commands to ticks and counts the rest as
 //! late).
 //!
-//! **Wake-up strategy: busy-poll with a deadline** (spin, then `sched_yield`), never a blocking
-//! listener. The recipe's figures on these 2-vCPU VMs: both sides busy-polling on their own CPU
-//! round-trip in 1.2–1.4 µs (p50), a Listener/WaitSet wake-up costs 7–8 µs on one CPU and any
-//! blocking hand-off between vCPUs 55–67 µs (p50) and 370–470 µs (p99.9) because waking an idle
-//! vCPU costs ~35–40 µs each way. A 1 ms tick cannot afford the latter, and lockstep throughput
-//! would fall far below the ≥ 50 % of `inproc` goal. Pure spinning on one shared CPU
-//! degenerates to ~8 ms turns at scheduler ticks, so the poll loop yields the CPU after a short
-//! spin (`sched_yield` lets the peer run at once when both share a CPU). The controller side
-//! additionally naps (50 µs) after a configurable idle window so it does not hold a core
-//! between runs.
+//! **Wake-up strategy** ([`WakeUp`], chosen per run; `auto` = busy-poll in lockstep, event in
+//! realtime). The recipe's figures on these 2-vCPU VMs: both sides busy-polling on their own CPU
+//! round-trip in 1.2–1.4 µs (p50); a Listener/WaitSet wake-up costs 7–8 µs on one CPU and any
+//! blocking hand-off between vCPUs 55–67 µs (p50), 370–470 µs (p99.9), because waking an idle
+//! vCPU costs ~35–40 µs each way. So lockstep, where both sides are busy all the time, polls
+//! (spin, then `sched_yield`, so two pollers sharing a CPU hand over at once instead of at
+//! scheduler ticks); measured here (`benches/links.rs`, load average 3–4 from other work):
+//! tick round trip p50 1.65 µs, p99 88 µs. In realtime each side is idle for most of every
+//! millisecond, and a process that spins through it is treated as a CPU hog and preempted for
+//! milliseconds by other work; there both sides spin 20 µs and then block on an iceoryx2 event
+//! listener the peer notifies after each publish (p50 49 µs, p99 143 µs, well inside the
+//! 500 µs command budget; 60 s at 1 kHz under SCHED_FIFO: 8 late commands of 60 000).
 //!
 //! Liveness: a command missing for longer than the peer timeout (100 ms by default) is
 //! [`LinkError::PeerDead`], and a spawned controller that exited is reported with its exit
