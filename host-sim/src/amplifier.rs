@@ -40,7 +40,7 @@ impl BusFrame {
             return None;
         }
         let mut buf = [0u8; 64];
-        buf[..data.len()].copy_from_slice(data);
+        buf.get_mut(..data.len())?.copy_from_slice(data);
         Some(Self {
             id: id.into(),
             len: data.len() as u8,
@@ -53,7 +53,7 @@ impl BusFrame {
     pub fn fd(id: impl Into<Id>, data: &[u8], flags: FdFlags) -> Option<Self> {
         let len = FD_LENGTHS.iter().copied().find(|&l| l >= data.len())?;
         let mut buf = [0u8; 64];
-        buf[..data.len()].copy_from_slice(data);
+        buf.get_mut(..data.len())?.copy_from_slice(data);
         Some(Self {
             id: id.into(),
             len: len as u8,
@@ -80,7 +80,8 @@ impl BusFrame {
 
     /// The payload, mutable (fault injection in tests: flip a byte to corrupt a frame).
     pub fn data_mut(&mut self) -> &mut [u8] {
-        &mut self.data[..self.len as usize]
+        let n = self.len as usize;
+        self.data.get_mut(..n).unwrap_or(&mut [])
     }
 
     /// The raw 11- or 29-bit identifier.
@@ -135,7 +136,7 @@ impl Frame for BusFrame {
     }
 
     fn data(&self) -> &[u8] {
-        &self.data[..self.len as usize]
+        self.data.get(..self.len as usize).unwrap_or(&[])
     }
 }
 

@@ -281,14 +281,15 @@ impl CanLoopback {
                 }
                 Fault::Stale => {
                     // history holds the first frames of the last ticks, newest last.
-                    if self.history.len() >= 2 {
-                        let old = self.history[self.history.len() - 2].clone();
-                        out.insert(0, old);
+                    if let Some(old) = self.history.iter().rev().nth(1) {
+                        out.insert(0, old.clone());
                     }
                 }
                 Fault::Repeat => out.insert(1, first.clone()),
                 Fault::Drop => {
-                    out.remove(0);
+                    if !out.is_empty() {
+                        out.remove(0);
+                    }
                 }
             }
         }
