@@ -117,41 +117,38 @@ pub fn run(scenario: &Scenario, opts: &CtlOptions) -> Result<CtlReport> {
     let mut last_tick: Option<u32> = None;
     let mut polls: u32 = 0;
     loop {
-        match subscriber
+        if let Some(s) = subscriber
             .receive()
             .map_err(|e| anyhow!("receive on `{sensor_name}`: {e:?}"))?
         {
-            Some(s) => {
-                let payload = *s.payload();
-                drop(s);
-                if payload.control == CONTROL_STOP {
-                    return Ok(report);
-                }
-                let sample = payload.sample;
-                if let Some(t) = last_tick
-                    && sample.tick != t.wrapping_add(1)
-                {
-                    report.tick_jumps += 1;
-                }
-                last_tick = Some(sample.tick);
-                let command = controller.step(&sample);
-                let loan = publisher
-                    .loan_uninit()
-                    .map_err(|e| anyhow!("loan on `{command_name}`: {e:?}"))?;
-                loan.write_payload(CommandPayload { command })
-                    .send()
-                    .map_err(|e| anyhow!("send on `{command_name}`: {e:?}"))?;
-                if opts.wakeup == WakeUp::Event {
-                    notifier
-                        .notify()
-                        .map_err(|e| anyhow!("notify on `{ev_command}`: {e:?}"))?;
-                }
-                report.samples += 1;
-                last_sample = Some(Instant::now());
-                polls = 0;
-                continue;
+            let payload = *s.payload();
+            drop(s);
+            if payload.control == CONTROL_STOP {
+                return Ok(report);
             }
-            None => {}
+            let sample = payload.sample;
+            if let Some(t) = last_tick
+                && sample.tick != t.wrapping_add(1)
+            {
+                report.tick_jumps += 1;
+            }
+            last_tick = Some(sample.tick);
+            let command = controller.step(&sample);
+            let loan = publisher
+                .loan_uninit()
+                .map_err(|e| anyhow!("loan on `{command_name}`: {e:?}"))?;
+            loan.write_payload(CommandPayload { command })
+                .send()
+                .map_err(|e| anyhow!("send on `{command_name}`: {e:?}"))?;
+            if opts.wakeup == WakeUp::Event {
+                notifier
+                    .notify()
+                    .map_err(|e| anyhow!("notify on `{ev_command}`: {e:?}"))?;
+            }
+            report.samples += 1;
+            last_sample = Some(Instant::now());
+            polls = 0;
+            continue;
         }
         let now = Instant::now();
         let idle = match last_sample {

@@ -57,7 +57,7 @@ fn decimate(t: &[f64], y: &[f64]) -> Vec<(f64, f64)> {
 
 /// Tick label: fixed decimals fitted to the axis span, or exponent form for tiny/huge axes.
 fn label(v: f64, span: f64, max_abs: f64) -> String {
-    if span > 0.0 && span >= 1e-3 && max_abs < 1e6 {
+    if span >= 1e-3 && max_abs < 1e6 {
         let decimals = (2.0 - span.log10().floor()).clamp(0.0, 5.0) as usize;
         format!("{v:.decimals$}")
     } else {
