@@ -18,7 +18,9 @@
 #     the frames host-sim logged with --can-log. Prints `VCAN-GUEST-FIGURE:` lines (ticks/s over vcan) and, in the guest, the
 #     candump log as gzip+base64 between markers for run.sh to decode with the DBC on the host.
 #   * run C: maglev-ctl is killed mid-run; host-sim must fail with an error naming the link and
-#     the dead peer and keep a failed summary.json on disk.
+#     the dead peer and keep a failed summary.json on disk;
+#   * run E: a bus-off error frame on the bus; host-sim must fail with a bus-off error;
+#   * run D: realtime 1 kHz over vcan, a benchmark line only.
 # Smoke mode (--mode smoke): only candump/cansend round trips of a classic and an FD+BRS frame.
 # Exit status 0 = pass.
 set -u
@@ -206,6 +208,28 @@ if [ -s "$OUT/killed/summary.json" ] && tr -d ' \n' < "$OUT/killed/summary.json"
   ok "killed: summary.json kept on disk, status failed, ticks $(json_num "$OUT/killed/summary.json" ticks)"
 else
   fail "killed: no failed summary.json on disk"
+fi
+
+# Run E: a bus-off error frame (CAN_ERR_FLAG | CAN_ERR_BUSOFF, as a controller driver reports
+# it) appears on the bus mid-run: host-sim must stop with an error naming the link and bus-off.
+echo "guest-test: run E (CAN FD, bus-off error frame mid-run)"
+"$HS" run "$OUT/scenario-fd.toml" --link "can:$IFACE" --mode lockstep --out "$OUT/busoff" \
+  > "$OUT/busoff.out" 2>&1 &
+HS_PID=$!
+waited=0 sent=0
+while kill -0 "$HS_PID" 2>/dev/null && [ "$waited" -lt 1500 ]; do
+  if grep -q "waiting for amplifier frames" "$OUT/busoff.out" 2>/dev/null; then
+    nap 300000; cansend "$IFACE" 20000040#0000000000000000 && sent=1; break
+  fi
+  nap 10000; waited=$((waited + 1))
+done
+wait "$HS_PID"; rc=$?
+tail -1 "$OUT/busoff.out"
+[ "$sent" = 1 ] || fail "busoff: could not send the error frame"
+if grep -q "link can:$IFACE: .*went bus-off" "$OUT/busoff.out"; then
+  ok "busoff: host-sim stopped with a bus-off error naming the link (rc $rc)"
+else
+  fail "busoff: no bus-off error (rc $rc)"
 fi
 
 # Run D (a benchmark, not a check): the same FD loop paced to the wall clock at 1 kHz. Under
