@@ -591,7 +591,8 @@ impl ControllerLink for IceoryxLink {
             if let Some(since) = self.unanswered_since
                 && now.duration_since(since) > self.peer_timeout
             {
-                return Err(self.dead("no command"));
+                let silent_ms = now.duration_since(since).as_secs_f64() * 1e3;
+                return Err(self.dead(&format!("no command for {silent_ms:.1} ms")));
             }
             if now >= deadline {
                 return Ok(None);
