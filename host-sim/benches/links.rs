@@ -250,14 +250,16 @@ fn throughput() -> Result<()> {
     println!("== lockstep throughput, ems-mg.toml at 300 km/h, full run (24 spans)");
     let scenario = maglev_host_sim::scenario::load(&scenario_path(), &[])?;
     let mut rates = Vec::new();
-    for (link, wakeup) in [
-        (LinkSpec::Inproc, WakeUp::Event),
-        (LinkSpec::Iceoryx2, WakeUp::BusyPoll),
-        (LinkSpec::Iceoryx2, WakeUp::Event),
-        (LinkSpec::CanLoopback, WakeUp::Event),
+    for (link, wakeup, pin) in [
+        (LinkSpec::Inproc, WakeUp::Event, None),
+        (LinkSpec::Iceoryx2, WakeUp::BusyPoll, None),
+        (LinkSpec::Iceoryx2, WakeUp::Event, None),
+        (LinkSpec::CanLoopback, WakeUp::Event, None),
+        (LinkSpec::Iceoryx2, WakeUp::BusyPoll, Some((0, 1))),
     ] {
         let mut o = RunOptions::new(link.clone());
         o.wakeup = Some(wakeup);
+        o.pin_cpus = pin;
         o.scenario_path = Some(scenario_path());
         o.controller_exe = Some(controller_exe()?);
         o.peer_timeout = Duration::from_secs(2);
@@ -269,11 +271,14 @@ fn throughput() -> Result<()> {
             }
             best = best.max(r.ticks as f64 / r.wall_s);
         }
-        let label = match link {
-            LinkSpec::Iceoryx2 => format!("iceoryx2 ({})", wakeup.as_str()),
-            l => l.to_string(),
+        let label = match (&link, pin) {
+            (LinkSpec::Iceoryx2, None) => format!("iceoryx2 ({})", wakeup.as_str()),
+            (LinkSpec::Iceoryx2, Some(_)) => {
+                format!("iceoryx2 ({}, pinned 0/1)", wakeup.as_str())
+            }
+            (l, _) => l.to_string(),
         };
-        println!("  {label:<18} {best:>10.0} ticks/s (best of 3)");
+        println!("  {label:<28} {best:>10.0} ticks/s (best of 3)");
         rates.push(best);
     }
     println!(
@@ -282,8 +287,9 @@ fn throughput() -> Result<()> {
         100.0 * rates[2] / rates[0]
     );
     println!(
-        "  can-loopback / inproc = {:.1} %",
-        100.0 * rates[3] / rates[0]
+        "  can-loopback / inproc = {:.1} %; iceoryx2 poll pinned / inproc = {:.1} %",
+        100.0 * rates[3] / rates[0],
+        100.0 * rates[4] / rates[0]
     );
     Ok(())
 }

@@ -154,6 +154,9 @@ pub struct RunOptions {
     /// busy-poll in lockstep (fastest hand-off while both sides are busy), event in realtime
     /// (both sides sleep between ticks and are woken promptly even on a loaded machine).
     pub wakeup: Option<WakeUp>,
+    /// Pin the tick loop to CPU `.0` and a spawned controller process to CPU `.1` (one process
+    /// per CPU, the recipe's fastest placement for busy-polling); None = let the scheduler place.
+    pub pin_cpus: Option<(usize, usize)>,
 }
 
 impl RunOptions {
@@ -172,6 +175,7 @@ impl RunOptions {
             realtime: RealtimeOptions::default(),
             peer_timeout: iceoryx::DEFAULT_PEER_TIMEOUT,
             wakeup: None,
+            pin_cpus: None,
         }
     }
 }
@@ -277,6 +281,9 @@ pub fn open_link(scenario: &Scenario, opts: &RunOptions) -> Result<Box<dyn Contr
                 };
                 // Realtime: let the controller sleep between ticks (see ctl::iceoryx).
                 let mut extra_args = Vec::new();
+                if let Some((_, cpu)) = opts.pin_cpus {
+                    extra_args.extend(["--cpu".to_string(), cpu.to_string()]);
+                }
                 if opts.mode == Mode::Realtime {
                     extra_args.extend(["--spin-us", "30", "--nap-us", "20"].map(String::from));
                     if let Some(p) = opts.realtime.fifo_priority {
@@ -414,6 +421,42 @@ impl Drop for RtGuard {
     }
 }
 
+/// Pin the calling thread to one CPU; returns the previous affinity to restore, or None if
+/// it could not be set.
+pub fn pin_thread_to_cpu(cpu: usize) -> Option<libc::cpu_set_t> {
+    if cpu >= libc::CPU_SETSIZE as usize {
+        return None;
+    }
+    // SAFETY: cpu_set_t is plain data; the calls take valid pointers to it and act on the
+    // calling thread (pid 0).
+    unsafe {
+        let mut old: libc::cpu_set_t = std::mem::zeroed();
+        if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut old) != 0 {
+            return None;
+        }
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        libc::CPU_SET(cpu, &mut set);
+        if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {
+            return None;
+        }
+        Some(old)
+    }
+}
+
+/// Restores an affinity saved by [`pin_thread_to_cpu`] when dropped.
+struct AffinityGuard(Option<libc::cpu_set_t>);
+
+impl Drop for AffinityGuard {
+    fn drop(&mut self) {
+        if let Some(old) = &self.0 {
+            // SAFETY: see `pin_thread_to_cpu`.
+            unsafe {
+                libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), old);
+            }
+        }
+    }
+}
+
 /// Percentile (nearest rank) of sorted data.
 fn percentile(sorted: &[u64], q: f64) -> u64 {
     if sorted.is_empty() {
@@ -528,6 +571,13 @@ fn run_scenario_inner(
         );
     }
     let mut records: Vec<TickRecord> = Vec::with_capacity(ticks_planned as usize);
+    let _affinity = AffinityGuard(match opts.pin_cpus {
+        Some((cpu, _)) => Some(
+            pin_thread_to_cpu(cpu)
+                .ok_or_else(|| anyhow!("--pin-cpus: cannot pin the tick loop to CPU {cpu}"))?,
+        ),
+        None => None,
+    });
     // Fix the iceoryx2 service name here so the summary can name it.
     let service = match opts.link {
         LinkSpec::Iceoryx2 if !paper => Some(

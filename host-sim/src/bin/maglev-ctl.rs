@@ -52,6 +52,9 @@ struct Cli {
     /// Run under SCHED_FIFO at this priority (1–99; needs privileges; use with short naps).
     #[arg(long)]
     rt_priority: Option<i32>,
+    /// Pin this process to one CPU.
+    #[arg(long)]
+    cpu: Option<usize>,
     /// Exit when the parent process exits (set by `host-sim run` when it spawns us).
     #[arg(long)]
     exit_with_parent: bool,
@@ -91,6 +94,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 std::io::Error::last_os_error()
             );
         }
+    }
+    if let Some(cpu) = cli.cpu
+        && maglev_host_sim::runner::pin_thread_to_cpu(cpu).is_none()
+    {
+        anyhow::bail!("--cpu {cpu}: cannot pin to that CPU");
     }
     let scenario = maglev_host_sim::scenario::load(&cli.scenario, &cli.sets)?;
     if !cli.connect_timeout_s.is_finite() || cli.connect_timeout_s <= 0.0 {

@@ -54,6 +54,9 @@ pub struct Args {
     /// fastest while both sides are busy).
     #[arg(long, default_value = "auto")]
     pub wakeup: String,
+    /// Pin the tick loop and a spawned controller to these CPUs, e.g. `--pin-cpus 0,1`.
+    #[arg(long)]
+    pub pin_cpus: Option<String>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -90,6 +93,18 @@ pub fn execute(args: Args) -> Result<()> {
             args.out.display()
         );
     }
+    let pin_cpus = match &args.pin_cpus {
+        None => None,
+        Some(s) => {
+            let parsed = s
+                .split_once(',')
+                .and_then(|(a, b)| Some((a.trim().parse().ok()?, b.trim().parse().ok()?)));
+            match parsed {
+                Some(p) => Some(p),
+                None => bail!("--pin-cpus `{s}`: expected two CPU numbers, e.g. `0,1`"),
+            }
+        }
+    };
     let scenario = crate::scenario::load(&args.scenario, &args.sets)?;
     let opts = RunOptions {
         link,
@@ -108,6 +123,7 @@ pub fn execute(args: Args) -> Result<()> {
         },
         peer_timeout: Duration::from_millis(args.peer_timeout_ms),
         wakeup,
+        pin_cpus,
     };
     let result = runner::run_scenario(&scenario, &opts)?;
     let (summary, written) = crate::output::write_run(&args.out, &scenario, &result)?;
