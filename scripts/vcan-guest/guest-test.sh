@@ -24,7 +24,7 @@
 # Smoke mode (--mode smoke): only candump/cansend round trips of a classic and an FD+BRS frame.
 # Exit status 0 = pass.
 set -u
-IFACE=vcan0 BIN=. SCEN=scenario.toml OUT=/tmp/vcan-test MODE=full GUEST=0
+IFACE=vcan0 BIN=. SCEN=scenario.toml OUT=/tmp/vcan-test MODE=full GUEST=0 TIMING=
 while [ $# -gt 0 ]; do
   case "$1" in
     --iface) IFACE=$2; shift ;;
@@ -33,10 +33,14 @@ while [ $# -gt 0 ]; do
     --out) OUT=$2; shift ;;
     --mode) MODE=$2; shift ;;
     --guest) GUEST=1 ;;
+    --timing) TIMING=$2; shift ;;
     *) echo "guest-test: unknown argument $1"; exit 2 ;;
   esac
   shift
 done
+# Runs A, C and E act on the bus while the loop runs. In the guest (TCG) a lockstep run lasts
+# seconds; on a real kernel it is over in a blink, so there they are paced at 1 kHz (realtime).
+[ -n "$TIMING" ] || { [ "$GUEST" = 1 ] && TIMING=lockstep || TIMING=realtime; }
 FAILS=0
 fail() { echo "guest-test: FAIL: $*"; FAILS=$((FAILS + 1)); }
 ok() { echo "guest-test: ok: $*"; }
@@ -117,15 +121,16 @@ check_run() { # $1 = name, $2 = out dir, $3 = host-sim rc, $4 = log with maglev-
   echo "guest-test: $1: ticks=$ticks wall_s=$wall gap_min_m=$gmin gap_max_m=$gmax"
   awk -v g="$gmin" 'BEGIN { exit !(g > 0.0) }' && ok "$1: levitating (gap_min_m $gmin > 0)" || fail "$1: gap_min_m = '$gmin'"
   if tr -d ' \n' < "$sum" | grep -qi '"contact'; then fail "$1: contact event in summary"; else ok "$1: no contact event"; fi
-  awk -v t="$ticks" -v w="$wall" -v n="$1" 'BEGIN { if (w > 0) printf "VCAN-GUEST-FIGURE: %s lockstep_ticks_per_s=%.0f ticks=%d wall_s=%.3f\n", n, t / w, t, w }'
+  md=$(tr -d ' \n' < "$sum" | sed -n 's/.*"mode":"\([a-z]*\)".*/\1/p')
+  awk -v t="$ticks" -v w="$wall" -v n="$1" -v m="$md" 'BEGIN { if (w > 0) printf "VCAN-GUEST-FIGURE: %s %s_ticks_per_s=%.0f ticks=%d wall_s=%.3f\n", n, m, t / w, t, w }'
   grep -a 'maglev-ctl: can counters' "$4" | tail -1 | sed 's/^/guest-test: /'
 }
 
 # Run A: CAN FD + BRS, lockstep, host-sim starts maglev-ctl; cansend injects two bad frames.
-echo "guest-test: run A (CAN FD, host-sim starts maglev-ctl)"
+echo "guest-test: run A (CAN FD, $TIMING, host-sim starts maglev-ctl)"
 start_candump "$OUT/candump-fd.log"
 t0=$(now_ms)
-"$HS" run "$OUT/scenario-fd.toml" --link "can:$IFACE" --mode lockstep --out "$OUT/fd" \
+"$HS" run "$OUT/scenario-fd.toml" --link "can:$IFACE" --mode "$TIMING" --out "$OUT/fd" \
   --can-log "$OUT/fd-host.log" > "$OUT/fd.out" 2>&1 &
 HS_PID=$!
 # Once the loop has run a few hundred ticks, pause host-sim between two ticks (SIGSTOP: the
@@ -185,7 +190,7 @@ stop_candump
 # Run C: the controller dies mid-run (SIGKILL): host-sim must stop with a clear error naming the
 # link, within the peer timeout, and keep what it recorded on disk.
 echo "guest-test: run C (CAN FD, maglev-ctl killed mid-run)"
-"$HS" run "$OUT/scenario-fd.toml" --link "can:$IFACE" --mode lockstep --out "$OUT/killed" \
+"$HS" run "$OUT/scenario-fd.toml" --link "can:$IFACE" --mode "$TIMING" --out "$OUT/killed" \
   > "$OUT/killed.out" 2>&1 &
 HS_PID=$!
 waited=0 killed=0
@@ -213,7 +218,7 @@ fi
 # Run E: a bus-off error frame (CAN_ERR_FLAG | CAN_ERR_BUSOFF, as a controller driver reports
 # it) appears on the bus mid-run: host-sim must stop with an error naming the link and bus-off.
 echo "guest-test: run E (CAN FD, bus-off error frame mid-run)"
-"$HS" run "$OUT/scenario-fd.toml" --link "can:$IFACE" --mode lockstep --out "$OUT/busoff" \
+"$HS" run "$OUT/scenario-fd.toml" --link "can:$IFACE" --mode "$TIMING" --out "$OUT/busoff" \
   > "$OUT/busoff.out" 2>&1 &
 HS_PID=$!
 waited=0 sent=0

@@ -29,5 +29,5 @@ echo "init: vcan0 up, mtu $(cat /sys/class/net/vcan0/mtu), $(uname -r), $(grep -
 
 cd /tmp
 sh /opt/maglev/guest-test.sh --guest --mode "${MAGLEV_MODE:-full}" --iface vcan0 --bin /opt/maglev \
-  --scenario /opt/maglev/scenario.toml --out /tmp/out
+  --scenario /opt/maglev/scenario.toml --out /tmp/out ${MAGLEV_TIMING:+--timing "$MAGLEV_TIMING"}
 finish $?

@@ -149,7 +149,7 @@ timeout "$TIMEOUT_S" qemu-system-x86_64 -accel tcg -M pc -cpu qemu64,+ssse3,+sse
   -nographic -nodefaults -no-user-config -no-reboot -serial stdio \
   -device isa-debug-exit,iobase=0xf4,iosize=0x04 \
   -kernel "$KDIR/vmlinux" -initrd "$GUEST_DIR/initramfs.cpio.gz" \
-  -append "console=ttyS0 loglevel=3 panic=-1 mitigations=off MAGLEV_MODE=$MODE" \
+  -append "console=ttyS0 loglevel=3 panic=-1 mitigations=off MAGLEV_MODE=$MODE${MAGLEV_GUEST_TIMING:+ MAGLEV_TIMING=$MAGLEV_GUEST_TIMING}" \
   < /dev/null > "$CONSOLE" 2>&1
 qrc=$?
 set -e
