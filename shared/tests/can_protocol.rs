@@ -801,3 +801,46 @@ fn works_with_socketcan_frames() {
         &scaling::CURRENT,
     );
 }
+
+/// A replayed frame more than 128 ticks old reads, with the 8-bit counter, as a frame from the
+/// future: it must be rejected as stale (not make the assembler jump and stall the loop);
+/// a sender that really jumped ahead is followed after a few consistent ticks.
+#[test]
+fn replayed_old_frame_is_rejected_and_a_real_jump_resyncs() {
+    let mut rng = Rng(9);
+    let cfg = ProtocolConfig::new(BusMode::Fd, 4, true, false).unwrap();
+    let mut asm = SensorAssembler::new(cfg);
+    let old = encode_s(&cfg, &sensor_sample(4, 0, &mut rng));
+    for tick in 0..300u32 {
+        for f in encode_s(&cfg, &sensor_sample(4, tick, &mut rng)).iter() {
+            asm.push(f);
+        }
+        assert_eq!(asm.pop_ready().unwrap().tick, tick);
+        if tick == 200 {
+            // tick 0's frame replayed at tick 200: counter 0 = 200 + 56 (mod 256) reads "ahead"
+            asm.push(&old[0]);
+            assert!(asm.pop_ready().is_none());
+            assert_eq!(asm.counters().stale, 1);
+        }
+    }
+    let c = *asm.counters();
+    assert_eq!(
+        (c.lost, c.lost_ticks, c.ticks_degraded, c.ticks_complete),
+        (0, 0, 0, 300)
+    );
+    // The sender jumps 100 ticks ahead (e.g. restarted): after RESYNC_TICKS ticks we follow it.
+    let mut resynced = None;
+    for tick in 400..410u32 {
+        for f in encode_s(&cfg, &sensor_sample(4, tick, &mut rng)).iter() {
+            asm.push(f);
+        }
+        if let Some(r) = asm.pop_ready() {
+            resynced.get_or_insert(r.tick);
+        }
+    }
+    let first = resynced.expect("resync after a real jump");
+    assert!(
+        (400..400 + maglev_shared::can::assembler::RESYNC_TICKS + 1).contains(&first),
+        "resynced at tick {first}"
+    );
+}

@@ -97,6 +97,17 @@ enum Verdict {
     Ahead(u32),
 }
 
+/// A frame whose counter is more than this many ticks ahead of the open tick is outside the
+/// receive window: with an 8-bit counter a replayed frame more than 128 ticks old would
+/// otherwise read as a frame from the future and make the assembler jump (and the peer wait).
+/// Real gaps are smaller: during an outage the deadline path (`expire`) keeps the open tick
+/// moving with the sender's clock.
+pub const MAX_AHEAD_TICKS: u32 = 32;
+
+/// Consecutive ticks of consistent out-of-window frames after which the assembler resyncs to
+/// them (a sender that restarted or jumped): one replayed frame never moves it.
+pub const RESYNC_TICKS: u32 = 3;
+
 /// Tick bookkeeping shared by both assemblers: up to 16 frame slots per tick.
 #[derive(Clone, Copy, Debug)]
 struct TickTracker {
@@ -106,6 +117,9 @@ struct TickTracker {
     received: u16,
     last_tick: [u32; 16],
     last_valid: u16,
+    /// The tick that out-of-window frames point at, and how many in a row did.
+    resync_tick: u32,
+    resync_frames: u32,
 }
 
 impl TickTracker {
@@ -117,6 +131,8 @@ impl TickTracker {
             received: 0,
             last_tick: [0; 16],
             last_valid: 0,
+            resync_tick: 0,
+            resync_frames: 0,
         }
     }
 
@@ -136,8 +152,27 @@ impl TickTracker {
             } else {
                 Verdict::Current
             }
-        } else if delta > 0 {
+        } else if delta > 0 && delta as u32 <= MAX_AHEAD_TICKS {
+            self.resync_frames = 0;
             Verdict::Ahead(delta as u32)
+        } else if delta > 0 {
+            // Outside the window: stale unless RESYNC_TICKS ticks' worth of frames agree on
+            // where the sender is (the same or the next tick as the previous out-of-window frame).
+            let target = self.tick.wrapping_add(delta as u32);
+            let consistent = self.resync_frames > 0 && target.wrapping_sub(self.resync_tick) <= 1;
+            self.resync_frames = if consistent {
+                self.resync_frames.saturating_add(1)
+            } else {
+                1
+            };
+            self.resync_tick = target;
+            let needed = RESYNC_TICKS * self.expected.count_ones().max(1);
+            if self.resync_frames >= needed {
+                self.resync_frames = 0;
+                Verdict::Ahead(delta as u32)
+            } else {
+                Verdict::Stale
+            }
         } else {
             let t = self.tick.wrapping_sub(delta.unsigned_abs() as u32);
             let last = self.last_tick.get(slot).copied().unwrap_or(u32::MAX);
