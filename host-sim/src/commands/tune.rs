@@ -165,7 +165,7 @@ impl Law {
             } => {
                 let mut cmd = CommandSample::zeroed(k as u32);
                 cmd.tick = s.tick;
-                for m in 0..k {
+                for (m, st) in state.iter_mut().enumerate().take(k) {
                     let h = s.gap_m[m] as f64;
                     let e = if h > 0.0 {
                         *gamma0 - s.current_a[m] as f64 / h
@@ -175,11 +175,11 @@ impl Law {
                     // relay with a small hysteresis (1e-4 of γ0) against chattering on noise
                     let eps = 1e-4 * *gamma0;
                     if e > eps {
-                        state[m] = 1.0;
+                        *st = 1.0;
                     } else if e < -eps {
-                        state[m] = -1.0;
+                        *st = -1.0;
                     }
-                    cmd.voltage_v[m] = (*bias_v + *amplitude_v * state[m]) as f32;
+                    cmd.voltage_v[m] = (*bias_v + *amplitude_v * *st) as f32;
                 }
                 cmd
             }
@@ -201,7 +201,12 @@ fn simulate(s: &Scenario, mut law: Law, duration_s: f64) -> Result<(Vec<f64>, Ve
         let sample = plant.sense();
         t.push(i as f64 * dt);
         e.push(average_error(&sample, k, d.gamma0_apm));
-        if sample.gap_m[..k].iter().any(|g| !(*g > 0.0)) {
+        if sample
+            .gap_m
+            .iter()
+            .take(k)
+            .any(|g| g.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater))
+        {
             contact = true;
             break;
         }
@@ -308,14 +313,16 @@ fn tuning_scenario(base: &Scenario, speed_kmh: f64) -> Scenario {
     s
 }
 
+/// One P-only trace: (K_p, t [s], ē).
+pub type Trace = (f64, Vec<f64>, Vec<f64>);
+
 /// Run the whole procedure.
-pub fn tune(base: &Scenario, args: &Args) -> Result<(TuneReport, Vec<(f64, Vec<f64>, Vec<f64>)>)> {
+pub fn tune(base: &Scenario, args: &Args) -> Result<(TuneReport, Vec<Trace>)> {
     let (r, traces, _) = tune_with_relay_trace(base, args)?;
     Ok((r, traces))
 }
 
 /// [`tune`], also returning the relay test's (t, ē).
-#[allow(clippy::type_complexity)]
 pub fn tune_with_relay_trace(
     base: &Scenario,
     args: &Args,
@@ -425,7 +432,7 @@ pub fn tune_with_relay_trace(
     ))
 }
 
-fn plot(traces: &[(f64, Vec<f64>, Vec<f64>)], path: &std::path::Path, title: &str) -> Result<()> {
+fn plot(traces: &[Trace], path: &std::path::Path, title: &str) -> Result<()> {
     let root = BitMapBackend::new(path, (1000, 600)).into_drawing_area();
     root.fill(&WHITE)?;
     let tmax = traces
