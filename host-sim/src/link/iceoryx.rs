@@ -528,10 +528,13 @@ impl IceoryxLink {
     }
 }
 
+/// Polls spent spinning (`pause`) before a waiting side starts to `sched_yield`.
+pub const SPIN_POLLS: u32 = 4096;
+
 /// Poll-loop back-off shared by both sides: spin for the first polls, then yield the CPU.
 #[inline]
 pub fn backoff(polls: u32) {
-    if polls < 256 {
+    if polls < SPIN_POLLS {
         std::hint::spin_loop();
     } else {
         std::thread::yield_now();
