@@ -19,10 +19,10 @@
 
 use embedded_can::nb::Can;
 use embedded_can::{Error as _, ErrorKind};
-use heapless::{Deque, Vec};
+use heapless::Deque;
 use maglev_shared::can::{
     EncodeError, LinkCounters, MAX_COMMAND_FRAMES, ProtocolConfig, SensorAssembler,
-    encode_command_sample,
+    encode_command_with,
 };
 use maglev_shared::status::sensor;
 use maglev_shared::{CommandSample, SensorSample};
@@ -108,9 +108,12 @@ impl<C: Can> CanNode<C> {
             }
         }
         let mut out = None;
-        while let Some(sample) = self.assembler.pop_ready() {
+        // The sample is read in place from the assembler's queue (not copied out).
+        while let Some(sample) = self.assembler.peek_ready() {
             inc(&mut self.stats.steps_complete);
-            out = Some(self.step(Some(&sample)));
+            let cmd = self.controller.step(sample);
+            self.assembler.drop_ready();
+            out = Some(self.send(cmd));
         }
         self.flush_tx();
         out
@@ -139,22 +142,45 @@ impl<C: Can> CanNode<C> {
             Some(s) => self.controller.step(s),
             None => self.controller.step_missing(),
         };
+        self.send(cmd)
+    }
+
+    /// Encode `cmd` and hand its frames to the driver: straight to `transmit` while nothing is
+    /// queued before them (bus order is kept), else to the back of the transmit queue (oldest
+    /// dropped and counted when full).
+    fn send(&mut self, cmd: CommandSample) -> CommandSample {
         self.stepped_since_deadline = true;
         self.last_command = Some(cmd);
-        let mut frames: Vec<C::Frame, MAX_COMMAND_FRAMES> = Vec::new();
-        match encode_command_sample(&self.proto, &cmd, &mut frames) {
-            Ok(_) => {
-                for f in frames {
-                    if self.tx.is_full() {
-                        let _ = self.tx.pop_front();
-                        inc(&mut self.stats.tx_dropped);
+        let can = &mut self.can;
+        let tx = &mut self.tx;
+        let stats = &mut self.stats;
+        let sent = encode_command_with(&self.proto, &cmd, |f: C::Frame| {
+            if tx.is_empty() {
+                match can.transmit(&f) {
+                    Ok(replaced) => {
+                        inc(&mut stats.tx_frames);
+                        if let Some(r) = replaced {
+                            inc(&mut stats.tx_requeued);
+                            let _ = tx.push_back(r);
+                        }
+                        return;
                     }
-                    let _ = self.tx.push_back(f);
+                    Err(nb::Error::WouldBlock) => {}
+                    Err(nb::Error::Other(e)) => {
+                        inc(&mut stats.tx_errors);
+                        stats.last_error = Some(e.kind());
+                        return;
+                    }
                 }
             }
-            Err(EncodeError::FrameRejected { .. }) | Err(EncodeError::BadMagnet { .. }) => {
-                inc(&mut self.stats.encode_errors);
+            if tx.is_full() {
+                let _ = tx.pop_front();
+                inc(&mut stats.tx_dropped);
             }
+            let _ = tx.push_back(f);
+        });
+        if let Err(EncodeError::FrameRejected { .. } | EncodeError::BadMagnet { .. }) = sent {
+            inc(&mut self.stats.encode_errors);
         }
         cmd
     }
@@ -226,6 +252,7 @@ mod tests {
     extern crate std;
     use super::*;
     use embedded_can::Frame;
+    use heapless::Vec;
     use maglev_shared::can::{
         BusMode, CommandAssembler, MAX_SENSOR_FRAMES, RawFrame, encode_sensor_sample,
     };

@@ -64,6 +64,7 @@ impl<F: Frame + Clone, const N: usize> SoftCan<F, N> {
         self.from_controller.pop_front()
     }
 
+    #[inline]
     fn push_sent(&mut self, frame: &F) -> Result<(), SoftCanError> {
         self.from_controller.push_back(frame.clone()).map_err(|_| {
             self.overruns = self.overruns.saturating_add(1);
@@ -76,6 +77,7 @@ impl<F: Frame + Clone, const N: usize> embedded_can::nb::Can for SoftCan<F, N> {
     type Frame = F;
     type Error = SoftCanError;
 
+    #[inline]
     fn transmit(&mut self, frame: &F) -> nb::Result<Option<F>, SoftCanError> {
         if self.from_controller.is_full() {
             return Err(nb::Error::WouldBlock);
@@ -84,6 +86,7 @@ impl<F: Frame + Clone, const N: usize> embedded_can::nb::Can for SoftCan<F, N> {
         Ok(None)
     }
 
+    #[inline]
     fn receive(&mut self) -> nb::Result<F, SoftCanError> {
         self.to_controller.pop_front().ok_or(nb::Error::WouldBlock)
     }

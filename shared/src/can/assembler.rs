@@ -376,21 +376,24 @@ impl SensorAssembler {
     }
 
     fn emit(&mut self) {
-        let mut out = self.last;
-        out.tick = self.tracker.tick;
-        out.magnet_count = self.cfg.k() as u32;
-        out.status = self.fresh;
+        let mut status = self.fresh;
         if self.tracker.complete() {
             inc(&mut self.counters.ticks_complete);
         } else {
-            out.status |= sensor::LINK_DEGRADED;
+            status |= sensor::LINK_DEGRADED;
             inc(&mut self.counters.ticks_degraded);
         }
         if self.ready.is_full() {
             let _ = self.ready.pop_front();
             inc(&mut self.counters.overrun);
         }
-        let _ = self.ready.push_back(out);
+        // One copy of the sample, straight into the queue slot, then stamped in place.
+        let _ = self.ready.push_back(self.last);
+        if let Some(out) = self.ready.back_mut() {
+            out.tick = self.tracker.tick;
+            out.magnet_count = self.cfg.k() as u32;
+            out.status = status;
+        }
     }
 
     /// The caller's deadline for the current tick has passed: close it (missing frames count as
@@ -412,6 +415,20 @@ impl SensorAssembler {
     /// Take the oldest emitted sample, if any.
     pub fn pop_ready(&mut self) -> Option<SensorSample> {
         self.ready.pop_front()
+    }
+
+    /// The oldest emitted sample, if any, without copying it out; [`SensorAssembler::drop_ready`]
+    /// then discards it. Same order as [`SensorAssembler::pop_ready`], which it replaces on
+    /// the MCU's control tick (a 96-byte sample is not moved through the queue).
+    #[inline]
+    pub fn peek_ready(&self) -> Option<&SensorSample> {
+        self.ready.front()
+    }
+
+    /// Discard the oldest emitted sample (the one [`SensorAssembler::peek_ready`] shows).
+    #[inline]
+    pub fn drop_ready(&mut self) {
+        let _ = self.ready.pop_front();
     }
 }
 

@@ -50,6 +50,7 @@ impl Crc8 {
     }
 
     /// Feed bytes.
+    #[inline]
     pub fn update(&mut self, bytes: &[u8]) {
         for &b in bytes {
             self.state = TABLE[(self.state ^ b) as usize];
@@ -71,6 +72,7 @@ pub fn crc8_sae_j1850(bytes: &[u8]) -> u8 {
 
 /// The protocol checksum of a frame with 11-bit `id` and `payload` (byte 0 of `payload`, the CRC
 /// slot, is skipped): CRC-8 SAE J1850 over `[id & 0xFF, id >> 8, payload[1..]]`.
+#[inline]
 pub fn frame_crc(id: u16, payload: &[u8]) -> u8 {
     let mut c = Crc8::new();
     c.update(&id.to_le_bytes());

@@ -268,6 +268,7 @@ struct Tally {
 }
 
 impl Tally {
+    #[inline]
     fn add(&mut self, q: Quantised) -> bool {
         self.saturated += q.saturated as u8;
         self.non_finite += q.non_finite as u8;
@@ -276,6 +277,7 @@ impl Tally {
 }
 
 /// Quantise `v` into `buf` at bit `bit` (Intel order).
+#[inline]
 fn put(buf: &mut [u8], bit: usize, s: &Scale, v: f32, t: &mut Tally) -> bool {
     // Offsets are compile-time layout constants within the buffer, so this never fails; a
     // failure would only drop the value (no panic).
@@ -286,10 +288,12 @@ fn put(buf: &mut [u8], bit: usize, s: &Scale, v: f32, t: &mut Tally) -> bool {
 }
 
 /// Physical value at bit `bit` (Intel order).
+#[inline]
 fn get(buf: &[u8], bit: usize, s: &Scale) -> f32 {
     s.decode_from(buf, bit).unwrap_or(f32::NAN)
 }
 
+#[inline]
 fn finish<F: Frame>(
     id: u16,
     payload: &mut [u8],

@@ -241,6 +241,22 @@ pub fn encode_command_sample<F: Frame>(
     out: &mut Vec<F, MAX_COMMAND_FRAMES>,
 ) -> Result<EncodeReport, EncodeError> {
     out.clear();
+    // At most MAX_COMMAND_FRAMES frames come out, so the push cannot fail; a failure would
+    // only drop a frame (no panic).
+    encode_command_with(cfg, cmd, |f| {
+        let _ = out.push(f);
+    })
+}
+
+/// [`encode_command_sample`] handing each frame, in bus order, to `sink` instead of collecting
+/// them (the MCU's node transmits or queues them directly: no intermediate copy). Every frame is
+/// built before the first is handed over, so on an error `sink` is never called.
+#[inline]
+pub fn encode_command_with<F: Frame>(
+    cfg: &ProtocolConfig,
+    cmd: &CommandSample,
+    mut sink: impl FnMut(F),
+) -> Result<EncodeReport, EncodeError> {
     let mut rep = EncodeReport::default();
     let k = cfg.k();
     let tick = cmd.tick;
@@ -260,15 +276,20 @@ pub fn encode_command_sample<F: Frame>(
                 lqr_force_n: cmd.lqr_force_n,
                 status,
             };
-            push(out, &mut rep, s.encode(tick, sat)?)?;
+            let e = s.encode(tick, sat)?;
+            rep.add(&e);
+            sink(e.frame);
             for g in groups {
-                push(out, &mut rep, g)?;
+                rep.add(&g);
+                sink(g.frame);
             }
         }
         BusMode::Fd => {
             let f = FdCommand::new(k, cmd.voltage_v, cmd.lqr_force_n, status)
                 .ok_or(EncodeError::BadMagnet { value: k })?;
-            push(out, &mut rep, f.encode(tick)?)?;
+            let e = f.encode(tick)?;
+            rep.add(&e);
+            sink(e.frame);
         }
     }
     Ok(rep)
@@ -293,6 +314,7 @@ impl RawFrame {
 
 impl Frame for RawFrame {
     /// A data frame; None if `data` is longer than 64 bytes or not a CAN FD DLC length.
+    #[inline]
     fn new(id: impl Into<Id>, data: &[u8]) -> Option<Self> {
         if !frames::FD_LENGTHS.contains(&data.len()) {
             return None;
@@ -317,14 +339,17 @@ impl Frame for RawFrame {
         })
     }
 
+    #[inline]
     fn is_extended(&self) -> bool {
         matches!(self.id, Id::Extended(_))
     }
 
+    #[inline]
     fn is_remote_frame(&self) -> bool {
         self.remote
     }
 
+    #[inline]
     fn id(&self) -> Id {
         self.id
     }
@@ -337,6 +362,7 @@ impl Frame for RawFrame {
             .unwrap_or(0)
     }
 
+    #[inline]
     fn data(&self) -> &[u8] {
         if self.remote {
             &[]

@@ -35,16 +35,19 @@ pub struct Quantised {
 
 impl Scale {
     /// Lower limit of the documented physical range.
+    #[inline]
     pub fn min(&self) -> f32 {
         self.raw_min as f32 * self.factor
     }
 
     /// Upper limit of the documented physical range.
+    #[inline]
     pub fn max(&self) -> f32 {
         self.raw_max as f32 * self.factor
     }
 
     /// The reserved raw value meaning "not a number / not available".
+    #[inline]
     pub const fn invalid_raw(&self) -> i32 {
         if self.signed {
             -(1i32 << (self.bits - 1))
@@ -55,6 +58,7 @@ impl Scale {
 
     /// Quantise a physical value: round to the nearest step, saturate to the range, map
     /// non-finite values to the invalid marker.
+    #[inline]
     pub fn quantise(&self, value: f32) -> Quantised {
         if !value.is_finite() {
             return Quantised {
@@ -86,6 +90,7 @@ impl Scale {
     }
 
     /// Physical value of a raw value (sign-extended already); the invalid marker gives NaN.
+    #[inline]
     pub fn physical(&self, raw: i32) -> f32 {
         if raw == self.invalid_raw() {
             f32::NAN
@@ -96,6 +101,7 @@ impl Scale {
 
     /// The bytes `buf[first..first + n]` holding bits `start .. start + bits`, the shift of the
     /// signal inside them and its mask; None if out of range.
+    #[inline]
     fn window(&self, len: usize, start: usize) -> Option<(usize, usize, u32, u64)> {
         let bits = self.bits as usize;
         if bits == 0 || bits > 32 || start + bits > len * 8 {
@@ -108,6 +114,7 @@ impl Scale {
 
     /// Write the low `bits` bits of `raw` at bit `start` (Intel / little-endian bit order, DBC
     /// `@1`: bit b is bit b % 8 of byte b / 8); false if it does not fit.
+    #[inline]
     pub fn put(&self, buf: &mut [u8], start: usize, raw: i32) -> bool {
         let Some((first, n, shift, mask)) = self.window(buf.len(), start) else {
             return false;
@@ -128,6 +135,7 @@ impl Scale {
 
     /// Read `bits` bits at bit `start` (bit order as [`Scale::put`]), sign-extended for signed
     /// signals.
+    #[inline]
     pub fn get(&self, buf: &[u8], start: usize) -> Option<i32> {
         let (first, n, shift, mask) = self.window(buf.len(), start)?;
         let src = buf.get(first..first + n)?;
@@ -145,6 +153,7 @@ impl Scale {
     }
 
     /// Quantise and write at bit `start`; the quantisation result, or None if it does not fit.
+    #[inline]
     pub fn encode_into(&self, buf: &mut [u8], start: usize, value: f32) -> Option<Quantised> {
         let q = self.quantise(value);
         if self.put(buf, start, q.raw) {
@@ -155,6 +164,7 @@ impl Scale {
     }
 
     /// Read at bit `start` and convert to a physical value.
+    #[inline]
     pub fn decode_from(&self, buf: &[u8], start: usize) -> Option<f32> {
         self.get(buf, start).map(|r| self.physical(r))
     }
