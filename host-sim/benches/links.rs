@@ -247,8 +247,15 @@ fn round_trips(n: usize) -> Result<()> {
 }
 
 fn throughput() -> Result<()> {
-    println!("== lockstep throughput, ems-mg.toml at 300 km/h, full run (24 spans)");
-    let scenario = maglev_host_sim::scenario::load(&scenario_path(), &[])?;
+    println!(
+        "== lockstep throughput, ems-mg.toml at 300 km/h, 30 s (30 000 ticks, events do not stop)"
+    );
+    let sets: Vec<String> = vec![
+        "sim.duration_s=30".into(),
+        "sim.on_contact=\"continue\"".into(),
+        "sim.on_gap_band=\"continue\"".into(),
+    ];
+    let scenario = maglev_host_sim::scenario::load(&scenario_path(), &sets)?;
     let mut rates = Vec::new();
     for (link, wakeup, pin) in [
         (LinkSpec::Inproc, WakeUp::Event, None),
@@ -260,6 +267,7 @@ fn throughput() -> Result<()> {
         let mut o = RunOptions::new(link.clone());
         o.wakeup = Some(wakeup);
         o.pin_cpus = pin;
+        o.sets = sets.clone();
         o.scenario_path = Some(scenario_path());
         o.controller_exe = Some(controller_exe()?);
         o.peer_timeout = Duration::from_secs(2);
