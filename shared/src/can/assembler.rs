@@ -222,8 +222,16 @@ pub struct SensorAssembler {
     last: SensorSample,
     fresh: u32,
     counters: LinkCounters,
-    ready: Deque<SensorSample, 4>,
+    /// Emitted samples not yet taken, oldest first, except the newest (see `last_ready`).
+    ready: Deque<SensorSample, READY>,
+    /// `last` itself (stamped with tick, magnet count and status by `emit`) is the newest
+    /// emitted sample not yet taken: the common case — one complete tick, taken before the next
+    /// frame — never copies the sample. It is spilled into `ready` before `last` changes.
+    last_ready: bool,
 }
+
+/// Emitted samples held for the caller (older ones are dropped and counted as overrun).
+const READY: usize = 4;
 
 impl SensorAssembler {
     /// An assembler for `cfg`, waiting for the first frame.
@@ -249,6 +257,7 @@ impl SensorAssembler {
             fresh: 0,
             counters: LinkCounters::default(),
             ready: Deque::new(),
+            last_ready: false,
         }
     }
 
@@ -325,7 +334,17 @@ impl SensorAssembler {
         }
     }
 
+    /// Move a pending `last` into the queue before `last` changes.
+    #[inline]
+    fn spill(&mut self) {
+        if self.last_ready {
+            self.last_ready = false;
+            let _ = self.ready.push_back(self.last);
+        }
+    }
+
     fn apply(&mut self, m: &Message) {
+        self.spill();
         let s = &mut self.last;
         match m {
             Message::MagnetSensor(ms) => {
@@ -383,17 +402,19 @@ impl SensorAssembler {
             status |= sensor::LINK_DEGRADED;
             inc(&mut self.counters.ticks_degraded);
         }
-        if self.ready.is_full() {
-            let _ = self.ready.pop_front();
+        if self.ready.len() + usize::from(self.last_ready) >= READY {
+            if self.ready.pop_front().is_none() {
+                self.last_ready = false;
+            }
             inc(&mut self.counters.overrun);
         }
-        // One copy of the sample, straight into the queue slot, then stamped in place.
-        let _ = self.ready.push_back(self.last);
-        if let Some(out) = self.ready.back_mut() {
-            out.tick = self.tracker.tick;
-            out.magnet_count = self.cfg.k() as u32;
-            out.status = status;
-        }
+        self.spill();
+        // `last` becomes the emitted sample (its tick, count and status fields are not
+        // otherwise used); nothing is copied until it has to be (`spill`).
+        self.last.tick = self.tracker.tick;
+        self.last.magnet_count = self.cfg.k() as u32;
+        self.last.status = status;
+        self.last_ready = true;
     }
 
     /// The caller's deadline for the current tick has passed: close it (missing frames count as
@@ -408,13 +429,21 @@ impl SensorAssembler {
         self.emit();
         self.tracker.advance(1);
         self.fresh = 0;
-        // The sample just emitted is at the back; older undelivered ones stay queued.
-        self.ready.pop_back().unwrap_or(self.last)
+        // The sample just emitted is `last`; older undelivered ones stay queued.
+        self.last_ready = false;
+        self.last
     }
 
     /// Take the oldest emitted sample, if any.
     pub fn pop_ready(&mut self) -> Option<SensorSample> {
-        self.ready.pop_front()
+        match self.ready.pop_front() {
+            Some(s) => Some(s),
+            None if self.last_ready => {
+                self.last_ready = false;
+                Some(self.last)
+            }
+            None => None,
+        }
     }
 
     /// The oldest emitted sample, if any, without copying it out; [`SensorAssembler::drop_ready`]
@@ -422,13 +451,19 @@ impl SensorAssembler {
     /// the MCU's control tick (a 96-byte sample is not moved through the queue).
     #[inline]
     pub fn peek_ready(&self) -> Option<&SensorSample> {
-        self.ready.front()
+        match self.ready.front() {
+            Some(s) => Some(s),
+            None if self.last_ready => Some(&self.last),
+            None => None,
+        }
     }
 
     /// Discard the oldest emitted sample (the one [`SensorAssembler::peek_ready`] shows).
     #[inline]
     pub fn drop_ready(&mut self) {
-        let _ = self.ready.pop_front();
+        if self.ready.pop_front().is_none() {
+            self.last_ready = false;
+        }
     }
 }
 

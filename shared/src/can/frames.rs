@@ -608,7 +608,7 @@ impl FdSensor {
         let len = fd_sensor_len(k)
             .filter(|_| (1..=MAX_MAGNETS).contains(&k))
             .ok_or(EncodeError::BadMagnet { value: k })?;
-        let mut buf = [0u8; 64];
+        let mut buf = [0u8; FD_HEADER_LEN + FD_SENSOR_BLOCK * MAX_MAGNETS];
         let mut t = Tally::default();
         buf[2] = k as u8;
         let mut flags = if self.accel_valid {
@@ -709,7 +709,7 @@ impl FdCommand {
         let len = fd_command_len(k)
             .filter(|_| (1..=MAX_MAGNETS).contains(&k))
             .ok_or(EncodeError::BadMagnet { value: k })?;
-        let mut buf = [0u8; 64];
+        let mut buf = [0u8; FD_HEADER_LEN + FD_COMMAND_BLOCK * MAX_MAGNETS];
         let mut t = Tally::default();
         let mut sat = put(&mut buf, 32, &scaling::LQR_FORCE, self.lqr_force_n, &mut t);
         buf[7] = k as u8;

@@ -23,7 +23,7 @@ pub mod scaling;
 pub use assembler::{AssembledCommand, CommandAssembler, LinkCounters, SensorAssembler};
 pub use frames::{DecodeError, Decoded, EncodeError, Encoded, FrameKind, Message, decode};
 
-use embedded_can::{Frame, Id};
+use embedded_can::{ExtendedId, Frame, Id, StandardId};
 use heapless::Vec;
 
 use crate::status::sensor;
@@ -297,12 +297,43 @@ pub fn encode_command_with<F: Frame>(
 
 /// A plain, heap-free CAN / CAN FD frame (standard or extended id, ≤ 64 data bytes) implementing
 /// [`embedded_can::Frame`], for tests, in-process loopback links and logs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+///
+/// Stored without a niche (raw identifier + flag bytes, payload word-aligned): the
+/// `embedded_can` receive path moves a frame by value inside a `Result`, which with a niche in
+/// the frame (the `Id` tag, a `bool`) would keep its error in the frame's first bytes and turn
+/// the move into a misaligned byte-wise copy; without one it is one aligned block copy.
+#[derive(Clone, Copy, PartialEq, Eq)]
+#[repr(C, align(4))]
 pub struct RawFrame {
-    id: Id,
-    len: u8,
-    remote: bool,
     data: [u8; 64],
+    /// Raw identifier (11 or 29 bits, by `extended`).
+    id_raw: u32,
+    /// 1: extended (29-bit) identifier.
+    extended: u8,
+    /// 1: remote frame.
+    remote: u8,
+    /// Payload length \[bytes\].
+    len: u8,
+}
+
+impl core::fmt::Debug for RawFrame {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("RawFrame")
+            .field("id", &self.id())
+            .field("len", &self.len)
+            .field("remote", &(self.remote != 0))
+            .field("data", &self.data)
+            .finish()
+    }
+}
+
+/// `(raw, extended)` of an identifier.
+#[inline]
+fn id_parts(id: Id) -> (u32, u8) {
+    match id {
+        Id::Standard(s) => (u32::from(s.as_raw()), 0),
+        Id::Extended(e) => (e.as_raw(), 1),
+    }
 }
 
 impl RawFrame {
@@ -321,37 +352,47 @@ impl Frame for RawFrame {
         }
         let mut d = [0u8; 64];
         d.get_mut(..data.len())?.copy_from_slice(data);
+        let (id_raw, extended) = id_parts(id.into());
         Some(Self {
-            id: id.into(),
+            id_raw,
+            extended,
+            remote: 0,
             len: data.len() as u8,
-            remote: false,
             data: d,
         })
     }
 
     /// A classic remote frame; None if `dlc` > 8.
     fn new_remote(id: impl Into<Id>, dlc: usize) -> Option<Self> {
+        let (id_raw, extended) = id_parts(id.into());
         (dlc <= 8).then_some(Self {
-            id: id.into(),
+            id_raw,
+            extended,
+            remote: 1,
             len: dlc as u8,
-            remote: true,
             data: [0; 64],
         })
     }
 
     #[inline]
     fn is_extended(&self) -> bool {
-        matches!(self.id, Id::Extended(_))
+        self.extended != 0
     }
 
     #[inline]
     fn is_remote_frame(&self) -> bool {
-        self.remote
+        self.remote != 0
     }
 
+    /// The identifier (stored from a valid `Id`, so the range checks cannot fail; the zero
+    /// identifier would be the defined fallback).
     #[inline]
     fn id(&self) -> Id {
-        self.id
+        if self.extended != 0 {
+            Id::Extended(ExtendedId::new(self.id_raw).unwrap_or(ExtendedId::ZERO))
+        } else {
+            Id::Standard(StandardId::new(self.id_raw as u16).unwrap_or(StandardId::ZERO))
+        }
     }
 
     /// The DLC code (0–15; for FD lengths > 8 the code, not the length).
@@ -364,7 +405,7 @@ impl Frame for RawFrame {
 
     #[inline]
     fn data(&self) -> &[u8] {
-        if self.remote {
+        if self.remote != 0 {
             &[]
         } else {
             self.data.get(..self.len as usize).unwrap_or(&[])
