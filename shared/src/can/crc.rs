@@ -96,4 +96,27 @@ mod tests {
         assert_eq!(crc8_sae_j1850(&[0x0F, 0xAA, 0x00, 0x55]), 0x79);
         assert_eq!(crc8_sae_j1850(&[0xFF, 0xFF, 0xFF, 0xFF]), 0x74);
     }
+
+    #[test]
+    fn table_walk_equals_the_bitwise_definition() {
+        // Independent reference: the polynomial division bit by bit, no table.
+        fn bitwise(bytes: &[u8]) -> u8 {
+            let mut c = CRC8_INIT;
+            for &b in bytes {
+                c ^= b;
+                for _ in 0..8 {
+                    c = if c & 0x80 != 0 {
+                        (c << 1) ^ CRC8_POLY
+                    } else {
+                        c << 1
+                    };
+                }
+            }
+            c ^ CRC8_XOR_OUT
+        }
+        let data: [u8; 67] = core::array::from_fn(|i| (i as u8).wrapping_mul(37) ^ 0x5A);
+        for n in 0..=data.len() {
+            assert_eq!(crc8_sae_j1850(&data[..n]), bitwise(&data[..n]), "n = {n}");
+        }
+    }
 }

@@ -66,9 +66,24 @@ pub const STATUS_WIRE_MASK: u32 = 0x7FFF;
 /// The CAN FD payload lengths a DLC can express.
 pub const FD_LENGTHS: [usize; 16] = [0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64];
 
-/// Smallest CAN FD payload length ≥ `n` (None above 64).
+/// Smallest CAN FD payload length ≥ `n` (None above 64): the smallest entry of [`FD_LENGTHS`]
+/// ≥ `n`, in closed form (no table search on the control tick).
+#[inline]
 pub fn fd_padded_len(n: usize) -> Option<usize> {
-    FD_LENGTHS.iter().copied().find(|&l| l >= n)
+    match n {
+        0..=8 => Some(n),
+        9..=24 => Some(n.div_ceil(4) * 4),
+        25..=32 => Some(32),
+        33..=48 => Some(48),
+        49..=64 => Some(64),
+        _ => None,
+    }
+}
+
+/// True if `n` is a payload length a CAN FD DLC can express (an entry of [`FD_LENGTHS`]).
+#[inline]
+pub fn is_fd_len(n: usize) -> bool {
+    fd_padded_len(n) == Some(n)
 }
 
 /// FD sensor payload length for `k` magnets (8 + 5k, padded to a DLC length).
@@ -638,6 +653,7 @@ impl FdSensor {
         finish(ID_FD_SENSOR, payload, tick, t)
     }
 
+    #[inline(always)]
     fn decode(p: &[u8]) -> Result<Self, DecodeError> {
         let bad = DecodeError::BadContent { id: ID_FD_SENSOR };
         let k = *p.get(2).ok_or(bad)? as usize;
@@ -662,11 +678,21 @@ impl FdSensor {
             accel_flags: flags,
             saturated_mask: p.get(7).copied().unwrap_or(0),
         };
+        // The 5-byte magnet blocks, unpacked directly (the length check above guarantees all k
+        // of them): gap u20 = bits 0..20 of the block, current i20 = bits 20..40 — the same bits
+        // `Scale::get` reads at 8·(8 + 5k) and 8·(8 + 5k) + 20.
+        let blocks = p
+            .get(FD_HEADER_LEN..)
+            .unwrap_or(&[])
+            .chunks_exact(FD_SENSOR_BLOCK);
         let magnets = s.gap_m.iter_mut().zip(s.current_a.iter_mut());
-        for (i, (gap, cur)) in magnets.enumerate().take(k) {
-            let off = 8 * (FD_HEADER_LEN + FD_SENSOR_BLOCK * i);
-            *gap = get(p, off, &scaling::GAP);
-            *cur = get(p, off + 20, &scaling::CURRENT);
+        for ((gap, cur), b) in magnets.zip(blocks).take(k) {
+            if let [b0, b1, b2, b3, b4] = *b {
+                let g = u32::from(b0) | u32::from(b1) << 8 | (u32::from(b2) & 0x0F) << 16;
+                let c = u32::from(b2) >> 4 | u32::from(b3) << 4 | u32::from(b4) << 12;
+                *gap = scaling::GAP.physical(g as i32);
+                *cur = scaling::CURRENT.physical(((c << 12) as i32) >> 12);
+            }
         }
         Ok(s)
     }
@@ -713,9 +739,18 @@ impl FdCommand {
         let mut t = Tally::default();
         let mut sat = put(&mut buf, 32, &scaling::LQR_FORCE, self.lqr_force_n, &mut t);
         buf[7] = k as u8;
-        for (i, v) in self.voltage_v.iter().enumerate().take(k) {
-            let off = 8 * (FD_HEADER_LEN + FD_COMMAND_BLOCK * i);
-            sat |= put(&mut buf, off, &scaling::VOLTAGE, *v, &mut t);
+        // Voltages i16 little-endian at bytes 8 + 2k (byte-aligned: what `Scale::put` writes
+        // there, without its bit window).
+        let blocks = buf
+            .get_mut(FD_HEADER_LEN..)
+            .unwrap_or(&mut [])
+            .chunks_exact_mut(FD_COMMAND_BLOCK);
+        for (v, b) in self.voltage_v.iter().zip(blocks).take(k) {
+            let q = scaling::VOLTAGE.quantise(*v);
+            sat |= t.add(q);
+            if let [lo, hi] = b {
+                [*lo, *hi] = (q.raw as u16).to_le_bytes();
+            }
         }
         let mut status = self.status & !STATUS_ENCODE_SATURATED;
         if sat {
@@ -794,6 +829,8 @@ pub struct Decoded {
 }
 
 /// Check identifier, length and CRC of any frame and decode it. Never panics, whatever the bytes.
+/// (Always inlined: the assemblers then take the decoded fields without copying a `Decoded`.)
+#[inline(always)]
 pub fn decode<F: Frame>(frame: &F) -> Result<Decoded, DecodeError> {
     let raw = match frame.id() {
         Id::Standard(s) => s.as_raw(),
@@ -866,3 +903,17 @@ impl std::error::Error for EncodeError {}
 
 #[cfg(feature = "std")]
 impl std::error::Error for DecodeError {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn closed_form_padding_equals_the_dlc_table() {
+        for n in 0..=80 {
+            let by_table = FD_LENGTHS.iter().copied().find(|&l| l >= n);
+            assert_eq!(fd_padded_len(n), by_table, "n = {n}");
+            assert_eq!(is_fd_len(n), FD_LENGTHS.contains(&n), "n = {n}");
+        }
+    }
+}
