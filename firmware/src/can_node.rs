@@ -5,8 +5,10 @@
 //! Per control period:
 //! 1. [`CanNode::poll`] (call it often, e.g. from the RX interrupt or the main loop) drains the
 //!    receive FIFO (at most [`RX_BUDGET`] frames per call) into the [`SensorAssembler`]; each
-//!    tick that completes is handed to [`Controller::step`] and the command frames are queued
-//!    and transmitted.
+//!    tick that completes is handed to [`Controller::step`] (reading the sample in place,
+//!    [`SensorAssembler::peek_ready`]) and the command frames are encoded straight into
+//!    `transmit` ([`maglev_shared::can::encode_command_with`]), queued only while the driver
+//!    is busy or frames are already waiting (bus order is kept).
 //! 2. [`CanNode::deadline`] (call it once per period from the 1 kHz timer, at the latest moment
 //!    a command may leave) closes a tick for which no command was produced yet: a partial tick
 //!    is stepped as a degraded sample (`LINK_DEGRADED` → the controller's `FAULT_STALE` hold), a

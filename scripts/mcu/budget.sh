@@ -12,12 +12,14 @@
 # nop-run calibration verifies the ratio at both shifts first. Prints, per case:
 #   instructions_per_tick K=<k>: <n>      (the whole control tick)
 #   instructions_per_step K=<k>: <n>      (Controller::step alone, its worst tick)
-# --check: exit 1 if a count exceeds its budget below (set from the measured figures with
-# ~25 % headroom; the step's K=4 budget is the 1000-instruction goal; README.md).
+# --check: exit 1 if a count exceeds its budget below (tick: the measured figures with ~20 %
+# headroom, so a regression fails; step: unchanged, its K=4 budget is the 1000-instruction goal;
+# README.md).
 set -euo pipefail
 source "$(dirname "$0")/env.sh"
-# measured (worst tick, FD bus): tick 3870 / 4450 / 5559, step 439 / 658 / 1088 for K = 2 / 4 / 8
-declare -A BUDGET=([2]=4800 [4]=5500 [8]=6900)
+# measured (worst tick, FD bus): tick 1976 / 2425 / 3268, step 436 / 655 / 1084 for K = 2 / 4 / 8
+# (before the codec work of issue 7: tick 3871 / 4451 / 5560)
+declare -A BUDGET=([2]=2400 [4]=2900 [8]=3900)
 declare -A STEP_BUDGET=([2]=600 [4]=1000 [8]=1400)
 check=0; build=1
 for a in "$@"; do

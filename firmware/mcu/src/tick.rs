@@ -6,7 +6,7 @@
 //! 1. `CanNode::poll`: drain the receive FIFO into the protocol's `SensorAssembler` (CRC,
 //!    rolling counter, lost/repeated/stale/corrupt counting); each complete tick goes to
 //!    [`maglev_firmware::Controller::step`] (Eqs. 5 and 14, safety reactions) and its command is
-//!    encoded (`encode_command_sample`) and transmitted;
+//!    encoded (`encode_command_with`) straight into `transmit`;
 //! 2. `CanNode::deadline`: if no command went out this period, close the tick with what arrived
 //!    (a degraded sample, or `Controller::step_missing`) and send that command — a command
 //!    leaves every period.

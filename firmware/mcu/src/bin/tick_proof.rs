@@ -3,7 +3,7 @@
 //! This image contains the production control path only — `control_node` (→ `CanNode::new`,
 //! `Controller::new`) once, and in the SysTick handler `control_tick` (`CanNode::poll` and
 //! `deadline`: CAN receive and `SensorAssembler` → `Controller::step` / `step_missing` →
-//! `encode_command_sample` and transmit) on a software
+//! `encode_command_with` and transmit) on a software
 //! CAN endpoint whose received frames are built from bytes read with `read_volatile` (so the
 //! optimiser can assume nothing about ids, lengths or contents) — and a `#[panic_handler]` that
 //! calls a function that exists nowhere. Built with
