@@ -17,7 +17,7 @@
 # README.md).
 set -euo pipefail
 source "$(dirname "$0")/env.sh"
-# measured (worst tick, FD bus): tick 1976 / 2425 / 3268, step 436 / 655 / 1084 for K = 2 / 4 / 8
+# measured (worst tick, FD bus): tick 1974 / 2422 / 3265, step 436 / 655 / 1084 for K = 2 / 4 / 8
 # (before the codec work of issue 7: tick 3871 / 4451 / 5560)
 declare -A BUDGET=([2]=2400 [4]=2900 [8]=3900)
 declare -A STEP_BUDGET=([2]=600 [4]=1000 [8]=1400)

@@ -278,10 +278,12 @@ impl SensorAssembler {
 
     /// Feed one received frame (any frame on the bus).
     pub fn push<F: Frame>(&mut self, frame: &F) {
-        let d = match decode(frame) {
+        // Borrowed, not moved out of the `Result`: one copy of the decoded message less.
+        let decoded = decode(frame);
+        let d = match &decoded {
             Ok(d) => d,
             Err(e) => {
-                self.counters.count_error(e);
+                self.counters.count_error(*e);
                 return;
             }
         };
