@@ -41,7 +41,10 @@ fn bad_set_key_range_and_file_are_clear_errors() {
             base.extend(["--link", "inproc"]);
         }
         let with = |extra: &[&'static str]| -> Vec<String> {
-            base.iter().chain(extra.iter()).map(|s| s.to_string()).collect()
+            base.iter()
+                .chain(extra.iter())
+                .map(|s| s.to_string())
+                .collect()
         };
         let e = fails(&with(&["--set", "controller.lqr.chii=100"]));
         assert!(e.contains("controller.lqr.chii"), "{e}");
