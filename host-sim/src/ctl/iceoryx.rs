@@ -19,8 +19,8 @@ use maglev_shared::config::Scenario;
 use maglev_shared::params::ControllerParams;
 
 use crate::link::iceoryx::{
-    BUFFER_DEPTH, CONTROL_STOP, CommandPayload, EVENT_SPIN, SensorPayload, WakeUp, backoff,
-    cleanup_dead_nodes, event_names, open_doorbell, service_names,
+    CONTROL_STOP, CommandPayload, EVENT_SPIN, SensorPayload, WakeUp, backoff, cleanup_dead_nodes,
+    event_names, open_doorbell, open_pubsub, service_names,
 };
 
 /// Options of the controller side.
@@ -68,36 +68,10 @@ pub fn run(scenario: &Scenario, opts: &CtlOptions) -> Result<CtlReport> {
         .map_err(|e| anyhow!("cannot create the iceoryx2 node: {e:?}"))?;
     node.try_cleanup_dead_nodes();
     let (sensor_name, command_name) = service_names(&opts.service);
-    let sensor_service = node
-        .service_builder(
-            &sensor_name
-                .as_str()
-                .try_into()
-                .map_err(|e| anyhow!("service name `{sensor_name}`: {e:?}"))?,
-        )
-        .publish_subscribe::<SensorPayload>()
-        .max_publishers(1)
-        .max_subscribers(2)
-        .history_size(0)
-        .subscriber_max_buffer_size(BUFFER_DEPTH)
-        .enable_safe_overflow(true)
-        .open_or_create()
-        .map_err(|e| anyhow!("service `{sensor_name}`: {e:?}"))?;
-    let command_service = node
-        .service_builder(
-            &command_name
-                .as_str()
-                .try_into()
-                .map_err(|e| anyhow!("service name `{command_name}`: {e:?}"))?,
-        )
-        .publish_subscribe::<CommandPayload>()
-        .max_publishers(1)
-        .max_subscribers(2)
-        .history_size(0)
-        .subscriber_max_buffer_size(BUFFER_DEPTH)
-        .enable_safe_overflow(true)
-        .open_or_create()
-        .map_err(|e| anyhow!("service `{command_name}`: {e:?}"))?;
+    let sensor_service =
+        open_pubsub::<SensorPayload>(&node, &sensor_name).map_err(|e| anyhow!(e))?;
+    let command_service =
+        open_pubsub::<CommandPayload>(&node, &command_name).map_err(|e| anyhow!(e))?;
     let subscriber = sensor_service
         .subscriber_builder()
         .create()

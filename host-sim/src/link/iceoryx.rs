@@ -171,6 +171,30 @@ pub fn open_doorbell(
     Ok((n, l))
 }
 
+/// Open (or create) one publish–subscribe service of a run with the settings both ends must
+/// agree on: one publisher, at most two subscribers, no history, a `BUFFER_DEPTH` buffer that
+/// overwrites the oldest sample. The runner and `maglev-ctl` both call this.
+pub(crate) fn open_pubsub<T: core::fmt::Debug + ZeroCopySend>(
+    node: &Node<ipc::Service>,
+    name: &str,
+) -> Result<
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
+    String,
+> {
+    let service: ServiceName = name
+        .try_into()
+        .map_err(|e| format!("service name `{name}`: {e:?}"))?;
+    node.service_builder(&service)
+        .publish_subscribe::<T>()
+        .max_publishers(1)
+        .max_subscribers(2)
+        .history_size(0)
+        .subscriber_max_buffer_size(BUFFER_DEPTH)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(|e| format!("service `{name}`: {e:?}"))
+}
+
 /// The iceoryx2 service names of a run, `maglev-hil/<service>/{sensor,command}`.
 pub fn service_names(service: &str) -> (String, String) {
     (
@@ -337,36 +361,10 @@ impl IceoryxLink {
             })?;
         node.try_cleanup_dead_nodes();
         let (sensor_name, command_name) = service_names(&opts.service);
-        let sensor_service = node
-            .service_builder(
-                &sensor_name
-                    .as_str()
-                    .try_into()
-                    .map_err(|e| transport(format!("service name `{sensor_name}`: {e:?}")))?,
-            )
-            .publish_subscribe::<SensorPayload>()
-            .max_publishers(1)
-            .max_subscribers(2)
-            .history_size(0)
-            .subscriber_max_buffer_size(BUFFER_DEPTH)
-            .enable_safe_overflow(true)
-            .open_or_create()
-            .map_err(|e| transport(format!("service `{sensor_name}`: {e:?}")))?;
-        let command_service = node
-            .service_builder(
-                &command_name
-                    .as_str()
-                    .try_into()
-                    .map_err(|e| transport(format!("service name `{command_name}`: {e:?}")))?,
-            )
-            .publish_subscribe::<CommandPayload>()
-            .max_publishers(1)
-            .max_subscribers(2)
-            .history_size(0)
-            .subscriber_max_buffer_size(BUFFER_DEPTH)
-            .enable_safe_overflow(true)
-            .open_or_create()
-            .map_err(|e| transport(format!("service `{command_name}`: {e:?}")))?;
+        let sensor_service =
+            open_pubsub::<SensorPayload>(&node, &sensor_name).map_err(transport)?;
+        let command_service =
+            open_pubsub::<CommandPayload>(&node, &command_name).map_err(transport)?;
         let publisher = sensor_service
             .publisher_builder()
             .create()
