@@ -184,6 +184,20 @@ impl TickTracker {
         }
     }
 
+    /// Count what a jump of `n` ticks ahead lost: the frames still missing from the open tick,
+    /// every frame of the `n − 1` ticks skipped entirely, and those ticks (plus the open one if
+    /// nothing of it arrived). Returns whether the open tick had frames (so it must be emitted).
+    fn count_skip(&self, counters: &mut LinkCounters, n: u32) -> bool {
+        let partial = self.received != 0;
+        add(&mut counters.lost, self.missing());
+        add(
+            &mut counters.lost,
+            self.expected.count_ones().wrapping_mul(n - 1),
+        );
+        add(&mut counters.lost_ticks, n - 1 + u32::from(!partial));
+        partial
+    }
+
     fn accept(&mut self, slot: usize) {
         let bit = 1u16 << (slot & 15);
         self.received |= bit;
@@ -312,13 +326,7 @@ impl SensorAssembler {
             Verdict::Repeated => return inc(&mut self.counters.repeated),
             Verdict::Stale => return inc(&mut self.counters.stale),
             Verdict::Ahead(n) => {
-                let partial = self.tracker.received != 0;
-                let missing = self.tracker.missing();
-                let per_tick = self.tracker.expected.count_ones();
-                add(&mut self.counters.lost, missing);
-                add(&mut self.counters.lost, per_tick.wrapping_mul(n - 1));
-                add(&mut self.counters.lost_ticks, n - 1 + u32::from(!partial));
-                if partial {
+                if self.tracker.count_skip(&mut self.counters, n) {
                     self.emit();
                 }
                 self.tracker.advance(n);
@@ -578,14 +586,7 @@ impl CommandAssembler {
             Verdict::Repeated => return inc(&mut self.counters.repeated),
             Verdict::Stale => return inc(&mut self.counters.stale),
             Verdict::Ahead(n) => {
-                let partial = self.tracker.received != 0;
-                add(&mut self.counters.lost, self.tracker.missing());
-                add(
-                    &mut self.counters.lost,
-                    self.tracker.expected.count_ones().wrapping_mul(n - 1),
-                );
-                add(&mut self.counters.lost_ticks, n - 1 + u32::from(!partial));
-                if partial {
+                if self.tracker.count_skip(&mut self.counters, n) {
                     self.emit();
                 }
                 self.tracker.advance(n);
