@@ -292,3 +292,10 @@ pub struct Metrics {
     /// All events.
     pub events: Vec<Event>,
 }
+
+impl Metrics {
+    /// Whether any magnet touched the guideway (a [`EventKind::Contact`] event).
+    pub fn contact(&self) -> bool {
+        self.events.iter().any(|e| e.kind == EventKind::Contact)
+    }
+}

@@ -8,7 +8,7 @@
 //! paper does not show (NOTES #8).
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow};
@@ -103,15 +103,7 @@ fn y_at(p: &[(f64, f64)], x: f64) -> f64 {
 }
 
 fn contact_count(results: &[&PointResult]) -> usize {
-    results
-        .iter()
-        .filter(|p| {
-            p.metrics
-                .events
-                .iter()
-                .any(|e| format!("{:?}", e.kind).to_lowercase().contains("contact"))
-        })
-        .count()
+    results.iter().filter(|p| p.metrics.contact()).count()
 }
 
 /// Run everything and write the report.
@@ -1086,7 +1078,6 @@ pub fn execute(args: Args) -> Result<()> {
             report.display()
         ));
     }
-    let _ = Path::new("");
     Ok(())
 }
 

@@ -86,10 +86,7 @@ pub fn row(speed_kmh: f64, r: &Result<PointResult>) -> Vec<String> {
     match r {
         Ok(p) => {
             let m = &p.metrics;
-            let contact = m
-                .events
-                .iter()
-                .any(|e| format!("{:?}", e.kind).to_lowercase().contains("contact"));
+            let contact = m.contact();
             vec![
                 format!("{speed_kmh}"),
                 format!("{:.6e}", m.a_v_max_mps2),
