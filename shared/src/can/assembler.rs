@@ -50,6 +50,8 @@ pub struct LinkCounters {
     pub bad_content: u32,
     /// Valid frames of the other direction (ignored).
     pub foreign: u32,
+    /// Valid controller status frames (diagnostics, not part of a tick; ignored).
+    pub controller_status: u32,
     /// Accepted frames whose sender flagged a saturated value.
     pub saturated: u32,
     /// Ticks emitted with every expected frame.
@@ -559,6 +561,10 @@ impl CommandAssembler {
         }
         let k = self.cfg.k();
         let slot = match (self.cfg.mode, &d.message) {
+            (_, Message::ControllerStatus(_)) => {
+                inc(&mut self.counters.controller_status);
+                return;
+            }
             (BusMode::Classic, Message::CommandStatus(_)) => SLOT_STATUS,
             (BusMode::Classic, Message::CommandVoltages(v))
                 if (v.group as usize) < k.div_ceil(frames::VOLTAGES_PER_FRAME) =>

@@ -25,6 +25,9 @@ pub const ID_MAGNET_SENSOR_BASE: u16 = 0x180;
 pub const ID_ACCEL: u16 = 0x190;
 /// **Simulation only**: plant truth (u_v, du_v/dt) for the ideal-state estimator option.
 pub const ID_SIM_TRUTH: u16 = 0x1F0;
+/// Controller status frame, controller → host (diagnostics): control-tick cycle statistics.
+/// The lowest-priority protocol identifier, so it never delays a control frame.
+pub const ID_CONTROLLER_STATUS: u16 = 0x1F8;
 
 /// Voltages per classic command voltage frame.
 pub const VOLTAGES_PER_FRAME: usize = 3;
@@ -43,6 +46,11 @@ pub const LEN_ACCEL: usize = 6;
 pub const LEN_SIM_TRUTH: usize = 8;
 /// Classic command status payload length \[bytes\].
 pub const LEN_COMMAND_STATUS: usize = 7;
+/// Controller status payload length \[bytes\] (classic-sized, so it fits either bus mode).
+pub const LEN_CONTROLLER_STATUS: usize = 8;
+/// Cycles per count of the [`ControllerStatus`] cycle fields (u16 × 4 covers 262 140 cycles,
+/// more than the 170 000 of one 1 ms period at 170 MHz).
+pub const CYCLES_PER_COUNT: u32 = 4;
 /// Bytes before the per-magnet blocks of the FD frames.
 pub const FD_HEADER_LEN: usize = 8;
 /// Bytes per magnet in the FD sensor frame (gap u20 + current i20).
@@ -121,6 +129,8 @@ pub enum FrameKind {
     Accel,
     /// [`ID_SIM_TRUTH`] (simulation only).
     SimTruth,
+    /// [`ID_CONTROLLER_STATUS`] (diagnostics, controller → host).
+    ControllerStatus,
 }
 
 /// Direction of a frame on the bus.
@@ -141,6 +151,7 @@ impl FrameKind {
             ID_FD_SENSOR => Some(Self::FdSensor),
             ID_ACCEL => Some(Self::Accel),
             ID_SIM_TRUTH => Some(Self::SimTruth),
+            ID_CONTROLLER_STATUS => Some(Self::ControllerStatus),
             _ if (ID_COMMAND_VOLTAGE_BASE..ID_COMMAND_VOLTAGE_BASE + MAX_VOLTAGE_FRAMES as u16)
                 .contains(&id) =>
             {
@@ -165,13 +176,17 @@ impl FrameKind {
             Self::MagnetSensor(k) => ID_MAGNET_SENSOR_BASE + k as u16,
             Self::Accel => ID_ACCEL,
             Self::SimTruth => ID_SIM_TRUTH,
+            Self::ControllerStatus => ID_CONTROLLER_STATUS,
         }
     }
 
     /// Which way the frame travels.
     pub fn direction(self) -> Direction {
         match self {
-            Self::FdCommand | Self::CommandStatus | Self::CommandVoltages(_) => Direction::Command,
+            Self::FdCommand
+            | Self::CommandStatus
+            | Self::CommandVoltages(_)
+            | Self::ControllerStatus => Direction::Command,
             _ => Direction::Sensor,
         }
     }
@@ -434,6 +449,53 @@ impl Accel {
             accel_mps2: get(p, 16, &scaling::ACCEL),
             valid: flags & FLAG_ACCEL_VALID != 0,
             flags,
+        }
+    }
+}
+
+/// Controller status frame (`0x1F8`, 8 bytes), sent by a board image every
+/// [`STATUS_PERIOD_TICKS`] ticks: `[0] CRC, [1] counter, [2..4] cycles_min u16, [4..6] cycles_mean
+/// u16, [6..8] cycles_max u16`, each in units of [`CYCLES_PER_COUNT`] core cycles (rounded up,
+/// saturated at 0xFFFF), over the control ticks since the previous status frame (DWT CYCCNT
+/// around the whole control interrupt).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ControllerStatus {
+    /// Fewest core cycles of one control tick in the window.
+    pub cycles_min: u32,
+    /// Mean core cycles per control tick in the window.
+    pub cycles_mean: u32,
+    /// Most core cycles of one control tick in the window.
+    pub cycles_max: u32,
+}
+
+/// Control ticks between two [`ControllerStatus`] frames (10 Hz at the 1 kHz control rate).
+pub const STATUS_PERIOD_TICKS: u32 = 100;
+
+impl ControllerStatus {
+    fn counts(cycles: u32) -> u16 {
+        cycles.div_ceil(CYCLES_PER_COUNT).min(u32::from(u16::MAX)) as u16
+    }
+
+    /// Encode for `tick`.
+    pub fn encode<F: Frame>(&self, tick: u32) -> Result<Encoded<F>, EncodeError> {
+        let mut p = [0u8; LEN_CONTROLLER_STATUS];
+        let fields = [self.cycles_min, self.cycles_mean, self.cycles_max];
+        for (b, c) in p[2..].chunks_exact_mut(2).zip(fields) {
+            b.copy_from_slice(&Self::counts(c).to_le_bytes());
+        }
+        finish(ID_CONTROLLER_STATUS, &mut p, tick, Tally::default())
+    }
+
+    fn decode(p: &[u8]) -> Self {
+        let at = |i: usize| {
+            let lo = p.get(i).copied().unwrap_or(0);
+            let hi = p.get(i + 1).copied().unwrap_or(0);
+            u32::from(u16::from_le_bytes([lo, hi])) * CYCLES_PER_COUNT
+        };
+        Self {
+            cycles_min: at(2),
+            cycles_mean: at(4),
+            cycles_max: at(6),
         }
     }
 }
@@ -815,6 +877,8 @@ pub enum Message {
     FdSensor(FdSensor),
     /// FD command frame (all magnets + force + status).
     FdCommand(FdCommand),
+    /// Controller status (tick cycle statistics).
+    ControllerStatus(ControllerStatus),
 }
 
 /// A checked frame: its kind, rolling counter and content.
@@ -846,6 +910,7 @@ pub fn decode<F: Frame>(frame: &F) -> Result<Decoded, DecodeError> {
         FrameKind::Accel => Some(LEN_ACCEL),
         FrameKind::SimTruth => Some(LEN_SIM_TRUTH),
         FrameKind::CommandStatus => Some(LEN_COMMAND_STATUS),
+        FrameKind::ControllerStatus => Some(LEN_CONTROLLER_STATUS),
         _ => None,
     };
     let bad_len = |expected| DecodeError::BadLength {
@@ -890,6 +955,7 @@ pub fn decode<F: Frame>(frame: &F) -> Result<Decoded, DecodeError> {
         FrameKind::CommandVoltages(j) => Message::CommandVoltages(CommandVoltages::decode(j, p)),
         FrameKind::FdSensor => Message::FdSensor(FdSensor::decode(p)?),
         FrameKind::FdCommand => Message::FdCommand(FdCommand::decode(p)?),
+        FrameKind::ControllerStatus => Message::ControllerStatus(ControllerStatus::decode(p)),
     };
     Ok(Decoded {
         kind,
