@@ -16,14 +16,14 @@ use embedded_hal::digital::{InputPin, OutputPin};
 use stm32g4xx_hal::gpio::{GpioExt, Input, Output, PushPull, gpioa, gpiob};
 use stm32g4xx_hal::pwr::{PwrExt, VoltageScale};
 use stm32g4xx_hal::rcc::{
-    Config, FdCanClockSource, PllConfig, PllMDiv, PllNMul, PllQDiv, PllRDiv, PllSrc, RccExt,
+    Config, FdCanClockSource, PllConfig, PllMDiv, PllNMul, PllQDiv, PllRDiv, PllSrc, Rcc, RccExt,
 };
 use stm32g4xx_hal::stm32;
 use stm32g4xx_hal::time::RateExtU32;
 
 /// Core clock \[Hz\].
 pub const CORE_CLOCK_HZ: u32 = 170_000_000;
-/// FDCAN kernel clock \[Hz\] (PLL Q).
+/// FDCAN kernel clock \[Hz\] (PLL Q; the bit timings of [`crate::fdcan`] assume it).
 pub const FDCAN_CLOCK_HZ: u32 = 85_000_000;
 /// The control rate \[Hz\].
 pub const CONTROL_RATE_HZ: u32 = 1_000;
@@ -68,24 +68,18 @@ pub type BoardAmplifierIo =
 /// The status LED.
 pub type Led = gpioa::PA5<Output<PushPull>>;
 
-/// What [`init`] hands to the application.
-pub struct Board {
-    /// Amplifier enables + fault.
-    pub amplifiers: BoardAmplifierIo,
-    /// LD2.
-    pub led: Led,
-    /// The reset was caused by the independent watchdog.
-    pub watchdog_reset: bool,
+/// Read and clear the reset cause: true if the independent watchdog reset the MCU
+/// (RCC_CSR.IWDGRSTF; RMVF clears the flags).
+pub fn take_watchdog_reset(rcc: &stm32::RCC) -> bool {
+    let iwdg = rcc.csr().read().bits() & (1 << 29) != 0;
+    // SAFETY: RMVF (bit 23) only clears the reset flags.
+    rcc.csr().modify(|r, w| unsafe { w.bits(r.bits() | 1 << 23) });
+    iwdg
 }
 
-/// Clocks (170 MHz from the HSE), GPIO, and the FDCAN1 pins; FDCAN, TIM2 and IWDG are set up by
-/// [`crate::fdcan::init`], [`start_control_timer`] and [`start_watchdog`].
-pub fn init(dp: stm32::Peripherals) -> Board {
-    // Reset cause before the HAL touches RCC: IWDGRSTF (CSR bit 29).
-    let watchdog_reset = dp.RCC.csr().read().bits() & (1 << 29) != 0;
-    dp.RCC.csr().modify(|r, w| unsafe { w.bits(r.bits() | 1 << 23) }); // RMVF: clear the flags
-    let pwr = dp
-        .PWR
+/// The clock tree (module doc): 170 MHz SYSCLK from the 24 MHz HSE, FDCAN from PLL Q.
+pub fn clocks(pwr: stm32::PWR, rcc: stm32::RCC) -> Rcc {
+    let pwr = pwr
         .constrain()
         .vos(VoltageScale::Range1 { enable_boost: true })
         .freeze();
@@ -101,9 +95,13 @@ pub fn init(dp: stm32::Peripherals) -> Board {
         .pll_cfg(pll)
         .boost(true)
         .fdcan_src(FdCanClockSource::PLLQ);
-    let mut rcc = dp.RCC.constrain().freeze(cfg, pwr);
-    let gpioa = dp.GPIOA.split(&mut rcc);
-    let gpiob = dp.GPIOB.split(&mut rcc);
+    rcc.constrain().freeze(cfg, pwr)
+}
+
+/// The pins: FDCAN1 RX/TX in AF9, the amplifier I/O (enables low), the LED.
+pub fn pins(gpioa: stm32::GPIOA, gpiob: stm32::GPIOB, rcc: &mut Rcc) -> (BoardAmplifierIo, Led) {
+    let gpioa = gpioa.split(rcc);
+    let gpiob = gpiob.split(rcc);
     // FDCAN1 on PA11 (RX) / PA12 (TX), AF9.
     let _rx = gpioa.pa11.into_alternate::<9>();
     let _tx = gpioa.pa12.into_alternate::<9>();
@@ -112,11 +110,7 @@ pub fn init(dp: stm32::Peripherals) -> Board {
         gpiob.pb1.into_push_pull_output(),
         gpiob.pb4.into_pull_up_input(),
     );
-    Board {
-        amplifiers,
-        led: gpioa.pa5.into_push_pull_output(),
-        watchdog_reset,
-    }
+    (amplifiers, gpioa.pa5.into_push_pull_output())
 }
 
 const RCC_APB1ENR1: *mut u32 = 0x4002_1058 as *mut u32;
@@ -187,7 +181,7 @@ pub fn feed_watchdog() {
 }
 
 /// Drive both amplifier enable lines low by register, whatever state the HAL objects are in
-/// (the panic path of `diagnose-panics` builds): GPIOB BSRR, reset bits of PB0 and PB1.
+/// (the image's panic handler and halt path): GPIOB BSRR, reset bits of PB0 and PB1.
 pub fn force_amplifiers_off() {
     const GPIOB_BSRR: *mut u32 = 0x4800_0418 as *mut u32;
     // SAFETY: BSRR writes are atomic set/reset of the named pins only.

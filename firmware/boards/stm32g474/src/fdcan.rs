@@ -8,8 +8,8 @@
 //! slices its buffers with runtime lengths (panic paths in the tick), copies every frame
 //! through a local buffer, and its `leave_init_mode` rewrites DBTP, clearing the TDC enable.
 use embedded_can::ErrorKind;
-use maglev_board_stm32g474::filters::{RxFilter, filter_word};
-use maglev_board_stm32g474::frame_format::{rx_frame, rx_header, tx_header};
+use crate::filters::{RxFilter, filter_word};
+use crate::frame_format::{rx_frame, rx_header, tx_header};
 use maglev_shared::can::RawFrame;
 
 const BASE: usize = 0x4000_6400;
@@ -44,6 +44,14 @@ const NOMINAL: BitTiming = BitTiming { prescaler: 1, seg1: 67, seg2: 17, sjw: 17
 const DATA: BitTiming = BitTiming { prescaler: 1, seg1: 13, seg2: 3, sjw: 3 };
 /// Transceiver delay compensation offset: the data sample point, prescaler × (1 + seg1) mtq.
 const TDC_OFFSET: u32 = DATA.prescaler * (1 + DATA.seg1);
+/// The bit rates, checked at compile time against the kernel clock.
+const _: () = {
+    let nominal = NOMINAL.prescaler * (1 + NOMINAL.seg1 + NOMINAL.seg2);
+    let data = DATA.prescaler * (1 + DATA.seg1 + DATA.seg2);
+    assert!(crate::board::FDCAN_CLOCK_HZ / nominal == 1_000_000);
+    assert!(crate::board::FDCAN_CLOCK_HZ / data == 5_000_000);
+    assert!(crate::board::FDCAN_CLOCK_HZ % nominal == 0 && crate::board::FDCAN_CLOCK_HZ % data == 0);
+};
 
 struct BitTiming {
     prescaler: u32,
@@ -75,8 +83,6 @@ fn ram(byte_off: usize) -> *mut u32 {
 pub enum FdcanError {
     /// RX FIFO 0 was full and a frame was lost (the received frame is still returned next).
     Overrun,
-    /// The controller went bus-off (recovery started).
-    BusOff,
     /// A frame the hardware could not carry, or an impossible received header.
     BadFrame,
     /// Configuration mode could not be entered or left (clock missing?).

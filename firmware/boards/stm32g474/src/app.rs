@@ -1,0 +1,152 @@
+//! The control application: start-up after the clocks and pins ([`start`]) and the body of the
+//! 1 kHz TIM2 interrupt ([`on_timer`]). Both binaries — the image (`src/main.rs`) and the
+//! link-time proof (`src/bin/tick_proof.rs`) — call exactly these, so the proof covers the
+//! image's tick path: TIM2 → `CanNode::poll` / `deadline` (FDCAN receive → `SensorAssembler` →
+//! `Controller::step` → command frame → FDCAN transmit) → amplifier lines → status frame → IWDG.
+use core::mem::MaybeUninit;
+use core::sync::atomic::{AtomicBool, AtomicU32, Ordering};
+
+use cortex_m::peripheral::{DWT, NVIC};
+use embedded_can::nb::Can;
+use maglev_firmware::Controller;
+use maglev_firmware::can_node::CanNode;
+use maglev_shared::can::frames::STATUS_PERIOD_TICKS;
+use maglev_shared::can::{BusMode, ProtocolConfig, RawFrame};
+use maglev_shared::params::ControllerParams;
+use stm32g4xx_hal::stm32::interrupt;
+
+use crate::amplifier::AmplifierGate;
+use crate::board::{self, BoardAmplifierIo, Led};
+use crate::cycles::CycleStats;
+use crate::fdcan::{self, Fdcan1, FdcanError};
+use crate::filters::rx_filters;
+
+/// Everything the control tick owns.
+struct App {
+    node: CanNode<Fdcan1>,
+    amplifiers: BoardAmplifierIo,
+    led: Led,
+    gate: AmplifierGate,
+    stats: CycleStats,
+    ticks: u32,
+}
+
+/// The application: in `.bss`, valid once `APP_READY` is set; only the TIM2 handler uses it
+/// from then on.
+static mut APP: MaybeUninit<App> = MaybeUninit::uninit();
+static APP_READY: AtomicBool = AtomicBool::new(false);
+/// The last status window for the log: sequence number, min, mean, max cycles.
+static REPORT: [AtomicU32; 4] = [const { AtomicU32::new(0) }; 4];
+/// Amplifier enable state (bit 0) and fault input (bit 1) after the last tick.
+static IO_STATE: AtomicU32 = AtomicU32::new(0);
+
+/// Why [`start`] failed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, defmt::Format)]
+pub enum StartError {
+    /// `magnet_count` outside 1..=8.
+    MagnetCount,
+    /// FDCAN1 did not start.
+    Can(FdcanError),
+}
+
+/// Start the controller for `params` on FDCAN1 (FD bus, accelerometer in the sensor frame, no
+/// simulation truth frame), with the amplifiers off; then the DWT cycle counter, the watchdog
+/// and the 1 kHz TIM2 interrupt.
+pub fn start(
+    params: ControllerParams,
+    amplifiers: BoardAmplifierIo,
+    led: Led,
+    core: &mut cortex_m::Peripherals,
+) -> Result<ProtocolConfig, StartError> {
+    let proto = ProtocolConfig::new(BusMode::Fd, params.magnet_count, true, false)
+        .ok_or(StartError::MagnetCount)?;
+    let can = fdcan::init(&rx_filters(&proto)).map_err(StartError::Can)?;
+    let app = App {
+        node: CanNode::new(can, Controller::new(params), proto),
+        amplifiers,
+        led,
+        gate: AmplifierGate::new(),
+        stats: CycleStats::new(),
+        ticks: 0,
+    };
+    // SAFETY: TIM2 is not running yet; nothing else touches APP.
+    unsafe { (*&raw mut APP).write(app) };
+    APP_READY.store(true, Ordering::Release);
+    core.DCB.enable_trace();
+    core.DWT.enable_cycle_counter();
+    board::start_watchdog();
+    board::start_control_timer();
+    // SAFETY: the handler's state is ready (APP_READY).
+    unsafe { NVIC::unmask(interrupt::TIM2) };
+    Ok(proto)
+}
+
+/// The TIM2 interrupt: one control tick, its cycle count, every [`STATUS_PERIOD_TICKS`] the
+/// status frame, and last the watchdog feed (only a completed tick feeds it).
+#[inline(always)]
+pub fn on_timer() {
+    let start = DWT::cycle_count();
+    board::ack_control_timer();
+    if !APP_READY.load(Ordering::Acquire) {
+        return;
+    }
+    // SAFETY: initialised (APP_READY), and only this handler uses it from now on.
+    let app = unsafe { (*&raw mut APP).assume_init_mut() };
+    tick(app);
+    #[cfg(feature = "planted-panic")]
+    {
+        // A bounds-checked index on a runtime value: keeps the panic handler reachable.
+        let table = [1u32, 2, 3, 4];
+        let i = DWT::cycle_count() as usize;
+        app.ticks = app.ticks.wrapping_add(table[i]);
+    }
+    app.stats.record(DWT::cycle_count().wrapping_sub(start));
+    if app.stats.ticks() >= STATUS_PERIOD_TICKS {
+        send_status(app);
+    }
+    board::feed_watchdog();
+}
+
+/// One control tick: the firmware's CAN node, then the amplifier lines and the LED.
+#[inline(always)]
+fn tick(app: &mut App) {
+    app.node.can_mut().service();
+    let _ = app.node.poll();
+    let _ = app.node.deadline();
+    let status = app.node.last_command().map_or(0, |c| c.status);
+    let fault = app.amplifiers.fault();
+    let on = app.gate.update(status, fault);
+    app.amplifiers.set_enabled(on);
+    IO_STATE.store(u32::from(on) | u32::from(fault) << 1, Ordering::Relaxed);
+    app.ticks = app.ticks.wrapping_add(1);
+    // LED: 1 Hz while the amplifiers are enabled, 5 Hz while disabled (waiting or safe state).
+    let period = if on { 1000 } else { 200 };
+    let lit = app.ticks % period < period / 2;
+    let _ = embedded_hal::digital::OutputPin::set_state(&mut app.led, lit.into());
+}
+
+/// The controller status frame (cycle statistics of the last window) and the log report.
+fn send_status(app: &mut App) {
+    let Some(st) = app.stats.take() else { return };
+    REPORT[1].store(st.cycles_min, Ordering::Relaxed);
+    REPORT[2].store(st.cycles_mean, Ordering::Relaxed);
+    REPORT[3].store(st.cycles_max, Ordering::Relaxed);
+    REPORT[0].fetch_add(1, Ordering::Release);
+    if let Ok(e) = st.encode::<RawFrame>(app.ticks) {
+        // Best effort: a full TX FIFO drops the status frame, never a command.
+        let _ = app.node.can_mut().transmit(&e.frame);
+    }
+}
+
+/// The newest status window: (sequence number, min, mean, max cycles, amplifiers on, fault).
+pub fn report() -> (u32, u32, u32, u32, bool, bool) {
+    let io = IO_STATE.load(Ordering::Relaxed);
+    (
+        REPORT[0].load(Ordering::Acquire),
+        REPORT[1].load(Ordering::Relaxed),
+        REPORT[2].load(Ordering::Relaxed),
+        REPORT[3].load(Ordering::Relaxed),
+        io & 1 != 0,
+        io & 2 != 0,
+    )
+}
