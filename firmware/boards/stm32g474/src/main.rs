@@ -9,82 +9,90 @@
 //! remains here are the HAL's clock set-up (`unreachable!` on impossible register values) and
 //! defmt-rtt's re-entrancy guards, outside the tick. Should one fire, the handler drops the
 //! amplifier enables, logs, and resets.
-#![no_std]
-#![no_main]
+#![cfg_attr(target_os = "none", no_std)]
+#![cfg_attr(target_os = "none", no_main)]
 
-use cortex_m_rt::entry;
-use defmt_rtt as _;
-use maglev_board_stm32g474::{app, board};
-use maglev_shared::params::ControllerParams;
-use stm32g4xx_hal::stm32::{self, interrupt};
+/// On the host there is nothing to run (`cargo test` builds the binaries too).
+#[cfg(not(target_os = "none"))]
+fn main() {}
 
-/// The controller's parameters (`MAGLEV_BOARD_PARAMS`, build.rs).
-static PARAMS: ControllerParams = include!(env!("MAGLEV_BOARD_PARAMS_FILE"));
+#[cfg(target_os = "none")]
+mod image {
 
-#[entry]
-fn main() -> ! {
-    let (Some(dp), Some(mut cp)) = (stm32::Peripherals::take(), cortex_m::Peripherals::take())
-    else {
-        halt("peripherals already taken")
-    };
-    let watchdog_reset = board::take_watchdog_reset(&dp.RCC);
-    let mut rcc = board::clocks(dp.PWR, dp.RCC);
-    let (amplifiers, led) = board::pins(dp.GPIOA, dp.GPIOB, &mut rcc);
-    defmt::info!(
-        "maglev board: STM32G474 at {} Hz, K = {}, reset by watchdog: {}",
-        board::CORE_CLOCK_HZ,
-        PARAMS.magnet_count,
-        watchdog_reset
-    );
-    // SAFETY: plain data in flash.
-    let params = unsafe { core::ptr::read_volatile(&raw const PARAMS) };
-    match app::start(params, amplifiers, led, &mut cp) {
-        Ok(proto) => defmt::info!(
-            "FDCAN1 up: 1 Mbit/s / 5 Mbit/s BRS, TDC on; receiving FD sensor frames for K = {}; \
-             control tick running (TIM2, 1 kHz); amplifiers off until the first good sample",
-            proto.magnet_count
-        ),
-        Err(e) => {
-            defmt::error!("start failed: {}", e);
-            halt("start failed")
+    use cortex_m_rt::entry;
+    use defmt_rtt as _;
+    use maglev_board_stm32g474::{app, board};
+    use maglev_shared::params::ControllerParams;
+    use stm32g4xx_hal::stm32::{self, interrupt};
+
+    /// The controller's parameters (`MAGLEV_BOARD_PARAMS`, build.rs).
+    static PARAMS: ControllerParams = include!(env!("MAGLEV_BOARD_PARAMS_FILE"));
+
+    #[entry]
+    fn main() -> ! {
+        let (Some(dp), Some(mut cp)) = (stm32::Peripherals::take(), cortex_m::Peripherals::take())
+        else {
+            halt("peripherals already taken")
+        };
+        let watchdog_reset = board::take_watchdog_reset(&dp.RCC);
+        let mut rcc = board::clocks(dp.PWR, dp.RCC);
+        let (amplifiers, led) = board::pins(dp.GPIOA, dp.GPIOB, &mut rcc);
+        defmt::info!(
+            "maglev board: STM32G474 at {} Hz, K = {}, reset by watchdog: {}",
+            board::CORE_CLOCK_HZ,
+            PARAMS.magnet_count,
+            watchdog_reset
+        );
+        // SAFETY: plain data in flash.
+        let params = unsafe { core::ptr::read_volatile(&raw const PARAMS) };
+        match app::start(params, amplifiers, led, &mut cp) {
+            Ok(proto) => defmt::info!(
+                "FDCAN1 up: 1 Mbit/s / 5 Mbit/s BRS, TDC on; receiving FD sensor frames for K = {}; \
+                 control tick running (TIM2, 1 kHz); amplifiers off until the first good sample",
+                proto.magnet_count
+            ),
+            Err(e) => {
+                defmt::error!("start failed: {}", e);
+                halt("start failed")
+            }
+        }
+        let mut seen = 0;
+        loop {
+            cortex_m::asm::wfi();
+            let (seq, min, mean, max, on, fault) = app::report();
+            if seq != seen && seq % 10 == 0 {
+                seen = seq;
+                defmt::info!(
+                    "tick cycles min {} mean {} max {} of {} per period; amplifiers on: {}, fault: {}",
+                    min,
+                    mean,
+                    max,
+                    board::CYCLES_PER_PERIOD,
+                    on,
+                    fault
+                );
+            }
         }
     }
-    let mut seen = 0;
-    loop {
-        cortex_m::asm::wfi();
-        let (seq, min, mean, max, on, fault) = app::report();
-        if seq != seen && seq % 10 == 0 {
-            seen = seq;
-            defmt::info!(
-                "tick cycles min {} mean {} max {} of {} per period; amplifiers on: {}, fault: {}",
-                min,
-                mean,
-                max,
-                board::CYCLES_PER_PERIOD,
-                on,
-                fault
-            );
+
+    #[interrupt]
+    fn TIM2() {
+        app::on_timer();
+    }
+
+    /// Stop with the amplifiers off; the watchdog (if started) resets the MCU.
+    fn halt(why: &str) -> ! {
+        board::force_amplifiers_off();
+        defmt::error!("halt: {}", why);
+        loop {
+            cortex_m::asm::wfi();
         }
     }
-}
 
-#[interrupt]
-fn TIM2() {
-    app::on_timer();
-}
-
-/// Stop with the amplifiers off; the watchdog (if started) resets the MCU.
-fn halt(why: &str) -> ! {
-    board::force_amplifiers_off();
-    defmt::error!("halt: {}", why);
-    loop {
-        cortex_m::asm::wfi();
+    #[panic_handler]
+    fn panic(info: &core::panic::PanicInfo) -> ! {
+        board::force_amplifiers_off();
+        defmt::error!("panic: {}", defmt::Display2Format(info));
+        cortex_m::peripheral::SCB::sys_reset()
     }
-}
-
-#[panic_handler]
-fn panic(info: &core::panic::PanicInfo) -> ! {
-    board::force_amplifiers_off();
-    defmt::error!("panic: {}", defmt::Display2Format(info));
-    cortex_m::peripheral::SCB::sys_reset()
 }

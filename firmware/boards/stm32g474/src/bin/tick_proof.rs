@@ -8,42 +8,59 @@
 //! optimisation (release profile, LTO, as the image) keeps it alive and the link fails with
 //! `undefined symbol: maglev_board_panic_reachable_from_the_control_tick`.
 //! Built, never flashed (scripts/test.d/35-board.sh).
-#![no_std]
-#![no_main]
+#![cfg_attr(target_os = "none", no_std)]
+#![cfg_attr(target_os = "none", no_main)]
 
-use cortex_m_rt::entry;
-use maglev_board_stm32g474::{app, board};
-use maglev_shared::params::ControllerParams;
-use stm32g4xx_hal::rcc::RccExt;
-use stm32g4xx_hal::stm32::{self, interrupt};
+/// On the host there is nothing to run (`cargo test` builds the binaries too).
+#[cfg(not(target_os = "none"))]
+fn main() {}
 
-static PARAMS: ControllerParams = include!(env!("MAGLEV_BOARD_PARAMS_FILE"));
+#[cfg(target_os = "none")]
+mod proof {
 
-#[entry]
-fn main() -> ! {
-    if let (Some(dp), Some(mut cp)) = (stm32::Peripherals::take(), cortex_m::Peripherals::take()) {
-        let mut rcc = dp.RCC.constrain();
-        let (amplifiers, led) = board::pins(dp.GPIOA, dp.GPIOB, &mut rcc);
-        // SAFETY: plain data in flash.
-        let params = unsafe { core::ptr::read_volatile(&raw const PARAMS) };
-        let _ = app::start(params, amplifiers, led, &mut cp);
+    use cortex_m_rt::entry;
+    use maglev_board_stm32g474::{app, board};
+    use maglev_shared::params::ControllerParams;
+    use stm32g4xx_hal::rcc::RccExt;
+    use stm32g4xx_hal::stm32::{self, interrupt};
+
+    static PARAMS: ControllerParams = include!(env!("MAGLEV_BOARD_PARAMS_FILE"));
+
+    #[entry]
+    fn main() -> ! {
+        if let (Some(dp), Some(mut cp)) = (stm32::Peripherals::take(), cortex_m::Peripherals::take()) {
+            let mut rcc = dp.RCC.constrain();
+            let (amplifiers, led) = board::pins(dp.GPIOA, dp.GPIOB, &mut rcc);
+            // SAFETY: plain data in flash.
+            let params = unsafe { core::ptr::read_volatile(&raw const PARAMS) };
+            let _ = app::start(params, amplifiers, led, &mut cp);
+        }
+        loop {
+            cortex_m::asm::wfi();
+        }
     }
-    loop {
-        cortex_m::asm::wfi();
-    }
-}
 
-#[interrupt]
-fn TIM2() {
-    app::on_timer();
-}
-
-#[panic_handler]
-fn panic(_: &core::panic::PanicInfo) -> ! {
-    unsafe extern "C" {
-        /// Defined nowhere: referencing it fails the link (see the module doc).
-        fn maglev_board_panic_reachable_from_the_control_tick() -> !;
+    #[interrupt]
+    fn TIM2() {
+        app::on_timer();
     }
-    // SAFETY: never runs; the link fails if this is reachable.
-    unsafe { maglev_board_panic_reachable_from_the_control_tick() }
+
+    #[cfg(feature = "diagnose-panics")]
+    #[panic_handler]
+    fn panic(_: &core::panic::PanicInfo) -> ! {
+        loop {
+            cortex_m::asm::wfi();
+        }
+    }
+
+    #[cfg(not(feature = "diagnose-panics"))]
+    #[panic_handler]
+    fn panic(_: &core::panic::PanicInfo) -> ! {
+        unsafe extern "C" {
+            /// Defined nowhere: referencing it fails the link (see the module doc).
+            fn maglev_board_panic_reachable_from_the_control_tick() -> !;
+        }
+        // SAFETY: never runs; the link fails if this is reachable.
+        unsafe { maglev_board_panic_reachable_from_the_control_tick() }
+    }
 }
