@@ -86,5 +86,5 @@ print('memcpy/memset by calling line (per tick):')
 for k, v in builtins_by_caller.most_common(10):
     print(f'  {v / ticks:7.0f}  {k}')
 print('hottest lines (per tick):')
-for k, v in by_line.most_common(15):
+for k, v in by_line.most_common(int(__import__("os").environ.get("PROFILE_LINES", "15"))):
     print(f'  {v / ticks:7.0f}  {k}')

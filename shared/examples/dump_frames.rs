@@ -16,7 +16,8 @@ use embedded_can::{Frame, Id};
 use maglev_shared::MAX_MAGNETS;
 use maglev_shared::can::RawFrame;
 use maglev_shared::can::frames::{
-    Accel, CommandStatus, CommandVoltages, FdCommand, FdSensor, MagnetSensor, SimTruth,
+    Accel, CYCLES_PER_COUNT, CommandStatus, CommandVoltages, ControllerStatus, FdCommand, FdSensor,
+    MagnetSensor, SimTruth,
 };
 use maglev_shared::can::scaling::{self, Scale};
 use serde_json::{Map, Value, json};
@@ -265,6 +266,30 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 ("MagnetCount".into(), k as u64),
                 ("Status".into(), u64::from(status)),
                 ("EncodeSat".into(), u64::from(fsat)),
+            ],
+        );
+        // Controller status (board images): cycle counts incl. 0, odd values, saturation.
+        let cyc = |x: u32| x.wrapping_mul(2_654_435_761) % 300_000;
+        let st = ControllerStatus {
+            cycles_min: if i == 0 { 0 } else { cyc(i as u32) / 3 },
+            cycles_mean: cyc(i as u32 + 7),
+            cycles_max: if i == 1 {
+                1_000_000
+            } else {
+                cyc(i as u32 + 13)
+            },
+        };
+        let e = st.encode::<RawFrame>(tick)?;
+        // On the wire: rounded up to whole counts of 4 cycles, saturated at 0xFFFF counts.
+        let wire = |c: u32| u64::from(c.div_ceil(CYCLES_PER_COUNT).min(0xFFFF) * CYCLES_PER_COUNT);
+        out.add(
+            &e.frame,
+            tick,
+            vec![],
+            vec![
+                ("CyclesMin".into(), wire(st.cycles_min)),
+                ("CyclesMean".into(), wire(st.cycles_mean)),
+                ("CyclesMax".into(), wire(st.cycles_max)),
             ],
         );
         tick = tick.wrapping_add(1);

@@ -24,5 +24,8 @@ fn main() {
         );
     }
     println!("cargo:rerun-if-changed={}", params.display());
-    println!("cargo:rustc-env=MAGLEV_BOARD_PARAMS_FILE={}", params.display());
+    println!(
+        "cargo:rustc-env=MAGLEV_BOARD_PARAMS_FILE={}",
+        params.display()
+    );
 }

@@ -73,7 +73,8 @@ pub type Led = gpioa::PA5<Output<PushPull>>;
 pub fn take_watchdog_reset(rcc: &stm32::RCC) -> bool {
     let iwdg = rcc.csr().read().bits() & (1 << 29) != 0;
     // SAFETY: RMVF (bit 23) only clears the reset flags.
-    rcc.csr().modify(|r, w| unsafe { w.bits(r.bits() | 1 << 23) });
+    rcc.csr()
+        .modify(|r, w| unsafe { w.bits(r.bits() | 1 << 23) });
     iwdg
 }
 

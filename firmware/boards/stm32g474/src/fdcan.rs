@@ -7,9 +7,9 @@
 //! Why not the `fdcan` crate's data path: 0.2.1 asserts on register reads while configuring,
 //! slices its buffers with runtime lengths (panic paths in the tick), copies every frame
 //! through a local buffer, and its `leave_init_mode` rewrites DBTP, clearing the TDC enable.
-use embedded_can::ErrorKind;
 use crate::filters::{RxFilter, filter_word};
 use crate::frame_format::{rx_frame, rx_header, tx_header};
+use embedded_can::ErrorKind;
 use maglev_shared::can::RawFrame;
 
 const BASE: usize = 0x4000_6400;
@@ -39,9 +39,19 @@ const TXB_OFFSET: usize = 0x278;
 const ELEMENT_BYTES: usize = 72;
 
 /// Nominal: 85 MHz / (1 + 67 + 17) tq = 1 Mbit/s, sample point 80 %.
-const NOMINAL: BitTiming = BitTiming { prescaler: 1, seg1: 67, seg2: 17, sjw: 17 };
+const NOMINAL: BitTiming = BitTiming {
+    prescaler: 1,
+    seg1: 67,
+    seg2: 17,
+    sjw: 17,
+};
 /// Data: 85 MHz / (1 + 13 + 3) tq = 5 Mbit/s, sample point 82 %.
-const DATA: BitTiming = BitTiming { prescaler: 1, seg1: 13, seg2: 3, sjw: 3 };
+const DATA: BitTiming = BitTiming {
+    prescaler: 1,
+    seg1: 13,
+    seg2: 3,
+    sjw: 3,
+};
 /// Transceiver delay compensation offset: the data sample point, prescaler × (1 + seg1) mtq.
 const TDC_OFFSET: u32 = DATA.prescaler * (1 + DATA.seg1);
 /// The bit rates, checked at compile time against the kernel clock.
@@ -50,7 +60,9 @@ const _: () = {
     let data = DATA.prescaler * (1 + DATA.seg1 + DATA.seg2);
     assert!(crate::board::FDCAN_CLOCK_HZ / nominal == 1_000_000);
     assert!(crate::board::FDCAN_CLOCK_HZ / data == 5_000_000);
-    assert!(crate::board::FDCAN_CLOCK_HZ % nominal == 0 && crate::board::FDCAN_CLOCK_HZ % data == 0);
+    assert!(
+        crate::board::FDCAN_CLOCK_HZ % nominal == 0 && crate::board::FDCAN_CLOCK_HZ % data == 0
+    );
 };
 
 struct BitTiming {

@@ -17,7 +17,10 @@ const BRS: u32 = 1 << 20;
 
 /// Payload length of a DLC code: the FD table for an FD frame, ≤ 8 for a classic one.
 pub fn dlc_to_len(dlc: u8, fd: bool) -> usize {
-    let n = FD_LENGTHS.get(usize::from(dlc & 0x0F)).copied().unwrap_or(0);
+    let n = FD_LENGTHS
+        .get(usize::from(dlc & 0x0F))
+        .copied()
+        .unwrap_or(0);
     if fd { n } else { n.min(8) }
 }
 

@@ -56,7 +56,10 @@ fn filter_words_follow_the_reference_manual_layout() {
     assert_eq!(filter_word(&RxFilter::Dual(0x170, 0x1F0)), 0x4970_01F0);
     // Range 0x180..=0x183: SFT=00.
     assert_eq!(
-        filter_word(&RxFilter::Range { from: 0x180, to: 0x183 }),
+        filter_word(&RxFilter::Range {
+            from: 0x180,
+            to: 0x183
+        }),
         0x0980_0183
     );
 }
@@ -78,8 +81,12 @@ fn tx_header_words_and_rx_round_trip() {
     let id = StandardId::new(0x0F0).unwrap();
     let fd = RawFrame::new(id, &[7u8; 16]).unwrap();
     // T0: standard id in bits 28:18; T1: DLC 10 (16 bytes), FDF + BRS.
-    assert_eq!(tx_header(&fd), Some([0x0F0 << 18, 10 << 16 | 1 << 21 | 1 << 20]));
-    let classic = RawFrame::new(StandardId::new(0x1F8).unwrap(), &[1, 2, 3, 4, 5, 6, 7, 8]).unwrap();
+    assert_eq!(
+        tx_header(&fd),
+        Some([0x0F0 << 18, 10 << 16 | 1 << 21 | 1 << 20])
+    );
+    let classic =
+        RawFrame::new(StandardId::new(0x1F8).unwrap(), &[1, 2, 3, 4, 5, 6, 7, 8]).unwrap();
     assert_eq!(tx_header(&classic), Some([0x1F8 << 18, 8 << 16]));
     for len in FD_LENGTHS {
         let mut data = [0u8; 64];
@@ -89,7 +96,10 @@ fn tx_header_words_and_rx_round_trip() {
         let f = RawFrame::new(id, &data[..len]).unwrap();
         let [r0, r1] = tx_header(&f).unwrap();
         let h = rx_header(r0, r1);
-        assert_eq!((h.id, h.extended, h.remote, h.fd, h.brs, h.len), (0x0F0, false, false, len > 8, len > 8, len));
+        assert_eq!(
+            (h.id, h.extended, h.remote, h.fd, h.brs, h.len),
+            (0x0F0, false, false, len > 8, len > 8, len)
+        );
         assert_eq!(rx_frame(&h, &data), Some(f), "len {len}");
     }
     let ext = RawFrame::new(ExtendedId::new(0x1234_5678).unwrap(), &[1, 2]).unwrap();
@@ -104,13 +114,28 @@ fn tx_header_words_and_rx_round_trip() {
 #[test]
 fn amplifiers_stay_off_until_the_first_good_command_and_in_the_safe_state() {
     let mut g = AmplifierGate::new();
-    assert!(!g.update(command::HOLDING | command::FAULT_STALE, false), "before any good sample");
+    assert!(
+        !g.update(command::HOLDING | command::FAULT_STALE, false),
+        "before any good sample"
+    );
     assert!(g.update(command::ACTIVE, false));
     assert!(!g.update(command::ACTIVE, true), "fault input");
-    assert!(g.update(command::HOLDING | command::FAULT_STALE, false), "short hold keeps them on");
-    assert!(!g.update(command::SAFE_RAMP | command::FAULT_STALE, false), "safe state");
-    assert!(!g.update(command::HOLDING | command::FAULT_STALE, false), "not re-armed by a hold");
-    assert!(g.update(command::ACTIVE, false), "re-armed by the recovered law");
+    assert!(
+        g.update(command::HOLDING | command::FAULT_STALE, false),
+        "short hold keeps them on"
+    );
+    assert!(
+        !g.update(command::SAFE_RAMP | command::FAULT_STALE, false),
+        "safe state"
+    );
+    assert!(
+        !g.update(command::HOLDING | command::FAULT_STALE, false),
+        "not re-armed by a hold"
+    );
+    assert!(
+        g.update(command::ACTIVE, false),
+        "re-armed by the recovered law"
+    );
 }
 
 #[test]
@@ -121,7 +146,10 @@ fn cycle_statistics_and_the_status_frame() {
         s.record(c);
     }
     let st = s.take().unwrap();
-    assert_eq!((st.cycles_min, st.cycles_mean, st.cycles_max), (4000, 6000, 9001));
+    assert_eq!(
+        (st.cycles_min, st.cycles_mean, st.cycles_max),
+        (4000, 6000, 9001)
+    );
     assert_eq!(s.ticks(), 0);
     let f: RawFrame = st.encode(300).unwrap().frame;
     let d = maglev_shared::can::decode(&f).unwrap();
@@ -130,5 +158,8 @@ fn cycle_statistics_and_the_status_frame() {
     };
     assert_eq!(d.counter, 300u32 as u8);
     // 4-cycle units, rounded up.
-    assert_eq!((back.cycles_min, back.cycles_mean, back.cycles_max), (4000, 6000, 9004));
+    assert_eq!(
+        (back.cycles_min, back.cycles_mean, back.cycles_max),
+        (4000, 6000, 9004)
+    );
 }

@@ -28,7 +28,9 @@ mod proof {
 
     #[entry]
     fn main() -> ! {
-        if let (Some(dp), Some(mut cp)) = (stm32::Peripherals::take(), cortex_m::Peripherals::take()) {
+        if let (Some(dp), Some(mut cp)) =
+            (stm32::Peripherals::take(), cortex_m::Peripherals::take())
+        {
             let mut rcc = dp.RCC.constrain();
             let (amplifiers, led) = board::pins(dp.GPIOA, dp.GPIOB, &mut rcc);
             // SAFETY: plain data in flash.
