@@ -139,6 +139,14 @@ impl<C: Can> CanNode<C> {
         out
     }
 
+    /// Close the current period as answered: the next [`CanNode::deadline`] steps the next tick
+    /// if it is still incomplete then. For a node whose deadline timer is re-phased to the
+    /// received ticks (the STM32G474 board calls it after each `poll` that produced a command);
+    /// the fixed-period use (poll + deadline every period) never needs it.
+    pub fn close_period(&mut self) {
+        self.stepped_since_deadline = false;
+    }
+
     fn step(&mut self, sample: Option<&SensorSample>) -> CommandSample {
         let cmd = match sample {
             Some(s) => self.controller.step(s),

@@ -4,9 +4,9 @@
 #    statistics + status frame): cargo test --test glue;
 # 2. the image builds and links for thumbv7em-none-eabihf with Debian's toolchain (LTO);
 #    flash/RAM figures (arm-none-eabi-size) within the G474's 512 KiB / 128 KiB;
-# 3. symbol sizes: the TIM2 handler, Controller::step and the CAN node are really in the image
+# 3. symbol sizes: the TIM2 and FDCAN1_IT0 handlers, Controller::step and the CAN node are really in the image
 #    (an image the optimiser reduced to a panic loop links too, but fails here);
-# 4. the link-time panic-freedom proof of the tick path (TIM2 → CanNode → FDCAN1), the
+# 4. the link-time panic-freedom proof of the tick path (FDCAN1_IT0 / TIM2 → CanNode → FDCAN1), the
 #    `tick-proof` binary, and its negative control (a planted panic must fail the link).
 # Ends with `N passed, M failed`.
 set -uo pipefail
@@ -47,12 +47,13 @@ if board_cargo build --bin maglev-board-stm32g474 >"$log" 2>&1; then
     while read -r sz; do s=$((s + 16#$sz)); done < <(grep -E "$1" <<<"$nm_out" | awk '{ print $2 }')
     echo "$s"
   }
-  tim2=$(size_of ' T TIM2$'); step=$(size_of 'Controller>::step$'); node=$(size_of 'CanNode<')
-  echo "35-board: symbols: TIM2 $tim2 B, Controller::step $step B, CanNode<Fdcan1> functions $node B, text $text B"
-  if [ "$tim2" -ge 1024 ] && [ "$step" -ge 1024 ] && [ "$node" -ge 1024 ] && [ "$text" -ge 16384 ]; then
+  tim2=$(size_of ' T TIM2$'); rx=$(size_of ' T FDCAN1_IT0$')
+  step=$(size_of 'Controller>::step$'); node=$(size_of 'CanNode<')
+  echo "35-board: symbols: TIM2 $tim2 B, FDCAN1_IT0 $rx B, Controller::step $step B, CanNode<Fdcan1> functions $node B, text $text B"
+  if [ "$tim2" -ge 256 ] && [ "$rx" -ge 1024 ] && [ "$step" -ge 1024 ] && [ "$node" -ge 1024 ] && [ "$text" -ge 16384 ]; then
     ok "the control path is in the image (not a panic loop)"
   else
-    bad "TIM2 / Controller::step / CanNode missing or tiny: the image is not the controller"
+    bad "TIM2 / FDCAN1_IT0 / Controller::step / CanNode missing or tiny: the image is not the controller"
   fi
 else
   cat "$log"; bad "image build"
@@ -64,7 +65,7 @@ if board_cargo build --bin tick-proof >"$log" 2>&1; then
   if arm-none-eabi-nm "$elf_dir/tick-proof" | grep -qiE 'panic|rust_begin_unwind'; then
     bad "panic symbols present in tick-proof"
   else
-    ok "tick-proof links: no panic path reachable from TIM2 → CanNode → FDCAN1 ($(arm-none-eabi-size "$elf_dir/tick-proof" | awk 'NR == 2 { printf "text %d B", $1 }'))"
+    ok "tick-proof links: no panic path reachable from FDCAN1_IT0 / TIM2 → CanNode → FDCAN1 ($(arm-none-eabi-size "$elf_dir/tick-proof" | awk 'NR == 2 { printf "text %d B", $1 }'))"
   fi
 else
   cat "$log"
@@ -85,7 +86,7 @@ fi
 if board_cargo build --bin tick-proof --features planted-panic >"$log" 2>&1; then
   bad "negative control: the planted panic linked; the proof would not catch a panic"
 elif grep -q "undefined symbol: $sym" "$log"; then
-  ok "negative control: the planted panic in the TIM2 tick is rejected at link time"
+  ok "negative control: the planted panic in the control tick is rejected at link time"
 else
   cat "$log"; bad "negative control failed for another reason than the planted panic"
 fi

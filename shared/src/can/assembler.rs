@@ -48,10 +48,9 @@ pub struct LinkCounters {
     pub unknown_id: u32,
     /// Frames with an impossible field (e.g. another magnet count).
     pub bad_content: u32,
-    /// Valid frames of the other direction (ignored).
+    /// Valid frames of the other direction, and on the amplifier side the controller's status
+    /// frames (diagnostics, not part of a tick) — all ignored.
     pub foreign: u32,
-    /// Valid controller status frames (diagnostics, not part of a tick; ignored).
-    pub controller_status: u32,
     /// Accepted frames whose sender flagged a saturated value.
     pub saturated: u32,
     /// Ticks emitted with every expected frame.
@@ -562,7 +561,7 @@ impl CommandAssembler {
         let k = self.cfg.k();
         let slot = match (self.cfg.mode, &d.message) {
             (_, Message::ControllerStatus(_)) => {
-                inc(&mut self.counters.controller_status);
+                inc(&mut self.counters.foreign);
                 return;
             }
             (BusMode::Classic, Message::CommandStatus(_)) => SLOT_STATUS,

@@ -1,8 +1,17 @@
-//! The control application: start-up after the clocks and pins ([`start`]) and the body of the
-//! 1 kHz TIM2 interrupt ([`on_timer`]). Both binaries — the image (`src/main.rs`) and the
+//! The control application: start-up after the clocks and pins ([`start`]) and the bodies of
+//! the two interrupts of the control tick. Both binaries — the image (`src/main.rs`) and the
 //! link-time proof (`src/bin/tick_proof.rs`) — call exactly these, so the proof covers the
-//! image's tick path: TIM2 → `CanNode::poll` / `deadline` (FDCAN receive → `SensorAssembler` →
-//! `Controller::step` → command frame → FDCAN transmit) → amplifier lines → status frame → IWDG.
+//! image's tick path.
+//! * [`on_can_rx`] (FDCAN1_IT0, a sensor frame arrived): `CanNode::poll` — FDCAN receive →
+//!   `SensorAssembler` → `Controller::step` → command frame → FDCAN transmit — answering the
+//!   tick as soon as it is complete; then TIM2 is re-phased to fire 1.5 periods later.
+//! * [`on_timer`] (TIM2, the deadline): `CanNode::deadline` — no complete tick since the last
+//!   deadline: step the partial tick (degraded) or `step_missing`, so a command still goes out;
+//!   with no frames at all TIM2 runs at 1 kHz and the controller answers every period itself.
+//!
+//! After every command either handler updates the amplifier lines, the cycle statistics (status
+//! frame every 100 commands) and — last — feeds the IWDG: only a completed tick feeds it. Both
+//! interrupts have the same (default) priority, so neither preempts the other.
 use core::mem::MaybeUninit;
 use core::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 
@@ -31,8 +40,8 @@ struct App {
     ticks: u32,
 }
 
-/// The application: in `.bss`, valid once `APP_READY` is set; only the TIM2 handler uses it
-/// from then on.
+/// The application: in `.bss`, valid once `APP_READY` is set; only the two control interrupts
+/// use it from then on.
 static mut APP: MaybeUninit<App> = MaybeUninit::uninit();
 static APP_READY: AtomicBool = AtomicBool::new(false);
 /// The last status window for the log: sequence number, min, mean, max cycles.
@@ -60,6 +69,11 @@ pub fn start(
 ) -> Result<ProtocolConfig, StartError> {
     let proto = ProtocolConfig::new(BusMode::Fd, params.magnet_count, true, false)
         .ok_or(StartError::MagnetCount)?;
+    // A real bus carries no plant truth (no SIM_TRUTH frame is expected or let through the
+    // filters): the LQR state always comes from the estimator (accelerometer + gaps), as
+    // `controller.estimator = "measured"` in hil-configs/rig-can0.toml.
+    let mut params = params;
+    params.ideal_state = false;
     let can = fdcan::init(&rx_filters(&proto)).map_err(StartError::Can)?;
     let app = App {
         node: CanNode::new(can, Controller::new(params), proto),
@@ -76,23 +90,67 @@ pub fn start(
     core.DWT.enable_cycle_counter();
     board::start_watchdog();
     board::start_control_timer();
-    // SAFETY: the handler's state is ready (APP_READY).
-    unsafe { NVIC::unmask(interrupt::TIM2) };
+    // SAFETY: the handlers' state is ready (APP_READY).
+    unsafe {
+        NVIC::unmask(interrupt::TIM2);
+        NVIC::unmask(interrupt::FDCAN1_IT0);
+    }
     Ok(proto)
 }
 
-/// The TIM2 interrupt: one control tick, its cycle count, every [`STATUS_PERIOD_TICKS`] the
-/// status frame, and last the watchdog feed (only a completed tick feeds it).
+/// FDCAN1_IT0: a frame arrived. Drain the FIFO into the node; if that completed a tick (a
+/// command went out), the command's aftermath and the deadline re-phased to this frame.
+#[inline(always)]
+pub fn on_can_rx() {
+    let start = DWT::cycle_count();
+    let Some(app) = app() else { return };
+    app.node.can_mut().ack_rx_interrupt();
+    if app.node.poll().is_some() {
+        app.node.close_period();
+        board::rephase_control_timer();
+        after_command(app, start);
+    }
+}
+
+/// TIM2: the deadline. If no complete tick was answered since the last one, close the tick
+/// (`CanNode::deadline`) and send that command; TIM2 then runs at 1 kHz until frames return.
 #[inline(always)]
 pub fn on_timer() {
     let start = DWT::cycle_count();
     board::ack_control_timer();
-    if !APP_READY.load(Ordering::Acquire) {
-        return;
+    let Some(app) = app() else { return };
+    app.node.can_mut().service();
+    board::free_run_control_timer();
+    if app.node.deadline().is_some() {
+        after_command(app, start);
     }
-    // SAFETY: initialised (APP_READY), and only this handler uses it from now on.
-    let app = unsafe { (*&raw mut APP).assume_init_mut() };
-    tick(app);
+}
+
+/// The application once started.
+#[inline(always)]
+fn app() -> Option<&'static mut App> {
+    if !APP_READY.load(Ordering::Acquire) {
+        return None;
+    }
+    // SAFETY: initialised (APP_READY); used only by the two control interrupts, which have the
+    // same priority and so never run at the same time.
+    Some(unsafe { (*&raw mut APP).assume_init_mut() })
+}
+
+/// After a command went out: amplifier lines and LED from its status, the cycle count of this
+/// handler run, the status frame every [`STATUS_PERIOD_TICKS`] commands, the watchdog feed.
+#[inline(always)]
+fn after_command(app: &mut App, start: u32) {
+    let status = app.node.last_command().map_or(0, |c| c.status);
+    let fault = app.amplifiers.fault();
+    let on = app.gate.update(status, fault);
+    app.amplifiers.set_enabled(on);
+    IO_STATE.store(u32::from(on) | u32::from(fault) << 1, Ordering::Relaxed);
+    app.ticks = app.ticks.wrapping_add(1);
+    // LED: 1 Hz while the amplifiers are enabled, 5 Hz while disabled (waiting or safe state).
+    let period = if on { 1000 } else { 200 };
+    let lit = app.ticks % period < period / 2;
+    let _ = embedded_hal::digital::OutputPin::set_state(&mut app.led, lit.into());
     #[cfg(feature = "planted-panic")]
     {
         // A bounds-checked index on a runtime value: keeps the panic handler reachable.
@@ -105,24 +163,6 @@ pub fn on_timer() {
         send_status(app);
     }
     board::feed_watchdog();
-}
-
-/// One control tick: the firmware's CAN node, then the amplifier lines and the LED.
-#[inline(always)]
-fn tick(app: &mut App) {
-    app.node.can_mut().service();
-    let _ = app.node.poll();
-    let _ = app.node.deadline();
-    let status = app.node.last_command().map_or(0, |c| c.status);
-    let fault = app.amplifiers.fault();
-    let on = app.gate.update(status, fault);
-    app.amplifiers.set_enabled(on);
-    IO_STATE.store(u32::from(on) | u32::from(fault) << 1, Ordering::Relaxed);
-    app.ticks = app.ticks.wrapping_add(1);
-    // LED: 1 Hz while the amplifiers are enabled, 5 Hz while disabled (waiting or safe state).
-    let period = if on { 1000 } else { 200 };
-    let lit = app.ticks % period < period / 2;
-    let _ = embedded_hal::digital::OutputPin::set_state(&mut app.led, lit.into());
 }
 
 /// The controller status frame (cycle statistics of the last window) and the log report.

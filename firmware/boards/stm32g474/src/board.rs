@@ -143,6 +143,30 @@ pub fn start_control_timer() {
     }
 }
 
+const TIM_CNT: usize = 0x24;
+/// The deadline after a command answered a complete tick \[µs\]: 1.5 periods, so it fires only
+/// when the next sensor frame is more than half a period late.
+pub const DEADLINE_AFTER_FRAME_US: u32 = 1_500;
+
+/// Re-phase the deadline to the sensor frames: restart TIM2 with [`DEADLINE_AFTER_FRAME_US`]
+/// (called right after a complete tick was answered; ARR is not preloaded, so it applies now).
+#[inline(always)]
+pub fn rephase_control_timer() {
+    // SAFETY: TIM2 belongs to the control tick; CNT/ARR writes only move its next update.
+    unsafe {
+        tim2(TIM_ARR).write_volatile(DEADLINE_AFTER_FRAME_US - 1);
+        tim2(TIM_CNT).write_volatile(0);
+    }
+}
+
+/// Back to one deadline per period (after a deadline fired: no frames, the controller answers
+/// every 1 ms on its own).
+#[inline(always)]
+pub fn free_run_control_timer() {
+    // SAFETY: as `rephase_control_timer`.
+    unsafe { tim2(TIM_ARR).write_volatile(1_000_000 / CONTROL_RATE_HZ - 1) };
+}
+
 /// Acknowledge TIM2's update interrupt (first thing in the handler).
 #[inline(always)]
 pub fn ack_control_timer() {

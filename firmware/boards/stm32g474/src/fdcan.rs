@@ -2,7 +2,8 @@
 //! `CanNode`: 1 Mbit/s nominal / 5 Mbit/s data with bit-rate switching, transceiver delay
 //! compensation, hardware acceptance filters ([`crate::filters`] → exactly the controller's
 //! frames), RX FIFO 0 and the TX FIFO read and written directly in the message RAM
-//! ([`crate::frame_format`]), no intermediate buffers, no interrupt (polled from TIM2).
+//! ([`crate::frame_format`]), no intermediate buffers; a new frame in RX FIFO 0 raises
+//! FDCAN1_IT0.
 //!
 //! Why not the `fdcan` crate's data path: 0.2.1 asserts on register reads while configuring,
 //! slices its buffers with runtime lengths (panic paths in the tick), copies every frame
@@ -20,6 +21,9 @@ const NBTP: usize = 0x1C;
 const PSR: usize = 0x44;
 const TDCR: usize = 0x48;
 const IR: usize = 0x50;
+const IE: usize = 0x54;
+const ILS: usize = 0x58;
+const ILE: usize = 0x5C;
 const RXGFC: usize = 0x80;
 const RXF0S: usize = 0x90;
 const RXF0A: usize = 0x94;
@@ -162,6 +166,10 @@ pub fn init(filters: &[RxFilter]) -> Result<Fdcan1, FdcanError> {
     // LSS = n standard elements, LSE = 0; non-matching standard and extended frames rejected
     // (ANFS = ANFE = 0b10), remote frames rejected (RRFS = RRFE = 1); FIFO 0 blocking mode.
     write(RXGFC, (n as u32) << 16 | 0b10 << 4 | 0b10 << 2 | 1 << 1 | 1);
+    // Interrupt on a new frame in RX FIFO 0 (RF0NE), on line 0 (FDCAN1_IT0).
+    write(IE, 1);
+    write(ILS, 0);
+    write(ILE, 1);
     write(CCCR, read(CCCR) & !CCCR_CCE);
     write(CCCR, read(CCCR) & !CCCR_INIT);
     wait_init(false)?;
@@ -172,6 +180,13 @@ pub fn init(filters: &[RxFilter]) -> Result<Fdcan1, FdcanError> {
 }
 
 impl Fdcan1 {
+    /// Acknowledge the "new frame in RX FIFO 0" interrupt (before draining the FIFO, so a
+    /// frame arriving meanwhile raises it again).
+    #[inline(always)]
+    pub fn ack_rx_interrupt(&mut self) {
+        write(IR, 1); // RF0N
+    }
+
     /// Bus-off recovery: the core sets INIT on bus-off; clearing it starts the 129 × 11
     /// recessive-bit recovery (RM0440 §44.3.2). Called once per tick; returns whether it acted.
     pub fn service(&mut self) -> bool {

@@ -6,7 +6,7 @@
 //!
 //! The board glue that is pure logic is tested on the host (`cargo test --test glue` in this
 //! directory); the hardware side builds only for `thumbv7em-none-eabihf`:
-//! * `app` — the control tick (TIM2 handler body) and the start-up shared by the image
+//! * `app` — the control tick (the FDCAN1_IT0 and TIM2 handler bodies) and the start-up shared by the image
 //!   (`src/main.rs`) and the panic-freedom proof (`src/bin/tick_proof.rs`);
 //! * `board` — pins, clock tree, TIM2, IWDG: the only file that knows the hardware layout;
 //! * `fdcan` — FDCAN1 at the register level as an `embedded_can::nb::Can`.

@@ -2,8 +2,9 @@
 //!
 //! Boot: the clock tree (170 MHz), the pins (amplifiers disabled), then `app::start` — FDCAN1
 //! (1 / 5 Mbit/s, BRS, TDC, filters), the controller node, the DWT cycle counter, the IWDG and
-//! TIM2 at 1 kHz, whose interrupt runs `app::on_timer`, one control tick. The main loop only
-//! sleeps and prints the tick statistics over defmt/RTT once a second.
+//! the two control interrupts: FDCAN1_IT0 (`app::on_can_rx`, answers each complete tick) and
+//! TIM2 (`app::on_timer`, the deadline). The main loop only sleeps and prints the tick
+//! statistics over defmt/RTT once a second.
 //!
 //! Panics: the tick path is proven panic-free at link time (`src/bin/tick_proof.rs`); what
 //! remains here are the HAL's clock set-up (`unreachable!` on impossible register values) and
@@ -78,6 +79,11 @@ mod image {
     #[interrupt]
     fn TIM2() {
         app::on_timer();
+    }
+
+    #[interrupt]
+    fn FDCAN1_IT0() {
+        app::on_can_rx();
     }
 
     /// Stop with the amplifiers off; the watchdog (if started) resets the MCU.

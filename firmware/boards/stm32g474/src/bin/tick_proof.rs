@@ -1,7 +1,7 @@
 //! `tick-proof`: the link-time proof that the board's control tick cannot panic.
 //!
-//! The same `app::start` and TIM2 handler (`app::on_timer`: FDCAN1 → `CanNode` →
-//! `Controller::step` → FDCAN1, amplifier lines, status frame, IWDG) as the image, with the
+//! The same `app::start` and interrupt handlers (`app::on_can_rx` and `app::on_timer`: FDCAN1 →
+//! `CanNode` → `Controller::step` → FDCAN1, amplifier lines, status frame, IWDG) as the image, with the
 //! pins set up by the same `board::pins`, minus what lies outside the tick: the HAL's clock
 //! set-up and defmt logging. The controller parameters are read volatile, so nothing is folded.
 //! The `#[panic_handler]` calls a function that exists nowhere: every panic site that survives
@@ -45,6 +45,11 @@ mod proof {
     #[interrupt]
     fn TIM2() {
         app::on_timer();
+    }
+
+    #[interrupt]
+    fn FDCAN1_IT0() {
+        app::on_can_rx();
     }
 
     #[cfg(feature = "diagnose-panics")]
