@@ -5,7 +5,7 @@
 # - PyPI: cantools (the independent DBC decoder used in the protocol cross-check).
 set -euo pipefail
 need_apt=()
-for pkg in rustc-web cargo-web rust-web-src lld-22 qemu-system-arm qemu-system-x86 busybox-static can-utils binutils-arm-none-eabi; do
+for pkg in rustc-web cargo-web rust-web-src lld-22 qemu-system-arm qemu-system-x86 busybox-static can-utils binutils-arm-none-eabi slurmctld slurmd slurm-client munge; do
   dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || need_apt+=("$pkg")
 done
 if [ ${#need_apt[@]} -gt 0 ]; then

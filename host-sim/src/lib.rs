@@ -9,6 +9,7 @@
 pub mod amplifier;
 pub mod analysis;
 pub mod batch;
+pub mod campaign;
 pub mod canlog;
 pub mod commands;
 pub mod ctl;

@@ -1,0 +1,364 @@
+//! Running one shard of a campaign: the cases k with k mod N = I, written as they finish.
+//!
+//! A shard directory `DIR/shards/shard-IIII-of-NNNN/` holds
+//! * `manifest.json` — spec digest, program version, shard, the case ids it owns;
+//! * `results.csv` — one row per finished case, appended and flushed as each case ends, in
+//!   completion order (the merge sorts); a rerun reads it, drops a torn last line and runs only
+//!   the cases that are missing (resume after preemption);
+//! * `timing.csv` — wall time per case (kept apart: it is the only non-reproducible figure).
+
+use std::collections::BTreeSet;
+use std::fs::{File, OpenOptions};
+use std::io::{BufRead, BufReader, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::mpsc;
+use std::time::Instant;
+
+use anyhow::{Context, Result, anyhow, bail};
+use serde::{Deserialize, Serialize};
+
+use super::row::{header, row};
+use super::spec::{Campaign, Case};
+use crate::batch::run_point;
+
+/// Manifest format version.
+pub const MANIFEST_FORMAT: u32 = 1;
+
+/// Which part of a campaign a process runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    /// I, 0-based.
+    pub index: u64,
+    /// N ≥ 1.
+    pub count: u64,
+}
+
+impl Shard {
+    /// `I/N`, or `auto`: Slurm array (`SLURM_ARRAY_TASK_ID`/`SLURM_ARRAY_TASK_COUNT`, with
+    /// `SLURM_ARRAY_TASK_MIN` subtracted) or a Kubernetes Indexed Job (`JOB_COMPLETION_INDEX`
+    /// with the count in `MAGLEV_SHARD_COUNT`).
+    pub fn parse(s: &str) -> Result<Self> {
+        if s == "auto" {
+            return Self::from_env(|k| std::env::var(k).ok());
+        }
+        let bad = || anyhow!("--shard `{s}`: expected I/N with 0 <= I < N, or `auto`");
+        let (i, n) = s.split_once('/').ok_or_else(bad)?;
+        let index: u64 = i.trim().parse().map_err(|_| bad())?;
+        let count: u64 = n.trim().parse().map_err(|_| bad())?;
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Self { index, count })
+    }
+
+    /// `auto` from an environment lookup (a function so tests need not touch the process env).
+    pub fn from_env(get: impl Fn(&str) -> Option<String>) -> Result<Self> {
+        let num =
+            |k: &str| -> Result<Option<u64>> {
+                match get(k) {
+                    None => Ok(None),
+                    Some(v) => v.trim().parse().map(Some).map_err(|_| {
+                        anyhow!("--shard auto: {k}=`{v}` is not a non-negative integer")
+                    }),
+                }
+            };
+        let (index, count) = if let Some(id) = num("SLURM_ARRAY_TASK_ID")? {
+            let count = num("SLURM_ARRAY_TASK_COUNT")?.ok_or_else(|| {
+                anyhow!("--shard auto: SLURM_ARRAY_TASK_ID without SLURM_ARRAY_TASK_COUNT")
+            })?;
+            let min = num("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
+            (
+                id.checked_sub(min).ok_or_else(|| {
+                    anyhow!("--shard auto: SLURM_ARRAY_TASK_ID < SLURM_ARRAY_TASK_MIN")
+                })?,
+                count,
+            )
+        } else if let Some(id) = num("JOB_COMPLETION_INDEX")? {
+            let count = num("MAGLEV_SHARD_COUNT")?.ok_or_else(|| {
+                anyhow!("--shard auto: JOB_COMPLETION_INDEX needs MAGLEV_SHARD_COUNT (the job's completions)")
+            })?;
+            (id, count)
+        } else {
+            bail!("--shard auto: neither SLURM_ARRAY_TASK_ID nor JOB_COMPLETION_INDEX is set");
+        };
+        if count == 0 || index >= count {
+            bail!("--shard auto: shard {index} of {count} is out of range");
+        }
+        Ok(Self { index, count })
+    }
+
+    /// Whether case `k` belongs to this shard.
+    pub fn owns(&self, k: u64) -> bool {
+        k % self.count == self.index
+    }
+
+    /// The shard's directory name.
+    pub fn dir_name(&self) -> String {
+        format!("shard-{:04}-of-{:04}", self.index, self.count)
+    }
+}
+
+/// What a shard directory says about itself.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Manifest {
+    /// [`MANIFEST_FORMAT`].
+    pub format: u32,
+    /// The campaign's name.
+    pub campaign: String,
+    /// The spec digest (spec + base scenario texts).
+    pub digest: String,
+    /// The program that ran it (`host-sim <version>`).
+    pub program: String,
+    /// The shard.
+    pub shard: Shard,
+    /// Cases in the whole campaign.
+    pub case_count: u64,
+    /// The case ids this shard owns (k mod N = I), ascending.
+    pub cases: Vec<u64>,
+}
+
+/// This program's identity as recorded in manifests.
+pub fn program_id() -> String {
+    format!("host-sim {}", env!("CARGO_PKG_VERSION"))
+}
+
+/// What a shard run did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShardReport {
+    /// The shard directory.
+    pub dir: PathBuf,
+    /// Cases the shard owns.
+    pub owned: usize,
+    /// Cases found finished from an earlier run.
+    pub resumed: usize,
+    /// Cases run now.
+    pub ran: usize,
+    /// Wall time of this run [s].
+    pub wall_s: f64,
+    /// Sum of the cases' own simulation wall times [s] (for the overhead figure).
+    pub sim_s: f64,
+}
+
+/// Run (or resume) shard `shard` of `campaign` into `out/shards/…` on `jobs` threads.
+pub fn run_shard(
+    campaign: &Campaign,
+    shard: Shard,
+    out: &Path,
+    jobs: usize,
+) -> Result<ShardReport> {
+    let start = Instant::now();
+    let dir = out.join("shards").join(shard.dir_name());
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create `{}`", dir.display()))?;
+    let owned: Vec<u64> = (0..campaign.case_count())
+        .filter(|k| shard.owns(*k))
+        .collect();
+    let manifest = Manifest {
+        format: MANIFEST_FORMAT,
+        campaign: campaign.name.clone(),
+        digest: campaign.digest.clone(),
+        program: program_id(),
+        shard,
+        case_count: campaign.case_count(),
+        cases: owned.clone(),
+    };
+    check_or_write_manifest(&dir.join("manifest.json"), &manifest)?;
+    let results_path = dir.join("results.csv");
+    let hdr = header(campaign);
+    let done = recover_results(&results_path, &hdr, &shard)?;
+    let todo: Vec<Case> = owned
+        .iter()
+        .filter(|k| !done.contains(k))
+        .filter_map(|k| campaign.case(*k))
+        .collect();
+    let mut results = OpenOptions::new()
+        .append(true)
+        .open(&results_path)
+        .with_context(|| format!("cannot append to `{}`", results_path.display()))?;
+    let mut timing = open_timing(&dir.join("timing.csv"))?;
+    let label = format!("{} {}", campaign.name, shard.dir_name());
+    let sim_s = run_cases(campaign, &todo, jobs, &label, |line, id, wall_s| {
+        results.write_all(line.as_bytes())?;
+        results.flush()?;
+        writeln!(timing, "{id},{wall_s:.6}")?;
+        Ok(())
+    })?;
+    timing.flush()?;
+    Ok(ShardReport {
+        dir,
+        owned: owned.len(),
+        resumed: done.len(),
+        ran: todo.len(),
+        wall_s: start.elapsed().as_secs_f64(),
+        sim_s,
+    })
+}
+
+/// A fresh manifest is written; an existing one must be this shard of this spec.
+fn check_or_write_manifest(path: &Path, m: &Manifest) -> Result<()> {
+    if path.exists() {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read `{}`", path.display()))?;
+        let old: Manifest = serde_json::from_str(&text)
+            .with_context(|| format!("`{}` is not a shard manifest", path.display()))?;
+        if old.digest != m.digest {
+            bail!(
+                "`{}` belongs to another campaign spec (digest {} there, {} now): use another --out",
+                path.display(),
+                old.digest,
+                m.digest
+            );
+        }
+        if old.program != m.program || old.shard != m.shard || old.format != m.format {
+            bail!(
+                "`{}` was written by {} as shard {}/{}; this is {} as shard {}/{}",
+                path.display(),
+                old.program,
+                old.shard.index,
+                old.shard.count,
+                m.program,
+                m.shard.index,
+                m.shard.count
+            );
+        }
+        return Ok(());
+    }
+    let tmp = path.with_extension("json.tmp");
+    std::fs::write(&tmp, serde_json::to_vec_pretty(m)?)
+        .with_context(|| format!("cannot write `{}`", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot write `{}`", path.display()))?;
+    Ok(())
+}
+
+/// Read the finished case ids of an earlier run and cut a torn last line; creates the file
+/// with its header when absent.
+fn recover_results(path: &Path, hdr: &[String], shard: &Shard) -> Result<BTreeSet<u64>> {
+    let header_line = format!("{}\n", hdr.join(","));
+    if !path.exists() {
+        std::fs::write(path, &header_line)
+            .with_context(|| format!("cannot write `{}`", path.display()))?;
+        return Ok(BTreeSet::new());
+    }
+    let f = File::open(path).with_context(|| format!("cannot read `{}`", path.display()))?;
+    let mut reader = BufReader::new(f);
+    let mut done = BTreeSet::new();
+    let mut good_len = 0u64;
+    let mut line = String::new();
+    let mut first = true;
+    loop {
+        line.clear();
+        let n = reader.read_line(&mut line)?;
+        if n == 0 || !line.ends_with('\n') {
+            break; // end, or a torn last line: dropped
+        }
+        if first {
+            if line != header_line {
+                bail!(
+                    "`{}` has another column layout than this campaign",
+                    path.display()
+                );
+            }
+            first = false;
+        } else {
+            let id = parse_case_id(&line, hdr.len()).ok_or_else(|| {
+                anyhow!("`{}`: unreadable row `{}`", path.display(), line.trim_end())
+            })?;
+            if !shard.owns(id) || !done.insert(id) {
+                bail!(
+                    "`{}`: case {id} does not belong here or appears twice",
+                    path.display()
+                );
+            }
+        }
+        good_len += n as u64;
+    }
+    if first {
+        std::fs::write(path, &header_line)?;
+        return Ok(done);
+    }
+    let f = OpenOptions::new().write(true).open(path)?;
+    f.set_len(good_len)?;
+    Ok(done)
+}
+
+/// The case id of a complete CSV row with `columns` fields.
+pub fn parse_case_id(line: &str, columns: usize) -> Option<u64> {
+    let mut r = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .from_reader(line.as_bytes());
+    let rec = r.records().next()?.ok()?;
+    if rec.len() != columns {
+        return None;
+    }
+    rec.get(0)?.parse().ok()
+}
+
+fn open_timing(path: &Path) -> Result<File> {
+    let fresh = !path.exists();
+    let mut f = OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .with_context(|| format!("cannot write `{}`", path.display()))?;
+    if fresh {
+        writeln!(f, "case,wall_s")?;
+    } else {
+        f.seek(SeekFrom::End(0))?;
+    }
+    Ok(f)
+}
+
+/// Run `cases` on `jobs` threads; `sink(csv_line, id, wall_s)` is called on this thread as
+/// each case finishes. Returns the summed simulation wall time.
+fn run_cases(
+    campaign: &Campaign,
+    cases: &[Case],
+    jobs: usize,
+    label: &str,
+    mut sink: impl FnMut(&str, u64, f64) -> std::io::Result<()>,
+) -> Result<f64> {
+    let n = cases.len();
+    let jobs = jobs.clamp(1, n.max(1));
+    let next = AtomicUsize::new(0);
+    let (tx, rx) = mpsc::sync_channel::<(u64, String, f64)>(jobs * 4);
+    let progress = super::progress::Progress::new(label, n);
+    let mut sim_s = 0.0;
+    std::thread::scope(|scope| -> Result<()> {
+        for _ in 0..jobs {
+            let tx = tx.clone();
+            let next = &next;
+            scope.spawn(move || {
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(case) = cases.get(i) else { break };
+                    let (line, wall_s) = run_case(campaign, case);
+                    if tx.send((case.id, line, wall_s)).is_err() {
+                        break;
+                    }
+                }
+            });
+        }
+        drop(tx);
+        for (id, line, wall_s) in rx {
+            sim_s += wall_s;
+            if let Err(e) = sink(&line, id, wall_s) {
+                next.store(usize::MAX / 2, Ordering::Relaxed); // stop the workers
+                return Err(anyhow!("cannot record case {id}: {e}"));
+            }
+            progress.inc();
+        }
+        Ok(())
+    })?;
+    progress.finish();
+    Ok(sim_s)
+}
+
+/// One case → (CSV line with newline, its simulation wall time).
+pub fn run_case(campaign: &Campaign, case: &Case) -> (String, f64) {
+    let start = Instant::now();
+    let base = &campaign.scenarios[case.scenario.min(campaign.scenarios.len() - 1)];
+    let result = crate::scenario::from_toml_str(&base.text, &campaign.case_sets(case))
+        .and_then(|s| run_point(&s, &[]));
+    let wall_s = start.elapsed().as_secs_f64();
+    (row(campaign, case, &result), wall_s)
+}
