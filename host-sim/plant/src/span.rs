@@ -356,6 +356,88 @@ impl SpanModel {
         }
     }
 
+    /// The mode shapes sin(nπξ/L), n = 1..=modes, at local position `x_local_m` into `shape`
+    /// (Chebyshev recurrence, one `sin_cos` in all); false (and `shape` untouched) off the span.
+    /// With it, [`SpanModel::add_shaped_load`] and [`SpanModel::deflection_from_shape`] give
+    /// exactly [`SpanModel::add_point_load`] and [`SpanModel::deflection_m`].
+    #[inline]
+    pub fn shape_at(&self, x_local_m: f64, shape: &mut [f64]) -> bool {
+        if !(0.0..=self.length_m).contains(&x_local_m) {
+            return false;
+        }
+        let n = self.modes();
+        sines(
+            core::f64::consts::PI * x_local_m / self.length_m,
+            &mut shape[..n],
+        );
+        true
+    }
+
+    /// [`SpanModel::add_point_load`] with the shapes from [`SpanModel::shape_at`].
+    #[inline]
+    pub fn add_shaped_load(&self, shape: &[f64], force_n: f64, load: &mut [f64]) {
+        let k = -2.0 * force_n / (self.mass_per_m_kgpm * self.length_m);
+        for (l, s) in load.iter_mut().zip(shape.iter()) {
+            *l += k * s;
+        }
+    }
+
+    /// [`SpanModel::deflection_m`] with the shapes from [`SpanModel::shape_at`].
+    #[inline]
+    pub fn deflection_from_shape(&self, state: &SpanState, shape: &[f64]) -> f64 {
+        state.q_m.iter().zip(shape.iter()).map(|(q, s)| q * s).sum()
+    }
+
+    /// [`SpanModel::step_free`] for the odd modes n = 1, 3, 5, … only (the ones that do not
+    /// vanish at mid-span); the even modes are left for [`SpanModel::catch_up_even`].
+    #[inline]
+    pub fn step_free_odd(&self, state: &mut SpanState) {
+        let mut n = 0;
+        while n < self.maps.len() {
+            let m = &self.maps[n];
+            let q = state.q_m[n];
+            let v = state.qd_mps[n];
+            let f0 = state.load_mps2[n];
+            state.q_m[n] = m.a[0][0] * q + m.a[0][1] * v + m.b0[0] * f0;
+            state.qd_mps[n] = m.a[1][0] * q + m.a[1][1] * v + m.b0[1] * f0;
+            state.load_mps2[n] = 0.0;
+            n += 2;
+        }
+    }
+
+    /// Advance the even modes n = 2, 4, … of a free span by `steps` free steps at once: the
+    /// first step with the load left at its start, then A^(steps−1) by repeated squaring.
+    /// Equal to `steps` calls of [`SpanModel::step_free`] up to round-off.
+    pub fn catch_up_even(&self, state: &mut SpanState, steps: u32) {
+        if steps == 0 {
+            return;
+        }
+        let mut n = 1;
+        while n < self.maps.len() {
+            let m = &self.maps[n];
+            let q = state.q_m[n];
+            let v = state.qd_mps[n];
+            let f0 = state.load_mps2[n];
+            let mut x = [
+                m.a[0][0] * q + m.a[0][1] * v + m.b0[0] * f0,
+                m.a[1][0] * q + m.a[1][1] * v + m.b0[1] * f0,
+            ];
+            let mut e = steps - 1;
+            let mut p = m.a;
+            while e > 0 {
+                if e & 1 == 1 {
+                    x = apply2(&p, x);
+                }
+                p = mul2(p, p);
+                e >>= 1;
+            }
+            state.q_m[n] = x[0];
+            state.qd_mps[n] = x[1];
+            state.load_mps2[n] = 0.0;
+            n += 2;
+        }
+    }
+
     /// Deflection u(x) = Σ q_n sin(nπx/L) at local position `x_local_m` (0 outside the span)
     /// [m] (Eq. 20). `scratch` needs `modes()` entries.
     #[inline]
@@ -445,6 +527,50 @@ mod tests {
         let q0 = f / 9.0;
         let q1 = m.a[0][0] * q0 + (m.b0[0] + m.b1[0]) * f;
         assert!((q1 - q0).abs() < 1e-14);
+    }
+
+    #[test]
+    fn shaped_helpers_equal_the_point_forms_and_even_catch_up_matches_stepping() {
+        let sp =
+            SpanModel::new(25.0, 2.5e10, 3760.0, 15400.0, 20, 1e-3, ModalScheme::Exact).unwrap();
+        let mut scratch = vec![0.0; 20];
+        let mut shape = vec![0.0; 20];
+        assert!(sp.shape_at(7.3, &mut shape));
+        assert!(!sp.shape_at(-1e-9, &mut shape));
+        let (mut a, mut b) = (vec![0.0; 20], vec![0.0; 20]);
+        sp.add_point_load(7.3, 1.0e5, &mut a, &mut scratch);
+        sp.add_shaped_load(&shape, 1.0e5, &mut b);
+        assert_eq!(a, b);
+        let mut st = SpanState::at_rest(20);
+        let prev = st.clone();
+        sp.step_into(&prev, &a, &mut st);
+        let prev = st.clone();
+        sp.step_into(&prev, &a, &mut st);
+        assert_eq!(
+            sp.deflection_m(&st, 7.3, &mut scratch),
+            sp.deflection_from_shape(&st, &shape)
+        );
+        // 777 free steps: all modes stepped vs odd stepped + even caught up
+        let (mut full, mut lazy) = (st.clone(), st.clone());
+        for _ in 0..777 {
+            sp.step_free(&mut full);
+            sp.step_free_odd(&mut lazy);
+        }
+        for n in (0..20).step_by(2) {
+            assert_eq!(full.q_m[n], lazy.q_m[n]);
+            assert_eq!(full.qd_mps[n], lazy.qd_mps[n]);
+        }
+        sp.catch_up_even(&mut lazy, 777);
+        for n in 0..20 {
+            let scale = full.q_m[n].abs().max(1e-30);
+            assert!((full.q_m[n] - lazy.q_m[n]).abs() <= 1e-10 * scale, "q{n}");
+            let scale = full.qd_mps[n].abs().max(1e-30);
+            assert!(
+                (full.qd_mps[n] - lazy.qd_mps[n]).abs() <= 1e-10 * scale,
+                "v{n}"
+            );
+        }
+        assert_eq!(full.load_mps2, lazy.load_mps2);
     }
 
     #[test]

@@ -219,9 +219,31 @@ impl Aerodynamics {
         if !self.enabled {
             return AeroForces::default();
         }
-        let u_r = transition_factor(distance_m, self.transition_length_m)
-            * (speed_mps + self.mean_speed_mps + w_mps);
-        let q = self.half_rho_a * u_r * u_r;
+        self.forces_at_relative_speed(
+            self.relative_speed_mps(speed_mps, distance_m, w_mps),
+            pitch_rad,
+        )
+    }
+
+    /// Whether the wind acts at all (`wind.enabled`).
+    pub fn is_enabled(&self) -> bool {
+        self.enabled
+    }
+
+    /// U_r = φ(vt/L_w)·(v + U + w) (Eqs. 26, 29): the part of [`Aerodynamics::forces`] that does
+    /// not depend on the pitch, so it can be sampled along the car's path ahead of time.
+    #[inline]
+    pub fn relative_speed_mps(&self, speed_mps: f64, distance_m: f64, w_mps: f64) -> f64 {
+        transition_factor(distance_m, self.transition_length_m)
+            * (speed_mps + self.mean_speed_mps + w_mps)
+    }
+
+    /// F_y, M_z for a relative speed U_r from [`Aerodynamics::relative_speed_mps`] and pitch
+    /// θ_v; `forces(v, vt, w, θ)` is exactly `forces_at_relative_speed(relative_speed_mps(v,
+    /// vt, w), θ)` when the wind is enabled.
+    #[inline]
+    pub fn forces_at_relative_speed(&self, u_r_mps: f64, pitch_rad: f64) -> AeroForces {
+        let q = self.half_rho_a * u_r_mps * u_r_mps;
         AeroForces {
             lift_n: q * self.lift_coefficient(pitch_rad),
             moment_nm: q * self.height_m * self.moment_coefficient(pitch_rad),

@@ -1,0 +1,196 @@
+//! The real `run` path, end to end (issue 16): `runner::run_scenario` in lockstep through the
+//! `inproc` link for EMS-MG, EDS-MG and TR06 with wind, irregularity and recording on, as
+//! `host-sim run` does it. A `--bench`-style binary (`harness = false`):
+//!
+//! ```text
+//! cargo bench -p maglev-host-sim --bench run_path -- [--reps N] [--only ems-mg]
+//! ```
+//!
+//! Prints per scenario the median over N runs of the tick loop's wall time (the figure the
+//! summary reports), as ticks per second and as a multiple of real time, and a breakdown of one
+//! tick from a replica of the runner's loop timed phase by phase (sense, link + controller,
+//! apply, plant advance, bookkeeping), plus the wind and irregularity lookups on the car's path
+//! timed alone (the plant now samples them once per plant step, inside `advance`).
+//! Medians, not means: the machine is shared.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use maglev_host_sim::link::{ControllerLink, inproc};
+use maglev_host_sim::runner::{LinkSpec, RunOptions, TickRecord, run_scenario};
+use maglev_plant::Plant;
+use maglev_shared::config::Scenario;
+use maglev_wind::{Aerodynamics, WindField};
+
+fn config(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join("hil-configs")
+        .join(format!("{name}.toml"))
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// Phase times of one replica run [ns per tick]: sense, link + controller, apply, advance, rest.
+fn replica(s: &Scenario) -> anyhow::Result<[f64; 5]> {
+    let mut plant = Plant::new(s).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut link = inproc::open(s);
+    let n = plant.total_ticks() as usize;
+    let mut records: Vec<TickRecord> = Vec::with_capacity(n);
+    let mut acc = [0u128; 5];
+    let deadline = Instant::now() + std::time::Duration::from_secs(3600);
+    let mut t_prev = Instant::now();
+    for tick in 0..n {
+        let t0 = Instant::now();
+        acc[4] += (t0 - t_prev).as_nanos();
+        let sample = plant.sense();
+        let t1 = Instant::now();
+        link.send(&sample)?;
+        let command = link
+            .receive(sample.tick, deadline)?
+            .ok_or_else(|| anyhow::anyhow!("no command at tick {tick}"))?;
+        let t2 = Instant::now();
+        plant.apply(&command);
+        let t3 = Instant::now();
+        let r = plant.advance().map_err(|e| anyhow::anyhow!("{e}"))?;
+        let t4 = Instant::now();
+        records.push(TickRecord {
+            sample,
+            command,
+            lateness_ns: 0,
+            command_late: false,
+        });
+        acc[0] += (t1 - t0).as_nanos();
+        acc[1] += (t2 - t1).as_nanos();
+        acc[2] += (t3 - t2).as_nanos();
+        acc[3] += (t4 - t3).as_nanos();
+        t_prev = t4;
+        if r.stop || r.finished {
+            break;
+        }
+    }
+    std::hint::black_box(&records);
+    let ticks = records.len().max(1) as f64;
+    Ok(acc.map(|a| a as f64 / ticks))
+}
+
+/// The wind (field + relative speed) and irregularity (K magnets) lookups along the run's
+/// path, once per tick, timed alone [ns per tick].
+fn lookups(s: &Scenario, plant: &Plant) -> anyhow::Result<(f64, f64)> {
+    let n = plant.total_ticks();
+    let v = s.speed_mps();
+    let dt = s.sim.control_period_s;
+    let (l, a) = (s.vehicle.length_m, s.guideway.approach_length_m);
+    let wind_ns = if s.wind.enabled {
+        let field = WindField::generate(&s.wind, s.duration_s(), s.seed)?;
+        let aero = Aerodynamics::new(&s.wind, &s.vehicle, s.guideway.span_length_m)?;
+        let t = Instant::now();
+        let mut acc = 0.0;
+        for k in 0..n {
+            let t1 = (k + 1) as f64 * dt;
+            let w = field.at(v * t1 - l / 2.0 - a, t1);
+            acc += aero.relative_speed_mps(v, v * t1, w);
+        }
+        std::hint::black_box(acc);
+        t.elapsed().as_nanos() as f64 / n as f64
+    } else {
+        0.0
+    };
+    let irr = plant.irregularity();
+    let d: Vec<f64> = s.vehicle.magnet_positions_m.iter().copied().collect();
+    let t = Instant::now();
+    let mut acc = 0.0;
+    for k in 0..n {
+        let t1 = (k + 1) as f64 * dt;
+        for di in &d {
+            acc += irr.at(v * t1 - l / 2.0 + di);
+        }
+    }
+    std::hint::black_box(acc);
+    Ok((wind_ns, t.elapsed().as_nanos() as f64 / n as f64))
+}
+
+fn bench(name: &str, reps: usize) -> anyhow::Result<()> {
+    let sets = ["wind.enabled=true", "irregularity.enabled=true"].map(String::from);
+    let s = maglev_host_sim::scenario::load(&config(name), &sets)?;
+    let opts = RunOptions::new(LinkSpec::Inproc);
+    let mut walls = Vec::with_capacity(reps);
+    let mut ticks = 0;
+    for _ in 0..reps {
+        let r = run_scenario(&s, &opts)?;
+        if let Some(e) = r.error {
+            anyhow::bail!("{name}: {e}");
+        }
+        ticks = r.ticks;
+        walls.push(r.wall_s);
+    }
+    let wall = median(walls.clone());
+    let lo = walls.iter().copied().fold(f64::INFINITY, f64::min);
+    let sim_s = ticks as f64 * s.sim.control_period_s;
+    println!(
+        "{name:<7} {ticks:>6} ticks  median {:>7.2} ms (min {:>6.2})  {:>9.0} ticks/s  {:>6.0}x real time  {:>5.2} us/tick",
+        wall * 1e3,
+        lo * 1e3,
+        ticks as f64 / wall,
+        sim_s / wall,
+        wall / ticks as f64 * 1e6
+    );
+    let mut phases: Vec<[f64; 5]> = Vec::new();
+    for _ in 0..reps.clamp(1, 7) {
+        phases.push(replica(&s)?);
+    }
+    let m: Vec<f64> = (0..5)
+        .map(|i| median(phases.iter().map(|p| p[i]).collect()))
+        .collect();
+    let plant = Plant::new(&s).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let (wind_ns, irr_ns) = lookups(&s, &plant)?;
+    println!(
+        "        per tick [ns]: sense {:.0} | link+controller {:.0} | apply {:.0} | plant advance {:.0} \
+         (incl. recording) | loop bookkeeping + timers {:.0}",
+        m[0], m[1], m[2], m[3], m[4]
+    );
+    println!(
+        "        alone [ns/tick]: wind field + U_r lookup {wind_ns:.0}, irregularity x{} magnets {irr_ns:.0}",
+        s.magnet_count()
+    );
+    Ok(())
+}
+
+fn main() -> anyhow::Result<()> {
+    let args: Vec<String> = std::env::args().collect();
+    let mut reps = 15;
+    let mut only: Option<String> = None;
+    let mut i = 1;
+    while i < args.len() {
+        match args[i].as_str() {
+            "--reps" => {
+                reps = args.get(i + 1).and_then(|v| v.parse().ok()).unwrap_or(reps);
+                i += 1;
+            }
+            "--only" => {
+                only = args.get(i + 1).cloned();
+                i += 1;
+            }
+            _ => {}
+        }
+        i += 1;
+    }
+    println!("run path (lockstep, inproc, wind + irregularity + recording on), {reps} runs each");
+    for name in ["ems-mg", "eds-mg", "tr06"] {
+        if only.as_deref().is_none_or(|o| o == name) {
+            bench(name, reps)?;
+        }
+    }
+    Ok(())
+}
