@@ -16,7 +16,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use maglev_host_sim::link::{ControllerLink, inproc};
+use maglev_host_sim::link::inproc;
 use maglev_host_sim::runner::{LinkSpec, RunOptions, TickRecord, run_scenario};
 use maglev_plant::Plant;
 use maglev_shared::config::Scenario;
