@@ -5,6 +5,8 @@ use std::path::Path;
 use anyhow::{Result, anyhow};
 use plotters::prelude::*;
 
+use crate::report::Figure;
+
 /// One curve: a legend label and its (x, y) points (non-finite points are skipped).
 pub struct Series {
     /// Legend label.
@@ -131,4 +133,19 @@ pub fn line_chart(
         .map_err(|e| anyhow!("{e}"))?;
     root.present().map_err(|e| anyhow!("{e}"))?;
     Ok(())
+}
+
+/// Draw `series` into `dir/file` (see [`line_chart`]) and return it as a report figure titled
+/// `title`.
+pub fn figure(
+    dir: &Path,
+    file: &str,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    reference: Option<&Reference>,
+) -> Result<Figure> {
+    line_chart(&dir.join(file), title, x_label, y_label, series, reference)?;
+    Ok(Figure::new(file, title))
 }

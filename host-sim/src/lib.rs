@@ -15,5 +15,7 @@ pub mod ctl;
 pub mod figures;
 pub mod link;
 pub mod output;
+pub mod report;
 pub mod runner;
 pub mod scenario;
+pub mod studies;

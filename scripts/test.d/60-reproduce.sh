@@ -20,8 +20,12 @@ done
 for png in fig07-tr06-midspan fig08-tr06-accel fig10-ems-mg-zn fig11-av-v-nowind fig12-amid-v-nowind fig14-transition \
            fig16-wind-speed fig17-av-v-wind fig18-amid-v-wind fig19-gmax fig20-eds-mg-accel fig21-ems-mg-accel gaps-ems-mg extra-chi; do
   check "$png.png is a PNG" "head -c 8 $out/$png.png | od -An -tx1 | grep -q '89 50 4e 47'"
+  check "report.html embeds $png.png" "grep -q 'data-file=\"$png.png\"><img' $out/report.html"
 done
 check "no failed runs" "! grep -q 'runs failed' $out/REPORT.md"
+# report.html read with Python's own HTML parser: every figure of REPORT.md embedded (decoding to
+# the PNG's bytes), the same sections, every verdict.
+check "report.html embeds every figure" "python3 scripts/check-report-html.py $out"
 $B sweep hil-configs/ems-mg.toml --speeds 150:600:150 --set guideway.spans=4 --jobs 2 --out target/ci-sweep >/dev/null 2>&1
 check "sweep.csv has a header and 4 rows" "[ \$(wc -l < target/ci-sweep/sweep.csv) -eq 5 ]"
 check "sweep plots" "[ -s target/ci-sweep/a_v_max-v.png ] && [ -s target/ci-sweep/a_max-v.png ]"

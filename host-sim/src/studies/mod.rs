@@ -1,0 +1,330 @@
+//! The paper's studies as typed units. Each [`Study`] declares the runs it needs ([`Job`]s,
+//! tagged with a [`RunKind`]) and the time histories it reads ([`History`]), then turns the
+//! finished [`ResultSet`] into a report [`Section`] and [`Finding`]s (claim, observed, verdict),
+//! judged against named threshold constants in its own module.
+//!
+//! `reproduce` is only the orchestration: [`paper`] lists the studies, their jobs run in one
+//! batch (`crate::batch`), each study evaluates, [`assemble`] orders sections and findings, and
+//! `crate::report` renders Markdown and HTML.
+//!
+//! **Adding a study** is one new file `studies/<name>.rs` holding a unit struct that implements
+//! [`Study`] (jobs + evaluate + a unit test on a synthetic [`ResultSet`]), plus its line in
+//! [`paper`] (and `mod <name>;` below). If it needs runs of a new kind, add a [`RunKind`] variant.
+
+mod chi;
+mod histories;
+pub mod history;
+mod no_wind;
+mod stability;
+pub mod stats;
+mod tr06;
+mod transition;
+mod tuning;
+mod wind_lqr;
+mod wind_speed;
+
+#[cfg(test)]
+pub(crate) mod testing;
+
+use std::path::Path;
+
+use anyhow::Result;
+use maglev_shared::GRAVITY_MPS2;
+use maglev_shared::config::Scenario;
+
+use crate::batch::PointResult;
+use crate::figures::Reference;
+pub use crate::report::{Finding, Section, Verdict};
+pub use history::History;
+
+/// The 0.05 g ride-comfort limit [m/s²] (Section 6, Figs. 11, 16, 17).
+pub const COMFORT_MPS2: f64 = 0.05 * GRAVITY_MPS2;
+
+/// The 0.05 g line drawn on acceleration figures.
+pub fn comfort_line() -> Reference {
+    Reference {
+        label: "0.05 g".into(),
+        y: COMFORT_MPS2,
+    }
+}
+
+/// The vehicles of the studies.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Vehicle {
+    /// Electromagnetic suspension, magnetic guidance (`ems-mg.toml`).
+    EmsMg,
+    /// Electrodynamic suspension, magnetic guidance (`eds-mg.toml`).
+    EdsMg,
+    /// The Transrapid TR06 of the verification (Section 5, `tr06.toml`).
+    Tr06,
+}
+
+impl Vehicle {
+    /// The two vehicles compared in Section 6, in the report's order.
+    pub const COMPARED: [Vehicle; 2] = [Vehicle::EmsMg, Vehicle::EdsMg];
+
+    /// Its name in the report.
+    pub fn name(self) -> &'static str {
+        match self {
+            Vehicle::EmsMg => "EMS-MG",
+            Vehicle::EdsMg => "EDS-MG",
+            Vehicle::Tr06 => "TR06",
+        }
+    }
+
+    /// Lower-case name used in file names (`ems-mg`).
+    pub fn stem(self) -> &'static str {
+        match self {
+            Vehicle::EmsMg => "ems-mg",
+            Vehicle::EdsMg => "eds-mg",
+            Vehicle::Tr06 => "tr06",
+        }
+    }
+
+    /// Its scenario file in the configs directory.
+    pub fn config_file(self) -> String {
+        format!("{}.toml", self.stem())
+    }
+}
+
+/// The tag of a group of runs. A study may read another study's runs (the wind study compares
+/// with the no-wind runs) by this tag.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RunKind {
+    /// TR06 at its own speed.
+    Tr06,
+    /// No wind, no LQR, over the speed grid.
+    NoWind,
+    /// 600 km/h, calm air, over transition lengths L_w/L.
+    Transition,
+    /// 600 km/h over mean wind speeds U.
+    WindSpeed,
+    /// U = 15 m/s, no LQR, over the speed grid.
+    WindNoLqr,
+    /// U = 15 m/s, LQR χ = 100, over the speed grid.
+    WindLqr,
+    /// 350 km/h, U = 15 m/s, with and without the LQR, histories kept.
+    History,
+    /// 600 km/h, U = 15 m/s, over LQR weights χ.
+    Chi,
+}
+
+/// One run a study needs.
+#[derive(Clone, Debug)]
+pub struct Job {
+    /// Its group.
+    pub kind: RunKind,
+    /// Which vehicle.
+    pub vehicle: Vehicle,
+    /// The study's abscissa (speed, L_w/L, U, χ).
+    pub x: f64,
+    /// The scenario to run.
+    pub scenario: Scenario,
+}
+
+/// What the studies run on: the vehicles' scenarios and the grids.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    /// EMS-MG scenario (with `--set` applied).
+    pub ems: Scenario,
+    /// EDS-MG scenario.
+    pub eds: Scenario,
+    /// TR06 scenario.
+    pub tr06: Scenario,
+    /// Speed grid of the speed studies [km/h].
+    pub speeds_kmh: Vec<f64>,
+    /// Mean wind speeds of the wind-speed study [m/s].
+    pub winds_mps: Vec<f64>,
+    /// Coarse grids (`--quick`): also fewer tuning gains.
+    pub quick: bool,
+}
+
+impl Plan {
+    /// The scenario of `vehicle`.
+    pub fn scenario(&self, vehicle: Vehicle) -> &Scenario {
+        match vehicle {
+            Vehicle::EmsMg => &self.ems,
+            Vehicle::EdsMg => &self.eds,
+            Vehicle::Tr06 => &self.tr06,
+        }
+    }
+
+    /// A job of `kind` for `vehicle` at abscissa `x`: the vehicle's scenario changed by `edit`.
+    pub fn job(
+        &self,
+        kind: RunKind,
+        vehicle: Vehicle,
+        x: f64,
+        edit: impl FnOnce(&mut Scenario),
+    ) -> Job {
+        let mut scenario = self.scenario(vehicle).clone();
+        edit(&mut scenario);
+        Job {
+            kind,
+            vehicle,
+            x,
+            scenario,
+        }
+    }
+}
+
+/// One finished job.
+#[derive(Debug)]
+pub struct Run {
+    /// What was asked.
+    pub job: Job,
+    /// What came back.
+    pub result: Result<PointResult>,
+}
+
+/// Every finished job of a reproduction.
+#[derive(Debug, Default)]
+pub struct ResultSet {
+    /// The runs, in job order.
+    pub runs: Vec<Run>,
+}
+
+impl ResultSet {
+    /// Pair `jobs` with their `results` (same order).
+    pub fn new(jobs: Vec<Job>, results: Vec<Result<PointResult>>) -> Self {
+        let runs = jobs
+            .into_iter()
+            .zip(results)
+            .map(|(job, result)| Run { job, result })
+            .collect();
+        Self { runs }
+    }
+
+    /// (x, result) of the successful runs of `kind` for `vehicle`, in job order.
+    pub fn points(&self, kind: RunKind, vehicle: Vehicle) -> Vec<(f64, &PointResult)> {
+        self.runs
+            .iter()
+            .filter(|r| r.job.kind == kind && r.job.vehicle == vehicle)
+            .filter_map(|r| r.result.as_ref().ok().map(|p| (r.job.x, p)))
+            .collect()
+    }
+
+    /// (x, metric) of the successful runs of `kind` for `vehicle`.
+    pub fn curve(
+        &self,
+        kind: RunKind,
+        vehicle: Vehicle,
+        metric: impl Fn(&PointResult) -> f64,
+    ) -> Vec<(f64, f64)> {
+        self.points(kind, vehicle)
+            .into_iter()
+            .map(|(x, p)| (x, metric(p)))
+            .collect()
+    }
+
+    /// Every successful run.
+    pub fn ok(&self) -> impl Iterator<Item = &PointResult> {
+        self.runs.iter().filter_map(|r| r.result.as_ref().ok())
+    }
+
+    /// Every successful run of `vehicle`, whatever its kind.
+    pub fn ok_of(&self, vehicle: Vehicle) -> impl Iterator<Item = &PointResult> {
+        self.runs
+            .iter()
+            .filter(move |r| r.job.vehicle == vehicle)
+            .filter_map(|r| r.result.as_ref().ok())
+    }
+
+    /// One line per failed run: scenario, kind, abscissa, error.
+    pub fn failures(&self) -> Vec<String> {
+        self.runs
+            .iter()
+            .filter_map(|r| {
+                let j = &r.job;
+                r.result
+                    .as_ref()
+                    .err()
+                    .map(|e| format!("{} {:?} x={}: {e:#}", j.scenario.name, j.kind, j.x))
+            })
+            .collect()
+    }
+}
+
+/// What a study contributes to the report.
+#[derive(Clone, Debug, Default)]
+pub struct Outcome {
+    /// Its section.
+    pub section: Section,
+    /// Its rows of the findings table.
+    pub findings: Vec<Finding>,
+}
+
+/// A study of the paper: the runs it needs and how it judges them.
+pub trait Study {
+    /// The runs it needs (none when it runs its own procedure, like the tuning).
+    fn jobs(&self, _plan: &Plan) -> Vec<Job> {
+        Vec::new()
+    }
+
+    /// The time histories its runs must keep.
+    fn histories(&self) -> Vec<History> {
+        Vec::new()
+    }
+
+    /// Its section (figures drawn into `out`) and findings, from the whole result set.
+    fn evaluate(&self, plan: &Plan, runs: &ResultSet, out: &Path) -> Result<Outcome>;
+
+    /// Its section opens the report (before the others), while its findings keep their place
+    /// in the table. The linear stability does: it explains the EDS-MG results below it, and
+    /// its verdict counts contacts over every study's runs.
+    fn opens_report(&self) -> bool {
+        false
+    }
+}
+
+/// The paper's studies, in the order of the findings table.
+pub fn paper() -> Vec<Box<dyn Study>> {
+    vec![
+        Box::new(tr06::Tr06),
+        Box::new(tuning::Tuning),
+        Box::new(no_wind::NoWind),
+        Box::new(transition::Transition),
+        Box::new(wind_speed::WindSpeed),
+        Box::new(wind_lqr::WindLqr),
+        Box::new(chi::Chi),
+        Box::new(histories::Histories),
+        Box::new(stability::Stability),
+    ]
+}
+
+/// Every study's jobs, in study order.
+pub fn jobs(studies: &[Box<dyn Study>], plan: &Plan) -> Vec<Job> {
+    studies.iter().flat_map(|s| s.jobs(plan)).collect()
+}
+
+/// The union of the studies' histories, in first-asked order.
+pub fn histories(studies: &[Box<dyn Study>]) -> Vec<History> {
+    let mut all: Vec<History> = Vec::new();
+    for h in studies.iter().flat_map(|s| s.histories()) {
+        if !all.contains(&h) {
+            all.push(h);
+        }
+    }
+    all
+}
+
+/// Sections (those that open the report first, then the rest, each in study order) and the
+/// findings (in study order).
+pub fn assemble(
+    studies: &[Box<dyn Study>],
+    outcomes: Vec<Outcome>,
+) -> (Vec<Section>, Vec<Finding>) {
+    let mut first = Vec::new();
+    let mut rest = Vec::new();
+    let mut findings = Vec::new();
+    for (s, o) in studies.iter().zip(outcomes) {
+        if s.opens_report() {
+            first.push(o.section);
+        } else {
+            rest.push(o.section);
+        }
+        findings.extend(o.findings);
+    }
+    first.extend(rest);
+    (first, findings)
+}
