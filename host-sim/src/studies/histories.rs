@@ -171,7 +171,7 @@ mod tests {
     fn run(peak: f64) -> PointResult {
         let mut p = point(|_| {});
         let t: Vec<f64> = (0..10).map(|i| i as f64 * 1e-3).collect();
-        let y: Vec<f64> = t.iter().map(|t| peak * (1e3 * t / 9.0)).collect();
+        let y: Vec<f64> = (0..10).map(|i| peak * i as f64 / 9.0).collect();
         p.histories.push((History::CarAccel.column(), t.clone(), y));
         for k in 1..=4 {
             p.histories
