@@ -1,16 +1,19 @@
 //! Many in-process runs in parallel (sweeps, the reproduction report): a job queue over
 //! `--jobs` worker threads, each run lockstep through the `inproc` link, with a progress bar.
+//! A run keeps in memory only the channels asked for (no per-tick records), so a batch's memory
+//! does not grow with the runs' length unless histories are requested. A stop flag ends the
+//! queue: finished points are kept, points not started are reported as not run.
 
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
-use anyhow::Result;
+use anyhow::{Result, anyhow};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use maglev_plant::Metrics;
+use maglev_plant::{Channel, Metrics, Recording, Retention};
 use maglev_shared::config::Scenario;
 
-use crate::runner::{LinkSpec, RunOptions, run_scenario};
+use crate::runner::{LinkSpec, RunOptions, TickRecord, TickSink, run_scenario_into};
 
 /// What one batch run keeps.
 #[derive(Clone, Debug)]
@@ -30,39 +33,81 @@ pub struct PointResult {
     pub safety_trip_s: Option<f64>,
     /// Selected time histories `(name, t, values)`, when asked for.
     pub histories: Vec<(String, Vec<f64>, Vec<f64>)>,
+    /// The run was stopped by the batch's stop flag before its end.
+    pub interrupted: bool,
 }
 
-/// Run one scenario in process; `keep` names recording columns to keep as time histories.
+impl PointResult {
+    /// The kept history of one channel: `(t, values)`.
+    pub fn history(&self, c: Channel) -> Option<(&[f64], &[f64])> {
+        let name = c.csv_name();
+        self.histories
+            .iter()
+            .find(|h| h.0 == name)
+            .map(|h| (h.1.as_slice(), h.2.as_slice()))
+    }
+}
+
+/// A sink that keeps nothing (the plant's retention keeps the asked-for histories).
+struct Discard;
+
+impl TickSink for Discard {
+    fn start(&mut self, _recording: &Recording) -> Result<(), String> {
+        Ok(())
+    }
+    fn tick(&mut self, _row: &[f64], _record: &TickRecord) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+/// Run one scenario in process; `keep` names recording columns (CSV names, e.g. `gap1_m`) to
+/// keep as time histories.
 pub fn run_point(s: &Scenario, keep: &[&str]) -> Result<PointResult> {
+    let layout = Channel::layout(s.magnet_count(), s.guideway.spans as usize);
+    let channels: Vec<Channel> = layout
+        .into_iter()
+        .filter(|c| keep.contains(&c.csv_name().as_str()))
+        .collect();
+    run_point_keeping(s, &channels, None)
+}
+
+/// Run one scenario in process keeping the histories of `keep`; `stop` ends it early.
+pub fn run_point_keeping(
+    s: &Scenario,
+    keep: &[Channel],
+    stop: Option<&Arc<AtomicBool>>,
+) -> Result<PointResult> {
     let start = Instant::now();
-    let opts = RunOptions::new(LinkSpec::Inproc);
-    let r = run_scenario(s, &opts)?;
-    let fault_bits = maglev_shared::status::command::ANY_FAULT
-        | maglev_shared::status::command::HOLDING
-        | maglev_shared::status::command::SAFE_RAMP;
-    let safety_trip_s = r
-        .records
-        .iter()
-        .position(|t| t.command.status & fault_bits != 0)
-        .map(|i| i as f64 * s.sim.control_period_s);
+    let mut opts = RunOptions::new(LinkSpec::Inproc);
+    opts.stop = stop.cloned();
+    let mut retained = keep.to_vec();
+    if !keep.is_empty() {
+        retained.push(Channel::Time);
+    }
+    let r = run_scenario_into(s, &opts, Retention::Channels(retained), &mut Discard)?;
     let rec = r.plant.recording();
-    let metrics = rec.metrics();
-    let t = rec.column("t_s").map(|c| c.to_vec()).unwrap_or_default();
+    let t = rec
+        .channel(Channel::Time)
+        .map(|c| c.to_vec())
+        .unwrap_or_default();
     let histories = keep
         .iter()
-        .filter_map(|name| {
-            rec.column(name)
-                .map(|c| (name.to_string(), t.clone(), c.to_vec()))
+        .filter_map(|c| {
+            rec.channel(*c)
+                .map(|v| (c.csv_name(), t.clone(), v.to_vec()))
         })
         .collect();
     Ok(PointResult {
         scenario: s.clone(),
-        metrics,
+        metrics: rec.metrics(),
         wall_s: start.elapsed().as_secs_f64(),
         stopped_by_event: r.stopped_by_event,
         error: r.error.clone(),
-        safety_trip_s,
+        safety_trip_s: r
+            .safety_trip_tick
+            .map(|i| i as f64 * s.sim.control_period_s),
         histories,
+        interrupted: r.interrupted,
     })
 }
 
@@ -74,12 +119,31 @@ pub fn run_many(
     jobs: usize,
     label: &str,
 ) -> Vec<Result<PointResult>> {
-    let n = scenarios.len();
-    let jobs = jobs.clamp(1, n.max(1));
-    let next = AtomicUsize::new(0);
-    let done = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<PointResult>>>> =
-        Mutex::new((0..n).map(|_| None).collect());
+    run_queue(
+        scenarios,
+        jobs,
+        label,
+        None,
+        &|s| run_point(s, keep),
+        &mut |_, _| {},
+    )
+}
+
+/// [`run_many`] without histories, with a stop flag (runs in progress stop after their
+/// current tick and come back with [`PointResult::interrupted`]; runs not started are `Err`),
+/// calling `done(i, result)` as each point finishes, in completion order.
+pub fn run_many_with(
+    scenarios: &[Scenario],
+    jobs: usize,
+    label: &str,
+    stop: &Arc<AtomicBool>,
+    done: &mut (dyn FnMut(usize, &Result<PointResult>) + Send),
+) -> Vec<Result<PointResult>> {
+    let run = |s: &Scenario| run_point_keeping(s, &[], Some(stop));
+    run_queue(scenarios, jobs, label, Some(stop), &run, done)
+}
+
+fn progress_bar(n: usize, label: &str) -> ProgressBar {
     let bar = ProgressBar::with_draw_target(Some(n as u64), ProgressDrawTarget::stderr());
     bar.set_style(
         ProgressStyle::with_template(
@@ -89,20 +153,42 @@ pub fn run_many(
         .progress_chars("=> "),
     );
     bar.set_prefix(label.to_string());
+    bar
+}
+
+fn run_queue(
+    scenarios: &[Scenario],
+    jobs: usize,
+    label: &str,
+    stop: Option<&Arc<AtomicBool>>,
+    run: &(dyn Fn(&Scenario) -> Result<PointResult> + Sync),
+    done: &mut (dyn FnMut(usize, &Result<PointResult>) + Send),
+) -> Vec<Result<PointResult>> {
+    let n = scenarios.len();
+    let jobs = jobs.clamp(1, n.max(1));
+    let next = AtomicUsize::new(0);
+    let finished = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<Result<PointResult>>>> =
+        Mutex::new((0..n).map(|_| None).collect());
+    let done = Mutex::new(done);
+    let bar = progress_bar(n, label);
     let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
     std::thread::scope(|scope| {
         for _ in 0..jobs {
             scope.spawn(|| {
-                loop {
+                while !stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
                     let i = next.fetch_add(1, Ordering::Relaxed);
                     if i >= n {
                         break;
                     }
-                    let r = run_point(&scenarios[i], keep);
+                    let r = run(&scenarios[i]);
+                    if let Ok(mut d) = done.lock() {
+                        (*d)(i, &r);
+                    }
                     if let Ok(mut v) = results.lock() {
                         v[i] = Some(r);
                     }
-                    let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+                    let d = finished.fetch_add(1, Ordering::Relaxed) + 1;
                     bar.inc(1);
                     if !tty && (d * 10 / n.max(1) != (d - 1) * 10 / n.max(1) || d == n) {
                         eprintln!("{label}: {d}/{n} runs");
@@ -116,7 +202,7 @@ pub fn run_many(
         .into_inner()
         .unwrap_or_default()
         .into_iter()
-        .map(|r| r.unwrap_or_else(|| Err(anyhow::anyhow!("run did not complete"))))
+        .map(|r| r.unwrap_or_else(|| Err(anyhow!("run did not complete"))))
         .collect()
 }
 

@@ -1,184 +1,39 @@
 //! The 1 kHz runner: one tick = `Plant::sense` → link → `Controller::step` → link →
 //! `Plant::apply` → `Plant::advance` (ARCHITECTURE.md "One tick, as data").
 //!
-//! * [`Mode::Lockstep`]: the plant integrates step n only once the command answering tick n has
-//!   arrived. Deterministic (the same scenario and seed give the same bits through every link)
-//!   and as fast as the machine allows.
-//! * [`Mode::Realtime`]: tick n starts at the absolute deadline t0 + n·Δt (Δt = 1 ms), reached
-//!   with `clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)` at 1 ns timer slack, optionally
-//!   sleeping to `spin_before` ahead of it and spinning the rest, optionally under SCHED_FIFO —
-//!   the combinations the pacing recipe measured. A command that has not arrived within the
-//!   command budget after the tick's start is replaced by the last one and counted; the result
-//!   reports the lateness of the tick starts (p50/p99/p99.9/max) and the missed ticks.
+//! One tick loop ([`run_ticks`]) under one of two pacing policies ([`pacing`]):
+//! [`Mode::Lockstep`] (the plant integrates step n only once the command answering tick n has
+//! arrived; deterministic, as fast as the machine allows) and [`Mode::Realtime`] (absolute 1 ms
+//! deadlines, late commands replaced by the last one and counted; lateness p50/p99/p99.9/max).
 //!
-//! Everything per tick is kept in memory in a buffer preallocated for the whole run; the tick
-//! loop neither allocates nor does I/O (progress is drawn by a separate thread from an atomic
-//! counter). A failure mid-run ends the loop and is returned inside [`RunResult::error`] together
-//! with everything recorded so far, so the caller can write it to disk.
+//! Each finished tick goes to a [`TickSink`]: [`run_scenario`] keeps everything in memory
+//! (tests, short in-process runs); [`run_scenario_into`] hands rows to a sink (e.g. the
+//! streaming writer of [`crate::output`]) and keeps only what the plant's [`Retention`] asks
+//! for, so memory does not grow with the run. The tick loop neither allocates nor does I/O
+//! itself (progress is drawn by a separate thread from an atomic counter). A stop flag (set by
+//! SIGINT/SIGTERM) ends the loop after the current tick. A failure mid-run ends the loop and is
+//! returned inside [`RunResult::error`] together with everything recorded so far.
 
-use std::path::PathBuf;
-use std::str::FromStr;
+pub mod interrupt;
+mod options;
+pub mod pacing;
+mod progress;
+
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{Result, anyhow, bail};
-use maglev_plant::Plant;
+use maglev_plant::{Plant, Recording, Retention};
 use maglev_shared::config::{LoopForm, Scenario};
 use maglev_shared::{CommandSample, SensorSample};
 
 use crate::link::iceoryx::{self, IceoryxOptions, SpawnSpec, WakeUp};
 use crate::link::{ControllerLink, LinkError, LinkStats, inproc};
-
-/// How the tick loop is paced.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Mode {
-    /// Plant step n waits for the command of tick n; deterministic, as fast as possible.
-    Lockstep,
-    /// Paced to the wall clock at the control period by absolute deadlines.
-    Realtime,
-}
-
-impl FromStr for Mode {
-    type Err = anyhow::Error;
-    fn from_str(s: &str) -> Result<Self> {
-        match s {
-            "lockstep" => Ok(Mode::Lockstep),
-            "realtime" => Ok(Mode::Realtime),
-            _ => bail!("--mode `{s}`: expected `lockstep` or `realtime`"),
-        }
-    }
-}
-
-impl Mode {
-    /// The name used on the command line and in summaries.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Mode::Lockstep => "lockstep",
-            Mode::Realtime => "realtime",
-        }
-    }
-}
-
-/// Which link carries the samples.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub enum LinkSpec {
-    /// The controller called in-process.
-    Inproc,
-    /// iceoryx2 shared memory to a `maglev-ctl` process.
-    Iceoryx2,
-    /// The CAN codec and the controller's embedded-can path in-process, no kernel.
-    CanLoopback,
-    /// SocketCAN on the named interface to a `maglev-ctl --link can:<iface>` process.
-    Can(String),
-}
-
-impl FromStr for LinkSpec {
-    type Err = anyhow::Error;
-    fn from_str(s: &str) -> Result<Self> {
-        match s {
-            "inproc" => Ok(LinkSpec::Inproc),
-            "iceoryx2" => Ok(LinkSpec::Iceoryx2),
-            "can-loopback" => Ok(LinkSpec::CanLoopback),
-            _ => match s.strip_prefix("can:") {
-                Some(iface) if !iface.is_empty() => Ok(LinkSpec::Can(iface.to_string())),
-                _ => bail!(
-                    "--link `{s}`: expected `inproc`, `iceoryx2`, `can:<iface>` or `can-loopback`"
-                ),
-            },
-        }
-    }
-}
-
-impl std::fmt::Display for LinkSpec {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            LinkSpec::Inproc => f.write_str("inproc"),
-            LinkSpec::Iceoryx2 => f.write_str("iceoryx2"),
-            LinkSpec::CanLoopback => f.write_str("can-loopback"),
-            LinkSpec::Can(i) => write!(f, "can:{i}"),
-        }
-    }
-}
-
-/// Pacing knobs of [`Mode::Realtime`] (see the pacing recipe for their measured effect).
-#[derive(Clone, Debug)]
-pub struct RealtimeOptions {
-    /// Run the tick thread under SCHED_FIFO at this priority (1–99); None = normal scheduling.
-    pub fifo_priority: Option<i32>,
-    /// Sleep until this long before each deadline, then spin (0 = sleep all the way).
-    pub spin_before: Duration,
-    /// A command not in within this time after its tick started is late (replaced by the last).
-    pub command_budget: Duration,
-}
-
-impl Default for RealtimeOptions {
-    /// No SCHED_FIFO, sleep-then-spin 200 µs ahead, 500 µs command budget.
-    fn default() -> Self {
-        Self {
-            fifo_priority: None,
-            spin_before: Duration::from_micros(200),
-            command_budget: Duration::from_micros(500),
-        }
-    }
-}
-
-/// Everything a run needs besides the scenario.
-#[derive(Clone, Debug)]
-pub struct RunOptions {
-    /// The link.
-    pub link: LinkSpec,
-    /// Lockstep or realtime.
-    pub mode: Mode,
-    /// The scenario file and `--set` overrides, passed to a spawned controller process so it
-    /// builds the same controller (required for `iceoryx2` and `can:` unless external).
-    pub scenario_path: Option<PathBuf>,
-    /// The `--set` overrides applied to the scenario.
-    pub sets: Vec<String>,
-    /// iceoryx2 service name (None: unique per run).
-    pub service: Option<String>,
-    /// Do not spawn `maglev-ctl`: one is already running.
-    pub external_controller: bool,
-    /// Path of `maglev-ctl` (None: next to the current executable).
-    pub controller_exe: Option<PathBuf>,
-    /// candump -L log of every CAN frame (CAN links only).
-    pub can_log: Option<PathBuf>,
-    /// Show a progress bar on stderr (only drawn when stderr is a terminal).
-    pub progress: bool,
-    /// Realtime pacing knobs.
-    pub realtime: RealtimeOptions,
-    /// A peer silent for longer than this is dead.
-    pub peer_timeout: Duration,
-    /// iceoryx2 wake-up strategy of both sides (see [`crate::link::iceoryx`]); None = by mode:
-    /// busy-poll in lockstep (fastest hand-off while both sides are busy), event in realtime
-    /// (both sides sleep between ticks and are woken promptly even on a loaded machine).
-    pub wakeup: Option<WakeUp>,
-    /// Pin the tick loop to CPU `.0` and a spawned controller process to CPU `.1` (one process
-    /// per CPU, the recipe's fastest placement for busy-polling); None = let the scheduler place.
-    pub pin_cpus: Option<(usize, usize)>,
-}
-
-impl RunOptions {
-    /// Lockstep through `link`, no progress bar, defaults elsewhere.
-    pub fn new(link: LinkSpec) -> Self {
-        Self {
-            link,
-            mode: Mode::Lockstep,
-            scenario_path: None,
-            sets: Vec::new(),
-            service: None,
-            external_controller: false,
-            controller_exe: None,
-            can_log: None,
-            progress: false,
-            realtime: RealtimeOptions::default(),
-            peer_timeout: iceoryx::DEFAULT_PEER_TIMEOUT,
-            wakeup: None,
-            pin_cpus: None,
-        }
-    }
-}
+pub use options::{LinkSpec, Mode, RealtimeOptions, RunOptions};
+pub use pacing::pin_thread_to_cpu;
+use pacing::{AffinityGuard, Lockstep, Pacing, Realtime};
+use progress::Progress;
 
 /// What one tick left behind.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -216,11 +71,11 @@ pub struct Lateness {
     pub command_budget_us: f64,
 }
 
-/// The outcome of [`run_scenario`]: everything recorded, even when the run failed.
+/// The outcome of a run: everything recorded (in memory or by the sink), even when it failed.
 pub struct RunResult {
     /// The plant after the last tick (its recording and metrics).
     pub plant: Plant,
-    /// One record per completed tick.
+    /// One record per completed tick ([`run_scenario`]; empty when a sink took them).
     pub records: Vec<TickRecord>,
     /// Ticks completed.
     pub ticks: u64,
@@ -242,6 +97,11 @@ pub struct RunResult {
     pub error: Option<String>,
     /// The run stopped early because the plant reported a stopping event.
     pub stopped_by_event: bool,
+    /// The run was stopped by [`RunOptions::stop`] (an interrupt) before its end.
+    pub interrupted: bool,
+    /// The first tick whose command carried a fault bit, hold or safe ramp (the controller's
+    /// safety logic acted), if any.
+    pub safety_trip_tick: Option<u64>,
 }
 
 /// Number of ticks in a scenario: duration / control period, rounded to the nearest tick.
@@ -317,220 +177,39 @@ pub fn open_link(scenario: &Scenario, opts: &RunOptions) -> Result<Box<dyn Contr
     }
 }
 
-/// Monotonic clock in ns (the clock `clock_nanosleep` sleeps on).
-fn mono_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: `ts` is a valid, writable timespec.
-    unsafe {
-        libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts);
-    }
-    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+/// Where the finished ticks of a run go.
+pub trait TickSink {
+    /// Once before the first tick: the plant's recording, holding row 0 (t = 0, before any
+    /// command) as its [`Recording::last_row`](maglev_plant::Recording::last_row).
+    fn start(&mut self, recording: &Recording) -> Result<(), String>;
+    /// One finished tick: the recording's row at its end and what the tick left behind.
+    /// An error (e.g. the disk is full) ends the run with that error.
+    fn tick(&mut self, row: &[f64], record: &TickRecord) -> Result<(), String>;
 }
 
-/// Sleep until the absolute monotonic time `t_ns` (TIMER_ABSTIME; retried on EINTR).
-fn sleep_until_ns(t_ns: u64) {
-    let ts = libc::timespec {
-        tv_sec: (t_ns / 1_000_000_000) as libc::time_t,
-        tv_nsec: (t_ns % 1_000_000_000) as libc::c_long,
-    };
-    loop {
-        // SAFETY: `ts` is a valid timespec; a null remainder is allowed with TIMER_ABSTIME.
-        let rc = unsafe {
-            libc::clock_nanosleep(
-                libc::CLOCK_MONOTONIC,
-                libc::TIMER_ABSTIME,
-                &ts,
-                std::ptr::null_mut(),
-            )
-        };
-        if rc != libc::EINTR {
-            return;
-        }
+/// Keeps every [`TickRecord`] in memory (the rows stay in the plant's recording).
+#[derive(Default)]
+struct InMemory(Vec<TickRecord>);
+
+impl TickSink for InMemory {
+    fn start(&mut self, _recording: &Recording) -> Result<(), String> {
+        Ok(())
+    }
+    fn tick(&mut self, _row: &[f64], record: &TickRecord) -> Result<(), String> {
+        self.0.push(*record);
+        Ok(())
     }
 }
 
-/// Wait for the absolute deadline: sleep to `spin_ns` before it, then spin.
-fn wait_deadline(deadline_ns: u64, spin_ns: u64) {
-    let now = mono_ns();
-    if now >= deadline_ns {
-        return;
-    }
-    if deadline_ns - now > spin_ns {
-        sleep_until_ns(deadline_ns - spin_ns);
-    }
-    while mono_ns() < deadline_ns {
-        std::hint::spin_loop();
-    }
-}
-
-/// Scheduling of the tick thread for a realtime run; restored on drop.
-struct RtGuard {
-    old_policy: Option<(libc::c_int, libc::sched_param)>,
-    old_slack_ns: libc::c_int,
-    fifo: Option<i32>,
-}
-
-impl RtGuard {
-    fn enter(fifo_priority: Option<i32>) -> Self {
-        // SAFETY: PR_GET/SET_TIMERSLACK take integers; 1 ns slack for this thread.
-        let old_slack_ns = unsafe { libc::prctl(libc::PR_GET_TIMERSLACK) };
-        unsafe {
-            libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong);
-        }
-        let mut guard = Self {
-            old_policy: None,
-            old_slack_ns,
-            fifo: None,
-        };
-        if let Some(prio) = fifo_priority {
-            // SAFETY: plain calls on the calling thread (pid 0) with valid param structs.
-            unsafe {
-                let mut old = libc::sched_param { sched_priority: 0 };
-                let old_pol = libc::sched_getscheduler(0);
-                libc::sched_getparam(0, &mut old);
-                let p = libc::sched_param {
-                    sched_priority: prio,
-                };
-                if libc::sched_setscheduler(0, libc::SCHED_FIFO, &p) == 0 {
-                    guard.old_policy = Some((old_pol, old));
-                    guard.fifo = Some(prio);
-                }
-            }
-        }
-        guard
-    }
-}
-
-impl Drop for RtGuard {
-    fn drop(&mut self) {
-        if self.old_slack_ns > 0 {
-            // SAFETY: restores the slack read in `enter`.
-            unsafe {
-                libc::prctl(libc::PR_SET_TIMERSLACK, self.old_slack_ns as libc::c_ulong);
-            }
-        }
-        if let Some((pol, param)) = self.old_policy.take() {
-            // SAFETY: restores the policy read in `enter`.
-            unsafe {
-                libc::sched_setscheduler(0, pol, &param);
-            }
-        }
-    }
-}
-
-/// Pin the calling thread to one CPU; returns the previous affinity to restore, or None if
-/// it could not be set.
-pub fn pin_thread_to_cpu(cpu: usize) -> Option<libc::cpu_set_t> {
-    if cpu >= libc::CPU_SETSIZE as usize {
-        return None;
-    }
-    // SAFETY: cpu_set_t is plain data; the calls take valid pointers to it and act on the
-    // calling thread (pid 0).
-    unsafe {
-        let mut old: libc::cpu_set_t = std::mem::zeroed();
-        if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut old) != 0 {
-            return None;
-        }
-        let mut set: libc::cpu_set_t = std::mem::zeroed();
-        libc::CPU_SET(cpu, &mut set);
-        if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {
-            return None;
-        }
-        Some(old)
-    }
-}
-
-/// Restores an affinity saved by [`pin_thread_to_cpu`] when dropped.
-struct AffinityGuard(Option<libc::cpu_set_t>);
-
-impl Drop for AffinityGuard {
-    fn drop(&mut self) {
-        if let Some(old) = &self.0 {
-            // SAFETY: see `pin_thread_to_cpu`.
-            unsafe {
-                libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), old);
-            }
-        }
-    }
-}
-
-/// Percentile (nearest rank) of sorted data.
-fn percentile(sorted: &[u64], q: f64) -> u64 {
-    if sorted.is_empty() {
-        return 0;
-    }
-    let idx = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len()) - 1;
-    sorted[idx]
-}
-
-/// Advance the plant one control period; returns whether the plant asks the run to stop
-/// (a stopping event) and whether it reached t_end.
-fn advance_plant(plant: &mut Plant) -> Result<(bool, bool), String> {
-    plant
-        .advance()
-        .map(|r| (r.stop, r.finished))
-        .map_err(|e| e.to_string())
-}
-
-/// Progress indication on stderr from a separate thread (hidden when stderr is not a TTY).
-struct Progress {
-    done: Arc<AtomicBool>,
-    handle: Option<std::thread::JoinHandle<()>>,
-}
-
-impl Progress {
-    fn start(enabled: bool, total: u64, counter: Arc<AtomicU64>, label: String) -> Self {
-        let done = Arc::new(AtomicBool::new(false));
-        let handle = if enabled && total >= 2000 {
-            let done2 = done.clone();
-            std::thread::Builder::new()
-                .name("progress".into())
-                .spawn(move || {
-                    let bar = indicatif::ProgressBar::with_draw_target(
-                        Some(total),
-                        indicatif::ProgressDrawTarget::stderr(),
-                    );
-                    if let Ok(style) = indicatif::ProgressStyle::with_template(
-                        "{msg} [{bar:30}] {pos}/{len} ticks {per_sec} eta {eta}",
-                    ) {
-                        bar.set_style(style.progress_chars("=> "));
-                    }
-                    bar.set_message(label);
-                    while !done2.load(Ordering::Relaxed) {
-                        bar.set_position(counter.load(Ordering::Relaxed));
-                        std::thread::sleep(Duration::from_millis(100));
-                    }
-                    bar.set_position(counter.load(Ordering::Relaxed));
-                    bar.finish_and_clear();
-                })
-                .ok()
-        } else {
-            None
-        };
-        Self { done, handle }
-    }
-}
-
-impl Drop for Progress {
-    fn drop(&mut self) {
-        self.done.store(true, Ordering::Relaxed);
-        if let Some(h) = self.handle.take() {
-            let _ = h.join();
-        }
-    }
-}
-
-/// Run one scenario closed-loop through the link and pacing of `opts`.
+/// Run one scenario closed-loop through the link and pacing of `opts`, keeping everything in
+/// memory (the plant's whole recording and one [`TickRecord`] per tick).
 ///
 /// `Err` only when the run cannot start (bad options, plant or link cannot be built); a failure
 /// after the first tick is reported in [`RunResult::error`] with the records so far. Safe to
 /// call from several threads at once (each call owns its plant, controller and link; iceoryx2
 /// runs get unique service names unless `opts.service` is set).
 pub fn run_scenario(scenario: &Scenario, opts: &RunOptions) -> Result<RunResult> {
-    run_scenario_inner(scenario, opts, None)
+    run_in_memory(scenario, opts, None)
 }
 
 /// [`run_scenario`] through a link the caller built (tests, custom transports); `opts.link`
@@ -540,23 +219,45 @@ pub fn run_scenario_with_link(
     opts: &RunOptions,
     link: Box<dyn ControllerLink>,
 ) -> Result<RunResult> {
-    run_scenario_inner(scenario, opts, Some(link))
+    run_in_memory(scenario, opts, Some(link))
 }
 
-fn run_scenario_inner(
+fn run_in_memory(
     scenario: &Scenario,
     opts: &RunOptions,
-    given_link: Option<Box<dyn ControllerLink>>,
+    link: Option<Box<dyn ControllerLink>>,
 ) -> Result<RunResult> {
-    let paper = scenario.controller.loop_form == LoopForm::Paper;
-    if paper && opts.link != LinkSpec::Inproc {
+    let mut sink = InMemory::default();
+    let mut r = run_inner(scenario, opts, Retention::All, link, &mut sink)?;
+    r.records = sink.0;
+    Ok(r)
+}
+
+/// Run one scenario, handing every row and tick record to `sink` as the run goes; the plant
+/// keeps only what `retention` asks for ([`Retention::LastRow`]: memory independent of the
+/// run's length). [`RunResult::records`] stays empty.
+pub fn run_scenario_into(
+    scenario: &Scenario,
+    opts: &RunOptions,
+    retention: Retention,
+    sink: &mut dyn TickSink,
+) -> Result<RunResult> {
+    run_inner(scenario, opts, retention, None, sink)
+}
+
+/// Largest run accepted [ticks] (10⁵ s at 1 kHz).
+pub const MAX_TICKS: u64 = 100_000_000;
+
+/// The plant of a run and its tick count, after checking the options fit the scenario.
+fn build_plant(scenario: &Scenario, opts: &RunOptions) -> Result<(Plant, u64)> {
+    if scenario.controller.loop_form == LoopForm::Paper && opts.link != LinkSpec::Inproc {
         bail!(
             "controller.loop = paper closes the loop inside the plant (Eqs. 6, 16–17): no \
              controller and no link take part; use --link inproc (got `{}`)",
             opts.link
         );
     }
-    let mut plant = Plant::new(scenario).map_err(|e| anyhow!("{e}"))?;
+    let plant = Plant::new(scenario).map_err(|e| anyhow!("{e}"))?;
     let ticks_planned = u64::from(plant.total_ticks());
     if ticks_planned == 0 {
         bail!(
@@ -564,13 +265,25 @@ fn run_scenario_inner(
             scenario.duration_s()
         );
     }
-    if ticks_planned > 100_000_000 {
+    if ticks_planned > MAX_TICKS {
         bail!(
             "the scenario has {ticks_planned} ticks (duration {} s); limit sim.duration_s",
             scenario.duration_s()
         );
     }
-    let mut records: Vec<TickRecord> = Vec::with_capacity(ticks_planned as usize);
+    Ok((plant, ticks_planned))
+}
+
+fn run_inner(
+    scenario: &Scenario,
+    opts: &RunOptions,
+    retention: Retention,
+    given_link: Option<Box<dyn ControllerLink>>,
+    sink: &mut dyn TickSink,
+) -> Result<RunResult> {
+    let paper = scenario.controller.loop_form == LoopForm::Paper;
+    let (mut plant, ticks_planned) = build_plant(scenario, opts)?;
+    plant.set_retention(retention);
     let _affinity = AffinityGuard(match opts.pin_cpus {
         Some((cpu, _)) => Some(
             pin_thread_to_cpu(cpu)
@@ -611,133 +324,46 @@ fn run_scenario_inner(
             opts.mode.as_str()
         ),
     );
-
-    let k = scenario.magnet_count() as u32;
-    let period_ns = (scenario.sim.control_period_s * 1e9).round() as u64;
-    let rt = opts.mode == Mode::Realtime;
-    let rt_guard = if rt {
-        Some(RtGuard::enter(opts.realtime.fifo_priority))
-    } else {
-        None
+    let mut tl = TickLoop {
+        plant: &mut plant,
+        link: link.as_mut().map(|l| l.as_mut() as &mut dyn ControllerLink),
+        link_name: &link_name,
+        sink,
+        stop: opts.stop.as_deref(),
+        counter: &counter,
+        ticks_planned,
+        magnets: scenario.magnet_count() as u32,
     };
-    let spin_ns = opts.realtime.spin_before.as_nanos() as u64;
-    let budget = opts.realtime.command_budget;
-    let peer_timeout = opts.peer_timeout;
-
-    let mut error: Option<String> = None;
-    let mut stopped_by_event = false;
-    let mut last_cmd = CommandSample::zeroed(k);
+    let period_ns = (scenario.sim.control_period_s * 1e9).round() as u64;
     let start = Instant::now();
-    let t0_ns = mono_ns() + 2 * period_ns;
-    for tick in 0..ticks_planned {
-        let mut lateness_ns = 0;
-        if rt {
-            let deadline_ns = t0_ns + tick * period_ns;
-            wait_deadline(deadline_ns, spin_ns);
-            lateness_ns = mono_ns().saturating_sub(deadline_ns);
+    let (mut end, lateness) = match opts.mode {
+        Mode::Lockstep => {
+            let mut p = Lockstep {
+                peer_timeout: opts.peer_timeout,
+            };
+            (run_ticks(&mut tl, &mut p), p.lateness())
         }
-        let tick_start = Instant::now();
-        let sample = plant.sense();
-        let mut command_late = false;
-        let command = match link.as_mut() {
-            None => last_cmd,
-            Some(l) => {
-                let got = l.send(&sample).and_then(|()| {
-                    // Lockstep, and the first realtime tick: wait up to the peer timeout.
-                    let deadline = if rt && tick > 0 {
-                        tick_start + budget
-                    } else {
-                        tick_start + peer_timeout + Duration::from_millis(1)
-                    };
-                    l.receive(sample.tick, deadline)
-                });
-                match got {
-                    Ok(Some(c)) => c,
-                    Ok(None) if rt && tick > 0 => {
-                        command_late = true;
-                        last_cmd
-                    }
-                    Ok(None) => {
-                        error = Some(
-                            LinkError::PeerDead {
-                                link: link_name.clone(),
-                                detail: format!("no command for tick {} in time", sample.tick),
-                            }
-                            .to_string(),
-                        );
-                        break;
-                    }
-                    Err(e) => {
-                        error = Some(format!("tick {tick}: {e}"));
-                        break;
-                    }
-                }
-            }
-        };
-        if !paper {
-            plant.apply(&command);
+        Mode::Realtime => {
+            let mut p = Realtime::new(&opts.realtime, period_ns, opts.peer_timeout);
+            (run_ticks(&mut tl, &mut p), p.lateness())
         }
-        last_cmd = command;
-        let (stop, finished) = match advance_plant(&mut plant) {
-            Ok(x) => x,
-            Err(e) => {
-                error = Some(format!("tick {tick}: {e}"));
-                break;
-            }
-        };
-        records.push(TickRecord {
-            sample,
-            command,
-            lateness_ns,
-            command_late,
-        });
-        counter.store(tick + 1, Ordering::Relaxed);
-        if stop {
-            stopped_by_event = true;
-            break;
-        }
-        if finished || plant.is_finished() {
-            break;
-        }
-    }
+    };
     let wall_s = start.elapsed().as_secs_f64();
-    let fifo_applied = rt_guard.as_ref().and_then(|g| g.fifo);
-    drop(rt_guard);
     drop(progress);
 
     let mut link_stats = LinkStats::default();
     if let Some(mut l) = link.take() {
         link_stats = l.stats();
         if let Err(e) = l.shutdown()
-            && error.is_none()
+            && end.error.is_none()
         {
-            error = Some(e.to_string());
+            end.error = Some(e.to_string());
         }
     }
-
-    let lateness = if rt {
-        let mut lat: Vec<u64> = records.iter().map(|r| r.lateness_ns).collect();
-        lat.sort_unstable();
-        let us = |ns: u64| ns as f64 / 1000.0;
-        Some(Lateness {
-            p50_us: us(percentile(&lat, 0.50)),
-            p99_us: us(percentile(&lat, 0.99)),
-            p999_us: us(percentile(&lat, 0.999)),
-            max_us: us(lat.last().copied().unwrap_or(0)),
-            missed_ticks: lat.iter().filter(|&&l| l > period_ns).count() as u64,
-            late_commands: records.iter().filter(|r| r.command_late).count() as u64,
-            fifo_priority: fifo_applied,
-            spin_before_us: opts.realtime.spin_before.as_secs_f64() * 1e6,
-            command_budget_us: budget.as_secs_f64() * 1e6,
-        })
-    } else {
-        None
-    };
-
     Ok(RunResult {
         plant,
-        ticks: records.len() as u64,
-        records,
+        records: Vec::new(),
+        ticks: end.ticks,
         ticks_planned,
         wall_s,
         link: if paper {
@@ -749,9 +375,129 @@ fn run_scenario_inner(
         mode: opts.mode,
         lateness,
         service,
-        error,
-        stopped_by_event,
+        error: end.error,
+        stopped_by_event: end.stopped_by_event,
+        interrupted: end.interrupted,
+        safety_trip_tick: end.safety_trip_tick,
     })
+}
+
+/// What the tick loop works on.
+struct TickLoop<'a> {
+    plant: &'a mut Plant,
+    /// None in the paper loop form (the plant closes the loop itself).
+    link: Option<&'a mut dyn ControllerLink>,
+    link_name: &'a str,
+    sink: &'a mut dyn TickSink,
+    stop: Option<&'a AtomicBool>,
+    counter: &'a AtomicU64,
+    ticks_planned: u64,
+    magnets: u32,
+}
+
+/// How the tick loop ended.
+#[derive(Default)]
+struct LoopEnd {
+    ticks: u64,
+    error: Option<String>,
+    stopped_by_event: bool,
+    interrupted: bool,
+    safety_trip_tick: Option<u64>,
+}
+
+/// Command status bits that mean the controller's safety logic acted.
+const SAFETY_BITS: u32 = maglev_shared::status::command::ANY_FAULT
+    | maglev_shared::status::command::HOLDING
+    | maglev_shared::status::command::SAFE_RAMP;
+
+/// The tick loop, the same under every pacing policy.
+fn run_ticks<P: Pacing>(tl: &mut TickLoop<'_>, pacing: &mut P) -> LoopEnd {
+    let mut end = LoopEnd::default();
+    if let Err(e) = tl.sink.start(tl.plant.recording()) {
+        end.error = Some(e);
+        return end;
+    }
+    let mut last_cmd = CommandSample::zeroed(tl.magnets);
+    for tick in 0..tl.ticks_planned {
+        if tl.stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+            end.interrupted = true;
+            break;
+        }
+        let lateness_ns = pacing.start_tick(tick);
+        let tick_start = Instant::now();
+        let sample = tl.plant.sense();
+        let (command, command_late) = match tl.link.as_deref_mut() {
+            None => (last_cmd, false),
+            Some(l) => match exchange(l, &sample, tick, tick_start, pacing, tl.link_name) {
+                Ok(Some(c)) => (c, false),
+                Ok(None) => (last_cmd, true),
+                Err(e) => {
+                    end.error = Some(e);
+                    break;
+                }
+            },
+        };
+        if tl.link.is_some() {
+            tl.plant.apply(&command);
+        }
+        last_cmd = command;
+        let report = match tl.plant.advance() {
+            Ok(r) => r,
+            Err(e) => {
+                end.error = Some(format!("tick {tick}: {e}"));
+                break;
+            }
+        };
+        if end.safety_trip_tick.is_none() && command.status & SAFETY_BITS != 0 {
+            end.safety_trip_tick = Some(tick);
+        }
+        pacing.record(lateness_ns, command_late);
+        let record = TickRecord {
+            sample,
+            command,
+            lateness_ns,
+            command_late,
+        };
+        end.ticks = tick + 1;
+        tl.counter.store(end.ticks, Ordering::Relaxed);
+        if let Err(e) = tl.sink.tick(tl.plant.recording().last_row(), &record) {
+            end.error = Some(format!("tick {tick}: {e}"));
+            break;
+        }
+        if report.stop {
+            end.stopped_by_event = true;
+            break;
+        }
+        if report.finished || tl.plant.is_finished() {
+            break;
+        }
+    }
+    end
+}
+
+/// Send tick `tick`'s sample and wait for its command until the pacing's deadline.
+/// `Ok(None)`: the command is late and the pacing reuses the last one.
+fn exchange<P: Pacing>(
+    link: &mut dyn ControllerLink,
+    sample: &SensorSample,
+    tick: u64,
+    tick_start: Instant,
+    pacing: &P,
+    link_name: &str,
+) -> Result<Option<CommandSample>, String> {
+    let got = link
+        .send(sample)
+        .and_then(|()| link.receive(sample.tick, pacing.command_deadline(tick, tick_start)));
+    match got {
+        Ok(Some(c)) => Ok(Some(c)),
+        Ok(None) if pacing.reuses_late_command(tick) => Ok(None),
+        Ok(None) => Err(LinkError::PeerDead {
+            link: link_name.to_string(),
+            detail: format!("no command for tick {} in time", sample.tick),
+        }
+        .to_string()),
+        Err(e) => Err(format!("tick {tick}: {e}")),
+    }
 }
 
 #[cfg(test)]
@@ -768,15 +514,6 @@ mod tests {
         assert!("can:".parse::<LinkSpec>().is_err());
         assert!("udp".parse::<LinkSpec>().is_err());
         assert!("fast".parse::<Mode>().is_err());
-    }
-
-    #[test]
-    fn percentiles_are_nearest_rank() {
-        let v: Vec<u64> = (1..=1000).collect();
-        assert_eq!(percentile(&v, 0.5), 500);
-        assert_eq!(percentile(&v, 0.99), 990);
-        assert_eq!(percentile(&v, 0.999), 999);
-        assert_eq!(percentile(&[], 0.5), 0);
     }
 
     #[test]

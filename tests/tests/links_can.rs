@@ -100,6 +100,8 @@ fn run_link<L: ControllerLink>(
         service: None,
         error,
         stopped_by_event: false,
+        interrupted: false,
+        safety_trip_tick: None,
     };
     (r, ctl)
 }
@@ -184,8 +186,16 @@ fn can_loopback_is_exactly_inproc_with_the_protocols_rounding() {
             );
         }
         let (sa, sb) = (Summary::new(&s, &a), Summary::new(&s, &b));
-        assert_eq!(sa.gap_min_m.to_bits(), sb.gap_min_m.to_bits(), "{fd}");
-        assert_eq!(sa.a_v_max_mps2.to_bits(), sb.a_v_max_mps2.to_bits(), "{fd}");
+        assert_eq!(
+            sa.metrics.gap_min_m.to_bits(),
+            sb.metrics.gap_min_m.to_bits(),
+            "{fd}"
+        );
+        assert_eq!(
+            sa.metrics.a_v_max_mps2.to_bits(),
+            sb.metrics.a_v_max_mps2.to_bits(),
+            "{fd}"
+        );
     }
 }
 
@@ -252,19 +262,19 @@ fn check_against_inproc(extra: &[&str]) {
     // Summary: same events and ticks, values within the stated quantisation bound.
     let (sa, sb) = (Summary::new(&s, &a), Summary::new(&s, &b));
     assert_eq!(
-        sa.events.len(),
-        sb.events.len(),
+        sa.metrics.events.len(),
+        sb.metrics.events.len(),
         "events differ: {:?} vs {:?}",
-        sa.events,
-        sb.events
+        sa.metrics.events,
+        sb.metrics.events
     );
-    assert_eq!(sa.ticks, sb.ticks);
-    let d_gap = (sa.gap_min_m - sb.gap_min_m)
+    assert_eq!(sa.metrics.ticks, sb.metrics.ticks);
+    let d_gap = (sa.metrics.gap_min_m - sb.metrics.gap_min_m)
         .abs()
-        .max((sa.gap_max_m - sb.gap_max_m).abs());
+        .max((sa.metrics.gap_max_m - sb.metrics.gap_max_m).abs());
     eprintln!(
         "{extra:?}: gap extremes differ by {:.3e} m, a_v_max {:.6} vs {:.6} m/s², max |dV| {max_dv:.4} V",
-        d_gap, sa.a_v_max_mps2, sb.a_v_max_mps2
+        d_gap, sa.metrics.a_v_max_mps2, sb.metrics.a_v_max_mps2
     );
     assert!(
         d_gap <= 25.0e-6,
@@ -272,14 +282,26 @@ fn check_against_inproc(extra: &[&str]) {
     );
     assert!(d_gap > 0.0 || max_dv > 0.0);
     for (name, x, y) in [
-        ("a_v_max_mps2", sa.a_v_max_mps2, sb.a_v_max_mps2),
+        (
+            "a_v_max_mps2",
+            sa.metrics.a_v_max_mps2,
+            sb.metrics.a_v_max_mps2,
+        ),
         (
             "a_car_mid_max_mps2",
-            sa.a_car_mid_max_mps2,
-            sb.a_car_mid_max_mps2,
+            sa.metrics.a_car_mid_max_mps2,
+            sb.metrics.a_car_mid_max_mps2,
         ),
-        ("mid_disp_max_m", sa.mid_disp_max_m, sb.mid_disp_max_m),
-        ("lqr_force_max_n", sa.lqr_force_max_n, sb.lqr_force_max_n),
+        (
+            "mid_disp_max_m",
+            sa.metrics.mid_disp_max_m,
+            sb.metrics.mid_disp_max_m,
+        ),
+        (
+            "lqr_force_max_n",
+            sa.metrics.lqr_force_max_n,
+            sb.metrics.lqr_force_max_n,
+        ),
     ] {
         assert!(
             close(x, y, 1e-3, 0.05),
@@ -367,7 +389,11 @@ fn injected_faults_are_counted_rejected_and_the_car_keeps_levitating() {
         );
         // Still levitating, close to the clean run.
         let sb = Summary::new(&s, &b);
-        assert!(sb.events.is_empty(), "{fd}: events {:?}", sb.events);
+        assert!(
+            sb.metrics.events.is_empty(),
+            "{fd}: events {:?}",
+            sb.metrics.events
+        );
         let mut max_dh = 0.0f32;
         for (ra, rb) in a.records.iter().zip(&b.records) {
             for k in 0..s.magnet_count() {
@@ -380,9 +406,9 @@ fn injected_faults_are_counted_rejected_and_the_car_keeps_levitating() {
             "{fd}: gaps deviate {max_dh} m from the clean run"
         );
         assert!(
-            sb.gap_min_m > 0.5 * s.magnets.nominal_gap_m,
+            sb.metrics.gap_min_m > 0.5 * s.magnets.nominal_gap_m,
             "{fd}: gap_min {}",
-            sb.gap_min_m
+            sb.metrics.gap_min_m
         );
     }
 }

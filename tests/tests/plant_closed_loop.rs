@@ -47,7 +47,7 @@ fn levitated_and_bounded(name: &str, plant: &Plant, h0: f64, a_bound: f64) -> Me
          mid-span disp {:.3e} m, acc {:.3e} (≤100 Hz {:.3e}) m/s², events {:?}",
         m.ticks,
         m.a_v_max_mps2,
-        m.a_mid_max_midpoint_mps2,
+        m.a_car_mid_max_mps2,
         m.gap_min_m,
         m.gap_max_m,
         m.mid_disp_max_m,

@@ -39,7 +39,7 @@ use maglev_shared::{CommandSample, SAMPLE_VERSION, SensorSample};
 use maglev_wind::{AeroForces, Aerodynamics, WindField};
 
 pub use irregularity::Irregularity;
-pub use recording::{Columns, Event, EventKind, Metrics, Recording};
+pub use recording::{Channel, Columns, Event, EventKind, Metrics, Recording, Retention};
 pub use span::{ModalScheme, SpanModel, SpanState};
 
 /// Modes above this frequency are left out of the "≤ 100 Hz" mid-span acceleration (NOTES #20).
@@ -343,10 +343,10 @@ impl Plant {
         // room for every span the car can touch at once, plus one on each side
         let active_max = ((p.car_length / p.span_length).ceil() as usize + 3).min(n_spans);
         let mut recording = Recording::new(k, n_spans, total_ticks as usize + 1);
-        recording.load_form = if paper_load { "paper" } else { "physical" };
+        recording.load_form = s.guideway.load_form;
         recording.modal_scheme = match opts.modal_scheme {
-            ModalScheme::Exact => "exact",
-            ModalScheme::Newmark => "newmark",
+            ModalScheme::Exact => ModalIntegration::Exact,
+            ModalScheme::Newmark => ModalIntegration::Newmark,
         };
         recording.plant_step_s = h;
         recording.weight_n = p.f0;
@@ -460,6 +460,11 @@ impl Plant {
     /// Everything recorded so far.
     pub fn recording(&self) -> &Recording {
         &self.recording
+    }
+
+    /// What the recording keeps in memory from now on (see [`Retention`]).
+    pub fn set_retention(&mut self, r: Retention) {
+        self.recording.set_retention(r);
     }
 
     /// The run's metrics from the recording (Eq. 31, NOTES #20).

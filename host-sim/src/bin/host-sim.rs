@@ -55,7 +55,12 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("host-sim: error: {e:#}");
-            ExitCode::FAILURE
+            // Interrupted (130) and --fail-on (3) runs wrote complete outputs; CI tells them
+            // apart from errors (1) by the code.
+            match e.downcast_ref::<maglev_host_sim::output::RunExit>() {
+                Some(x) => ExitCode::from(x.exit_code()),
+                None => ExitCode::FAILURE,
+            }
         }
     }
 }

@@ -1,13 +1,23 @@
 //! `host-sim run <scenario.toml> --link … [--mode lockstep|realtime] --out DIR`: one scenario
-//! closed-loop through a link; writes `summary.json`, `timeseries.csv` and PNG plots into DIR and
-//! prints a one-line result. A run that fails mid-way still writes everything recorded, with
-//! `"status": "failed"` in the summary, and exits non-zero.
+//! closed-loop through a link; streams `timeseries.csv` and `samples.mcap` into DIR as it runs,
+//! then writes the PNG plots and `summary.json` (last) and prints a one-line result.
+//!
+//! DIR must be new or empty (`--force` removes the files host-sim writes there); it is created
+//! and tested for writing before the first tick. A run that fails mid-way still writes
+//! everything recorded, with `"status": "failed"`, and exits 1; SIGINT/SIGTERM end it after the
+//! current tick with `"status": "interrupted"` (exit 130; a second signal exits at once);
+//! `--fail-on` turns named outcomes into `"status": "failed"` and exit 3.
 
 use std::path::PathBuf;
 use std::time::Duration;
 
 use anyhow::{Result, bail};
+use maglev_plant::Retention;
 
+use crate::output::outdir::{OutDir, check_output_file};
+use crate::output::stream::Streamer;
+use crate::output::{Outcome, RUN_FILES, RunExit, Status};
+use crate::runner::interrupt::Interrupt;
 use crate::runner::{self, LinkSpec, Mode, RealtimeOptions, RunOptions};
 
 /// Arguments of `host-sim run`.
@@ -22,9 +32,17 @@ pub struct Args {
     /// `lockstep` (deterministic, as fast as possible) or `realtime` (paced at 1 kHz).
     #[arg(long, default_value = "lockstep")]
     pub mode: String,
-    /// Output directory (created).
+    /// Output directory (created; must be new or empty unless --force).
     #[arg(long)]
     pub out: PathBuf,
+    /// Remove the files host-sim writes (summary.json, timeseries.csv, samples.mcap, plots)
+    /// from a non-empty --out first; other files are left alone.
+    #[arg(long)]
+    pub force: bool,
+    /// Fail (exit 3, `"status": "failed"`) when the run ends with any of these outcomes; the
+    /// summary records every outcome either way.
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub fail_on: Vec<Outcome>,
     /// Override a scenario field by its TOML path, e.g. `--set speed_kmh=450`.
     #[arg(long = "set")]
     pub sets: Vec<String>,
@@ -87,12 +105,6 @@ pub fn execute(args: Args) -> Result<()> {
     if args.peer_timeout_ms == 0 {
         bail!("--peer-timeout-ms must be positive");
     }
-    if args.out.exists() && !args.out.is_dir() {
-        bail!(
-            "--out `{}` exists and is not a directory",
-            args.out.display()
-        );
-    }
     let pin_cpus = match &args.pin_cpus {
         None => None,
         Some(s) => {
@@ -106,6 +118,12 @@ pub fn execute(args: Args) -> Result<()> {
         }
     };
     let scenario = crate::scenario::load(&args.scenario, &args.sets)?;
+    let inputs = [args.scenario.as_path()];
+    if let Some(log) = &args.can_log {
+        check_output_file("--can-log", log, &inputs)?;
+    }
+    let out = OutDir::prepare(&args.out, RUN_FILES, args.force, &inputs)?;
+    let interrupt = Interrupt::install()?;
     let opts = RunOptions {
         link,
         mode,
@@ -124,9 +142,13 @@ pub fn execute(args: Args) -> Result<()> {
         peer_timeout: Duration::from_millis(args.peer_timeout_ms),
         wakeup,
         pin_cpus,
+        stop: Some(interrupt.flag()),
     };
-    let result = runner::run_scenario(&scenario, &opts)?;
-    let (summary, written) = crate::output::write_run(&args.out, &scenario, &result)?;
+    let mut streamer = Streamer::new(&out, scenario.sim.control_period_s, mode == Mode::Realtime);
+    let result = runner::run_scenario_into(&scenario, &opts, Retention::LastRow, &mut streamer)?;
+    let streamed = streamer.finish()?;
+    let (summary, written) =
+        crate::output::commit_run(&out, &scenario, &result, streamed, &args.fail_on)?;
     println!("{}", summary.one_line());
     eprintln!(
         "host-sim: wrote {}, {}, {} and {} plots in {}",
@@ -136,13 +158,28 @@ pub fn execute(args: Args) -> Result<()> {
         written.plots.len(),
         args.out.display()
     );
-    if let Some(e) = &result.error {
-        bail!(
-            "run failed after {} of {} ticks: {e} (everything recorded so far is in {})",
+    let dir = args.out.display().to_string();
+    match summary.status {
+        Status::Ok => Ok(()),
+        Status::Interrupted => Err(RunExit::Interrupted {
+            done: result.ticks,
+            planned: result.ticks_planned,
+            unit: "ticks",
+            dir,
+        }
+        .into()),
+        Status::Failed if !summary.failed_on.is_empty() && result.error.is_none() => {
+            Err(RunExit::FailOn {
+                reason: summary.error.clone().unwrap_or_default(),
+                dir,
+            }
+            .into())
+        }
+        Status::Failed => bail!(
+            "run failed after {} of {} ticks: {} (everything recorded so far is in {dir})",
             result.ticks,
             result.ticks_planned,
-            args.out.display()
-        );
+            summary.error.as_deref().unwrap_or("unknown error"),
+        ),
     }
-    Ok(())
 }

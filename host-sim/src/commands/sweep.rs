@@ -1,14 +1,21 @@
 //! `host-sim sweep`: one scenario over a range of speeds, in parallel, with a progress bar.
-//! Writes `DIR/sweep.csv` (one row per speed, the summary fields as columns) and the
-//! a_v,max–v (Fig. 11) and a_max–v (Fig. 12) plots.
+//! Writes `DIR/sweep.csv` (one row per speed: the [`Metrics`] figures as columns, appended as
+//! each point finishes, sorted by speed at the end), the a_v,max–v (Fig. 11) and a_max–v
+//! (Fig. 12) plots, and `summary.json` last (`ok`, `failed` or `interrupted`, points done).
+//! SIGINT/SIGTERM stop the queue: finished points stay in `sweep.csv`, and `--resume` runs only
+//! the speeds it lacks.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
+use maglev_plant::Metrics;
 use maglev_shared::config::Scenario;
 
-use crate::batch::{PointResult, default_jobs, run_many};
+use crate::batch::{PointResult, default_jobs, run_many_with};
 use crate::figures::{Reference, Series, line_chart};
+use crate::output::outdir::OutDir;
+use crate::output::{RunExit, Status};
+use crate::runner::interrupt::Interrupt;
 
 /// Arguments of `host-sim sweep`.
 #[derive(clap::Args, Debug)]
@@ -27,7 +34,17 @@ pub struct Args {
     /// Parallel runs (default: the number of cores).
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// Remove the files host-sim writes (sweep.csv, plots, summary.json) from a non-empty
+    /// --out first; other files are left alone.
+    #[arg(long)]
+    pub force: bool,
+    /// Keep the points already in DIR/sweep.csv and run only the missing speeds.
+    #[arg(long, conflicts_with = "force")]
+    pub resume: bool,
 }
+
+/// The files a sweep writes.
+pub const SWEEP_FILES: &[&str] = &["sweep.csv", "a_v_max-v.png", "a_max-v.png", "summary.json"];
 
 /// Parse `start:stop:step` into the list of values (inclusive of stop within 1e-9).
 pub fn parse_speeds(s: &str) -> Result<Vec<f64>> {
@@ -63,66 +80,92 @@ pub fn parse_speeds(s: &str) -> Result<Vec<f64>> {
     Ok((0..n).map(|i| a + i as f64 * st).collect())
 }
 
-/// The CSV header of a sweep.
-pub const COLUMNS: &[&str] = &[
-    "speed_kmh",
-    "a_v_max_mps2",
-    "a_mid_max_mps2",
-    "a_mid_max_le100hz_mps2",
-    "a_car_mid_max_mps2",
-    "mid_disp_max_m",
-    "gap_min_m",
-    "gap_max_m",
-    "g_max_over_f0",
-    "events",
-    "contact",
-    "ticks",
-    "wall_s",
-    "error",
-];
+/// The CSV header of a sweep: the speed, every figure of [`Metrics`] (in its declaration
+/// order), then the events, contact, ticks, wall time and error.
+pub fn columns() -> Vec<&'static str> {
+    let mut v = vec!["speed_kmh"];
+    v.extend_from_slice(Metrics::FIGURES);
+    v.extend(["events", "contact", "ticks", "wall_s", "error"]);
+    v
+}
 
 /// One CSV row for a run.
 pub fn row(speed_kmh: f64, r: &Result<PointResult>) -> Vec<String> {
+    let mut v = vec![format!("{speed_kmh}")];
     match r {
         Ok(p) => {
             let m = &p.metrics;
-            let contact = m.contact();
-            vec![
-                format!("{speed_kmh}"),
-                format!("{:.6e}", m.a_v_max_mps2),
-                format!("{:.6e}", m.a_mid_max_mps2),
-                format!("{:.6e}", m.a_mid_max_le100hz_mps2),
-                format!("{:.6e}", m.a_mid_max_midpoint_mps2),
-                format!("{:.6e}", m.mid_disp_max_m),
-                format!("{:.6e}", m.gap_min_m),
-                format!("{:.6e}", m.gap_max_m),
-                format!("{:.6e}", m.g_max_over_f0),
+            v.extend(m.figures().iter().map(|(_, x)| format!("{x:.6e}")));
+            v.extend([
                 format!("{}", m.events.len()),
-                format!("{contact}"),
+                format!("{}", m.contact()),
                 format!("{}", m.ticks),
                 format!("{:.3}", p.wall_s),
                 p.error.clone().unwrap_or_default(),
-            ]
+            ]);
         }
         Err(e) => {
-            let mut v = vec![format!("{speed_kmh}")];
-            v.extend(std::iter::repeat_n(String::new(), COLUMNS.len() - 2));
+            v.extend(std::iter::repeat_n(String::new(), columns().len() - 2));
             v.push(format!("{e:#}"));
-            v
         }
     }
+    v
 }
 
-/// Write a sweep CSV.
+/// The rows of an existing `sweep.csv` (for `--resume`): its header must be [`columns`].
+pub fn read_rows(path: &Path) -> Result<Vec<Vec<String>>> {
+    let mut r = csv::ReaderBuilder::new()
+        .flexible(true)
+        .from_path(path)
+        .with_context(|| format!("--resume: cannot read `{}`", path.display()))?;
+    let header: Vec<String> = r.headers()?.iter().map(String::from).collect();
+    if header != columns() {
+        bail!(
+            "--resume: `{}` has other columns than this version writes",
+            path.display()
+        );
+    }
+    let width = header.len();
+    // A row cut short by a kill is dropped (and its point runs again).
+    Ok(r.records()
+        .filter_map(|rec| rec.ok())
+        .filter(|rec| rec.len() == width && rec[0].parse::<f64>().is_ok())
+        .map(|rec| rec.iter().map(String::from).collect())
+        .collect())
+}
+
+/// Write a sweep CSV of in-memory results (the reproduction's tables).
 pub fn write_csv(path: &Path, speeds: &[f64], results: &[Result<PointResult>]) -> Result<()> {
     let mut w = csv::Writer::from_path(path)
         .with_context(|| format!("cannot write `{}`", path.display()))?;
-    w.write_record(COLUMNS)?;
+    w.write_record(columns())?;
     for (v, r) in speeds.iter().zip(results) {
         w.write_record(row(*v, r))?;
     }
     w.flush()?;
     Ok(())
+}
+
+/// Write a sweep CSV (header and rows) atomically.
+pub fn write_rows(dir: &OutDir, rows: &[Vec<String>]) -> Result<PathBuf> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(columns())?;
+    for r in rows {
+        w.write_record(r)?;
+    }
+    let bytes = w.into_inner().map_err(|e| anyhow!("sweep.csv: {e}"))?;
+    dir.write_atomic("sweep.csv", &bytes)
+}
+
+/// Points (speed, figure) of the successful rows.
+pub fn curve(rows: &[Vec<String>], figure: &str) -> Vec<(f64, f64)> {
+    let Some(col) = columns().iter().position(|c| *c == figure) else {
+        return Vec::new();
+    };
+    rows.iter()
+        .filter(|r| r.last().is_some_and(|e| e.is_empty()))
+        .filter_map(|r| Some((r[0].parse().ok()?, r.get(col)?.parse().ok()?)))
+        .collect()
 }
 
 /// Speed sweep of `base`: one scenario per speed.
@@ -138,17 +181,34 @@ pub fn scenarios(base: &Scenario, speeds: &[f64]) -> Result<Vec<Scenario>> {
         .collect()
 }
 
-/// Points (speed, metric) of the successful runs.
-pub fn curve(
-    speeds: &[f64],
-    results: &[Result<PointResult>],
-    f: impl Fn(&PointResult) -> f64,
-) -> Vec<(f64, f64)> {
-    speeds
-        .iter()
-        .zip(results)
-        .filter_map(|(v, r)| r.as_ref().ok().map(|p| (*v, f(p))))
-        .collect()
+/// `summary.json` of a sweep (written last).
+#[derive(Debug, serde::Serialize)]
+pub struct SweepSummary {
+    /// `ok` (every point ran without error), `failed` (some points failed) or `interrupted`.
+    pub status: Status,
+    /// Scenario name.
+    pub scenario: String,
+    /// Speeds planned.
+    pub points_planned: u64,
+    /// Points in sweep.csv.
+    pub points_done: u64,
+    /// Points whose row carries an error.
+    pub points_failed: u64,
+    /// Points taken over from an earlier sweep.csv (`--resume`).
+    pub points_resumed: u64,
+    /// Wall time of this invocation [s].
+    pub wall_s: f64,
+}
+
+/// A line appended to sweep.csv as a point finishes (flushed at once).
+fn append_row(file: &mut std::fs::File, row: &[String]) -> Result<()> {
+    use std::io::Write as _;
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(row)?;
+    let bytes = w.into_inner().map_err(|e| anyhow!("sweep.csv: {e}"))?;
+    file.write_all(&bytes)?;
+    file.flush()?;
+    Ok(())
 }
 
 /// Run the subcommand.
@@ -156,58 +216,108 @@ pub fn execute(args: Args) -> Result<()> {
     let base = crate::scenario::load(&args.scenario, &args.sets)?;
     let speeds = parse_speeds(&args.speeds)?;
     let list = scenarios(&base, &speeds)?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create `{}`", args.out.display()))?;
+    let inputs = [args.scenario.as_path()];
+    let out = if args.resume {
+        OutDir::reuse(&args.out, SWEEP_FILES, &inputs)?
+    } else {
+        OutDir::prepare(&args.out, SWEEP_FILES, args.force, &inputs)?
+    };
+    let csv_path = out.path().join("sweep.csv");
+    let mut rows: Vec<Vec<String>> = if args.resume && csv_path.exists() {
+        read_rows(&csv_path)?
+    } else {
+        Vec::new()
+    };
+    rows.retain(|r| speeds.iter().any(|v| format!("{v}") == r[0]));
+    rows.dedup_by(|a, b| a[0] == b[0]);
+    let resumed = rows.len();
+    write_rows(&out, &rows)?;
+    let todo: Vec<usize> = (0..speeds.len())
+        .filter(|&i| !rows.iter().any(|r| r[0] == format!("{}", speeds[i])))
+        .collect();
+    let todo_list: Vec<Scenario> = todo.iter().map(|&i| list[i].clone()).collect();
+    let interrupt = Interrupt::install()?;
     let jobs = args.jobs.unwrap_or_else(default_jobs).max(1);
     let start = std::time::Instant::now();
-    let results = run_many(&list, &[], jobs, &format!("sweep {}", base.name));
-    let csv_path = args.out.join("sweep.csv");
-    write_csv(&csv_path, &speeds, &results)?;
-    let comfort = Reference {
-        label: "0.05 g ride comfort".into(),
-        y: 0.05 * 9.81,
+    let mut file = std::fs::OpenOptions::new()
+        .append(true)
+        .open(&csv_path)
+        .with_context(|| format!("cannot append to `{}`", csv_path.display()))?;
+    let mut new_rows: Vec<Vec<String>> = Vec::new();
+    let mut append_error: Option<anyhow::Error> = None;
+    let mut done = |i: usize, r: &Result<PointResult>| {
+        if r.as_ref().is_ok_and(|p| p.interrupted) {
+            return;
+        }
+        let line = row(speeds[todo[i]], r);
+        if let Err(e) = append_row(&mut file, &line)
+            && append_error.is_none()
+        {
+            append_error = Some(e);
+        }
+        new_rows.push(line);
     };
-    line_chart(
-        &args.out.join("a_v_max-v.png"),
-        &format!("{}: a_v,max against speed (Eq. 31, cf. Fig. 11)", base.name),
-        "v [km/h]",
-        "a_v,max [m/s²]",
-        &[Series::new(
-            base.name.as_str(),
-            curve(&speeds, &results, |p| p.metrics.a_v_max_mps2),
-        )],
-        Some(&comfort),
-    )?;
-    line_chart(
-        &args.out.join("a_max-v.png"),
-        &format!(
-            "{}: largest mid-span acceleration against speed (cf. Fig. 12)",
-            base.name
-        ),
-        "v [km/h]",
-        "a_max [m/s²]",
-        &[
-            Series::new(
-                "all modes",
-                curve(&speeds, &results, |p| p.metrics.a_mid_max_mps2),
-            ),
-            Series::new(
-                "modes <= 100 Hz",
-                curve(&speeds, &results, |p| p.metrics.a_mid_max_le100hz_mps2),
-            ),
-        ],
-        None,
-    )?;
-    let failed = results.iter().filter(|r| r.is_err()).count();
+    run_many_with(
+        &todo_list,
+        jobs,
+        &format!("sweep {}", base.name),
+        &interrupt.flag(),
+        &mut done,
+    );
+    drop(file);
+    if let Some(e) = append_error {
+        return Err(e.context(format!("cannot append to `{}`", csv_path.display())));
+    }
+    rows.extend(new_rows);
+    rows.sort_by(|a, b| {
+        let v = |r: &Vec<String>| r[0].parse::<f64>().unwrap_or(f64::NAN);
+        v(a).total_cmp(&v(b))
+    });
+    write_rows(&out, &rows)?;
+    let plots = sweep_plots(&out, &base, &rows);
+    let failed = rows
+        .iter()
+        .filter(|r| r.last().is_some_and(|e| !e.is_empty()))
+        .count();
+    let interrupted = interrupt.raised() && rows.len() < speeds.len();
+    let summary = SweepSummary {
+        status: if interrupted {
+            Status::Interrupted
+        } else if failed > 0 || rows.len() < speeds.len() {
+            Status::Failed
+        } else {
+            Status::Ok
+        },
+        scenario: base.name.to_string(),
+        points_planned: speeds.len() as u64,
+        points_done: rows.len() as u64,
+        points_failed: failed as u64,
+        points_resumed: resumed as u64,
+        wall_s: start.elapsed().as_secs_f64(),
+    };
+    let json = serde_json::to_string_pretty(&summary)? + "\n";
+    out.write_atomic("summary.json", json.as_bytes())?;
+    plots?;
     println!(
-        "sweep {}: {} speeds in {:.1} s on {} jobs, {} failed; wrote {}, a_v_max-v.png, a_max-v.png",
+        "sweep {}: {}/{} speeds ({} resumed) in {:.1} s on {} jobs, {} failed; wrote {}, a_v_max-v.png, a_max-v.png, summary.json",
         base.name,
+        rows.len(),
         speeds.len(),
-        start.elapsed().as_secs_f64(),
+        resumed,
+        summary.wall_s,
         jobs,
         failed,
         csv_path.display()
     );
+    if interrupted {
+        return Err(RunExit::Interrupted {
+            done: rows.len() as u64,
+            planned: speeds.len() as u64,
+            unit: "points",
+            dir: args.out.display().to_string(),
+        }
+        .into());
+    }
     if failed > 0 {
         bail!(
             "{failed} of {} runs failed (see the error column of {})",
@@ -216,6 +326,47 @@ pub fn execute(args: Args) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// The a_v,max–v (Fig. 11) and a_max–v (Fig. 12) plots of the rows.
+fn sweep_plots(out: &OutDir, base: &Scenario, rows: &[Vec<String>]) -> Result<()> {
+    let comfort = Reference {
+        label: "0.05 g ride comfort".into(),
+        y: 0.05 * 9.81,
+    };
+    let draw = |name: &str, f: &dyn Fn(&Path) -> Result<()>| -> Result<()> {
+        let partial = out.partial_path(name);
+        let _ = std::fs::remove_file(&partial);
+        f(&partial)?;
+        out.commit(&partial, name)?;
+        Ok(())
+    };
+    draw("a_v_max-v.png", &|p| {
+        line_chart(
+            p,
+            &format!("{}: a_v,max against speed (Eq. 31, cf. Fig. 11)", base.name),
+            "v [km/h]",
+            "a_v,max [m/s²]",
+            &[Series::new(base.name.as_str(), curve(rows, "a_v_max_mps2"))],
+            Some(&comfort),
+        )
+    })?;
+    draw("a_max-v.png", &|p| {
+        line_chart(
+            p,
+            &format!(
+                "{}: largest mid-span acceleration against speed (cf. Fig. 12)",
+                base.name
+            ),
+            "v [km/h]",
+            "a_max [m/s²]",
+            &[
+                Series::new("all modes", curve(rows, "a_mid_max_mps2")),
+                Series::new("modes <= 100 Hz", curve(rows, "a_mid_max_le100hz_mps2")),
+            ],
+            None,
+        )
+    })
 }
 
 #[cfg(test)]

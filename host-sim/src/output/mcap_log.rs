@@ -5,7 +5,7 @@
 
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{BufWriter, Seek, Write};
 use std::path::Path;
 
 use anyhow::{Result, anyhow};
@@ -16,36 +16,123 @@ use crate::runner::TickRecord;
 const SENSOR_SCHEMA: &str = r#"{"type":"object","title":"maglev SensorSample v1","properties":{"tick":{"type":"integer"},"status":{"type":"integer"},"gap_m":{"type":"array","items":{"type":"number"}},"current_a":{"type":"array","items":{"type":"number"}},"accel_mps2":{"type":"number"},"truth_disp_m":{"type":"number"},"truth_vel_mps":{"type":"number"}}}"#;
 const COMMAND_SCHEMA: &str = r#"{"type":"object","title":"maglev CommandSample v1","properties":{"tick":{"type":"integer"},"status":{"type":"integer"},"voltage_v":{"type":"array","items":{"type":"number"}},"lqr_force_n":{"type":"number"},"late":{"type":"boolean"},"lateness_us":{"type":"number"}}}"#;
 
-/// Write the records of a run to `path` (zstd-compressed chunks).
-pub fn write(path: &Path, records: &[TickRecord], control_period_s: f64) -> Result<()> {
-    let err = |e: mcap::McapError| anyhow!("mcap `{}`: {e}", path.display());
-    let file =
-        File::create(path).map_err(|e| anyhow!("cannot create `{}`: {e}", path.display()))?;
-    let mut w = mcap::Writer::new(BufWriter::new(file)).map_err(err)?;
-    let s_schema = w
-        .add_schema(
-            "maglev.SensorSample.v1",
-            "jsonschema",
-            SENSOR_SCHEMA.as_bytes(),
-        )
-        .map_err(err)?;
-    let c_schema = w
-        .add_schema(
-            "maglev.CommandSample.v1",
-            "jsonschema",
-            COMMAND_SCHEMA.as_bytes(),
-        )
-        .map_err(err)?;
-    let meta = BTreeMap::new();
-    let s_chan = w
-        .add_channel(s_schema, "/sensor", "json", &meta)
-        .map_err(err)?;
-    let c_chan = w
-        .add_channel(c_schema, "/command", "json", &meta)
-        .map_err(err)?;
-    for (seq, r) in records.iter().enumerate() {
+/// An MCAP file being written record by record (memory: one open chunk).
+pub struct McapLog<W: Write + Seek> {
+    w: mcap::Writer<W>,
+    sensor: u16,
+    command: u16,
+    /// `/plant` and the recording's channel names (its fields), once added.
+    plant: Option<(u16, Vec<String>)>,
+    json: String,
+    plant_seq: u32,
+    control_period_s: f64,
+    seq: u32,
+}
+
+fn mcap_err(e: mcap::McapError) -> anyhow::Error {
+    anyhow!("samples.mcap: {e}")
+}
+
+impl<W: Write + Seek> McapLog<W> {
+    /// Start the file: header, schemas and the `/sensor` and `/command` channels.
+    pub fn new(out: W, control_period_s: f64) -> Result<Self> {
+        let mut w = mcap::Writer::new(out).map_err(mcap_err)?;
+        let s_schema = w
+            .add_schema(
+                "maglev.SensorSample.v1",
+                "jsonschema",
+                SENSOR_SCHEMA.as_bytes(),
+            )
+            .map_err(mcap_err)?;
+        let c_schema = w
+            .add_schema(
+                "maglev.CommandSample.v1",
+                "jsonschema",
+                COMMAND_SCHEMA.as_bytes(),
+            )
+            .map_err(mcap_err)?;
+        let meta = BTreeMap::new();
+        let sensor = w
+            .add_channel(s_schema, "/sensor", "json", &meta)
+            .map_err(mcap_err)?;
+        let command = w
+            .add_channel(c_schema, "/command", "json", &meta)
+            .map_err(mcap_err)?;
+        Ok(Self {
+            w,
+            sensor,
+            command,
+            plant: None,
+            json: String::new(),
+            plant_seq: 0,
+            control_period_s,
+            seq: 0,
+        })
+    }
+
+    /// Add the `/plant` topic: one JSON message per recorded row, a field per
+    /// [`maglev_plant::Channel`] named by its CSV name (`Channel::mcap_name`).
+    pub fn add_plant(&mut self, names: &[String]) -> Result<()> {
+        let props: Vec<String> = names
+            .iter()
+            .map(|n| format!("{n:?}:{{\"type\":\"number\"}}"))
+            .collect();
+        let schema = format!(
+            r#"{{"type":"object","title":"maglev plant row","properties":{{{}}}}}"#,
+            props.join(",")
+        );
+        let id = self
+            .w
+            .add_schema("maglev.PlantRow.v1", "jsonschema", schema.as_bytes())
+            .map_err(mcap_err)?;
+        let chan = self
+            .w
+            .add_channel(id, "/plant", "json", &BTreeMap::new())
+            .map_err(mcap_err)?;
+        self.plant = Some((chan, names.to_vec()));
+        Ok(())
+    }
+
+    /// Append one recorded row at time `t_s` to `/plant` (no-op before [`Self::add_plant`]).
+    pub fn push_plant(&mut self, t_s: f64, row: &[f64]) -> Result<()> {
+        use std::fmt::Write as _;
+        let Some((chan, names)) = &self.plant else {
+            return Ok(());
+        };
+        self.json.clear();
+        self.json.push('{');
+        for (i, (n, v)) in names.iter().zip(row).enumerate() {
+            if i > 0 {
+                self.json.push(',');
+            }
+            let _ = write!(self.json, "\"{n}\":");
+            if v.is_finite() {
+                let _ = write!(self.json, "{v:e}");
+            } else {
+                self.json.push_str("null");
+            }
+        }
+        self.json.push('}');
+        let t_ns = (t_s * 1e9).round().max(0.0) as u64;
+        self.w
+            .write_to_known_channel(
+                &mcap::records::MessageHeader {
+                    channel_id: *chan,
+                    sequence: self.plant_seq,
+                    log_time: t_ns,
+                    publish_time: t_ns,
+                },
+                self.json.as_bytes(),
+            )
+            .map_err(mcap_err)?;
+        self.plant_seq = self.plant_seq.wrapping_add(1);
+        Ok(())
+    }
+
+    /// Append one tick's sample and command.
+    pub fn push(&mut self, r: &TickRecord) -> Result<()> {
         let k = (r.sample.magnet_count as usize).min(maglev_shared::MAX_MAGNETS);
-        let t_ns = (r.sample.tick as f64 * control_period_s * 1e9).round() as u64;
+        let t_ns = (r.sample.tick as f64 * self.control_period_s * 1e9).round() as u64;
         let s = json!({
             "tick": r.sample.tick,
             "status": r.sample.status,
@@ -64,21 +151,40 @@ pub fn write(path: &Path, records: &[TickRecord], control_period_s: f64) -> Resu
             "late": r.command_late,
             "lateness_us": r.lateness_ns as f64 / 1e3,
         });
-        for (chan, v) in [(s_chan, s), (c_chan, c)] {
+        for (chan, v) in [(self.sensor, s), (self.command, c)] {
             let data = serde_json::to_vec(&v)?;
-            w.write_to_known_channel(
-                &mcap::records::MessageHeader {
-                    channel_id: chan,
-                    sequence: seq as u32,
-                    log_time: t_ns,
-                    publish_time: t_ns,
-                },
-                &data,
-            )
-            .map_err(err)?;
+            self.w
+                .write_to_known_channel(
+                    &mcap::records::MessageHeader {
+                        channel_id: chan,
+                        sequence: self.seq,
+                        log_time: t_ns,
+                        publish_time: t_ns,
+                    },
+                    &data,
+                )
+                .map_err(mcap_err)?;
         }
+        self.seq = self.seq.wrapping_add(1);
+        Ok(())
     }
-    w.finish().map_err(err)?;
+
+    /// Write the summary and footer; returns the underlying writer.
+    pub fn finish(mut self) -> Result<W> {
+        self.w.finish().map_err(mcap_err)?;
+        Ok(self.w.into_inner())
+    }
+}
+
+/// Write the records of a run to `path` (zstd-compressed chunks).
+pub fn write(path: &Path, records: &[TickRecord], control_period_s: f64) -> Result<()> {
+    let file =
+        File::create(path).map_err(|e| anyhow!("cannot create `{}`: {e}", path.display()))?;
+    let mut log = McapLog::new(BufWriter::new(file), control_period_s)?;
+    for r in records {
+        log.push(r)?;
+    }
+    log.finish()?.flush()?;
     Ok(())
 }
 

@@ -1,28 +1,110 @@
-//! Outputs of a run: `summary.json`, `timeseries.csv`, PNG plots, and the one-line result.
+//! Outputs of a run: `summary.json`, `timeseries.csv`, `samples.mcap`, PNG plots, and the
+//! one-line result.
 //!
-//! [`write_run`] writes everything a [`RunResult`] holds, also for a failed run (the summary then
-//! says `"status": "failed"` and carries the error), so nothing recorded is lost.
+//! A run streams its rows to disk as it goes ([`stream::Streamer`]); every file is written
+//! under a temporary name in a checked directory ([`outdir::OutDir`]) and renamed into place
+//! when complete; [`commit_run`] renames the data files, draws the plots from bounded
+//! (decimated) histories, and writes `summary.json` last: it is the commit point, and it says
+//! what happened (`ok`, `failed` with the error, or `interrupted` with the ticks done).
 
 pub mod mcap_log;
+pub mod outdir;
 pub mod plots;
+pub mod stream;
 
-use std::fs::File;
-use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use maglev_plant::{Event, Metrics};
-use maglev_shared::config::{EstimatorForm, LoopForm, Scenario};
+use maglev_plant::{EventKind, Metrics};
+use maglev_shared::config::{
+    EstimatorForm, GuidewayLoadForm, LoopForm, ModalIntegration, Scenario,
+};
 
 use crate::link::LinkStats;
-use crate::runner::{Lateness, RunResult};
+use crate::runner::{Lateness, Mode, RunResult};
+use outdir::OutDir;
+use stream::{PlotHistories, Streamed, Streamer};
+
+/// A run or sweep that wrote complete outputs but must not exit 0.
+#[derive(Debug, thiserror::Error)]
+pub enum RunExit {
+    /// SIGINT/SIGTERM stopped it (exit code 130).
+    #[error("interrupted after {done} of {planned} {unit}; what ran is written in {dir}")]
+    Interrupted {
+        /// Ticks (run) or points (sweep) done.
+        done: u64,
+        /// Planned.
+        planned: u64,
+        /// `ticks` or `points`.
+        unit: &'static str,
+        /// The output directory.
+        dir: String,
+    },
+    /// An outcome named by `--fail-on` happened (exit code 3).
+    #[error("{reason} (outputs complete in {dir})")]
+    FailOn {
+        /// Which outcomes.
+        reason: String,
+        /// The output directory.
+        dir: String,
+    },
+}
+
+impl RunExit {
+    /// The process exit code.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            RunExit::Interrupted { .. } => 130,
+            RunExit::FailOn { .. } => 3,
+        }
+    }
+}
+
+/// The files a run writes (what `--force` may remove).
+pub const RUN_FILES: &[&str] = &[
+    "summary.json",
+    "timeseries.csv",
+    "samples.mcap",
+    "car_acceleration.png",
+    "gaps.png",
+    "midspan_deflection.png",
+    "lateness.png",
+];
+
+/// How a run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// It ran to its end (or to a stopping event it was configured to stop on) without error
+    /// and without an outcome named by `--fail-on`.
+    Ok,
+    /// An error ended it, or an outcome named by `--fail-on` happened (see `error`).
+    Failed,
+    /// SIGINT/SIGTERM stopped it after `ticks` ticks; everything up to there is written.
+    Interrupted,
+}
+
+/// Something a run can end with that CI may want to fail on (`--fail-on`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// A magnet touched the guideway (a contact event).
+    Contact,
+    /// The controller's safety logic acted (a command with a fault bit, hold or safe ramp).
+    Trip,
+    /// A gap left `[sim.gap_band_min_m, sim.gap_band_max_m]` (a gap-band event).
+    GapBand,
+    /// Realtime: a tick started more than one control period late.
+    MissedTicks,
+}
 
 /// The content of `summary.json`.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Summary {
-    /// `ok` or `failed`.
-    pub status: &'static str,
-    /// The failure, when `status` is `failed`.
+    /// How the run ended.
+    pub status: Status,
+    /// The failure, when `status` is `failed` (also set for an interrupted run whose link
+    /// failed while it stopped).
     pub error: Option<String>,
     /// Scenario name.
     pub scenario: String,
@@ -30,38 +112,23 @@ pub struct Summary {
     pub speed_kmh: f64,
     /// Seed of the random processes.
     pub seed: u64,
-    /// a_v,max = max |ü_v + d_k θ̈_v| over ticks and magnets [m/s²] (Eq. 31).
-    pub a_v_max_mps2: f64,
-    /// Largest |mid-span acceleration| of any span, all modes [m/s²] (NOTES #20).
-    pub a_mid_max_mps2: f64,
-    /// The same, modes ≤ 100 Hz only [m/s²] (NOTES #20).
-    pub a_mid_max_le100hz_mps2: f64,
-    /// Largest |ü_v| at the car's midpoint [m/s²] (Figs. 20–21).
-    pub a_car_mid_max_mps2: f64,
-    /// Largest |mid-span deflection| of any span [m].
-    pub mid_disp_max_m: f64,
-    /// Smallest gap of any magnet [m].
-    pub gap_min_m: f64,
-    /// Largest gap of any magnet [m].
-    pub gap_max_m: f64,
-    /// Largest |LQR force| [N].
-    pub lqr_force_max_n: f64,
-    /// g_max/f0 (Fig. 19).
-    pub g_max_over_f0: f64,
-    /// Plant events (contact, gap band, non-convergence, non-finite, bad command).
-    pub events: Vec<Event>,
-    /// Plant steps whose corrector did not converge.
-    pub not_converged_steps: u64,
-    /// Ticks completed.
-    pub ticks: u64,
+    /// The figures, events and ticks of the run (one declaration: [`Metrics`]).
+    #[serde(flatten)]
+    pub metrics: Metrics,
     /// Ticks of the whole run.
     pub ticks_planned: u64,
     /// The run stopped early on a stopping event.
     pub stopped_by_event: bool,
+    /// What the run ended with (always recorded, whether or not `--fail-on` names it).
+    pub outcomes: Vec<Outcome>,
+    /// The outcomes `--fail-on` named that happened (then `status` is `failed`).
+    pub failed_on: Vec<Outcome>,
+    /// Time of the first command on which the controller's safety logic acted [s].
+    pub safety_trip_s: Option<f64>,
     /// Link used.
     pub link: String,
-    /// `lockstep` or `realtime`.
-    pub mode: &'static str,
+    /// Lockstep or realtime.
+    pub mode: Mode,
     /// Wall time of the tick loop [s].
     pub wall_s: f64,
     /// Simulated time per wall time.
@@ -72,16 +139,16 @@ pub struct Summary {
     pub lateness: Option<Lateness>,
     /// iceoryx2 service name, when used.
     pub service: Option<String>,
-    /// How the loop was closed: `sampled` or `paper`.
-    pub loop_form: &'static str,
-    /// What loaded the girder: `physical` or `paper` (Eq. 18, NOTES #11).
-    pub guideway_load_form: &'static str,
+    /// How the loop was closed.
+    pub loop_form: LoopForm,
+    /// What loaded the girder (Eq. 18, NOTES #11).
+    pub guideway_load_form: GuidewayLoadForm,
     /// Modal integration scheme (NOTES #20).
-    pub modal_scheme: &'static str,
+    pub modal_scheme: ModalIntegration,
     /// Plant integration step [s].
     pub plant_step_s: f64,
-    /// Source of the LQR's state: `measured` or `ideal`.
-    pub estimator: &'static str,
+    /// Source of the LQR's state.
+    pub estimator: EstimatorForm,
     /// χ of the LQR (0 = off) [N/m] (Eq. 15).
     pub lqr_chi: f64,
     /// Wind and aerodynamic forces on.
@@ -90,34 +157,53 @@ pub struct Summary {
     pub irregularity_enabled: bool,
 }
 
+/// The outcomes a run ended with.
+pub fn outcomes(m: &Metrics, r: &RunResult) -> Vec<Outcome> {
+    let mut v = Vec::new();
+    if m.contact() {
+        v.push(Outcome::Contact);
+    }
+    if r.safety_trip_tick.is_some() {
+        v.push(Outcome::Trip);
+    }
+    if m.has(EventKind::GapBand) {
+        v.push(Outcome::GapBand);
+    }
+    if r.lateness.is_some_and(|l| l.missed_ticks > 0) {
+        v.push(Outcome::MissedTicks);
+    }
+    v
+}
+
 impl Summary {
     /// The summary of a run of `scenario`.
     pub fn new(scenario: &Scenario, r: &RunResult) -> Self {
-        let m: Metrics = r.plant.metrics();
+        let mut metrics: Metrics = r.plant.metrics();
+        metrics.ticks = r.ticks;
         let rec = r.plant.recording();
-        let sim_s = r.ticks as f64 * scenario.sim.control_period_s;
+        let period = scenario.sim.control_period_s;
+        let sim_s = r.ticks as f64 * period;
+        let status = if r.interrupted {
+            Status::Interrupted
+        } else if r.error.is_some() {
+            Status::Failed
+        } else {
+            Status::Ok
+        };
         Self {
-            status: if r.error.is_some() { "failed" } else { "ok" },
+            status,
             error: r.error.clone(),
             scenario: scenario.name.as_str().to_string(),
             speed_kmh: scenario.speed_kmh,
             seed: scenario.seed,
-            a_v_max_mps2: m.a_v_max_mps2,
-            a_mid_max_mps2: m.a_mid_max_mps2,
-            a_mid_max_le100hz_mps2: m.a_mid_max_le100hz_mps2,
-            a_car_mid_max_mps2: m.a_mid_max_midpoint_mps2,
-            mid_disp_max_m: m.mid_disp_max_m,
-            gap_min_m: m.gap_min_m,
-            gap_max_m: m.gap_max_m,
-            lqr_force_max_n: m.lqr_force_max_n,
-            g_max_over_f0: m.g_max_over_f0,
-            events: m.events,
-            not_converged_steps: m.not_converged_steps,
-            ticks: r.ticks,
+            outcomes: outcomes(&metrics, r),
+            failed_on: Vec::new(),
+            safety_trip_s: r.safety_trip_tick.map(|t| t as f64 * period),
+            metrics,
             ticks_planned: r.ticks_planned,
             stopped_by_event: r.stopped_by_event,
             link: r.link.clone(),
-            mode: r.mode.as_str(),
+            mode: r.mode,
             wall_s: r.wall_s,
             realtime_factor: if r.wall_s > 0.0 {
                 sim_s / r.wall_s
@@ -127,29 +213,48 @@ impl Summary {
             link_stats: r.link_stats,
             lateness: r.lateness,
             service: r.service.clone(),
-            loop_form: match scenario.controller.loop_form {
-                LoopForm::Sampled => "sampled",
-                LoopForm::Paper => "paper",
-            },
+            loop_form: scenario.controller.loop_form,
             guideway_load_form: rec.load_form,
             modal_scheme: rec.modal_scheme,
             plant_step_s: rec.plant_step_s,
-            estimator: match scenario.controller.estimator {
-                EstimatorForm::Measured => "measured",
-                EstimatorForm::Ideal => "ideal",
-            },
+            estimator: scenario.controller.estimator,
             lqr_chi: scenario.controller.lqr.chi,
             wind_enabled: scenario.wind.enabled,
             irregularity_enabled: scenario.irregularity.enabled,
         }
     }
 
+    /// Fail the run on the outcomes in `fail_on` that happened: `status` becomes `failed` (an
+    /// interrupted run stays `interrupted`) and `error` names them.
+    pub fn apply_fail_on(&mut self, fail_on: &[Outcome]) {
+        self.failed_on = self
+            .outcomes
+            .iter()
+            .copied()
+            .filter(|o| fail_on.contains(o))
+            .collect();
+        if self.failed_on.is_empty() {
+            return;
+        }
+        let names: Vec<String> = self.failed_on.iter().map(|o| outcome_name(*o)).collect();
+        let reason = format!("--fail-on: the run ended with {}", names.join(", "));
+        if self.status == Status::Ok {
+            self.status = Status::Failed;
+        }
+        if self.error.is_none() {
+            self.error = Some(reason);
+        }
+    }
+
     /// The one-line result printed at the end of a run.
     pub fn one_line(&self) -> String {
-        let status = match &self.error {
-            None => "ok".to_string(),
-            Some(e) => format!("FAILED ({e})"),
+        let status = match (&self.status, &self.error) {
+            (Status::Ok, _) => "ok".to_string(),
+            (Status::Interrupted, _) => "INTERRUPTED".to_string(),
+            (Status::Failed, Some(e)) => format!("FAILED ({e})"),
+            (Status::Failed, None) => "FAILED".to_string(),
         };
+        let m = &self.metrics;
         let mut line = format!(
             "{} {:.0} km/h {} {}: {status}; {}/{} ticks in {:.2} s ({:.0}x real time); \
              a_v,max {:.4} m/s² ({:.4} g); gap {:.2}..{:.2} mm; mid-span disp {:.2} mm, acc {:.3} m/s²; \
@@ -157,19 +262,23 @@ impl Summary {
             self.scenario,
             self.speed_kmh,
             self.link,
-            self.mode,
-            self.ticks,
+            self.mode.as_str(),
+            m.ticks,
             self.ticks_planned,
             self.wall_s,
             self.realtime_factor,
-            self.a_v_max_mps2,
-            self.a_v_max_mps2 / maglev_shared::GRAVITY_MPS2,
-            self.gap_min_m * 1e3,
-            self.gap_max_m * 1e3,
-            self.mid_disp_max_m * 1e3,
-            self.a_mid_max_mps2,
-            self.events.len()
+            m.a_v_max_mps2,
+            m.a_v_max_mps2 / maglev_shared::GRAVITY_MPS2,
+            m.gap_min_m * 1e3,
+            m.gap_max_m * 1e3,
+            m.mid_disp_max_m * 1e3,
+            m.a_mid_max_mps2,
+            m.events.len()
         );
+        if !self.outcomes.is_empty() {
+            let names: Vec<String> = self.outcomes.iter().map(|o| outcome_name(*o)).collect();
+            line.push_str(&format!(" ({})", names.join(", ")));
+        }
         if let Some(l) = &self.lateness {
             line.push_str(&format!(
                 "; lateness p50 {:.1} µs p99 {:.1} µs max {:.0} µs, {} missed ticks, {} late commands",
@@ -180,7 +289,14 @@ impl Summary {
     }
 }
 
-/// Files written by [`write_run`].
+/// The `--fail-on` spelling of an outcome (`gap-band`).
+pub fn outcome_name(o: Outcome) -> String {
+    clap::ValueEnum::to_possible_value(&o)
+        .map(|v| v.get_name().to_string())
+        .unwrap_or_else(|| format!("{o:?}"))
+}
+
+/// Files written by [`write_run`] / [`commit_run`].
 #[derive(Clone, Debug)]
 pub struct Written {
     /// summary.json
@@ -193,180 +309,121 @@ pub struct Written {
     pub mcap: PathBuf,
 }
 
-/// Write `summary.json`, `timeseries.csv`, `samples.mcap` and the plots of a run into `dir`
-/// (created).
-/// Plot failures do not lose the data: they are reported after the data files are written.
+/// Write an in-memory run ([`crate::runner::run_scenario`]) into `dir` (created; existing
+/// files of the same names are replaced): the rows go through the same [`Streamer`] as a
+/// streamed run, then [`commit_run`].
 pub fn write_run(dir: &Path, scenario: &Scenario, r: &RunResult) -> Result<(Summary, Written)> {
-    std::fs::create_dir_all(dir)
-        .with_context(|| format!("cannot create output directory `{}`", dir.display()))?;
-    let summary = Summary::new(scenario, r);
-    let summary_path = dir.join("summary.json");
+    let out = OutDir::existing(dir)?;
+    let rec = r.plant.recording();
+    let mut s = Streamer::new(&out, scenario.sim.control_period_s, r.lateness.is_some());
+    s.open(&rec.cols, rec.names())?;
+    let cols = rec.columns();
+    let mut row = vec![0.0; cols.len()];
+    for i in 0..rec.len() {
+        for (v, c) in row.iter_mut().zip(cols) {
+            *v = c.get(i).copied().unwrap_or(f64::NAN);
+        }
+        let record = i.checked_sub(1).and_then(|n| r.records.get(n));
+        if s.push_row(&row, record).is_err() {
+            break;
+        }
+    }
+    let streamed = s.finish()?;
+    commit_run(&out, scenario, r, streamed, &[])
+}
+
+/// Finish the outputs of a run whose rows were streamed: rename the data files into place,
+/// draw the plots, then write `summary.json` (the commit point). Plot failures do not lose the
+/// data: they are reported after the summary is written.
+pub fn commit_run(
+    dir: &OutDir,
+    scenario: &Scenario,
+    r: &RunResult,
+    streamed: Streamed,
+    fail_on: &[Outcome],
+) -> Result<(Summary, Written)> {
+    let timeseries = dir.commit(&streamed.timeseries_partial, "timeseries.csv")?;
+    let mcap = dir.commit(&streamed.mcap_partial, "samples.mcap")?;
+    let plots = write_plots(dir, &streamed.plots);
+    let mut summary = Summary::new(scenario, r);
+    summary.apply_fail_on(fail_on);
     let json = serde_json::to_string_pretty(&summary).context("serialising summary.json")?;
-    std::fs::write(&summary_path, json + "\n")
-        .with_context(|| format!("cannot write `{}`", summary_path.display()))?;
-    let ts_path = dir.join("timeseries.csv");
-    write_timeseries(&ts_path, r)
-        .with_context(|| format!("cannot write `{}`", ts_path.display()))?;
-    let mcap = dir.join("samples.mcap");
-    mcap_log::write(&mcap, &r.records, scenario.sim.control_period_s)?;
-    let plots = write_plots(dir, r)?;
+    let summary_path = dir.write_atomic("summary.json", (json + "\n").as_bytes())?;
+    let plots = plots?;
     Ok((
         summary,
         Written {
             summary: summary_path,
-            timeseries: ts_path,
+            timeseries,
             plots,
             mcap,
         },
     ))
 }
 
-/// `timeseries.csv`: every column of the plant's recording (row i at t = i·Δt), then the
-/// link-side columns of the command that drove the step ending at row i: its status bits, its
-/// LQR force, the lateness of its tick [µs] and whether it was late (replaced by the previous).
-/// Row 0 (t = 0) has no command: those cells are empty. Floats are written in Rust's
-/// shortest round-trip form, so equal files mean bit-identical runs.
-pub fn write_timeseries(path: &Path, r: &RunResult) -> Result<()> {
-    let rec = r.plant.recording();
-    let mut w = BufWriter::new(File::create(path)?);
-    let names = rec.names();
-    let cols = rec.columns();
-    let mut header = names.join(",");
-    header.push_str(",cmd_tick,cmd_status,cmd_lqr_force_n,lateness_us,command_late\n");
-    w.write_all(header.as_bytes())?;
-    let rows = rec.len();
-    let mut line = String::with_capacity(64 * names.len());
-    for i in 0..rows {
-        line.clear();
-        for (j, c) in cols.iter().enumerate() {
-            if j > 0 {
-                line.push(',');
-            }
-            if let Some(v) = c.get(i) {
-                push_f64(&mut line, *v);
-            }
-        }
-        match i.checked_sub(1).and_then(|n| r.records.get(n)) {
-            Some(t) => {
-                use std::fmt::Write as _;
-                let _ = write!(
-                    line,
-                    ",{},{},{},{},{}",
-                    t.command.tick,
-                    t.command.status,
-                    t.command.lqr_force_n,
-                    t.lateness_ns as f64 / 1000.0,
-                    u8::from(t.command_late)
-                );
-            }
-            None => line.push_str(",,,,,"),
-        }
-        line.push('\n');
-        w.write_all(line.as_bytes())?;
-    }
-    w.flush()?;
-    Ok(())
-}
-
-fn push_f64(s: &mut String, v: f64) {
-    use std::fmt::Write as _;
-    if v.is_finite() {
-        // Both forms are Rust's shortest round-trip representation; the exponent form keeps
-        // tiny and huge values short.
-        let a = v.abs();
-        if a == 0.0 || (1e-4..1e15).contains(&a) {
-            let _ = write!(s, "{v}");
-        } else {
-            let _ = write!(s, "{v:e}");
-        }
-    } else {
-        s.push_str("nan");
-    }
-}
-
 /// The PNG plots: car midpoint acceleration and Eq. 31 magnet accelerations, gaps, mid-span
-/// deflections (and, for realtime runs, tick lateness).
-pub fn write_plots(dir: &Path, r: &RunResult) -> Result<Vec<PathBuf>> {
+/// deflections (and, for realtime runs, tick lateness), from the decimated histories.
+pub fn write_plots(dir: &OutDir, h: &PlotHistories) -> Result<Vec<PathBuf>> {
     use plots::{Series, time_history};
-    let rec = r.plant.recording();
-    let c = &rec.cols;
-    let t = rec.col(c.t);
     let mut out = Vec::new();
-    if t.len() < 2 {
+    if h.rows < 2 {
         return Ok(out);
     }
-    let p = dir.join("car_acceleration.png");
-    let mut s = vec![Series {
-        name: "midpoint ü_v".into(),
-        values: rec.col(c.u[2]),
-    }];
-    for k in 0..c.magnets {
-        s.push(Series {
-            name: format!("magnet {} (Eq. 31)", k + 1),
-            values: rec.col(c.accel_magnet + k),
-        });
-    }
-    time_history(&p, "Car-body vertical acceleration", "a [m/s²]", t, &s)?;
-    out.push(p);
-
-    let p = dir.join("gaps.png");
-    let mm = |col: usize| -> Vec<f64> { rec.col(col).iter().map(|v| v * 1e3).collect() };
-    let gaps_mm: Vec<Vec<f64>> = (0..c.magnets).map(|k| mm(c.gap + k)).collect();
-    let s: Vec<Series> = gaps_mm
-        .iter()
-        .enumerate()
-        .map(|(k, v)| Series {
-            name: format!("h{} ", k + 1),
-            values: v,
-        })
-        .collect();
-    time_history(&p, "Levitation gaps h_k (Eq. 2)", "gap [mm]", t, &s)?;
-    out.push(p);
-
-    if c.spans > 0 {
-        let p = dir.join("midspan_deflection.png");
-        let disp_mm: Vec<Vec<f64>> = (0..c.spans).map(|j| mm(c.mid_disp + j)).collect();
-        let s: Vec<Series> = disp_mm
-            .iter()
+    let lines = |v: &[plots::MinMax], name: &dyn Fn(usize) -> String| -> Vec<Series> {
+        v.iter()
             .enumerate()
-            .map(|(j, v)| Series {
-                name: if c.spans <= 8 {
-                    format!("span {}", j + 1)
-                } else {
-                    String::new()
-                },
-                values: v,
+            .map(|(i, m)| Series {
+                name: name(i),
+                points: m.points(),
             })
-            .collect();
-        time_history(
-            &p,
+            .collect()
+    };
+    let mut draw = |file: &str, title: &str, y: &str, s: &[Series]| -> Result<()> {
+        let partial = dir.partial_path(file);
+        let _ = std::fs::remove_file(&partial);
+        time_history(&partial, title, y, h.t_span_s, s)?;
+        out.push(dir.commit(&partial, file)?);
+        Ok(())
+    };
+    let car = lines(&h.car_accel, &|i| match i {
+        0 => "midpoint ü_v".into(),
+        k => format!("magnet {k} (Eq. 31)"),
+    });
+    draw(
+        "car_acceleration.png",
+        "Car-body vertical acceleration",
+        "a [m/s²]",
+        &car,
+    )?;
+    let gaps = lines(&h.gaps_mm, &|k| format!("h{} ", k + 1));
+    draw("gaps.png", "Levitation gaps h_k (Eq. 2)", "gap [mm]", &gaps)?;
+    if !h.mid_disp_mm.is_empty() {
+        let n = h.mid_disp_mm.len();
+        let disp = lines(&h.mid_disp_mm, &|j| {
+            if n <= 8 {
+                format!("span {}", j + 1)
+            } else {
+                String::new()
+            }
+        });
+        draw(
+            "midspan_deflection.png",
             "Mid-span deflection of every span (u_j at L/2, positive up)",
             "deflection [mm]",
-            t,
-            &s,
+            &disp,
         )?;
-        out.push(p);
     }
-
-    if r.lateness.is_some() && !r.records.is_empty() {
-        let p = dir.join("lateness.png");
-        let lt: Vec<f64> = (0..r.records.len()).map(|i| i as f64 * 1e-3).collect();
-        let lv: Vec<f64> = r
-            .records
-            .iter()
-            .map(|x| x.lateness_ns as f64 / 1e3)
-            .collect();
-        time_history(
-            &p,
+    if let Some(l) = &h.lateness_us {
+        let s = [Series {
+            name: String::new(),
+            points: l.points(),
+        }];
+        draw(
+            "lateness.png",
             "Realtime: tick start lateness past the deadline",
             "lateness [µs]",
-            &lt,
-            &[Series {
-                name: String::new(),
-                values: &lv,
-            }],
+            &s,
         )?;
-        out.push(p);
     }
     Ok(out)
 }

@@ -5,54 +5,101 @@ use std::path::Path;
 use anyhow::{Result, anyhow};
 use plotters::prelude::*;
 
-/// One line of a plot: its legend and its values (same length as the time axis).
-pub struct Series<'a> {
+/// One line of a plot: its legend and its points `(t, y)` in time order.
+pub struct Series {
     /// Legend text.
     pub name: String,
-    /// Values, one per time point.
-    pub values: &'a [f64],
+    /// Points, already reduced by a [`MinMax`] (bounded however long the run).
+    pub points: Vec<(f64, f64)>,
 }
 
-/// Largest number of points drawn per line; longer series are reduced to the min and max of
+/// Largest number of points kept per line; longer histories are reduced to the min and max of
 /// each bucket, so peaks stay visible.
-const MAX_POINTS: usize = 3000;
+pub const MAX_POINTS: usize = 3000;
 
-fn decimate(t: &[f64], y: &[f64]) -> Vec<(f64, f64)> {
-    let n = t.len().min(y.len());
-    if n <= MAX_POINTS {
-        return (0..n)
-            .filter(|&i| y[i].is_finite())
-            .map(|i| (t[i], y[i]))
-            .collect();
+/// A bucket of consecutive samples: its lowest and highest point.
+#[derive(Clone, Copy, Debug)]
+struct Bucket {
+    lo: (f64, f64),
+    hi: (f64, f64),
+}
+
+impl Bucket {
+    fn merge(self, o: Bucket) -> Bucket {
+        Bucket {
+            lo: if o.lo.1 < self.lo.1 { o.lo } else { self.lo },
+            hi: if o.hi.1 > self.hi.1 { o.hi } else { self.hi },
+        }
     }
-    let bucket = n.div_ceil(MAX_POINTS / 2);
-    let mut out = Vec::with_capacity(MAX_POINTS + 2);
-    let mut i = 0;
-    while i < n {
-        let end = (i + bucket).min(n);
-        let mut lo: Option<usize> = None;
-        let mut hi: Option<usize> = None;
-        for j in i..end {
-            if !y[j].is_finite() {
-                continue;
-            }
-            if lo.is_none_or(|l| y[j] < y[l]) {
-                lo = Some(j);
-            }
-            if hi.is_none_or(|h| y[j] > y[h]) {
-                hi = Some(j);
+}
+
+/// Min/max decimation of a history of unknown length in bounded memory: samples fill buckets
+/// of `bucket` samples; when [`MAX_POINTS`]/2 buckets are full, neighbours merge and buckets
+/// double, so at most [`MAX_POINTS`] points are ever kept, and every extreme stays.
+#[derive(Clone, Debug)]
+pub struct MinMax {
+    bucket: u64,
+    filled: u64,
+    cur: Option<Bucket>,
+    done: Vec<Bucket>,
+}
+
+impl Default for MinMax {
+    fn default() -> Self {
+        Self {
+            bucket: 1,
+            filled: 0,
+            cur: None,
+            done: Vec::new(),
+        }
+    }
+}
+
+impl MinMax {
+    /// Add one sample (non-finite values are skipped but count towards their bucket).
+    pub fn push(&mut self, t: f64, y: f64) {
+        if y.is_finite() {
+            let b = Bucket {
+                lo: (t, y),
+                hi: (t, y),
+            };
+            self.cur = Some(self.cur.map_or(b, |c| c.merge(b)));
+        }
+        self.filled += 1;
+        if self.filled < self.bucket {
+            return;
+        }
+        if let Some(c) = self.cur.take() {
+            self.done.push(c);
+        }
+        self.filled = 0;
+        if self.done.len() >= MAX_POINTS / 2 {
+            let merged: Vec<Bucket> = self
+                .done
+                .chunks(2)
+                .map(|p| p.iter().copied().reduce(Bucket::merge).unwrap_or(p[0]))
+                .collect();
+            self.done = merged;
+            self.bucket *= 2;
+        }
+    }
+
+    /// The kept points in time order (each bucket's min and max).
+    pub fn points(&self) -> Vec<(f64, f64)> {
+        let mut out = Vec::with_capacity(2 * self.done.len() + 2);
+        for b in self.done.iter().chain(self.cur.iter()) {
+            let (a, z) = if b.lo.0 <= b.hi.0 {
+                (b.lo, b.hi)
+            } else {
+                (b.hi, b.lo)
+            };
+            out.push(a);
+            if z != a {
+                out.push(z);
             }
         }
-        if let (Some(a), Some(b)) = (lo, hi) {
-            let (a, b) = if a <= b { (a, b) } else { (b, a) };
-            out.push((t[a], y[a]));
-            if b != a {
-                out.push((t[b], y[b]));
-            }
-        }
-        i = end;
+        out
     }
-    out
 }
 
 /// Tick label: fixed decimals fitted to the axis span, or exponent form for tiny/huge axes.
@@ -65,21 +112,21 @@ fn label(v: f64, span: f64, max_abs: f64) -> String {
     }
 }
 
-/// Draw `series` against `t_s` into a PNG at `path`.
+/// Draw `series` over the time axis `t_span_s` into a PNG at `path`.
 pub fn time_history(
     path: &Path,
     title: &str,
     y_label: &str,
-    t_s: &[f64],
-    series: &[Series<'_>],
+    t_span_s: (f64, f64),
+    series: &[Series],
 ) -> Result<()> {
-    let lines: Vec<(String, Vec<(f64, f64)>)> = series
+    let lines: Vec<(&str, &[(f64, f64)])> = series
         .iter()
-        .map(|s| (s.name.clone(), decimate(t_s, s.values)))
+        .map(|s| (s.name.as_str(), s.points.as_slice()))
         .collect();
     let (mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY);
     for (_, pts) in &lines {
-        for &(_, y) in pts {
+        for &(_, y) in pts.iter() {
             y0 = y0.min(y);
             y1 = y1.max(y);
         }
@@ -94,8 +141,7 @@ pub fn time_history(
         (y0.abs() * 0.05).max(1e-9)
     };
     let (y0, y1) = (y0 - pad, y1 + pad);
-    let x0 = t_s.first().copied().unwrap_or(0.0);
-    let mut x1 = t_s.last().copied().unwrap_or(1.0);
+    let (x0, mut x1) = t_span_s;
     if x1 <= x0 {
         x1 = x0 + 1e-3;
     }
@@ -121,7 +167,7 @@ pub fn time_history(
     for (i, (name, pts)) in lines.into_iter().enumerate() {
         let color = Palette99::pick(i).to_rgba();
         chart
-            .draw_series(LineSeries::new(pts, color.stroke_width(1)))
+            .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(1)))
             .map_err(|e| err(&e))?
             .label(name)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
@@ -150,9 +196,20 @@ mod tests {
         let mut y = vec![0.0; t.len()];
         y[54_321] = 7.0;
         y[12_345] = -3.0;
-        let d = decimate(&t, &y);
+        let mut m = MinMax::default();
+        for (t, y) in t.iter().zip(&y) {
+            m.push(*t, *y);
+        }
+        let d = m.points();
         assert!(d.len() <= MAX_POINTS + 2, "{}", d.len());
         assert!(d.iter().any(|&(_, v)| v == 7.0));
         assert!(d.iter().any(|&(_, v)| v == -3.0));
+        assert!(d.windows(2).all(|w| w[0].0 <= w[1].0), "time order");
+        // 10⁷ samples: still bounded.
+        let mut m = MinMax::default();
+        for i in 0..10_000_000u64 {
+            m.push(i as f64, (i % 977) as f64);
+        }
+        assert!(m.points().len() <= MAX_POINTS + 2);
     }
 }

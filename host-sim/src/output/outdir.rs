@@ -1,0 +1,257 @@
+//! The output directory of a run or sweep: checked and tested for writing before the first
+//! tick, written only through temporary names (`.partial.<name>`) renamed into place when
+//! complete, never through a symlink, never over an input file.
+//!
+//! A directory is used when it is new or empty. A non-empty one is refused unless `force`,
+//! which removes only the files this tool writes there (their names are given by the caller),
+//! never anything else.
+
+use std::fs::{File, OpenOptions};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+
+/// Prefix of the temporary name a file is written under until it is complete.
+pub const PARTIAL_PREFIX: &str = ".partial.";
+
+/// An output directory checked by [`OutDir::prepare`].
+#[derive(Clone, Debug)]
+pub struct OutDir {
+    path: PathBuf,
+}
+
+/// Whether `a` and `b` name the same existing file (same device and inode).
+fn same_file(a: &Path, b: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+        _ => false,
+    }
+}
+
+/// Refuse an output file path that is a symlink or names one of `inputs`.
+pub fn check_output_file(what: &str, path: &Path, inputs: &[&Path]) -> Result<()> {
+    if let Ok(m) = std::fs::symlink_metadata(path)
+        && m.file_type().is_symlink()
+    {
+        bail!(
+            "{what} `{}` is a symlink: outputs never follow one",
+            path.display()
+        );
+    }
+    if let Some(i) = inputs.iter().find(|i| same_file(path, i)) {
+        bail!(
+            "{what} `{}` is the input file `{}`: refusing to overwrite an input",
+            path.display(),
+            i.display()
+        );
+    }
+    Ok(())
+}
+
+impl OutDir {
+    /// Create (if needed) and check `path`: a directory, not a symlink, empty (or, with
+    /// `force`, cleared of the files in `own` and of partial files), none of `own` being one of
+    /// `inputs`, and writable (a probe file is created and removed).
+    pub fn prepare(path: &Path, own: &[&str], force: bool, inputs: &[&Path]) -> Result<Self> {
+        if let Ok(m) = std::fs::symlink_metadata(path) {
+            if m.file_type().is_symlink() {
+                bail!(
+                    "--out `{}` is a symlink: outputs never follow one",
+                    path.display()
+                );
+            }
+            if !m.is_dir() {
+                bail!("--out `{}` exists and is not a directory", path.display());
+            }
+        }
+        std::fs::create_dir_all(path)
+            .with_context(|| format!("cannot create output directory `{}`", path.display()))?;
+        for name in own {
+            check_output_file("output", &path.join(name), inputs)?;
+        }
+        let dir = Self {
+            path: path.to_path_buf(),
+        };
+        let entries = dir.entries()?;
+        if !entries.is_empty() {
+            if !force {
+                bail!(
+                    "--out `{}` is not empty ({}{}): give a new or empty directory, or --force \
+                     to remove the files host-sim writes there",
+                    path.display(),
+                    entries
+                        .iter()
+                        .take(5)
+                        .cloned()
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                    if entries.len() > 5 { ", …" } else { "" }
+                );
+            }
+            for e in entries
+                .iter()
+                .filter(|e| own.contains(&e.as_str()) || e.starts_with(PARTIAL_PREFIX))
+            {
+                let p = path.join(e);
+                std::fs::remove_file(&p)
+                    .with_context(|| format!("--force: cannot remove `{}`", p.display()))?;
+            }
+        }
+        dir.probe()?;
+        Ok(dir)
+    }
+
+    /// A directory whose earlier outputs are kept (`sweep --resume`): the same checks as
+    /// [`OutDir::prepare`] except emptiness.
+    pub fn reuse(path: &Path, own: &[&str], inputs: &[&Path]) -> Result<Self> {
+        if let Ok(m) = std::fs::symlink_metadata(path)
+            && m.file_type().is_symlink()
+        {
+            bail!(
+                "--out `{}` is a symlink: outputs never follow one",
+                path.display()
+            );
+        }
+        std::fs::create_dir_all(path)
+            .with_context(|| format!("cannot create output directory `{}`", path.display()))?;
+        for name in own {
+            check_output_file("output", &path.join(name), inputs)?;
+        }
+        let dir = Self {
+            path: path.to_path_buf(),
+        };
+        dir.probe()?;
+        Ok(dir)
+    }
+
+    /// An existing directory used as it is (the in-memory [`super::write_run`] of tests).
+    pub fn existing(path: &Path) -> Result<Self> {
+        std::fs::create_dir_all(path)
+            .with_context(|| format!("cannot create output directory `{}`", path.display()))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+        })
+    }
+
+    /// The directory.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn entries(&self) -> Result<Vec<String>> {
+        let mut v = Vec::new();
+        for e in std::fs::read_dir(&self.path)
+            .with_context(|| format!("cannot list `{}`", self.path.display()))?
+        {
+            let e = e.with_context(|| format!("cannot list `{}`", self.path.display()))?;
+            v.push(e.file_name().to_string_lossy().into_owned());
+        }
+        v.sort();
+        Ok(v)
+    }
+
+    fn probe(&self) -> Result<()> {
+        let p = self
+            .path
+            .join(format!("{PARTIAL_PREFIX}probe-{}", std::process::id()));
+        let r = OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&p)
+            .and_then(|mut f| f.write_all(b"ok"));
+        let _ = std::fs::remove_file(&p);
+        r.with_context(|| format!("cannot write into --out `{}`", self.path.display()))
+    }
+
+    /// The temporary path `name` is written under.
+    pub fn partial_path(&self, name: &str) -> PathBuf {
+        self.path.join(format!("{PARTIAL_PREFIX}{name}"))
+    }
+
+    /// Create the temporary file of `name` (a stale one is removed first; never followed).
+    pub fn create_partial(&self, name: &str) -> Result<(File, PathBuf)> {
+        let p = self.partial_path(name);
+        let _ = std::fs::remove_file(&p);
+        let f = OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&p)
+            .with_context(|| format!("cannot create `{}`", p.display()))?;
+        Ok((f, p))
+    }
+
+    /// Move a complete temporary file into place as `name` (a rename: atomic, and it replaces a
+    /// symlink of that name rather than following it).
+    pub fn commit(&self, partial: &Path, name: &str) -> Result<PathBuf> {
+        let to = self.path.join(name);
+        std::fs::rename(partial, &to).with_context(|| {
+            format!(
+                "cannot rename `{}` to `{}`",
+                partial.display(),
+                to.display()
+            )
+        })?;
+        Ok(to)
+    }
+
+    /// Write `bytes` as `name` through a temporary file, synced before the rename.
+    pub fn write_atomic(&self, name: &str, bytes: &[u8]) -> Result<PathBuf> {
+        let (mut f, p) = self.create_partial(name)?;
+        f.write_all(bytes)
+            .and_then(|()| f.sync_all())
+            .with_context(|| format!("cannot write `{}`", p.display()))?;
+        drop(f);
+        let to = self.commit(&p, name)?;
+        if let Ok(d) = File::open(&self.path) {
+            let _ = d.sync_all();
+        }
+        Ok(to)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tmp(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("outdir-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        d
+    }
+
+    #[test]
+    fn refuses_non_empty_and_force_clears_only_own_files() {
+        let d = tmp("force");
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::write(d.join("summary.json"), "old").unwrap();
+        std::fs::write(d.join("notes.txt"), "mine").unwrap();
+        let e = OutDir::prepare(&d, &["summary.json"], false, &[]).unwrap_err();
+        assert!(format!("{e:#}").contains("not empty"), "{e:#}");
+        OutDir::prepare(&d, &["summary.json"], true, &[]).unwrap();
+        assert!(!d.join("summary.json").exists());
+        assert_eq!(
+            std::fs::read_to_string(d.join("notes.txt")).unwrap(),
+            "mine"
+        );
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn commit_replaces_a_symlink_without_following_it() {
+        let d = tmp("link");
+        let dir = OutDir::prepare(&d, &[], false, &[]).unwrap();
+        let target = tmp("link-target");
+        std::fs::write(&target, "precious").unwrap();
+        std::os::unix::fs::symlink(&target, d.join("summary.json")).unwrap();
+        dir.write_atomic("summary.json", b"{}").unwrap();
+        assert_eq!(std::fs::read_to_string(&target).unwrap(), "precious");
+        assert_eq!(
+            std::fs::read_to_string(d.join("summary.json")).unwrap(),
+            "{}"
+        );
+        let _ = std::fs::remove_dir_all(&d);
+        let _ = std::fs::remove_file(&target);
+    }
+}

@@ -1,0 +1,330 @@
+//! Streaming a run to disk as it goes: the tick loop hands each row to a [`Streamer`] (a
+//! [`TickSink`]), which batches rows into chunks and passes them through a bounded channel to a
+//! writer thread; the thread appends them to `timeseries.csv` and `samples.mcap` (under their
+//! temporary names) and feeds the bounded plot histories ([`PlotHistories`]). Chunks come back
+//! through a second channel for reuse, so in steady state nothing is allocated per tick, and at
+//! most `CHUNKS_IN_FLIGHT` chunks of `CHUNK_ROWS` rows exist: memory does not grow with the run.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::PathBuf;
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::thread::JoinHandle;
+
+use anyhow::{Context, Result, anyhow};
+use maglev_plant::{Columns, Recording};
+
+use super::mcap_log::McapLog;
+use super::outdir::OutDir;
+use super::plots::MinMax;
+use crate::runner::{TickRecord, TickSink};
+
+/// Rows per chunk handed to the writer thread.
+const CHUNK_ROWS: usize = 256;
+/// Chunks queued to the writer at most (the tick loop waits when the disk falls behind).
+const CHUNKS_IN_FLIGHT: usize = 8;
+
+/// The link-side columns of `timeseries.csv`, after the recording's channels.
+pub const LINK_COLUMNS: &str = "cmd_tick,cmd_status,cmd_lqr_force_n,lateness_us,command_late";
+
+/// A batch of rows (flat, `width` values each) and the record of each row (None for row 0).
+struct Chunk {
+    values: Vec<f64>,
+    records: Vec<Option<TickRecord>>,
+}
+
+impl Chunk {
+    fn new(width: usize) -> Self {
+        Self {
+            values: Vec::with_capacity(width * CHUNK_ROWS),
+            records: Vec::with_capacity(CHUNK_ROWS),
+        }
+    }
+}
+
+/// The decimated histories the PNG plots are drawn from (bounded: see [`MinMax`]).
+#[derive(Clone, Debug, Default)]
+pub struct PlotHistories {
+    /// First and last time [s].
+    pub t_span_s: (f64, f64),
+    /// ü_v at the midpoint, then Eq. 31 at each magnet [m/s²].
+    pub car_accel: Vec<MinMax>,
+    /// Gap of each magnet [mm].
+    pub gaps_mm: Vec<MinMax>,
+    /// Mid-span deflection of each span [mm].
+    pub mid_disp_mm: Vec<MinMax>,
+    /// Tick lateness [µs] (realtime runs).
+    pub lateness_us: Option<MinMax>,
+    /// Rows seen.
+    pub rows: u64,
+}
+
+impl PlotHistories {
+    fn new(c: &Columns, realtime: bool) -> Self {
+        Self {
+            t_span_s: (f64::NAN, f64::NAN),
+            car_accel: vec![MinMax::default(); 1 + c.magnets],
+            gaps_mm: vec![MinMax::default(); c.magnets],
+            mid_disp_mm: vec![MinMax::default(); c.spans],
+            lateness_us: realtime.then(MinMax::default),
+            rows: 0,
+        }
+    }
+
+    fn push(&mut self, c: &Columns, row: &[f64], rec: Option<&TickRecord>, period_s: f64) {
+        let t = row[c.t];
+        if self.rows == 0 {
+            self.t_span_s.0 = t;
+        }
+        self.t_span_s.1 = t;
+        self.rows += 1;
+        self.car_accel[0].push(t, row[c.u[2]]);
+        for k in 0..c.magnets {
+            self.car_accel[k + 1].push(t, row[c.accel_magnet + k]);
+            self.gaps_mm[k].push(t, row[c.gap + k] * 1e3);
+        }
+        for j in 0..c.spans {
+            self.mid_disp_mm[j].push(t, row[c.mid_disp + j] * 1e3);
+        }
+        if let (Some(l), Some(r)) = (self.lateness_us.as_mut(), rec) {
+            l.push(r.sample.tick as f64 * period_s, r.lateness_ns as f64 / 1e3);
+        }
+    }
+}
+
+/// What the writer thread leaves: the complete temporary files and the plot histories.
+pub struct Streamed {
+    /// Rows written to the CSV (ticks + 1).
+    pub rows: u64,
+    /// `timeseries.csv` under its temporary name.
+    pub timeseries_partial: PathBuf,
+    /// `samples.mcap` under its temporary name.
+    pub mcap_partial: PathBuf,
+    /// For the plots.
+    pub plots: PlotHistories,
+}
+
+/// The [`TickSink`] that streams a run to disk (see the module doc).
+pub struct Streamer {
+    dir: OutDir,
+    period_s: f64,
+    realtime: bool,
+    tx: Option<SyncSender<Chunk>>,
+    free: Option<Receiver<Chunk>>,
+    cur: Chunk,
+    width: usize,
+    handle: Option<JoinHandle<Result<Streamed>>>,
+}
+
+/// Everything the writer thread owns.
+struct Writer {
+    cols: Columns,
+    csv: BufWriter<File>,
+    mcap: McapLog<BufWriter<File>>,
+    plots: PlotHistories,
+    period_s: f64,
+    line: String,
+}
+
+impl Streamer {
+    /// A streamer into `dir`; the files are created by [`Streamer::open`] (or when the run
+    /// starts, [`TickSink::start`]).
+    pub fn new(dir: &OutDir, period_s: f64, realtime: bool) -> Self {
+        Self {
+            dir: dir.clone(),
+            period_s,
+            realtime,
+            tx: None,
+            free: None,
+            cur: Chunk::new(0),
+            width: 0,
+            handle: None,
+        }
+    }
+
+    /// Create the temporary `timeseries.csv` (header written) and `samples.mcap` and start the
+    /// writer thread. `names` are the recording's column names.
+    pub fn open(&mut self, cols: &Columns, names: &[String]) -> Result<()> {
+        let (csv_file, csv_partial) = self.dir.create_partial("timeseries.csv")?;
+        let (mcap_file, mcap_partial) = self.dir.create_partial("samples.mcap")?;
+        let mut csv = BufWriter::with_capacity(1 << 20, csv_file);
+        let header = format!("{},{LINK_COLUMNS}\n", names.join(","));
+        csv.write_all(header.as_bytes())
+            .with_context(|| format!("cannot write `{}`", csv_partial.display()))?;
+        let mut mcap = McapLog::new(BufWriter::with_capacity(1 << 20, mcap_file), self.period_s)?;
+        mcap.add_plant(names)?;
+        let width = cols.count;
+        let mut w = Writer {
+            cols: cols.clone(),
+            csv,
+            mcap,
+            plots: PlotHistories::new(cols, self.realtime),
+            period_s: self.period_s,
+            line: String::with_capacity(32 * width),
+        };
+        let (tx, rx) = sync_channel::<Chunk>(CHUNKS_IN_FLIGHT);
+        let (free_tx, free) = sync_channel::<Chunk>(CHUNKS_IN_FLIGHT + 2);
+        let handle = std::thread::Builder::new()
+            .name("output-writer".into())
+            .spawn(move || -> Result<Streamed> {
+                for mut chunk in rx {
+                    w.write_chunk(&chunk)?;
+                    chunk.values.clear();
+                    chunk.records.clear();
+                    let _ = free_tx.try_send(chunk);
+                }
+                w.finish(csv_partial, mcap_partial)
+            })
+            .context("cannot start the output writer thread")?;
+        self.tx = Some(tx);
+        self.free = Some(free);
+        self.cur = Chunk::new(width);
+        self.width = width;
+        self.handle = Some(handle);
+        Ok(())
+    }
+
+    /// Queue one row (`record`: the tick that ended at it; None for row 0).
+    pub fn push_row(&mut self, row: &[f64], record: Option<&TickRecord>) -> Result<(), String> {
+        self.push(row, record)
+    }
+
+    fn push(&mut self, row: &[f64], record: Option<&TickRecord>) -> Result<(), String> {
+        self.cur
+            .values
+            .extend_from_slice(&row[..self.width.min(row.len())]);
+        self.cur.records.push(record.copied());
+        if self.cur.records.len() >= CHUNK_ROWS {
+            self.send()?;
+        }
+        Ok(())
+    }
+
+    fn send(&mut self) -> Result<(), String> {
+        let next = self
+            .free
+            .as_ref()
+            .and_then(|f| f.try_recv().ok())
+            .unwrap_or_else(|| Chunk::new(self.width));
+        let full = std::mem::replace(&mut self.cur, next);
+        let stopped = || "the output writer stopped (see the error after the run)".to_string();
+        self.tx
+            .as_ref()
+            .ok_or_else(stopped)?
+            .send(full)
+            .map_err(|_| stopped())
+    }
+
+    /// Hand over the last rows, wait for the writer and return the complete temporary files.
+    pub fn finish(mut self) -> Result<Streamed> {
+        let sent = if self.cur.records.is_empty() {
+            Ok(())
+        } else {
+            self.send()
+        };
+        drop(self.tx.take());
+        let handle = self
+            .handle
+            .take()
+            .ok_or_else(|| anyhow!("the output files were never opened"))?;
+        let done = handle
+            .join()
+            .map_err(|_| anyhow!("the output writer thread panicked"))??;
+        sent.map_err(|e| anyhow!(e))?;
+        Ok(done)
+    }
+}
+
+impl TickSink for Streamer {
+    fn start(&mut self, recording: &Recording) -> Result<(), String> {
+        self.open(&recording.cols, recording.names())
+            .map_err(|e| format!("{e:#}"))?;
+        self.push(recording.last_row(), None)
+    }
+    fn tick(&mut self, row: &[f64], record: &TickRecord) -> Result<(), String> {
+        self.push(row, Some(record))
+    }
+}
+
+impl Writer {
+    fn write_chunk(&mut self, chunk: &Chunk) -> Result<()> {
+        let width = self.cols.count;
+        for (row, rec) in chunk.values.chunks_exact(width).zip(&chunk.records) {
+            self.csv_line(row, rec.as_ref());
+            self.csv
+                .write_all(self.line.as_bytes())
+                .context("cannot write timeseries.csv")?;
+            if let Some(r) = rec {
+                self.mcap.push(r)?;
+            }
+            self.mcap.push_plant(row[self.cols.t], row)?;
+            self.plots
+                .push(&self.cols, row, rec.as_ref(), self.period_s);
+        }
+        Ok(())
+    }
+
+    /// One CSV line: every recording column (Rust's shortest round-trip form), then the
+    /// command of the step that ended at this row (empty cells for row 0).
+    fn csv_line(&mut self, row: &[f64], rec: Option<&TickRecord>) {
+        use std::fmt::Write as _;
+        self.line.clear();
+        for (j, v) in row.iter().enumerate() {
+            if j > 0 {
+                self.line.push(',');
+            }
+            push_f64(&mut self.line, *v);
+        }
+        match rec {
+            Some(t) => {
+                let _ = write!(
+                    self.line,
+                    ",{},{},{},{},{}",
+                    t.command.tick,
+                    t.command.status,
+                    t.command.lqr_force_n,
+                    t.lateness_ns as f64 / 1000.0,
+                    u8::from(t.command_late)
+                );
+            }
+            None => self.line.push_str(",,,,,"),
+        }
+        self.line.push('\n');
+    }
+
+    fn finish(self, csv_partial: PathBuf, mcap_partial: PathBuf) -> Result<Streamed> {
+        let csv = self
+            .csv
+            .into_inner()
+            .map_err(|e| anyhow!("cannot write timeseries.csv: {}", e.error()))?;
+        csv.sync_all().context("cannot sync timeseries.csv")?;
+        let mut mcap = self.mcap.finish()?;
+        mcap.flush().context("cannot write samples.mcap")?;
+        let mcap = mcap
+            .into_inner()
+            .map_err(|e| anyhow!("cannot write samples.mcap: {}", e.error()))?;
+        mcap.sync_all().context("cannot sync samples.mcap")?;
+        Ok(Streamed {
+            rows: self.plots.rows,
+            timeseries_partial: csv_partial,
+            mcap_partial,
+            plots: self.plots,
+        })
+    }
+}
+
+/// A float in Rust's shortest round-trip form (exponent form for tiny and huge values), so
+/// equal files mean bit-identical runs.
+fn push_f64(s: &mut String, v: f64) {
+    use std::fmt::Write as _;
+    if v.is_finite() {
+        let a = v.abs();
+        if a == 0.0 || (1e-4..1e15).contains(&a) {
+            let _ = write!(s, "{v}");
+        } else {
+            let _ = write!(s, "{v:e}");
+        }
+    } else {
+        s.push_str("nan");
+    }
+}
