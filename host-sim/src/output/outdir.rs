@@ -69,7 +69,15 @@ impl OutDir {
         std::fs::create_dir_all(path)
             .with_context(|| format!("cannot create output directory `{}`", path.display()))?;
         for name in own {
-            check_output_file("output", &path.join(name), inputs)?;
+            let p = path.join(name);
+            if force {
+                // --force removes a symlink of ours (never its target) unless it leads to an input.
+                if let Some(i) = inputs.iter().find(|i| same_file(&p, i)) {
+                    bail!("output `{}` is the input `{}`", p.display(), i.display());
+                }
+            } else {
+                check_output_file("output", &p, inputs)?;
+            }
         }
         let dir = Self {
             path: path.to_path_buf(),
