@@ -60,7 +60,7 @@ mod wind_path;
 
 pub use irregularity::Irregularity;
 pub use plant::Plant;
-pub use recording::{Columns, Event, EventKind, Metrics, Recording};
+pub use recording::{Channel, Columns, Event, EventKind, Metrics, Recording, Retention};
 pub use span::{ModalScheme, SpanModel, SpanState};
 pub use state::{CarState, PlantState, StepReport};
 

@@ -101,10 +101,10 @@ impl Plant {
             None
         };
         let mut recording = Recording::new(p.k, p.geo.spans, total_ticks as usize + 1);
-        recording.load_form = if p.paper_load { "paper" } else { "physical" };
+        recording.load_form = s.guideway.load_form;
         recording.modal_scheme = match opts.modal_scheme {
-            ModalScheme::Exact => "exact",
-            ModalScheme::Newmark => "newmark",
+            ModalScheme::Exact => ModalIntegration::Exact,
+            ModalScheme::Newmark => ModalIntegration::Newmark,
         };
         recording.plant_step_s = p.h;
         recording.weight_n = p.car.f0;
@@ -209,6 +209,11 @@ impl Plant {
     /// Everything recorded so far.
     pub fn recording(&self) -> &Recording {
         &self.recording
+    }
+
+    /// What the recording keeps in memory from now on (see [`crate::Retention`]).
+    pub fn set_retention(&mut self, r: crate::Retention) {
+        self.recording.set_retention(r);
     }
 
     /// The run's metrics from the recording (Eq. 31, NOTES #20).
