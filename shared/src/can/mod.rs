@@ -18,6 +18,7 @@ pub mod assembler;
 pub mod busload;
 pub mod crc;
 pub mod frames;
+pub mod handshake;
 pub mod scaling;
 
 pub use assembler::{AssembledCommand, CommandAssembler, LinkCounters, SensorAssembler};

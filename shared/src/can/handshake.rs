@@ -1,0 +1,729 @@
+//! The configuration handshake: before the first tick the plant side and the controller prove
+//! that they agree on everything the control loop depends on (issue 12 item 4).
+//!
+//! What must agree is one [`ConfigSet`]: the sample layout version, the protocol configuration
+//! (magnet count, bus mode, which optional nodes send) and every [`ControllerParams`] field
+//! (magnet positions d_k, control period, γ0, h0, V0, the PID gains of Eq. 5, the LQR gains of
+//! Eq. 14, the safety limits, the estimator). Each item is one 32-bit word (an `f32`'s bits, an
+//! integer or a flag), in the fixed order of [`Item::ALL`]; the set's [`ConfigSet::digest`] is
+//! FNV-1a over the version and the words.
+//!
+//! On CAN (`docs/can-protocol.md`, `hil-configs/maglev.dbc`):
+//! 1. the plant side sends [`ID_CFG_REQUEST`] `{version, K, item count, digest}` (repeated every
+//!    200 ms until answered, as a controller may not be listening yet);
+//! 2. the controller answers [`ID_CFG_RESPONSE`] with its own `{version, K, count, digest}`;
+//! 3. equal digests: agreed, the first tick follows. Different: both sides send every item
+//!    ([`ID_CFG_ITEM_PLANT`], [`ID_CFG_ITEM_CONTROLLER`]: `{index, count, value}`), and each names
+//!    the first differing item ([`Mismatch`], e.g. `magnet_count: plant 4, controller 2`).
+//!
+//! iceoryx2 carries the whole [`ConfigSet`] in one payload each way (the same comparison).
+//! The state machines ([`Initiator`], [`Responder`]) do no I/O, allocate nothing and never panic,
+//! so the same code can run on the MCU.
+
+use embedded_can::{Frame, Id, StandardId};
+
+use super::ProtocolConfig;
+use super::crc::frame_crc;
+use crate::params::ControllerParams;
+use crate::{MAX_MAGNETS, SAMPLE_VERSION};
+
+/// Plant side → controller: the plant's summary `{version, K, count, digest}`.
+pub const ID_CFG_REQUEST: u16 = 0x700;
+/// Controller → plant side: the controller's summary.
+pub const ID_CFG_RESPONSE: u16 = 0x701;
+/// Plant side → controller: one item of the plant's set (after a digest mismatch).
+pub const ID_CFG_ITEM_PLANT: u16 = 0x702;
+/// Controller → plant side: one item of the controller's set (after a digest mismatch).
+pub const ID_CFG_ITEM_CONTROLLER: u16 = 0x703;
+/// Length of every handshake frame [bytes] (classic-sized; FD buses carry it as an FD frame).
+pub const LEN_CFG: usize = 8;
+
+/// Version of the handshake and its item list; bump when [`Item::ALL`] changes.
+pub const HANDSHAKE_VERSION: u8 = 1;
+
+/// How an item's word is read.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// `f32` bits.
+    F32,
+    /// An unsigned integer.
+    U32,
+    /// 0 or 1.
+    Flag,
+    /// [`super::BusMode`]: 0 classic, 1 FD.
+    Mode,
+}
+
+macro_rules! items {
+    ($($variant:ident = $name:literal, $kind:ident;)*) => {
+        /// One thing both ends must agree on, named by its scenario path where it has one.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        #[repr(u8)]
+        pub enum Item { $(#[doc = $name] $variant,)* }
+
+        impl Item {
+            /// Every item, in wire order (the index is the position here).
+            pub const ALL: &'static [Item] = &[$(Item::$variant,)*];
+
+            /// The name used in a mismatch error.
+            pub const fn name(self) -> &'static str {
+                match self { $(Item::$variant => $name,)* }
+            }
+
+            /// How its word is read.
+            pub const fn kind(self) -> Kind {
+                match self { $(Item::$variant => Kind::$kind,)* }
+            }
+        }
+    };
+}
+
+items! {
+    SampleVersion = "sample_version", U32;
+    MagnetCount = "magnet_count", U32;
+    BusMode = "can.fd", Mode;
+    AccelNode = "can.accel_node", Flag;
+    SimTruth = "can.sim_truth (controller.estimator = ideal)", Flag;
+    ControlPeriod = "sim.control_period_s", F32;
+    Position0 = "vehicle.magnet_positions_m[0]", F32;
+    Position1 = "vehicle.magnet_positions_m[1]", F32;
+    Position2 = "vehicle.magnet_positions_m[2]", F32;
+    Position3 = "vehicle.magnet_positions_m[3]", F32;
+    Position4 = "vehicle.magnet_positions_m[4]", F32;
+    Position5 = "vehicle.magnet_positions_m[5]", F32;
+    Position6 = "vehicle.magnet_positions_m[6]", F32;
+    Position7 = "vehicle.magnet_positions_m[7]", F32;
+    Gamma0 = "gamma0_apm (i0/h0)", F32;
+    NominalGap = "magnets.nominal_gap_m", F32;
+    BiasVoltage = "bias_voltage_v (V0 = R0 i0)", F32;
+    Kp = "controller.kp", F32;
+    Ki = "controller.ki", F32;
+    Kd = "controller.kd", F32;
+    DerivativeFilter = "controller.derivative_filter_s", F32;
+    VoltageMin = "magnets.voltage_min_v", F32;
+    VoltageMax = "magnets.voltage_max_v", F32;
+    TotalMass = "total_mass_kg (M0)", F32;
+    LqrKPos = "controller.lqr.chi (LQR position gain)", F32;
+    LqrKVel = "LQR velocity gain sqrt(2 M0 chi)", F32;
+    LqrForceLimit = "controller.lqr.force_limit_n", F32;
+    IdealState = "controller.estimator (ideal)", Flag;
+    GapMin = "controller.safety.gap_min_m", F32;
+    GapMax = "controller.safety.gap_max_m", F32;
+    CurrentMax = "controller.safety.current_max_a", F32;
+    HoldTicks = "controller.safety.hold_ticks", U32;
+    SafeVoltage = "controller.safety.safe_voltage_v", F32;
+    Ramp = "controller.safety.ramp_s", F32;
+    RecoverTicks = "controller.safety.recover_ticks", U32;
+    EstimatorBandwidth = "controller.estimator_bandwidth_hz", F32;
+}
+
+/// Number of items of [`HANDSHAKE_VERSION`].
+pub const ITEM_COUNT: usize = 36;
+const _: () = assert!(Item::ALL.len() == ITEM_COUNT);
+const _: () = assert!(MAX_MAGNETS == 8, "one position item per magnet slot");
+
+/// A word of `item`, formatted by its kind.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Value {
+    /// The item.
+    pub item: Item,
+    /// Its raw word.
+    pub word: u32,
+}
+
+impl core::fmt::Display for Value {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self.item.kind() {
+            Kind::F32 => write!(f, "{}", f32::from_bits(self.word)),
+            Kind::U32 => write!(f, "{}", self.word),
+            Kind::Flag => f.write_str(if self.word != 0 { "true" } else { "false" }),
+            Kind::Mode => f.write_str(if self.word != 0 { "true" } else { "false" }),
+        }
+    }
+}
+
+/// Everything both ends must agree on, one word per [`Item`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(C)]
+pub struct ConfigSet {
+    /// [`HANDSHAKE_VERSION`] of the sender.
+    pub version: u32,
+    /// The words, in [`Item::ALL`] order.
+    pub words: [u32; ITEM_COUNT],
+}
+
+impl ConfigSet {
+    /// The set of a controller built from `p` on a bus configured as `cfg`.
+    pub fn new(p: &ControllerParams, cfg: &ProtocolConfig) -> Self {
+        let mut words = [0u32; ITEM_COUNT];
+        for (w, item) in words.iter_mut().zip(Item::ALL.iter()) {
+            *w = word_of(*item, p, cfg);
+        }
+        Self {
+            version: u32::from(HANDSHAKE_VERSION),
+            words,
+        }
+    }
+
+    /// FNV-1a (32 bit) over the version and the words, little-endian.
+    pub fn digest(&self) -> u32 {
+        let mut h: u32 = 0x811C_9DC5;
+        let mut feed = |w: u32| {
+            for b in w.to_le_bytes() {
+                h ^= u32::from(b);
+                h = h.wrapping_mul(0x0100_0193);
+            }
+        };
+        feed(self.version);
+        for w in self.words {
+            feed(w);
+        }
+        h
+    }
+
+    /// The magnet count item.
+    pub fn magnet_count(&self) -> u32 {
+        self.words
+            .get(Item::MagnetCount as usize)
+            .copied()
+            .unwrap_or(0)
+    }
+
+    /// The summary both sides send first.
+    pub fn summary(&self) -> Summary {
+        Summary {
+            version: self.version as u8,
+            magnet_count: self.magnet_count() as u8,
+            item_count: ITEM_COUNT as u8,
+            digest: self.digest(),
+        }
+    }
+}
+
+fn word_of(item: Item, p: &ControllerParams, cfg: &ProtocolConfig) -> u32 {
+    let pos = |k: usize| {
+        p.magnet_positions_m
+            .get(k)
+            .copied()
+            .unwrap_or(0.0)
+            .to_bits()
+    };
+    match item {
+        Item::SampleVersion => SAMPLE_VERSION,
+        Item::MagnetCount => p.magnet_count as u32,
+        Item::BusMode => u32::from(cfg.mode == super::BusMode::Fd),
+        Item::AccelNode => u32::from(cfg.accel_node),
+        Item::SimTruth => u32::from(cfg.sim_truth),
+        Item::ControlPeriod => p.period_s.to_bits(),
+        Item::Position0 => pos(0),
+        Item::Position1 => pos(1),
+        Item::Position2 => pos(2),
+        Item::Position3 => pos(3),
+        Item::Position4 => pos(4),
+        Item::Position5 => pos(5),
+        Item::Position6 => pos(6),
+        Item::Position7 => pos(7),
+        Item::Gamma0 => p.gamma0_apm.to_bits(),
+        Item::NominalGap => p.nominal_gap_m.to_bits(),
+        Item::BiasVoltage => p.bias_voltage_v.to_bits(),
+        Item::Kp => p.kp.to_bits(),
+        Item::Ki => p.ki.to_bits(),
+        Item::Kd => p.kd.to_bits(),
+        Item::DerivativeFilter => p.derivative_filter_s.to_bits(),
+        Item::VoltageMin => p.voltage_min_v.to_bits(),
+        Item::VoltageMax => p.voltage_max_v.to_bits(),
+        Item::TotalMass => p.total_mass_kg.to_bits(),
+        Item::LqrKPos => p.lqr_k_pos_npm.to_bits(),
+        Item::LqrKVel => p.lqr_k_vel_nspm.to_bits(),
+        Item::LqrForceLimit => p.lqr_force_limit_n.to_bits(),
+        Item::IdealState => u32::from(p.ideal_state),
+        Item::GapMin => p.gap_min_m.to_bits(),
+        Item::GapMax => p.gap_max_m.to_bits(),
+        Item::CurrentMax => p.current_max_a.to_bits(),
+        Item::HoldTicks => p.hold_ticks,
+        Item::SafeVoltage => p.safe_voltage_v.to_bits(),
+        Item::Ramp => p.ramp_s.to_bits(),
+        Item::RecoverTicks => p.recover_ticks,
+        Item::EstimatorBandwidth => p.estimator_bandwidth_hz.to_bits(),
+    }
+}
+
+/// Why the two ends do not agree. `Display` names the first differing item, plant side first.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mismatch {
+    /// The ends speak different handshake versions (their item lists differ).
+    Version {
+        /// The plant side's.
+        plant: u8,
+        /// The controller's.
+        controller: u8,
+    },
+    /// The first differing item.
+    Item {
+        /// The plant side's value.
+        plant: Value,
+        /// The controller's value.
+        controller: Value,
+    },
+    /// The digests differ but the items could not be compared (the peer sent none in time).
+    Digest {
+        /// The plant side's digest.
+        plant: u32,
+        /// The controller's digest.
+        controller: u32,
+        /// The magnet counts of the summaries.
+        magnet_count: (u8, u8),
+    },
+}
+
+impl core::fmt::Display for Mismatch {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Mismatch::Version { plant, controller } => write!(
+                f,
+                "handshake version: plant {plant}, controller {controller}; use one build of \
+                 host-sim and maglev-ctl"
+            ),
+            Mismatch::Item { plant, controller } => write!(
+                f,
+                "{}: plant {plant}, controller {controller}",
+                plant.item.name()
+            ),
+            Mismatch::Digest {
+                plant,
+                controller,
+                magnet_count,
+            } => write!(
+                f,
+                "configuration digest: plant 0x{plant:08X} (K = {}), controller 0x{controller:08X} \
+                 (K = {}); the controller sent no items to name the difference",
+                magnet_count.0, magnet_count.1
+            ),
+        }
+    }
+}
+
+impl core::error::Error for Mismatch {}
+
+/// Compare two sets; the first differing item, if any.
+pub fn compare(plant: &ConfigSet, controller: &ConfigSet) -> Option<Mismatch> {
+    if plant.version != controller.version {
+        return Some(Mismatch::Version {
+            plant: plant.version as u8,
+            controller: controller.version as u8,
+        });
+    }
+    Item::ALL
+        .iter()
+        .zip(plant.words.iter().zip(controller.words.iter()))
+        .find(|(_, (a, b))| a != b)
+        .map(|(item, (a, b))| Mismatch::Item {
+            plant: Value {
+                item: *item,
+                word: *a,
+            },
+            controller: Value {
+                item: *item,
+                word: *b,
+            },
+        })
+}
+
+/// The first handshake frame of each side.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Summary {
+    /// [`HANDSHAKE_VERSION`].
+    pub version: u8,
+    /// Magnet count K.
+    pub magnet_count: u8,
+    /// Items the sender's version has.
+    pub item_count: u8,
+    /// [`ConfigSet::digest`].
+    pub digest: u32,
+}
+
+/// A decoded handshake frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Message {
+    /// [`ID_CFG_REQUEST`].
+    Request(Summary),
+    /// [`ID_CFG_RESPONSE`].
+    Response(Summary),
+    /// [`ID_CFG_ITEM_PLANT`]: `(index, word)`.
+    PlantItem(u8, u32),
+    /// [`ID_CFG_ITEM_CONTROLLER`]: `(index, word)`.
+    ControllerItem(u8, u32),
+}
+
+/// Whether `frame` carries a handshake identifier (the tick assemblers never see these).
+pub fn is_handshake<F: Frame>(frame: &F) -> bool {
+    matches!(frame.id(), Id::Standard(s) if (ID_CFG_REQUEST..=ID_CFG_ITEM_CONTROLLER).contains(&s.as_raw()))
+}
+
+fn finish<F: Frame>(id: u16, mut p: [u8; LEN_CFG]) -> Option<F> {
+    p[0] = frame_crc(id, &p);
+    F::new(StandardId::new(id)?, &p)
+}
+
+/// Encode a summary frame (`id` = [`ID_CFG_REQUEST`] or [`ID_CFG_RESPONSE`]).
+///
+/// Layout: byte 0 CRC-8, 1 version, 2 K, 3 item count, 4..8 digest (u32 LE).
+pub fn encode_summary<F: Frame>(id: u16, s: &Summary) -> Option<F> {
+    let d = s.digest.to_le_bytes();
+    finish(
+        id,
+        [
+            0,
+            s.version,
+            s.magnet_count,
+            s.item_count,
+            d[0],
+            d[1],
+            d[2],
+            d[3],
+        ],
+    )
+}
+
+/// Encode item `index` of `set` (`id` = [`ID_CFG_ITEM_PLANT`] or [`ID_CFG_ITEM_CONTROLLER`]).
+///
+/// Layout: byte 0 CRC-8, 1 index, 2 item count, 3 zero, 4..8 the word (u32 LE).
+pub fn encode_item<F: Frame>(id: u16, set: &ConfigSet, index: usize) -> Option<F> {
+    let w = set.words.get(index)?.to_le_bytes();
+    finish(
+        id,
+        [0, index as u8, ITEM_COUNT as u8, 0, w[0], w[1], w[2], w[3]],
+    )
+}
+
+/// Decode a handshake frame; None for other identifiers, bad length or bad CRC.
+pub fn decode<F: Frame>(frame: &F) -> Option<Message> {
+    let Id::Standard(sid) = frame.id() else {
+        return None;
+    };
+    let id = sid.as_raw();
+    let d = frame.data();
+    let p: &[u8; LEN_CFG] = d.get(..LEN_CFG)?.try_into().ok()?;
+    if !(d.len() == LEN_CFG || d.get(LEN_CFG..)?.iter().all(|b| *b == 0))
+        || p[0] != frame_crc(id, p)
+    {
+        return None;
+    }
+    let word = u32::from_le_bytes([p[4], p[5], p[6], p[7]]);
+    let summary = Summary {
+        version: p[1],
+        magnet_count: p[2],
+        item_count: p[3],
+        digest: word,
+    };
+    match id {
+        ID_CFG_REQUEST => Some(Message::Request(summary)),
+        ID_CFG_RESPONSE => Some(Message::Response(summary)),
+        ID_CFG_ITEM_PLANT => Some(Message::PlantItem(p[1], word)),
+        ID_CFG_ITEM_CONTROLLER => Some(Message::ControllerItem(p[1], word)),
+        _ => None,
+    }
+}
+
+/// Collects the peer's items after a digest mismatch.
+#[derive(Clone, Copy, Debug)]
+struct Collector {
+    set: ConfigSet,
+    seen: u64,
+}
+
+impl Collector {
+    fn new(version: u8) -> Self {
+        Self {
+            set: ConfigSet {
+                version: u32::from(version),
+                words: [0; ITEM_COUNT],
+            },
+            seen: 0,
+        }
+    }
+
+    /// Add one item; the whole set once every item arrived.
+    fn push(&mut self, index: u8, word: u32) -> Option<ConfigSet> {
+        let slot = self.set.words.get_mut(index as usize)?;
+        *slot = word;
+        self.seen |= 1u64 << index;
+        (self.seen == (1u64 << ITEM_COUNT) - 1).then_some(self.set)
+    }
+}
+
+/// What a side's state machine decided.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Outcome {
+    /// Still exchanging.
+    Pending,
+    /// Both ends agree: the first tick may follow.
+    Agreed,
+    /// They do not.
+    Mismatch(Mismatch),
+}
+
+/// Frames a state machine wants sent (at most a summary and every item).
+pub type Outgoing<F> = heapless::Vec<F, { ITEM_COUNT + 1 }>;
+
+fn items<F: Frame>(id: u16, set: &ConfigSet) -> Outgoing<F> {
+    let mut out = Outgoing::new();
+    for i in 0..ITEM_COUNT {
+        if let Some(f) = encode_item(id, set, i) {
+            let _ = out.push(f);
+        }
+    }
+    out
+}
+
+fn summary_mismatch(own: &ConfigSet, peer: &Summary, own_is_plant: bool) -> Option<Mismatch> {
+    if u32::from(peer.version) == own.version {
+        return None;
+    }
+    let (plant, controller) = if own_is_plant {
+        (own.version as u8, peer.version)
+    } else {
+        (peer.version, own.version as u8)
+    };
+    Some(Mismatch::Version { plant, controller })
+}
+
+/// The plant side: sends [`Initiator::request`] (again while unanswered), reads the answer.
+#[derive(Clone, Copy, Debug)]
+pub struct Initiator {
+    own: ConfigSet,
+    peer: Option<Summary>,
+    collector: Collector,
+    outcome: Outcome,
+}
+
+impl Initiator {
+    /// The plant side with its own set.
+    pub fn new(own: ConfigSet) -> Self {
+        Self {
+            own,
+            peer: None,
+            collector: Collector::new(own.version as u8),
+            outcome: Outcome::Pending,
+        }
+    }
+
+    /// The request frame (send it first, and again while [`Initiator::answered`] is false).
+    pub fn request<F: Frame>(&self) -> Option<F> {
+        encode_summary(ID_CFG_REQUEST, &self.own.summary())
+    }
+
+    /// Whether the controller has answered.
+    pub fn answered(&self) -> bool {
+        self.peer.is_some()
+    }
+
+    /// The decision so far.
+    pub fn outcome(&self) -> Outcome {
+        self.outcome
+    }
+
+    /// The decision when the controller's items never came: a digest-only mismatch.
+    pub fn give_up(&mut self) -> Outcome {
+        if let (Outcome::Pending, Some(peer)) = (self.outcome, self.peer) {
+            self.outcome = Outcome::Mismatch(Mismatch::Digest {
+                plant: self.own.digest(),
+                controller: peer.digest,
+                magnet_count: (self.own.magnet_count() as u8, peer.magnet_count),
+            });
+        }
+        self.outcome
+    }
+
+    /// Feed one frame seen on the bus; returns the frames to send.
+    pub fn on_frame<F: Frame>(&mut self, frame: &F) -> Outgoing<F> {
+        let mut out = Outgoing::new();
+        if self.outcome != Outcome::Pending {
+            return out;
+        }
+        match decode(frame) {
+            Some(Message::Response(s)) if self.peer.is_none() => {
+                self.peer = Some(s);
+                if let Some(m) = summary_mismatch(&self.own, &s, true) {
+                    self.outcome = Outcome::Mismatch(m);
+                } else if s.digest == self.own.digest() {
+                    self.outcome = Outcome::Agreed;
+                } else {
+                    out = items(ID_CFG_ITEM_PLANT, &self.own);
+                }
+            }
+            Some(Message::ControllerItem(i, w)) if self.peer.is_some() => {
+                if let Some(peer) = self.collector.push(i, w) {
+                    self.outcome = match compare(&self.own, &peer) {
+                        Some(m) => Outcome::Mismatch(m),
+                        None => Outcome::Agreed,
+                    };
+                }
+            }
+            _ => {}
+        }
+        out
+    }
+}
+
+/// The controller side: answers every request, and on a digest mismatch sends its items and
+/// collects the plant's.
+#[derive(Clone, Copy, Debug)]
+pub struct Responder {
+    own: ConfigSet,
+    collector: Collector,
+    outcome: Outcome,
+    requested: bool,
+}
+
+impl Responder {
+    /// The controller side with its own set.
+    pub fn new(own: ConfigSet) -> Self {
+        Self {
+            own,
+            collector: Collector::new(own.version as u8),
+            outcome: Outcome::Pending,
+            requested: false,
+        }
+    }
+
+    /// The decision so far.
+    pub fn outcome(&self) -> Outcome {
+        self.outcome
+    }
+
+    /// Whether a request arrived.
+    pub fn requested(&self) -> bool {
+        self.requested
+    }
+
+    /// Feed one frame; returns the frames to send (a repeated request is answered again).
+    pub fn on_frame<F: Frame>(&mut self, frame: &F) -> Outgoing<F> {
+        let mut out = Outgoing::new();
+        match decode(frame) {
+            Some(Message::Request(s)) => {
+                if let Some(f) = encode_summary(ID_CFG_RESPONSE, &self.own.summary()) {
+                    let _ = out.push(f);
+                }
+                if self.requested {
+                    return out;
+                }
+                self.requested = true;
+                if let Some(m) = summary_mismatch(&self.own, &s, false) {
+                    self.outcome = Outcome::Mismatch(m);
+                } else if s.digest == self.own.digest() {
+                    self.outcome = Outcome::Agreed;
+                } else {
+                    for f in items::<F>(ID_CFG_ITEM_CONTROLLER, &self.own) {
+                        let _ = out.push(f);
+                    }
+                }
+            }
+            Some(Message::PlantItem(i, w)) if self.outcome == Outcome::Pending => {
+                if let Some(plant) = self.collector.push(i, w) {
+                    self.outcome = match compare(&plant, &self.own) {
+                        Some(m) => Outcome::Mismatch(m),
+                        None => Outcome::Agreed,
+                    };
+                }
+            }
+            _ => {}
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::can::{BusMode, RawFrame};
+    use crate::config::Scenario;
+
+    fn set_of(s: &Scenario) -> ConfigSet {
+        let p = ControllerParams::from_scenario(s);
+        let cfg = ProtocolConfig::new(BusMode::Fd, p.magnet_count, true, p.ideal_state);
+        ConfigSet::new(&p, &cfg.expect("config"))
+    }
+
+    /// Run both machines against each other over an ideal bus.
+    fn exchange(plant: ConfigSet, ctl: ConfigSet) -> (Outcome, Outcome) {
+        let mut a = Initiator::new(plant);
+        let mut b = Responder::new(ctl);
+        let mut to_ctl: heapless::Deque<RawFrame, 128> = heapless::Deque::new();
+        let mut to_plant: heapless::Deque<RawFrame, 128> = heapless::Deque::new();
+        let req: RawFrame = a.request().expect("request");
+        let _ = to_ctl.push_back(req);
+        while !(to_ctl.is_empty() && to_plant.is_empty()) {
+            while let Some(f) = to_ctl.pop_front() {
+                for g in b.on_frame(&f) {
+                    let _ = to_plant.push_back(g);
+                }
+            }
+            while let Some(f) = to_plant.pop_front() {
+                for g in a.on_frame(&f) {
+                    let _ = to_ctl.push_back(g);
+                }
+            }
+        }
+        (a.outcome(), b.outcome())
+    }
+
+    #[test]
+    fn equal_sets_agree_on_the_digest_alone() {
+        let s = set_of(&Scenario::default());
+        assert_eq!(exchange(s, s), (Outcome::Agreed, Outcome::Agreed));
+    }
+
+    #[test]
+    fn a_differing_gain_is_named_on_both_sides() {
+        let plant = set_of(&Scenario::default());
+        let mut sc = Scenario::default();
+        sc.controller.kp *= 2.0;
+        let ctl = set_of(&sc);
+        assert_ne!(plant.digest(), ctl.digest());
+        let (a, b) = exchange(plant, ctl);
+        assert_eq!(a, b);
+        let Outcome::Mismatch(m) = a else {
+            panic!("expected a mismatch, got {a:?}")
+        };
+        let text = format!("{m}");
+        assert!(text.starts_with("controller.kp: plant "), "{text}");
+        assert!(
+            text.contains(&format!("controller {}", sc.controller.kp as f32)),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn frames_round_trip_and_a_flipped_bit_is_rejected() {
+        let set = set_of(&Scenario::default());
+        let f: RawFrame = encode_summary(ID_CFG_REQUEST, &set.summary()).expect("frame");
+        assert_eq!(f.data().len(), LEN_CFG);
+        assert!(is_handshake(&f));
+        assert_eq!(decode(&f), Some(Message::Request(set.summary())));
+        let mut bytes = [0u8; LEN_CFG];
+        bytes.copy_from_slice(f.data());
+        bytes[5] ^= 0x10;
+        let bad = RawFrame::new(StandardId::new(ID_CFG_REQUEST).expect("id"), &bytes);
+        assert_eq!(bad.and_then(|b| decode(&b)), None);
+        for i in 0..ITEM_COUNT {
+            let f: RawFrame = encode_item(ID_CFG_ITEM_CONTROLLER, &set, i).expect("item");
+            assert_eq!(
+                decode(&f),
+                Some(Message::ControllerItem(i as u8, set.words[i]))
+            );
+        }
+    }
+
+    #[test]
+    fn mismatch_text_names_the_magnet_count() {
+        let plant = set_of(&Scenario::default());
+        let mut ctl = plant;
+        ctl.words[Item::MagnetCount as usize] = 2;
+        let m = compare(&plant, &ctl).expect("differs");
+        assert_eq!(
+            format!("{m}"),
+            format!("magnet_count: plant {}, controller 2", plant.magnet_count())
+        );
+    }
+}
