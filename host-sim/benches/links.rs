@@ -21,10 +21,11 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, anyhow, bail};
 use iceoryx2::prelude::*;
+use maglev_host_sim::ctl::process::{CtlArgs, CtlLink, CtlSpawn};
 use maglev_host_sim::link::ControllerLink;
 use maglev_host_sim::link::iceoryx::{
-    self, CONTROL_STOP, CommandPayload, IceoryxLink, IceoryxOptions, SensorPayload, SpawnSpec,
-    WakeUp, backoff, service_names,
+    self, CONTROL_STOP, CommandPayload, IceoryxLink, IceoryxOptions, SensorPayload, WakeUp,
+    backoff, service_names,
 };
 use maglev_host_sim::runner::{LinkSpec, Mode, RunOptions, run_scenario};
 use maglev_plant::Plant;
@@ -157,12 +158,12 @@ fn round_trips(n: usize) -> Result<()> {
     for wakeup in [WakeUp::BusyPoll, WakeUp::Event] {
         let mut o = IceoryxOptions::new(None);
         o.wakeup = wakeup;
-        o.spawn = Some(SpawnSpec {
-            exe: controller_exe()?,
-            scenario_path: scenario_path(),
-            sets: vec![],
-            extra_args: vec![],
+        o.spawn = Some(CtlSpawn {
+            exe: Some(controller_exe()?),
+            scenario: scenario.clone(),
+            args: CtlArgs::new(CtlLink::Iceoryx2, scenario_path()),
         });
+        o.config = Some(maglev_host_sim::amplifier::config_set(&scenario)?);
         o.peer_timeout = Duration::from_secs(2);
         let mut link = IceoryxLink::open(&o)?;
         let mut v = Vec::with_capacity(n);

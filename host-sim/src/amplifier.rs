@@ -11,11 +11,13 @@
 use embedded_can::{Frame, Id};
 
 use crate::canlog::FdFlags;
+use maglev_shared::can::handshake::ConfigSet;
 use maglev_shared::can::{
     self, AssembledCommand, BusMode, CommandAssembler, LinkCounters, MAX_SENSOR_FRAMES,
     ProtocolConfig,
 };
 use maglev_shared::config::{EstimatorForm, Scenario};
+use maglev_shared::params::ControllerParams;
 use maglev_shared::{CommandSample, SensorSample};
 
 /// The valid CAN FD payload lengths (ISO 11898-1:2015).
@@ -140,11 +142,23 @@ impl Frame for BusFrame {
     }
 }
 
+/// A scenario the CAN protocol cannot carry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "vehicle.magnet_positions_m: {magnets} magnets cannot be carried on the CAN protocol \
+     (1..={} allowed)",
+    maglev_shared::MAX_MAGNETS
+)]
+pub struct UnsupportedMagnetCount {
+    /// The scenario's magnet count.
+    pub magnets: usize,
+}
+
 /// The protocol configuration a scenario implies: FD or classic from `can.fd`, K from the
 /// vehicle's magnet layout, the accelerometer node always present, and the simulation-only truth
 /// frame exactly when the controller uses the plant's true state (`controller.estimator =
 /// "ideal"`, the paper's assumption).
-pub fn protocol_config(scenario: &Scenario) -> Result<ProtocolConfig, String> {
+pub fn protocol_config(scenario: &Scenario) -> Result<ProtocolConfig, UnsupportedMagnetCount> {
     let mode = if scenario.can.fd {
         BusMode::Fd
     } else {
@@ -152,13 +166,27 @@ pub fn protocol_config(scenario: &Scenario) -> Result<ProtocolConfig, String> {
     };
     let k = scenario.magnet_count();
     let sim_truth = scenario.controller.estimator == EstimatorForm::Ideal;
-    ProtocolConfig::new(mode, k, true, sim_truth).ok_or_else(|| {
-        format!(
-            "vehicle.magnet_positions_m: {k} magnets cannot be carried on the CAN protocol \
-             (1..={} allowed)",
-            maglev_shared::MAX_MAGNETS
-        )
-    })
+    ProtocolConfig::new(mode, k, true, sim_truth).ok_or(UnsupportedMagnetCount { magnets: k })
+}
+
+/// What the plant side and a controller built from `scenario` must agree on before the first
+/// tick (`maglev_shared::can::handshake`): its `ControllerParams` and protocol configuration.
+pub fn config_set(scenario: &Scenario) -> Result<ConfigSet, UnsupportedMagnetCount> {
+    let cfg = protocol_config(scenario)?;
+    Ok(ConfigSet::new(
+        &ControllerParams::from_scenario(scenario),
+        &cfg,
+    ))
+}
+
+/// The shared encoder refused a sample.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("encoding the sensor frames of tick {tick}: {error}")]
+pub struct EncodeFailed {
+    /// The sample's tick.
+    pub tick: u32,
+    /// The encoder's error.
+    pub error: can::EncodeError,
 }
 
 /// The plant side of the bus: the K magnet amplifiers, the accelerometer node and (simulation
@@ -202,10 +230,14 @@ impl Amplifiers {
     pub fn encode(
         &mut self,
         sample: &SensorSample,
-    ) -> Result<heapless::Vec<BusFrame, MAX_SENSOR_FRAMES>, String> {
+    ) -> Result<heapless::Vec<BusFrame, MAX_SENSOR_FRAMES>, EncodeFailed> {
         let mut out: heapless::Vec<BusFrame, MAX_SENSOR_FRAMES> = heapless::Vec::new();
-        let rep = can::encode_sensor_sample(&self.cfg, sample, &mut out)
-            .map_err(|e| format!("encoding the sensor frames of tick {}: {e:?}", sample.tick))?;
+        let rep = can::encode_sensor_sample(&self.cfg, sample, &mut out).map_err(|error| {
+            EncodeFailed {
+                tick: sample.tick,
+                error,
+            }
+        })?;
         if self.cfg.mode == BusMode::Fd {
             for f in out.iter_mut() {
                 *f = f.clone().into_fd(FdFlags {

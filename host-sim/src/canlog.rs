@@ -73,21 +73,45 @@ pub fn format_line(
     line
 }
 
+/// A CAN log that cannot be written: the file, the operation, the OS error.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{op} CAN log `{}`: {message}", path.display())]
+pub struct CanLogError {
+    /// The log file.
+    pub path: PathBuf,
+    /// `cannot create`, `writing`, `flushing`.
+    pub op: &'static str,
+    /// The OS error's kind.
+    pub kind: std::io::ErrorKind,
+    /// The OS error's text.
+    pub message: String,
+}
+
+impl CanLogError {
+    fn new(path: &Path, op: &'static str, e: &std::io::Error) -> Self {
+        Self {
+            path: path.to_path_buf(),
+            op,
+            kind: e.kind(),
+            message: e.to_string(),
+        }
+    }
+}
+
 /// A `candump -L` log file being written.
 pub struct CanLog {
     path: PathBuf,
     iface: String,
     out: Option<BufWriter<File>>,
     frames: u64,
-    error: Option<String>,
+    error: Option<CanLogError>,
 }
 
 impl CanLog {
     /// Create (truncate) `path`; `iface` is the interface name written on every line
     /// (`vcan0`, or `loop0` for `can-loopback`).
-    pub fn create(path: &Path, iface: &str) -> Result<Self, String> {
-        let file = File::create(path)
-            .map_err(|e| format!("cannot create CAN log `{}`: {e}", path.display()))?;
+    pub fn create(path: &Path, iface: &str) -> Result<Self, CanLogError> {
+        let file = File::create(path).map_err(|e| CanLogError::new(path, "cannot create", &e))?;
         Ok(Self {
             path: path.to_path_buf(),
             iface: iface.to_string(),
@@ -109,7 +133,7 @@ impl CanLog {
         };
         let line = format_line(time, &self.iface, id, data, fd);
         if let Err(e) = writeln!(out, "{line}") {
-            self.error = Some(format!("writing CAN log `{}`: {e}", self.path.display()));
+            self.error = Some(CanLogError::new(&self.path, "writing", &e));
             self.out = None;
             return;
         }
@@ -122,16 +146,16 @@ impl CanLog {
     }
 
     /// The first write error, if any (the log stopped there).
-    pub fn error(&self) -> Option<&str> {
-        self.error.as_deref()
+    pub fn error(&self) -> Option<&CanLogError> {
+        self.error.as_ref()
     }
 
     /// Flush to disk; returns the first error of the whole log, if any.
-    pub fn flush(&mut self) -> Result<(), String> {
+    pub fn flush(&mut self) -> Result<(), CanLogError> {
         if let Some(out) = self.out.as_mut()
             && let Err(e) = out.flush()
         {
-            self.error = Some(format!("flushing CAN log `{}`: {e}", self.path.display()));
+            self.error = Some(CanLogError::new(&self.path, "flushing", &e));
             self.out = None;
         }
         match &self.error {

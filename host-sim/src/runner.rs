@@ -27,7 +27,8 @@ use maglev_plant::Plant;
 use maglev_shared::config::{LoopForm, Scenario};
 use maglev_shared::{CommandSample, SensorSample};
 
-use crate::link::iceoryx::{self, IceoryxOptions, SpawnSpec, WakeUp};
+use crate::ctl::process::{CtlArgs, CtlLink, CtlSpawn};
+use crate::link::iceoryx::{self, IceoryxOptions, WakeUp};
 use crate::link::{ControllerLink, LinkError, LinkStats, inproc};
 
 /// How the tick loop is paced.
@@ -268,33 +269,25 @@ pub fn open_link(scenario: &Scenario, opts: &RunOptions) -> Result<Box<dyn Contr
             if opts.mode == Mode::Realtime {
                 io.wait_nap = Some(Duration::from_micros(10));
             }
+            io.config = Some(crate::amplifier::config_set(scenario).map_err(|error| {
+                LinkError::Protocol {
+                    link: opts.link.to_string(),
+                    error,
+                }
+            })?);
             if !opts.external_controller {
-                let scenario_path = opts.scenario_path.clone().ok_or_else(|| {
-                    anyhow!(
-                        "link iceoryx2: spawning maglev-ctl needs the scenario file path \
-                         (RunOptions::scenario_path), or use --external-controller"
-                    )
-                })?;
-                let exe = match &opts.controller_exe {
-                    Some(p) => p.clone(),
-                    None => iceoryx::find_controller_exe()?,
-                };
                 // Realtime: let the controller sleep between ticks (see ctl::iceoryx).
-                let mut extra_args = Vec::new();
-                if let Some((_, cpu)) = opts.pin_cpus {
-                    extra_args.extend(["--cpu".to_string(), cpu.to_string()]);
-                }
+                let path = opts.scenario_path.clone().unwrap_or_default();
+                let mut args = CtlArgs::new(CtlLink::Iceoryx2, path);
+                args.cpu = opts.pin_cpus.map(|(_, cpu)| cpu);
                 if opts.mode == Mode::Realtime {
-                    extra_args.extend(["--spin-us", "30", "--nap-us", "20"].map(String::from));
-                    if let Some(p) = opts.realtime.fifo_priority {
-                        extra_args.extend(["--rt-priority".to_string(), p.to_string()]);
-                    }
+                    (args.spin_us, args.nap_us) = (30, 20);
+                    args.rt_priority = opts.realtime.fifo_priority;
                 }
-                io.spawn = Some(SpawnSpec {
-                    exe,
-                    scenario_path,
-                    sets: opts.sets.clone(),
-                    extra_args,
+                io.spawn = Some(CtlSpawn {
+                    exe: opts.controller_exe.clone(),
+                    scenario: scenario.clone(),
+                    args,
                 });
             }
             Ok(iceoryx::open(&io)?)

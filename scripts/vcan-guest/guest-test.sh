@@ -20,6 +20,8 @@
 #   * run C: maglev-ctl is killed mid-run; host-sim must fail with an error naming the link and
 #     the dead peer and keep a failed summary.json on disk;
 #   * run E: a bus-off error frame on the bus; host-sim must fail with a bus-off error;
+#   * run F: an external maglev-ctl with another controller.kp; both sides must refuse to start
+#     (configuration handshake) with an error naming controller.kp, before any tick;
 #   * run D: realtime 1 kHz over vcan, a benchmark line only.
 # Smoke mode (--mode smoke): only candump/cansend round trips of a classic and an FD+BRS frame.
 # Exit status 0 = pass.
@@ -196,7 +198,7 @@ HS_PID=$!
 waited=0 killed=0
 while kill -0 "$HS_PID" 2>/dev/null && [ "$waited" -lt 1500 ]; do
   c=$(pidof maglev-ctl || true)
-  if [ -n "$c" ] && [ -s "$OUT/killed.out" ] && grep -q "waiting for amplifier frames" "$OUT/killed.out"; then
+  if [ -n "$c" ] && [ -s "$OUT/killed.out" ] && grep -q "ready, waiting for the plant" "$OUT/killed.out"; then
     nap 300000; kill -KILL $c && killed=1; break
   fi
   nap 10000; waited=$((waited + 1))
@@ -223,7 +225,7 @@ echo "guest-test: run E (CAN FD, bus-off error frame mid-run)"
 HS_PID=$!
 waited=0 sent=0
 while kill -0 "$HS_PID" 2>/dev/null && [ "$waited" -lt 1500 ]; do
-  if grep -q "waiting for amplifier frames" "$OUT/busoff.out" 2>/dev/null; then
+  if grep -q "ready, waiting for the plant" "$OUT/busoff.out" 2>/dev/null; then
     nap 300000; cansend "$IFACE" 20000040#0000000000000000 && sent=1; break
   fi
   nap 10000; waited=$((waited + 1))
@@ -236,6 +238,30 @@ if grep -q "link can:$IFACE: .*went bus-off" "$OUT/busoff.out"; then
 else
   fail "busoff: no bus-off error (rc $rc)"
 fi
+
+# Run F: an external maglev-ctl started with other gains (controller.kp): the configuration
+# handshake (CAN ids 0x700-0x703) must make both sides refuse to start, before any tick, with
+# an error naming the differing item.
+echo "guest-test: run F (classic CAN, external maglev-ctl with another controller.kp)"
+awk '{ print } /^\[controller\]/ { print "kp = 2.5" }' "$OUT/scenario-classic.toml" > "$OUT/scenario-kp.toml"
+"$CTL" --link "can:$IFACE" --scenario "$OUT/scenario-kp.toml" > "$OUT/mismatch-ctl.out" 2>&1 &
+CTL_PID=$!
+"$HS" run "$OUT/scenario-classic.toml" --link "can:$IFACE" --external-controller --mode lockstep \
+  --out "$OUT/mismatch" > "$OUT/mismatch.out" 2>&1
+rc=$?
+wait "$CTL_PID"; crc=$?
+tail -1 "$OUT/mismatch.out"; tail -2 "$OUT/mismatch-ctl.out"
+if [ "$rc" != 0 ] && grep -q "link can:$IFACE: the controller's configuration differs from the plant's: controller.kp: plant" "$OUT/mismatch.out"; then
+  ok "mismatch: host-sim refused the controller, naming controller.kp (rc $rc)"
+else
+  fail "mismatch: host-sim rc $rc without a controller.kp mismatch error"
+fi
+if [ "$crc" != 0 ] && grep -q "controller.kp: plant .*, controller 2.5" "$OUT/mismatch-ctl.out"; then
+  ok "mismatch: maglev-ctl refused the plant side, naming controller.kp (rc $crc)"
+else
+  fail "mismatch: maglev-ctl rc $crc without a controller.kp mismatch error"
+fi
+[ -e "$OUT/mismatch/timeseries.csv" ] && fail "mismatch: ticks ran against a mismatched controller" || ok "mismatch: no tick ran"
 
 # Run D (a benchmark, not a check): the same FD loop paced to the wall clock at 1 kHz. Under
 # TCG one tick's round trip costs more than 1 ms, so this mostly measures the emulator.

@@ -18,6 +18,7 @@ use maglev_shared::can::RawFrame;
 use maglev_shared::can::frames::{
     Accel, CommandStatus, CommandVoltages, FdCommand, FdSensor, MagnetSensor, SimTruth,
 };
+use maglev_shared::can::handshake::{self, ConfigSet};
 use maglev_shared::can::scaling::{self, Scale};
 use serde_json::{Map, Value, json};
 
@@ -94,7 +95,9 @@ impl Out {
         for (name, v) in ints {
             signals.insert(name, json!(v));
         }
-        signals.insert("Counter".into(), json!(tick & 0xFF));
+        if !(handshake::ID_CFG_REQUEST..=handshake::ID_CFG_ITEM_CONTROLLER).contains(&(id as u16)) {
+            signals.insert("Counter".into(), json!(tick & 0xFF));
+        }
         self.json.push(
             json!({"id": id, "data": hex, "tick": tick, "signals": signals, "steps": steps})
                 .to_string(),
@@ -268,6 +271,49 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ],
         );
         tick = tick.wrapping_add(1);
+    }
+    // The configuration handshake: both summaries and every item of both sides.
+    let mut set = ConfigSet {
+        version: u32::from(handshake::HANDSHAKE_VERSION),
+        words: [0; handshake::ITEM_COUNT],
+    };
+    for (i, w) in set.words.iter_mut().enumerate() {
+        *w = 0x3F80_0000u32.wrapping_add(0x0101_0101u32.wrapping_mul(i as u32));
+    }
+    set.words[1] = 4;
+    let sum = set.summary();
+    for id in [handshake::ID_CFG_REQUEST, handshake::ID_CFG_RESPONSE] {
+        let f: RawFrame = handshake::encode_summary(id, &sum).ok_or("summary frame")?;
+        out.add(
+            &f,
+            0,
+            vec![],
+            vec![
+                ("Version".into(), u64::from(sum.version)),
+                ("MagnetCount".into(), u64::from(sum.magnet_count)),
+                ("ItemCount".into(), u64::from(sum.item_count)),
+                ("Digest".into(), u64::from(sum.digest)),
+            ],
+        );
+    }
+    for id in [
+        handshake::ID_CFG_ITEM_PLANT,
+        handshake::ID_CFG_ITEM_CONTROLLER,
+    ] {
+        for i in 0..handshake::ITEM_COUNT {
+            let f: RawFrame = handshake::encode_item(id, &set, i).ok_or("item frame")?;
+            out.add(
+                &f,
+                0,
+                vec![],
+                vec![
+                    ("Index".into(), i as u64),
+                    ("ItemCount".into(), handshake::ITEM_COUNT as u64),
+                    ("Reserved".into(), 0),
+                    ("Value".into(), u64::from(set.words[i])),
+                ],
+            );
+        }
     }
     let json = out.json.join("\n") + "\n";
     match arg("--json") {

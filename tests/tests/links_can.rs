@@ -544,3 +544,31 @@ fn runner_can_loopback_with_can_log_matches_the_direct_loop() {
     }
     check_log(&path, &s, r.ticks);
 }
+
+/// Issue 12 item 4 over the CAN path: the configuration handshake (frames 0x700–0x703) runs
+/// inside `open`, so a controller node of another configuration is refused before any tick,
+/// with the first differing item named; an equal one agrees.
+#[test]
+fn can_loopback_refuses_a_mismatched_controller_before_the_first_tick() {
+    use maglev_host_sim::link::LinkError;
+    let plant = short_scenario(&[]);
+    let two = maglev_host_sim::scenario::load(&hil_config("eds-mg.toml"), &[]).expect("eds-mg");
+    let other_gain = short_scenario(&["controller.kp=2.5"]);
+    let classic = short_scenario(&["can.fd=false"]);
+    for (ctl, want) in [
+        (&two, "magnet_count: plant 4, controller 2"),
+        (&other_gain, "controller.kp: plant 1.2, controller 2.5"),
+        (&classic, "can.fd: plant true, controller false"),
+    ] {
+        match CanLoopback::with_controller(&plant, ctl, None) {
+            Err(e @ LinkError::ConfigMismatch { .. }) => {
+                let text = e.to_string();
+                assert!(text.starts_with("link can-loopback: "), "{text}");
+                assert!(text.contains(want), "expected `{want}` in: {text}");
+            }
+            Err(e) => panic!("expected a configuration mismatch, got {e}"),
+            Ok(_) => panic!("a mismatched controller was accepted (`{want}`)"),
+        }
+    }
+    assert!(CanLoopback::with_controller(&plant, &plant.clone(), None).is_ok());
+}

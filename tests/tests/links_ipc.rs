@@ -379,3 +379,70 @@ fn controller_notices_a_killed_runner() {
     );
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// Issue 12 item 4: an external `maglev-ctl` started with another scenario fails at start with
+/// one error naming the first differing item — on both sides, before any tick — instead of
+/// running to the end with bad commands. Two cases: another vehicle (2 magnets against the
+/// plant's 4) and other gains (`controller.kp`).
+#[test]
+fn mismatched_external_controller_fails_before_the_first_tick() {
+    let (host_sim, ctl) = host_sim_bins().expect("binaries");
+    let plant = hil_config("ems-mg.toml");
+    let cases: [(std::path::PathBuf, Vec<&str>, &str); 2] = [
+        (
+            hil_config("eds-mg.toml"),
+            vec![],
+            "magnet_count: plant 4, controller 2",
+        ),
+        (
+            hil_config("ems-mg.toml"),
+            vec!["--set", "controller.kp=2.5"],
+            "controller.kp: plant 1.2, controller 2.5",
+        ),
+    ];
+    for (n, (ctl_scenario, ctl_sets, want)) in cases.iter().enumerate() {
+        let service = format!("mismatch-test-{}-{n}", std::process::id());
+        let out = temp_dir("mismatch");
+        let controller = Command::new(&ctl)
+            .args(["--link", "iceoryx2", "--service", &service, "--scenario"])
+            .arg(ctl_scenario)
+            .args(ctl_sets)
+            .args(["--connect-timeout-s", "20"])
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("start maglev-ctl");
+        let t0 = Instant::now();
+        let runner = Command::new(&host_sim)
+            .arg("run")
+            .arg(&plant)
+            .args(["--set", "sim.duration_s=0.9", "--link", "iceoryx2"])
+            .args(["--external-controller", "--service", &service, "--quiet"])
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .expect("run host-sim");
+        let ctl_out = controller.wait_with_output().expect("maglev-ctl ends");
+        let stderr = String::from_utf8_lossy(&runner.stderr);
+        let ctl_err = String::from_utf8_lossy(&ctl_out.stderr);
+        eprintln!("host-sim: {stderr}\nmaglev-ctl: {ctl_err}");
+        assert!(!runner.status.success(), "host-sim must fail: {stderr}");
+        assert!(
+            stderr.contains("link iceoryx2: the controller's configuration differs")
+                && stderr.contains(want),
+            "host-sim's error must name `{want}`: {stderr}"
+        );
+        assert!(!ctl_out.status.success(), "maglev-ctl must fail: {ctl_err}");
+        assert!(
+            ctl_err.contains(want),
+            "maglev-ctl's error must name `{want}`: {ctl_err}"
+        );
+        assert!(
+            !out.join("timeseries.csv").exists(),
+            "no tick may run against a mismatched controller"
+        );
+        assert!(t0.elapsed() < Duration::from_secs(15), "fails at start");
+        let _ = std::fs::remove_dir_all(&out);
+    }
+}

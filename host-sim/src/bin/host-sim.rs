@@ -36,7 +36,18 @@ enum Cmd {
     },
 }
 
+/// A closed stdout (`host-sim modal … | head -1`) ends the process quietly, as for any Unix
+/// filter, instead of a panic in `println!`: the default action of SIGPIPE is restored (Rust
+/// ignores it, turning every later write into an EPIPE error that `println!` panics on).
+fn exit_quietly_on_broken_pipe() {
+    // SAFETY: resets the disposition of one signal to its default before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    exit_quietly_on_broken_pipe();
     let cli = Cli::parse();
     let result = match cli.cmd {
         Cmd::Run(a) => commands::run::execute(a),

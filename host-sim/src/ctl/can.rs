@@ -19,11 +19,14 @@ use std::time::{Duration, Instant};
 use maglev_firmware::Controller;
 use maglev_firmware::can_node::{CanNode, NodeStats};
 use maglev_shared::CommandSample;
+use maglev_shared::can::handshake::{self, Outcome, Responder};
 use maglev_shared::can::{LinkCounters, ProtocolConfig};
 use maglev_shared::config::Scenario;
 use maglev_shared::params::ControllerParams;
 
-use crate::amplifier::{self, BusFrame};
+use crate::amplifier::{self, BusFrame, UnsupportedMagnetCount};
+use crate::ctl::process::READY_LINE;
+use crate::link::LinkError;
 use crate::link::socketcan::SocketPort;
 
 /// A tick whose frames started arriving but did not complete within this time is closed as
@@ -47,7 +50,7 @@ pub struct CtlNode<P: embedded_can::nb::Can<Frame = BusFrame>> {
 
 impl<P: embedded_can::nb::Can<Frame = BusFrame>> CtlNode<P> {
     /// A node on `port` with a fresh controller for this scenario.
-    pub fn new(scenario: &Scenario, port: P) -> Result<Self, String> {
+    pub fn new(scenario: &Scenario, port: P) -> Result<Self, UnsupportedMagnetCount> {
         let cfg = amplifier::protocol_config(scenario)?;
         let controller = Controller::new(ControllerParams::from_scenario(scenario));
         Ok(Self {
@@ -155,19 +158,31 @@ fn install_stop_handlers() {
 }
 
 /// A `SocketPort` seen through `embedded_can::nb::Can`, as the firmware node (and an MCU
-/// driver) sees it. A port error is kept in `error` and ends the loop.
+/// driver) sees it. A port error is kept in `error` and ends the loop. Handshake frames never
+/// reach the node: they go to the [`Responder`], which answers them (a plant side that resent
+/// its request before our answer arrived gets it again).
 pub struct NbSocket {
     port: SocketPort,
-    error: Option<String>,
+    error: Option<LinkError>,
+    responder: Responder,
+    /// Frames of the first tick read while finishing the handshake, for the node.
+    held: std::collections::VecDeque<BusFrame>,
 }
 
-/// Error of [`NbSocket`]: the message is kept in the socket.
+/// Error of [`NbSocket`]: the error itself is kept in the socket.
 #[derive(Debug)]
 pub struct PortFailed;
 
 impl embedded_can::Error for PortFailed {
     fn kind(&self) -> embedded_can::ErrorKind {
         embedded_can::ErrorKind::Other
+    }
+}
+
+impl NbSocket {
+    fn fail(&mut self, e: LinkError) -> nb::Error<PortFailed> {
+        self.error.get_or_insert(e);
+        nb::Error::Other(PortFailed)
     }
 }
 
@@ -178,54 +193,134 @@ impl embedded_can::nb::Can for NbSocket {
     fn transmit(&mut self, frame: &BusFrame) -> nb::Result<Option<BusFrame>, PortFailed> {
         match self.port.transmit(frame) {
             Ok(()) => Ok(None),
-            Err(e) => {
-                self.error.get_or_insert(e.to_string());
-                Err(nb::Error::Other(PortFailed))
-            }
+            Err(e) => Err(self.fail(e)),
         }
     }
 
     fn receive(&mut self) -> nb::Result<BusFrame, PortFailed> {
-        match self.port.receive_until(None) {
-            Ok(Some(f)) => Ok(f),
-            Ok(None) => Err(nb::Error::WouldBlock),
-            Err(e) => {
-                self.error.get_or_insert(e.to_string());
-                Err(nb::Error::Other(PortFailed))
+        if let Some(f) = self.held.pop_front() {
+            return Ok(f);
+        }
+        loop {
+            match self.port.receive_until(None) {
+                Ok(Some(f)) if handshake::is_handshake(&f) => {
+                    for reply in self.responder.on_frame(&f) {
+                        if let Err(e) = self.port.transmit(&reply) {
+                            return Err(self.fail(e));
+                        }
+                    }
+                }
+                Ok(Some(f)) => return Ok(f),
+                Ok(None) => return Err(nb::Error::WouldBlock),
+                Err(e) => return Err(self.fail(e)),
             }
         }
     }
 }
 
+/// Answer the plant side's handshake until it is decided: `Ok` when both agree, the mismatch
+/// naming the first differing item, or an error when no plant side asks within `timeout`.
+fn serve_handshake(
+    node: &mut CtlNode<NbSocket>,
+    link: &str,
+    timeout: Duration,
+) -> Result<(), LinkError> {
+    let start = Instant::now();
+    let mut requested_at: Option<Instant> = None;
+    loop {
+        let sock = node.port_mut();
+        while let Some(f) = sock.port.receive_until(None)? {
+            if handshake::is_handshake(&f) {
+                for reply in sock.responder.on_frame(&f) {
+                    sock.port.transmit(&reply)?;
+                }
+            } else if sock.responder.outcome() == Outcome::Agreed {
+                // The plant agreed and started: the first tick's frames are the node's.
+                sock.held.push_back(f);
+            }
+            // Other frames before the agreement are left over from an earlier run: dropped.
+        }
+        if sock.responder.requested() {
+            requested_at.get_or_insert_with(Instant::now);
+        }
+        let outcome = match requested_at {
+            Some(t) if t.elapsed() > crate::link::can_handshake::ITEMS_TIMEOUT => {
+                sock.responder.give_up()
+            }
+            _ => sock.responder.outcome(),
+        };
+        match outcome {
+            Outcome::Agreed => return Ok(()),
+            Outcome::Mismatch(mismatch) => {
+                return Err(LinkError::ConfigMismatch {
+                    link: link.to_string(),
+                    mismatch,
+                });
+            }
+            Outcome::Pending => {}
+        }
+        if STOP.load(Ordering::SeqCst) {
+            return Err(LinkError::PeerDead {
+                link: link.to_string(),
+                detail: "stopped by a signal before the plant side's handshake".into(),
+            });
+        }
+        if requested_at.is_none() && start.elapsed() > timeout {
+            return Err(LinkError::PeerDead {
+                link: link.to_string(),
+                detail: format!(
+                    "no plant side asked for the configuration handshake within {timeout:?}; is \
+                     `host-sim run --link {link} --external-controller` running?"
+                ),
+            });
+        }
+        sock.port
+            .wait_readable_until(Instant::now() + Duration::from_millis(50))?;
+    }
+}
+
 /// The controller process loop on `iface` (CAN FD with BRS when the scenario's `can.fd`):
+/// answer the plant side's configuration handshake (waiting up to `connect_timeout` for it),
 /// serve samples until SIGTERM / SIGINT, then print the closing counters line.
 ///
-/// Errors (interface missing, permission, bus-off) name the link and what to do.
-pub fn run(iface: &str, scenario: &Scenario) -> anyhow::Result<()> {
+/// Errors (interface missing, permission, bus-off, a mismatched plant side) name the link and
+/// what to do.
+pub fn run(iface: &str, scenario: &Scenario, connect_timeout: Duration) -> Result<(), LinkError> {
     install_stop_handlers();
     let link = format!("can:{iface}");
     let port = SocketPort::open(iface, scenario.can.fd, None, &link)?;
     let fd = port.is_fd();
-    let sock = NbSocket { port, error: None };
-    let mut node = CtlNode::new(scenario, sock).map_err(|e| anyhow::anyhow!("link {link}: {e}"))?;
+    let protocol = |error| LinkError::Protocol {
+        link: link.clone(),
+        error,
+    };
+    let sock = NbSocket {
+        port,
+        error: None,
+        held: std::collections::VecDeque::new(),
+        responder: Responder::new(amplifier::config_set(scenario).map_err(protocol)?),
+    };
+    let mut node = CtlNode::new(scenario, sock).map_err(protocol)?;
     eprintln!(
-        "maglev-ctl: on {link} ({}, K = {}), {}",
+        "maglev-ctl: on {link} ({}, K = {}): {READY_LINE}",
         if fd { "CAN FD + BRS" } else { "classic CAN" },
         node.config().k(),
-        crate::link::socketcan::READY_LINE
     );
+    let served = serve_handshake(&mut node, &link, connect_timeout).and_then(|()| serve(&mut node));
+    eprintln!("{}", node.counters_line());
+    served
+}
+
+/// Serve ticks until SIGTERM / SIGINT or a port error.
+fn serve(node: &mut CtlNode<NbSocket>) -> Result<(), LinkError> {
     let mut open_since: Option<Instant> = None;
-    let mut failure: Option<String> = None;
     while !STOP.load(Ordering::SeqCst) {
         // Wake at least every 50 ms to notice a stop request; at the deadline of an open tick.
         let wake = match open_since {
             Some(t) => t + TICK_EXPIRY,
             None => Instant::now() + Duration::from_millis(50),
         };
-        if let Err(e) = node.port_mut().port.wait_readable_until(wake) {
-            failure = Some(e.to_string());
-            break;
-        }
+        node.port_mut().port.wait_readable_until(wake)?;
         node.poll();
         if node.tick_open() {
             let since = *open_since.get_or_insert_with(Instant::now);
@@ -237,13 +332,8 @@ pub fn run(iface: &str, scenario: &Scenario) -> anyhow::Result<()> {
             open_since = None;
         }
         if let Some(e) = node.port_mut().error.take() {
-            failure = Some(e);
-            break;
+            return Err(e);
         }
     }
-    eprintln!("{}", node.counters_line());
-    match failure {
-        Some(e) => Err(anyhow::anyhow!("{e}")),
-        None => Ok(()),
-    }
+    Ok(())
 }

@@ -12,16 +12,35 @@
 
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result, anyhow, bail};
+use iceoryx2::node::Node;
 use iceoryx2::prelude::*;
 use maglev_firmware::Controller;
+use maglev_shared::can::handshake::{self, ConfigSet};
 use maglev_shared::config::Scenario;
 use maglev_shared::params::ControllerParams;
 
+use crate::ctl::process::READY_LINE;
+use crate::link::LinkError;
 use crate::link::iceoryx::{
-    CONTROL_STOP, CommandPayload, EVENT_SPIN, SensorPayload, WakeUp, backoff, cleanup_dead_nodes,
-    event_names, open_doorbell, open_pubsub, service_names,
+    CONTROL_STOP, CommandPayload, ConfigPorts, EVENT_SPIN, IoxError, SensorPayload, WakeUp,
+    backoff, cleanup_dead_nodes, event_names, iox, open_doorbell, open_pubsub, service_names,
 };
+
+const LINK: &str = "iceoryx2";
+
+fn transport(error: IoxError) -> LinkError {
+    LinkError::Iceoryx {
+        link: LINK.into(),
+        error,
+    }
+}
+
+fn silent(detail: String) -> LinkError {
+    LinkError::PeerDead {
+        link: LINK.into(),
+        detail,
+    }
+}
 
 /// Options of the controller side.
 #[derive(Clone, Debug)]
@@ -51,8 +70,57 @@ pub struct CtlReport {
     pub dead_nodes_cleaned: usize,
 }
 
-/// Serve one run; returns when the runner sends its stop message.
-pub fn run(scenario: &Scenario, opts: &CtlOptions) -> Result<CtlReport> {
+/// How long a controller that found a mismatch waits for the plant side to read its set.
+const MISMATCH_LINGER: Duration = Duration::from_secs(2);
+
+/// The controller side of the handshake: wait (up to the connect timeout) for the plant's set,
+/// answer with `own`, compare. On a mismatch wait until the plant has read the answer (it
+/// disconnects) so both sides name the same item.
+fn controller_handshake(
+    node: &Node<ipc::Service>,
+    ports: &ConfigPorts,
+    own: &ConfigSet,
+    opts: &CtlOptions,
+) -> Result<(), LinkError> {
+    let start = Instant::now();
+    let plant = loop {
+        if let Some(set) = ports.receive().map_err(transport)? {
+            break set;
+        }
+        if start.elapsed() > opts.connect_timeout {
+            return Err(silent(format!(
+                "no plant side on service `{}` within {:?}; is `host-sim run --link iceoryx2 \
+                 --external-controller --service {}` running?",
+                opts.service, opts.connect_timeout, opts.service
+            )));
+        }
+        if node.wait(Duration::from_micros(500)).is_err() {
+            return Err(silent("stopped by a signal before the handshake".into()));
+        }
+    };
+    ports.publish(own).map_err(transport)?;
+    match handshake::compare(&plant, own) {
+        None => Ok(()),
+        Some(mismatch) => {
+            let t0 = Instant::now();
+            while ports.peer_connected(node) && t0.elapsed() < MISMATCH_LINGER {
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            Err(LinkError::ConfigMismatch {
+                link: LINK.into(),
+                mismatch,
+            })
+        }
+    }
+}
+
+/// Serve one run; returns when the runner sends its stop message or a termination signal
+/// arrives. `config`: what the plant side must agree on (see [`crate::ctl::process`]).
+pub fn run(
+    scenario: &Scenario,
+    config: &ConfigSet,
+    opts: &CtlOptions,
+) -> Result<CtlReport, LinkError> {
     crate::link::iceoryx::quiet_iceoryx_logs();
     let mut report = CtlReport {
         dead_nodes_cleaned: cleanup_dead_nodes(),
@@ -60,40 +128,42 @@ pub fn run(scenario: &Scenario, opts: &CtlOptions) -> Result<CtlReport> {
     };
     let node_name: NodeName = "maglev-ctl"
         .try_into()
-        .map_err(|e| anyhow!("node name: {e:?}"))?;
+        .map_err(|e| transport(iox("node name")(e)))?;
     let node = NodeBuilder::new()
         .name(&node_name)
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
         .create::<ipc::Service>()
-        .map_err(|e| anyhow!("cannot create the iceoryx2 node: {e:?}"))?;
+        .map_err(|e| transport(iox("creating the iceoryx2 node (is /dev/shm writable?)")(e)))?;
     node.try_cleanup_dead_nodes();
     let (sensor_name, command_name) = service_names(&opts.service);
-    let sensor_service =
-        open_pubsub::<SensorPayload>(&node, &sensor_name).map_err(|e| anyhow!(e))?;
-    let command_service =
-        open_pubsub::<CommandPayload>(&node, &command_name).map_err(|e| anyhow!(e))?;
+    let sensor_service = open_pubsub::<SensorPayload>(&node, &sensor_name).map_err(transport)?;
+    let command_service = open_pubsub::<CommandPayload>(&node, &command_name).map_err(transport)?;
     let subscriber = sensor_service
         .subscriber_builder()
         .create()
-        .map_err(|e| anyhow!("subscriber on `{sensor_name}`: {e:?}"))?;
+        .map_err(|e| transport(iox(format!("subscriber on `{sensor_name}`"))(e)))?;
     let publisher = command_service
         .publisher_builder()
         .create()
-        .map_err(|e| anyhow!("publisher on `{command_name}`: {e:?}"))?;
-
+        .map_err(|e| transport(iox(format!("publisher on `{command_name}`"))(e)))?;
     let (ev_sensor, ev_command) = event_names(&opts.service);
-    let (notifier, listener) =
-        open_doorbell(&node, &ev_command, &ev_sensor).map_err(|e| anyhow!("{e}"))?;
+    let (notifier, listener) = open_doorbell(&node, &ev_command, &ev_sensor).map_err(transport)?;
+    let config_ports = ConfigPorts::open(&node, &opts.service, false).map_err(transport)?;
+    eprintln!(
+        "maglev-ctl: on iceoryx2 service `{}` (K = {}): {READY_LINE}",
+        opts.service,
+        scenario.magnet_count()
+    );
+    controller_handshake(&node, &config_ports, config, opts)?;
 
     let mut controller = Controller::new(ControllerParams::from_scenario(scenario));
-    let started = Instant::now();
-    let mut last_sample: Option<Instant> = None;
+    let mut last_sample = Instant::now();
     let mut last_tick: Option<u32> = None;
     let mut polls: u32 = 0;
     loop {
         if let Some(s) = subscriber
             .receive()
-            .map_err(|e| anyhow!("receive on `{sensor_name}`: {e:?}"))?
+            .map_err(|e| transport(iox(format!("receive on `{sensor_name}`"))(e)))?
         {
             let payload = *s.payload();
             drop(s);
@@ -110,71 +180,52 @@ pub fn run(scenario: &Scenario, opts: &CtlOptions) -> Result<CtlReport> {
             let command = controller.step(&sample);
             let loan = publisher
                 .loan_uninit()
-                .map_err(|e| anyhow!("loan on `{command_name}`: {e:?}"))?;
+                .map_err(|e| transport(iox(format!("loan on `{command_name}`"))(e)))?;
             loan.write_payload(CommandPayload { command })
                 .send()
-                .map_err(|e| anyhow!("send on `{command_name}`: {e:?}"))?;
+                .map_err(|e| transport(iox(format!("send on `{command_name}`"))(e)))?;
             if opts.wakeup == WakeUp::Event {
                 notifier
                     .notify()
-                    .map_err(|e| anyhow!("notify on `{ev_command}`: {e:?}"))?;
+                    .map_err(|e| transport(iox(format!("notify on `{ev_command}`"))(e)))?;
             }
             report.samples += 1;
-            last_sample = Some(Instant::now());
+            last_sample = Instant::now();
             polls = 0;
             continue;
         }
-        let now = Instant::now();
-        let idle = match last_sample {
-            Some(t) => {
-                let idle = now.duration_since(t);
-                if idle > opts.peer_timeout {
-                    bail!(
-                        "runner silent for {:?} (> peer timeout {:?}) after {} samples on service \
-                         `{}`; it died or stalled",
-                        idle,
-                        opts.peer_timeout,
-                        report.samples,
-                        opts.service
-                    );
-                }
-                idle
-            }
-            None => {
-                let idle = now.duration_since(started);
-                if idle > opts.connect_timeout {
-                    bail!(
-                        "no sample on service `{}` within {:?}; is `host-sim run --link iceoryx2 \
-                         --service {}` running?",
-                        opts.service,
-                        opts.connect_timeout,
-                        opts.service
-                    );
-                }
-                idle
-            }
+        // Before the first sample the plant side may still be setting up its run (bounded by
+        // the connect timeout); after it, the peer timeout applies.
+        let idle = last_sample.elapsed();
+        let limit = if report.samples == 0 {
+            opts.connect_timeout
+        } else {
+            opts.peer_timeout
         };
-        if opts.wakeup == WakeUp::Event && idle > EVENT_SPIN.min(opts.spin_window) {
+        if idle > limit {
+            return Err(silent(format!(
+                "runner silent for {idle:?} (> {limit:?}) after {} samples on service `{}`; it \
+                 died or stalled",
+                report.samples, opts.service
+            )));
+        }
+        // A termination request (SIGTERM / SIGINT) ends the run cleanly.
+        let stopped = if opts.wakeup == WakeUp::Event && idle > EVENT_SPIN.min(opts.spin_window) {
             let woken = listener
                 .timed_wait(|_| {}, Duration::from_millis(1))
-                .map_err(|e| anyhow!("listener on `{ev_sensor}`: {e:?}"))?;
-            if woken == 0 {
-                node.wait(Duration::ZERO)
-                    .map_err(|e| anyhow!("stopped by signal: {e:?}"))
-                    .context("maglev-ctl")?;
-            }
+                .map_err(|e| transport(iox(format!("listener on `{ev_sensor}`"))(e)))?;
+            woken == 0 && node.wait(Duration::ZERO).is_err()
         } else if idle > opts.spin_window {
-            node.wait(opts.nap)
-                .map_err(|e| anyhow!("stopped by signal: {e:?}"))
-                .context("maglev-ctl")?;
+            node.wait(opts.nap).is_err()
         } else {
-            if polls & 0xFFF == 0xFFF {
-                node.wait(Duration::ZERO)
-                    .map_err(|e| anyhow!("stopped by signal: {e:?}"))
-                    .context("maglev-ctl")?;
-            }
+            let check = polls & 0xFFF == 0xFFF && node.wait(Duration::ZERO).is_err();
             backoff(polls);
             polls = polls.wrapping_add(1);
+            check
+        };
+        if stopped {
+            eprintln!("maglev-ctl: stopped by a termination request");
+            return Ok(report);
         }
     }
 }

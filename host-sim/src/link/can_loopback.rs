@@ -24,6 +24,9 @@ use maglev_shared::can::LinkCounters;
 use maglev_shared::config::Scenario;
 use maglev_shared::{CommandSample, SensorSample};
 
+use maglev_shared::can::handshake::{ConfigSet, Responder, is_handshake};
+
+use super::can_handshake::{self, HandshakePort};
 use super::{ControllerLink, LinkError, LinkStats};
 use crate::amplifier::{self, Amplifiers, BusFrame};
 use crate::canlog::CanLog;
@@ -106,7 +109,7 @@ impl MemBus {
         }
     }
 
-    fn flush_log(&mut self) -> Result<(), String> {
+    fn flush_log(&mut self) -> Result<(), crate::canlog::CanLogError> {
         match self.log.as_mut() {
             Some(l) => l.flush(),
             None => Ok(()),
@@ -209,24 +212,82 @@ pub struct CanLoopback {
     stats: LinkStats,
 }
 
-fn transport(detail: impl Into<String>) -> LinkError {
+const LINK: &str = "can-loopback";
+
+/// The plant side's end of the in-memory bus during the handshake, with the controller's
+/// [`Responder`] answering in the same thread (nothing else runs on this bus).
+struct LoopbackHandshake<'a> {
+    amp: &'a mut MemPort,
+    ctl: &'a mut MemPort,
+    responder: Responder,
+}
+
+impl HandshakePort for LoopbackHandshake<'_> {
+    fn send(&mut self, frame: &BusFrame) -> Result<(), LinkError> {
+        embedded_can::blocking::Can::transmit(&mut *self.amp, frame).map_err(|_| bus_full())
+    }
+
+    fn recv_until(&mut self, _deadline: Instant) -> Result<Option<BusFrame>, LinkError> {
+        use embedded_can::nb::Can;
+        while let Ok(f) = self.ctl.receive() {
+            if is_handshake(&f) {
+                for reply in self.responder.on_frame(&f) {
+                    let _ = embedded_can::blocking::Can::transmit(&mut *self.ctl, &reply);
+                }
+            }
+        }
+        Ok(self.amp.receive().ok())
+    }
+}
+
+fn bus_full() -> LinkError {
     LinkError::Transport {
-        link: "can-loopback".to_string(),
-        detail: detail.into(),
+        link: LINK.into(),
+        detail: "the in-memory bus refused a frame".into(),
     }
 }
 
 impl CanLoopback {
     /// A loopback bus with fresh amplifiers and a fresh controller node for the scenario.
     pub fn new(scenario: &Scenario, can_log: Option<&Path>) -> Result<Self, LinkError> {
-        let cfg = amplifier::protocol_config(scenario).map_err(transport)?;
-        let log = match can_log {
-            Some(p) => Some(CanLog::create(p, LOOP_IFACE).map_err(transport)?),
-            None => None,
+        Self::with_controller(scenario, scenario, can_log)
+    }
+
+    /// The plant side of `scenario` against a controller node built from `controller`: the
+    /// configuration handshake runs first, so a controller of another configuration is
+    /// [`LinkError::ConfigMismatch`] naming the first differing item. The `--can-log` starts
+    /// after the handshake (a lockstep log is the tick stream, tick 0 first).
+    pub fn with_controller(
+        scenario: &Scenario,
+        controller: &Scenario,
+        can_log: Option<&Path>,
+    ) -> Result<Self, LinkError> {
+        let protocol = |error| LinkError::Protocol {
+            link: LINK.into(),
+            error,
         };
-        let bus = MemBus::new(log);
-        let node =
-            CtlNode::new(scenario, MemPort::new(&bus, Side::Controller)).map_err(transport)?;
+        let cfg = amplifier::protocol_config(scenario).map_err(protocol)?;
+        let bus = MemBus::new(None);
+        let mut node =
+            CtlNode::new(controller, MemPort::new(&bus, Side::Controller)).map_err(protocol)?;
+        let mut amp_port = MemPort::new(&bus, Side::Amplifiers);
+        let own: ConfigSet = amplifier::config_set(scenario).map_err(protocol)?;
+        let theirs: ConfigSet = amplifier::config_set(controller).map_err(protocol)?;
+        let mut hs = LoopbackHandshake {
+            amp: &mut amp_port,
+            ctl: node.port_mut(),
+            responder: Responder::new(theirs),
+        };
+        can_handshake::plant_side(&mut hs, &own, LINK, Duration::from_secs(1), "in-process")?;
+        if let Some(p) = can_log {
+            bus.borrow_mut().log =
+                Some(
+                    CanLog::create(p, LOOP_IFACE).map_err(|error| LinkError::CanLog {
+                        link: LINK.into(),
+                        error,
+                    })?,
+                );
+        }
         let period_s = scenario.sim.control_period_s;
         let period = if period_s.is_finite() && period_s > 0.0 {
             Duration::from_secs_f64(period_s)
@@ -234,7 +295,7 @@ impl CanLoopback {
             Duration::from_millis(1)
         };
         Ok(Self {
-            amp_port: MemPort::new(&bus, Side::Amplifiers),
+            amp_port,
             bus,
             amps: Amplifiers::new(cfg),
             node,
@@ -320,7 +381,13 @@ impl ControllerLink for CanLoopback {
 
     fn send(&mut self, sample: &SensorSample) -> Result<(), LinkError> {
         self.bus.borrow_mut().set_time(self.period * sample.tick);
-        let frames = self.amps.encode(sample).map_err(transport)?;
+        let frames = self
+            .amps
+            .encode(sample)
+            .map_err(|error| LinkError::Encode {
+                link: LINK.into(),
+                error,
+            })?;
         self.send_frames(&frames);
         self.stats.samples_sent += 1;
         // The firmware node: receive everything, answer every complete tick.
@@ -367,6 +434,12 @@ impl ControllerLink for CanLoopback {
     }
 
     fn shutdown(&mut self) -> Result<(), LinkError> {
-        self.bus.borrow_mut().flush_log().map_err(transport)
+        self.bus
+            .borrow_mut()
+            .flush_log()
+            .map_err(|error| LinkError::CanLog {
+                link: LINK.into(),
+                error,
+            })
     }
 }

@@ -18,6 +18,58 @@ pub enum LinkError {
         /// What was observed.
         detail: String,
     },
+    /// The controller's configuration differs from the plant side's (the handshake before the
+    /// first tick, `maglev_shared::can::handshake`).
+    #[error(
+        "link {link}: the controller's configuration differs from the plant's: {mismatch}; \
+         start maglev-ctl with the runner's scenario and --set overrides"
+    )]
+    ConfigMismatch {
+        /// Link name.
+        link: String,
+        /// The first differing item.
+        mismatch: maglev_shared::can::handshake::Mismatch,
+    },
+    /// Starting, stopping or watching the controller process failed.
+    #[error("link {link}: {error}")]
+    Process {
+        /// Link name.
+        link: String,
+        /// What failed.
+        error: crate::ctl::process::CtlProcessError,
+    },
+    /// An iceoryx2 call failed.
+    #[error("link {link}: {error}")]
+    Iceoryx {
+        /// Link name.
+        link: String,
+        /// The call and iceoryx2's error.
+        error: crate::link::iceoryx::IoxError,
+    },
+    /// The scenario cannot be carried by the CAN protocol.
+    #[error("link {link}: {error}")]
+    Protocol {
+        /// Link name.
+        link: String,
+        /// Why.
+        error: crate::amplifier::UnsupportedMagnetCount,
+    },
+    /// The shared encoder refused a sample.
+    #[error("link {link}: {error}")]
+    Encode {
+        /// Link name.
+        link: String,
+        /// The tick and the encoder's error.
+        error: crate::amplifier::EncodeFailed,
+    },
+    /// The `--can-log` cannot be written.
+    #[error("link {link}: {error}")]
+    CanLog {
+        /// Link name.
+        link: String,
+        /// The file and the OS error.
+        error: crate::canlog::CanLogError,
+    },
     /// Setting up or using the transport failed.
     #[error("link {link}: {detail}")]
     Transport {
@@ -64,6 +116,7 @@ pub trait ControllerLink {
     }
 }
 
+pub mod can_handshake;
 pub mod can_loopback;
 pub mod iceoryx;
 pub mod inproc;

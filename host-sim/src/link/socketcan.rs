@@ -13,8 +13,7 @@
 
 use std::io;
 use std::os::fd::AsRawFd;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::path::Path;
 use std::time::{Duration, Instant};
 
 use socketcan::id::FdFlags as SkFdFlags;
@@ -25,9 +24,13 @@ use socketcan::{
 use maglev_shared::config::Scenario;
 use maglev_shared::{CommandSample, SensorSample};
 
+use maglev_shared::can::handshake;
+
+use super::can_handshake::{self, HandshakePort};
 use super::{ControllerLink, LinkError, LinkStats};
 use crate::amplifier::{Amplifiers, BusFrame};
-use crate::canlog::{self, CanLog, FdFlags};
+use crate::canlog::{self, CanLog, CanLogError, FdFlags};
+use crate::ctl::process::{CtlArgs, CtlLink, CtlProcess, CtlSpawn};
 
 /// Receive buffer asked for on every socket [bytes]: ~14 000 FD frames, far more than a tick.
 const RCVBUF_BYTES: libc::c_int = 1 << 20;
@@ -130,7 +133,10 @@ impl SocketPort {
             )
         })?;
         let log = match log {
-            Some(p) => Some(CanLog::create(p, iface).map_err(|e| transport(link, e))?),
+            Some(p) => Some(CanLog::create(p, iface).map_err(|error| LinkError::CanLog {
+                link: link.to_string(),
+                error,
+            })?),
             None => None,
         };
         Ok(Self {
@@ -301,7 +307,7 @@ impl SocketPort {
     }
 
     /// Flush the log; its first write error, if any.
-    pub fn flush_log(&mut self) -> Result<(), String> {
+    pub fn flush_log(&mut self) -> Result<(), CanLogError> {
         match self.log.as_mut() {
             Some(l) => l.flush(),
             None => Ok(()),
@@ -314,11 +320,7 @@ impl SocketPort {
     }
 }
 
-/// What `maglev-ctl --link can:<iface>` prints on stderr once its socket is open.
-pub const READY_LINE: &str = "waiting for amplifier frames";
-
-/// Interval of re-sending the first tick's frames while no controller has answered yet (its
-/// socket may not have been open when they were first sent; vcan keeps nothing).
+/// Interval of re-sending the first tick's frames while no controller has answered yet.
 const CONNECT_RESEND: Duration = Duration::from_millis(200);
 
 /// The `can:<iface>` link: emulated amplifiers on a SocketCAN interface (see the module doc).
@@ -329,8 +331,7 @@ pub struct SocketCanLink {
     port: SocketPort,
     amps: Amplifiers,
     k: usize,
-    child: Option<Child>,
-    child_scenario: Option<PathBuf>,
+    child: Option<CtlProcess>,
     opened_at: Instant,
     answered: bool,
     last_frames: Vec<BusFrame>,
@@ -341,35 +342,29 @@ pub struct SocketCanLink {
     pub degraded_commands: u64,
 }
 
-/// Write the effective scenario (file + every `--set`) for the controller process, so both
-/// sides derive the same parameters and bus mode whatever overrides the runner got.
-fn write_effective_scenario(scenario: &Scenario, link: &str) -> Result<PathBuf, LinkError> {
-    static SEQ: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
-    let text = toml::to_string(scenario).map_err(|e| {
-        transport(
-            link,
-            format!("cannot serialise the scenario for maglev-ctl: {e}"),
-        )
-    })?;
-    let n = SEQ.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let path = std::env::temp_dir().join(format!("maglev-ctl-{}-{n}.toml", std::process::id()));
-    std::fs::write(&path, text).map_err(|e| {
-        transport(
-            link,
-            format!(
-                "cannot write the controller's scenario `{}`: {e}",
-                path.display()
-            ),
-        )
-    })?;
-    Ok(path)
+impl HandshakePort for SocketCanLink {
+    fn send(&mut self, frame: &BusFrame) -> Result<(), LinkError> {
+        self.port.transmit(frame)
+    }
+
+    fn recv_until(&mut self, deadline: Instant) -> Result<Option<BusFrame>, LinkError> {
+        self.port.receive_until(Some(deadline))
+    }
+
+    fn check_peer(&mut self) -> Result<(), LinkError> {
+        match self.child_exit() {
+            Some(why) => Err(self.dead(why)),
+            None => Ok(()),
+        }
+    }
 }
 
 /// Open the `can:<iface>` link. Unless `spawn_controller` is false, start
-/// `maglev-ctl --link can:<iface> --scenario <effective scenario>` found next to the current
-/// executable (the effective scenario is `scenario` as loaded, overrides included, written to a
-/// temporary file; `scenario_path` names the original in messages). `can_log`: candump -L log
-/// of every frame host-sim sends and receives.
+/// `maglev-ctl --link can:<iface>` through the one controller lifecycle ([`CtlProcess`]: the
+/// scenario as loaded is handed over, the process is ready once its socket is open). Then the
+/// configuration handshake (a mismatched controller is [`LinkError::ConfigMismatch`], before
+/// any tick). `scenario_path` names the original in messages; `can_log`: candump -L log of
+/// every frame host-sim sends and receives.
 pub fn open(
     iface: &str,
     scenario_path: &Path,
@@ -378,7 +373,12 @@ pub fn open(
     spawn_controller: bool,
 ) -> Result<Box<dyn ControllerLink>, LinkError> {
     let name = format!("can:{iface}");
-    let cfg = crate::amplifier::protocol_config(scenario).map_err(|e| transport(&name, e))?;
+    let protocol = |error| LinkError::Protocol {
+        link: name.clone(),
+        error,
+    };
+    let cfg = crate::amplifier::protocol_config(scenario).map_err(protocol)?;
+    let own = crate::amplifier::config_set(scenario).map_err(protocol)?;
     let port = SocketPort::open(iface, scenario.can.fd, can_log, &name)?;
     let mut link = SocketCanLink {
         name: name.clone(),
@@ -386,7 +386,6 @@ pub fn open(
         amps: Amplifiers::new(cfg),
         k: cfg.k(),
         child: None,
-        child_scenario: None,
         opened_at: Instant::now(),
         answered: false,
         last_frames: Vec::new(),
@@ -395,75 +394,27 @@ pub fn open(
         degraded_commands: 0,
     };
     if spawn_controller {
-        let exe = super::iceoryx::find_controller_exe().map_err(|e| match e {
-            LinkError::Transport { detail, .. } => transport(&name, detail),
-            other => other,
-        })?;
-        let path = write_effective_scenario(scenario, &name)?;
-        let child = Command::new(&exe)
-            .arg("--link")
-            .arg(&name)
-            .arg("--scenario")
-            .arg(&path)
-            .arg("--exit-with-parent")
-            .stdin(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .map_err(|e| {
-                transport(
-                    &name,
-                    format!(
-                        "cannot start `{}` for scenario `{}`: {e}; build it or use \
-                         --external-controller",
-                        exe.display(),
-                        scenario_path.display()
-                    ),
-                )
-            })?;
-        link.child_scenario = Some(path);
-        let mut child = child;
-        // maglev-ctl says READY_LINE on stderr once its socket is open; its stderr is passed
-        // on line by line. Waiting for it here keeps the controller's start-up out of the first
-        // tick (a realtime run's clock starts after `open`).
-        let (tx, rx) = std::sync::mpsc::channel::<()>();
-        if let Some(err) = child.stderr.take() {
-            std::thread::spawn(move || {
-                use std::io::BufRead;
-                let mut tx = Some(tx);
-                for line in std::io::BufReader::new(err).lines().map_while(Result::ok) {
-                    eprintln!("{line}");
-                    if line.contains(READY_LINE)
-                        && let Some(t) = tx.take()
-                    {
-                        let _ = t.send(());
-                    }
-                }
-            });
-        }
+        let process = |error| LinkError::Process {
+            link: name.clone(),
+            error,
+        };
+        let spec = CtlSpawn {
+            exe: None,
+            scenario: scenario.clone(),
+            args: CtlArgs::new(CtlLink::Can(iface.to_string()), scenario_path.to_path_buf()),
+        };
+        let mut child = CtlProcess::spawn(&spec).map_err(process)?;
+        // Keeps the controller's start-up out of the first tick (a realtime run's clock starts
+        // after `open`).
+        let ready = child.wait_ready(CONNECT_TIMEOUT).map_err(process);
         link.child = Some(child);
-        let t0 = Instant::now();
-        loop {
-            match rx.recv_timeout(Duration::from_millis(20)) {
-                Ok(()) => break,
-                Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
-                    // stderr closed without the line: it exited (or cannot say); fall through
-                    // to the first tick's checks.
-                    break;
-                }
-                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
-                    if let Some(why) = link.child_exit() {
-                        return Err(link.dead(why));
-                    }
-                    if t0.elapsed() > CONNECT_TIMEOUT {
-                        return Err(link.dead(format!(
-                            "maglev-ctl did not open {iface} within {} s",
-                            CONNECT_TIMEOUT.as_secs()
-                        )));
-                    }
-                }
-            }
-        }
+        ready?;
     }
+    let hint = format!(
+        "is `maglev-ctl --link {name}` running on the same interface (can.fd = {})?",
+        scenario.can.fd
+    );
+    can_handshake::plant_side(&mut link, &own, &name, CONNECT_TIMEOUT, &hint)?;
     link.opened_at = Instant::now();
     Ok(Box::new(link))
 }
@@ -478,13 +429,10 @@ impl SocketCanLink {
 
     /// If the controller process this link started has exited, why.
     fn child_exit(&mut self) -> Option<String> {
-        let child = self.child.as_mut()?;
-        match child.try_wait() {
-            Ok(Some(status)) => Some(format!(
-                "maglev-ctl exited ({status}); see its message above"
-            )),
-            _ => None,
-        }
+        let status = self.child.as_mut()?.exited()?;
+        Some(format!(
+            "maglev-ctl exited ({status}); see its message above"
+        ))
     }
 
     fn update_stats(&mut self) {
@@ -510,46 +458,15 @@ impl SocketCanLink {
         answer
     }
 
+    /// The process lifecycle's stop: SIGTERM at once (there is no stop message on the bus).
     fn stop_child(&mut self) -> Result<(), LinkError> {
-        let mut result = Ok(());
-        if let Some(mut child) = self.child.take() {
-            let exited_early = child.try_wait().ok().flatten();
-            if let Some(status) = exited_early {
-                if !status.success() {
-                    result = Err(self.dead(format!("maglev-ctl exited early ({status})")));
-                }
-            } else {
-                // SAFETY: kill(2) on the pid of a child we own and have not reaped.
-                unsafe {
-                    libc::kill(child.id() as libc::pid_t, libc::SIGTERM);
-                }
-                let t0 = Instant::now();
-                loop {
-                    match child.try_wait() {
-                        Ok(Some(status)) => {
-                            if !status.success() {
-                                result = Err(self
-                                    .dead(format!("maglev-ctl did not stop cleanly ({status})")));
-                            }
-                            break;
-                        }
-                        Ok(None) if t0.elapsed() < Duration::from_secs(3) => {
-                            std::thread::sleep(Duration::from_millis(10));
-                        }
-                        _ => {
-                            let _ = child.kill();
-                            let _ = child.wait();
-                            result = Err(self.dead("maglev-ctl ignored SIGTERM for 3 s; killed"));
-                            break;
-                        }
-                    }
-                }
-            }
+        match self.child.take() {
+            Some(mut p) => p.stop(Duration::ZERO).map_err(|error| LinkError::Process {
+                link: self.name.clone(),
+                error,
+            }),
+            None => Ok(()),
         }
-        if let Some(p) = self.child_scenario.take() {
-            let _ = std::fs::remove_file(p);
-        }
-        result
     }
 }
 
@@ -562,7 +479,10 @@ impl ControllerLink for SocketCanLink {
         let frames = self
             .amps
             .encode(sample)
-            .map_err(|e| transport(&self.name, e))?;
+            .map_err(|error| LinkError::Encode {
+                link: self.name.clone(),
+                error,
+            })?;
         for f in frames.iter() {
             self.port.transmit(f)?;
         }
@@ -589,7 +509,10 @@ impl ControllerLink for SocketCanLink {
             // Everything already queued first, so a process descheduled past its deadline
             // still finds an answer that did arrive.
             while let Some(f) = self.port.receive_until(None)? {
-                self.amps.push(&f);
+                // A repeated handshake answer is no command frame.
+                if !handshake::is_handshake(&f) {
+                    self.amps.push(&f);
+                }
             }
             if let Some(c) = self.take_answer(tick) {
                 self.answered = true;
@@ -652,7 +575,10 @@ impl ControllerLink for SocketCanLink {
 
     fn shutdown(&mut self) -> Result<(), LinkError> {
         let stopped = self.stop_child();
-        let logged = self.port.flush_log().map_err(|e| transport(&self.name, e));
+        let logged = self.port.flush_log().map_err(|error| LinkError::CanLog {
+            link: self.name.clone(),
+            error,
+        });
         stopped.and(logged)
     }
 }

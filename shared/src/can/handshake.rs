@@ -574,6 +574,7 @@ pub struct Responder {
     collector: Collector,
     outcome: Outcome,
     requested: bool,
+    plant: Option<Summary>,
 }
 
 impl Responder {
@@ -584,6 +585,7 @@ impl Responder {
             collector: Collector::new(own.version as u8),
             outcome: Outcome::Pending,
             requested: false,
+            plant: None,
         }
     }
 
@@ -595,6 +597,18 @@ impl Responder {
     /// Whether a request arrived.
     pub fn requested(&self) -> bool {
         self.requested
+    }
+
+    /// The decision when the plant's items never came: a digest-only mismatch.
+    pub fn give_up(&mut self) -> Outcome {
+        if let (Outcome::Pending, Some(plant)) = (self.outcome, self.plant) {
+            self.outcome = Outcome::Mismatch(Mismatch::Digest {
+                plant: plant.digest,
+                controller: self.own.digest(),
+                magnet_count: (plant.magnet_count, self.own.magnet_count() as u8),
+            });
+        }
+        self.outcome
     }
 
     /// Feed one frame; returns the frames to send (a repeated request is answered again).
@@ -609,6 +623,7 @@ impl Responder {
                     return out;
                 }
                 self.requested = true;
+                self.plant = Some(s);
                 if let Some(m) = summary_mismatch(&self.own, &s, false) {
                     self.outcome = Outcome::Mismatch(m);
                 } else if s.digest == self.own.digest() {
