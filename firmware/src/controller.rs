@@ -1,5 +1,8 @@
-//! The levitation controller: per-magnet PID (Eq. 5, [`crate::pid`]) + LQR actuator (Eq. 14,
-//! [`crate::lqr`]) + vertical estimator ([`crate::estimator`]) + the safety state machine.
+//! The levitation controller: a levitation law — the paper's per-magnet PID (Eq. 5,
+//! [`crate::pid`]) or the gap-holding law ([`crate::gap_law`], `ControllerParams::gap_law`) —
+//! + LQR actuator (Eq. 14, [`crate::lqr`]) + vertical estimator ([`crate::estimator`]) + the
+//! safety state machine (the same for both laws; on recovery the gap law keeps its
+//! integrators and forgets its previous command, the PID takes the bumpless transfer below).
 //!
 //! # Safety state machine
 //! Every call of [`Controller::step`] classifies its sample:
@@ -40,6 +43,7 @@ use maglev_shared::status::{command, sensor};
 use maglev_shared::{CommandSample, MAX_MAGNETS, SAMPLE_VERSION, SensorSample};
 
 use crate::estimator::{VerticalEstimate, VerticalEstimator};
+use crate::gap_law::GapLaw;
 use crate::lqr::LqrGains;
 use crate::pid::{PidGains, PidState, clampf, finite_or};
 
@@ -115,7 +119,9 @@ pub struct Controller {
     hold_ticks: u32,
     recover_ticks: u32,
     ideal_state: bool,
+    gap_law: bool,
     // Mutable state.
+    gap: GapLaw,
     pids: [PidState; MAX_MAGNETS],
     last_voltage_v: [f32; MAX_MAGNETS],
     last_force_n: f32,
@@ -189,6 +195,8 @@ impl Controller {
             hold_ticks: params.hold_ticks,
             recover_ticks: params.recover_ticks.max(1),
             ideal_state: params.ideal_state,
+            gap_law: params.gap_law,
+            gap: GapLaw::new(&params, t, k),
             pids: [PidState::default(); MAX_MAGNETS],
             last_voltage_v,
             last_force_n: 0.0,
@@ -233,6 +241,11 @@ impl Controller {
     /// The discrete PID coefficients in use (Eq. 5, see [`crate::pid`]).
     pub fn pid_gains(&self) -> &PidGains {
         &self.pid
+    }
+
+    /// The gap-holding law's state (used when `ControllerParams::gap_law`).
+    pub fn gap_law(&self) -> &GapLaw {
+        &self.gap
     }
 
     /// The LQR gains in use (Eq. 14).
@@ -356,6 +369,7 @@ impl Controller {
                 *v_last = v;
             }
             self.last_force_n *= 1.0 - frac;
+            self.gap.reseed();
             self.mode = Mode::Normal;
             self.ramp_n = 0;
             self.ramp_frac = 0.0;
@@ -373,21 +387,6 @@ impl Controller {
         self.mode = Mode::Normal;
         self.law_started = true;
         self.good_run = 0;
-        let mut limited = false;
-        for ((p, e), v) in self
-            .pids
-            .iter_mut()
-            .zip(errors.iter())
-            .zip(out.voltage_v.iter_mut())
-            .take(self.k)
-        {
-            if reseed {
-                self.pid.reseed(p, *e);
-            }
-            let (volt, lim) = self.pid.update(p, *e);
-            *v = volt;
-            limited |= lim;
-        }
         let (disp, vel) = if self.ideal_state && s.status & sensor::TRUTH_VALID != 0 {
             (s.truth_disp_m, s.truth_vel_mps)
         } else {
@@ -397,6 +396,31 @@ impl Controller {
             let est = self.estimator.estimate();
             (est.disp_m, est.vel_mps)
         };
+        let mut limited = false;
+        if self.gap_law {
+            if reseed {
+                self.gap.reseed();
+            }
+            limited = self
+                .gap
+                .step(&s.gap_m, &s.current_a, vel, &mut out.voltage_v)
+                .limited;
+        } else {
+            for ((p, e), v) in self
+                .pids
+                .iter_mut()
+                .zip(errors.iter())
+                .zip(out.voltage_v.iter_mut())
+                .take(self.k)
+            {
+                if reseed {
+                    self.pid.reseed(p, *e);
+                }
+                let (volt, lim) = self.pid.update(p, *e);
+                *v = volt;
+                limited |= lim;
+            }
+        }
         let (force, force_lim) = self.lqr.force(disp, vel);
         out.lqr_force_n = force;
         out.status = command::ACTIVE;

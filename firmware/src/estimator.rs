@@ -138,6 +138,14 @@ impl VerticalEstimator {
         {
             y += *w * (*h - self.nominal_gap_m);
         }
+        self.update_measured(y, accel_mps2);
+    }
+
+    /// One tick with the position measurement `y` already formed (the same filter for any
+    /// coordinate: [`crate::gap_law`] runs one on pitch, with y = the least-squares gap slope
+    /// and the "accelerometer" = Σ d_k G_k / I_vT from the measured forces).
+    #[inline]
+    pub fn update_measured(&mut self, y: f32, accel_mps2: Option<f32>) {
         let accel = match accel_mps2 {
             Some(a) if a.abs() <= ACCEL_PLAUSIBLE_MPS2 => Some(a),
             _ => None,

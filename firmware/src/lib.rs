@@ -7,6 +7,8 @@
 //! * [`pid`] — per-magnet PID on e_k = γ0 − i_k/h_k (Eq. 5) with the V0 feed-forward
 //!   (NOTES #7), anti-windup, filtered derivative, voltage limits; the discretisation is
 //!   documented there.
+//! * [`gap_law`] — the gap-holding law (`controller.law = "gap"`): heave/pitch state feedback
+//!   on the projected gap errors with integral action and skyhook damping, an exact flux loop.
 //! * [`lqr`] — the LQR actuator g = −(√(2 M0 χ) u̇_v + χ u_v) (Eqs. 9–15, NOTES #10).
 //! * [`estimator`] — u_v, u̇_v from the accelerometer and the gaps (3rd-order complementary
 //!   filter), or the plant's truth with `ideal_state`.
@@ -18,6 +20,7 @@
 
 pub mod controller;
 pub mod estimator;
+pub mod gap_law;
 pub mod lqr;
 pub mod pid;
 

@@ -12,6 +12,7 @@ pub mod batch;
 pub mod canlog;
 pub mod commands;
 pub mod ctl;
+pub mod design;
 pub mod figures;
 pub mod link;
 pub mod output;

@@ -9,7 +9,11 @@ use maglev_shared::config::Scenario;
 use toml::{Table, Value};
 
 /// Optional fields that do not appear in a serialised default scenario but may be set.
-const OPTIONAL_KEYS: &[&str] = &["magnets.inductance_override_hm", "sim.duration_s"];
+const OPTIONAL_KEYS: &[&str] = &[
+    "magnets.inductance_override_hm",
+    "sim.duration_s",
+    "controller.gap.gains",
+];
 
 /// Load `path`, apply `sets` (each `a.b.c=value`), deserialise and validate.
 pub fn load(path: &Path, sets: &[String]) -> Result<Scenario> {
@@ -28,7 +32,7 @@ pub fn from_toml_str(text: &str, sets: &[String]) -> Result<Scenario> {
         .try_into()
         .map_err(|e: toml::de::Error| anyhow!("{}", e.message()))?;
     scenario.validate().map_err(|e| anyhow!("{e}"))?;
-    Ok(scenario)
+    crate::design::with_designed_gains(scenario).map_err(|e| anyhow!("controller.gap: {e}"))
 }
 
 /// Whether `key` (a dotted TOML path) names a field of [`Scenario`].

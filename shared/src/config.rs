@@ -143,6 +143,141 @@ pub struct ControllerConfig {
     pub lqr: LqrConfig,
     /// Safety thresholds and reactions.
     pub safety: SafetyConfig,
+    /// Which levitation law runs (`"paper"`: Eq. 5 per magnet; `"gap"`: the gap-holding law).
+    pub law: LawForm,
+    /// The gap-holding law's design (used with `law = "gap"`).
+    pub gap: GapLawConfig,
+}
+
+// ---- The gap-holding law's fields (issue 10): one block, ported as a unit. ----
+
+/// The levitation law the controller runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
+pub enum LawForm {
+    /// The paper's per-magnet PID on γ = i/h (Eq. 5): holds the force, not the gap (NOTES #8).
+    Paper,
+    /// Heave/pitch state feedback on the gaps with integral action and skyhook damping, through
+    /// an exact flux loop (`maglev_firmware::gap_law`); gains from `host-sim design`.
+    Gap,
+}
+
+/// Design weights of the gap-holding law (`host-sim design` turns them into gains by a
+/// discrete LQR on each rigid mode; `gains` overrides the result).
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+pub struct GapLawConfig {
+    /// Gap bandwidth f_g: the car follows the rail below it, rides over it above [Hz].
+    pub bandwidth_hz: f64,
+    /// Integral weight: the ∫e state is weighted as e at this frequency [Hz] (0 = none).
+    pub integral_hz: f64,
+    /// Ride-comfort weight on the modal acceleration, relative to (2π f_g)²·gap error [-].
+    pub comfort_weight: f64,
+    /// Skyhook weight on the absolute modal velocity, relative to (2π f_g)·gap error [-].
+    pub skyhook_weight: f64,
+    /// Weight on the modal acceleration command, relative to the comfort term [-].
+    pub control_weight: f64,
+    /// Time constant τ_c of the inner flux loop V = R0 i + Γ0 (γ_ref − γ)/τ_c [s].
+    pub flux_tau_s: f64,
+    /// Command delay in the design model [ticks].
+    pub delay_ticks: u32,
+    /// Limit of each modal acceleration command (heave; pitch: divided by max |d_k|) [m/s²].
+    pub accel_limit_mps2: f64,
+    /// Gains (k_int, k_gap, k_vel, k_acc, k_prev) given directly instead of designed.
+    pub gains: Option<[f64; 5]>,
+}
+
+impl Default for GapLawConfig {
+    fn default() -> Self {
+        Self {
+            bandwidth_hz: 1.0,
+            integral_hz: 0.3,
+            comfort_weight: 1.0,
+            skyhook_weight: 1.0,
+            control_weight: 0.01,
+            flux_tau_s: 0.01,
+            delay_ticks: 1,
+            accel_limit_mps2: 4.9,
+            gains: None,
+        }
+    }
+}
+
+impl Scenario {
+    /// This scenario on the paper's law with the paper's ideal LQR state (`law = "paper"`,
+    /// `estimator = "ideal"`): what the reproduction's paper studies run.
+    pub fn with_paper_law(mut self) -> Self {
+        self.controller.law = LawForm::Paper;
+        self.controller.estimator = EstimatorForm::Ideal;
+        self
+    }
+}
+
+impl GapLawConfig {
+    fn validate(&self) -> Result<(), ConfigError> {
+        range_open(
+            "controller.gap.bandwidth_hz",
+            self.bandwidth_hz,
+            0.0,
+            50.0,
+            "0 < f_g <= 50 Hz",
+        )?;
+        range(
+            "controller.gap.integral_hz",
+            self.integral_hz,
+            0.0,
+            50.0,
+            "0 <= f_i <= 50 Hz",
+        )?;
+        range_open(
+            "controller.gap.comfort_weight",
+            self.comfort_weight,
+            0.0,
+            1e6,
+            "0 < w_a <= 1e6",
+        )?;
+        range(
+            "controller.gap.skyhook_weight",
+            self.skyhook_weight,
+            0.0,
+            1e6,
+            "0 <= w_v <= 1e6",
+        )?;
+        range_open(
+            "controller.gap.control_weight",
+            self.control_weight,
+            0.0,
+            1e6,
+            "0 < w_u <= 1e6",
+        )?;
+        range_open(
+            "controller.gap.flux_tau_s",
+            self.flux_tau_s,
+            0.0,
+            1.0,
+            "0 < τ_c <= 1 s",
+        )?;
+        range(
+            "controller.gap.delay_ticks",
+            self.delay_ticks as f64,
+            0.0,
+            1.0,
+            "0 or 1 tick",
+        )?;
+        range_open(
+            "controller.gap.accel_limit_mps2",
+            self.accel_limit_mps2,
+            0.0,
+            9.81,
+            "0 < a_max <= g",
+        )?;
+        for v in self.gains.iter().flatten() {
+            range("controller.gap.gains", *v, -1e9, 1e9, "finite, |k| <= 1e9")?;
+        }
+        Ok(())
+    }
 }
 
 /// The LQR actuator on the car's vertical motion (Eqs. 9–15).
@@ -588,6 +723,14 @@ impl Scenario {
             1e9,
             "0 < g_max <= 1e9 N",
         )?;
+        c.gap.validate()?;
+        if c.law == LawForm::Gap && c.loop_form == LoopForm::Paper {
+            return Err(ConfigError {
+                field: path("controller.law"),
+                value: f64::NAN,
+                allowed: "\"paper\" with controller.loop = \"paper\" (the plant's continuous law is Eq. 5)",
+            });
+        }
         let s = &c.safety;
         range_open(
             "controller.safety.gap_min_m",
@@ -975,6 +1118,8 @@ impl Default for ControllerConfig {
             estimator_bandwidth_hz: 0.2,
             lqr: LqrConfig::default(),
             safety: SafetyConfig::default(),
+            law: LawForm::Paper,
+            gap: GapLawConfig::default(),
         }
     }
 }

@@ -118,6 +118,32 @@ pub struct ControllerParams {
     pub recover_ticks: u32,
     /// Bandwidth of the measured vertical estimator [Hz] (observer poles at exp(−2π f T)).
     pub estimator_bandwidth_hz: f32,
+    // ---- the gap-holding law (`maglev_firmware::gap_law`, issue 10) ----
+    /// Run the gap-holding law instead of the paper's Eq. 5 PID.
+    pub gap_law: bool,
+    /// Modal gains (normalised, per unit modal acceleration) from `host-sim design`:
+    /// u = −(k_int ∫e + k_gap e + k_vel v + k_acc a + k_prev u⁻); k_int [1/s³].
+    pub gap_k_int: f32,
+    /// k_gap [1/s²] on the projected gap error e (heave [m], pitch [rad]).
+    pub gap_k_gap: f32,
+    /// k_vel [1/s] on the absolute modal velocity (skyhook).
+    pub gap_k_vel: f32,
+    /// k_acc [-] on the modal acceleration from the measured forces.
+    pub gap_k_acc: f32,
+    /// k_prev [-] on the previous (delayed) command.
+    pub gap_k_prev: f32,
+    /// Inner flux loop time constant τ_c [s].
+    pub gap_flux_tau_s: f32,
+    /// Heave acceleration command limit [m/s²] (pitch: divided by max |d_k|).
+    pub gap_accel_limit_mps2: f32,
+    /// Coil resistance R0 [Ω] (Eq. 4).
+    pub resistance_ohm: f32,
+    /// Γ0 [H·m] (Eq. 4).
+    pub inductance_hm: f32,
+    /// κ0 [N·m²/A²]: G = κ0 (i/h)² (Eq. 3).
+    pub kappa0: f32,
+    /// Pitch inertia I_vT [kg·m²] (Eq. 1).
+    pub pitch_inertia_kgm2: f32,
 }
 
 impl ControllerParams {
@@ -126,6 +152,10 @@ impl ControllerParams {
         let d = VehicleDerived::from_scenario(s);
         let c = &s.controller;
         let (k_pos, k_vel) = lqr_gains(d.total_mass_kg, c.lqr.chi);
+        // The gap law's gains: `controller.gap.gains`, which the host fills from its design
+        // (`host-sim design`) when a scenario is loaded; none → all 0 (the law then only holds
+        // the weight through its flux loop).
+        let gap = c.gap.gains.unwrap_or([0.0; 5]);
         let mut pos = [0.0f32; MAX_MAGNETS];
         for (p, d) in pos.iter_mut().zip(s.vehicle.magnet_positions_m.iter()) {
             *p = *d as f32;
@@ -156,6 +186,18 @@ impl ControllerParams {
             ramp_s: c.safety.ramp_s as f32,
             recover_ticks: c.safety.recover_ticks,
             estimator_bandwidth_hz: c.estimator_bandwidth_hz as f32,
+            gap_law: c.law == crate::config::LawForm::Gap,
+            gap_k_int: gap[0] as f32,
+            gap_k_gap: gap[1] as f32,
+            gap_k_vel: gap[2] as f32,
+            gap_k_acc: gap[3] as f32,
+            gap_k_prev: gap[4] as f32,
+            gap_flux_tau_s: c.gap.flux_tau_s as f32,
+            gap_accel_limit_mps2: c.gap.accel_limit_mps2 as f32,
+            resistance_ohm: s.magnets.resistance_ohm as f32,
+            inductance_hm: d.inductance_hm as f32,
+            kappa0: d.kappa0 as f32,
+            pitch_inertia_kgm2: d.pitch_inertia_kgm2 as f32,
         }
     }
 }

@@ -12,6 +12,9 @@ fn scenario(file: &str, sets: &[&str]) -> Scenario {
         "irregularity.enabled=false".into(),
         "wind.enabled=false".into(),
         "speed_kmh=300".into(),
+        // Table 3's gains: the paper's law (issue 10 made the gap law the files' default).
+        "controller.law=paper".into(),
+        "controller.estimator=ideal".into(),
     ];
     all.extend(sets.iter().map(|s| s.to_string()));
     maglev_host_sim::scenario::load(&hil_config(file), &all).unwrap()

@@ -12,7 +12,9 @@ fn load(name: &str, sets: &[&str]) -> Scenario {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../hil-configs")
         .join(name);
-    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    // These studies are about the paper's law (issue 10 made the gap law the files' default).
+    let pin = ["controller.law=paper", "controller.estimator=ideal"];
+    let sets: Vec<String> = pin.iter().chain(sets).map(|s| s.to_string()).collect();
     maglev_host_sim::scenario::load(&path, &sets).unwrap()
 }
 

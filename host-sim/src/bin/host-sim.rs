@@ -26,6 +26,8 @@ enum Cmd {
     Modal(commands::modal::Args),
     /// Generate the turbulent wind field; writes wind.csv and a PSD/coherence plot.
     Wind(commands::wind::Args),
+    /// The gap-holding law's gains (discrete LQR), poles and margins for a scenario.
+    Design(commands::design::Args),
     /// Validate a scenario and print it back.
     Check {
         /// Scenario TOML.
@@ -45,6 +47,7 @@ fn main() -> ExitCode {
         Cmd::Reproduce(a) => commands::reproduce::execute(a),
         Cmd::Modal(a) => commands::modal::execute(a),
         Cmd::Wind(a) => commands::wind::execute(a),
+        Cmd::Design(a) => commands::design::execute(a),
         Cmd::Check { scenario, sets } => {
             maglev_host_sim::scenario::load(&scenario, &sets).map(|s| {
                 println!("{s:#?}");

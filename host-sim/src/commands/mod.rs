@@ -1,4 +1,5 @@
 //! The subcommands of `host-sim`; each module has its `Args` (clap) and `execute`.
+pub mod design;
 pub mod modal;
 pub mod reproduce;
 pub mod run;

@@ -111,7 +111,9 @@ pub fn execute(args: Args) -> Result<()> {
     let start = Instant::now();
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create `{}`", args.out.display()))?;
-    let load = |name: &str| crate::scenario::load(&args.configs.join(name), &args.sets);
+    let load = |name: &str| {
+        crate::scenario::load(&args.configs.join(name), &args.sets).map(Scenario::with_paper_law)
+    };
     let ems = load("ems-mg.toml")?;
     let eds = load("eds-mg.toml")?;
     let tr06 = load("tr06.toml")?;

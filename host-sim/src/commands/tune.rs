@@ -477,7 +477,7 @@ fn plot(traces: &[Trace], path: &std::path::Path, title: &str) -> Result<()> {
 
 /// Run the subcommand.
 pub fn execute(args: Args) -> Result<()> {
-    let base = crate::scenario::load(&args.scenario, &args.sets)?;
+    let base = crate::scenario::load(&args.scenario, &args.sets)?.with_paper_law(); // tunes Eq. 5
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create `{}`", args.out.display()))?;
     let (report, traces, relay) = tune_with_relay_trace(&base, &args)?;

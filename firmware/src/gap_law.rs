@@ -1,0 +1,329 @@
+//! The gap-holding law (`controller.law = "gap"`, issue 10): rigid-mode state feedback on the
+//! measured gaps with integral action and skyhook damping, through an exact inner flux loop.
+//!
+//! # Why this structure
+//! The paper's Eq. 5 regulates γ_k = i_k/h_k, i.e. the force G_k = κ0 γ_k² (Eq. 3), not the gap
+//! (NOTES #8, #19): any steady lift makes the car drift. A rigid car (Eq. 1) has two degrees of
+//! freedom under its magnets, heave u_v and pitch θ_v; per-magnet gap integrators fight over
+//! the remaining K − 2 "bending" directions the car cannot move in. So the law works on modes:
+//!
+//! 1. **Projection** (Eq. 2: h_k − h0 = u_v + d_k θ_v − u_j(x_k) + r(x_k)): least squares over
+//!    the magnet positions gives the heave gap error e_h = Σ w_k (h_k − h0) (intercept) and the
+//!    pitch gap error e_p = Σ s_k (h_k − h0) (slope), s_k = (d_k − d̄)/Σ(d_j − d̄)².
+//! 2. **Modal state feedback** per mode (normalised: a commanded modal acceleration u, heave
+//!    [m/s²], pitch [rad/s²]):
+//!    u = −(k_int ∫e + k_gap e + k_vel v + k_acc a + k_prev u⁻), clamped to ±a_max.
+//!    v is the *absolute* modal velocity (skyhook: damping the car, not the gap, so the rail's
+//!    roughness is not differentiated into the ride); a the modal acceleration the magnets
+//!    produce now, from the measured forces (a_h = Σ G_k/M0 − g, a_p = Σ d_k G_k / I_vT); u⁻ the
+//!    previous command (the one-tick delay state). The gains are a discrete LQR at the control
+//!    period on the model q⁺ = q + T e, ė = v, v̇ = a, ȧ = (u(t − delay) − a)/τ_c
+//!    (`host-sim design`, `host-sim/src/design/`): with the rail as the disturbance, k_gap
+//!    sets how closely the car follows the rail (the gap bandwidth) and k_vel the skyhook; ∫e
+//!    removes any steady gap error (steady lift, mass or κ errors).
+//! 3. **Force split**: modal force F = M0 (g + u_h) and moment M = I_vT u_p go to the magnets
+//!    by the minimum-norm solution of Σ G_k = F, Σ d_k G_k = M: G_ref,k = a_k F + b_k M
+//!    (no bending load).
+//! 4. **Flux loop** (Eq. 4, Γ0 γ̇ + R0 h γ = V, exactly linearised with the measured i, h):
+//!    γ_ref = √(G_ref/κ0) (= γ0 √(G_ref/f0k)) and V = R0 i + Γ0 (γ_ref − γ)/τ_c, so
+//!    γ̇ = (γ_ref − γ)/τ_c; clamped to the amplifier's limits.
+//!
+//! Anti-windup: when a voltage or a modal command is at its limit, an integrator is not moved
+//! further from zero. The paper's LQR actuator (χ, Eq. 14) runs beside it unchanged
+//! ([`crate::controller`]).
+//!
+//! The absolute velocities come from estimators, not the plant: heave from the accelerometer and
+//! e_h ([`crate::estimator`]); pitch from the same filter with y = e_p and the "accelerometer"
+//! Σ d_k G_k / I_vT computed from the measured currents and gaps (its bias state absorbs the
+//! unknown steady aerodynamic moment; below the estimator bandwidth the gap slope wins).
+
+use maglev_shared::MAX_MAGNETS;
+use maglev_shared::params::ControllerParams;
+
+use crate::estimator::VerticalEstimator;
+use crate::pid::{clampf, finite_or};
+
+/// Standard gravity [m/s²], as the plant uses (`maglev_shared::GRAVITY_MPS2`).
+const GRAVITY_MPS2: f32 = maglev_shared::GRAVITY_MPS2 as f32;
+
+/// One mode's memory: integrator ∫e and the previous command u⁻.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ModeState {
+    /// ∫e dt [m·s] or [rad·s].
+    pub integral: f32,
+    /// Previous modal command u⁻ [m/s²] or [rad/s²].
+    pub prev_command: f32,
+}
+
+/// What one tick of the law computed (for diagnostics and tests).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct GapLawOutput {
+    /// Heave and pitch gap errors (e_h [m], e_p [rad]).
+    pub gap_error: [f32; 2],
+    /// Heave and pitch commands (u_h [m/s²], u_p [rad/s²]).
+    pub command: [f32; 2],
+    /// Some voltage or modal command hit its limit.
+    pub limited: bool,
+}
+
+/// The gap-holding law's constants and memory (module docs). `Copy`, allocation-free.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GapLaw {
+    k: usize,
+    period_s: f32,
+    gains: [f32; 5],
+    nominal_gap_m: f32,
+    kappa0: f32,
+    inv_kappa0: f32,
+    resistance_ohm: f32,
+    flux_gain: f32,
+    voltage_min_v: f32,
+    voltage_max_v: f32,
+    total_mass_kg: f32,
+    inv_mass: f32,
+    pitch_inertia: f32,
+    inv_inertia: f32,
+    limit: [f32; 2],
+    positions: [f32; MAX_MAGNETS],
+    heave_w: [f32; MAX_MAGNETS],
+    slope_w: [f32; MAX_MAGNETS],
+    split_f: [f32; MAX_MAGNETS],
+    split_m: [f32; MAX_MAGNETS],
+    pitch: VerticalEstimator,
+    modes: [ModeState; 2],
+}
+
+impl GapLaw {
+    /// Precompute from the parameters (non-finite values → 0; a non-positive τ_c → 10 ms).
+    pub fn new(p: &ControllerParams, period_s: f32, k: usize) -> Self {
+        let k = k.min(MAX_MAGNETS);
+        let mut positions = [0.0f32; MAX_MAGNETS];
+        for (o, d) in positions
+            .iter_mut()
+            .zip(p.magnet_positions_m.iter())
+            .take(k)
+        {
+            *o = finite_or(*d, 0.0);
+        }
+        let (heave_w, slope_w, split_f, split_m) = projections(&positions, k);
+        let kappa0 = finite_or(p.kappa0, 0.0).max(0.0);
+        let mass = finite_or(p.total_mass_kg, 0.0).max(0.0);
+        let inertia = finite_or(p.pitch_inertia_kgm2, 0.0).max(0.0);
+        let tau = finite_or(p.gap_flux_tau_s, 0.0);
+        let tau = if tau > 0.0 { tau } else { 0.01 };
+        let d_max = positions.iter().fold(0.0f32, |m, d| m.max(d.abs()));
+        let a_max = finite_or(p.gap_accel_limit_mps2, 0.0).abs();
+        let (lo, hi) = (
+            finite_or(p.voltage_min_v, 0.0),
+            finite_or(p.voltage_max_v, 0.0),
+        );
+        let (lo, hi) = if lo <= hi { (lo, hi) } else { (hi, lo) };
+        Self {
+            k,
+            period_s,
+            gains: [
+                finite_or(p.gap_k_int, 0.0),
+                finite_or(p.gap_k_gap, 0.0),
+                finite_or(p.gap_k_vel, 0.0),
+                finite_or(p.gap_k_acc, 0.0),
+                finite_or(p.gap_k_prev, 0.0),
+            ],
+            nominal_gap_m: finite_or(p.nominal_gap_m, 0.0),
+            kappa0,
+            inv_kappa0: if kappa0 > 0.0 { 1.0 / kappa0 } else { 0.0 },
+            resistance_ohm: finite_or(p.resistance_ohm, 0.0),
+            flux_gain: finite_or(p.inductance_hm, 0.0) / tau,
+            voltage_min_v: lo,
+            voltage_max_v: hi,
+            total_mass_kg: mass,
+            inv_mass: if mass > 0.0 { 1.0 / mass } else { 0.0 },
+            pitch_inertia: inertia,
+            inv_inertia: if inertia > 0.0 { 1.0 / inertia } else { 0.0 },
+            limit: [a_max, if d_max > 0.0 { a_max / d_max } else { 0.0 }],
+            positions,
+            heave_w,
+            slope_w,
+            split_f,
+            split_m,
+            pitch: VerticalEstimator::new(
+                period_s,
+                p.estimator_bandwidth_hz,
+                &positions,
+                k,
+                p.nominal_gap_m,
+            ),
+            modes: [ModeState::default(); 2],
+        }
+    }
+
+    /// The modal memories (heave, pitch).
+    pub fn modes(&self) -> &[ModeState; 2] {
+        &self.modes
+    }
+
+    /// The pitch estimate (θ_v relative to the rail's slope at low frequency, θ̇_v absolute).
+    pub fn pitch_estimate(&self) -> crate::estimator::VerticalEstimate {
+        self.pitch.estimate()
+    }
+
+    /// Forget the previous commands (after a hold or a ramp); integrators are kept.
+    pub fn reseed(&mut self) {
+        for m in self.modes.iter_mut() {
+            m.prev_command = 0.0;
+        }
+    }
+
+    /// One tick: gaps `gap_m` and currents `current_a` (first K finite and plausible, checked
+    /// by the caller), absolute heave velocity `heave_vel_mps`; writes the voltages.
+    #[inline]
+    pub fn step(
+        &mut self,
+        gap_m: &[f32; MAX_MAGNETS],
+        current_a: &[f32; MAX_MAGNETS],
+        heave_vel_mps: f32,
+        voltage_v: &mut [f32; MAX_MAGNETS],
+    ) -> GapLawOutput {
+        let mut gamma = [0.0f32; MAX_MAGNETS];
+        let (mut e_h, mut e_p, mut force, mut moment) = (0.0f32, 0.0f32, 0.0f32, 0.0f32);
+        for ((((g, h), i), (hw, sw)), d) in gamma
+            .iter_mut()
+            .zip(gap_m.iter())
+            .zip(current_a.iter())
+            .zip(self.heave_w.iter().zip(self.slope_w.iter()))
+            .zip(self.positions.iter())
+            .take(self.k)
+        {
+            // The caller guarantees h ≥ GAP_FLOOR_M > 0.
+            *g = *i / *h;
+            let f = self.kappa0 * *g * *g;
+            let e = *h - self.nominal_gap_m;
+            e_h += hw * e;
+            e_p += sw * e;
+            force += f;
+            moment += d * f;
+        }
+        let acc_p = moment * self.inv_inertia;
+        self.pitch.update_measured(e_p, Some(acc_p));
+        let acc_h = force * self.inv_mass - GRAVITY_MPS2;
+        let [heave, pitch] = self.modes;
+        let (u_h, lim_h) = self.mode_command(&heave, e_h, heave_vel_mps, acc_h, self.limit[0]);
+        let vel_p = self.pitch.estimate().vel_mps;
+        let (u_p, lim_p) = self.mode_command(&pitch, e_p, vel_p, acc_p, self.limit[1]);
+        let f_total = self.total_mass_kg * (GRAVITY_MPS2 + u_h);
+        let m_total = self.pitch_inertia * u_p;
+        let mut v_limited = false;
+        for (((v, g), i), (af, bm)) in voltage_v
+            .iter_mut()
+            .zip(gamma.iter())
+            .zip(current_a.iter())
+            .zip(self.split_f.iter().zip(self.split_m.iter()))
+            .take(self.k)
+        {
+            let g_ref = (af * f_total + bm * m_total).max(0.0);
+            let gamma_ref = libm::sqrtf(g_ref * self.inv_kappa0);
+            let raw = self.resistance_ohm * *i + self.flux_gain * (gamma_ref - *g);
+            let out = clampf(raw, self.voltage_min_v, self.voltage_max_v);
+            v_limited |= out != raw;
+            *v = if out.is_nan() { 0.0 } else { out };
+        }
+        let dt = self.period_s;
+        let [heave, pitch] = &mut self.modes;
+        advance(heave, e_h, u_h, dt, v_limited || lim_h);
+        advance(pitch, e_p, u_p, dt, v_limited || lim_p);
+        GapLawOutput {
+            gap_error: [e_h, e_p],
+            command: [u_h, u_p],
+            limited: v_limited || lim_h || lim_p,
+        }
+    }
+
+    /// u = −(k_int ∫e + k_gap e + k_vel v + k_acc a + k_prev u⁻) clamped to ±`limit`; returns
+    /// it and whether it was limited (a NaN from overflowing inputs gives 0, limited).
+    #[inline]
+    fn mode_command(&self, st: &ModeState, e: f32, v: f32, a: f32, limit: f32) -> (f32, bool) {
+        let [ki, kg, kv, ka, kp] = self.gains;
+        let raw = -(ki * st.integral + kg * e + kv * v + ka * a + kp * st.prev_command);
+        let c = clampf(raw, -limit, limit);
+        if c.is_nan() {
+            (0.0, true)
+        } else {
+            (c, c != raw)
+        }
+    }
+}
+
+/// Integrate e (conditional anti-windup: not further from zero while `limited`) and keep u.
+#[inline]
+fn advance(st: &mut ModeState, e: f32, u: f32, dt: f32, limited: bool) {
+    if !(limited && e * st.integral > 0.0) {
+        st.integral += dt * e;
+    }
+    st.prev_command = u;
+}
+
+type Weights = [f32; MAX_MAGNETS];
+
+/// Least-squares intercept/slope weights and the minimum-norm force/moment split over the
+/// first `k` positions (module docs). Coincident magnets (or K = 1): heave only.
+fn projections(d: &Weights, k: usize) -> (Weights, Weights, Weights, Weights) {
+    let (mut hw, mut sw, mut sf, mut sm) = (
+        [0.0; MAX_MAGNETS],
+        [0.0; MAX_MAGNETS],
+        [0.0; MAX_MAGNETS],
+        [0.0; MAX_MAGNETS],
+    );
+    if k == 0 {
+        return (hw, sw, sf, sm);
+    }
+    let n = k as f32;
+    let s1: f32 = d.iter().take(k).sum();
+    let s2: f32 = d.iter().take(k).map(|x| x * x).sum();
+    let mean = s1 / n;
+    let var = s2 - s1 * mean; // Σ (d − d̄)²
+    // Minimum-norm split: G = Aᵀ (A Aᵀ)⁻¹ [F; M], A = [1ᵀ; dᵀ], det = K s2 − s1² = K var.
+    let det = n * var;
+    for j in 0..k.min(MAX_MAGNETS) {
+        let dj = d.get(j).copied().unwrap_or(0.0);
+        let (h, s, f, m) = if var > 1.0e-9 {
+            let slope = (dj - mean) / var;
+            (
+                1.0 / n - mean * slope,
+                slope,
+                (s2 - s1 * dj) / det,
+                (n * dj - s1) / det,
+            )
+        } else {
+            (1.0 / n, 0.0, 1.0 / n, 0.0)
+        };
+        if let (Some(a), Some(b), Some(c), Some(e)) =
+            (hw.get_mut(j), sw.get_mut(j), sf.get_mut(j), sm.get_mut(j))
+        {
+            (*a, *b, *c, *e) = (h, s, f, m);
+        }
+    }
+    (hw, sw, sf, sm)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn projections_invert_the_rigid_modes() {
+        let mut d = [0.0f32; MAX_MAGNETS];
+        d[..4].copy_from_slice(&[9.0, 3.0, -2.0, -9.0]);
+        let (hw, sw, sf, sm) = projections(&d, 4);
+        // A pure heave u and pitch θ gap pattern is recovered exactly.
+        let (u, th) = (0.003f32, -0.0004f32);
+        let e: [f32; 4] = core::array::from_fn(|k| u + d[k] * th);
+        let eh: f32 = (0..4).map(|k| hw[k] * e[k]).sum();
+        let ep: f32 = (0..4).map(|k| sw[k] * e[k]).sum();
+        assert!((eh - u).abs() < 1e-6 && (ep - th).abs() < 1e-7, "{eh} {ep}");
+        // The split produces exactly F and M.
+        let (f, m) = (5.0e5f32, 2.0e5f32);
+        let g: [f32; 4] = core::array::from_fn(|k| sf[k] * f + sm[k] * m);
+        let fs: f32 = g.iter().sum();
+        let ms: f32 = (0..4).map(|k| d[k] * g[k]).sum();
+        assert!((fs - f).abs() < 0.5 && (ms - m).abs() < 1.0, "{fs} {ms}");
+    }
+}

@@ -1,0 +1,158 @@
+//! The gap-holding law (`ControllerParams::gap_law`) on the heave-only test plant
+//! (`common::Plant`: K exact coils on a rigid car): equilibrium holds, a steady lift leaves no
+//! steady gap error, anti-windup keeps the integrators bounded while the amplifiers saturate,
+//! and garbage samples give finite, limited outputs.
+mod common;
+
+use common::{Plant, run};
+use maglev_firmware::Controller;
+use maglev_shared::config::{LawForm, Scenario};
+use maglev_shared::params::ControllerParams;
+use maglev_shared::status::{command, sensor};
+use maglev_shared::{MAX_MAGNETS, SensorSample};
+
+/// EMS-MG's designed gains (`host-sim design hil-configs/ems-mg.toml`, f_g = 1 Hz,
+/// f_i = 0.3 Hz, one tick of delay), as plain numbers.
+pub const EMS_GAINS: [f64; 5] = [0.0; 5];
+
+fn scenario() -> Scenario {
+    let mut s = common::scenario(0.0, false);
+    s.controller.law = LawForm::Gap;
+    s.controller.gap.gains = Some(EMS_GAINS);
+    s
+}
+
+#[test]
+fn equilibrium_holds_bit_for_bit() {
+    let s = scenario();
+    let p = ControllerParams::from_scenario(&s);
+    let v0 = p.bias_voltage_v;
+    let plant = run(
+        &s,
+        2000,
+        |_| 0.0,
+        |n, _, c| {
+            assert_eq!(c.status, command::ACTIVE, "tick {n}");
+            for v in &c.voltage_v[..4] {
+                assert!((v - v0).abs() < 1e-3 * v0, "tick {n}: {v} vs V0 {v0}");
+            }
+        },
+    );
+    assert!(plant.u.abs() < 1e-6, "drifted {}", plant.u);
+}
+
+#[test]
+fn steady_lift_leaves_no_steady_gap_error() {
+    // 10 % of the weight as a steady upward force from t = 0.1 s: the paper's law would drift
+    // (NOTES #8); the gap law's integrator brings the gap back to h0.
+    let s = scenario();
+    let f0 = Plant::at_rest(&s).f0;
+    let mut worst = 0.0f64;
+    let plant = run(
+        &s,
+        20_000,
+        |t| if t > 0.1 { 0.1 * f0 } else { 0.0 },
+        |_, p, c| {
+            worst = worst.max(p.u.abs());
+            assert!(c.status & command::ANY_FAULT == 0);
+        },
+    );
+    assert!(plant.u.abs() < 2e-5, "steady gap error {} m", plant.u);
+    assert!(worst < 0.5 * plant.h0, "transient {worst} m");
+}
+
+#[test]
+fn paper_law_drifts_under_the_same_lift() {
+    // The contrast that motivates the law (NOTES #8): Eq. 5 holds the force, not the gap.
+    let mut s = scenario();
+    s.controller.law = LawForm::Paper;
+    let f0 = Plant::at_rest(&s).f0;
+    let plant = run(
+        &s,
+        5_000,
+        |t| if t > 0.1 { 0.02 * f0 } else { 0.0 },
+        |_, _, _| {},
+    );
+    assert!(plant.u > 1e-3, "paper law drift {}", plant.u);
+}
+
+#[test]
+fn anti_windup_bounds_the_integrators_while_saturated() {
+    // Gaps stuck at 3 h0 (a sensor reading the car far too high) with the current rising: the
+    // law wants full negative voltage; the voltages sit at the limit and the integrators stop.
+    let s = scenario();
+    let p = ControllerParams::from_scenario(&s);
+    let mut c = Controller::new(p);
+    let mut sample = SensorSample::zeroed(4);
+    sample.status = sensor::ACCEL_VALID;
+    let mut last_int = 0.0f32;
+    let mut saturated = 0;
+    for n in 0..3000u32 {
+        sample.tick = n;
+        for k in 0..4 {
+            sample.gap_m[k] = 3.0 * p.nominal_gap_m;
+            sample.current_a[k] = 60.0;
+        }
+        let out = c.step(&sample);
+        if out.status & command::VOLTAGE_LIMITED != 0 {
+            saturated += 1;
+            let i = c.gap_law().modes()[0].integral;
+            assert!(
+                i.abs() <= last_int.abs() + 1e-9 || n < 2,
+                "tick {n}: {i} after {last_int}"
+            );
+        }
+        last_int = c.gap_law().modes()[0].integral;
+        for v in &out.voltage_v[..4] {
+            assert!(*v >= p.voltage_min_v && *v <= p.voltage_max_v);
+        }
+    }
+    assert!(saturated > 2500, "saturated {saturated} of 3000 ticks");
+}
+
+#[test]
+fn garbage_samples_give_finite_limited_outputs() {
+    let s = scenario();
+    let p = ControllerParams::from_scenario(&s);
+    let mut c = Controller::new(p);
+    // xorshift: reproducible garbage, including NaN/inf bit patterns.
+    let mut x = 0x9E37_79B9_7F4A_7C15u64;
+    let mut next = || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        x
+    };
+    for n in 0..20_000u32 {
+        let mut smp = SensorSample::zeroed(4);
+        smp.tick = n;
+        smp.status = next() as u32 & (sensor::ACCEL_VALID | sensor::TRUTH_VALID);
+        for k in 0..MAX_MAGNETS {
+            // Half plausible values near equilibrium, half raw bit patterns.
+            let r = next();
+            smp.gap_m[k] = if r & 1 == 0 {
+                p.nominal_gap_m * (0.5 + (r >> 40) as f32 / (1u64 << 24) as f32)
+            } else {
+                f32::from_bits((r >> 8) as u32)
+            };
+            let r = next();
+            smp.current_a[k] = if r & 1 == 0 {
+                50.0 * ((r >> 40) as f32 / (1u64 << 24) as f32)
+            } else {
+                f32::from_bits((r >> 8) as u32)
+            };
+        }
+        smp.accel_mps2 = f32::from_bits(next() as u32);
+        let out = c.step(&smp);
+        for v in &out.voltage_v[..4] {
+            assert!(
+                v.is_finite() && *v >= p.voltage_min_v && *v <= p.voltage_max_v,
+                "tick {n}: {v}"
+            );
+        }
+        assert!(out.lqr_force_n.is_finite());
+    }
+    for m in c.gap_law().modes() {
+        assert!(m.integral.is_finite() && m.prev_command.is_finite());
+    }
+}

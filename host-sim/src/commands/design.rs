@@ -1,0 +1,104 @@
+//! `host-sim design <scenario.toml>`: the gap-holding law's gains from the scenario (discrete
+//! LQR per rigid mode, `crate::design`), its closed-loop poles and loop margins, and the numbers
+//! the firmware receives in `ControllerParams`.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use maglev_shared::params::ControllerParams;
+
+use crate::design::{self, lqr};
+
+/// Arguments of `host-sim design`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Scenario file (TOML).
+    pub scenario: PathBuf,
+    /// Override a scenario field, e.g. `--set controller.gap.bandwidth_hz=0.8` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+}
+
+/// Run the subcommand.
+pub fn execute(args: Args) -> anyhow::Result<()> {
+    let mut s = crate::scenario::load(&args.scenario, &args.sets)?;
+    s.controller.gap.gains = None;
+    let d = design::design(&s).context("gap-law design")?;
+    let g = &s.controller.gap;
+    println!(
+        "{}: T = {} s, f_g = {} Hz, f_i = {} Hz, w_a = {}, w_v = {}, w_u = {}, tau_c = {} s, delay = {} tick(s)",
+        s.name,
+        s.sim.control_period_s,
+        g.bandwidth_hz,
+        g.integral_hz,
+        g.comfort_weight,
+        g.skyhook_weight,
+        g.control_weight,
+        g.flux_tau_s,
+        g.delay_ticks
+    );
+    println!(
+        "Q = diag{:?}, R = {:.4e}; DARE by doubling: {} iterations, residual {:.2e}",
+        d.q_diag,
+        d.r,
+        d.lqr.iterations,
+        lqr::residual(
+            &d.model.a,
+            &d.model.b,
+            &nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_vec(d.q_diag.clone())),
+            d.r,
+            &d.lqr.p
+        )
+    );
+    println!("closed-loop poles (z, |z|, f [Hz], zeta):");
+    let cl = lqr::closed_loop(&d.model.a, &d.model.b, &d.lqr.gain);
+    let t = s.sim.control_period_s;
+    for z in cl.complex_eigenvalues().iter() {
+        let sc = z.ln() / t;
+        let wn = sc.norm();
+        println!(
+            "  {:>+.6} {:>+.6}i  |z| = {:.6}  f = {:8.4}  zeta = {:.3}",
+            z.re,
+            z.im,
+            z.norm(),
+            wn / (2.0 * core::f64::consts::PI),
+            if wn > 0.0 { -sc.re / wn } else { 1.0 }
+        );
+    }
+    let m = &d.margins;
+    println!(
+        "margins at the plant input: gain x{:.2} up / x{:.3} down ({:.1} dB / {:.1} dB), phase {:.1} deg at {:.3} Hz, delay {:.1} ms ({:.1} ticks)",
+        m.gain_up,
+        m.gain_down,
+        20.0 * m.gain_up.log10(),
+        20.0 * m.gain_down.log10(),
+        m.phase_deg,
+        m.crossover_hz,
+        m.delay_s * 1e3,
+        m.delay_s / t
+    );
+    let (mass, inertia) = design::modal_masses(&s);
+    println!(
+        "modal masses: heave M0 = {mass:.0} kg, pitch I_vT = {inertia:.4e} kg m^2 (force = M0 (g + u_h), moment = I_vT u_p)"
+    );
+    s.controller.gap.gains = Some(d.gains);
+    let p = ControllerParams::from_scenario(&s);
+    println!("ControllerParams (gap law):");
+    println!("  gap_law: {}", p.gap_law);
+    println!("  gap_k_int: {:e}  [1/s^3]", p.gap_k_int);
+    println!("  gap_k_gap: {:e}  [1/s^2]", p.gap_k_gap);
+    println!("  gap_k_vel: {:e}  [1/s]", p.gap_k_vel);
+    println!("  gap_k_acc: {:e}", p.gap_k_acc);
+    println!("  gap_k_prev: {:e}", p.gap_k_prev);
+    println!("  gap_flux_tau_s: {:e}", p.gap_flux_tau_s);
+    println!("  gap_accel_limit_mps2: {:e}", p.gap_accel_limit_mps2);
+    println!(
+        "  resistance_ohm: {:e}  inductance_hm: {:e}  kappa0: {:e}  pitch_inertia_kgm2: {:e}  total_mass_kg: {:e}",
+        p.resistance_ohm, p.inductance_hm, p.kappa0, p.pitch_inertia_kgm2, p.total_mass_kg
+    );
+    println!(
+        "as a scenario override: --set 'controller.gap.gains=[{}, {}, {}, {}, {}]'",
+        d.gains[0], d.gains[1], d.gains[2], d.gains[3], d.gains[4]
+    );
+    Ok(())
+}

@@ -1,0 +1,98 @@
+//! The design against independent computations.
+use nalgebra::{DMatrix, DVector};
+
+use super::*;
+
+fn ems() -> Scenario {
+    let mut s = Scenario::default();
+    s.controller.law = maglev_shared::config::LawForm::Gap;
+    s
+}
+
+/// The plain Riccati recursion P ← Q + AᵀPA − AᵀPB(R + BᵀPB)⁻¹BᵀPA, iterated to its fixed
+/// point: an independent check of the doubling algorithm.
+fn riccati_recursion(a: &DMatrix<f64>, b: &DVector<f64>, q: &DMatrix<f64>, r: f64) -> DMatrix<f64> {
+    let mut p = q.clone();
+    for _ in 0..2_000_000 {
+        let s = r + (b.transpose() * &p * b)[0];
+        let pb = a.transpose() * &p * b;
+        let next = q + a.transpose() * &p * a - &pb * pb.transpose() / s;
+        let done = (&next - &p).norm() <= 1e-12 * next.norm();
+        p = next;
+        if done {
+            break;
+        }
+    }
+    p
+}
+
+#[test]
+fn riccati_residual_and_poles() {
+    for delay in [0, 1] {
+        let mut s = ems();
+        s.controller.gap.delay_ticks = delay;
+        let d = design(&s).unwrap();
+        let q = DMatrix::from_diagonal(&DVector::from_vec(d.q_diag.clone()));
+        let res = lqr::residual(&d.model.a, &d.model.b, &q, d.r, &d.lqr.p);
+        assert!(res < 1e-9, "residual {res}");
+        let cl = lqr::closed_loop(&d.model.a, &d.model.b, &d.lqr.gain);
+        for z in cl.complex_eigenvalues().iter() {
+            assert!(z.norm() < 1.0 - 1e-6, "pole {z} not inside the unit circle");
+        }
+        // LQR margins: at least 6 dB down / up-to-2 gain and 30° phase in discrete time.
+        assert!(d.margins.phase_deg > 30.0, "{:?}", d.margins);
+        assert!(d.margins.gain_up > 2.0, "{:?}", d.margins);
+    }
+}
+
+#[test]
+fn doubling_matches_the_plain_recursion() {
+    // A coarser period so the plain recursion converges in reasonable time.
+    let mut s = ems();
+    s.sim.control_period_s = 0.005;
+    s.controller.gap.integral_hz = 0.5;
+    s.controller.gap.flux_tau_s = 0.02;
+    let d = design(&s).unwrap();
+    let q = DMatrix::from_diagonal(&DVector::from_vec(d.q_diag.clone()));
+    let p = riccati_recursion(&d.model.a, &d.model.b, &q, d.r);
+    let rel = (&p - &d.lqr.p).norm() / p.norm();
+    assert!(rel < 1e-6, "SDA vs recursion {rel}");
+    let k = lqr::gain(&d.model.a, &d.model.b, &p, d.r);
+    assert!((&k - &d.lqr.gain).norm() / k.norm() < 1e-6);
+}
+
+#[test]
+fn model_matches_the_continuous_chain_for_a_held_command() {
+    // With the command held, a follows the Euler flux step and v, e integrate it exactly
+    // (a linear within each tick): compare with a 1000-substep integration of the same law.
+    let (t, tau) = (1e-3, 0.01);
+    let m = ModeModel::new(t, tau, 0).unwrap();
+    let mut x = DVector::from_vec(vec![0.0, 0.001, -0.01, 0.2]);
+    let u = 0.7;
+    let x_model = &m.a * &x + &m.b * u;
+    let (mut e, mut v, a0) = (x[1], x[2], x[3]);
+    let slope = (u - a0) / tau; // dγ/dt constant over the tick
+    let n = 1000;
+    let h = t / n as f64;
+    for i in 0..n {
+        let tm = (i as f64 + 0.5) * h;
+        let a = a0 + slope * tm;
+        e += h * (v + 0.5 * h * a);
+        v += h * a;
+    }
+    x[0] += t * 0.001;
+    assert!((x_model[0] - x[0]).abs() < 1e-15);
+    assert!((x_model[1] - e).abs() < 1e-12, "{} {e}", x_model[1]);
+    assert!((x_model[2] - v).abs() < 1e-12);
+    assert!((x_model[3] - (a0 + slope * t)).abs() < 1e-12);
+}
+
+#[test]
+fn rail_step_settles_without_steady_error() {
+    let d = design(&ems()).unwrap();
+    let y = rail_step_response(&d, 30_000);
+    assert!(y.last().unwrap().abs() < 1e-3, "{}", y.last().unwrap());
+    // Overshoot bounded (well damped).
+    let peak = y.iter().cloned().fold(f64::MIN, f64::max);
+    assert!(peak < 0.5, "overshoot {peak}");
+}
