@@ -13,7 +13,13 @@ use maglev_shared::{MAX_MAGNETS, SensorSample};
 
 /// EMS-MG's designed gains (`host-sim design hil-configs/ems-mg.toml`, f_g = 1 Hz,
 /// f_i = 0.3 Hz, one tick of delay), as plain numbers.
-pub const EMS_GAINS: [f64; 5] = [0.0; 5];
+pub const EMS_GAINS: [f64; 5] = [
+    469.2347926258875,
+    370.40850807475897,
+    79.98035368244446,
+    4.990926618799686,
+    0.5501108998337789,
+];
 
 fn scenario() -> Scenario {
     let mut s = common::scenario(0.0, false);
