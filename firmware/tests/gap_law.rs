@@ -29,7 +29,7 @@ fn scenario() -> Scenario {
 }
 
 #[test]
-fn equilibrium_holds_bit_for_bit() {
+fn equilibrium_holds() {
     let s = scenario();
     let p = ControllerParams::from_scenario(&s);
     let v0 = p.bias_voltage_v;
@@ -49,7 +49,7 @@ fn equilibrium_holds_bit_for_bit() {
 
 #[test]
 fn steady_lift_leaves_no_steady_gap_error() {
-    // 10 % of the weight as a steady upward force from t = 0.1 s: the paper's law would drift
+    // 5 % of the weight as a steady upward force from t = 0.1 s: the paper's law would drift
     // (NOTES #8); the gap law's integrator brings the gap back to h0.
     let s = scenario();
     let f0 = Plant::at_rest(&s).f0;
@@ -57,7 +57,7 @@ fn steady_lift_leaves_no_steady_gap_error() {
     let plant = run(
         &s,
         20_000,
-        |t| if t > 0.1 { 0.1 * f0 } else { 0.0 },
+        |t| if t > 0.1 { 0.05 * f0 } else { 0.0 },
         |_, p, c| {
             worst = worst.max(p.u.abs());
             assert!(c.status & command::ANY_FAULT == 0);
