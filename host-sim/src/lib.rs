@@ -13,6 +13,7 @@ pub mod campaign;
 pub mod canlog;
 pub mod commands;
 pub mod ctl;
+pub mod design;
 pub mod figures;
 pub mod link;
 pub mod output;

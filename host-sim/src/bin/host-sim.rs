@@ -28,6 +28,8 @@ enum Cmd {
     Wind(commands::wind::Args),
     /// Monte Carlo campaigns: plan, run a shard (Slurm/Kubernetes arrays), merge with percentiles.
     Campaign(commands::campaign::Args),
+    /// The gap-holding law's gains (discrete LQR), poles and margins for a scenario.
+    Design(commands::design::Args),
     /// Validate a scenario and print it back.
     Check {
         /// Scenario TOML.
@@ -59,6 +61,7 @@ fn main() -> ExitCode {
         Cmd::Modal(a) => commands::modal::execute(a),
         Cmd::Wind(a) => commands::wind::execute(a),
         Cmd::Campaign(a) => commands::campaign::execute(a),
+        Cmd::Design(a) => commands::design::execute(a),
         Cmd::Check { scenario, sets } => {
             maglev_host_sim::scenario::load(&scenario, &sets).map(|s| {
                 println!("{s:#?}");

@@ -1,5 +1,6 @@
 //! The subcommands of `host-sim`; each module has its `Args` (clap) and `execute`.
 pub mod campaign;
+pub mod design;
 pub mod modal;
 pub mod reproduce;
 pub mod run;

@@ -43,7 +43,11 @@ pub struct Args {
 
 /// The scenarios and grids of the arguments.
 fn plan(args: &Args) -> Result<Plan> {
-    let load = |v: Vehicle| crate::scenario::load(&args.configs.join(v.config_file()), &args.sets);
+    // The paper's studies run the paper's law (Eq. 5), whatever the shipped default is.
+    let load = |v: Vehicle| {
+        crate::scenario::load(&args.configs.join(v.config_file()), &args.sets)
+            .map(maglev_shared::config::Scenario::with_paper_law)
+    };
     let speeds = if args.quick {
         "150:600:50"
     } else {

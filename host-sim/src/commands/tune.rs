@@ -185,7 +185,7 @@ fn print_relay(report: &TuneReport, o: &TuneOptions) {
 
 /// Run the subcommand.
 pub fn execute(args: Args) -> Result<()> {
-    let base = crate::scenario::load(&args.scenario, &args.sets)?;
+    let base = crate::scenario::load(&args.scenario, &args.sets)?.with_paper_law(); // tunes Eq. 5
     let o = args.options()?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create `{}`", args.out.display()))?;
