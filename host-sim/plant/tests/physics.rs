@@ -542,8 +542,8 @@ fn paper_load_form_adds_the_aerodynamic_terms() {
         res.push((rec.load_form, peak, lift));
     }
     println!("{res:?}");
-    assert_eq!(res[0].0, "physical");
-    assert_eq!(res[1].0, "paper");
+    assert_eq!(res[0].0, maglev_shared::config::GuidewayLoadForm::Physical);
+    assert_eq!(res[1].0, maglev_shared::config::GuidewayLoadForm::Paper);
     // extra static deflection of F_y spread over the 4 magnets of the centred car (same
     // influence line as the weight); M_z/d_k cancels pairwise for the symmetric layout
     let extra: f64 = [3.125, 9.375, 15.625, 21.875]

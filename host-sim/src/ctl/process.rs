@@ -97,7 +97,7 @@ pub struct CtlArgs {
     #[arg(long, default_value_t = 100)]
     pub peer_timeout_ms: u64,
     /// How long to wait for the plant side (its handshake) [s], at most one day.
-    #[arg(long, default_value_t = 30.0, value_parser = parse_connect_timeout)]
+    #[arg(long, default_value_t = 30.0, value_parser = parse_connect_timeout, allow_negative_numbers = true)]
     pub connect_timeout_s: f64,
     /// Busy-poll this long after a sample before napping in `--nap-us` steps [µs].
     #[arg(long, default_value_t = 2000)]

@@ -391,11 +391,14 @@ impl ControllerLink for CanLoopback {
         self.send_frames(&frames);
         self.stats.samples_sent += 1;
         // The firmware node: receive everything, answer every complete tick.
+        let mut answered = false;
         while self.bus.borrow().pending(Side::Controller) > 0 {
-            self.node.poll();
+            answered |= self.node.poll().is_some();
         }
-        // In-process nothing else can arrive: an open tick's deadline has passed.
-        if self.node.tick_open() {
+        // In-process nothing else can arrive: the period's deadline has passed. An open tick is
+        // closed as degraded; a period in which no frame arrived at all (a lost FD frame) is
+        // stepped as missing, as the firmware's deadline timer does.
+        if self.node.tick_open() || !answered {
             self.node.expire();
         }
         Ok(())

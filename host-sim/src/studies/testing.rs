@@ -31,7 +31,7 @@ pub fn point(edit: impl FnOnce(&mut Metrics)) -> PointResult {
         a_v_max_mps2: 0.1,
         a_mid_max_mps2: 1.0,
         a_mid_max_le100hz_mps2: 0.5,
-        a_mid_max_midpoint_mps2: 0.1,
+        a_car_mid_max_mps2: 0.1,
         mid_disp_max_m: 0.005,
         gap_min_m: 0.018,
         gap_max_m: 0.022,
@@ -50,6 +50,7 @@ pub fn point(edit: impl FnOnce(&mut Metrics)) -> PointResult {
         error: None,
         safety_trip_s: None,
         histories: Vec::new(),
+        interrupted: false,
     }
 }
 
