@@ -187,6 +187,8 @@ def check_candump(db, path, t, ignore_unknown=False):
                 t.check(s.minimum - half <= float(v) <= s.maximum + half,
                         f"{where}: {msg.name}.{s.name} = {v} outside [{s.minimum}, {s.maximum}]")
         c = dec.get("Counter")
+        if c is None:  # frames without a rolling counter (the configuration handshake)
+            continue
         if fid in last_counter and c != (last_counter[fid] + 1) & 0xFF:
             gaps += 1
         last_counter[fid] = c

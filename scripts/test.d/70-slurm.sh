@@ -10,6 +10,7 @@ cargo build -q --locked --profile test -p maglev-host-sim --bins
 B=$(pwd)/target/debug/host-sim
 spec=hil-configs/campaigns/ci-slurm.toml
 work=$(mktemp -d /tmp/maglev-slurm.XXXXXX)
+chmod 755 "$work"   # munged needs every directory above its socket searchable by all
 cleanup() { bash scripts/slurm/cluster.sh stop "$work/cluster" >/dev/null 2>&1 || true; rm -rf "$work"; }
 trap cleanup EXIT
 pass=0; fail=0
