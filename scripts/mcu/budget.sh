@@ -17,10 +17,12 @@
 # README.md).
 set -euo pipefail
 source "$(dirname "$0")/env.sh"
-# measured (worst tick, FD bus): tick 1974 / 2422 / 3265, step 436 / 655 / 1084 for K = 2 / 4 / 8
-# (before the codec work of issue 7: tick 3871 / 4451 / 5560)
-declare -A BUDGET=([2]=2400 [4]=2900 [8]=3900)
-declare -A STEP_BUDGET=([2]=600 [4]=1000 [8]=1400)
+# measured (worst tick, FD bus), gap law (the shipped default): tick 2211 / 2722 / 3701,
+# step 671 / 956 / 1521 for K = 2 / 4 / 8; paper law: tick 1974 / 2422 / 3265, step 436 / 655 / 1084
+# (before the codec work of issue 7: tick 3871 / 4451 / 5560). Budgets: measured + ~15 %; the
+# K = 4 step budget stays the 1000-instruction goal.
+declare -A BUDGET=([2]=2550 [4]=3150 [8]=4250)
+declare -A STEP_BUDGET=([2]=780 [4]=1000 [8]=1750)
 check=0; build=1
 for a in "$@"; do
   case "$a" in
