@@ -9,9 +9,11 @@
 pub mod amplifier;
 pub mod analysis;
 pub mod batch;
+pub mod bound;
 pub mod canlog;
 pub mod commands;
 pub mod ctl;
+pub mod faults;
 pub mod figures;
 pub mod link;
 pub mod output;

@@ -627,6 +627,7 @@ fn run_scenario_inner(
     let mut error: Option<String> = None;
     let mut stopped_by_event = false;
     let mut last_cmd = CommandSample::zeroed(k);
+    let fault_plan = crate::faults::FaultPlan::from_scenario(scenario);
     let start = Instant::now();
     let t0_ns = mono_ns() + 2 * period_ns;
     for tick in 0..ticks_planned {
@@ -675,7 +676,7 @@ fn run_scenario_inner(
             }
         };
         if !paper {
-            plant.apply(&command);
+            plant.apply(&fault_plan.applied(sample.tick, &command));
         }
         last_cmd = command;
         let (stop, finished) = match advance_plant(&mut plant) {

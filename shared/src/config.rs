@@ -42,6 +42,12 @@ pub struct Scenario {
     pub sim: SimConfig,
     /// CAN bus settings (used by the CAN links).
     pub can: CanConfig,
+    /// The true plant's parameters apart from the design values (issue 10 robustness).
+    pub plant_error: PlantErrorConfig,
+    /// Sensor noise and bias on what the plant reports (issue 10 robustness).
+    pub sensors: SensorsConfig,
+    /// Faults injected during the run (`[[faults]]`, issue 10 robustness / issue 12).
+    pub faults: Vec<FaultConfig, MAX_FAULTS>,
 }
 
 /// How the car body's pitch inertia is computed (NOTES #3).
@@ -857,7 +863,7 @@ impl Scenario {
             8_000_000.0,
             "can.bitrate_bps ..= 8 Mbit/s",
         )?;
-        Ok(())
+        self.validate_robustness()
     }
 }
 
@@ -929,6 +935,9 @@ impl Default for Scenario {
             wind: WindConfig::default(),
             sim: SimConfig::default(),
             can: CanConfig::default(),
+            plant_error: PlantErrorConfig::default(),
+            sensors: SensorsConfig::default(),
+            faults: Vec::new(),
         }
     }
 }
@@ -1101,6 +1110,190 @@ impl Default for CanConfig {
             data_bitrate_bps: 5_000_000,
             interface: string_of("vcan0"),
         }
+    }
+}
+
+// ---- Robustness (issue 10): plant ≠ model, sensor noise, faults. One block, to port as is. ----
+
+/// Largest number of `[[faults]]` entries.
+pub const MAX_FAULTS: usize = 16;
+
+/// The TRUE plant's parameters as multiples of the scenario's (design) values; the controller
+/// keeps the design values. 1 = no error.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+pub struct PlantErrorConfig {
+    /// Car mass and pitch inertia (M0, I_vT) [-].
+    pub mass_scale: f64,
+    /// Magnet force constant κ0 (G = κ0 (i/h)², Eq. 3) [-].
+    pub kappa_scale: f64,
+    /// Coil resistance R0 (Eq. 4) [-].
+    pub resistance_scale: f64,
+    /// Coil inductance Γ0 (Eq. 4) [-].
+    pub inductance_scale: f64,
+}
+
+impl Default for PlantErrorConfig {
+    fn default() -> Self {
+        Self {
+            mass_scale: 1.0,
+            kappa_scale: 1.0,
+            resistance_scale: 1.0,
+            inductance_scale: 1.0,
+        }
+    }
+}
+
+/// Noise and bias on the sensor readings the plant reports (seeded from `seed`, deterministic);
+/// the plant's truth and its recording are untouched. 0 = ideal sensors.
+#[derive(Clone, Debug, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+pub struct SensorsConfig {
+    /// RMS of white noise on each gap reading [m] (e.g. 20e-6).
+    pub gap_noise_m: f64,
+    /// RMS of white noise on each current reading [A] (e.g. 0.1).
+    pub current_noise_a: f64,
+    /// RMS of white noise on the accelerometer [m/s²] (e.g. 0.05).
+    pub accel_noise_mps2: f64,
+    /// Constant accelerometer bias [m/s²].
+    pub accel_bias_mps2: f64,
+}
+
+/// Which fault a `[[faults]]` entry injects (its parameters are fields of [`FaultConfig`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
+pub enum FaultKind {
+    /// Magnet `magnet`'s amplifier delivers 0 V whatever it is commanded.
+    AmplifierDead,
+    /// Each CAN frame of the `can-loopback` link (both directions) is lost with probability
+    /// `rate` (seeded).
+    CanFrameLoss,
+}
+
+/// One `[[faults]]` entry: a kind, its parameters, and when it acts.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(Serialize, Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct FaultConfig {
+    /// The fault.
+    pub kind: FaultKind,
+    /// First tick it acts on.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub start_tick: u32,
+    /// Ticks it lasts; absent = to the end of the run.
+    #[cfg_attr(
+        feature = "serde",
+        serde(default, skip_serializing_if = "Option::is_none")
+    )]
+    pub duration_ticks: Option<u32>,
+    /// `amplifier_dead`: the magnet (0-based, nose first).
+    #[cfg_attr(
+        feature = "serde",
+        serde(default, skip_serializing_if = "Option::is_none")
+    )]
+    pub magnet: Option<u32>,
+    /// `can_frame_loss`: probability a frame is lost (0..=1).
+    #[cfg_attr(
+        feature = "serde",
+        serde(default, skip_serializing_if = "Option::is_none")
+    )]
+    pub rate: Option<f64>,
+}
+
+fn fault_field(i: usize, name: &str) -> String<64> {
+    use core::fmt::Write;
+    let mut out = String::new();
+    let _ = write!(out, "faults[{i}].{name}");
+    out
+}
+
+impl Scenario {
+    fn validate_robustness(&self) -> Result<(), ConfigError> {
+        let e = &self.plant_error;
+        for (f, v) in [
+            ("plant_error.mass_scale", e.mass_scale),
+            ("plant_error.kappa_scale", e.kappa_scale),
+            ("plant_error.resistance_scale", e.resistance_scale),
+            ("plant_error.inductance_scale", e.inductance_scale),
+        ] {
+            range(f, v, 0.5, 2.0, "0.5..=2 (a multiple of the design value)")?;
+        }
+        let n = &self.sensors;
+        range(
+            "sensors.gap_noise_m",
+            n.gap_noise_m,
+            0.0,
+            1e-3,
+            "0..=1e-3 m RMS",
+        )?;
+        range(
+            "sensors.current_noise_a",
+            n.current_noise_a,
+            0.0,
+            10.0,
+            "0..=10 A RMS",
+        )?;
+        range(
+            "sensors.accel_noise_mps2",
+            n.accel_noise_mps2,
+            0.0,
+            10.0,
+            "0..=10 m/s² RMS",
+        )?;
+        range(
+            "sensors.accel_bias_mps2",
+            n.accel_bias_mps2,
+            -10.0,
+            10.0,
+            "-10..=10 m/s²",
+        )?;
+        let k = self.magnet_count() as f64;
+        for (i, f) in self.faults.iter().enumerate() {
+            let err = |name: &str, value: f64, allowed: &'static str| ConfigError {
+                field: fault_field(i, name),
+                value,
+                allowed,
+            };
+            if let Some(d) = f.duration_ticks
+                && d == 0
+            {
+                return Err(err(
+                    "duration_ticks",
+                    0.0,
+                    ">= 1 tick, or absent (to the end)",
+                ));
+            }
+            let (magnet, rate) = match f.kind {
+                FaultKind::AmplifierDead => (true, false),
+                FaultKind::CanFrameLoss => (false, true),
+            };
+            match (magnet, f.magnet) {
+                (true, None) => return Err(err("magnet", f64::NAN, "required: 0..K-1")),
+                (true, Some(m)) if m as f64 >= k => {
+                    return Err(err(
+                        "magnet",
+                        m as f64,
+                        "0..K-1 (vehicle.magnet_positions_m)",
+                    ));
+                }
+                (false, Some(m)) => {
+                    return Err(err("magnet", m as f64, "absent for this kind"));
+                }
+                _ => {}
+            }
+            match (rate, f.rate) {
+                (true, None) => return Err(err("rate", f64::NAN, "required: 0..=1")),
+                (true, Some(r)) if !(0.0..=1.0).contains(&r) => {
+                    return Err(err("rate", r, "0..=1"));
+                }
+                (false, Some(r)) => return Err(err("rate", r, "absent for this kind")),
+                _ => {}
+            }
+        }
+        Ok(())
     }
 }
 

@@ -28,7 +28,9 @@
 //!   with NOTES #2) and g = −(χ u_v + √(2M0χ) u̇_v) (Eq. 14) at the end of every plant step
 //!   (implicitly), so [`Plant::apply`] is ignored. No voltage or force limits apply in that form.
 pub mod irregularity;
+pub mod plant_error;
 pub mod recording;
+pub mod sensors;
 pub mod span;
 
 use maglev_shared::config::{EventAction, GuidewayLoadForm, LoopForm, ModalIntegration, Scenario};
@@ -213,6 +215,7 @@ pub struct Plant {
     recording: Recording,
     total_ticks: u32,
     events_reported: usize,
+    sensor_noise: sensors::SensorNoise,
 }
 
 impl Plant {
@@ -239,7 +242,11 @@ impl Plant {
         scenario
             .validate()
             .map_err(|e| PlantError::Invalid(e.to_string()))?;
-        let dv = VehicleDerived::from_scenario(scenario);
+        let (dv, r0_true) = plant_error::true_plant(
+            VehicleDerived::from_scenario(scenario),
+            scenario.magnets.resistance_ohm,
+            &scenario.plant_error,
+        );
         let s = scenario;
         let k = dv.magnet_count;
         if k == 0 || k > MAX_MAGNETS {
@@ -311,7 +318,7 @@ impl Plant {
             gamma0: dv.gamma0_apm,
             kappa0: dv.kappa0,
             ind: dv.inductance_hm,
-            r0: s.magnets.resistance_ohm,
+            r0: r0_true,
             h0: s.magnets.nominal_gap_m,
             v,
             car_length: s.vehicle.length_m,
@@ -374,6 +381,7 @@ impl Plant {
             recording,
             total_ticks,
             events_reported: 0,
+            sensor_noise: sensors::SensorNoise::new(&s.sensors, s.seed),
         };
         plant.init_equilibrium();
         plant.record_row();
@@ -516,6 +524,7 @@ impl Plant {
         s.truth_vel_mps = self.state.car.du_mps as f32;
         let valid = ((1u32 << k) - 1) << sensor::MAGNET_VALID_SHIFT;
         s.status = sensor::TRUTH_VALID | sensor::ACCEL_VALID | (valid & sensor::MAGNET_VALID_MASK);
+        self.sensor_noise.corrupt(&mut s);
         s
     }
 

@@ -26,6 +26,10 @@ enum Cmd {
     Modal(commands::modal::Args),
     /// Generate the turbulent wind field; writes wind.csv and a PSD/coherence plot.
     Wind(commands::wind::Args),
+    /// The best gap half-band vs a_v,max any rigid-car law could reach on the run's track.
+    Bound(commands::bound::Args),
+    /// The issue 10 grid: every vehicle, speed, wind and seed, plus the robustness list.
+    Levitation(commands::levitation::Args),
     /// Validate a scenario and print it back.
     Check {
         /// Scenario TOML.
@@ -45,6 +49,8 @@ fn main() -> ExitCode {
         Cmd::Reproduce(a) => commands::reproduce::execute(a),
         Cmd::Modal(a) => commands::modal::execute(a),
         Cmd::Wind(a) => commands::wind::execute(a),
+        Cmd::Bound(a) => commands::bound::execute(a),
+        Cmd::Levitation(a) => commands::levitation::execute(a),
         Cmd::Check { scenario, sets } => {
             maglev_host_sim::scenario::load(&scenario, &sets).map(|s| {
                 println!("{s:#?}");

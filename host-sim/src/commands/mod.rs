@@ -1,4 +1,6 @@
 //! The subcommands of `host-sim`; each module has its `Args` (clap) and `execute`.
+pub mod bound;
+pub mod levitation;
 pub mod modal;
 pub mod reproduce;
 pub mod run;

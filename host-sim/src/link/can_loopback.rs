@@ -55,6 +55,8 @@ pub struct MemBus {
     pub dropped: u64,
     /// Frames carried.
     pub carried: u64,
+    /// Injected random frame loss (`[[faults]]` `can_frame_loss`) and the tick it is drawn for.
+    pub loss: Option<(crate::faults::FrameLoss, u32)>,
 }
 
 impl MemBus {
@@ -67,6 +69,7 @@ impl MemBus {
             time: Duration::ZERO,
             dropped: 0,
             carried: 0,
+            loss: None,
         }))
     }
 
@@ -78,6 +81,11 @@ impl MemBus {
     fn deliver(&mut self, from: Side, frame: &BusFrame) {
         if let Some(log) = self.log.as_mut() {
             log.record(self.time, frame, frame.fd_flags());
+        }
+        if let Some((loss, tick)) = self.loss.as_mut()
+            && loss.drops(*tick)
+        {
+            return; // on the wire (logged) but lost: no receiver gets it
         }
         let q = match from {
             Side::Amplifiers => &mut self.to_controller,
@@ -225,6 +233,9 @@ impl CanLoopback {
             None => None,
         };
         let bus = MemBus::new(log);
+        bus.borrow_mut().loss = crate::faults::FaultPlan::from_scenario(scenario)
+            .frame_loss()
+            .map(|l| (l, 0));
         let node =
             CtlNode::new(scenario, MemPort::new(&bus, Side::Controller)).map_err(transport)?;
         let period_s = scenario.sim.control_period_s;
@@ -320,6 +331,9 @@ impl ControllerLink for CanLoopback {
 
     fn send(&mut self, sample: &SensorSample) -> Result<(), LinkError> {
         self.bus.borrow_mut().set_time(self.period * sample.tick);
+        if let Some((_, tick)) = self.bus.borrow_mut().loss.as_mut() {
+            *tick = sample.tick;
+        }
         let frames = self.amps.encode(sample).map_err(transport)?;
         self.send_frames(&frames);
         self.stats.samples_sent += 1;

@@ -1,0 +1,148 @@
+//! Sensor noise (host-sim/plant/src/sensors.rs) and plant ≠ model (plant_error.rs).
+
+use maglev_plant::Plant;
+use maglev_plant::sensors::SensorNoise;
+use maglev_shared::SensorSample;
+use maglev_shared::config::{Scenario, SensorsConfig};
+
+fn cfg() -> SensorsConfig {
+    SensorsConfig {
+        gap_noise_m: 20e-6,
+        current_noise_a: 0.1,
+        accel_noise_mps2: 0.05,
+        accel_bias_mps2: 0.03,
+    }
+}
+
+/// Mean and RMS deviation of the noise each channel got over `n` ticks.
+fn stats(noise: &SensorNoise, n: u32) -> [(f64, f64); 3] {
+    let mut sum = [0.0f64; 3];
+    let mut sq = [0.0f64; 3];
+    for tick in 0..n {
+        let mut s = SensorSample::zeroed(4);
+        s.tick = tick;
+        s.gap_m[..4].fill(0.02);
+        s.current_a[..4].fill(25.0);
+        noise.corrupt(&mut s);
+        let d = [
+            s.gap_m[1] as f64 - 0.02f32 as f64,
+            s.current_a[3] as f64 - 25.0,
+            s.accel_mps2 as f64,
+        ];
+        for i in 0..3 {
+            sum[i] += d[i];
+            sq[i] += d[i] * d[i];
+        }
+    }
+    let n = n as f64;
+    std::array::from_fn(|i| {
+        let mean = sum[i] / n;
+        (mean, (sq[i] / n - mean * mean).sqrt())
+    })
+}
+
+#[test]
+fn noise_has_the_configured_rms_and_bias() {
+    let n = 40_000;
+    let [gap, cur, acc] = stats(&SensorNoise::new(&cfg(), 7), n);
+    // RMS of N draws is within a few 1/√(2N) ≈ 0.35 % of σ; f32 rounding of a 20 mm gap is
+    // ~2 nm, small beside 20 µm.
+    assert!((gap.1 - 20e-6).abs() < 0.03 * 20e-6, "gap rms {}", gap.1);
+    assert!((cur.1 - 0.1).abs() < 0.03 * 0.1, "current rms {}", cur.1);
+    assert!((acc.1 - 0.05).abs() < 0.03 * 0.05, "accel rms {}", acc.1);
+    assert!(
+        gap.0.abs() < 5.0 * 20e-6 / (n as f64).sqrt(),
+        "gap mean {}",
+        gap.0
+    );
+    assert!(
+        (acc.0 - 0.03).abs() < 5.0 * 0.05 / (n as f64).sqrt(),
+        "accel mean {}",
+        acc.0
+    );
+}
+
+#[test]
+fn noise_is_seeded_and_independent_between_ticks_and_seeds() {
+    let a = SensorNoise::new(&cfg(), 1);
+    let b = SensorNoise::new(&cfg(), 1);
+    let c = SensorNoise::new(&cfg(), 2);
+    let read = |n: &SensorNoise, tick| {
+        let mut s = SensorSample::zeroed(4);
+        s.tick = tick;
+        n.corrupt(&mut s);
+        s
+    };
+    assert_eq!(read(&a, 5), read(&b, 5));
+    assert_ne!(read(&a, 5), read(&c, 5));
+    assert_ne!(read(&a, 5).gap_m, read(&a, 6).gap_m);
+    // ideal sensors leave the sample bit for bit
+    let ideal = SensorNoise::new(&SensorsConfig::default(), 1);
+    assert!(ideal.is_ideal());
+    assert_eq!(read(&ideal, 3), SensorSample::zeroed(4));
+}
+
+fn short(mut s: Scenario) -> Scenario {
+    s.sim.duration_s = Some(0.02);
+    s.guideway.spans = 2;
+    s
+}
+
+#[test]
+fn the_plant_reports_noisy_readings_but_keeps_its_truth() {
+    let mut s = short(Scenario::default());
+    s.sensors = cfg();
+    let mut noisy = Plant::new(&s).unwrap();
+    let mut clean = Plant::new(&short(Scenario::default())).unwrap();
+    for _ in 0..5 {
+        let (a, b) = (noisy.sense(), clean.sense());
+        assert_ne!(a.gap_m, b.gap_m);
+        assert_eq!(a.truth_disp_m, b.truth_disp_m);
+        assert_eq!(a.truth_vel_mps, b.truth_vel_mps);
+        let cmd = maglev_shared::CommandSample {
+            voltage_v: [25.0; maglev_shared::sample::MAX_MAGNETS],
+            ..maglev_shared::CommandSample::zeroed(4)
+        };
+        noisy.apply(&cmd);
+        clean.apply(&cmd);
+        noisy.advance().unwrap();
+        clean.advance().unwrap();
+    }
+    // same commands, same physics: the recordings (truth) are identical
+    assert_eq!(noisy.recording().columns(), clean.recording().columns());
+}
+
+#[test]
+fn plant_error_moves_the_true_equilibrium_not_the_scenario() {
+    let mut s = short(Scenario::default());
+    s.plant_error.mass_scale = 1.2;
+    s.plant_error.kappa_scale = 1.5;
+    let p = Plant::new(&s).unwrap();
+    // the true magnets carry the true weight at h0: i = i0 √(m/κ) (Eq. 3)
+    let i = p.sense().current_a[0] as f64;
+    let expect = 25.0 * (1.2f64 / 1.5).sqrt();
+    assert!(
+        (i - expect).abs() < 1e-4 * expect,
+        "i = {i}, expected {expect}"
+    );
+    // and start at rest
+    assert!(
+        p.state.car.ddu_mps2.abs() < 1e-9,
+        "{}",
+        p.state.car.ddu_mps2
+    );
+    let w = p.recording().weight_n;
+    let w0 = Plant::new(&short(Scenario::default()))
+        .unwrap()
+        .recording()
+        .weight_n;
+    assert!((w / w0 - 1.2).abs() < 1e-12);
+    // resistance: the equilibrium voltage is the true R0 γ0 h
+    let mut s = short(Scenario::default());
+    s.plant_error.resistance_scale = 0.8;
+    let p = Plant::new(&s).unwrap();
+    let v0 = Plant::new(&short(Scenario::default()))
+        .unwrap()
+        .bias_voltages_v()[0];
+    assert!((p.bias_voltages_v()[0] / v0 - 0.8).abs() < 1e-12);
+}
