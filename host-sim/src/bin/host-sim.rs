@@ -30,6 +30,10 @@ enum Cmd {
     Bound(commands::bound::Args),
     /// The issue 10 grid: every vehicle, speed, wind and seed, plus the robustness list.
     Levitation(commands::levitation::Args),
+    /// Monte Carlo campaigns: plan, run a shard (Slurm/Kubernetes arrays), merge with percentiles.
+    Campaign(commands::campaign::Args),
+    /// The gap-holding law's gains (discrete LQR), poles and margins for a scenario.
+    Design(commands::design::Args),
     /// Validate a scenario and print it back.
     Check {
         /// Scenario TOML.
@@ -40,7 +44,18 @@ enum Cmd {
     },
 }
 
+/// A closed stdout (`host-sim modal … | head -1`) ends the process quietly, as for any Unix
+/// filter, instead of a panic in `println!`: the default action of SIGPIPE is restored (Rust
+/// ignores it, turning every later write into an EPIPE error that `println!` panics on).
+fn exit_quietly_on_broken_pipe() {
+    // SAFETY: resets the disposition of one signal to its default before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    exit_quietly_on_broken_pipe();
     let cli = Cli::parse();
     let result = match cli.cmd {
         Cmd::Run(a) => commands::run::execute(a),
@@ -51,6 +66,8 @@ fn main() -> ExitCode {
         Cmd::Wind(a) => commands::wind::execute(a),
         Cmd::Bound(a) => commands::bound::execute(a),
         Cmd::Levitation(a) => commands::levitation::execute(a),
+        Cmd::Campaign(a) => commands::campaign::execute(a),
+        Cmd::Design(a) => commands::design::execute(a),
         Cmd::Check { scenario, sets } => {
             maglev_host_sim::scenario::load(&scenario, &sets).map(|s| {
                 println!("{s:#?}");
@@ -61,7 +78,12 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("host-sim: error: {e:#}");
-            ExitCode::FAILURE
+            // Interrupted (130) and --fail-on (3) runs wrote complete outputs; CI tells them
+            // apart from errors (1) by the code.
+            match e.downcast_ref::<maglev_host_sim::output::RunExit>() {
+                Some(x) => ExitCode::from(x.exit_code()),
+                None => ExitCode::FAILURE,
+            }
         }
     }
 }

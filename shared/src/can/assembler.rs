@@ -48,7 +48,8 @@ pub struct LinkCounters {
     pub unknown_id: u32,
     /// Frames with an impossible field (e.g. another magnet count).
     pub bad_content: u32,
-    /// Valid frames of the other direction (ignored).
+    /// Valid frames of the other direction, and on the amplifier side the controller's status
+    /// frames (diagnostics, not part of a tick) — all ignored.
     pub foreign: u32,
     /// Accepted frames whose sender flagged a saturated value.
     pub saturated: u32,
@@ -559,6 +560,10 @@ impl CommandAssembler {
         }
         let k = self.cfg.k();
         let slot = match (self.cfg.mode, &d.message) {
+            (_, Message::ControllerStatus(_)) => {
+                inc(&mut self.counters.foreign);
+                return;
+            }
             (BusMode::Classic, Message::CommandStatus(_)) => SLOT_STATUS,
             (BusMode::Classic, Message::CommandVoltages(v))
                 if (v.group as usize) < k.div_ceil(frames::VOLTAGES_PER_FRAME) =>
