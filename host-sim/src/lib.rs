@@ -9,11 +9,13 @@
 pub mod amplifier;
 pub mod analysis;
 pub mod batch;
+pub mod bound;
 pub mod campaign;
 pub mod canlog;
 pub mod commands;
 pub mod ctl;
 pub mod design;
+pub mod faults;
 pub mod figures;
 pub mod link;
 pub mod output;

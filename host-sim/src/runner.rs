@@ -326,6 +326,7 @@ fn run_inner(
         counter: &counter,
         ticks_planned,
         magnets: scenario.magnet_count() as u32,
+        faults: crate::faults::FaultPlan::from_scenario(scenario),
     };
     let period_ns = (scenario.sim.control_period_s * 1e9).round() as u64;
     let start = Instant::now();
@@ -386,6 +387,8 @@ struct TickLoop<'a> {
     counter: &'a AtomicU64,
     ticks_planned: u64,
     magnets: u32,
+    /// Plant-side faults (`[[faults]]`), applied to each command before the plant sees it.
+    faults: crate::faults::FaultPlan,
 }
 
 /// How the tick loop ended.
@@ -431,7 +434,7 @@ fn run_ticks<P: Pacing>(tl: &mut TickLoop<'_>, pacing: &mut P) -> LoopEnd {
             },
         };
         if tl.link.is_some() {
-            tl.plant.apply(&command);
+            tl.plant.apply(&tl.faults.applied(sample.tick, &command));
         }
         last_cmd = command;
         let report = match tl.plant.advance() {

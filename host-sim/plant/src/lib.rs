@@ -47,6 +47,8 @@ mod car;
 mod coils;
 mod geometry;
 pub mod irregularity;
+pub mod plant_error;
+pub mod sensors;
 mod iteration;
 mod loop_closure;
 mod paper_loop;

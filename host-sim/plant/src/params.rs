@@ -92,7 +92,7 @@ impl Params {
                 gamma0: dv.gamma0_apm,
                 kappa0: dv.kappa0,
                 ind: dv.inductance_hm,
-                r0: s.magnets.resistance_ohm,
+                r0: s.magnets.resistance_ohm * s.plant_error.resistance_scale, // true R0
                 h0: s.magnets.nominal_gap_m,
                 v_min: s.magnets.voltage_min_v,
                 v_max: s.magnets.voltage_max_v,

@@ -31,6 +31,7 @@ pub struct Plant {
     pub(crate) recording: Recording,
     total_ticks: u32,
     events_reported: usize,
+    sensor_noise: crate::sensors::SensorNoise,
 }
 
 impl Plant {
@@ -58,7 +59,12 @@ impl Plant {
             .validate()
             .map_err(|e| PlantError::Invalid(e.to_string()))?;
         let s = scenario;
-        let dv = VehicleDerived::from_scenario(s);
+        // Plant ≠ model: the true plant's constants (plant_error.*); r0 is the true R0.
+        let (dv, _r0_true) = crate::plant_error::true_plant(
+            VehicleDerived::from_scenario(s),
+            s.magnets.resistance_ohm,
+            &s.plant_error,
+        );
         let (p, closure) = Params::derive(s, &dv, &opts)?;
         let span = SpanModel::new(
             s.guideway.span_length_m,
@@ -120,6 +126,7 @@ impl Plant {
             recording,
             total_ticks,
             events_reported: 0,
+            sensor_noise: crate::sensors::SensorNoise::new(&s.sensors, s.seed),
         };
         plant.init_equilibrium();
         plant.record_row();
@@ -249,6 +256,7 @@ impl Plant {
         s.truth_vel_mps = self.state.car.du_mps as f32;
         let valid = ((1u32 << k) - 1) << sensor::MAGNET_VALID_SHIFT;
         s.status = sensor::TRUTH_VALID | sensor::ACCEL_VALID | (valid & sensor::MAGNET_VALID_MASK);
+        self.sensor_noise.corrupt(&mut s);
         s
     }
 

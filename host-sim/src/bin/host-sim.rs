@@ -26,6 +26,10 @@ enum Cmd {
     Modal(commands::modal::Args),
     /// Generate the turbulent wind field; writes wind.csv and a PSD/coherence plot.
     Wind(commands::wind::Args),
+    /// The best gap half-band vs a_v,max any rigid-car law could reach on the run's track.
+    Bound(commands::bound::Args),
+    /// The issue 10 grid: every vehicle, speed, wind and seed, plus the robustness list.
+    Levitation(commands::levitation::Args),
     /// Monte Carlo campaigns: plan, run a shard (Slurm/Kubernetes arrays), merge with percentiles.
     Campaign(commands::campaign::Args),
     /// The gap-holding law's gains (discrete LQR), poles and margins for a scenario.
@@ -60,6 +64,8 @@ fn main() -> ExitCode {
         Cmd::Reproduce(a) => commands::reproduce::execute(a),
         Cmd::Modal(a) => commands::modal::execute(a),
         Cmd::Wind(a) => commands::wind::execute(a),
+        Cmd::Bound(a) => commands::bound::execute(a),
+        Cmd::Levitation(a) => commands::levitation::execute(a),
         Cmd::Campaign(a) => commands::campaign::execute(a),
         Cmd::Design(a) => commands::design::execute(a),
         Cmd::Check { scenario, sets } => {

@@ -1,4 +1,6 @@
 //! The subcommands of `host-sim`; each module has its `Args` (clap) and `execute`.
+pub mod bound;
+pub mod levitation;
 pub mod campaign;
 pub mod design;
 pub mod modal;

@@ -58,6 +58,8 @@ pub struct MemBus {
     pub dropped: u64,
     /// Frames carried.
     pub carried: u64,
+    /// Injected random frame loss (`[[faults]]` `can_frame_loss`) and the tick it is drawn for.
+    pub loss: Option<(crate::faults::FrameLoss, u32)>,
 }
 
 impl MemBus {
@@ -70,6 +72,7 @@ impl MemBus {
             time: Duration::ZERO,
             dropped: 0,
             carried: 0,
+            loss: None,
         }))
     }
 
@@ -81,6 +84,11 @@ impl MemBus {
     fn deliver(&mut self, from: Side, frame: &BusFrame) {
         if let Some(log) = self.log.as_mut() {
             log.record(self.time, frame, frame.fd_flags());
+        }
+        if let Some((loss, tick)) = self.loss.as_mut()
+            && loss.drops(*tick)
+        {
+            return; // on the wire (logged) but lost: no receiver gets it
         }
         let q = match from {
             Side::Amplifiers => &mut self.to_controller,
@@ -268,6 +276,9 @@ impl CanLoopback {
         };
         let cfg = amplifier::protocol_config(scenario).map_err(protocol)?;
         let bus = MemBus::new(None);
+        bus.borrow_mut().loss = crate::faults::FaultPlan::from_scenario(scenario)
+            .frame_loss()
+            .map(|l| (l, 0));
         let mut node =
             CtlNode::new(controller, MemPort::new(&bus, Side::Controller)).map_err(protocol)?;
         let mut amp_port = MemPort::new(&bus, Side::Amplifiers);
@@ -381,6 +392,9 @@ impl ControllerLink for CanLoopback {
 
     fn send(&mut self, sample: &SensorSample) -> Result<(), LinkError> {
         self.bus.borrow_mut().set_time(self.period * sample.tick);
+        if let Some((_, tick)) = self.bus.borrow_mut().loss.as_mut() {
+            *tick = sample.tick;
+        }
         let frames = self
             .amps
             .encode(sample)
