@@ -235,7 +235,12 @@ fn contact_is_recorded_and_fail_on_exits_nonzero() {
     let run = |d: &Path, extra: &[&str]| {
         host_sim()
             .args(["run", s(&eds), "--out", s(d), "--quiet"])
-            .args(["--set", "controller.loop=paper", "--set", "controller.law=paper"])
+            .args([
+                "--set",
+                "controller.loop=paper",
+                "--set",
+                "controller.law=paper",
+            ])
             .args(["--set", "speed_kmh=150"])
             .args(extra)
             .output()

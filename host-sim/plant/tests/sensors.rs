@@ -79,7 +79,9 @@ fn noise_is_seeded_and_independent_between_ticks_and_seeds() {
     // ideal sensors leave the sample bit for bit
     let ideal = SensorNoise::new(&SensorsConfig::default(), 1);
     assert!(ideal.is_ideal());
-    assert_eq!(read(&ideal, 3), SensorSample::zeroed(4));
+    let mut untouched = SensorSample::zeroed(4);
+    untouched.tick = 3;
+    assert_eq!(read(&ideal, 3), untouched);
 }
 
 fn short(mut s: Scenario) -> Scenario {

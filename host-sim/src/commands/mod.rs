@@ -1,8 +1,8 @@
 //! The subcommands of `host-sim`; each module has its `Args` (clap) and `execute`.
 pub mod bound;
-pub mod levitation;
 pub mod campaign;
 pub mod design;
+pub mod levitation;
 pub mod modal;
 pub mod reproduce;
 pub mod run;

@@ -12,9 +12,11 @@ use crate::report::Verdict;
 /// The shipped scenarios on the quick grids.
 pub fn plan() -> Plan {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../hil-configs");
-    let load = |v: Vehicle| crate::scenario::load(&dir.join(v.config_file()), &[])
+    let load = |v: Vehicle| {
+        crate::scenario::load(&dir.join(v.config_file()), &[])
             .unwrap()
-            .with_paper_law();
+            .with_paper_law()
+    };
     Plan {
         ems: load(Vehicle::EmsMg),
         eds: load(Vehicle::EdsMg),
