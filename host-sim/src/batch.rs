@@ -9,10 +9,10 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use anyhow::{Result, anyhow};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use maglev_plant::{Channel, Metrics, Recording, Retention};
 use maglev_shared::config::Scenario;
 
+use crate::progress::Progress;
 use crate::runner::{LinkSpec, RunOptions, TickRecord, TickSink, run_scenario_into};
 
 /// What one batch run keeps.
@@ -143,19 +143,6 @@ pub fn run_many_with(
     run_queue(scenarios, jobs, label, Some(stop), &run, done)
 }
 
-fn progress_bar(n: usize, label: &str) -> ProgressBar {
-    let bar = ProgressBar::with_draw_target(Some(n as u64), ProgressDrawTarget::stderr());
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{prefix:>12} [{bar:40}] {pos}/{len} runs, {elapsed} elapsed, eta {eta}",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
-    bar.set_prefix(label.to_string());
-    bar
-}
-
 fn run_queue(
     scenarios: &[Scenario],
     jobs: usize,
@@ -167,12 +154,10 @@ fn run_queue(
     let n = scenarios.len();
     let jobs = jobs.clamp(1, n.max(1));
     let next = AtomicUsize::new(0);
-    let finished = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<Result<PointResult>>>> =
         Mutex::new((0..n).map(|_| None).collect());
     let done = Mutex::new(done);
-    let bar = progress_bar(n, label);
-    let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let progress = Progress::new(label, "runs", n);
     std::thread::scope(|scope| {
         for _ in 0..jobs {
             scope.spawn(|| {
@@ -188,16 +173,12 @@ fn run_queue(
                     if let Ok(mut v) = results.lock() {
                         v[i] = Some(r);
                     }
-                    let d = finished.fetch_add(1, Ordering::Relaxed) + 1;
-                    bar.inc(1);
-                    if !tty && (d * 10 / n.max(1) != (d - 1) * 10 / n.max(1) || d == n) {
-                        eprintln!("{label}: {d}/{n} runs");
-                    }
+                    progress.inc();
                 }
             });
         }
     });
-    bar.finish_and_clear();
+    progress.finish();
     results
         .into_inner()
         .unwrap_or_default()

@@ -19,6 +19,7 @@ pub mod faults;
 pub mod figures;
 pub mod link;
 pub mod output;
+pub mod progress;
 pub mod report;
 pub mod runner;
 pub mod scenario;

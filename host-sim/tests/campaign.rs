@@ -240,62 +240,52 @@ fn merge_refuses_missing_duplicated_and_foreign_shards() {
     );
 }
 
+/// `campaign run SPEC --shard auto` with `env` set and the other array variables removed.
+fn run_auto(spec: &Path, out: &Path, env: &[(&str, &str)]) -> Output {
+    let mut c = Command::new(bin());
+    c.args([
+        "campaign",
+        "run",
+        spec.to_str().unwrap(),
+        "--shard",
+        "auto",
+        "--out",
+    ])
+    .arg(out);
+    for k in [
+        "SLURM_ARRAY_TASK_ID",
+        "SLURM_ARRAY_TASK_MIN",
+        "SLURM_ARRAY_TASK_COUNT",
+        "JOB_COMPLETION_INDEX",
+    ] {
+        c.env_remove(k);
+    }
+    c.envs(env.iter().copied());
+    c.output().unwrap()
+}
+
 #[test]
 fn shard_auto_reads_slurm_and_kubernetes_variables() {
     let d = tmp("auto");
     let spec = write_spec(&d, 2, "");
     let out = d.join("out");
-    let o = Command::new(bin())
-        .args([
-            "campaign",
-            "run",
-            spec.to_str().unwrap(),
-            "--shard",
-            "auto",
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .env("SLURM_ARRAY_TASK_ID", "5")
-        .env("SLURM_ARRAY_TASK_MIN", "4")
-        .env("SLURM_ARRAY_TASK_COUNT", "2")
-        .output()
-        .unwrap();
-    ok(&o);
+    let slurm = [
+        ("SLURM_ARRAY_TASK_ID", "5"),
+        ("SLURM_ARRAY_TASK_MIN", "4"),
+        ("SLURM_ARRAY_TASK_COUNT", "2"),
+    ];
+    ok(&run_auto(&spec, &out, &slurm));
     assert!(
         out.join("shards/shard-0001-of-0002/manifest.json")
             .is_file()
     );
-    let o = Command::new(bin())
-        .args([
-            "campaign",
-            "run",
-            spec.to_str().unwrap(),
-            "--shard",
-            "auto",
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .env("JOB_COMPLETION_INDEX", "0")
-        .env("MAGLEV_SHARD_COUNT", "2")
-        .env_remove("SLURM_ARRAY_TASK_ID")
-        .output()
-        .unwrap();
-    ok(&o);
+    ok(&run_auto(
+        &spec,
+        &out,
+        &[("JOB_COMPLETION_INDEX", "0"), ("MAGLEV_SHARD_COUNT", "2")],
+    ));
     ok(&merge(&out));
-    let o = Command::new(bin())
-        .args([
-            "campaign",
-            "run",
-            spec.to_str().unwrap(),
-            "--shard",
-            "auto",
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .env_remove("SLURM_ARRAY_TASK_ID")
-        .env_remove("JOB_COMPLETION_INDEX")
-        .output()
-        .unwrap();
+    let o = run_auto(&spec, &out, &[]);
     assert!(!o.status.success());
     assert!(
         String::from_utf8_lossy(&o.stderr)

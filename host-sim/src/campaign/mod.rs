@@ -4,7 +4,6 @@
 //! and its id, so a campaign merged from N shards is byte-identical to one run as a single shard.
 
 pub mod merge;
-pub mod progress;
 pub mod report;
 pub mod row;
 pub mod shard;

@@ -321,7 +321,7 @@ fn run_cases(
     let jobs = jobs.clamp(1, n.max(1));
     let next = AtomicUsize::new(0);
     let (tx, rx) = mpsc::sync_channel::<(u64, String, f64)>(jobs * 4);
-    let progress = super::progress::Progress::new(label, n);
+    let progress = crate::progress::Progress::new(label, "cases", n);
     let mut sim_s = 0.0;
     std::thread::scope(|scope| -> Result<()> {
         for _ in 0..jobs {
