@@ -2,7 +2,8 @@
 //!
 //! The levitation controller as a pure, allocation-free control law:
 //! [`Controller::step`]`(&SensorSample) -> CommandSample`, run at 1 kHz. It knows nothing of
-//! transports; `can_node` adapts it to a CAN bus through the `embedded_can` traits.
+//! transports; `can_node` adapts it to a CAN bus through the `embedded_can` traits, and
+//! `handshake_can` answers the configuration handshake in front of it.
 //!
 //! * [`pid`] — per-magnet PID on e_k = γ0 − i_k/h_k (Eq. 5) with the V0 feed-forward
 //!   (NOTES #7), anti-windup, filtered derivative, voltage limits; the discretisation is
@@ -27,3 +28,4 @@ pub mod pid;
 pub use controller::{Controller, Diagnostics, Mode};
 pub use estimator::VerticalEstimate;
 pub mod can_node;
+pub mod handshake_can;

@@ -581,10 +581,16 @@ fn can_loopback_refuses_a_mismatched_controller_before_the_first_tick() {
     let two = maglev_host_sim::scenario::load(&hil_config("eds-mg.toml"), &[]).expect("eds-mg");
     let other_gain = short_scenario(&["controller.kp=2.5"]);
     let classic = short_scenario(&["can.fd=false"]);
+    // The gap law's own numbers are items too (handshake version 2): another command limit,
+    // or gains from another design, is refused like a PID gain.
+    let other_limit = short_scenario(&["controller.gap.accel_limit_mps2=3.0"]);
+    let other_design = short_scenario(&["controller.gap.bandwidth_hz=2.0"]);
     for (ctl, want) in [
         (&two, "magnet_count: plant 4, controller 2"),
         (&other_gain, "controller.kp: plant 1.2, controller 2.5"),
         (&classic, "can.fd: plant true, controller false"),
+        (&other_limit, "controller.gap.accel_limit_mps2: plant 4.9, controller 3"),
+        (&other_design, "controller.gap.gains[0] (k_int): plant "),
     ] {
         match CanLoopback::with_controller(&plant, ctl, None) {
             Err(e @ LinkError::ConfigMismatch { .. }) => {
@@ -597,4 +603,23 @@ fn can_loopback_refuses_a_mismatched_controller_before_the_first_tick() {
         }
     }
     assert!(CanLoopback::with_controller(&plant, &plant.clone(), None).is_ok());
+}
+
+/// The STM32G474 image compiles in `tests/vectors/k4_params.rs` (its default) and answers the
+/// handshake with `ConfigSet::new(params with ideal_state cleared, FD + accelerometer, no truth)`
+/// (`firmware/boards/stm32g474/src/app.rs`). Its README's rig command runs
+/// `hil-configs/rig-can0.toml`: the two must agree, or the rig run stops before the first tick.
+#[test]
+fn the_board_images_default_parameters_agree_with_the_rig_scenario() {
+    use maglev_shared::can::handshake::{ConfigSet, compare};
+    use maglev_shared::can::{BusMode, ProtocolConfig};
+    use maglev_shared::params::ControllerParams;
+    let mut board: ControllerParams = include!("../vectors/k4_params.rs");
+    board.ideal_state = false;
+    let proto = ProtocolConfig::new(BusMode::Fd, board.magnet_count, true, false).expect("K");
+    let board_set = ConfigSet::new(&board, &proto);
+    let rig = maglev_host_sim::scenario::load(&hil_config("rig-can0.toml"), &[]).expect("rig");
+    let rig_set = maglev_host_sim::amplifier::config_set(&rig).expect("rig set");
+    assert_eq!(compare(&rig_set, &board_set), None);
+    assert_eq!(rig_set.digest(), board_set.digest());
 }

@@ -18,8 +18,9 @@ use std::time::{Duration, Instant};
 
 use maglev_firmware::Controller;
 use maglev_firmware::can_node::{CanNode, NodeStats};
+use maglev_firmware::handshake_can::HandshakeCan;
 use maglev_shared::CommandSample;
-use maglev_shared::can::handshake::{self, Outcome, Responder};
+use maglev_shared::can::handshake::Outcome;
 use maglev_shared::can::{LinkCounters, ProtocolConfig};
 use maglev_shared::config::Scenario;
 use maglev_shared::params::ControllerParams;
@@ -39,25 +40,33 @@ use crate::link::socketcan::SocketPort;
 pub const TICK_EXPIRY: Duration = Duration::from_millis(50);
 
 /// The controller side of the CAN protocol on a host: the firmware's
-/// [`maglev_firmware::can_node::CanNode`] (the code that runs on the MCU) plus the lockstep
-/// notion of a control period — a period ends when its command went out, or when a tick stays
-/// open past its deadline ([`CtlNode::expire`]).
+/// [`maglev_firmware::can_node::CanNode`] behind its
+/// [`maglev_firmware::handshake_can::HandshakeCan`] (the code that runs on the board) plus the
+/// lockstep notion of a control period — a period ends when its command went out, or when a
+/// tick stays open past its deadline ([`CtlNode::expire`]).
 pub struct CtlNode<P: embedded_can::nb::Can<Frame = BusFrame>> {
     cfg: ProtocolConfig,
-    node: CanNode<P>,
+    node: CanNode<HandshakeCan<P>>,
     accepted_at_answer: u32,
 }
 
 impl<P: embedded_can::nb::Can<Frame = BusFrame>> CtlNode<P> {
-    /// A node on `port` with a fresh controller for this scenario.
+    /// A node on `port` with a fresh controller for this scenario; it answers the configuration
+    /// handshake with this scenario's set and serves ticks once the plant side agreed.
     pub fn new(scenario: &Scenario, port: P) -> Result<Self, UnsupportedMagnetCount> {
         let cfg = amplifier::protocol_config(scenario)?;
+        let own = amplifier::config_set(scenario)?;
         let controller = Controller::new(ControllerParams::from_scenario(scenario));
         Ok(Self {
             cfg,
-            node: CanNode::new(port, controller, cfg),
+            node: CanNode::new(HandshakeCan::new(port, own), controller, cfg),
             accepted_at_answer: 0,
         })
+    }
+
+    /// The handshake adapter in front of the node (its outcome and counters).
+    pub fn handshake(&mut self) -> &mut HandshakeCan<P> {
+        self.node.can_mut()
     }
 
     /// The protocol configuration.
@@ -87,7 +96,7 @@ impl<P: embedded_can::nb::Can<Frame = BusFrame>> CtlNode<P> {
 
     /// The port.
     pub fn port_mut(&mut self) -> &mut P {
-        self.node.can_mut()
+        self.node.can_mut().inner_mut()
     }
 
     /// Whether frames of a tick not yet answered have been accepted (a tick is open and
@@ -158,15 +167,10 @@ fn install_stop_handlers() {
 }
 
 /// A `SocketPort` seen through `embedded_can::nb::Can`, as the firmware node (and an MCU
-/// driver) sees it. A port error is kept in `error` and ends the loop. Handshake frames never
-/// reach the node: they go to the [`Responder`], which answers them (a plant side that resent
-/// its request before our answer arrived gets it again).
+/// driver) sees it. A port error is kept in `error` and ends the loop.
 pub struct NbSocket {
     port: SocketPort,
     error: Option<LinkError>,
-    responder: Responder,
-    /// Frames of the first tick read while finishing the handshake, for the node.
-    held: std::collections::VecDeque<BusFrame>,
 }
 
 /// Error of [`NbSocket`]: the error itself is kept in the socket.
@@ -198,28 +202,18 @@ impl embedded_can::nb::Can for NbSocket {
     }
 
     fn receive(&mut self) -> nb::Result<BusFrame, PortFailed> {
-        if let Some(f) = self.held.pop_front() {
-            return Ok(f);
-        }
-        loop {
-            match self.port.receive_until(None) {
-                Ok(Some(f)) if handshake::is_handshake(&f) => {
-                    for reply in self.responder.on_frame(&f) {
-                        if let Err(e) = self.port.transmit(&reply) {
-                            return Err(self.fail(e));
-                        }
-                    }
-                }
-                Ok(Some(f)) => return Ok(f),
-                Ok(None) => return Err(nb::Error::WouldBlock),
-                Err(e) => return Err(self.fail(e)),
-            }
+        match self.port.receive_until(None) {
+            Ok(Some(f)) => Ok(f),
+            Ok(None) => Err(nb::Error::WouldBlock),
+            Err(e) => Err(self.fail(e)),
         }
     }
 }
 
-/// Answer the plant side's handshake until it is decided: `Ok` when both agree, the mismatch
-/// naming the first differing item, or an error when no plant side asks within `timeout`.
+/// Answer the plant side's handshake until it is decided (the firmware's `HandshakeCan` does
+/// the exchange inside `poll`): `Ok` when both agree — the first tick's frames, if already
+/// here, are then served by the same `poll` — the mismatch naming the first differing item, or
+/// an error when no plant side asks within `timeout`.
 fn serve_handshake(
     node: &mut CtlNode<NbSocket>,
     link: &str,
@@ -228,26 +222,17 @@ fn serve_handshake(
     let start = Instant::now();
     let mut requested_at: Option<Instant> = None;
     loop {
-        let sock = node.port_mut();
-        while let Some(f) = sock.port.receive_until(None)? {
-            if handshake::is_handshake(&f) {
-                for reply in sock.responder.on_frame(&f) {
-                    sock.port.transmit(&reply)?;
-                }
-            } else if sock.responder.outcome() == Outcome::Agreed {
-                // The plant agreed and started: the first tick's frames are the node's.
-                sock.held.push_back(f);
-            }
-            // Other frames before the agreement are left over from an earlier run: dropped.
+        node.poll();
+        if let Some(e) = node.port_mut().error.take() {
+            return Err(e);
         }
-        if sock.responder.requested() {
+        let hs = node.handshake();
+        if hs.requested() {
             requested_at.get_or_insert_with(Instant::now);
         }
         let outcome = match requested_at {
-            Some(t) if t.elapsed() > crate::link::can_handshake::ITEMS_TIMEOUT => {
-                sock.responder.give_up()
-            }
-            _ => sock.responder.outcome(),
+            Some(t) if t.elapsed() > crate::link::can_handshake::ITEMS_TIMEOUT => hs.give_up(),
+            _ => hs.outcome(),
         };
         match outcome {
             Outcome::Agreed => return Ok(()),
@@ -274,7 +259,8 @@ fn serve_handshake(
                 ),
             });
         }
-        sock.port
+        node.port_mut()
+            .port
             .wait_readable_until(Instant::now() + Duration::from_millis(50))?;
     }
 }
@@ -294,12 +280,7 @@ pub fn run(iface: &str, scenario: &Scenario, connect_timeout: Duration) -> Resul
         link: link.clone(),
         error,
     };
-    let sock = NbSocket {
-        port,
-        error: None,
-        held: std::collections::VecDeque::new(),
-        responder: Responder::new(amplifier::config_set(scenario).map_err(protocol)?),
-    };
+    let sock = NbSocket { port, error: None };
     let mut node = CtlNode::new(scenario, sock).map_err(protocol)?;
     eprintln!(
         "maglev-ctl: on {link} ({}, K = {}): {READY_LINE}",

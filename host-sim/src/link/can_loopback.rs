@@ -24,7 +24,7 @@ use maglev_shared::can::LinkCounters;
 use maglev_shared::config::Scenario;
 use maglev_shared::{CommandSample, SensorSample};
 
-use maglev_shared::can::handshake::{ConfigSet, Responder, is_handshake};
+use maglev_shared::can::handshake::ConfigSet;
 
 use super::can_handshake::{self, HandshakePort};
 use super::{ControllerLink, LinkError, LinkStats};
@@ -222,12 +222,12 @@ pub struct CanLoopback {
 
 const LINK: &str = "can-loopback";
 
-/// The plant side's end of the in-memory bus during the handshake, with the controller's
-/// [`Responder`] answering in the same thread (nothing else runs on this bus).
+/// The plant side's end of the in-memory bus during the handshake; the controller node
+/// (its firmware `HandshakeCan`) answers in the same thread, polled while the plant side waits
+/// (nothing else runs on this bus).
 struct LoopbackHandshake<'a> {
     amp: &'a mut MemPort,
-    ctl: &'a mut MemPort,
-    responder: Responder,
+    ctl: &'a mut CtlNode<MemPort>,
 }
 
 impl HandshakePort for LoopbackHandshake<'_> {
@@ -237,13 +237,7 @@ impl HandshakePort for LoopbackHandshake<'_> {
 
     fn recv_until(&mut self, _deadline: Instant) -> Result<Option<BusFrame>, LinkError> {
         use embedded_can::nb::Can;
-        while let Ok(f) = self.ctl.receive() {
-            if is_handshake(&f) {
-                for reply in self.responder.on_frame(&f) {
-                    let _ = embedded_can::blocking::Can::transmit(&mut *self.ctl, &reply);
-                }
-            }
-        }
+        self.ctl.poll();
         Ok(self.amp.receive().ok())
     }
 }
@@ -283,11 +277,9 @@ impl CanLoopback {
             CtlNode::new(controller, MemPort::new(&bus, Side::Controller)).map_err(protocol)?;
         let mut amp_port = MemPort::new(&bus, Side::Amplifiers);
         let own: ConfigSet = amplifier::config_set(scenario).map_err(protocol)?;
-        let theirs: ConfigSet = amplifier::config_set(controller).map_err(protocol)?;
         let mut hs = LoopbackHandshake {
             amp: &mut amp_port,
-            ctl: node.port_mut(),
-            responder: Responder::new(theirs),
+            ctl: &mut node,
         };
         can_handshake::plant_side(&mut hs, &own, LINK, Duration::from_secs(1), "in-process")?;
         if let Some(p) = can_log {

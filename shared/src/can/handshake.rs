@@ -39,7 +39,7 @@ pub const ID_CFG_ITEM_CONTROLLER: u16 = 0x703;
 pub const LEN_CFG: usize = 8;
 
 /// Version of the handshake and its item list; bump when [`Item::ALL`] changes.
-pub const HANDSHAKE_VERSION: u8 = 1;
+pub const HANDSHAKE_VERSION: u8 = 2;
 
 /// How an item's word is read.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -115,11 +115,24 @@ items! {
     Ramp = "controller.safety.ramp_s", F32;
     RecoverTicks = "controller.safety.recover_ticks", U32;
     EstimatorBandwidth = "controller.estimator_bandwidth_hz", F32;
+    GapLaw = "controller.law (gap)", Flag;
+    GapKInt = "controller.gap.gains[0] (k_int)", F32;
+    GapKGap = "controller.gap.gains[1] (k_gap)", F32;
+    GapKVel = "controller.gap.gains[2] (k_vel)", F32;
+    GapKAcc = "controller.gap.gains[3] (k_acc)", F32;
+    GapKPrev = "controller.gap.gains[4] (k_prev)", F32;
+    GapFluxTau = "controller.gap.flux_tau_s", F32;
+    GapAccelLimit = "controller.gap.accel_limit_mps2", F32;
+    Resistance = "magnets.resistance_ohm", F32;
+    Inductance = "inductance_hm (Gamma0)", F32;
+    Kappa0 = "kappa0 (f0 (h0/i0)^2 / K)", F32;
+    PitchInertia = "pitch_inertia_kgm2 (I_vT)", F32;
 }
 
 /// Number of items of [`HANDSHAKE_VERSION`].
-pub const ITEM_COUNT: usize = 36;
+pub const ITEM_COUNT: usize = 48;
 const _: () = assert!(Item::ALL.len() == ITEM_COUNT);
+const _: () = assert!(ITEM_COUNT < 64, "the item collector is a u64 bit set");
 const _: () = assert!(MAX_MAGNETS == 8, "one position item per magnet slot");
 
 /// A word of `item`, formatted by its kind.
@@ -200,21 +213,57 @@ impl ConfigSet {
     }
 }
 
+/// The word of `item`. `p` is taken apart field by field (no `..`): a `ControllerParams` field
+/// added without a handshake item fails to compile here, so nothing the controller runs on can
+/// differ between the two ends unnoticed.
 fn word_of(item: Item, p: &ControllerParams, cfg: &ProtocolConfig) -> u32 {
-    let pos = |k: usize| {
-        p.magnet_positions_m
-            .get(k)
-            .copied()
-            .unwrap_or(0.0)
-            .to_bits()
-    };
+    let ControllerParams {
+        magnet_count,
+        period_s,
+        gamma0_apm,
+        nominal_gap_m,
+        bias_voltage_v,
+        kp,
+        ki,
+        kd,
+        derivative_filter_s,
+        voltage_min_v,
+        voltage_max_v,
+        magnet_positions_m,
+        total_mass_kg,
+        lqr_k_pos_npm,
+        lqr_k_vel_nspm,
+        lqr_force_limit_n,
+        ideal_state,
+        gap_min_m,
+        gap_max_m,
+        current_max_a,
+        hold_ticks,
+        safe_voltage_v,
+        ramp_s,
+        recover_ticks,
+        estimator_bandwidth_hz,
+        gap_law,
+        gap_k_int,
+        gap_k_gap,
+        gap_k_vel,
+        gap_k_acc,
+        gap_k_prev,
+        gap_flux_tau_s,
+        gap_accel_limit_mps2,
+        resistance_ohm,
+        inductance_hm,
+        kappa0,
+        pitch_inertia_kgm2,
+    } = *p;
+    let pos = |k: usize| magnet_positions_m.get(k).copied().unwrap_or(0.0).to_bits();
     match item {
         Item::SampleVersion => SAMPLE_VERSION,
-        Item::MagnetCount => p.magnet_count as u32,
+        Item::MagnetCount => magnet_count as u32,
         Item::BusMode => u32::from(cfg.mode == super::BusMode::Fd),
         Item::AccelNode => u32::from(cfg.accel_node),
         Item::SimTruth => u32::from(cfg.sim_truth),
-        Item::ControlPeriod => p.period_s.to_bits(),
+        Item::ControlPeriod => period_s.to_bits(),
         Item::Position0 => pos(0),
         Item::Position1 => pos(1),
         Item::Position2 => pos(2),
@@ -223,28 +272,40 @@ fn word_of(item: Item, p: &ControllerParams, cfg: &ProtocolConfig) -> u32 {
         Item::Position5 => pos(5),
         Item::Position6 => pos(6),
         Item::Position7 => pos(7),
-        Item::Gamma0 => p.gamma0_apm.to_bits(),
-        Item::NominalGap => p.nominal_gap_m.to_bits(),
-        Item::BiasVoltage => p.bias_voltage_v.to_bits(),
-        Item::Kp => p.kp.to_bits(),
-        Item::Ki => p.ki.to_bits(),
-        Item::Kd => p.kd.to_bits(),
-        Item::DerivativeFilter => p.derivative_filter_s.to_bits(),
-        Item::VoltageMin => p.voltage_min_v.to_bits(),
-        Item::VoltageMax => p.voltage_max_v.to_bits(),
-        Item::TotalMass => p.total_mass_kg.to_bits(),
-        Item::LqrKPos => p.lqr_k_pos_npm.to_bits(),
-        Item::LqrKVel => p.lqr_k_vel_nspm.to_bits(),
-        Item::LqrForceLimit => p.lqr_force_limit_n.to_bits(),
-        Item::IdealState => u32::from(p.ideal_state),
-        Item::GapMin => p.gap_min_m.to_bits(),
-        Item::GapMax => p.gap_max_m.to_bits(),
-        Item::CurrentMax => p.current_max_a.to_bits(),
-        Item::HoldTicks => p.hold_ticks,
-        Item::SafeVoltage => p.safe_voltage_v.to_bits(),
-        Item::Ramp => p.ramp_s.to_bits(),
-        Item::RecoverTicks => p.recover_ticks,
-        Item::EstimatorBandwidth => p.estimator_bandwidth_hz.to_bits(),
+        Item::Gamma0 => gamma0_apm.to_bits(),
+        Item::NominalGap => nominal_gap_m.to_bits(),
+        Item::BiasVoltage => bias_voltage_v.to_bits(),
+        Item::Kp => kp.to_bits(),
+        Item::Ki => ki.to_bits(),
+        Item::Kd => kd.to_bits(),
+        Item::DerivativeFilter => derivative_filter_s.to_bits(),
+        Item::VoltageMin => voltage_min_v.to_bits(),
+        Item::VoltageMax => voltage_max_v.to_bits(),
+        Item::TotalMass => total_mass_kg.to_bits(),
+        Item::LqrKPos => lqr_k_pos_npm.to_bits(),
+        Item::LqrKVel => lqr_k_vel_nspm.to_bits(),
+        Item::LqrForceLimit => lqr_force_limit_n.to_bits(),
+        Item::IdealState => u32::from(ideal_state),
+        Item::GapMin => gap_min_m.to_bits(),
+        Item::GapMax => gap_max_m.to_bits(),
+        Item::CurrentMax => current_max_a.to_bits(),
+        Item::HoldTicks => hold_ticks,
+        Item::SafeVoltage => safe_voltage_v.to_bits(),
+        Item::Ramp => ramp_s.to_bits(),
+        Item::RecoverTicks => recover_ticks,
+        Item::EstimatorBandwidth => estimator_bandwidth_hz.to_bits(),
+        Item::GapLaw => u32::from(gap_law),
+        Item::GapKInt => gap_k_int.to_bits(),
+        Item::GapKGap => gap_k_gap.to_bits(),
+        Item::GapKVel => gap_k_vel.to_bits(),
+        Item::GapKAcc => gap_k_acc.to_bits(),
+        Item::GapKPrev => gap_k_prev.to_bits(),
+        Item::GapFluxTau => gap_flux_tau_s.to_bits(),
+        Item::GapAccelLimit => gap_accel_limit_mps2.to_bits(),
+        Item::Resistance => resistance_ohm.to_bits(),
+        Item::Inductance => inductance_hm.to_bits(),
+        Item::Kappa0 => kappa0.to_bits(),
+        Item::PitchInertia => pitch_inertia_kgm2.to_bits(),
     }
 }
 
@@ -599,6 +660,11 @@ impl Responder {
         self.requested
     }
 
+    /// The summary of the plant side being answered (None before its first request).
+    pub fn plant(&self) -> Option<Summary> {
+        self.plant
+    }
+
     /// The decision when the plant's items never came: a digest-only mismatch.
     pub fn give_up(&mut self) -> Outcome {
         if let (Outcome::Pending, Some(plant)) = (self.outcome, self.plant) {
@@ -611,10 +677,19 @@ impl Responder {
         self.outcome
     }
 
-    /// Feed one frame; returns the frames to send (a repeated request is answered again).
+    /// Feed one frame; returns the frames to send. A repeated request is answered again; a
+    /// request with another summary than the one already seen is a new plant side (a controller
+    /// on a board outlives many runs): the exchange starts over.
     pub fn on_frame<F: Frame>(&mut self, frame: &F) -> Outgoing<F> {
         let mut out = Outgoing::new();
-        match decode(frame) {
+        let message = decode(frame);
+        if let Some(Message::Request(s)) = message
+            && self.requested
+            && self.plant != Some(s)
+        {
+            *self = Responder::new(self.own);
+        }
+        match message {
             Some(Message::Request(s)) => {
                 if let Some(f) = encode_summary(ID_CFG_RESPONSE, &self.own.summary()) {
                     let _ = out.push(f);

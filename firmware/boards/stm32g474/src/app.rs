@@ -2,14 +2,18 @@
 //! the two interrupts of the control tick. Both binaries — the image (`src/main.rs`) and the
 //! link-time proof (`src/bin/tick_proof.rs`) — call exactly these, so the proof covers the
 //! image's tick path.
-//! * [`on_can_rx`] (FDCAN1_IT0, a sensor frame arrived): `CanNode::poll` — FDCAN receive →
-//!   `SensorAssembler` → `Controller::step` → command frame → FDCAN transmit — answering the
-//!   tick as soon as it is complete; then TIM2 is re-phased to fire 1.5 periods later.
+//! * [`on_can_rx`] (FDCAN1_IT0, a frame arrived): `CanNode::poll` — FDCAN receive →
+//!   `HandshakeCan` (answers the configuration handshake, passes sensor frames once the plant
+//!   side agreed) → `SensorAssembler` → `Controller::step` → command frame → FDCAN transmit —
+//!   answering the tick as soon as it is complete; then TIM2 is re-phased to fire 1.5 periods
+//!   later.
 //! * [`on_timer`] (TIM2, the deadline): `CanNode::deadline` — no complete tick since the last
 //!   deadline: step the partial tick (degraded) or `step_missing`, so a command still goes out;
 //!   with no frames at all TIM2 runs at 1 kHz and the controller answers every period itself.
 //!
-//! After every command either handler updates the amplifier lines, the cycle statistics (status
+//! The amplifier lines are enabled only while the configuration handshake is agreed (a plant
+//! side running another configuration never gets its sensor frames stepped, and the enables stay
+//! low). After every command either handler updates the amplifier lines, the cycle statistics (status
 //! frame every 100 commands) and — last — feeds the IWDG: only a completed tick feeds it. Both
 //! interrupts have the same (default) priority, so neither preempts the other.
 use core::mem::MaybeUninit;
@@ -19,6 +23,8 @@ use cortex_m::peripheral::{DWT, NVIC};
 use embedded_can::nb::Can;
 use maglev_firmware::Controller;
 use maglev_firmware::can_node::CanNode;
+use maglev_firmware::handshake_can::HandshakeCan;
+use maglev_shared::can::handshake::ConfigSet;
 use maglev_shared::can::frames::STATUS_PERIOD_TICKS;
 use maglev_shared::can::{BusMode, ProtocolConfig, RawFrame};
 use maglev_shared::params::ControllerParams;
@@ -32,7 +38,7 @@ use crate::filters::rx_filters;
 
 /// Everything the control tick owns.
 struct App {
-    node: CanNode<Fdcan1>,
+    node: CanNode<HandshakeCan<Fdcan1>>,
     amplifiers: BoardAmplifierIo,
     led: Led,
     gate: AmplifierGate,
@@ -46,7 +52,8 @@ static mut APP: MaybeUninit<App> = MaybeUninit::uninit();
 static APP_READY: AtomicBool = AtomicBool::new(false);
 /// The last status window for the log: sequence number, min, mean, max cycles.
 static REPORT: [AtomicU32; 4] = [const { AtomicU32::new(0) }; 4];
-/// Amplifier enable state (bit 0) and fault input (bit 1) after the last tick.
+/// Amplifier enable state (bit 0), fault input (bit 1) and handshake agreed (bit 2) after the
+/// last tick.
 static IO_STATE: AtomicU32 = AtomicU32::new(0);
 
 /// Why [`start`] failed.
@@ -75,8 +82,11 @@ pub fn start(
     let mut params = params;
     params.ideal_state = false;
     let can = fdcan::init(&rx_filters(&proto)).map_err(StartError::Can)?;
+    // What the plant side must agree on before its sensor frames are stepped: these params
+    // (as compiled in, with `ideal_state` cleared) on this bus layout.
+    let own = ConfigSet::new(&params, &proto);
     let app = App {
-        node: CanNode::new(can, Controller::new(params), proto),
+        node: CanNode::new(HandshakeCan::new(can, own), Controller::new(params), proto),
         amplifiers,
         led,
         gate: AmplifierGate::new(),
@@ -104,7 +114,7 @@ pub fn start(
 pub fn on_can_rx() {
     let start = DWT::cycle_count();
     let Some(app) = app() else { return };
-    app.node.can_mut().ack_rx_interrupt();
+    app.node.can_mut().inner_mut().ack_rx_interrupt();
     if app.node.poll().is_some() {
         app.node.close_period();
         board::rephase_control_timer();
@@ -119,6 +129,8 @@ pub fn on_timer() {
     let start = DWT::cycle_count();
     board::ack_control_timer();
     let Some(app) = app() else { return };
+    app.node.can_mut().inner_mut().service();
+    // Handshake replies the three TX buffers could not take yet (an item burst is 48 frames).
     app.node.can_mut().service();
     board::free_run_control_timer();
     if app.node.deadline().is_some() {
@@ -143,9 +155,13 @@ fn app() -> Option<&'static mut App> {
 fn after_command(app: &mut App, start: u32) {
     let status = app.node.last_command().map_or(0, |c| c.status);
     let fault = app.amplifiers.fault();
-    let on = app.gate.update(status, fault);
+    let agreed = app.node.can_mut().agreed();
+    let on = app.gate.update(status, fault) && agreed;
     app.amplifiers.set_enabled(on);
-    IO_STATE.store(u32::from(on) | u32::from(fault) << 1, Ordering::Relaxed);
+    IO_STATE.store(
+        u32::from(on) | u32::from(fault) << 1 | u32::from(agreed) << 2,
+        Ordering::Relaxed,
+    );
     app.ticks = app.ticks.wrapping_add(1);
     // LED: 1 Hz while the amplifiers are enabled, 5 Hz while disabled (waiting or safe state).
     let period = if on { 1000 } else { 200 };
@@ -178,15 +194,33 @@ fn send_status(app: &mut App) {
     }
 }
 
-/// The newest status window: (sequence number, min, mean, max cycles, amplifiers on, fault).
-pub fn report() -> (u32, u32, u32, u32, bool, bool) {
+/// The newest status window and line states, for the log.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Report {
+    /// Sequence number of the status window.
+    pub seq: u32,
+    /// Cycles per handler run: min, mean, max of the window.
+    pub cycles: [u32; 3],
+    /// Amplifier enables high.
+    pub amplifiers_on: bool,
+    /// Amplifier fault input asserted.
+    pub fault: bool,
+    /// The configuration handshake agreed with the plant side.
+    pub agreed: bool,
+}
+
+/// The newest status window.
+pub fn report() -> Report {
     let io = IO_STATE.load(Ordering::Relaxed);
-    (
-        REPORT[0].load(Ordering::Acquire),
-        REPORT[1].load(Ordering::Relaxed),
-        REPORT[2].load(Ordering::Relaxed),
-        REPORT[3].load(Ordering::Relaxed),
-        io & 1 != 0,
-        io & 2 != 0,
-    )
+    Report {
+        seq: REPORT[0].load(Ordering::Acquire),
+        cycles: [
+            REPORT[1].load(Ordering::Relaxed),
+            REPORT[2].load(Ordering::Relaxed),
+            REPORT[3].load(Ordering::Relaxed),
+        ],
+        amplifiers_on: io & 1 != 0,
+        fault: io & 2 != 0,
+        agreed: io & 4 != 0,
+    }
 }

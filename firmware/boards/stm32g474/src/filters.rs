@@ -4,6 +4,7 @@
 use heapless::Vec;
 use maglev_shared::MAX_MAGNETS;
 use maglev_shared::can::frames::{ID_ACCEL, ID_FD_SENSOR, ID_MAGNET_SENSOR_BASE, ID_SIM_TRUTH};
+use maglev_shared::can::handshake::{ID_CFG_ITEM_PLANT, ID_CFG_REQUEST};
 use maglev_shared::can::{BusMode, ProtocolConfig};
 
 /// One standard-identifier filter element (RM0440 "standard message ID filter element", SFT),
@@ -22,14 +23,18 @@ pub enum RxFilter {
 }
 
 /// Most filter elements [`rx_filters`] returns (the G474 has 28 per FDCAN).
-pub const MAX_RX_FILTERS: usize = 2;
+pub const MAX_RX_FILTERS: usize = 3;
 
 /// The filters for the frames a controller on a bus with layout `cfg` receives:
+/// * always the plant side's configuration handshake, `0x700` (request) and `0x702` (its items)
+///   as one dual-ID element (`maglev_firmware::handshake_can` answers them); the controller's
+///   own `0x701`/`0x703` are not received;
 /// * FD: the sensor frame `0x170`, and the simulation truth frame `0x1F0` if configured;
 /// * classic: the K amplifier frames `0x180..0x180+K` as one range, then the accelerometer
 ///   `0x190` and the truth frame `0x1F0` if configured (one dual-ID element).
 pub fn rx_filters(cfg: &ProtocolConfig) -> Vec<RxFilter, MAX_RX_FILTERS> {
     let mut v = Vec::new();
+    let _ = v.push(RxFilter::Dual(ID_CFG_REQUEST, ID_CFG_ITEM_PLANT));
     let truth = cfg.sim_truth.then_some(ID_SIM_TRUTH);
     match cfg.mode {
         BusMode::Fd => {

@@ -58,19 +58,29 @@ mod image {
             }
         }
         let mut seen = 0;
+        let mut agreed = false;
         loop {
             cortex_m::asm::wfi();
-            let (seq, min, mean, max, on, fault) = app::report();
-            if seq != seen && seq % 10 == 0 {
-                seen = seq;
+            let r = app::report();
+            if r.agreed != agreed {
+                agreed = r.agreed;
+                if agreed {
+                    defmt::info!("configuration handshake: agreed with the plant side");
+                } else {
+                    defmt::warn!("configuration handshake: not agreed (new or mismatched plant side); amplifiers held off");
+                }
+            }
+            if r.seq != seen && r.seq % 10 == 0 {
+                seen = r.seq;
                 defmt::info!(
-                    "tick cycles min {} mean {} max {} of {} per period; amplifiers on: {}, fault: {}",
-                    min,
-                    mean,
-                    max,
+                    "tick cycles min {} mean {} max {} of {} per period; amplifiers on: {}, fault: {}, handshake agreed: {}",
+                    r.cycles[0],
+                    r.cycles[1],
+                    r.cycles[2],
                     board::CYCLES_PER_PERIOD,
-                    on,
-                    fault
+                    r.amplifiers_on,
+                    r.fault,
+                    r.agreed
                 );
             }
         }

@@ -12,8 +12,12 @@ use maglev_shared::can::frames::{Direction, FD_LENGTHS, FrameKind};
 use maglev_shared::can::{BusMode, ProtocolConfig, RawFrame};
 use maglev_shared::status::command;
 
-/// Independent reference: would the controller's assembler take a frame with this id?
+/// Independent reference: would the controller take a frame with this id — its assembler, or
+/// its handshake adapter (the plant side's request 0x700 and items 0x702, `docs/can-protocol.md`)?
 fn controller_receives(cfg: &ProtocolConfig, id: u16) -> bool {
+    if id == 0x700 || id == 0x702 {
+        return true;
+    }
     let Some(kind) = FrameKind::from_id(id) else {
         return false;
     };
@@ -51,7 +55,32 @@ fn filters_pass_exactly_the_frames_the_controller_receives() {
 }
 
 #[test]
+fn every_frame_the_plant_side_sends_in_the_handshake_passes_the_filters() {
+    use maglev_shared::can::handshake::{
+        ConfigSet, HANDSHAKE_VERSION, ID_CFG_ITEM_PLANT, ITEM_COUNT, Initiator, encode_item,
+    };
+    let std_id = |f: &RawFrame| match f.id() {
+        embedded_can::Id::Standard(s) => s.as_raw(),
+        embedded_can::Id::Extended(_) => panic!("the handshake uses standard identifiers"),
+    };
+    let set = ConfigSet {
+        version: u32::from(HANDSHAKE_VERSION),
+        words: [7; ITEM_COUNT],
+    };
+    let cfg = ProtocolConfig::new(BusMode::Fd, 4, true, false).unwrap();
+    let f = rx_filters(&cfg);
+    let request: RawFrame = Initiator::new(set).request().unwrap();
+    assert!(accepts(&f, std_id(&request)));
+    for i in 0..ITEM_COUNT {
+        let item: RawFrame = encode_item(ID_CFG_ITEM_PLANT, &set, i).unwrap();
+        assert!(accepts(&f, std_id(&item)), "item {i}");
+    }
+}
+
+#[test]
 fn filter_words_follow_the_reference_manual_layout() {
+    // Dual 0x700/0x702 (the handshake) into FIFO 0.
+    assert_eq!(filter_word(&RxFilter::Dual(0x700, 0x702)), 0x4F00_0702);
     // Dual 0x170/0x1F0 into FIFO 0: SFT=01, SFEC=001.
     assert_eq!(filter_word(&RxFilter::Dual(0x170, 0x1F0)), 0x4970_01F0);
     // Range 0x180..=0x183: SFT=00.

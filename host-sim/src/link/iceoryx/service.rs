@@ -7,6 +7,10 @@ use std::time::Duration;
 
 use iceoryx2::node::Node;
 use iceoryx2::prelude::*;
+use iceoryx2::service::builder::event::{EventCreateError, EventOpenError, EventOpenOrCreateError};
+use iceoryx2::service::builder::publish_subscribe::{
+    PublishSubscribeCreateError, PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
+};
 use maglev_shared::can::handshake::ConfigSet;
 use maglev_shared::{CommandSample, SAMPLE_VERSION, SensorSample};
 
@@ -164,12 +168,18 @@ pub fn open_doorbell(
     listen_name: &str,
 ) -> Result<Doorbell, IoxError> {
     let open = |name: &str| {
-        node.service_builder(&service_name(name)?)
-            .event()
-            .max_notifiers(2)
-            .max_listeners(2)
-            .open_or_create()
-            .map_err(iox(format!("event service `{name}`")))
+        let service = service_name(name)?;
+        retry_transient(
+            || {
+                node.service_builder(&service)
+                    .event()
+                    .max_notifiers(2)
+                    .max_listeners(2)
+                    .open_or_create()
+            },
+            event_is_transient,
+        )
+        .map_err(iox(format!("event service `{name}`")))
     };
     let n = open(notify_name)?
         .notifier_builder()
@@ -193,15 +203,77 @@ pub fn open_pubsub<T: core::fmt::Debug + ZeroCopySend>(
     node: &Node<ipc::Service>,
     name: &str,
 ) -> Result<PubSub<T>, IoxError> {
-    node.service_builder(&service_name(name)?)
-        .publish_subscribe::<T>()
-        .max_publishers(1)
-        .max_subscribers(2)
-        .history_size(0)
-        .subscriber_max_buffer_size(BUFFER_DEPTH)
-        .enable_safe_overflow(true)
-        .open_or_create()
-        .map_err(iox(format!("service `{name}`")))
+    let service = service_name(name)?;
+    retry_transient(
+        || {
+            node.service_builder(&service)
+                .publish_subscribe::<T>()
+                .max_publishers(1)
+                .max_subscribers(2)
+                .history_size(0)
+                .subscriber_max_buffer_size(BUFFER_DEPTH)
+                .enable_safe_overflow(true)
+                .open_or_create()
+        },
+        pubsub_is_transient,
+    )
+    .map_err(iox(format!("service `{name}`")))
+}
+
+/// How long a service that the peer is creating (or tearing down) at this very moment is
+/// retried before its error counts. Both ends call `open_or_create` at about the same time;
+/// on a loaded machine the creator can be descheduled mid-creation and the opener sees
+/// `HangsInCreation` (seen in CI at load 8).
+pub const SERVICE_RACE_TIMEOUT: Duration = Duration::from_secs(2);
+
+/// Call `attempt` until it succeeds, fails for good, or a transient failure outlasts
+/// [`SERVICE_RACE_TIMEOUT`] (then that error).
+fn retry_transient<T, E>(
+    mut attempt: impl FnMut() -> Result<T, E>,
+    transient: impl Fn(&E) -> bool,
+) -> Result<T, E> {
+    let start = std::time::Instant::now();
+    loop {
+        match attempt() {
+            Err(e) if transient(&e) && start.elapsed() < SERVICE_RACE_TIMEOUT => {
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            other => return other,
+        }
+    }
+}
+
+/// A publish–subscribe open-or-create failure caused by the peer creating or removing the same
+/// service right now.
+fn pubsub_is_transient(e: &PublishSubscribeOpenOrCreateError) -> bool {
+    use PublishSubscribeCreateError as C;
+    use PublishSubscribeOpenError as O;
+    matches!(
+        e,
+        PublishSubscribeOpenOrCreateError::SystemInFlux
+            | PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+                O::HangsInCreation | O::IsMarkedForDestruction | O::DoesNotExist
+            )
+            | PublishSubscribeOpenOrCreateError::PublishSubscribeCreateError(
+                C::AlreadyExists | C::IsBeingCreatedByAnotherInstance
+            )
+    )
+}
+
+/// An event open-or-create failure caused by the peer creating or removing the same service.
+fn event_is_transient(e: &EventOpenOrCreateError) -> bool {
+    use EventCreateError as C;
+    use EventOpenError as O;
+    matches!(
+        e,
+        EventOpenOrCreateError::SystemInFlux
+            | EventOpenOrCreateError::EventOpenError(
+                O::HangsInCreation | O::IsMarkedForDestruction | O::DoesNotExist
+            )
+            | EventOpenOrCreateError::EventCreateError(
+                C::AlreadyExists | C::IsBeingCreatedByAnotherInstance
+            )
+    )
 }
 
 /// The iceoryx2 service names of a run, `maglev-hil/<service>/{sensor,command}`.

@@ -1,0 +1,337 @@
+//! The controller's end of the configuration handshake (`maglev_shared::can::handshake`,
+//! issue 12 item 4) as a CAN driver adapter: [`HandshakeCan`] wraps any
+//! [`embedded_can::nb::Can`] and is handed to [`crate::can_node::CanNode`] in its place.
+//!
+//! * Handshake frames (0x700–0x703) never reach the node: the adapter's
+//!   [`Responder`] answers them (a request with its summary, and after a digest mismatch every
+//!   item), through a small transmit queue of its own — an item burst is 48 frames and an MCU's
+//!   CAN peripheral has a few transmit buffers (the STM32G474's FDCAN: 3), so what the driver
+//!   cannot take now is sent on later calls ([`HandshakeCan::service`], and every
+//!   `receive`/`transmit` the node makes).
+//! * Every other frame passes only once both ends **agreed**: sensor frames from a plant side
+//!   the controller has not agreed with (a mismatched one, or left over from an earlier run)
+//!   are dropped and counted, so the law never steps on them.
+//! * A request with another summary (a new run of the plant side; a board outlives many)
+//!   starts the exchange over and closes the gate until it is decided again.
+//!
+//! The same adapter runs in `maglev-ctl` on SocketCAN, in `can-loopback` and on the board, so
+//! the code that answers the handshake on a rig is the code the vcan test runs. No heap, no
+//! panics; it owns no clock: a caller that wants a digest-only verdict when the plant's items
+//! never arrive calls [`HandshakeCan::give_up`].
+
+use embedded_can::nb::Can;
+use heapless::Deque;
+use maglev_shared::can::handshake::{ConfigSet, ITEM_COUNT, Outcome, Responder, is_handshake};
+
+/// Capacity of the adapter's own transmit queue: a summary and every item.
+pub const REPLY_QUEUE: usize = ITEM_COUNT + 1;
+
+/// Most frames looked at per `receive` call before it reports `WouldBlock` (bounds the time
+/// spent when a peer floods handshake or foreign frames).
+pub const RECEIVE_BUDGET: usize = 64;
+
+/// Counters of the adapter (wrapping).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct HandshakeStats {
+    /// Handshake frames received.
+    pub handshake_frames: u32,
+    /// Replies handed to the driver.
+    pub replies_sent: u32,
+    /// Replies dropped (queue full or driver error).
+    pub replies_dropped: u32,
+    /// Other frames dropped because the ends had not agreed (yet).
+    pub gated_frames: u32,
+    /// Exchanges started over by a new plant side.
+    pub restarts: u32,
+}
+
+fn inc(c: &mut u32) {
+    *c = c.wrapping_add(1);
+}
+
+/// A CAN driver that answers the configuration handshake itself and passes the tick stream
+/// only after agreement (module docs).
+pub struct HandshakeCan<C: Can> {
+    can: C,
+    responder: Responder,
+    replies: Deque<C::Frame, REPLY_QUEUE>,
+    stats: HandshakeStats,
+}
+
+impl<C: Can> HandshakeCan<C> {
+    /// The adapter on `can` for a controller whose configuration is `own`
+    /// (`ConfigSet::new(&params, &protocol)`).
+    pub fn new(can: C, own: ConfigSet) -> Self {
+        Self {
+            can,
+            responder: Responder::new(own),
+            replies: Deque::new(),
+            stats: HandshakeStats::default(),
+        }
+    }
+
+    /// The decision so far.
+    pub fn outcome(&self) -> Outcome {
+        self.responder.outcome()
+    }
+
+    /// Whether both ends agreed (the tick stream passes).
+    pub fn agreed(&self) -> bool {
+        self.outcome() == Outcome::Agreed
+    }
+
+    /// Whether a plant side has asked (the exchange is under way or decided).
+    pub fn requested(&self) -> bool {
+        self.responder.requested()
+    }
+
+    /// Decide on the digests alone when the plant's items did not come (the caller's timeout).
+    pub fn give_up(&mut self) -> Outcome {
+        self.responder.give_up()
+    }
+
+    /// The adapter's counters.
+    pub fn stats(&self) -> &HandshakeStats {
+        &self.stats
+    }
+
+    /// Replies waiting for the driver.
+    pub fn replies_pending(&self) -> usize {
+        self.replies.len()
+    }
+
+    /// Hand waiting replies to the driver (as many as it takes now).
+    pub fn service(&mut self) {
+        while let Some(front) = self.replies.front() {
+            match self.can.transmit(front) {
+                Ok(replaced) => {
+                    let _ = self.replies.pop_front();
+                    inc(&mut self.stats.replies_sent);
+                    // A driver that evicts a lower-priority frame for ours gives it back: it
+                    // is a frame of the node (commands are sent through `transmit` below).
+                    if let Some(r) = replaced
+                        && self.replies.push_front(r).is_err()
+                    {
+                        inc(&mut self.stats.replies_dropped);
+                    }
+                }
+                Err(nb::Error::WouldBlock) => break,
+                Err(nb::Error::Other(_)) => {
+                    let _ = self.replies.pop_front();
+                    inc(&mut self.stats.replies_dropped);
+                }
+            }
+        }
+    }
+
+    /// The driver (e.g. to acknowledge its interrupt).
+    pub fn inner_mut(&mut self) -> &mut C {
+        &mut self.can
+    }
+
+    /// The driver, read-only.
+    pub fn inner(&self) -> &C {
+        &self.can
+    }
+
+    /// Take the adapter apart.
+    pub fn release(self) -> C {
+        self.can
+    }
+
+    fn on_handshake(&mut self, frame: &C::Frame) {
+        inc(&mut self.stats.handshake_frames);
+        let before = self.responder.plant();
+        for reply in self.responder.on_frame(frame) {
+            if self.replies.push_back(reply).is_err() {
+                inc(&mut self.stats.replies_dropped);
+            }
+        }
+        if before.is_some() && self.responder.plant() != before {
+            inc(&mut self.stats.restarts);
+        }
+        self.service();
+    }
+}
+
+impl<C: Can> Can for HandshakeCan<C> {
+    type Frame = C::Frame;
+    type Error = C::Error;
+
+    /// The node's frames (commands, status). Waiting replies go first, so a full driver
+    /// answers `WouldBlock` and the node queues its frame behind them.
+    fn transmit(&mut self, frame: &C::Frame) -> nb::Result<Option<C::Frame>, C::Error> {
+        self.service();
+        if !self.replies.is_empty() {
+            return Err(nb::Error::WouldBlock);
+        }
+        self.can.transmit(frame)
+    }
+
+    /// The next frame of the tick stream: handshake frames are answered here, other frames are
+    /// dropped until the ends agree.
+    fn receive(&mut self) -> nb::Result<C::Frame, C::Error> {
+        self.service();
+        for _ in 0..RECEIVE_BUDGET {
+            let frame = self.can.receive()?;
+            if is_handshake(&frame) {
+                self.on_handshake(&frame);
+            } else if self.agreed() {
+                return Ok(frame);
+            } else {
+                inc(&mut self.stats.gated_frames);
+            }
+        }
+        Err(nb::Error::WouldBlock)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+    use embedded_can::ErrorKind;
+    use maglev_shared::can::handshake::{Initiator, Mismatch};
+    use maglev_shared::can::{BusMode, ProtocolConfig, RawFrame};
+    use maglev_shared::config::Scenario;
+    use maglev_shared::params::ControllerParams;
+    use std::collections::VecDeque;
+    use std::vec::Vec;
+
+    #[derive(Debug, Clone, Copy)]
+    struct Never;
+    impl embedded_can::Error for Never {
+        fn kind(&self) -> ErrorKind {
+            ErrorKind::Other
+        }
+    }
+
+    /// A bus end with a few transmit buffers that empty only when the test says so, as an MCU
+    /// peripheral's mailboxes empty as frames leave.
+    struct Mailboxes {
+        rx: VecDeque<RawFrame>,
+        in_flight: Vec<RawFrame>,
+        wire: Vec<RawFrame>,
+        buffers: usize,
+    }
+
+    impl Mailboxes {
+        fn new(buffers: usize) -> Self {
+            Self {
+                rx: VecDeque::new(),
+                in_flight: Vec::new(),
+                wire: Vec::new(),
+                buffers,
+            }
+        }
+        /// The buffered frames leave: they are on the wire now.
+        fn drain(&mut self) -> Vec<RawFrame> {
+            self.wire.append(&mut self.in_flight);
+            std::mem::take(&mut self.wire)
+        }
+    }
+
+    impl Can for Mailboxes {
+        type Frame = RawFrame;
+        type Error = Never;
+        fn transmit(&mut self, f: &RawFrame) -> nb::Result<Option<RawFrame>, Never> {
+            if self.in_flight.len() >= self.buffers {
+                return Err(nb::Error::WouldBlock);
+            }
+            self.in_flight.push(*f);
+            Ok(None)
+        }
+        fn receive(&mut self) -> nb::Result<RawFrame, Never> {
+            self.rx.pop_front().ok_or(nb::Error::WouldBlock)
+        }
+    }
+
+    fn set_of(s: &Scenario) -> ConfigSet {
+        let p = ControllerParams::from_scenario(s);
+        let proto = ProtocolConfig::new(BusMode::Fd, p.magnet_count, true, false).expect("K");
+        ConfigSet::new(&p, &proto)
+    }
+
+    /// The plant's initiator against the adapter over three mailboxes: drive both until the
+    /// initiator decides (bounded).
+    fn exchange(plant: ConfigSet, adapter: &mut HandshakeCan<Mailboxes>) -> Outcome {
+        let mut init = Initiator::new(plant);
+        let req: RawFrame = init.request().expect("request");
+        adapter.inner_mut().rx.push_back(req);
+        for _ in 0..200 {
+            assert!(matches!(adapter.receive(), Err(nb::Error::WouldBlock)));
+            for f in adapter.inner_mut().drain() {
+                for reply in init.on_frame(&f) {
+                    adapter.inner_mut().rx.push_back(reply);
+                }
+            }
+            if init.outcome() != Outcome::Pending {
+                return init.outcome();
+            }
+        }
+        init.outcome()
+    }
+
+    fn sensor_frame() -> RawFrame {
+        let id = embedded_can::StandardId::new(0x170).expect("id");
+        embedded_can::Frame::new(id, &[0u8; 8]).expect("frame")
+    }
+
+    #[test]
+    fn equal_configurations_agree_and_then_the_tick_stream_passes() {
+        let own = set_of(&Scenario::default());
+        let mut a = HandshakeCan::new(Mailboxes::new(3), own);
+        a.inner_mut().rx.push_back(sensor_frame());
+        assert!(matches!(a.receive(), Err(nb::Error::WouldBlock)));
+        assert_eq!(a.stats().gated_frames, 1, "a frame before agreement is dropped");
+        assert_eq!(exchange(own, &mut a), Outcome::Agreed);
+        assert!(a.agreed());
+        a.inner_mut().rx.push_back(sensor_frame());
+        assert_eq!(a.receive().ok(), Some(sensor_frame()));
+    }
+
+    #[test]
+    fn a_mismatch_sends_every_item_through_three_buffers_and_names_the_gain() {
+        let own = set_of(&Scenario::default());
+        let mut sc = Scenario::default();
+        sc.controller.gap.flux_tau_s *= 2.0;
+        let plant = set_of(&sc);
+        let mut a = HandshakeCan::new(Mailboxes::new(3), own);
+        let Outcome::Mismatch(m) = exchange(plant, &mut a) else {
+            panic!("expected a mismatch")
+        };
+        assert!(matches!(m, Mismatch::Item { .. }), "{m:?}");
+        let text = std::format!("{m}");
+        assert!(text.starts_with("controller.gap.flux_tau_s: plant "), "{text}");
+        assert_eq!(a.stats().replies_sent as usize, 1 + ITEM_COUNT);
+        assert_eq!(a.stats().replies_dropped, 0);
+        assert!(!a.agreed());
+        a.inner_mut().rx.push_back(sensor_frame());
+        assert!(matches!(a.receive(), Err(nb::Error::WouldBlock)));
+    }
+
+    #[test]
+    fn a_new_plant_side_starts_over_and_a_matching_one_opens_the_gate() {
+        let own = set_of(&Scenario::default());
+        let mut other = Scenario::default();
+        other.controller.kp += 1.0;
+        let mut a = HandshakeCan::new(Mailboxes::new(3), own);
+        assert!(matches!(exchange(set_of(&other), &mut a), Outcome::Mismatch(_)));
+        assert_eq!(exchange(own, &mut a), Outcome::Agreed);
+        assert!(a.agreed());
+        assert_eq!(a.stats().restarts, 1);
+    }
+
+    #[test]
+    fn node_frames_wait_behind_replies() {
+        let own = set_of(&Scenario::default());
+        let mut other = Scenario::default();
+        other.controller.ki += 1.0;
+        let mut a = HandshakeCan::new(Mailboxes::new(3), own);
+        let init = Initiator::new(set_of(&other));
+        a.inner_mut().rx.push_back(init.request().expect("request"));
+        let _ = a.receive();
+        assert!(a.replies_pending() > 0);
+        assert!(matches!(a.transmit(&sensor_frame()), Err(nb::Error::WouldBlock)));
+    }
+}
