@@ -7,16 +7,16 @@
 //! # Safety state machine
 //! Every call of [`Controller::step`] classifies its sample:
 //!
-//! | check | fault bit | sample data used? |
-//! |---|---|---|
-//! | `version != SAMPLE_VERSION` or `magnet_count != K` | `FAULT_BAD_SAMPLE` | no, tick not recorded (the next good sample after it is a tick jump unless it reuses that tick) |
-//! | tick = last tick, or older (wrapping u32 difference ≥ 2³¹) | `FAULT_REPEATED` | no, tick not recorded |
-//! | tick > last tick + 1 (samples missing) | `FAULT_TICK_JUMP` | no (tick recorded) |
-//! | sensor `LINK_DEGRADED` bit (values are the last good ones) | `FAULT_STALE` | no |
-//! | no sample by the deadline ([`Controller::step_missing`]) | `FAULT_STALE` | — |
-//! | gap outside [max(gap_min, 1 µm), gap_max] | `FAULT_GAP_IMPLAUSIBLE` | no |
-//! | \|current\| > current_max | `FAULT_CURRENT_IMPLAUSIBLE` | no |
-//! | NaN/inf in a gap or current (also sets the matching bit above), in the accelerometer reading when `ACCEL_VALID`, or in the truth fields when `ideal_state` and `TRUTH_VALID` | `FAULT_NON_FINITE` | no |
+//! | check | fault bit | sample data used? | kind |
+//! |---|---|---|---|
+//! | `version != SAMPLE_VERSION` or `magnet_count != K` | `FAULT_BAD_SAMPLE` | no, tick not recorded (the next good sample after it is a tick jump unless it reuses that tick) | data |
+//! | tick = last tick, or older (wrapping u32 difference ≥ 2³¹) | `FAULT_REPEATED` | no, tick not recorded | transport |
+//! | tick > last tick + 1 (samples missing) | `FAULT_TICK_JUMP` | no (tick recorded) | transport |
+//! | sensor `LINK_DEGRADED` bit (values are the last good ones) | `FAULT_STALE` | no | transport |
+//! | no sample by the deadline ([`Controller::step_missing`]) | `FAULT_STALE` | — | transport |
+//! | gap outside [max(gap_min, 1 µm), gap_max] | `FAULT_GAP_IMPLAUSIBLE` | no | data |
+//! | \|current\| > current_max | `FAULT_CURRENT_IMPLAUSIBLE` | no | data |
+//! | NaN/inf in a gap or current (also sets the matching bit above), in the accelerometer reading when `ACCEL_VALID`, or in the truth fields when `ideal_state` and `TRUTH_VALID` | `FAULT_NON_FINITE` | no | data |
 //!
 //! The per-magnet `MAGNET_VALID` bits are not required (a plant may leave them clear); a CAN
 //! receiver reports a missing or rejected frame through `LINK_DEGRADED`, which is enough.
@@ -34,6 +34,21 @@
 //!   The ramp keeps progressing on good ticks too; `recover_ticks` consecutive good samples end
 //!   it: a bumpless transfer (each integrator set so that the law's output equals the ramp's
 //!   present output, [`crate::pid::PidGains::bumpless`]) and back to Normal.
+//!
+//! # What is a trip (`maglev_shared::status::command::TRIP`)
+//! The reaction is the same for every fault kind; what differs is whether the tick counts as a
+//! *safety trip* (the run's `safety_trip`, a campaign's trip column):
+//!
+//! | faulty tick | output | trip? |
+//! |---|---|---|
+//! | transport fault, run ≤ `hold_ticks` (a lost CAN frame, a late sample) | last good output (**bridged**) | no |
+//! | data fault (implausible, non-finite or malformed sample), any run length | last good output | yes |
+//! | any fault, run > `hold_ticks` | safe ramp | yes |
+//!
+//! A bridged tick costs one period of the last command: the gap law keeps its previous command
+//! u⁻ (it *is* the command that was held), its integrators and its force observer. So 1 % of
+//! frames lost at random is ridden through (`hold_ticks` + 1 losses in a row trip); a link that
+//! stays silent for more than `hold_ticks` periods is not.
 //!
 //! Before the first good sample the "last good output" is the equilibrium command V0 on every
 //! magnet and 0 N. Every output is finite and within the amplifier's limits in every mode.
@@ -383,7 +398,8 @@ impl Controller {
             return out;
         }
 
-        let reseed = !self.law_started || self.mode == Mode::Hold;
+        let started = self.law_started;
+        let reseed = !started || self.mode == Mode::Hold;
         self.mode = Mode::Normal;
         self.law_started = true;
         self.good_run = 0;
@@ -398,12 +414,15 @@ impl Controller {
         };
         let mut limited = false;
         if self.gap_law {
-            if reseed {
+            // After a bridged hold u⁻ is still the command the held output came from.
+            if !started {
                 self.gap.reseed();
             }
+            let est = self.estimator.estimate();
+            let accel = accel_ok.then(|| s.accel_mps2 - est.accel_bias_mps2);
             limited = self
                 .gap
-                .step(&s.gap_m, &s.current_a, vel, &mut out.voltage_v)
+                .step(&s.gap_m, &s.current_a, vel, accel, &mut out.voltage_v)
                 .limited;
         } else {
             for ((p, e), v) in self

@@ -28,8 +28,20 @@
 //!    γ_ref = √(G_ref/κ0) (= γ0 √(G_ref/f0k)) and V = R0 i + Γ0 (γ_ref − γ)/τ_c, so
 //!    γ̇ = (γ_ref − γ)/τ_c; clamped to the amplifier's limits.
 //!
-//! Anti-windup: when a voltage or a modal command is at its limit, an integrator is not moved
-//! further from zero. The paper's LQR actuator (χ, Eq. 14) runs beside it unchanged
+//! 5. **Heave force observer** (a disturbance observer on Eq. 1's heave row, M0 ü_v = Σ G_k −
+//!    M0 g + external forces): δ = (a_m − b̂) − (Σ G_k/M0 − g), the accelerometer reading (bias b̂
+//!    from [`crate::estimator`]) minus the acceleration the measured forces G_k = κ0 (i_k/h_k)²
+//!    should give, low-passed at `gap_force_observer_hz`: δ̂⁺ = δ̂ + α (δ − δ̂), α = 1 − e^{−2π f T}.
+//!    A mass or κ0 error, or a steady aerodynamic lift, is a step in δ; the force feed-forward
+//!    becomes F = M0 (g + u_h − δ̂) and the modal acceleration state a_h = Σ G_k/M0 − g + δ̂, so
+//!    the design model (ȧ = (w − a)/τ_c, with a the car's *true* acceleration) holds again within
+//!    ~1/(2π f) s. Without it a 20 % weight error is a 0.2 g step that the gap loop's static
+//!    stiffness k_gap/(1 + k_acc + k_prev) (≈ 57 s⁻² on EMS-MG) would only stop at a 34 mm
+//!    deflection, and the integral (f_i ≈ 0.3 Hz) is too slow: contact in ~0.15 s. The ∫e still
+//!    removes what δ̂ leaves (an accelerometer bias b̂ has not learnt yet).
+//!
+//! Anti-windup: when a modal command is at its limit, or so many voltages are that fewer than
+//! two magnets are free (K = 2: any), an integrator is not moved further from zero. The paper's LQR actuator (χ, Eq. 14) runs beside it unchanged
 //! ([`crate::controller`]).
 //!
 //! The absolute velocities come from estimators, not the plant: heave from the accelerometer and
@@ -91,6 +103,10 @@ pub struct GapLaw {
     split_m: [f32; MAX_MAGNETS],
     pitch: VerticalEstimator,
     modes: [ModeState; 2],
+    /// Force observer gain α (module docs, item 5); 0 = off.
+    observer_gain: f32,
+    /// Force observer state δ̂ [m/s²].
+    deficit_mps2: f32,
 }
 
 impl GapLaw {
@@ -153,7 +169,15 @@ impl GapLaw {
                 p.nominal_gap_m,
             ),
             modes: [ModeState::default(); 2],
+            observer_gain: observer_gain(p.gap_force_observer_hz, period_s),
+            deficit_mps2: 0.0,
         }
+    }
+
+    /// The heave force observer's estimate δ̂ [m/s²] (module docs, item 5): the car's true heave
+    /// acceleration minus the one the measured forces give for the design mass M0.
+    pub fn force_deficit_mps2(&self) -> f32 {
+        self.deficit_mps2
     }
 
     /// The modal memories (heave, pitch).
@@ -174,13 +198,16 @@ impl GapLaw {
     }
 
     /// One tick: gaps `gap_m` and currents `current_a` (first K finite and plausible, checked
-    /// by the caller), absolute heave velocity `heave_vel_mps`; writes the voltages.
+    /// by the caller), absolute heave velocity `heave_vel_mps`, the accelerometer reading less
+    /// its estimated bias `accel_mps2` (None: missing, the force observer holds); writes the
+    /// voltages.
     #[inline]
     pub fn step(
         &mut self,
         gap_m: &[f32; MAX_MAGNETS],
         current_a: &[f32; MAX_MAGNETS],
         heave_vel_mps: f32,
+        accel_mps2: Option<f32>,
         voltage_v: &mut [f32; MAX_MAGNETS],
     ) -> GapLawOutput {
         let mut gamma = [0.0f32; MAX_MAGNETS];
@@ -204,14 +231,16 @@ impl GapLaw {
         }
         let acc_p = moment * self.inv_inertia;
         self.pitch.update_measured(e_p, Some(acc_p));
-        let acc_h = force * self.inv_mass - GRAVITY_MPS2;
+        let acc_forces = force * self.inv_mass - GRAVITY_MPS2;
+        let deficit = self.observe_deficit(acc_forces, accel_mps2);
+        let acc_h = acc_forces + deficit;
         let [heave, pitch] = self.modes;
         let (u_h, lim_h) = self.mode_command(&heave, e_h, heave_vel_mps, acc_h, self.limit[0]);
         let vel_p = self.pitch.estimate().vel_mps;
         let (u_p, lim_p) = self.mode_command(&pitch, e_p, vel_p, acc_p, self.limit[1]);
-        let f_total = self.total_mass_kg * (GRAVITY_MPS2 + u_h);
+        let f_total = self.total_mass_kg * (GRAVITY_MPS2 + u_h - deficit);
         let m_total = self.pitch_inertia * u_p;
-        let mut v_limited = false;
+        let mut saturated = 0usize;
         for (((v, g), i), (af, bm)) in voltage_v
             .iter_mut()
             .zip(gamma.iter())
@@ -223,18 +252,38 @@ impl GapLaw {
             let gamma_ref = libm::sqrtf(g_ref * self.inv_kappa0);
             let raw = self.resistance_ohm * *i + self.flux_gain * (gamma_ref - *g);
             let out = clampf(raw, self.voltage_min_v, self.voltage_max_v);
-            v_limited |= out != raw;
+            saturated += usize::from(out != raw);
             *v = if out.is_nan() { 0.0 } else { out };
         }
+        let v_limited = saturated > 0;
+        // The two rigid modes stay controllable while two magnets are free: stop the
+        // integrators only when fewer are (one dead or saturated amplifier of K = 4 must not
+        // freeze them, or the car sinks as that magnet's flux decays).
+        let modes_limited = saturated > self.k.saturating_sub(2);
         let dt = self.period_s;
         let [heave, pitch] = &mut self.modes;
-        advance(heave, e_h, u_h, dt, v_limited || lim_h);
-        advance(pitch, e_p, u_p, dt, v_limited || lim_p);
+        advance(heave, e_h, u_h, dt, modes_limited || lim_h);
+        advance(pitch, e_p, u_p, dt, modes_limited || lim_p);
         GapLawOutput {
             gap_error: [e_h, e_p],
             command: [u_h, u_p],
             limited: v_limited || lim_h || lim_p,
         }
+    }
+
+    /// Advance the force observer δ̂ (module docs, item 5) with the acceleration the measured
+    /// forces give, `acc_forces_mps2`, and the bias-corrected accelerometer reading; returns δ̂,
+    /// kept within ± the heave command limit (a NaN input leaves it unchanged).
+    #[inline]
+    fn observe_deficit(&mut self, acc_forces_mps2: f32, accel_mps2: Option<f32>) -> f32 {
+        if let Some(a) = accel_mps2 {
+            let next =
+                self.deficit_mps2 + self.observer_gain * (a - acc_forces_mps2 - self.deficit_mps2);
+            if next.is_finite() {
+                self.deficit_mps2 = clampf(next, -self.limit[0], self.limit[0]);
+            }
+        }
+        self.deficit_mps2
     }
 
     /// u = −(k_int ∫e + k_gap e + k_vel v + k_acc a + k_prev u⁻) clamped to ±`limit`; returns
@@ -249,6 +298,16 @@ impl GapLaw {
         } else {
             (c, c != raw)
         }
+    }
+}
+
+/// α = 1 − e^{−2π f T} of a first-order low-pass at `bandwidth_hz` (non-finite or ≤ 0: 0, off).
+fn observer_gain(bandwidth_hz: f32, period_s: f32) -> f32 {
+    let f = finite_or(bandwidth_hz, 0.0);
+    if f > 0.0 && period_s > 0.0 {
+        -libm::expm1f(-2.0 * core::f32::consts::PI * f * period_s)
+    } else {
+        0.0
     }
 }
 

@@ -39,8 +39,10 @@ fn equilibrium_holds() {
         |_| 0.0,
         |n, _, c| {
             assert_eq!(c.status, command::ACTIVE, "tick {n}");
+            // The force observer turns f32 rounding (|δ̂| ~ 1e-6 m/s²) into a chatter of a few
+            // ulps of γ through the flux gain Γ0/τ_c: < 1e-3 V0, car still within 1e-6 m.
             for v in &c.voltage_v[..4] {
-                assert!((v - v0).abs() < 1e-3 * v0, "tick {n}: {v} vs V0 {v0}");
+                assert!((v - v0).abs() < 2e-3 * v0, "tick {n}: {v} vs V0 {v0}");
             }
         },
     );
@@ -161,4 +163,65 @@ fn garbage_samples_give_finite_limited_outputs() {
     for m in c.gap_law().modes() {
         assert!(m.integral.is_finite() && m.prev_command.is_finite());
     }
+}
+
+/// Run the gap law against the test plant whose true mass is `mass_scale` × M0 and whose κ0 is
+/// `kappa_scale` × the controller's, from equilibrium of the *design* values (so the error is a
+/// step at t = 0, as `plant_error.*` gives the full plant). Returns the extreme and final
+/// displacements [m], the force observer's estimate and whether the safety logic tripped.
+fn plant_error_run(
+    s: &Scenario,
+    mass_scale: f64,
+    kappa_scale: f64,
+    ticks: u32,
+) -> (f64, f64, f32, bool) {
+    let mut plant = Plant::at_rest(s);
+    plant.m0 *= mass_scale;
+    plant.f0 *= mass_scale;
+    plant.kappa0 *= kappa_scale;
+    let mut ctl = Controller::new(ControllerParams::from_scenario(s));
+    let (mut worst, mut trip) = (0.0f64, false);
+    for n in 0..ticks {
+        let cmd = ctl.step(&plant.sense(n));
+        trip |= cmd.status & command::TRIP != 0;
+        plant.apply(&cmd);
+        plant.advance();
+        if plant.u.abs() > worst.abs() {
+            worst = plant.u;
+        }
+    }
+    (worst, plant.u, ctl.gap_law().force_deficit_mps2(), trip)
+}
+
+#[test]
+fn weight_and_kappa_errors_are_learnt_by_the_force_observer() {
+    // ±20 % on the mass or on κ0 is a ±0.2 g force step at t = 0. With the force observer the
+    // car loses less than a third of the gap (κ0 ×0.8: 5.3 mm of 20) and returns to h0; the observer has learnt the
+    // deficit: in steady state the measured forces are (M/M0)(κ̂/κ) f0 and the car does not
+    // accelerate, so δ = (1 − (M/M0)(κ̂/κ)) g (`host-sim levitation` runs the full plant).
+    let s = scenario();
+    let h0 = Plant::at_rest(&s).h0;
+    let g = maglev_shared::GRAVITY_MPS2;
+    for (m, k) in [(1.2, 1.0), (0.8, 1.0), (1.0, 0.8), (1.0, 1.2)] {
+        let (worst, last, deficit, trip) = plant_error_run(&s, m, k, 8000);
+        assert!(!trip, "mass ×{m} κ ×{k}: safety trip");
+        assert!(worst.abs() < h0 / 3.0, "mass ×{m} κ ×{k}: worst {worst} m");
+        assert!(last.abs() < 2e-4, "mass ×{m} κ ×{k}: after 8 s {last} m");
+        let expect = (1.0 - m / k) * g;
+        assert!(
+            (f64::from(deficit) - expect).abs() < 0.02 * g,
+            "mass ×{m} κ ×{k}: δ̂ {deficit} vs {expect}"
+        );
+    }
+}
+
+#[test]
+fn without_the_force_observer_a_heavy_car_sinks_far() {
+    // The contrast: the same 20 % overweight with the observer off loses far more gap.
+    let mut s = scenario();
+    s.controller.gap.force_observer_hz = 0.0;
+    let h0 = Plant::at_rest(&s).h0;
+    let (worst, _, deficit, trip) = plant_error_run(&s, 1.2, 1.0, 2000);
+    assert_eq!(deficit, 0.0);
+    assert!(trip || worst < -0.5 * h0, "worst {worst} m");
 }

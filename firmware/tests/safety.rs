@@ -397,3 +397,46 @@ fn garbage_never_panics_or_produces_nan() {
     }
     assert!(c.diagnostics().faulty_ticks > 1000);
 }
+
+/// The trip policy (`controller` docs, "What is a trip"): up to hold_ticks = 5 missing samples
+/// in a row are bridged (HOLDING with FAULT_STALE only, not a `TRIP`); the 6th starts the ramp,
+/// which is one. A data fault is a trip even on its first tick.
+#[test]
+fn lost_samples_are_bridged_up_to_hold_ticks_then_trip() {
+    let (mut c, last) = warmed(20);
+    for n in 1..=5u32 {
+        let cmd = c.step_missing();
+        assert_holds(&cmd, &last, command::FAULT_STALE);
+        assert_eq!(
+            cmd.status & command::TRIP,
+            0,
+            "missing sample {n} is bridged"
+        );
+    }
+    let cmd = c.step_missing();
+    assert_ne!(cmd.status & command::SAFE_RAMP, 0);
+    assert_ne!(cmd.status & command::TRIP, 0, "6th missing sample trips");
+
+    let (mut c, last) = warmed(20);
+    let mut s = good(20);
+    s.status |= sensor::LINK_DEGRADED;
+    let cmd = c.step(&s);
+    assert_holds(&cmd, &last, command::FAULT_STALE);
+    assert_eq!(
+        cmd.status & command::TRIP,
+        0,
+        "a degraded (lost-frame) tick is bridged"
+    );
+    assert_eq!(c.step(&good(21)).status, command::ACTIVE);
+
+    let (mut c, last) = warmed(20);
+    let mut s = good(20);
+    s.gap_m[2] = 10.0;
+    let cmd = c.step(&s);
+    assert_holds(&cmd, &last, command::FAULT_GAP_IMPLAUSIBLE);
+    assert_ne!(
+        cmd.status & command::TRIP,
+        0,
+        "an implausible gap is a trip"
+    );
+}

@@ -28,8 +28,8 @@ pub struct PointResult {
     pub stopped_by_event: bool,
     /// Set when the run failed (the metrics cover what was recorded).
     pub error: Option<String>,
-    /// Time of the first tick on which the controller's safety logic acted (a fault bit, hold
-    /// or ramp in its command), if any [s].
+    /// Time of the first tick whose command was a safety trip (`status::command::TRIP`: a
+    /// data fault or the safe ramp, not a bridged hold), if any [s].
     pub safety_trip_s: Option<f64>,
     /// Selected time histories `(name, t, values)`, when asked for.
     pub histories: Vec<(String, Vec<f64>, Vec<f64>)>,

@@ -100,8 +100,8 @@ pub struct RunResult {
     pub stopped_by_event: bool,
     /// The run was stopped by [`RunOptions::stop`] (an interrupt) before its end.
     pub interrupted: bool,
-    /// The first tick whose command carried a fault bit, hold or safe ramp (the controller's
-    /// safety logic acted), if any.
+    /// The first tick whose command was a safety trip (`status::command::TRIP`: a data fault
+    /// or the safe ramp; a bridged hold over a lost frame is not one), if any.
     pub safety_trip_tick: Option<u64>,
 }
 
@@ -401,10 +401,9 @@ struct LoopEnd {
     safety_trip_tick: Option<u64>,
 }
 
-/// Command status bits that mean the controller's safety logic acted.
-const SAFETY_BITS: u32 = maglev_shared::status::command::ANY_FAULT
-    | maglev_shared::status::command::HOLDING
-    | maglev_shared::status::command::SAFE_RAMP;
+/// Command status bits that mean the controller's safety logic tripped (a bridged hold over a
+/// lost frame does not: `maglev_firmware::controller`, "What is a trip").
+const SAFETY_BITS: u32 = maglev_shared::status::command::TRIP;
 
 /// The tick loop, the same under every pacing policy.
 fn run_ticks<P: Pacing>(tl: &mut TickLoop<'_>, pacing: &mut P) -> LoopEnd {

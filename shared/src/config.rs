@@ -191,6 +191,9 @@ pub struct GapLawConfig {
     pub delay_ticks: u32,
     /// Limit of each modal acceleration command (heave; pitch: divided by max |d_k|) [m/s²].
     pub accel_limit_mps2: f64,
+    /// Bandwidth of the heave force observer (accelerometer vs the measured forces; it learns
+    /// a weight or κ0 error, or a steady lift, within ~1/(2π f) s) [Hz] (0 = off).
+    pub force_observer_hz: f64,
     /// Gains (k_int, k_gap, k_vel, k_acc, k_prev) given directly instead of designed.
     pub gains: Option<[f64; 5]>,
 }
@@ -206,6 +209,7 @@ impl Default for GapLawConfig {
             flux_tau_s: 0.01,
             delay_ticks: 1,
             accel_limit_mps2: 4.9,
+            force_observer_hz: 5.0,
             gains: None,
         }
     }
@@ -278,6 +282,13 @@ impl GapLawConfig {
             0.0,
             9.81,
             "0 < a_max <= g",
+        )?;
+        range(
+            "controller.gap.force_observer_hz",
+            self.force_observer_hz,
+            0.0,
+            100.0,
+            "0 <= f <= 100 Hz (0 = off)",
         )?;
         for v in self.gains.iter().flatten() {
             range("controller.gap.gains", *v, -1e9, 1e9, "finite, |k| <= 1e9")?;

@@ -136,6 +136,8 @@ pub struct ControllerParams {
     pub gap_flux_tau_s: f32,
     /// Heave acceleration command limit [m/s²] (pitch: divided by max |d_k|).
     pub gap_accel_limit_mps2: f32,
+    /// Bandwidth of the heave force observer [Hz] (0 = off).
+    pub gap_force_observer_hz: f32,
     /// Coil resistance R0 [Ω] (Eq. 4).
     pub resistance_ohm: f32,
     /// Γ0 [H·m] (Eq. 4).
@@ -194,6 +196,7 @@ impl ControllerParams {
             gap_k_prev: gap[4] as f32,
             gap_flux_tau_s: c.gap.flux_tau_s as f32,
             gap_accel_limit_mps2: c.gap.accel_limit_mps2 as f32,
+            gap_force_observer_hz: c.gap.force_observer_hz as f32,
             resistance_ohm: s.magnets.resistance_ohm as f32,
             inductance_hm: d.inductance_hm as f32,
             kappa0: d.kappa0 as f32,

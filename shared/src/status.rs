@@ -50,4 +50,13 @@ pub mod command {
         | FAULT_REPEATED
         | FAULT_STALE
         | FAULT_BAD_SAMPLE;
+    /// Transport faults: the sample was missing, late or repeated; its data was not judged.
+    /// Held for at most `hold_ticks` consecutive ticks they are *bridged* (the last good output
+    /// stands in for the missing tick) and are not a trip.
+    pub const TRANSPORT_FAULTS: u32 = FAULT_TICK_JUMP | FAULT_REPEATED | FAULT_STALE;
+    /// A tick with any of these bits is a *safety trip*: the data was implausible or malformed
+    /// (judged, whether held or not), or the outputs are ramping to the safe voltage (a fault
+    /// persisted beyond `hold_ticks`). A bridged hold (`HOLDING` with only
+    /// [`TRANSPORT_FAULTS`]) is not one.
+    pub const TRIP: u32 = (ANY_FAULT & !TRANSPORT_FAULTS) | SAFE_RAMP;
 }

@@ -200,3 +200,80 @@ fn grid() {
     print(&rows);
     check(&rows);
 }
+
+/// Issue 10 robustness, the full plant: ±20 % on the mass or κ0 (`plant_error.*`) is a 0.2 g
+/// force step at t = 0 that the force observer learns (`maglev_firmware::gap_law`, item 5):
+/// EMS-MG at 300 km/h, U = 15 m/s, 2 s: no contact, no trip, and the smallest gap within 1 mm
+/// of the nominal run's (measured: 9.72 mm nominal, 9.38–10.13 mm with the errors; before the
+/// observer mass ×1.2 and κ0 ×0.8 reached contact within 0.15 s). The nominal's own smallest
+/// gap (< 0.5 h0 on this track) is the band question of the ignored test above.
+#[test]
+fn mass_and_kappa_errors_do_not_reach_contact() {
+    let base = ["sim.duration_s=2.0"];
+    let nominal = run_grid(&[("ems-mg.toml", 300.0, 15.0)], &base)[0].4;
+    let mut rows = Vec::new();
+    let mut extras = Vec::new();
+    for (key, x) in [
+        ("mass_scale", 1.2),
+        ("mass_scale", 0.8),
+        ("kappa_scale", 0.8),
+        ("kappa_scale", 1.2),
+    ] {
+        let e = format!("plant_error.{key}={x}");
+        rows.extend(run_grid(
+            &[("ems-mg.toml", 300.0, 15.0)],
+            &[base[0], e.as_str()],
+        ));
+        extras.push(e);
+    }
+    print(&rows);
+    for ((_, v, u, _, x), e) in rows.iter().zip(&extras) {
+        let at = format!("{e} at {v} km/h U={u}: {x:?}");
+        assert!(!x.contact && !x.trip, "{at}");
+        assert!(
+            x.gap_min_m >= nominal.gap_min_m - 1e-3,
+            "smallest gap more than 1 mm below the nominal {} m: {at}",
+            nominal.gap_min_m
+        );
+    }
+}
+
+/// Issue 10 robustness: 1 % of the CAN frames lost at random (`[[faults]] can_frame_loss`,
+/// both directions, seeded) through `can-loopback`, EMS-MG at 300 km/h, 1 s: frames are lost
+/// and the controller holds over them, but every hold is bridged (no `TRIP`: the policy in
+/// `maglev_firmware::controller`), no contact, smallest gap ≥ 0.5 h0.
+#[test]
+fn one_percent_frame_loss_on_can_loopback_is_bridged() {
+    use maglev_host_sim::runner::{LinkSpec, RunOptions, run_scenario};
+    use maglev_shared::config::{FaultConfig, FaultKind};
+    use maglev_shared::status::command;
+    let mut s = load("ems-mg.toml", &["sim.duration_s=1.0".into()]);
+    let _ = s.faults.push(FaultConfig {
+        kind: FaultKind::CanFrameLoss,
+        start_tick: 0,
+        duration_ticks: None,
+        magnet: None,
+        rate: Some(0.01),
+    });
+    s.validate().unwrap();
+    let r = run_scenario(&s, &RunOptions::new(LinkSpec::CanLoopback)).unwrap();
+    assert!(r.error.is_none(), "{:?}", r.error);
+    let holds = r
+        .records
+        .iter()
+        .filter(|t| t.command.status & command::HOLDING != 0)
+        .count();
+    let m = r.plant.recording().metrics();
+    println!(
+        "1 % frame loss: {} frames lost, {holds} held ticks of {}, gaps {:.2}–{:.2} mm, trip {:?}",
+        r.link_stats.lost,
+        r.ticks,
+        m.gap_min_m * 1e3,
+        m.gap_max_m * 1e3,
+        r.safety_trip_tick
+    );
+    assert!(r.link_stats.lost > 0 && holds > 0, "no frame was lost");
+    assert_eq!(r.safety_trip_tick, None, "a bridged hold counted as a trip");
+    assert!(!m.contact() && !r.stopped_by_event);
+    assert!(m.gap_min_m >= 0.5 * s.magnets.nominal_gap_m);
+}

@@ -93,6 +93,10 @@ pub fn execute(args: Args) -> anyhow::Result<()> {
     println!("  gap_flux_tau_s: {:e}", p.gap_flux_tau_s);
     println!("  gap_accel_limit_mps2: {:e}", p.gap_accel_limit_mps2);
     println!(
+        "  gap_force_observer_hz: {:e}  (heave force observer, not in the LQR model: it makes the plant the nominal one)",
+        p.gap_force_observer_hz
+    );
+    println!(
         "  resistance_ohm: {:e}  inductance_hm: {:e}  kappa0: {:e}  pitch_inertia_kgm2: {:e}  total_mass_kg: {:e}",
         p.resistance_ohm, p.inductance_hm, p.kappa0, p.pitch_inertia_kgm2, p.total_mass_kg
     );

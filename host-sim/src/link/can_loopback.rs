@@ -437,6 +437,13 @@ impl ControllerLink for CanLoopback {
         }
         if answer.is_some() {
             self.stats.commands_received += 1;
+        } else if self.bus.borrow().loss.is_some() && self.amps.current_tick() == tick {
+            // A command frame lost on the bus (`can_frame_loss`): at the deadline the amplifiers
+            // close the tick and keep driving the last good voltages, as on a real bus (in
+            // lockstep a missing command would otherwise mean a dead controller).
+            let mut held = amplifier::command_of(&self.amps.expire(), self.k);
+            held.tick = tick;
+            answer = Some(held);
         }
         let (c, a) = (self.node.counters(), self.amps.counters());
         self.stats.lost = u64::from(c.lost) + u64::from(a.lost);

@@ -39,7 +39,7 @@ pub const ID_CFG_ITEM_CONTROLLER: u16 = 0x703;
 pub const LEN_CFG: usize = 8;
 
 /// Version of the handshake and its item list; bump when [`Item::ALL`] changes.
-pub const HANDSHAKE_VERSION: u8 = 1;
+pub const HANDSHAKE_VERSION: u8 = 2;
 
 /// How an item's word is read.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -115,10 +115,11 @@ items! {
     Ramp = "controller.safety.ramp_s", F32;
     RecoverTicks = "controller.safety.recover_ticks", U32;
     EstimatorBandwidth = "controller.estimator_bandwidth_hz", F32;
+    GapForceObserver = "controller.gap.force_observer_hz", F32;
 }
 
 /// Number of items of [`HANDSHAKE_VERSION`].
-pub const ITEM_COUNT: usize = 36;
+pub const ITEM_COUNT: usize = 37;
 const _: () = assert!(Item::ALL.len() == ITEM_COUNT);
 const _: () = assert!(MAX_MAGNETS == 8, "one position item per magnet slot");
 
@@ -245,6 +246,7 @@ fn word_of(item: Item, p: &ControllerParams, cfg: &ProtocolConfig) -> u32 {
         Item::Ramp => p.ramp_s.to_bits(),
         Item::RecoverTicks => p.recover_ticks,
         Item::EstimatorBandwidth => p.estimator_bandwidth_hz.to_bits(),
+        Item::GapForceObserver => p.gap_force_observer_hz.to_bits(),
     }
 }
 

@@ -50,7 +50,8 @@ pub struct Figures {
     pub half_band_m: f64,
     /// A magnet touched the guideway.
     pub contact: bool,
-    /// The controller's safety logic acted (fault bit, hold or ramp).
+    /// The controller's safety logic tripped (`status::command::TRIP`: a data fault or the safe
+    /// ramp; a bridged hold over a lost frame is not a trip).
     pub trip: bool,
     /// The run failed (link, plant); the figures cover what was recorded.
     pub error: Option<String>,

@@ -413,10 +413,8 @@ fn fill_figures(fig: &mut Figures, s: &Scenario, r: &RunResult) {
     fig.half_band_m = (m.gap_max_m - h0).abs().max((m.gap_min_m - h0).abs());
     fig.contact = m.contact();
     fig.error = r.error.clone();
-    let fault_bits = maglev_shared::status::command::ANY_FAULT
-        | maglev_shared::status::command::HOLDING
-        | maglev_shared::status::command::SAFE_RAMP;
-    fig.trip = r.records.iter().any(|t| t.command.status & fault_bits != 0);
+    let trip = maglev_shared::status::command::TRIP;
+    fig.trip = r.records.iter().any(|t| t.command.status & trip != 0);
     let c = &rec.cols;
     let rows = rec.len();
     let last = ((1.0 / s.sim.control_period_s).round() as usize).clamp(1, rows.max(1));
