@@ -158,8 +158,38 @@ fn check(rows: &[(String, f64, f64, f64, Figures)]) {
     }
 }
 
+/// The part of the issue's targets that holds today, on the reduced grid: no contact, no trip
+/// anywhere; EDS-MG every gap within h0 ± 25 % and a_v,max ≤ 0.15 m/s² at 300 km/h, U = 40 m/s
+/// (measured 139.2–162.6 mm, 0.122 m/s²; at 600 km/h a_v,max is 0.16–0.17, see the ignored test).
 #[test]
-#[ignore = "issue 10 targets not met yet (EMS 300 km/h band 9.8-28 mm, TR06 150 km/h 1.9 mm, EDS 600 km/h 190 mm): the acceptance check for the tuning still to do"]
+fn gap_law_holds_contact_trip_and_eds_band_on_a_reduced_grid() {
+    let points = [
+        ("ems-mg.toml", 300.0, 15.0),
+        ("ems-mg.toml", 600.0, 15.0),
+        ("eds-mg.toml", 300.0, 40.0),
+        ("eds-mg.toml", 600.0, 15.0),
+        ("tr06.toml", 400.0, 0.0),
+    ];
+    let rows = run_grid(&points, &["sim.duration_s=4.0"]);
+    print(&rows);
+    for (file, v, u, h0, x) in &rows {
+        let at = format!("{file} {v} km/h U={u}: {x:?}");
+        assert!(!x.contact, "contact at {at}");
+        assert!(!x.trip, "safety trip at {at}");
+        if file == "eds-mg.toml" {
+            assert!(
+                x.gap_min_m >= 0.75 * h0 && x.gap_max_m <= 1.25 * h0,
+                "EDS band at {at}"
+            );
+            if *v <= 300.0 {
+                assert!(x.a_v_max_mps2 <= 0.15, "EDS a_v,max at {at}");
+            }
+        }
+    }
+}
+
+#[test]
+#[ignore = "issue 10 targets not met yet (EMS 300 km/h 9.7-27.6 mm and smallest gap < 0.5 h0, TR06 150 km/h 1.9 mm, EDS 600 km/h a_v,max 0.16, last-second means 1.3-8 % off): the acceptance check for the tuning still to do"]
 fn gap_law_holds_the_bands_on_a_reduced_grid() {
     let points = [
         ("ems-mg.toml", 300.0, 15.0),
