@@ -159,8 +159,8 @@ fn check(rows: &[(String, f64, f64, f64, Figures)]) {
 }
 
 /// The part of the issue's targets that holds today, on the reduced grid: no contact, no trip
-/// anywhere; EDS-MG every gap within h0 ± 25 % and a_v,max ≤ 0.15 m/s² at 300 km/h, U = 40 m/s
-/// (measured 139.2–162.6 mm, 0.122 m/s²; at 600 km/h a_v,max is 0.16–0.17, see the ignored test).
+/// anywhere; EDS-MG every gap within h0 ± 25 % and a_v,max ≤ 0.15 m/s² (comfort_weight 4: the
+/// quick grid gave 132.2–164.5 mm and ≤ 0.136 m/s² up to 600 km/h, U ≤ 40 m/s).
 #[test]
 fn gap_law_holds_contact_trip_and_eds_band_on_a_reduced_grid() {
     let points = [
@@ -181,15 +181,13 @@ fn gap_law_holds_contact_trip_and_eds_band_on_a_reduced_grid() {
                 x.gap_min_m >= 0.75 * h0 && x.gap_max_m <= 1.25 * h0,
                 "EDS band at {at}"
             );
-            if *v <= 300.0 {
-                assert!(x.a_v_max_mps2 <= 0.15, "EDS a_v,max at {at}");
-            }
+            assert!(x.a_v_max_mps2 <= 0.15, "EDS a_v,max at {at}");
         }
     }
 }
 
 #[test]
-#[ignore = "issue 10 targets not met yet (EMS 300 km/h 9.7-27.6 mm and smallest gap < 0.5 h0, TR06 150 km/h 1.9 mm, EDS 600 km/h a_v,max 0.16, last-second means 1.3-8 % off): the acceptance check for the tuning still to do"]
+#[ignore = "issue 10 targets not met yet (EMS 300 km/h 9.7-27.6 mm and smallest gap < 0.5 h0, TR06 150 km/h 1.9 mm, last-second means 1.3-8 % off): the acceptance check for the tuning still to do"]
 fn gap_law_holds_the_bands_on_a_reduced_grid() {
     let points = [
         ("ems-mg.toml", 300.0, 15.0),
