@@ -196,7 +196,7 @@ fn plant_error_run(
 #[test]
 fn weight_and_kappa_errors_are_learnt_by_the_force_observer() {
     // ±20 % on the mass or on κ0 is a ±0.2 g force step at t = 0. With the force observer the
-    // car loses less than a third of the gap (κ0 ×0.8: 5.3 mm of 20) and returns to h0; the observer has learnt the
+    // car loses less than a third of the gap  and returns to h0; the observer has learnt the
     // deficit: in steady state the measured forces are (M/M0)(κ̂/κ) f0 and the car does not
     // accelerate, so δ = (1 − (M/M0)(κ̂/κ)) g (`host-sim levitation` runs the full plant).
     let s = scenario();

@@ -209,7 +209,7 @@ impl Default for GapLawConfig {
             flux_tau_s: 0.01,
             delay_ticks: 1,
             accel_limit_mps2: 4.9,
-            force_observer_hz: 5.0,
+            force_observer_hz: 20.0,
             gains: None,
         }
     }

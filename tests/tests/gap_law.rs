@@ -305,3 +305,23 @@ fn one_percent_frame_loss_on_can_loopback_is_bridged() {
     assert!(!m.contact() && !r.stopped_by_event);
     assert!(m.gap_min_m >= 0.5 * s.magnets.nominal_gap_m);
 }
+
+/// The worst ±20 % corner for the lightest gap (TR06, h0 = 8 mm: mass ×1.2, κ0 ×0.8, R and Γ0
+/// ×1.2, a 0.33 g step at t = 0) at 300 km/h, U = 15 m/s: no contact, no trip (measured: 3.04 mm
+/// smallest gap with the 20 Hz force observer; 5 Hz reached contact, no observer too).
+#[test]
+fn tr06_worst_corner_keeps_off_contact() {
+    let rows = run_grid(
+        &[("tr06.toml", 300.0, 15.0)],
+        &[
+            "plant_error.mass_scale=1.2",
+            "plant_error.kappa_scale=0.8",
+            "plant_error.resistance_scale=1.2",
+            "plant_error.inductance_scale=1.2",
+        ],
+    );
+    print(&rows);
+    let x = rows[0].4;
+    assert!(!x.contact && !x.trip, "{x:?}");
+    assert!(x.gap_min_m > 0.25 * rows[0].3, "{x:?}");
+}
