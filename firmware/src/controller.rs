@@ -1,7 +1,7 @@
 //! The levitation controller: a levitation law — the paper's per-magnet PID (Eq. 5,
 //! [`crate::pid`]) or the gap-holding law ([`crate::gap_law`], `ControllerParams::gap_law`) —
-//! + LQR actuator (Eq. 14, [`crate::lqr`]) + vertical estimator ([`crate::estimator`]) + the
-//! safety state machine (the same for both laws; on recovery the gap law keeps its
+//! plus the LQR actuator (Eq. 14, [`crate::lqr`]), the vertical estimator
+//! ([`crate::estimator`]) and the safety state machine (the same for both laws; on recovery the gap law keeps its
 //! integrators and forgets its previous command, the PID takes the bumpless transfer below).
 //!
 //! # Safety state machine
@@ -419,7 +419,11 @@ impl Controller {
                 self.gap.reseed();
             }
             let est = self.estimator.estimate();
-            let accel = accel_ok.then(|| s.accel_mps2 - est.accel_bias_mps2);
+            let accel = if accel_ok {
+                Some(s.accel_mps2 - est.accel_bias_mps2)
+            } else {
+                None
+            };
             limited = self
                 .gap
                 .step(&s.gap_m, &s.current_a, vel, accel, &mut out.voltage_v)
