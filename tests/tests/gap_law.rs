@@ -158,8 +158,36 @@ fn check(rows: &[(String, f64, f64, f64, Figures)]) {
     }
 }
 
+/// The part of the issue's targets that holds today, on the reduced grid: no contact, no trip
+/// anywhere; EDS-MG every gap within h0 ± 25 % and a_v,max ≤ 0.15 m/s² (comfort_weight 4: the
+/// quick grid gave 132.2–164.5 mm and ≤ 0.136 m/s² up to 600 km/h, U ≤ 40 m/s).
 #[test]
-#[ignore = "issue 10 targets not met yet (EMS 300 km/h band 9.8-28 mm, TR06 150 km/h 1.9 mm, EDS 600 km/h 190 mm): the acceptance check for the tuning still to do"]
+fn gap_law_holds_contact_trip_and_eds_band_on_a_reduced_grid() {
+    let points = [
+        ("ems-mg.toml", 300.0, 15.0),
+        ("ems-mg.toml", 600.0, 15.0),
+        ("eds-mg.toml", 300.0, 40.0),
+        ("eds-mg.toml", 600.0, 15.0),
+        ("tr06.toml", 400.0, 0.0),
+    ];
+    let rows = run_grid(&points, &["sim.duration_s=4.0"]);
+    print(&rows);
+    for (file, v, u, h0, x) in &rows {
+        let at = format!("{file} {v} km/h U={u}: {x:?}");
+        assert!(!x.contact, "contact at {at}");
+        assert!(!x.trip, "safety trip at {at}");
+        if file == "eds-mg.toml" {
+            assert!(
+                x.gap_min_m >= 0.75 * h0 && x.gap_max_m <= 1.25 * h0,
+                "EDS band at {at}"
+            );
+            assert!(x.a_v_max_mps2 <= 0.15, "EDS a_v,max at {at}");
+        }
+    }
+}
+
+#[test]
+#[ignore = "issue 10 targets not met yet (EMS 300 km/h 9.7-27.6 mm and smallest gap < 0.5 h0, TR06 150 km/h 1.9 mm, last-second means 1.3-8 % off): the acceptance check for the tuning still to do"]
 fn gap_law_holds_the_bands_on_a_reduced_grid() {
     let points = [
         ("ems-mg.toml", 300.0, 15.0),
@@ -199,4 +227,101 @@ fn grid() {
     let rows = run_grid(&points, &extra);
     print(&rows);
     check(&rows);
+}
+
+/// Issue 10 robustness, the full plant: ±20 % on the mass or κ0 (`plant_error.*`) is a 0.2 g
+/// force step at t = 0 that the force observer learns (`maglev_firmware::gap_law`, item 5):
+/// EMS-MG at 300 km/h, U = 15 m/s, 2 s: no contact, no trip, and the smallest gap within 1 mm
+/// of the nominal run's (measured: 9.72 mm nominal, 9.38–10.13 mm with the errors; before the
+/// observer mass ×1.2 and κ0 ×0.8 reached contact within 0.15 s). The nominal's own smallest
+/// gap (< 0.5 h0 on this track) is the band question of the ignored test above.
+#[test]
+fn mass_and_kappa_errors_do_not_reach_contact() {
+    let base = ["sim.duration_s=2.0"];
+    let nominal = run_grid(&[("ems-mg.toml", 300.0, 15.0)], &base)[0].4;
+    let mut rows = Vec::new();
+    let mut extras = Vec::new();
+    for (key, x) in [
+        ("mass_scale", 1.2),
+        ("mass_scale", 0.8),
+        ("kappa_scale", 0.8),
+        ("kappa_scale", 1.2),
+    ] {
+        let e = format!("plant_error.{key}={x}");
+        rows.extend(run_grid(
+            &[("ems-mg.toml", 300.0, 15.0)],
+            &[base[0], e.as_str()],
+        ));
+        extras.push(e);
+    }
+    print(&rows);
+    for ((_, v, u, _, x), e) in rows.iter().zip(&extras) {
+        let at = format!("{e} at {v} km/h U={u}: {x:?}");
+        assert!(!x.contact && !x.trip, "{at}");
+        assert!(
+            x.gap_min_m >= nominal.gap_min_m - 1e-3,
+            "smallest gap more than 1 mm below the nominal {} m: {at}",
+            nominal.gap_min_m
+        );
+    }
+}
+
+/// Issue 10 robustness: 1 % of the CAN frames lost at random (`[[faults]] can_frame_loss`,
+/// both directions, seeded) through `can-loopback`, EMS-MG at 300 km/h, 1 s: frames are lost
+/// and the controller holds over them, but every hold is bridged (no `TRIP`: the policy in
+/// `maglev_firmware::controller`), no contact, smallest gap ≥ 0.5 h0.
+#[test]
+fn one_percent_frame_loss_on_can_loopback_is_bridged() {
+    use maglev_host_sim::runner::{LinkSpec, RunOptions, run_scenario};
+    use maglev_shared::config::{FaultConfig, FaultKind};
+    use maglev_shared::status::command;
+    let mut s = load("ems-mg.toml", &["sim.duration_s=1.0".into()]);
+    let _ = s.faults.push(FaultConfig {
+        kind: FaultKind::CanFrameLoss,
+        start_tick: 0,
+        duration_ticks: None,
+        magnet: None,
+        rate: Some(0.01),
+    });
+    s.validate().unwrap();
+    let r = run_scenario(&s, &RunOptions::new(LinkSpec::CanLoopback)).unwrap();
+    assert!(r.error.is_none(), "{:?}", r.error);
+    let holds = r
+        .records
+        .iter()
+        .filter(|t| t.command.status & command::HOLDING != 0)
+        .count();
+    let m = r.plant.recording().metrics();
+    println!(
+        "1 % frame loss: {} frames lost, {holds} held ticks of {}, gaps {:.2}–{:.2} mm, trip {:?}",
+        r.link_stats.lost,
+        r.ticks,
+        m.gap_min_m * 1e3,
+        m.gap_max_m * 1e3,
+        r.safety_trip_tick
+    );
+    assert!(r.link_stats.lost > 0 && holds > 0, "no frame was lost");
+    assert_eq!(r.safety_trip_tick, None, "a bridged hold counted as a trip");
+    assert!(!m.contact() && !r.stopped_by_event);
+    assert!(m.gap_min_m >= 0.5 * s.magnets.nominal_gap_m);
+}
+
+/// The worst ±20 % corner for the lightest gap (TR06, h0 = 8 mm: mass ×1.2, κ0 ×0.8, R and Γ0
+/// ×1.2, a 0.33 g step at t = 0) at 300 km/h, U = 15 m/s: no contact, no trip (measured: 3.04 mm
+/// smallest gap with the 20 Hz force observer; 5 Hz reached contact, no observer too).
+#[test]
+fn tr06_worst_corner_keeps_off_contact() {
+    let rows = run_grid(
+        &[("tr06.toml", 300.0, 15.0)],
+        &[
+            "plant_error.mass_scale=1.2",
+            "plant_error.kappa_scale=0.8",
+            "plant_error.resistance_scale=1.2",
+            "plant_error.inductance_scale=1.2",
+        ],
+    );
+    print(&rows);
+    let x = rows[0].4;
+    assert!(!x.contact && !x.trip, "{x:?}");
+    assert!(x.gap_min_m > 0.25 * rows[0].3, "{x:?}");
 }

@@ -127,10 +127,11 @@ items! {
     Inductance = "inductance_hm (Gamma0)", F32;
     Kappa0 = "kappa0 (f0 (h0/i0)^2 / K)", F32;
     PitchInertia = "pitch_inertia_kgm2 (I_vT)", F32;
+    GapForceObserver = "controller.gap.force_observer_hz", F32;
 }
 
 /// Number of items of [`HANDSHAKE_VERSION`].
-pub const ITEM_COUNT: usize = 48;
+pub const ITEM_COUNT: usize = 49;
 const _: () = assert!(Item::ALL.len() == ITEM_COUNT);
 const _: () = assert!(ITEM_COUNT < 64, "the item collector is a u64 bit set");
 const _: () = assert!(MAX_MAGNETS == 8, "one position item per magnet slot");
@@ -255,6 +256,7 @@ fn word_of(item: Item, p: &ControllerParams, cfg: &ProtocolConfig) -> u32 {
         inductance_hm,
         kappa0,
         pitch_inertia_kgm2,
+        gap_force_observer_hz,
     } = *p;
     let pos = |k: usize| magnet_positions_m.get(k).copied().unwrap_or(0.0).to_bits();
     match item {
@@ -306,6 +308,7 @@ fn word_of(item: Item, p: &ControllerParams, cfg: &ProtocolConfig) -> u32 {
         Item::Inductance => inductance_hm.to_bits(),
         Item::Kappa0 => kappa0.to_bits(),
         Item::PitchInertia => pitch_inertia_kgm2.to_bits(),
+        Item::GapForceObserver => gap_force_observer_hz.to_bits(),
     }
 }
 
