@@ -1,8 +1,14 @@
 #!/usr/bin/env bash
-# The CAN protocol cross-check: frames encoded by the Rust encoder (shared/examples/dump_frames.rs)
-# are decoded by cantools with hil-configs/maglev.dbc and must give the encoded physical values
-# within one quantisation step (and valid CRCs); the same frames as a candump -L log must pass the
-# log checker. Fails when the DBC and the code drift apart.
+# The CAN protocol cross-check, in two parts.
+# 1. Frames encoded by the Rust encoder (shared/examples/dump_frames.rs) are decoded by cantools
+#    with hil-configs/maglev.dbc (the reference DBC, every message of both bus modes) and must
+#    give the encoded physical values within one quantisation step (and valid CRCs); the same
+#    frames as a candump -L log must pass the log checker. Fails when the DBC and the code drift.
+# 2. Every shipped scenario (hil-configs/*.toml), run briefly over can-loopback with --can-log,
+#    and the default scenario once more on classic CAN: plain `cantools decode` with the bus's
+#    DBC (maglev-kK.dbc, maglev-kK-classic.dbc; K read from the run's CSV) decodes every frame
+#    of the log, strictly (exact lengths, FD/classic as declared), with values matching the
+#    run's timeseries.csv within one quantisation step (scripts/candump_vs_csv.py).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 tmp=$(mktemp -d)
@@ -15,5 +21,32 @@ for f in "$tmp/a.txt" "$tmp/b.txt"; do grep -v -E '^[0-9]+ passed, [0-9]+ failed
 read -r pa _ fa _ < <(tail -n 1 "$tmp/a.txt") || { pa=0; fa=1; }
 read -r pb _ fb _ < <(tail -n 1 "$tmp/b.txt") || { pb=0; fb=1; }
 [[ "$pa$fa$pb$fb" =~ ^[0-9]+$ ]] || { pa=0; fa=1; pb=0; fb=0; rc=1; }
-echo "$((pa + pb)) passed, $((fa + fb)) failed"
+pass=$((pa + pb)); fail=$((fa + fb))
+
+# Part 2: the shipped scenarios' buses.
+cargo build -q --workspace --locked --profile test --bins
+B=target/debug/host-sim
+runs=()
+for scen in hil-configs/*.toml; do runs+=("$scen|fd|"); done
+runs+=("hil-configs/ems-mg.toml|classic|can.fd=false")
+for spec in "${runs[@]}"; do
+  IFS='|' read -r scen bus set <<<"$spec"
+  name=$(basename "$scen" .toml)-$bus
+  sets=(--set sim.duration_s=0.3)
+  [ -n "$set" ] && sets+=(--set "$set")
+  if ! $B run "$scen" --link can-loopback --can-log "$tmp/$name.log" --out "$tmp/$name" --quiet "${sets[@]}" >"$tmp/$name.run" 2>&1; then
+    cat "$tmp/$name.run"; echo "FAIL: $name: host-sim run failed"; fail=$((fail + 1)); rc=1; continue
+  fi
+  k=$(head -n 1 "$tmp/$name/timeseries.csv" | tr ',' '\n' | grep -c -E '^gap[0-9]+_m$')
+  dbc=hil-configs/maglev-k$k.dbc
+  [ "$bus" = classic ] && dbc=hil-configs/maglev-k$k-classic.dbc
+  echo "--- $scen ($bus, K = $k) with $dbc"
+  python3 scripts/candump_vs_csv.py --dbc "$dbc" --log "$tmp/$name.log" --csv "$tmp/$name/timeseries.csv" >"$tmp/$name.txt" || rc=1
+  grep -v -E '^[0-9]+ passed, [0-9]+ failed$' "$tmp/$name.txt" | tail -n 30 || true
+  read -r p _ f _ < <(tail -n 1 "$tmp/$name.txt") || { p=0; f=1; }
+  [[ "$p$f" =~ ^[0-9]+$ ]] || { p=0; f=1; rc=1; }
+  pass=$((pass + p)); fail=$((fail + f))
+done
+echo "$pass passed, $fail failed"
+[ "$fail" -eq 0 ] || rc=1
 exit $rc

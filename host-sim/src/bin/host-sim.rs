@@ -34,6 +34,10 @@ enum Cmd {
     Campaign(commands::campaign::Args),
     /// The gap-holding law's gains (discrete LQR), poles and margins for a scenario.
     Design(commands::design::Args),
+    /// The DBC of one bus (K magnets, FD or classic), generated from the protocol layout.
+    Dbc(commands::dbc::Args),
+    /// Feed a recorded run's sensor samples to the controller; its commands must match bit for bit.
+    Replay(commands::replay::Args),
     /// Validate a scenario and print it back.
     Check {
         /// Scenario TOML.
@@ -68,6 +72,8 @@ fn main() -> ExitCode {
         Cmd::Levitation(a) => commands::levitation::execute(a),
         Cmd::Campaign(a) => commands::campaign::execute(a),
         Cmd::Design(a) => commands::design::execute(a),
+        Cmd::Dbc(a) => commands::dbc::execute(a),
+        Cmd::Replay(a) => commands::replay::execute(a),
         Cmd::Check { scenario, sets } => {
             maglev_host_sim::scenario::load(&scenario, &sets).map(|s| {
                 println!("{s:#?}");

@@ -1,7 +1,8 @@
 //! `host-sim sweep`: one scenario over a range of speeds, in parallel, with a progress bar.
 //! Writes `DIR/sweep.csv` (one row per speed: the [`Metrics`] figures as columns, appended as
 //! each point finishes, sorted by speed at the end), the a_v,max–v (Fig. 11) and a_max–v
-//! (Fig. 12) plots, and `summary.json` last (`ok`, `failed` or `interrupted`, points done).
+//! (Fig. 12) plots, `REPORT.md` and a self-contained `report.html` ([`super::sweep_report`]),
+//! and `summary.json` last (`ok`, `failed` or `interrupted`, points done).
 //! SIGINT/SIGTERM stop the queue: finished points stay in `sweep.csv`, and `--resume` runs only
 //! the speeds it lacks.
 
@@ -44,7 +45,14 @@ pub struct Args {
 }
 
 /// The files a sweep writes.
-pub const SWEEP_FILES: &[&str] = &["sweep.csv", "a_v_max-v.png", "a_max-v.png", "summary.json"];
+pub const SWEEP_FILES: &[&str] = &[
+    "sweep.csv",
+    "a_v_max-v.png",
+    "a_max-v.png",
+    "REPORT.md",
+    "report.html",
+    "summary.json",
+];
 
 /// Parse `start:stop:step` into the list of values (inclusive of stop within 1e-9).
 pub fn parse_speeds(s: &str) -> Result<Vec<f64>> {
@@ -295,11 +303,15 @@ pub fn execute(args: Args) -> Result<()> {
         points_resumed: resumed as u64,
         wall_s: start.elapsed().as_secs_f64(),
     };
+    if plots.is_ok() {
+        let report = super::sweep_report::build(&base, &speeds, &rows, &summary);
+        crate::report::write(&report, out.path(), "REPORT.md")?;
+    }
     let json = serde_json::to_string_pretty(&summary)? + "\n";
     out.write_atomic("summary.json", json.as_bytes())?;
     plots?;
     println!(
-        "sweep {}: {}/{} speeds ({} resumed) in {:.1} s on {} jobs, {} failed; wrote {}, a_v_max-v.png, a_max-v.png, summary.json",
+        "sweep {}: {}/{} speeds ({} resumed) in {:.1} s on {} jobs, {} failed; wrote {}, a_v_max-v.png, a_max-v.png, REPORT.md, report.html, summary.json",
         base.name,
         rows.len(),
         speeds.len(),

@@ -1,7 +1,10 @@
 //! `samples.mcap`: every [`maglev_shared::SensorSample`] and [`maglev_shared::CommandSample`]
 //! of a run as JSON messages on the topics `/sensor` and `/command` (viewable in Foxglove),
 //! stamped with the simulated time t = tick · Δt (so two runs of one scenario give the same
-//! stamps).
+//! stamps); the same samples bit for bit on `/sensor_raw` and `/command_raw` (their 32-bit words,
+//! [`super::raw_sample`], what `host-sim replay` reads); the plant's rows on `/plant`; and the
+//! effective scenario (file + `--set`, designed gains included) as the metadata record
+//! [`SCENARIO_METADATA`] (key `toml`).
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -16,11 +19,19 @@ use crate::runner::TickRecord;
 const SENSOR_SCHEMA: &str = r#"{"type":"object","title":"maglev SensorSample v1","properties":{"tick":{"type":"integer"},"status":{"type":"integer"},"gap_m":{"type":"array","items":{"type":"number"}},"current_a":{"type":"array","items":{"type":"number"}},"accel_mps2":{"type":"number"},"truth_disp_m":{"type":"number"},"truth_vel_mps":{"type":"number"}}}"#;
 const COMMAND_SCHEMA: &str = r#"{"type":"object","title":"maglev CommandSample v1","properties":{"tick":{"type":"integer"},"status":{"type":"integer"},"voltage_v":{"type":"array","items":{"type":"number"}},"lqr_force_n":{"type":"number"},"late":{"type":"boolean"},"lateness_us":{"type":"number"}}}"#;
 
+const SENSOR_RAW_SCHEMA: &str = r#"{"type":"object","title":"maglev SensorSample v1, raw words","properties":{"tick":{"type":"integer"},"words":{"type":"array","items":{"type":"integer"},"description":"the #[repr(C)] fields in order as u32 (f32 as bits)"}}}"#;
+const COMMAND_RAW_SCHEMA: &str = r#"{"type":"object","title":"maglev CommandSample v1, raw words","properties":{"tick":{"type":"integer"},"words":{"type":"array","items":{"type":"integer"},"description":"the #[repr(C)] fields in order as u32 (f32 as bits)"}}}"#;
+
+/// Name of the metadata record holding the run's effective scenario (key `toml`).
+pub const SCENARIO_METADATA: &str = "maglev.scenario";
+
 /// An MCAP file being written record by record (memory: one open chunk).
 pub struct McapLog<W: Write + Seek> {
     w: mcap::Writer<W>,
     sensor: u16,
     command: u16,
+    sensor_raw: u16,
+    command_raw: u16,
     /// `/plant` and the recording's channel names (its fields), once added.
     plant: Option<(u16, Vec<String>)>,
     json: String,
@@ -58,16 +69,44 @@ impl<W: Write + Seek> McapLog<W> {
         let command = w
             .add_channel(c_schema, "/command", "json", &meta)
             .map_err(mcap_err)?;
+        let (sensor_raw, command_raw) = Self::add_raw_channels(&mut w)?;
         Ok(Self {
             w,
             sensor,
             command,
+            sensor_raw,
+            command_raw,
             plant: None,
             json: String::new(),
             plant_seq: 0,
             control_period_s,
             seq: 0,
         })
+    }
+
+    /// The `/sensor_raw` and `/command_raw` channels with their schemas.
+    fn add_raw_channels(w: &mut mcap::Writer<W>) -> Result<(u16, u16)> {
+        let meta = BTreeMap::new();
+        let mut add = |schema_name: &str, schema: &str, topic: &str| -> Result<u16> {
+            let id = w
+                .add_schema(schema_name, "jsonschema", schema.as_bytes())
+                .map_err(mcap_err)?;
+            w.add_channel(id, topic, "json", &meta).map_err(mcap_err)
+        };
+        let s = add("maglev.SensorSampleRaw.v1", SENSOR_RAW_SCHEMA, "/sensor_raw")?;
+        let c = add("maglev.CommandSampleRaw.v1", COMMAND_RAW_SCHEMA, "/command_raw")?;
+        Ok((s, c))
+    }
+
+    /// Record the run's effective scenario as TOML (metadata [`SCENARIO_METADATA`], key `toml`).
+    pub fn add_scenario(&mut self, toml: &str) -> Result<()> {
+        let metadata = BTreeMap::from([("toml".to_string(), toml.to_string())]);
+        self.w
+            .write_metadata(&mcap::records::Metadata {
+                name: SCENARIO_METADATA.to_string(),
+                metadata,
+            })
+            .map_err(mcap_err)
     }
 
     /// Add the `/plant` topic: one JSON message per recorded row, a field per
@@ -151,7 +190,15 @@ impl<W: Write + Seek> McapLog<W> {
             "late": r.command_late,
             "lateness_us": r.lateness_ns as f64 / 1e3,
         });
-        for (chan, v) in [(self.sensor, s), (self.command, c)] {
+        let s_raw = json!({"tick": r.sample.tick, "words": super::raw_sample::sensor_words(&r.sample)});
+        let c_raw = json!({"tick": r.command.tick, "words": super::raw_sample::command_words(&r.command)});
+        let messages = [
+            (self.sensor, s),
+            (self.command, c),
+            (self.sensor_raw, s_raw),
+            (self.command_raw, c_raw),
+        ];
+        for (chan, v) in messages {
             let data = serde_json::to_vec(&v)?;
             self.w
                 .write_to_known_channel(
@@ -234,6 +281,9 @@ mod tests {
                         -3.5 * tick as f32
                     );
                     assert_eq!(v["late"].as_bool().unwrap(), tick == 7);
+                }
+                "/sensor_raw" | "/command_raw" => {
+                    assert_eq!(v["words"].as_array().unwrap().len() > 10, true);
                 }
                 t => panic!("unexpected topic {t}"),
             }

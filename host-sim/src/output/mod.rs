@@ -8,6 +8,7 @@
 //! what happened (`ok`, `failed` with the error, or `interrupted` with the ticks done).
 
 pub mod mcap_log;
+pub mod raw_sample;
 pub mod outdir;
 pub mod plots;
 pub mod stream;

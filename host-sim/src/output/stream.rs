@@ -114,6 +114,8 @@ pub struct Streamer {
     cur: Chunk,
     width: usize,
     handle: Option<JoinHandle<Result<Streamed>>>,
+    /// The effective scenario as TOML, recorded in `samples.mcap` for `host-sim replay`.
+    scenario_toml: Option<String>,
 }
 
 /// Everything the writer thread owns.
@@ -139,7 +141,14 @@ impl Streamer {
             cur: Chunk::new(0),
             width: 0,
             handle: None,
+            scenario_toml: None,
         }
+    }
+
+    /// Record `toml` (the run's effective scenario) in `samples.mcap` when it is opened.
+    pub fn with_scenario(mut self, toml: String) -> Self {
+        self.scenario_toml = Some(toml);
+        self
     }
 
     /// Create the temporary `timeseries.csv` (header written) and `samples.mcap` and start the
@@ -153,6 +162,9 @@ impl Streamer {
             .with_context(|| format!("cannot write `{}`", csv_partial.display()))?;
         let mut mcap = McapLog::new(BufWriter::with_capacity(1 << 20, mcap_file), self.period_s)?;
         mcap.add_plant(names)?;
+        if let Some(t) = &self.scenario_toml {
+            mcap.add_scenario(t)?;
+        }
         let width = cols.count;
         let mut w = Writer {
             cols: cols.clone(),

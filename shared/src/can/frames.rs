@@ -38,6 +38,40 @@ pub const MAX_VOLTAGE_FRAMES: usize = MAX_MAGNETS.div_ceil(VOLTAGES_PER_FRAME);
 pub const BIT_GAP: usize = 16;
 /// Start bit of the current in the classic magnet sensor frame (i20, bytes 4.5–6).
 pub const BIT_CURRENT: usize = 36;
+/// Byte of the flags in the classic magnet sensor frame.
+pub const BYTE_MAGNET_FLAGS: usize = 7;
+/// Start bit of the acceleration in the classic accelerometer frame (i24).
+pub const BIT_ACCEL: usize = 16;
+/// Byte of the flags in the classic accelerometer frame.
+pub const BYTE_ACCEL_FLAGS: usize = 5;
+/// Start bit of u_v in the simulation truth frame (i24).
+pub const BIT_TRUTH_DISP: usize = 16;
+/// Start bit of du_v/dt in the simulation truth frame (i24).
+pub const BIT_TRUTH_VEL: usize = 40;
+/// Start bit of the LQR force in the classic command status frame (i24).
+pub const BIT_STATUS_FORCE: usize = 16;
+/// First byte of the 16-bit status word in the classic command status frame.
+pub const BYTE_STATUS_WORD: usize = 5;
+/// Start bit of the first voltage in a classic command voltage frame (i16 each, 16 bits apart).
+pub const BIT_GROUP_VOLTAGE: usize = 16;
+/// Byte of the magnet count K in the FD sensor frame.
+pub const BYTE_FD_SENSOR_K: usize = 2;
+/// Byte of the accelerometer flags in the FD sensor frame.
+pub const BYTE_FD_ACCEL_FLAGS: usize = 3;
+/// Start bit of the acceleration in the FD sensor frame (i24).
+pub const BIT_FD_ACCEL: usize = 32;
+/// Byte of the saturated-magnet mask in the FD sensor frame.
+pub const BYTE_FD_SAT_MASK: usize = 7;
+/// Offset of the current inside an FD sensor magnet block \[bits\] (the gap is at 0).
+pub const FD_CURRENT_OFFSET: usize = 20;
+/// First byte of the 16-bit status word in the FD command frame.
+pub const BYTE_FD_STATUS: usize = 2;
+/// Start bit of the LQR force in the FD command frame (i24).
+pub const BIT_FD_FORCE: usize = 32;
+/// Byte of the magnet count K in the FD command frame.
+pub const BYTE_FD_COMMAND_K: usize = 7;
+/// First byte of the three u16 cycle fields (min, mean, max) of the controller status frame.
+pub const BYTE_CYCLES: usize = 2;
 /// Classic magnet sensor payload length \[bytes\].
 pub const LEN_MAGNET_SENSOR: usize = 8;
 /// Accelerometer payload length \[bytes\].
@@ -395,7 +429,7 @@ impl MagnetSensor {
         ) {
             flags |= FLAG_CURRENT_SATURATED;
         }
-        p[7] = flags;
+        p[BYTE_MAGNET_FLAGS] = flags;
         finish(id, &mut p, tick, t)
     }
 
@@ -404,7 +438,7 @@ impl MagnetSensor {
             magnet,
             gap_m: get(p, BIT_GAP, &scaling::GAP),
             current_a: get(p, BIT_CURRENT, &scaling::CURRENT),
-            flags: p.get(7).copied().unwrap_or(0),
+            flags: p.get(BYTE_MAGNET_FLAGS).copied().unwrap_or(0),
         }
     }
 }
@@ -436,17 +470,17 @@ impl Accel {
         let mut p = [0u8; LEN_ACCEL];
         let mut t = Tally::default();
         let mut flags = if self.valid { FLAG_ACCEL_VALID } else { 0 };
-        if put(&mut p, 16, &scaling::ACCEL, self.accel_mps2, &mut t) {
+        if put(&mut p, BIT_ACCEL, &scaling::ACCEL, self.accel_mps2, &mut t) {
             flags |= FLAG_ACCEL_SATURATED;
         }
-        p[5] = flags;
+        p[BYTE_ACCEL_FLAGS] = flags;
         finish(ID_ACCEL, &mut p, tick, t)
     }
 
     fn decode(p: &[u8]) -> Self {
-        let flags = p.get(5).copied().unwrap_or(0);
+        let flags = p.get(BYTE_ACCEL_FLAGS).copied().unwrap_or(0);
         Self {
-            accel_mps2: get(p, 16, &scaling::ACCEL),
+            accel_mps2: get(p, BIT_ACCEL, &scaling::ACCEL),
             valid: flags & FLAG_ACCEL_VALID != 0,
             flags,
         }
@@ -480,7 +514,7 @@ impl ControllerStatus {
     pub fn encode<F: Frame>(&self, tick: u32) -> Result<Encoded<F>, EncodeError> {
         let mut p = [0u8; LEN_CONTROLLER_STATUS];
         let fields = [self.cycles_min, self.cycles_mean, self.cycles_max];
-        for (b, c) in p[2..].chunks_exact_mut(2).zip(fields) {
+        for (b, c) in p[BYTE_CYCLES..].chunks_exact_mut(2).zip(fields) {
             b.copy_from_slice(&Self::counts(c).to_le_bytes());
         }
         finish(ID_CONTROLLER_STATUS, &mut p, tick, Tally::default())
@@ -493,9 +527,9 @@ impl ControllerStatus {
             u32::from(u16::from_le_bytes([lo, hi])) * CYCLES_PER_COUNT
         };
         Self {
-            cycles_min: at(2),
-            cycles_mean: at(4),
-            cycles_max: at(6),
+            cycles_min: at(BYTE_CYCLES),
+            cycles_mean: at(BYTE_CYCLES + 2),
+            cycles_max: at(BYTE_CYCLES + 4),
         }
     }
 }
@@ -516,15 +550,15 @@ impl SimTruth {
     pub fn encode<F: Frame>(&self, tick: u32) -> Result<Encoded<F>, EncodeError> {
         let mut p = [0u8; LEN_SIM_TRUTH];
         let mut t = Tally::default();
-        put(&mut p, 16, &scaling::TRUTH_DISP, self.disp_m, &mut t);
-        put(&mut p, 40, &scaling::TRUTH_VEL, self.vel_mps, &mut t);
+        put(&mut p, BIT_TRUTH_DISP, &scaling::TRUTH_DISP, self.disp_m, &mut t);
+        put(&mut p, BIT_TRUTH_VEL, &scaling::TRUTH_VEL, self.vel_mps, &mut t);
         finish(ID_SIM_TRUTH, &mut p, tick, t)
     }
 
     fn decode(p: &[u8]) -> Self {
         Self {
-            disp_m: get(p, 16, &scaling::TRUTH_DISP),
-            vel_mps: get(p, 40, &scaling::TRUTH_VEL),
+            disp_m: get(p, BIT_TRUTH_DISP, &scaling::TRUTH_DISP),
+            vel_mps: get(p, BIT_TRUTH_VEL, &scaling::TRUTH_VEL),
         }
     }
 }
@@ -550,21 +584,21 @@ impl CommandStatus {
     ) -> Result<Encoded<F>, EncodeError> {
         let mut p = [0u8; LEN_COMMAND_STATUS];
         let mut t = Tally::default();
-        let sat = put(&mut p, 16, &scaling::LQR_FORCE, self.lqr_force_n, &mut t);
+        let sat = put(&mut p, BIT_STATUS_FORCE, &scaling::LQR_FORCE, self.lqr_force_n, &mut t);
         let mut status = self.status & !STATUS_ENCODE_SATURATED;
         if sat || saturated_elsewhere {
             status |= STATUS_ENCODE_SATURATED;
         }
-        p[5..7].copy_from_slice(&status.to_le_bytes());
+        p[BYTE_STATUS_WORD..BYTE_STATUS_WORD + 2].copy_from_slice(&status.to_le_bytes());
         finish(ID_COMMAND_STATUS, &mut p, tick, t)
     }
 
     fn decode(p: &[u8]) -> Self {
         Self {
-            lqr_force_n: get(p, 16, &scaling::LQR_FORCE),
+            lqr_force_n: get(p, BIT_STATUS_FORCE, &scaling::LQR_FORCE),
             status: u16::from_le_bytes([
-                p.get(5).copied().unwrap_or(0),
-                p.get(6).copied().unwrap_or(0),
+                p.get(BYTE_STATUS_WORD).copied().unwrap_or(0),
+                p.get(BYTE_STATUS_WORD + 1).copied().unwrap_or(0),
             ]),
         }
     }
@@ -613,7 +647,7 @@ impl CommandVoltages {
         let mut buf = [0u8; 2 + 2 * VOLTAGES_PER_FRAME];
         let mut t = Tally::default();
         for (i, v) in self.voltage_v.iter().enumerate().take(n) {
-            put(&mut buf, 8 * (2 + 2 * i), &scaling::VOLTAGE, *v, &mut t);
+            put(&mut buf, BIT_GROUP_VOLTAGE + 16 * i, &scaling::VOLTAGE, *v, &mut t);
         }
         let id = ID_COMMAND_VOLTAGE_BASE + self.group as u16;
         let len = 2 + 2 * n;
@@ -627,7 +661,7 @@ impl CommandVoltages {
         let count = (p.len().saturating_sub(2) / 2).min(VOLTAGES_PER_FRAME);
         let mut v = [0.0; VOLTAGES_PER_FRAME];
         for (i, slot) in v.iter_mut().enumerate().take(count) {
-            *slot = get(p, 8 * (2 + 2 * i), &scaling::VOLTAGE);
+            *slot = get(p, BIT_GROUP_VOLTAGE + 16 * i, &scaling::VOLTAGE);
         }
         Self {
             group,
@@ -687,27 +721,27 @@ impl FdSensor {
             .ok_or(EncodeError::BadMagnet { value: k })?;
         let mut buf = [0u8; FD_HEADER_LEN + FD_SENSOR_BLOCK * MAX_MAGNETS];
         let mut t = Tally::default();
-        buf[2] = k as u8;
+        buf[BYTE_FD_SENSOR_K] = k as u8;
         let mut flags = if self.accel_valid {
             FLAG_ACCEL_VALID
         } else {
             0
         };
-        if put(&mut buf, 32, &scaling::ACCEL, self.accel_mps2, &mut t) {
+        if put(&mut buf, BIT_FD_ACCEL, &scaling::ACCEL, self.accel_mps2, &mut t) {
             flags |= FLAG_ACCEL_SATURATED;
         }
-        buf[3] = flags;
+        buf[BYTE_FD_ACCEL_FLAGS] = flags;
         let mut mask = 0u8;
         let magnets = self.gap_m.iter().zip(self.current_a.iter());
         for (i, (gap, cur)) in magnets.enumerate().take(k) {
             let off = 8 * (FD_HEADER_LEN + FD_SENSOR_BLOCK * i);
             let g = put(&mut buf, off, &scaling::GAP, *gap, &mut t);
-            let c = put(&mut buf, off + 20, &scaling::CURRENT, *cur, &mut t);
+            let c = put(&mut buf, off + FD_CURRENT_OFFSET, &scaling::CURRENT, *cur, &mut t);
             if g || c {
                 mask |= 1 << i;
             }
         }
-        buf[7] = mask;
+        buf[BYTE_FD_SAT_MASK] = mask;
         let payload = buf.get_mut(..len).ok_or(EncodeError::FrameRejected {
             id: ID_FD_SENSOR,
             len,
@@ -718,7 +752,7 @@ impl FdSensor {
     #[inline(always)]
     fn decode(p: &[u8]) -> Result<Self, DecodeError> {
         let bad = DecodeError::BadContent { id: ID_FD_SENSOR };
-        let k = *p.get(2).ok_or(bad)? as usize;
+        let k = *p.get(BYTE_FD_SENSOR_K).ok_or(bad)? as usize;
         if !(1..=MAX_MAGNETS).contains(&k) {
             return Err(bad);
         }
@@ -730,15 +764,15 @@ impl FdSensor {
                 expected,
             });
         }
-        let flags = p.get(3).copied().unwrap_or(0);
+        let flags = p.get(BYTE_FD_ACCEL_FLAGS).copied().unwrap_or(0);
         let mut s = Self {
             magnet_count: k as u8,
             gap_m: [0.0; MAX_MAGNETS],
             current_a: [0.0; MAX_MAGNETS],
-            accel_mps2: get(p, 32, &scaling::ACCEL),
+            accel_mps2: get(p, BIT_FD_ACCEL, &scaling::ACCEL),
             accel_valid: flags & FLAG_ACCEL_VALID != 0,
             accel_flags: flags,
-            saturated_mask: p.get(7).copied().unwrap_or(0),
+            saturated_mask: p.get(BYTE_FD_SAT_MASK).copied().unwrap_or(0),
         };
         // The 5-byte magnet blocks, unpacked directly (the length check above guarantees all k
         // of them): gap u20 = bits 0..20 of the block, current i20 = bits 20..40 — the same bits
@@ -799,8 +833,8 @@ impl FdCommand {
             .ok_or(EncodeError::BadMagnet { value: k })?;
         let mut buf = [0u8; FD_HEADER_LEN + FD_COMMAND_BLOCK * MAX_MAGNETS];
         let mut t = Tally::default();
-        let mut sat = put(&mut buf, 32, &scaling::LQR_FORCE, self.lqr_force_n, &mut t);
-        buf[7] = k as u8;
+        let mut sat = put(&mut buf, BIT_FD_FORCE, &scaling::LQR_FORCE, self.lqr_force_n, &mut t);
+        buf[BYTE_FD_COMMAND_K] = k as u8;
         // Voltages i16 little-endian at bytes 8 + 2k (byte-aligned: what `Scale::put` writes
         // there, without its bit window).
         let blocks = buf
@@ -818,7 +852,7 @@ impl FdCommand {
         if sat {
             status |= STATUS_ENCODE_SATURATED;
         }
-        buf[2..4].copy_from_slice(&status.to_le_bytes());
+        buf[BYTE_FD_STATUS..BYTE_FD_STATUS + 2].copy_from_slice(&status.to_le_bytes());
         let payload = buf.get_mut(..len).ok_or(EncodeError::FrameRejected {
             id: ID_FD_COMMAND,
             len,
@@ -828,7 +862,7 @@ impl FdCommand {
 
     fn decode(p: &[u8]) -> Result<Self, DecodeError> {
         let bad = DecodeError::BadContent { id: ID_FD_COMMAND };
-        let k = *p.get(7).ok_or(bad)? as usize;
+        let k = *p.get(BYTE_FD_COMMAND_K).ok_or(bad)? as usize;
         if !(1..=MAX_MAGNETS).contains(&k) {
             return Err(bad);
         }
@@ -843,10 +877,10 @@ impl FdCommand {
         let mut c = Self {
             magnet_count: k as u8,
             voltage_v: [0.0; MAX_MAGNETS],
-            lqr_force_n: get(p, 32, &scaling::LQR_FORCE),
+            lqr_force_n: get(p, BIT_FD_FORCE, &scaling::LQR_FORCE),
             status: u16::from_le_bytes([
-                p.get(2).copied().unwrap_or(0),
-                p.get(3).copied().unwrap_or(0),
+                p.get(BYTE_FD_STATUS).copied().unwrap_or(0),
+                p.get(BYTE_FD_STATUS + 1).copied().unwrap_or(0),
             ]),
         };
         for (i, v) in c.voltage_v.iter_mut().enumerate().take(k) {

@@ -9,6 +9,8 @@
 //!   or a [`crate::CommandSample`] (amplifier side), counting lost, repeated, stale and corrupt
 //!   frames.
 //! * [`busload`] — worst-case bus load at 1 kHz.
+//! * [`layout`] — every frame's identifier, length and signals as data (the DBC files are
+//!   generated from it: `host-sim dbc`).
 //!
 //! Everything goes through [`embedded_can::Frame`], so the same code serves `socketcan` frames
 //! on Linux and an MCU's CAN peripheral. No heap, no panics: constructors and decoders return
@@ -19,6 +21,7 @@ pub mod busload;
 pub mod crc;
 pub mod frames;
 pub mod handshake;
+pub mod layout;
 pub mod scaling;
 
 pub use assembler::{AssembledCommand, CommandAssembler, LinkCounters, SensorAssembler};
