@@ -84,10 +84,13 @@ def step_of(msg, name):
 
 
 def expected(dec, msg, row_now, row_next):
-    """(signal, csv value) pairs a frame must match."""
+    """(signal, csv value) pairs a frame must match (a classic amplifier frame 0x180 + k names
+    its signals Gap / Current without the index)."""
     pairs = []
+    amp = msg.frame_id - 0x180 if 0x180 <= msg.frame_id < 0x188 else None
     for s in msg.signals:
-        m = re.fullmatch(r"(Gap|Current|Voltage)(\d+)", s.name)
+        name = f"{s.name}{amp}" if amp is not None and s.name in ("Gap", "Current") else s.name
+        m = re.fullmatch(r"(Gap|Current|Voltage)(\d+)", name)
         if m:
             col = {"Gap": "gap{}_m", "Current": "current{}_a", "Voltage": "voltage{}_v"}[m[1]]
             row = row_next if m[1] == "Voltage" else row_now

@@ -2,10 +2,12 @@
 # Installs everything the project needs on a fresh Debian 12 machine (idempotent, quiet).
 # - Debian packages: QEMU (x86 guest for vcan, arm for the MCU image), Debian's rustc-web/cargo-web
 #   with library source (to build `core` for thumbv7em-none-eabihf), lld, busybox, can-utils.
-# - PyPI: cantools (the independent DBC decoder used in the protocol cross-check).
+# - Debian: chromium (renders report.html headless in the report tests).
+# - PyPI: cantools (the independent DBC decoder used in the protocol cross-check), mcap (the
+#   third-party reader samples.mcap is checked with).
 set -euo pipefail
 need_apt=()
-for pkg in rustc-web cargo-web rust-web-src lld-22 qemu-system-arm qemu-system-x86 busybox-static can-utils binutils-arm-none-eabi slurmctld slurmd slurm-client munge; do
+for pkg in rustc-web cargo-web rust-web-src lld-22 qemu-system-arm qemu-system-x86 busybox-static can-utils binutils-arm-none-eabi slurmctld slurmd slurm-client munge chromium; do
   dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || need_apt+=("$pkg")
 done
 if [ ${#need_apt[@]} -gt 0 ]; then
@@ -17,4 +19,8 @@ fi
 if ! python3 -c "import cantools" 2>/dev/null; then
   echo "setup: installing cantools (PyPI)"
   python3 -m pip install -q cantools
+fi
+if ! python3 -c "import mcap.reader" 2>/dev/null; then
+  echo "setup: installing mcap (PyPI)"
+  python3 -m pip install -q mcap
 fi

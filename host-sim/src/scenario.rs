@@ -35,6 +35,12 @@ pub fn from_toml_str(text: &str, sets: &[String]) -> Result<Scenario> {
     crate::design::with_designed_gains(scenario).map_err(|e| anyhow!("controller.gap: {e}"))
 }
 
+/// A scenario as TOML text that [`from_toml_str`] reads back to the same scenario (floats in
+/// shortest round-trip form), e.g. the effective scenario of a run recorded in its MCAP.
+pub fn to_toml(s: &Scenario) -> Result<String> {
+    toml::to_string(s).map_err(|e| anyhow!("cannot write the scenario as TOML: {e}"))
+}
+
 /// Whether `key` (a dotted TOML path) names a field of [`Scenario`].
 pub fn is_known_key(key: &str) -> bool {
     if OPTIONAL_KEYS.contains(&key) {
@@ -112,6 +118,13 @@ mod tests {
         );
         let s = from_toml_str("", &["sim.duration_s=2.5".into()]).unwrap();
         assert_eq!(s.sim.duration_s, Some(2.5));
+    }
+
+    #[test]
+    fn toml_round_trips_the_scenario() {
+        let s = from_toml_str("speed_kmh = 333.3\n", &["controller.lqr.chi=0.1".into()]).unwrap();
+        let back = from_toml_str(&to_toml(&s).unwrap(), &[]).unwrap();
+        assert_eq!(back, s);
     }
 
     #[test]

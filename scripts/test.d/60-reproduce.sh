@@ -29,5 +29,11 @@ check "report.html embeds every figure" "python3 scripts/check-report-html.py $o
 $B sweep hil-configs/ems-mg.toml --speeds 150:600:150 --set guideway.spans=4 --jobs 2 --out target/ci-sweep >/dev/null 2>&1
 check "sweep.csv has a header and 4 rows" "[ \$(wc -l < target/ci-sweep/sweep.csv) -eq 5 ]"
 check "sweep plots" "[ -s target/ci-sweep/a_v_max-v.png ] && [ -s target/ci-sweep/a_max-v.png ]"
+# The sweep's report.html rendered by headless Chromium: every figure of its REPORT.md decoded on
+# the page; the screenshot stays in target/ci-sweep/report.png.
+python3 scripts/check-report-chromium.py target/ci-sweep --screenshot target/ci-sweep/report.png >target/ci-sweep/chromium.txt 2>&1 || true
+cat target/ci-sweep/chromium.txt
+check "sweep report.html renders in Chromium with every figure" "tail -n 1 target/ci-sweep/chromium.txt | grep -q ' 0 failed$'"
+check "sweep report.html embeds every figure (HTML parser)" "python3 scripts/check-report-html.py target/ci-sweep"
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

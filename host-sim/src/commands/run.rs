@@ -11,7 +11,7 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use maglev_plant::Retention;
 
 use crate::output::outdir::{OutDir, check_output_file};
@@ -144,7 +144,7 @@ pub fn execute(args: Args) -> Result<()> {
         pin_cpus,
         stop: Some(interrupt.flag()),
     };
-    let scenario_toml = toml::to_string(&scenario).context("cannot write the scenario as TOML")?;
+    let scenario_toml = crate::scenario::to_toml(&scenario)?;
     let mut streamer = Streamer::new(&out, scenario.sim.control_period_s, mode == Mode::Realtime)
         .with_scenario(scenario_toml);
     let result = runner::run_scenario_into(&scenario, &opts, Retention::LastRow, &mut streamer)?;

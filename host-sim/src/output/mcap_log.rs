@@ -223,11 +223,20 @@ impl<W: Write + Seek> McapLog<W> {
     }
 }
 
-/// Write the records of a run to `path` (zstd-compressed chunks).
-pub fn write(path: &Path, records: &[TickRecord], control_period_s: f64) -> Result<()> {
+/// Write the records of a run to `path` (zstd-compressed chunks), with the run's effective
+/// scenario as TOML when given (what `host-sim replay` needs).
+pub fn write(
+    path: &Path,
+    records: &[TickRecord],
+    control_period_s: f64,
+    scenario_toml: Option<&str>,
+) -> Result<()> {
     let file =
         File::create(path).map_err(|e| anyhow!("cannot create `{}`: {e}", path.display()))?;
     let mut log = McapLog::new(BufWriter::new(file), control_period_s)?;
+    if let Some(t) = scenario_toml {
+        log.add_scenario(t)?;
+    }
     for r in records {
         log.push(r)?;
     }
@@ -258,7 +267,7 @@ mod tests {
             });
         }
         let path = std::env::temp_dir().join(format!("mcap-test-{}.mcap", std::process::id()));
-        write(&path, &recs, 1e-3).unwrap();
+        write(&path, &recs, 1e-3, None).unwrap();
         let bytes = std::fs::read(&path).unwrap();
         let _ = std::fs::remove_file(&path);
         let mut n = (0, 0);
