@@ -123,7 +123,12 @@ fn scaling(v: &Value) -> (f64, f64, f64, bool) {
     match v {
         Value::Scaled(s) => {
             let f = factor_f64(s.factor);
-            (f, f * f64::from(s.raw_min), f * f64::from(s.raw_max), s.signed)
+            (
+                f,
+                f * f64::from(s.raw_min),
+                f * f64::from(s.raw_max),
+                s.signed,
+            )
         }
         Value::Raw { factor, max, .. } => {
             let f = f64::from(*factor);

@@ -213,7 +213,11 @@ fn command_field(i: usize) -> String {
 }
 
 /// The first differing word of two commands, named.
-fn compare(tick: u32, recorded: &CommandSample, replayed: &CommandSample) -> Result<(), ReplayError> {
+fn compare(
+    tick: u32,
+    recorded: &CommandSample,
+    replayed: &CommandSample,
+) -> Result<(), ReplayError> {
     let a = raw_sample::command_words(recorded);
     let b = raw_sample::command_words(replayed);
     let Some(i) = (0..COMMAND_WORDS).find(|&i| a[i] != b[i]) else {
@@ -249,7 +253,12 @@ mod tests {
         assert!(e.contains("tick 9: voltage_v[2]"), "{e}");
         b = a;
         b.lqr_force_n = -0.0;
-        assert!(compare(3, &a, &b).unwrap_err().to_string().contains("lqr_force_n"));
+        assert!(
+            compare(3, &a, &b)
+                .unwrap_err()
+                .to_string()
+                .contains("lqr_force_n")
+        );
         assert!(compare(3, &a, &a).is_ok());
     }
 }

@@ -7,7 +7,10 @@ use maglev_host_sim::runner::{RunOptions, run_scenario};
 
 fn recorded_run(dir: &std::path::Path) -> std::path::PathBuf {
     let scenario = maglev_host_sim::scenario::load(
-        std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../hil-configs/ems-mg.toml")),
+        std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../hil-configs/ems-mg.toml"
+        )),
         &["sim.duration_s=0.5".into()],
     )
     .unwrap();
@@ -16,7 +19,13 @@ fn recorded_run(dir: &std::path::Path) -> std::path::PathBuf {
     assert_eq!(r.records.len(), 500);
     let toml = toml_text(&scenario);
     let path = dir.join("samples.mcap");
-    mcap_log::write(&path, &r.records, scenario.sim.control_period_s, Some(&toml)).unwrap();
+    mcap_log::write(
+        &path,
+        &r.records,
+        scenario.sim.control_period_s,
+        Some(&toml),
+    )
+    .unwrap();
     path
 }
 

@@ -14,8 +14,14 @@ pub const COMFORT_MPS2: f64 = 0.05 * 9.81;
 
 /// The figures of a sweep report: `(file, title)`.
 pub const FIGURES: [(&str, &str); 2] = [
-    ("a_v_max-v.png", "a_v,max against speed (Eq. 31, cf. Fig. 11)"),
-    ("a_max-v.png", "largest mid-span acceleration against speed (cf. Fig. 12)"),
+    (
+        "a_v_max-v.png",
+        "a_v,max against speed (Eq. 31, cf. Fig. 11)",
+    ),
+    (
+        "a_max-v.png",
+        "largest mid-span acceleration against speed (cf. Fig. 12)",
+    ),
 ];
 
 /// Cell `name` of a sweep row.
@@ -97,13 +103,22 @@ fn points_table(rows: &[Vec<String>]) -> Table {
 }
 
 /// The report of a sweep of `base` over `speeds` with these (sorted) rows.
-pub fn build(base: &Scenario, speeds: &[f64], rows: &[Vec<String>], summary: &SweepSummary) -> Report {
+pub fn build(
+    base: &Scenario,
+    speeds: &[f64],
+    rows: &[Vec<String>],
+    summary: &SweepSummary,
+) -> Report {
     let (lo, hi) = (
         speeds.first().copied().unwrap_or(0.0),
         speeds.last().copied().unwrap_or(0.0),
     );
     let preamble = vec![Block::Bullets(vec![
-        format!("scenario `{}`, {} speeds from {lo} to {hi} km/h", base.name, speeds.len()),
+        format!(
+            "scenario `{}`, {} speeds from {lo} to {hi} km/h",
+            base.name,
+            speeds.len()
+        ),
         format!(
             "{} points done ({} resumed), {} failed, {:.1} s wall time",
             summary.points_done, summary.points_resumed, summary.points_failed, summary.wall_s

@@ -93,8 +93,16 @@ impl<W: Write + Seek> McapLog<W> {
                 .map_err(mcap_err)?;
             w.add_channel(id, topic, "json", &meta).map_err(mcap_err)
         };
-        let s = add("maglev.SensorSampleRaw.v1", SENSOR_RAW_SCHEMA, "/sensor_raw")?;
-        let c = add("maglev.CommandSampleRaw.v1", COMMAND_RAW_SCHEMA, "/command_raw")?;
+        let s = add(
+            "maglev.SensorSampleRaw.v1",
+            SENSOR_RAW_SCHEMA,
+            "/sensor_raw",
+        )?;
+        let c = add(
+            "maglev.CommandSampleRaw.v1",
+            COMMAND_RAW_SCHEMA,
+            "/command_raw",
+        )?;
         Ok((s, c))
     }
 
@@ -190,8 +198,10 @@ impl<W: Write + Seek> McapLog<W> {
             "late": r.command_late,
             "lateness_us": r.lateness_ns as f64 / 1e3,
         });
-        let s_raw = json!({"tick": r.sample.tick, "words": super::raw_sample::sensor_words(&r.sample)});
-        let c_raw = json!({"tick": r.command.tick, "words": super::raw_sample::command_words(&r.command)});
+        let s_raw =
+            json!({"tick": r.sample.tick, "words": super::raw_sample::sensor_words(&r.sample)});
+        let c_raw =
+            json!({"tick": r.command.tick, "words": super::raw_sample::command_words(&r.command)});
         let messages = [
             (self.sensor, s),
             (self.command, c),

@@ -8,9 +8,9 @@
 //! what happened (`ok`, `failed` with the error, or `interrupted` with the ticks done).
 
 pub mod mcap_log;
-pub mod raw_sample;
 pub mod outdir;
 pub mod plots;
+pub mod raw_sample;
 pub mod stream;
 
 use std::path::{Path, PathBuf};

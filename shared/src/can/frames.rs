@@ -550,8 +550,20 @@ impl SimTruth {
     pub fn encode<F: Frame>(&self, tick: u32) -> Result<Encoded<F>, EncodeError> {
         let mut p = [0u8; LEN_SIM_TRUTH];
         let mut t = Tally::default();
-        put(&mut p, BIT_TRUTH_DISP, &scaling::TRUTH_DISP, self.disp_m, &mut t);
-        put(&mut p, BIT_TRUTH_VEL, &scaling::TRUTH_VEL, self.vel_mps, &mut t);
+        put(
+            &mut p,
+            BIT_TRUTH_DISP,
+            &scaling::TRUTH_DISP,
+            self.disp_m,
+            &mut t,
+        );
+        put(
+            &mut p,
+            BIT_TRUTH_VEL,
+            &scaling::TRUTH_VEL,
+            self.vel_mps,
+            &mut t,
+        );
         finish(ID_SIM_TRUTH, &mut p, tick, t)
     }
 
@@ -584,7 +596,13 @@ impl CommandStatus {
     ) -> Result<Encoded<F>, EncodeError> {
         let mut p = [0u8; LEN_COMMAND_STATUS];
         let mut t = Tally::default();
-        let sat = put(&mut p, BIT_STATUS_FORCE, &scaling::LQR_FORCE, self.lqr_force_n, &mut t);
+        let sat = put(
+            &mut p,
+            BIT_STATUS_FORCE,
+            &scaling::LQR_FORCE,
+            self.lqr_force_n,
+            &mut t,
+        );
         let mut status = self.status & !STATUS_ENCODE_SATURATED;
         if sat || saturated_elsewhere {
             status |= STATUS_ENCODE_SATURATED;
@@ -647,7 +665,13 @@ impl CommandVoltages {
         let mut buf = [0u8; 2 + 2 * VOLTAGES_PER_FRAME];
         let mut t = Tally::default();
         for (i, v) in self.voltage_v.iter().enumerate().take(n) {
-            put(&mut buf, BIT_GROUP_VOLTAGE + 16 * i, &scaling::VOLTAGE, *v, &mut t);
+            put(
+                &mut buf,
+                BIT_GROUP_VOLTAGE + 16 * i,
+                &scaling::VOLTAGE,
+                *v,
+                &mut t,
+            );
         }
         let id = ID_COMMAND_VOLTAGE_BASE + self.group as u16;
         let len = 2 + 2 * n;
@@ -727,7 +751,13 @@ impl FdSensor {
         } else {
             0
         };
-        if put(&mut buf, BIT_FD_ACCEL, &scaling::ACCEL, self.accel_mps2, &mut t) {
+        if put(
+            &mut buf,
+            BIT_FD_ACCEL,
+            &scaling::ACCEL,
+            self.accel_mps2,
+            &mut t,
+        ) {
             flags |= FLAG_ACCEL_SATURATED;
         }
         buf[BYTE_FD_ACCEL_FLAGS] = flags;
@@ -736,7 +766,13 @@ impl FdSensor {
         for (i, (gap, cur)) in magnets.enumerate().take(k) {
             let off = 8 * (FD_HEADER_LEN + FD_SENSOR_BLOCK * i);
             let g = put(&mut buf, off, &scaling::GAP, *gap, &mut t);
-            let c = put(&mut buf, off + FD_CURRENT_OFFSET, &scaling::CURRENT, *cur, &mut t);
+            let c = put(
+                &mut buf,
+                off + FD_CURRENT_OFFSET,
+                &scaling::CURRENT,
+                *cur,
+                &mut t,
+            );
             if g || c {
                 mask |= 1 << i;
             }
@@ -833,7 +869,13 @@ impl FdCommand {
             .ok_or(EncodeError::BadMagnet { value: k })?;
         let mut buf = [0u8; FD_HEADER_LEN + FD_COMMAND_BLOCK * MAX_MAGNETS];
         let mut t = Tally::default();
-        let mut sat = put(&mut buf, BIT_FD_FORCE, &scaling::LQR_FORCE, self.lqr_force_n, &mut t);
+        let mut sat = put(
+            &mut buf,
+            BIT_FD_FORCE,
+            &scaling::LQR_FORCE,
+            self.lqr_force_n,
+            &mut t,
+        );
         buf[BYTE_FD_COMMAND_K] = k as u8;
         // Voltages i16 little-endian at bytes 8 + 2k (byte-aligned: what `Scale::put` writes
         // there, without its bit window).

@@ -207,29 +207,94 @@ fn magnet_sensor(k: usize) -> Message {
     )
     .about("Classic: amplifier {k} reading (gap, coil current)")
     .header()
-    .with(sig("Gap", frames::BIT_GAP, Value::Scaled(scaling::GAP), "m").about("Levitation gap h_k (Eq. 2)"))
-    .with(sig("Current", frames::BIT_CURRENT, Value::Scaled(scaling::CURRENT), "A").about("Coil current i_k"))
-    .with(flag("GapSat", 8 * frames::BYTE_MAGNET_FLAGS, "Gap saturated on encode"))
-    .with(flag("CurrentSat", 8 * frames::BYTE_MAGNET_FLAGS + 1, "Current saturated on encode"));
+    .with(
+        sig("Gap", frames::BIT_GAP, Value::Scaled(scaling::GAP), "m")
+            .about("Levitation gap h_k (Eq. 2)"),
+    )
+    .with(
+        sig(
+            "Current",
+            frames::BIT_CURRENT,
+            Value::Scaled(scaling::CURRENT),
+            "A",
+        )
+        .about("Coil current i_k"),
+    )
+    .with(flag(
+        "GapSat",
+        8 * frames::BYTE_MAGNET_FLAGS,
+        "Gap saturated on encode",
+    ))
+    .with(flag(
+        "CurrentSat",
+        8 * frames::BYTE_MAGNET_FLAGS + 1,
+        "Current saturated on encode",
+    ));
     m.index = Some(k as u8);
     m
 }
 
 fn accel() -> Message {
-    Message::new(frames::ID_ACCEL, "ACCEL", frames::LEN_ACCEL, Node::AccelNode, Receivers::Controller)
-        .about("Classic: car-body vertical acceleration (positive up, gravity removed)")
-        .header()
-        .with(sig("Accel", frames::BIT_ACCEL, Value::Scaled(scaling::ACCEL), "m/s^2").about("Car-body vertical acceleration"))
-        .with(flag("AccelSat", 8 * frames::BYTE_ACCEL_FLAGS, "Acceleration saturated on encode"))
-        .with(flag("AccelValid", 8 * frames::BYTE_ACCEL_FLAGS + 1, "Reading valid"))
+    Message::new(
+        frames::ID_ACCEL,
+        "ACCEL",
+        frames::LEN_ACCEL,
+        Node::AccelNode,
+        Receivers::Controller,
+    )
+    .about("Classic: car-body vertical acceleration (positive up, gravity removed)")
+    .header()
+    .with(
+        sig(
+            "Accel",
+            frames::BIT_ACCEL,
+            Value::Scaled(scaling::ACCEL),
+            "m/s^2",
+        )
+        .about("Car-body vertical acceleration"),
+    )
+    .with(flag(
+        "AccelSat",
+        8 * frames::BYTE_ACCEL_FLAGS,
+        "Acceleration saturated on encode",
+    ))
+    .with(flag(
+        "AccelValid",
+        8 * frames::BYTE_ACCEL_FLAGS + 1,
+        "Reading valid",
+    ))
 }
 
 fn sim_truth() -> Message {
-    Message::new(frames::ID_SIM_TRUTH, "SIM_TRUTH", frames::LEN_SIM_TRUTH, Node::PlantSim, Receivers::Controller)
-        .about("SIMULATION ONLY: plant truth for the ideal-state estimator; never sent by real hardware")
-        .header()
-        .with(sig("TruthDisp", frames::BIT_TRUTH_DISP, Value::Scaled(scaling::TRUTH_DISP), "m").about("SIMULATION ONLY: car midpoint displacement u_v"))
-        .with(sig("TruthVel", frames::BIT_TRUTH_VEL, Value::Scaled(scaling::TRUTH_VEL), "m/s").about("SIMULATION ONLY: car midpoint velocity du_v/dt"))
+    Message::new(
+        frames::ID_SIM_TRUTH,
+        "SIM_TRUTH",
+        frames::LEN_SIM_TRUTH,
+        Node::PlantSim,
+        Receivers::Controller,
+    )
+    .about(
+        "SIMULATION ONLY: plant truth for the ideal-state estimator; never sent by real hardware",
+    )
+    .header()
+    .with(
+        sig(
+            "TruthDisp",
+            frames::BIT_TRUTH_DISP,
+            Value::Scaled(scaling::TRUTH_DISP),
+            "m",
+        )
+        .about("SIMULATION ONLY: car midpoint displacement u_v"),
+    )
+    .with(
+        sig(
+            "TruthVel",
+            frames::BIT_TRUTH_VEL,
+            Value::Scaled(scaling::TRUTH_VEL),
+            "m/s",
+        )
+        .about("SIMULATION ONLY: car midpoint velocity du_v/dt"),
+    )
 }
 
 fn controller_status() -> Message {
@@ -254,11 +319,29 @@ fn status_word(m: Message, bit: usize, sat_comment: &'static str) -> Message {
 }
 
 fn command_status() -> Message {
-    let m = Message::new(frames::ID_COMMAND_STATUS, "CMD_STATUS", frames::LEN_COMMAND_STATUS, Node::Controller, Receivers::Actuators)
-        .about("Classic: LQR actuator force and controller status")
-        .header()
-        .with(sig("LqrForce", frames::BIT_STATUS_FORCE, Value::Scaled(scaling::LQR_FORCE), "N").about("LQR actuator force g (Eq. 14), positive up"));
-    status_word(m, 8 * frames::BYTE_STATUS_WORD, "A value of this tick's command was saturated on encode")
+    let m = Message::new(
+        frames::ID_COMMAND_STATUS,
+        "CMD_STATUS",
+        frames::LEN_COMMAND_STATUS,
+        Node::Controller,
+        Receivers::Actuators,
+    )
+    .about("Classic: LQR actuator force and controller status")
+    .header()
+    .with(
+        sig(
+            "LqrForce",
+            frames::BIT_STATUS_FORCE,
+            Value::Scaled(scaling::LQR_FORCE),
+            "N",
+        )
+        .about("LQR actuator force g (Eq. 14), positive up"),
+    );
+    status_word(
+        m,
+        8 * frames::BYTE_STATUS_WORD,
+        "A value of this tick's command was saturated on encode",
+    )
 }
 
 fn command_voltages(group: usize, k: usize) -> Option<Message> {
@@ -274,27 +357,75 @@ fn command_voltages(group: usize, k: usize) -> Option<Message> {
     .header();
     m.index = Some(group as u8);
     for i in 0..(len - 2) / 2 {
-        let v = sig("Voltage", frames::BIT_GROUP_VOLTAGE + 16 * i, Value::Scaled(scaling::VOLTAGE), "V");
-        m = m.with(v.at(group * frames::VOLTAGES_PER_FRAME + i).about("Coil voltage V_{k} (Eqs. 4-5)"));
+        let v = sig(
+            "Voltage",
+            frames::BIT_GROUP_VOLTAGE + 16 * i,
+            Value::Scaled(scaling::VOLTAGE),
+            "V",
+        );
+        m = m.with(
+            v.at(group * frames::VOLTAGES_PER_FRAME + i)
+                .about("Coil voltage V_{k} (Eqs. 4-5)"),
+        );
     }
     Some(m)
 }
 
 fn fd_sensor(k: usize) -> Option<Message> {
     let len = frames::fd_sensor_len(k)?;
-    let mut m = Message::new(frames::ID_FD_SENSOR, "FD_SENSOR", len, Node::MagnetUnit, Receivers::Controller)
-        .about("CAN FD: all magnets + accelerometer; length 8+5K padded to a DLC length")
-        .header()
-        .with(sig("MagnetCount", 8 * frames::BYTE_FD_SENSOR_K, raw(8, MAX_MAGNETS as u32), "").about("K"))
-        .with(flag("AccelSat", 8 * frames::BYTE_FD_ACCEL_FLAGS, "Acceleration saturated on encode"))
-        .with(flag("AccelValid", 8 * frames::BYTE_FD_ACCEL_FLAGS + 1, "Reading valid"))
-        .with(sig("Accel", frames::BIT_FD_ACCEL, Value::Scaled(scaling::ACCEL), "m/s^2").about("Car-body vertical acceleration"))
-        .with(sig("SatMask", 8 * frames::BYTE_FD_SAT_MASK, raw(8, 255), "").about("Bit k: magnet k had a saturated value"));
+    let mut m = Message::new(
+        frames::ID_FD_SENSOR,
+        "FD_SENSOR",
+        len,
+        Node::MagnetUnit,
+        Receivers::Controller,
+    )
+    .about("CAN FD: all magnets + accelerometer; length 8+5K padded to a DLC length")
+    .header()
+    .with(
+        sig(
+            "MagnetCount",
+            8 * frames::BYTE_FD_SENSOR_K,
+            raw(8, MAX_MAGNETS as u32),
+            "",
+        )
+        .about("K"),
+    )
+    .with(flag(
+        "AccelSat",
+        8 * frames::BYTE_FD_ACCEL_FLAGS,
+        "Acceleration saturated on encode",
+    ))
+    .with(flag(
+        "AccelValid",
+        8 * frames::BYTE_FD_ACCEL_FLAGS + 1,
+        "Reading valid",
+    ))
+    .with(
+        sig(
+            "Accel",
+            frames::BIT_FD_ACCEL,
+            Value::Scaled(scaling::ACCEL),
+            "m/s^2",
+        )
+        .about("Car-body vertical acceleration"),
+    )
+    .with(
+        sig("SatMask", 8 * frames::BYTE_FD_SAT_MASK, raw(8, 255), "")
+            .about("Bit k: magnet k had a saturated value"),
+    );
     m.fd = true;
     for i in 0..k {
         let off = 8 * (frames::FD_HEADER_LEN + frames::FD_SENSOR_BLOCK * i);
-        let gap = sig("Gap", off, Value::Scaled(scaling::GAP), "m").at(i).about("Gap h_{k}");
-        let cur = sig("Current", off + frames::FD_CURRENT_OFFSET, Value::Scaled(scaling::CURRENT), "A");
+        let gap = sig("Gap", off, Value::Scaled(scaling::GAP), "m")
+            .at(i)
+            .about("Gap h_{k}");
+        let cur = sig(
+            "Current",
+            off + frames::FD_CURRENT_OFFSET,
+            Value::Scaled(scaling::CURRENT),
+            "A",
+        );
         m = m.with(gap).with(cur.at(i).about("Coil current i_{k}"));
     }
     Some(m)
@@ -302,12 +433,38 @@ fn fd_sensor(k: usize) -> Option<Message> {
 
 fn fd_command(k: usize) -> Option<Message> {
     let len = frames::fd_command_len(k)?;
-    let m = Message::new(frames::ID_FD_COMMAND, "FD_COMMAND", len, Node::Controller, Receivers::Actuators)
-        .about("CAN FD: all coil voltages + LQR force + status; length 8+2K padded to a DLC length")
-        .header();
-    let mut m = status_word(m, 8 * frames::BYTE_FD_STATUS, "A value was saturated on encode")
-        .with(sig("LqrForce", frames::BIT_FD_FORCE, Value::Scaled(scaling::LQR_FORCE), "N").about("LQR actuator force g (Eq. 14)"))
-        .with(sig("MagnetCount", 8 * frames::BYTE_FD_COMMAND_K, raw(8, MAX_MAGNETS as u32), "").about("K"));
+    let m = Message::new(
+        frames::ID_FD_COMMAND,
+        "FD_COMMAND",
+        len,
+        Node::Controller,
+        Receivers::Actuators,
+    )
+    .about("CAN FD: all coil voltages + LQR force + status; length 8+2K padded to a DLC length")
+    .header();
+    let mut m = status_word(
+        m,
+        8 * frames::BYTE_FD_STATUS,
+        "A value was saturated on encode",
+    )
+    .with(
+        sig(
+            "LqrForce",
+            frames::BIT_FD_FORCE,
+            Value::Scaled(scaling::LQR_FORCE),
+            "N",
+        )
+        .about("LQR actuator force g (Eq. 14)"),
+    )
+    .with(
+        sig(
+            "MagnetCount",
+            8 * frames::BYTE_FD_COMMAND_K,
+            raw(8, MAX_MAGNETS as u32),
+            "",
+        )
+        .about("K"),
+    );
     m.fd = true;
     for i in 0..k {
         let bit = 8 * (frames::FD_HEADER_LEN + frames::FD_COMMAND_BLOCK * i);
@@ -338,14 +495,34 @@ fn handshake_frames() -> [Message; 4] {
             .with(sig("Value", 32, raw(32, u32::MAX), ""))
     };
     [
-        summary(handshake::ID_CFG_REQUEST, "CFG_REQUEST", Node::PlantSim, Receivers::Controller,
-            "Handshake before the first tick: the plant side's configuration summary (shared/src/can/handshake.rs), repeated every 200 ms until answered"),
-        summary(handshake::ID_CFG_RESPONSE, "CFG_RESPONSE", Node::Controller, Receivers::PlantSim,
-            "Handshake: the controller's configuration summary, answering CFG_REQUEST"),
-        item(handshake::ID_CFG_ITEM_PLANT, "CFG_ITEM_PLANT", Node::PlantSim, Receivers::Controller,
-            "Handshake after a digest mismatch: one item of the plant side's configuration (Index in handshake::Item::ALL order; Value = f32 bits or integer)"),
-        item(handshake::ID_CFG_ITEM_CONTROLLER, "CFG_ITEM_CONTROLLER", Node::Controller, Receivers::PlantSim,
-            "Handshake after a digest mismatch: one item of the controller's configuration"),
+        summary(
+            handshake::ID_CFG_REQUEST,
+            "CFG_REQUEST",
+            Node::PlantSim,
+            Receivers::Controller,
+            "Handshake before the first tick: the plant side's configuration summary (shared/src/can/handshake.rs), repeated every 200 ms until answered",
+        ),
+        summary(
+            handshake::ID_CFG_RESPONSE,
+            "CFG_RESPONSE",
+            Node::Controller,
+            Receivers::PlantSim,
+            "Handshake: the controller's configuration summary, answering CFG_REQUEST",
+        ),
+        item(
+            handshake::ID_CFG_ITEM_PLANT,
+            "CFG_ITEM_PLANT",
+            Node::PlantSim,
+            Receivers::Controller,
+            "Handshake after a digest mismatch: one item of the plant side's configuration (Index in handshake::Item::ALL order; Value = f32 bits or integer)",
+        ),
+        item(
+            handshake::ID_CFG_ITEM_CONTROLLER,
+            "CFG_ITEM_CONTROLLER",
+            Node::Controller,
+            Receivers::PlantSim,
+            "Handshake after a digest mismatch: one item of the controller's configuration",
+        ),
     ]
 }
 
@@ -373,7 +550,9 @@ pub fn messages(k: usize, bus: Bus) -> Option<Vec<Message, MAX_MESSAGES>> {
     }
     if classic {
         add(command_status());
-        (0..frames::MAX_VOLTAGE_FRAMES).filter_map(|j| command_voltages(j, k)).for_each(&mut add);
+        (0..frames::MAX_VOLTAGE_FRAMES)
+            .filter_map(|j| command_voltages(j, k))
+            .for_each(&mut add);
     }
     if fd {
         add(fd_sensor(k)?);
@@ -398,7 +577,11 @@ mod tests {
     #[test]
     fn every_signal_fits_its_frame_and_none_overlap() {
         for k in 1..=MAX_MAGNETS {
-            for bus in [Bus::Mode(BusMode::Classic), Bus::Mode(BusMode::Fd), Bus::Reference] {
+            for bus in [
+                Bus::Mode(BusMode::Classic),
+                Bus::Mode(BusMode::Fd),
+                Bus::Reference,
+            ] {
                 for m in messages(k, bus).unwrap() {
                     let mut used = [false; 512];
                     for s in &m.signals {
@@ -421,6 +604,9 @@ mod tests {
         assert_eq!(len(frames::ID_FD_SENSOR), Some(32));
         assert_eq!(len(frames::ID_FD_COMMAND), Some(16));
         assert!(m.iter().all(|m| m.fd));
-        assert!(m.iter().all(|m| frames::FrameKind::from_id(m.id).is_none_or(|k| k != FrameKind::Accel)));
+        assert!(
+            m.iter()
+                .all(|m| frames::FrameKind::from_id(m.id).is_none_or(|k| k != FrameKind::Accel))
+        );
     }
 }
