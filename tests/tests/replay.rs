@@ -3,7 +3,7 @@
 
 use maglev_host_sim::output::mcap_log;
 use maglev_host_sim::replay::{ReplayError, replay};
-use maglev_host_sim::runner::{RunOptions, run_scenario};
+use maglev_host_sim::runner::{LinkSpec, RunOptions, run_scenario};
 
 fn recorded_run(dir: &std::path::Path) -> std::path::PathBuf {
     let scenario = maglev_host_sim::scenario::load(
@@ -14,7 +14,7 @@ fn recorded_run(dir: &std::path::Path) -> std::path::PathBuf {
         &["sim.duration_s=0.5".into()],
     )
     .unwrap();
-    let r = run_scenario(&scenario, &RunOptions::default()).unwrap();
+    let r = run_scenario(&scenario, &RunOptions::new(LinkSpec::Inproc)).unwrap();
     assert!(r.error.is_none(), "{:?}", r.error);
     assert_eq!(r.records.len(), 500);
     let toml = toml_text(&scenario);

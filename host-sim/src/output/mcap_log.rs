@@ -302,7 +302,7 @@ mod tests {
                     assert_eq!(v["late"].as_bool().unwrap(), tick == 7);
                 }
                 "/sensor_raw" | "/command_raw" => {
-                    assert_eq!(v["words"].as_array().unwrap().len() > 10, true);
+                    assert!(v["words"].as_array().unwrap().len() > 10);
                 }
                 t => panic!("unexpected topic {t}"),
             }

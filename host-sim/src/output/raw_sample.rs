@@ -27,9 +27,9 @@ pub struct WordCount {
 pub fn sensor_words(s: &SensorSample) -> [u32; SENSOR_WORDS] {
     let mut w = [0u32; SENSOR_WORDS];
     w[..4].copy_from_slice(&[s.version, s.tick, s.magnet_count, s.status]);
-    for i in 0..MAX_MAGNETS {
-        w[4 + i] = s.gap_m[i].to_bits();
-        w[4 + MAX_MAGNETS + i] = s.current_a[i].to_bits();
+    for (i, (g, c)) in s.gap_m.iter().zip(&s.current_a).enumerate() {
+        w[4 + i] = g.to_bits();
+        w[4 + MAX_MAGNETS + i] = c.to_bits();
     }
     let tail = 4 + 2 * MAX_MAGNETS;
     w[tail..].copy_from_slice(&[
@@ -51,9 +51,10 @@ pub fn sensor_from_words(w: &[u32]) -> Result<SensorSample, WordCount> {
     }
     let mut s = SensorSample::zeroed(w[2]);
     (s.version, s.tick, s.status) = (w[0], w[1], w[3]);
-    for i in 0..MAX_MAGNETS {
-        s.gap_m[i] = f32::from_bits(w[4 + i]);
-        s.current_a[i] = f32::from_bits(w[4 + MAX_MAGNETS + i]);
+    let magnets = s.gap_m.iter_mut().zip(s.current_a.iter_mut());
+    for (i, (g, c)) in magnets.enumerate() {
+        *g = f32::from_bits(w[4 + i]);
+        *c = f32::from_bits(w[4 + MAX_MAGNETS + i]);
     }
     let tail = 4 + 2 * MAX_MAGNETS;
     s.accel_mps2 = f32::from_bits(w[tail]);
@@ -67,8 +68,8 @@ pub fn sensor_from_words(w: &[u32]) -> Result<SensorSample, WordCount> {
 pub fn command_words(c: &CommandSample) -> [u32; COMMAND_WORDS] {
     let mut w = [0u32; COMMAND_WORDS];
     w[..4].copy_from_slice(&[c.version, c.tick, c.magnet_count, c.status]);
-    for i in 0..MAX_MAGNETS {
-        w[4 + i] = c.voltage_v[i].to_bits();
+    for (i, v) in c.voltage_v.iter().enumerate() {
+        w[4 + i] = v.to_bits();
     }
     w[4 + MAX_MAGNETS] = c.lqr_force_n.to_bits();
     for (i, r) in c.reserved.iter().enumerate() {
@@ -87,8 +88,8 @@ pub fn command_from_words(w: &[u32]) -> Result<CommandSample, WordCount> {
     }
     let mut c = CommandSample::zeroed(w[2]);
     (c.version, c.tick, c.status) = (w[0], w[1], w[3]);
-    for i in 0..MAX_MAGNETS {
-        c.voltage_v[i] = f32::from_bits(w[4 + i]);
+    for (i, v) in c.voltage_v.iter_mut().enumerate() {
+        *v = f32::from_bits(w[4 + i]);
     }
     c.lqr_force_n = f32::from_bits(w[4 + MAX_MAGNETS]);
     for (i, r) in c.reserved.iter_mut().enumerate() {
