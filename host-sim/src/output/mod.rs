@@ -10,6 +10,7 @@
 pub mod mcap_log;
 pub mod outdir;
 pub mod plots;
+pub mod raw_sample;
 pub mod stream;
 
 use std::path::{Path, PathBuf};
