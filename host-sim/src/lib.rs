@@ -15,6 +15,7 @@ pub mod canlog;
 pub mod commands;
 pub mod ctl;
 pub mod design;
+pub mod fault_matrix;
 pub mod faults;
 pub mod figures;
 pub mod link;

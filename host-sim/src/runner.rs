@@ -327,7 +327,9 @@ fn run_inner(
         ticks_planned,
         magnets: scenario.magnet_count() as u32,
         faults: crate::faults::FaultPlan::from_scenario(scenario),
+        sensor_faults: None,
     };
+    tl.sensor_faults = tl.faults.sensor_faults();
     let period_ns = (scenario.sim.control_period_s * 1e9).round() as u64;
     let start = Instant::now();
     let (mut end, lateness) = match opts.mode {
@@ -389,6 +391,8 @@ struct TickLoop<'a> {
     magnets: u32,
     /// Plant-side faults (`[[faults]]`), applied to each command before the plant sees it.
     faults: crate::faults::FaultPlan,
+    /// Sensor faults (`[[faults]]`), applied to each sample before the link sees it.
+    sensor_faults: Option<crate::faults::SensorFaults>,
 }
 
 /// How the tick loop ended.
@@ -421,9 +425,15 @@ fn run_ticks<P: Pacing>(tl: &mut TickLoop<'_>, pacing: &mut P) -> LoopEnd {
         }
         let lateness_ns = pacing.start_tick(tick);
         let tick_start = Instant::now();
-        let sample = tl.plant.sense();
+        let mut sample = tl.plant.sense();
+        if let Some(f) = tl.sensor_faults.as_mut() {
+            f.apply(&mut sample);
+        }
+        let stalled = tl.faults.stalled(sample.tick);
         let (command, command_late) = match tl.link.as_deref_mut() {
             None => (last_cmd, false),
+            // A stalled plant side sends nothing; the amplifiers hold the last command.
+            Some(_) if stalled => (last_cmd, true),
             Some(l) => match exchange(l, &sample, tick, tick_start, pacing, tl.link_name) {
                 Ok(Some(c)) => (c, false),
                 Ok(None) => (last_cmd, true),

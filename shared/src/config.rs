@@ -1314,8 +1314,31 @@ pub enum FaultKind {
     /// Magnet `magnet`'s amplifier delivers 0 V whatever it is commanded.
     AmplifierDead,
     /// Each CAN frame of the `can-loopback` link (both directions) is lost with probability
-    /// `rate` (seeded).
+    /// `rate` (seeded); `rate = 1` over a short window is a burst.
     CanFrameLoss,
+    /// Magnet `magnet`'s amplifier delivers its upper voltage limit whatever it is commanded.
+    AmplifierSaturated,
+    /// Magnet `magnet`'s gap reading stays at its value of the fault's first tick.
+    GapStuck,
+    /// Magnet `magnet`'s gap reading is off by `offset_m`.
+    GapOffset,
+    /// White noise of RMS `rms_m` on magnet `magnet`'s gap reading (seeded).
+    GapNoise,
+    /// Magnet `magnet`'s gap sensor gives no reading (NaN).
+    GapDropout,
+    /// The accelerometer reading stays at its value of the fault's first tick.
+    AccelStuck,
+    /// Every CAN frame (both directions) arrives `delay_ticks` ticks late (`can-loopback`).
+    CanDelay,
+    /// Each CAN frame has one payload bit flipped with probability `rate` (seeded;
+    /// `can-loopback`).
+    CanBitFlip,
+    /// A foreign node sends a frame with an identifier outside the protocol's with probability
+    /// `rate` per received frame slot (seeded; `can-loopback`).
+    CanBabble,
+    /// The plant side stalls: no sample is sent for the fault's ticks and the amplifiers hold
+    /// the last command (a late tick as the controller sees it).
+    PlantStall,
 }
 
 /// One `[[faults]]` entry: a kind, its parameters, and when it acts.
@@ -1340,12 +1363,126 @@ pub struct FaultConfig {
         serde(default, skip_serializing_if = "Option::is_none")
     )]
     pub magnet: Option<u32>,
-    /// `can_frame_loss`: probability a frame is lost (0..=1).
+    /// `can_frame_loss`, `can_bit_flip`, `can_babble`: probability per frame (0..=1).
     #[cfg_attr(
         feature = "serde",
         serde(default, skip_serializing_if = "Option::is_none")
     )]
     pub rate: Option<f64>,
+    /// `gap_offset`: the offset added to the gap reading [m].
+    #[cfg_attr(
+        feature = "serde",
+        serde(default, skip_serializing_if = "Option::is_none")
+    )]
+    pub offset_m: Option<f64>,
+    /// `gap_noise`: RMS of the white noise on the gap reading [m].
+    #[cfg_attr(
+        feature = "serde",
+        serde(default, skip_serializing_if = "Option::is_none")
+    )]
+    pub rms_m: Option<f64>,
+    /// `can_delay`: how many ticks every frame is held back.
+    #[cfg_attr(
+        feature = "serde",
+        serde(default, skip_serializing_if = "Option::is_none")
+    )]
+    pub delay_ticks: Option<u32>,
+}
+
+/// Which parameters a fault kind takes (each required for it and refused for the others).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FaultParams {
+    /// `magnet`.
+    pub magnet: bool,
+    /// `rate`.
+    pub rate: bool,
+    /// `offset_m`.
+    pub offset_m: bool,
+    /// `rms_m`.
+    pub rms_m: bool,
+    /// `delay_ticks`.
+    pub delay_ticks: bool,
+}
+
+impl FaultKind {
+    /// The parameters this kind takes.
+    pub fn params(self) -> FaultParams {
+        let none = FaultParams::default();
+        let magnet = FaultParams {
+            magnet: true,
+            ..none
+        };
+        let rate = FaultParams { rate: true, ..none };
+        match self {
+            Self::AmplifierDead | Self::AmplifierSaturated | Self::GapStuck | Self::GapDropout => {
+                magnet
+            }
+            Self::GapOffset => FaultParams {
+                offset_m: true,
+                ..magnet
+            },
+            Self::GapNoise => FaultParams {
+                rms_m: true,
+                ..magnet
+            },
+            Self::CanFrameLoss | Self::CanBitFlip | Self::CanBabble => rate,
+            Self::CanDelay => FaultParams {
+                delay_ticks: true,
+                ..none
+            },
+            Self::AccelStuck | Self::PlantStall => none,
+        }
+    }
+
+    /// Whether it acts on the CAN bus (only the `can-loopback` link has one to act on).
+    pub fn is_can(self) -> bool {
+        matches!(
+            self,
+            Self::CanFrameLoss | Self::CanDelay | Self::CanBitFlip | Self::CanBabble
+        )
+    }
+}
+
+impl FaultConfig {
+    /// The kind-specific values other than `magnet` and `rate`: present exactly when `wants`
+    /// says so, and in range; the error is (field, value, allowed).
+    fn validate_values(&self, wants: FaultParams) -> Result<(), (&'static str, f64, &'static str)> {
+        let checks: [(&'static str, bool, Option<f64>, f64, f64, &'static str); 3] = [
+            (
+                "offset_m",
+                wants.offset_m,
+                self.offset_m,
+                -0.05,
+                0.05,
+                "-0.05..=0.05 m",
+            ),
+            (
+                "rms_m",
+                wants.rms_m,
+                self.rms_m,
+                0.0,
+                0.01,
+                "0..=0.01 m RMS",
+            ),
+            (
+                "delay_ticks",
+                wants.delay_ticks,
+                self.delay_ticks.map(f64::from),
+                1.0,
+                1000.0,
+                "1..=1000 ticks",
+            ),
+        ];
+        for (name, wanted, value, lo, hi, allowed) in checks {
+            match (wanted, value) {
+                (true, None) => return Err((name, f64::NAN, allowed)),
+                (true, Some(v)) if !(lo..=hi).contains(&v) => return Err((name, v, allowed)),
+                (false, Some(v)) => return Err((name, v, "absent for this kind")),
+                _ => {}
+            }
+        }
+        Ok(())
+    }
 }
 
 fn fault_field(i: usize, name: &str) -> String<64> {
@@ -1411,10 +1548,8 @@ impl Scenario {
                     ">= 1 tick, or absent (to the end)",
                 ));
             }
-            let (magnet, rate) = match f.kind {
-                FaultKind::AmplifierDead => (true, false),
-                FaultKind::CanFrameLoss => (false, true),
-            };
+            let wants = f.kind.params();
+            let (magnet, rate) = (wants.magnet, wants.rate);
             match (magnet, f.magnet) {
                 (true, None) => return Err(err("magnet", f64::NAN, "required: 0..K-1")),
                 (true, Some(m)) if m as f64 >= k => {
@@ -1437,6 +1572,8 @@ impl Scenario {
                 (false, Some(r)) => return Err(err("rate", r, "absent for this kind")),
                 _ => {}
             }
+            f.validate_values(wants)
+                .map_err(|(name, value, allowed)| err(name, value, allowed))?;
         }
         Ok(())
     }

@@ -27,14 +27,44 @@ pub fn target_psd(cfg: &IrregularityConfig, omega_radpm: f64) -> f64 {
 }
 
 /// A sampled irregularity profile r(x), linear between grid points, constant outside.
+///
+/// A profile no longer than twice its FFT period keeps its grid values in `values_m`; a longer
+/// one (a long run: the grid grows with the distance travelled, 8 bytes every ~1 cm) keeps only
+/// the periodic FFT buffer (`m` complex points, e.g. 1 MB) and computes each grid value when
+/// asked, by the same expression as the stored ones, so both give the same numbers bit for bit
+/// and the memory is bounded by the spectrum, not the run.
 #[derive(Clone, Debug, Default)]
 pub struct Irregularity {
     /// Position of the first grid point [m].
     pub x0_m: f64,
     /// Grid spacing [m].
     pub dx_m: f64,
-    /// r at the grid points [m] (empty = smooth guideway).
+    /// r at the grid points [m] (empty = smooth guideway, or a long profile evaluated lazily).
     pub values_m: Vec<f64>,
+    /// A long profile's spectral buffer.
+    lazy: Option<Lazy>,
+}
+
+/// A long profile: grid value k is Re(buf[k mod m] · e^{iΩ₀ x_k}) − offset.
+#[derive(Clone, Debug)]
+struct Lazy {
+    /// The inverse FFT of the phased amplitudes (periodic in k with period `buf.len()`).
+    buf: Vec<Complex<f64>>,
+    /// Ω of the first frequency [rad/m].
+    omega_first: f64,
+    /// Number of grid points.
+    points: usize,
+    /// Subtracted from every value (r(x_start) for the plant's re-zeroed profile).
+    offset: f64,
+}
+
+/// Grid value k of the spectral sum: `x0 + k dx` with the carrier of the first frequency.
+#[inline]
+fn grid_value(buf: &[Complex<f64>], omega_first: f64, x0: f64, dx: f64, k: usize) -> f64 {
+    let x = x0 + k as f64 * dx;
+    let z = buf[k % buf.len()];
+    let (s, c) = (omega_first * x).sin_cos();
+    z.re * c - z.im * s
 }
 
 impl Irregularity {
@@ -43,8 +73,85 @@ impl Irregularity {
         Self::default()
     }
 
-    /// The raw spectral sum on the grid covering [`x_start_m`, `x_end_m`] (not re-zeroed).
+    /// The raw spectral sum on the grid covering [`x_start_m`, `x_end_m`] (not re-zeroed),
+    /// its grid values stored.
     pub fn generate_raw(
+        cfg: &IrregularityConfig,
+        x_start_m: f64,
+        x_end_m: f64,
+        seed: u64,
+    ) -> Result<Self, PlantError> {
+        let spectral = Spectral::new(cfg, x_start_m, x_end_m, seed)?;
+        Ok(spectral.stored(0.0))
+    }
+
+    /// The profile the plant uses: 0 before `x_start_m`, r(x) − r(x_start) after it (values
+    /// stored, or computed when asked for a profile longer than twice its period).
+    pub fn generate(
+        cfg: &IrregularityConfig,
+        x_start_m: f64,
+        x_end_m: f64,
+        seed: u64,
+    ) -> Result<Self, PlantError> {
+        let spectral = Spectral::new(cfg, x_start_m, x_end_m, seed)?;
+        let lazy = spectral.points > 2 * spectral.buf.len();
+        Ok(spectral.rezeroed(lazy))
+    }
+
+    /// [`Irregularity::generate`] with the grid values always computed when asked (tests: the
+    /// same numbers as the stored profile).
+    pub fn generate_lazy(
+        cfg: &IrregularityConfig,
+        x_start_m: f64,
+        x_end_m: f64,
+        seed: u64,
+    ) -> Result<Self, PlantError> {
+        Ok(Spectral::new(cfg, x_start_m, x_end_m, seed)?.rezeroed(true))
+    }
+
+    /// Number of grid points (stored or computed).
+    pub fn points(&self) -> usize {
+        self.lazy.as_ref().map_or(self.values_m.len(), |l| l.points)
+    }
+
+    /// Grid value `k` (k < [`Irregularity::points`]).
+    #[inline]
+    fn value(&self, k: usize) -> f64 {
+        match &self.lazy {
+            None => self.values_m[k],
+            Some(l) => grid_value(&l.buf, l.omega_first, self.x0_m, self.dx_m, k) - l.offset,
+        }
+    }
+
+    /// r(x) [m]: linear interpolation, 0 before the first grid point, the last value after.
+    #[inline]
+    pub fn at(&self, x_m: f64) -> f64 {
+        let n = self.points();
+        if n == 0 || x_m.is_nan() || x_m <= self.x0_m {
+            return 0.0;
+        }
+        let s = (x_m - self.x0_m) / self.dx_m;
+        let i = s as usize;
+        if i + 1 >= n {
+            return self.value(n - 1);
+        }
+        let f = s - i as f64;
+        self.value(i) * (1.0 - f) + self.value(i + 1) * f
+    }
+}
+
+/// The spectral sum of Eq. 30 on a grid: the periodic inverse FFT and the grid it covers.
+struct Spectral {
+    buf: Vec<Complex<f64>>,
+    omega_first: f64,
+    x0: f64,
+    dx: f64,
+    points: usize,
+}
+
+impl Spectral {
+    /// The FFT of the seeded phases for the grid covering [`x_start_m`, `x_end_m`].
+    fn new(
         cfg: &IrregularityConfig,
         x_start_m: f64,
         x_end_m: f64,
@@ -88,51 +195,47 @@ impl Irregularity {
             *b = Complex::new(amp * arg.cos(), amp * arg.sin());
         }
         FftPlanner::new().plan_fft_inverse(m).process(&mut buf);
-        let points = (span / dx).ceil() as usize + 2;
-        let values = (0..points)
-            .map(|k| {
-                let x = x_start_m + k as f64 * dx;
-                let z = buf[k % m];
-                let (s, c) = (omega_first * x).sin_cos();
-                z.re * c - z.im * s
-            })
-            .collect();
         Ok(Self {
-            x0_m: x_start_m,
-            dx_m: dx,
-            values_m: values,
+            buf,
+            omega_first,
+            x0: x_start_m,
+            dx,
+            points: (span / dx).ceil() as usize + 2,
         })
     }
 
-    /// The profile the plant uses: 0 before `x_start_m`, r(x) − r(x_start) after it.
-    pub fn generate(
-        cfg: &IrregularityConfig,
-        x_start_m: f64,
-        x_end_m: f64,
-        seed: u64,
-    ) -> Result<Self, PlantError> {
-        let mut p = Self::generate_raw(cfg, x_start_m, x_end_m, seed)?;
-        let r0 = p.values_m.first().copied().unwrap_or(0.0);
-        for v in p.values_m.iter_mut() {
-            *v -= r0;
-        }
-        Ok(p)
+    fn value(&self, k: usize) -> f64 {
+        grid_value(&self.buf, self.omega_first, self.x0, self.dx, k)
     }
 
-    /// r(x) [m]: linear interpolation, 0 before the first grid point, the last value after.
-    #[inline]
-    pub fn at(&self, x_m: f64) -> f64 {
-        let n = self.values_m.len();
-        if n == 0 || x_m.is_nan() || x_m <= self.x0_m {
-            return 0.0;
+    /// The profile with its grid values stored, `offset` subtracted from each.
+    fn stored(self, offset: f64) -> Irregularity {
+        let values_m = (0..self.points).map(|k| self.value(k) - offset).collect();
+        Irregularity {
+            x0_m: self.x0,
+            dx_m: self.dx,
+            values_m,
+            lazy: None,
         }
-        let s = (x_m - self.x0_m) / self.dx_m;
-        let i = s as usize;
-        if i + 1 >= n {
-            return self.values_m[n - 1];
+    }
+
+    /// The profile re-zeroed at its first grid point: stored, or (`lazy`) computed when asked.
+    fn rezeroed(self, lazy: bool) -> Irregularity {
+        let r0 = self.value(0);
+        if !lazy {
+            return self.stored(r0);
         }
-        let f = s - i as f64;
-        self.values_m[i] * (1.0 - f) + self.values_m[i + 1] * f
+        Irregularity {
+            x0_m: self.x0,
+            dx_m: self.dx,
+            values_m: Vec::new(),
+            lazy: Some(Lazy {
+                buf: self.buf,
+                omega_first: self.omega_first,
+                points: self.points,
+                offset: r0,
+            }),
+        }
     }
 }
 
@@ -262,5 +365,25 @@ mod tests {
         assert!(p.at(10.0).abs() < 1e-15);
         assert!(p.at(50.0).is_finite());
         assert!(p.dx_m < 0.02);
+    }
+
+    #[test]
+    fn lazy_profile_is_the_stored_one_bit_for_bit_and_bounded() {
+        let cfg = IrregularityConfig {
+            enabled: true,
+            ..IrregularityConfig::default()
+        };
+        let stored = Irregularity::generate(&cfg, 120.0, 2000.0, 7).unwrap();
+        let lazy = Irregularity::generate_lazy(&cfg, 120.0, 2000.0, 7).unwrap();
+        assert!(!stored.values_m.is_empty() && lazy.values_m.is_empty());
+        assert_eq!(stored.points(), lazy.points());
+        for j in 0..20_000 {
+            let x = 100.0 + j as f64 * 0.0951;
+            assert_eq!(stored.at(x).to_bits(), lazy.at(x).to_bits(), "x = {x}");
+        }
+        // A profile of 10⁷ m (10⁵ s at 360 km/h) keeps only the FFT buffer.
+        let long = Irregularity::generate(&cfg, 120.0, 1.0e7, 7).unwrap();
+        assert!(long.values_m.is_empty() && long.points() > 100_000_000);
+        assert_eq!(long.at(1500.0).to_bits(), stored.at(1500.0).to_bits());
     }
 }

@@ -34,6 +34,8 @@ enum Cmd {
     Campaign(commands::campaign::Args),
     /// The gap-holding law's gains (discrete LQR), poles and margins for a scenario.
     Design(commands::design::Args),
+    /// The fault matrix: every fault case on every link, verdicts as Markdown + JUnit XML.
+    Faults(commands::faults::Args),
     /// Validate a scenario and print it back.
     Check {
         /// Scenario TOML.
@@ -68,6 +70,7 @@ fn main() -> ExitCode {
         Cmd::Levitation(a) => commands::levitation::execute(a),
         Cmd::Campaign(a) => commands::campaign::execute(a),
         Cmd::Design(a) => commands::design::execute(a),
+        Cmd::Faults(a) => commands::faults::execute(a),
         Cmd::Check { scenario, sets } => {
             maglev_host_sim::scenario::load(&scenario, &sets).map(|s| {
                 println!("{s:#?}");

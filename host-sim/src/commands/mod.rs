@@ -2,6 +2,7 @@
 pub mod bound;
 pub mod campaign;
 pub mod design;
+pub mod faults;
 pub mod levitation;
 pub mod modal;
 pub mod reproduce;

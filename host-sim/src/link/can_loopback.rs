@@ -31,6 +31,7 @@ use super::{ControllerLink, LinkError, LinkStats};
 use crate::amplifier::{self, Amplifiers, BusFrame};
 use crate::canlog::CanLog;
 use crate::ctl::can::CtlNode;
+use crate::faults::{BusFaults, BusVerdict};
 
 /// Interface name written in the `--can-log` of a `can-loopback` run.
 pub const LOOP_IFACE: &str = "loop0";
@@ -47,6 +48,16 @@ pub enum Side {
     Controller,
 }
 
+impl Side {
+    /// The end that receives what this end transmits.
+    fn other(self) -> Self {
+        match self {
+            Self::Amplifiers => Self::Controller,
+            Self::Controller => Self::Amplifiers,
+        }
+    }
+}
+
 /// An in-memory CAN bus between two ends: a frame one end transmits is received by the other
 /// (as on a real bus, a sender does not receive its own frames).
 pub struct MemBus {
@@ -58,8 +69,9 @@ pub struct MemBus {
     pub dropped: u64,
     /// Frames carried.
     pub carried: u64,
-    /// Injected random frame loss (`[[faults]]` `can_frame_loss`) and the tick it is drawn for.
-    pub loss: Option<(crate::faults::FrameLoss, u32)>,
+    /// Injected bus faults (`[[faults]]` `can_frame_loss`, `can_bit_flip`, `can_delay`,
+    /// `can_babble`), drawn for the tick set by [`MemBus::set_tick`].
+    pub faults: Option<BusFaults<Side>>,
 }
 
 impl MemBus {
@@ -72,7 +84,7 @@ impl MemBus {
             time: Duration::ZERO,
             dropped: 0,
             carried: 0,
-            loss: None,
+            faults: None,
         }))
     }
 
@@ -81,23 +93,48 @@ impl MemBus {
         self.time = time;
     }
 
+    /// The tick whose frames follow: held frames due by then arrive first.
+    pub fn set_tick(&mut self, tick: u32) {
+        let due = match self.faults.as_mut() {
+            Some(f) => {
+                f.set_tick(tick);
+                f.release()
+            }
+            None => return,
+        };
+        for (to, frame) in due {
+            self.enqueue(to, frame);
+        }
+    }
+
     fn deliver(&mut self, from: Side, frame: &BusFrame) {
         if let Some(log) = self.log.as_mut() {
             log.record(self.time, frame, frame.fd_flags());
         }
-        if let Some((loss, tick)) = self.loss.as_mut()
-            && loss.drops(*tick)
-        {
-            return; // on the wire (logged) but lost: no receiver gets it
+        let to = from.other();
+        let Some(faults) = self.faults.as_mut() else {
+            self.enqueue(to, frame.clone());
+            return;
+        };
+        // Lost frames are on the wire (logged) but no receiver gets them.
+        if let BusVerdict::Deliver { frame, foreign } = faults.on_frame(to, frame) {
+            if let Some(f) = foreign {
+                self.enqueue(to, f);
+            }
+            self.enqueue(to, frame);
         }
-        let q = match from {
-            Side::Amplifiers => &mut self.to_controller,
-            Side::Controller => &mut self.to_amplifiers,
+    }
+
+    /// Put `frame` into `to`'s receive queue (dropped and counted when it is full).
+    fn enqueue(&mut self, to: Side, frame: BusFrame) {
+        let q = match to {
+            Side::Controller => &mut self.to_controller,
+            Side::Amplifiers => &mut self.to_amplifiers,
         };
         if q.len() >= QUEUE_FRAMES {
             self.dropped += 1;
         } else {
-            q.push_back(frame.clone());
+            q.push_back(frame);
             self.carried += 1;
         }
     }
@@ -218,6 +255,8 @@ pub struct CanLoopback {
     faults: VecDeque<Fault>,
     history: VecDeque<BusFrame>,
     stats: LinkStats,
+    /// The last command the amplifiers assembled (held when a tick's command is missing).
+    held: Option<CommandSample>,
 }
 
 const LINK: &str = "can-loopback";
@@ -276,9 +315,7 @@ impl CanLoopback {
         };
         let cfg = amplifier::protocol_config(scenario).map_err(protocol)?;
         let bus = MemBus::new(None);
-        bus.borrow_mut().loss = crate::faults::FaultPlan::from_scenario(scenario)
-            .frame_loss()
-            .map(|l| (l, 0));
+        bus.borrow_mut().faults = crate::faults::FaultPlan::from_scenario(scenario).bus_faults();
         let mut node =
             CtlNode::new(controller, MemPort::new(&bus, Side::Controller)).map_err(protocol)?;
         let mut amp_port = MemPort::new(&bus, Side::Amplifiers);
@@ -315,6 +352,7 @@ impl CanLoopback {
             faults: VecDeque::new(),
             history: VecDeque::new(),
             stats: LinkStats::default(),
+            held: None,
         })
     }
 
@@ -392,9 +430,7 @@ impl ControllerLink for CanLoopback {
 
     fn send(&mut self, sample: &SensorSample) -> Result<(), LinkError> {
         self.bus.borrow_mut().set_time(self.period * sample.tick);
-        if let Some((_, tick)) = self.bus.borrow_mut().loss.as_mut() {
-            *tick = sample.tick;
-        }
+        self.bus.borrow_mut().set_tick(sample.tick);
         let frames = self
             .amps
             .encode(sample)
@@ -437,6 +473,13 @@ impl ControllerLink for CanLoopback {
         }
         if answer.is_some() {
             self.stats.commands_received += 1;
+            self.held = answer;
+        } else if self.held.is_some() {
+            // In-process nothing else can arrive: the command frames of this tick were lost or
+            // held back on the bus, and the amplifiers keep driving their last command, as real
+            // ones do (counted as an answer to an old tick).
+            self.stats.commands_late += 1;
+            answer = self.held;
         }
         let (c, a) = (self.node.counters(), self.amps.counters());
         self.stats.lost = u64::from(c.lost) + u64::from(a.lost);

@@ -297,6 +297,9 @@ fn fault(kind: FaultKind, magnet: Option<u32>, rate: Option<f64>, start_tick: u3
         duration_ticks: None,
         magnet,
         rate,
+        offset_m: None,
+        rms_m: None,
+        delay_ticks: None,
     }
 }
 

@@ -1,0 +1,229 @@
+//! The standard fault matrix: one case per fault kind of issue 12 item 6, each with what the
+//! controller and the protocol must make of it on the default scenario's timing (fault from
+//! [`START_TICK`], most lasting [`WINDOW_TICKS`]). Expectations are stated for what this
+//! controller can do: faults it has no means of seeing (a stuck or offset gap, a stuck
+//! accelerometer — there is no cross-check of redundant sensors) must at least leave the car
+//! off the guideway; faults it can see must raise the named bit or counter, make the safe
+//! reaction, and recover.
+
+use maglev_shared::config::{FaultConfig, FaultKind};
+use maglev_shared::status::command as bit;
+
+use super::Case;
+use super::expect::{Counter, Detect, Expectation};
+
+/// Tick every fault starts on (the car has settled by then).
+pub const START_TICK: u32 = 1000;
+/// Ticks most faults last.
+pub const WINDOW_TICKS: u32 = 200;
+/// Run length the cases are stated for [s] (the fault's end plus room to recover).
+pub const DURATION_S: f64 = 2.5;
+/// The magnet the per-magnet faults act on (the second, nose first).
+pub const MAGNET: u32 = 1;
+
+/// A `[[faults]]` entry of `kind` over `duration` ticks from [`START_TICK`], no parameters.
+pub fn fault(kind: FaultKind, duration: u32) -> FaultConfig {
+    FaultConfig {
+        kind,
+        start_tick: START_TICK,
+        duration_ticks: Some(duration),
+        magnet: None,
+        rate: None,
+        offset_m: None,
+        rms_m: None,
+        delay_ticks: None,
+    }
+}
+
+fn on_magnet(kind: FaultKind, duration: u32) -> FaultConfig {
+    FaultConfig {
+        magnet: Some(MAGNET),
+        ..fault(kind, duration)
+    }
+}
+
+fn with_rate(kind: FaultKind, duration: u32, rate: f64) -> FaultConfig {
+    FaultConfig {
+        rate: Some(rate),
+        ..fault(kind, duration)
+    }
+}
+
+fn case(name: &str, description: &str, fault: FaultConfig, expect: Expectation) -> Case {
+    Case {
+        name: name.into(),
+        description: description.into(),
+        can_only: fault.kind.is_can(),
+        fault,
+        expect,
+    }
+}
+
+/// Smallest gap every case must keep [m] (the default scenario's gap band, 5 mm).
+pub const MIN_GAP_M: f64 = 0.005;
+
+/// Not seen by the controller: it must at least keep the car off the guideway and the gaps in
+/// the band.
+fn unseen() -> Expectation {
+    Expectation {
+        no_contact: true,
+        min_gap_m: Some(MIN_GAP_M),
+        ..Expectation::default()
+    }
+}
+
+/// Seen through `mask` within `within` ticks, held/ramped, recovered within `recover` ticks.
+fn seen(mask: u32, within: u32, recover: u32) -> Expectation {
+    Expectation {
+        detect: vec![Detect::Status {
+            mask,
+            within_ticks: within,
+        }],
+        reaction: Some(bit::HOLDING | bit::SAFE_RAMP),
+        recover_within_ticks: Some(recover),
+        no_contact: true,
+        min_gap_m: Some(MIN_GAP_M),
+        ..Expectation::default()
+    }
+}
+
+/// Reacts (held/ramped by the fault's end), recovers within `recover` ticks, no contact; the
+/// detection is stated separately (e.g. [`counted`]).
+fn reacts(recover: u32) -> Expectation {
+    Expectation {
+        detect: Vec::new(),
+        ..seen(0, 0, recover)
+    }
+}
+
+fn counted(counter: Counter, mut e: Expectation) -> Expectation {
+    e.detect.push(Detect::Counter { counter, min: 1 });
+    e
+}
+
+/// The sensor, amplifier and plant-side cases (every link).
+fn plant_side_cases() -> Vec<Case> {
+    vec![
+        case(
+            "gap_stuck",
+            "gap sensor of magnet 2 stuck for 50 ticks",
+            on_magnet(FaultKind::GapStuck, 50),
+            unseen(),
+        ),
+        case(
+            "gap_offset",
+            "gap reading of magnet 2 off by +1 mm for 200 ticks",
+            FaultConfig {
+                offset_m: Some(1e-3),
+                ..on_magnet(FaultKind::GapOffset, WINDOW_TICKS)
+            },
+            unseen(),
+        ),
+        case(
+            "gap_noise",
+            "0.2 mm RMS noise on magnet 2's gap for 200 ticks",
+            FaultConfig {
+                rms_m: Some(2e-4),
+                ..on_magnet(FaultKind::GapNoise, WINDOW_TICKS)
+            },
+            unseen(),
+        ),
+        case(
+            "gap_dropout",
+            "gap sensor of magnet 2 gives no reading (NaN) for 20 ticks",
+            on_magnet(FaultKind::GapDropout, 20),
+            seen(bit::FAULT_NON_FINITE | bit::FAULT_GAP_IMPLAUSIBLE, 1, 500),
+        ),
+        case(
+            "accel_stuck",
+            "accelerometer stuck for 200 ticks",
+            fault(FaultKind::AccelStuck, WINDOW_TICKS),
+            unseen(),
+        ),
+        case(
+            "amplifier_saturated",
+            "amplifier of magnet 2 at its upper limit for 10 ticks",
+            on_magnet(FaultKind::AmplifierSaturated, 10),
+            unseen(),
+        ),
+        case(
+            "amplifier_dead",
+            "amplifier of magnet 2 delivers 0 V for 50 ticks",
+            on_magnet(FaultKind::AmplifierDead, 50),
+            unseen(),
+        ),
+        case(
+            "plant_stall",
+            "plant side sends no sample for 5 ticks (a late tick)",
+            fault(FaultKind::PlantStall, 5),
+            seen(bit::FAULT_TICK_JUMP, 5, 500),
+        ),
+    ]
+}
+
+/// The CAN cases (`can-loopback` only).
+fn can_cases() -> Vec<Case> {
+    vec![
+        case(
+            "can_loss_random",
+            "5 % of CAN frames lost for 200 ticks",
+            with_rate(FaultKind::CanFrameLoss, WINDOW_TICKS, 0.05),
+            counted(Counter::Lost, unseen()),
+        ),
+        case(
+            "can_loss_burst",
+            "every CAN frame lost for 10 ticks",
+            with_rate(FaultKind::CanFrameLoss, 10, 1.0),
+            // The controller's own FAULT_STALE commands are lost too: the plant side sees the
+            // lost frames counted, then the controller still holding when the bus is back.
+            counted(Counter::Lost, reacts(500)),
+        ),
+        case(
+            "can_delay",
+            "every CAN frame 2 ticks late for 20 ticks",
+            FaultConfig {
+                delay_ticks: Some(2),
+                ..fault(FaultKind::CanDelay, 20)
+            },
+            // Held-back frames arrive with old counters (stale, rejected); the controller's
+            // commands are late with them, so the plant side sees it holding afterwards.
+            counted(Counter::Stale, reacts(500)),
+        ),
+        case(
+            "can_bit_flip",
+            "one payload bit flipped in 5 % of CAN frames for 200 ticks",
+            with_rate(FaultKind::CanBitFlip, WINDOW_TICKS, 0.05),
+            counted(Counter::Corrupt, unseen()),
+        ),
+        case(
+            "can_babble",
+            "a foreign node sends a frame before half of the frames for 200 ticks",
+            with_rate(FaultKind::CanBabble, WINDOW_TICKS, 0.5),
+            Expectation {
+                unnoticed: true,
+                ..unseen()
+            },
+        ),
+    ]
+}
+
+/// The whole standard matrix.
+pub fn standard() -> Vec<Case> {
+    let mut v = plant_side_cases();
+    v.extend(can_cases());
+    v
+}
+
+/// A case whose expectation must fail (the matrix's negative control): a 20-tick gap
+/// dropout that is claimed to go unnoticed.
+pub fn negative_control() -> Case {
+    case(
+        "negative_control",
+        "gap dropout claimed unnoticed (this expectation must fail)",
+        on_magnet(FaultKind::GapDropout, 20),
+        Expectation {
+            unnoticed: true,
+            ..unseen()
+        },
+    )
+}

@@ -1,0 +1,214 @@
+//! What a fault case must show, and the checks that compare it with a run.
+
+use maglev_shared::status::command;
+
+use super::observe::{SAFETY_BITS, StatusTrace};
+use crate::link::LinkStats;
+
+/// A link counter a detection may name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Counter {
+    /// Frames or samples lost (sequence gaps).
+    Lost,
+    /// Frames with a stale sequence counter.
+    Stale,
+    /// Frames rejected for a bad checksum or layout.
+    Corrupt,
+    /// Commands that arrived late or answered an old tick.
+    CommandsLate,
+}
+
+impl Counter {
+    /// Its name in the verdict table (the `LinkStats` field).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Lost => "lost",
+            Self::Stale => "stale",
+            Self::Corrupt => "corrupt",
+            Self::CommandsLate => "commands_late",
+        }
+    }
+
+    fn of(self, s: &LinkStats) -> u64 {
+        match self {
+            Self::Lost => s.lost,
+            Self::Stale => s.stale,
+            Self::Corrupt => s.corrupt,
+            Self::CommandsLate => s.commands_late,
+        }
+    }
+}
+
+/// How a fault must be detected.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Detect {
+    /// A command carries a status bit of `mask` within `within_ticks` of the fault's start.
+    Status {
+        /// Fault bits (`maglev_shared::status::command`).
+        mask: u32,
+        /// Ticks from the fault's first tick.
+        within_ticks: u32,
+    },
+    /// A link counter reaches at least `min` over the run.
+    Counter {
+        /// The counter.
+        counter: Counter,
+        /// Its least value.
+        min: u64,
+    },
+}
+
+/// What a fault case must show.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Expectation {
+    /// Every one of these detections.
+    pub detect: Vec<Detect>,
+    /// The controller's safe reaction: a command with a bit of this mask (e.g. HOLDING or
+    /// SAFE_RAMP) while the fault acts.
+    pub reaction: Option<u32>,
+    /// Back on the normal law (ACTIVE, no safety bit, to the end of the run) within this many
+    /// ticks of the fault's end.
+    pub recover_within_ticks: Option<u32>,
+    /// The controller's safety logic never acts (a fault it is not meant to see, or one the
+    /// protocol absorbs).
+    pub unnoticed: bool,
+    /// No magnet touches the guideway.
+    pub no_contact: bool,
+    /// The smallest gap of any magnet stays at or above this [m].
+    pub min_gap_m: Option<f64>,
+}
+
+/// What a run showed, as the checks read it.
+pub struct Observed<'a> {
+    /// The status of every tick.
+    pub trace: &'a StatusTrace,
+    /// The link's counters.
+    pub stats: LinkStats,
+    /// A magnet touched the guideway.
+    pub contact: bool,
+    /// Smallest gap of any magnet [m].
+    pub gap_min_m: f64,
+    /// The fault's first tick.
+    pub start_tick: u32,
+    /// The fault's first tick after its end.
+    pub end_tick: u32,
+}
+
+/// One checked statement of an expectation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Check {
+    /// What was expected (e.g. `detected: FAULT_STALE within 5 ticks`).
+    pub expected: String,
+    /// What the run showed.
+    pub observed: String,
+    /// Whether they agree.
+    pub passed: bool,
+}
+
+/// The names of the status bits of `mask`, `|`-joined.
+pub fn bit_names(mask: u32) -> String {
+    const NAMES: [(u32, &str); 11] = [
+        (command::FAULT_GAP_IMPLAUSIBLE, "FAULT_GAP_IMPLAUSIBLE"),
+        (
+            command::FAULT_CURRENT_IMPLAUSIBLE,
+            "FAULT_CURRENT_IMPLAUSIBLE",
+        ),
+        (command::FAULT_NON_FINITE, "FAULT_NON_FINITE"),
+        (command::FAULT_TICK_JUMP, "FAULT_TICK_JUMP"),
+        (command::FAULT_REPEATED, "FAULT_REPEATED"),
+        (command::FAULT_STALE, "FAULT_STALE"),
+        (command::FAULT_BAD_SAMPLE, "FAULT_BAD_SAMPLE"),
+        (command::HOLDING, "HOLDING"),
+        (command::SAFE_RAMP, "SAFE_RAMP"),
+        (command::VOLTAGE_LIMITED, "VOLTAGE_LIMITED"),
+        (command::FORCE_LIMITED, "FORCE_LIMITED"),
+    ];
+    let names: Vec<&str> = NAMES
+        .iter()
+        .filter(|(b, _)| mask & b != 0)
+        .map(|(_, n)| *n)
+        .collect();
+    if names.is_empty() {
+        format!("{mask:#x}")
+    } else {
+        names.join("|")
+    }
+}
+
+impl Expectation {
+    /// Every statement of the expectation checked against `o`, in a fixed order.
+    pub fn check(&self, o: &Observed) -> Vec<Check> {
+        let mut out: Vec<Check> = self.detect.iter().map(|d| check_detect(d, o)).collect();
+        if let Some(mask) = self.reaction {
+            let got = o
+                .trace
+                .first_with(mask, o.start_tick, o.end_tick.saturating_add(1));
+            out.push(Check {
+                expected: format!("safe reaction: {} while the fault acts", bit_names(mask)),
+                observed: got.map_or("none".into(), |t| format!("tick {t}")),
+                passed: got.is_some(),
+            });
+        }
+        if let Some(n) = self.recover_within_ticks {
+            let got = o.trace.settled_from(o.end_tick);
+            let late = got.map(|t| t.saturating_sub(o.end_tick));
+            out.push(Check {
+                expected: format!("recovered within {n} ticks of the fault's end"),
+                observed: late.map_or("never".into(), |d| format!("after {d} ticks")),
+                passed: late.is_some_and(|d| d <= n),
+            });
+        }
+        if self.unnoticed {
+            let got = o.trace.first_with(SAFETY_BITS, 0, u32::MAX);
+            out.push(Check {
+                expected: "unnoticed: no safety bit in the run".into(),
+                observed: got.map_or("none".into(), |t| {
+                    format!(
+                        "{} at tick {t}",
+                        bit_names(o.trace.status[t as usize] & SAFETY_BITS)
+                    )
+                }),
+                passed: got.is_none(),
+            });
+        }
+        if self.no_contact {
+            out.push(Check {
+                expected: "no contact".into(),
+                observed: if o.contact { "contact" } else { "none" }.into(),
+                passed: !o.contact,
+            });
+        }
+        if let Some(min) = self.min_gap_m {
+            out.push(Check {
+                expected: format!("smallest gap ≥ {:.2} mm", min * 1e3),
+                observed: format!("{:.2} mm", o.gap_min_m * 1e3),
+                passed: o.gap_min_m >= min,
+            });
+        }
+        out
+    }
+}
+
+fn check_detect(d: &Detect, o: &Observed) -> Check {
+    match *d {
+        Detect::Status { mask, within_ticks } => {
+            let to = o.start_tick.saturating_add(within_ticks);
+            let got = o.trace.first_with(mask, o.start_tick, to.saturating_add(1));
+            Check {
+                expected: format!("detected: {} within {within_ticks} ticks", bit_names(mask)),
+                observed: got.map_or("not within the window".into(), |t| {
+                    format!("tick {t} (+{})", t - o.start_tick)
+                }),
+                passed: got.is_some(),
+            }
+        }
+        Detect::Counter { counter, min } => {
+            let v = counter.of(&o.stats);
+            Check {
+                expected: format!("detected: link counter {} ≥ {min}", counter.name()),
+                observed: format!("{} = {v}", counter.name()),
+                passed: v >= min,
+            }
+        }
+    }
+}

@@ -1,0 +1,47 @@
+//! What a fault case's run left behind, as its expectations ask: the controller's status word
+//! of every tick (a [`TickSink`]), then the run's summary figures and link counters.
+
+use maglev_plant::Recording;
+use maglev_shared::status::command;
+
+use crate::runner::{TickRecord, TickSink};
+
+/// Status bits that mean the controller's safety logic acted (as the runner's trip figure).
+pub const SAFETY_BITS: u32 = command::ANY_FAULT | command::HOLDING | command::SAFE_RAMP;
+
+/// Keeps the command status of every tick (4 bytes a tick: fault cases are short runs).
+#[derive(Debug, Default)]
+pub struct StatusTrace {
+    /// `status` of the command applied on tick i (a late command's is the last one's).
+    pub status: Vec<u32>,
+}
+
+impl TickSink for StatusTrace {
+    fn start(&mut self, _recording: &Recording) -> Result<(), String> {
+        Ok(())
+    }
+
+    fn tick(&mut self, _row: &[f64], record: &TickRecord) -> Result<(), String> {
+        self.status.push(record.command.status);
+        Ok(())
+    }
+}
+
+impl StatusTrace {
+    /// The first tick in `from..to` whose status has a bit of `mask`.
+    pub fn first_with(&self, mask: u32, from: u32, to: u32) -> Option<u32> {
+        let end = (to as usize).min(self.status.len());
+        (from as usize..end)
+            .find(|&t| self.status[t] & mask != 0)
+            .map(|t| t as u32)
+    }
+
+    /// The first tick ≥ `from` from which the controller runs its normal law (ACTIVE, no
+    /// safety bit) on every tick to the end; None if it never settles.
+    pub fn settled_from(&self, from: u32) -> Option<u32> {
+        let ok = |s: u32| s & command::ACTIVE != 0 && s & SAFETY_BITS == 0;
+        let last_bad = self.status.iter().rposition(|&s| !ok(s));
+        let settled = last_bad.map_or(0, |t| t + 1);
+        (settled < self.status.len()).then_some(settled.max(from as usize) as u32)
+    }
+}

@@ -1,0 +1,147 @@
+//! The fault matrix (issue 12 item 6): a reduced `host-sim faults` over all three host links
+//! through the real binary, its JUnit XML read back by Python's `xml.etree` (a JUnit reader),
+//! its Markdown table, and the negative control — an expectation that must fail does fail.
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use maglev_host_sim::fault_matrix::{self, MatrixOptions, cases};
+use maglev_host_sim::runner::LinkSpec;
+
+fn ems() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../hil-configs/ems-mg.toml")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("maglev-faults-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// `tests failures errors` of the whole report and `name:verdict` of each test case, as
+/// Python's `xml.etree.ElementTree` reads `faults.xml`.
+fn junit_by_python(xml: &Path) -> (String, Vec<String>) {
+    let script = r#"
+import sys, xml.etree.ElementTree as ET
+root = ET.parse(sys.argv[1]).getroot()
+assert root.tag == "testsuites", root.tag
+print(root.get("tests"), root.get("failures"), root.get("errors"))
+for suite in root.findall("testsuite"):
+    for case in suite.findall("testcase"):
+        verdict = "failure" if case.find("failure") is not None else (
+            "error" if case.find("error") is not None else "pass")
+        print(f"{suite.get('name')}/{case.get('name')}:{verdict}")
+"#;
+    let out = Command::new("python3")
+        .arg("-c")
+        .arg(script)
+        .arg(xml)
+        .output()
+        .expect("python3 runs");
+    assert!(
+        out.status.success(),
+        "xml.etree could not read {}: {}",
+        xml.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    let mut lines = text.lines();
+    let head = lines.next().unwrap_or_default().to_string();
+    (head, lines.map(str::to_string).collect())
+}
+
+#[test]
+fn reduced_matrix_passes_on_every_host_link_and_the_junit_parses() {
+    let out = tmp("reduced");
+    let run = Command::new(env!("CARGO_BIN_EXE_host-sim"))
+        .arg("faults")
+        .arg(ems())
+        .args(["--out", out.to_str().unwrap()])
+        .args([
+            "--cases",
+            "gap_dropout,plant_stall,can_loss_burst,can_babble",
+        ])
+        .args(["--links", "inproc,iceoryx2,can-loopback"])
+        .args(["--controller-exe", env!("CARGO_BIN_EXE_maglev-ctl")])
+        .arg("--negative-control")
+        .output()
+        .expect("host-sim runs");
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        run.status.success(),
+        "exit {:?}\n{stdout}\n{stderr}",
+        run.status
+    );
+    // 2 plant-side cases × 3 links + 2 CAN cases on can-loopback + the control × 3 links.
+    let (head, verdicts) = junit_by_python(&out.join("faults.xml"));
+    assert_eq!(head, "11 3 0", "{verdicts:?}");
+    for v in &verdicts {
+        let want = if v.contains("/negative_control:") {
+            "failure"
+        } else {
+            "pass"
+        };
+        assert!(v.ends_with(&format!(":{want}")), "{v}\n{stderr}");
+    }
+    for link in ["inproc", "iceoryx2", "can-loopback"] {
+        assert!(
+            verdicts
+                .iter()
+                .any(|v| v.starts_with(&format!("faults.{link}/gap_dropout:")))
+        );
+    }
+    assert!(
+        !verdicts.iter().any(|v| v.starts_with("faults.inproc/can_")),
+        "{verdicts:?}"
+    );
+    let md = std::fs::read_to_string(out.join("faults.md")).unwrap();
+    assert!(
+        md.contains("| case | what | inproc | iceoryx2 | can-loopback |"),
+        "{md}"
+    );
+    assert!(md.contains("| can_babble |"), "{md}");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn negative_control_fails_and_a_failing_case_exits_3() {
+    let s = maglev_host_sim::scenario::load(&ems(), &["sim.duration_s=1.5".into()]).unwrap();
+    let opts = MatrixOptions {
+        links: vec![LinkSpec::Inproc],
+        controller_exe: None,
+    };
+    let r = fault_matrix::run_case(&s, &cases::negative_control(), &LinkSpec::Inproc, &opts);
+    assert!(r.error.is_none(), "{r:?}");
+    assert!(!r.passed(), "the control's expectation must fail: {r:?}");
+    let failing = r.checks.iter().find(|c| !c.passed).unwrap();
+    assert!(failing.expected.contains("unnoticed"), "{failing:?}");
+    // The same through the binary: a case that fails (a stall claimed unnoticed is not in the
+    // standard list, so fail one by a run too short to recover in) makes `faults` exit 3.
+    let out = tmp("exit3");
+    let run = Command::new(env!("CARGO_BIN_EXE_host-sim"))
+        .arg("faults")
+        .arg(ems())
+        .args(["--out", out.to_str().unwrap()])
+        .args([
+            "--cases",
+            "gap_dropout",
+            "--links",
+            "inproc",
+            "--duration-s",
+            "1.03",
+        ])
+        .output()
+        .expect("host-sim runs");
+    assert_eq!(
+        run.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let md = std::fs::read_to_string(out.join("faults.md")).unwrap();
+    assert!(
+        md.contains("| gap_dropout |") && md.contains("FAIL"),
+        "{md}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
