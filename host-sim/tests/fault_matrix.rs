@@ -115,8 +115,8 @@ fn negative_control_fails_and_a_failing_case_exits_3() {
     assert!(!r.passed(), "the control's expectation must fail: {r:?}");
     let failing = r.checks.iter().find(|c| !c.passed).unwrap();
     assert!(failing.expected.contains("unnoticed"), "{failing:?}");
-    // The same through the binary: a case that fails (a stall claimed unnoticed is not in the
-    // standard list, so fail one by a run too short to recover in) makes `faults` exit 3.
+    // Through the binary: a case that fails (a run that ends while its fault still acts, so it
+    // cannot have recovered) makes `faults` exit 3, and the table says FAIL.
     let out = tmp("exit3");
     let run = Command::new(env!("CARGO_BIN_EXE_host-sim"))
         .arg("faults")
@@ -128,7 +128,7 @@ fn negative_control_fails_and_a_failing_case_exits_3() {
             "--links",
             "inproc",
             "--duration-s",
-            "1.03",
+            "1.005",
         ])
         .output()
         .expect("host-sim runs");

@@ -98,7 +98,8 @@ fn sensor_sample(k: usize) -> impl Strategy<Value = SensorSample> {
         in_range(scaling::ACCEL),
         in_range(scaling::TRUTH_DISP),
         in_range(scaling::TRUTH_VEL),
-        any::<u32>(),
+        // A fresh assembler places the frames' 8-bit tick counter in its first 256 ticks.
+        0u32..256,
     )
         .prop_map(move |(gap, cur, acc, disp, vel, tick)| {
             let mut s = SensorSample::zeroed(k as u32);
@@ -147,7 +148,7 @@ proptest! {
         cfg in config(),
         volts in prop::array::uniform8(in_range(scaling::VOLTAGE)),
         force in in_range(scaling::LQR_FORCE),
-        tick in any::<u32>(),
+        tick in 0u32..256,
         status in 0u32..0x7FFF,
     ) {
         let k = cfg.k();
