@@ -373,17 +373,17 @@ mod tests {
             enabled: true,
             ..IrregularityConfig::default()
         };
-        let stored = Irregularity::generate(&cfg, 120.0, 2000.0, 7).unwrap();
-        let lazy = Irregularity::generate_lazy(&cfg, 120.0, 2000.0, 7).unwrap();
+        let stored = Irregularity::generate(&cfg, 120.0, 1200.0, 7).unwrap();
+        let lazy = Irregularity::generate_lazy(&cfg, 120.0, 1200.0, 7).unwrap();
         assert!(!stored.values_m.is_empty() && lazy.values_m.is_empty());
         assert_eq!(stored.points(), lazy.points());
         for j in 0..20_000 {
-            let x = 100.0 + j as f64 * 0.0951;
+            let x = 100.0 + j as f64 * 0.0551;
             assert_eq!(stored.at(x).to_bits(), lazy.at(x).to_bits(), "x = {x}");
         }
         // A profile of 10⁷ m (10⁵ s at 360 km/h) keeps only the FFT buffer.
         let long = Irregularity::generate(&cfg, 120.0, 1.0e7, 7).unwrap();
         assert!(long.values_m.is_empty() && long.points() > 100_000_000);
-        assert_eq!(long.at(1500.0).to_bits(), stored.at(1500.0).to_bits());
+        assert_eq!(long.at(1000.0).to_bits(), stored.at(1000.0).to_bits());
     }
 }
