@@ -1443,11 +1443,14 @@ impl FaultKind {
     }
 }
 
+/// One kind-specific value check: field, wanted, value, lower and upper limit, allowed text.
+type ValueCheck = (&'static str, bool, Option<f64>, f64, f64, &'static str);
+
 impl FaultConfig {
     /// The kind-specific values other than `magnet` and `rate`: present exactly when `wants`
     /// says so, and in range; the error is (field, value, allowed).
     fn validate_values(&self, wants: FaultParams) -> Result<(), (&'static str, f64, &'static str)> {
-        let checks: [(&'static str, bool, Option<f64>, f64, f64, &'static str); 3] = [
+        let checks: [ValueCheck; 3] = [
             (
                 "offset_m",
                 wants.offset_m,

@@ -167,8 +167,8 @@ proptest! {
         prop_assert_eq!(r.sample.tick, tick);
         prop_assert_eq!(r.sample.status & 0x7FFF, status);
         prop_assert!(within_step(force, r.sample.lqr_force_n, &scaling::LQR_FORCE));
-        for k in 0..k {
-            prop_assert!(within_step(volts[k], r.sample.voltage_v[k], &scaling::VOLTAGE));
+        for (sent, got) in volts.iter().zip(r.sample.voltage_v.iter()).take(k) {
+            prop_assert!(within_step(*sent, *got, &scaling::VOLTAGE));
         }
     }
 }
