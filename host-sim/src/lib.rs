@@ -16,6 +16,7 @@ pub mod commands;
 pub mod ctl;
 pub mod dbc;
 pub mod design;
+pub mod fault_matrix;
 pub mod faults;
 pub mod figures;
 pub mod link;

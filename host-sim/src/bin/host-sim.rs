@@ -38,6 +38,8 @@ enum Cmd {
     Dbc(commands::dbc::Args),
     /// Feed a recorded run's sensor samples to the controller; its commands must match bit for bit.
     Replay(commands::replay::Args),
+    /// The fault matrix: every fault case on every link, verdicts as Markdown + JUnit XML.
+    Faults(commands::faults::Args),
     /// Validate a scenario and print it back.
     Check {
         /// Scenario TOML.
@@ -74,6 +76,7 @@ fn main() -> ExitCode {
         Cmd::Design(a) => commands::design::execute(a),
         Cmd::Dbc(a) => commands::dbc::execute(a),
         Cmd::Replay(a) => commands::replay::execute(a),
+        Cmd::Faults(a) => commands::faults::execute(a),
         Cmd::Check { scenario, sets } => {
             maglev_host_sim::scenario::load(&scenario, &sets).map(|s| {
                 println!("{s:#?}");

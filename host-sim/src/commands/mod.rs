@@ -3,6 +3,7 @@ pub mod bound;
 pub mod campaign;
 pub mod dbc;
 pub mod design;
+pub mod faults;
 pub mod levitation;
 pub mod modal;
 pub mod replay;
