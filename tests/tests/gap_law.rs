@@ -282,6 +282,9 @@ fn one_percent_frame_loss_on_can_loopback_is_bridged() {
         duration_ticks: None,
         magnet: None,
         rate: Some(0.01),
+        offset_m: None,
+        rms_m: None,
+        delay_ticks: None,
     });
     s.validate().unwrap();
     let r = run_scenario(&s, &RunOptions::new(LinkSpec::CanLoopback)).unwrap();
