@@ -283,7 +283,11 @@ mod tests {
         let mut a = HandshakeCan::new(Mailboxes::new(3), own);
         a.inner_mut().rx.push_back(sensor_frame());
         assert!(matches!(a.receive(), Err(nb::Error::WouldBlock)));
-        assert_eq!(a.stats().gated_frames, 1, "a frame before agreement is dropped");
+        assert_eq!(
+            a.stats().gated_frames,
+            1,
+            "a frame before agreement is dropped"
+        );
         assert_eq!(exchange(own, &mut a), Outcome::Agreed);
         assert!(a.agreed());
         a.inner_mut().rx.push_back(sensor_frame());
@@ -302,7 +306,10 @@ mod tests {
         };
         assert!(matches!(m, Mismatch::Item { .. }), "{m:?}");
         let text = std::format!("{m}");
-        assert!(text.starts_with("controller.gap.flux_tau_s: plant "), "{text}");
+        assert!(
+            text.starts_with("controller.gap.flux_tau_s: plant "),
+            "{text}"
+        );
         assert_eq!(a.stats().replies_sent as usize, 1 + ITEM_COUNT);
         assert_eq!(a.stats().replies_dropped, 0);
         assert!(!a.agreed());
@@ -316,7 +323,10 @@ mod tests {
         let mut other = Scenario::default();
         other.controller.kp += 1.0;
         let mut a = HandshakeCan::new(Mailboxes::new(3), own);
-        assert!(matches!(exchange(set_of(&other), &mut a), Outcome::Mismatch(_)));
+        assert!(matches!(
+            exchange(set_of(&other), &mut a),
+            Outcome::Mismatch(_)
+        ));
         assert_eq!(exchange(own, &mut a), Outcome::Agreed);
         assert!(a.agreed());
         assert_eq!(a.stats().restarts, 1);
@@ -332,6 +342,9 @@ mod tests {
         a.inner_mut().rx.push_back(init.request().expect("request"));
         let _ = a.receive();
         assert!(a.replies_pending() > 0);
-        assert!(matches!(a.transmit(&sensor_frame()), Err(nb::Error::WouldBlock)));
+        assert!(matches!(
+            a.transmit(&sensor_frame()),
+            Err(nb::Error::WouldBlock)
+        ));
     }
 }

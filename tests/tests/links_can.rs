@@ -589,7 +589,10 @@ fn can_loopback_refuses_a_mismatched_controller_before_the_first_tick() {
         (&two, "magnet_count: plant 4, controller 2"),
         (&other_gain, "controller.kp: plant 1.2, controller 2.5"),
         (&classic, "can.fd: plant true, controller false"),
-        (&other_limit, "controller.gap.accel_limit_mps2: plant 4.9, controller 3"),
+        (
+            &other_limit,
+            "controller.gap.accel_limit_mps2: plant 4.9, controller 3",
+        ),
         (&other_design, "controller.gap.gains[0] (k_int): plant "),
     ] {
         match CanLoopback::with_controller(&plant, ctl, None) {

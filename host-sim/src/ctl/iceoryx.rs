@@ -13,6 +13,7 @@
 use std::time::{Duration, Instant};
 
 use iceoryx2::node::Node;
+use iceoryx2::port::listener::ListenerWaitError;
 use iceoryx2::prelude::*;
 use maglev_firmware::Controller;
 use maglev_shared::can::handshake::{self, ConfigSet};
@@ -211,9 +212,12 @@ pub fn run(
         }
         // A termination request (SIGTERM / SIGINT) ends the run cleanly.
         let stopped = if opts.wakeup == WakeUp::Event && idle > EVENT_SPIN.min(opts.spin_window) {
-            let woken = listener
-                .timed_wait(|_| {}, Duration::from_millis(1))
-                .map_err(|e| transport(iox(format!("listener on `{ev_sensor}`"))(e)))?;
+            // SIGTERM / SIGINT interrupt the wait: no wake-up, the stop check below decides.
+            let woken = match listener.timed_wait(|_| {}, Duration::from_millis(1)) {
+                Ok(n) => n,
+                Err(ListenerWaitError::InterruptSignal) => 0,
+                Err(e) => return Err(transport(iox(format!("listener on `{ev_sensor}`"))(e))),
+            };
             woken == 0 && node.wait(Duration::ZERO).is_err()
         } else if idle > opts.spin_window {
             node.wait(opts.nap).is_err()

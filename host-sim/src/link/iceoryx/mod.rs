@@ -26,6 +26,7 @@
 use std::time::{Duration, Instant};
 
 use iceoryx2::node::Node;
+use iceoryx2::port::listener::ListenerWaitError;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
@@ -378,9 +379,12 @@ impl ControllerLink for IceoryxLink {
                     // Capped at 1 ms, so a peer that does not notify (an external controller
                     // started with another --wakeup) is still seen within a millisecond.
                     let limit = limit.clamp(Duration::from_micros(1), Duration::from_millis(1));
-                    self.listener
-                        .timed_wait(|_| {}, limit)
-                        .map_err(|e| transport(iox("listener wait")(e)))?;
+                    // A signal (Ctrl-C: the runner's stop flag) interrupts the wait: that is a
+                    // wake-up like any other, the runner ends the run after this tick.
+                    match self.listener.timed_wait(|_| {}, limit) {
+                        Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+                        Err(e) => return Err(transport(iox("listener wait")(e))),
+                    }
                 }
                 (WakeUp::Event, _) => backoff(polls.min(255)),
                 (WakeUp::BusyPoll, Some(nap)) if polls >= 64 => {
