@@ -4,9 +4,8 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use maglev_firmware::Controller;
+use maglev_scenario::{EstimatorForm, Scenario};
 use maglev_shared::SensorSample;
-use maglev_shared::config::{EstimatorForm, Scenario};
-use maglev_shared::params::ControllerParams;
 use maglev_shared::status::sensor;
 
 fn controller() -> Controller {
@@ -14,7 +13,9 @@ fn controller() -> Controller {
     s.controller.lqr.chi = 100.0;
     s.controller.estimator = EstimatorForm::Measured;
     s.controller.derivative_filter_s = 0.002;
-    Controller::new(ControllerParams::from_scenario(&s))
+    Controller::new(maglev_scenario::controller_params(
+        &s.validate().expect("valid scenario"),
+    ))
 }
 
 fn sample(tick: u32) -> SensorSample {

@@ -266,7 +266,6 @@ mod tests {
     use maglev_shared::can::{
         BusMode, CommandAssembler, MAX_SENSOR_FRAMES, RawFrame, encode_sensor_sample,
     };
-    use maglev_shared::config::Scenario;
     use maglev_shared::params::ControllerParams;
     use maglev_shared::status::command;
     use std::collections::VecDeque;
@@ -311,7 +310,7 @@ mod tests {
     }
 
     fn params() -> ControllerParams {
-        ControllerParams::from_scenario(&Scenario::default())
+        maglev_scenario::controller_params(&maglev_scenario::ValidScenario::default())
     }
 
     fn sample(k: usize, tick: u32) -> SensorSample {

@@ -4,7 +4,7 @@
 mod common;
 
 use common::{run, scenario};
-use maglev_shared::params::VehicleDerived;
+use maglev_scenario::VehicleDerived;
 use maglev_shared::status::command;
 
 const TEN_S: u32 = 10_000;

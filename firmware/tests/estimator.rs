@@ -3,7 +3,7 @@
 
 use maglev_firmware::Controller;
 use maglev_firmware::estimator::VerticalEstimator;
-use maglev_shared::config::{EstimatorForm, Scenario};
+use maglev_scenario::{EstimatorForm, Scenario};
 use maglev_shared::params::ControllerParams;
 use maglev_shared::status::{command, sensor};
 use maglev_shared::{MAX_MAGNETS, SensorSample};
@@ -17,8 +17,7 @@ fn params(bandwidth_hz: f64) -> ControllerParams {
     s.controller.estimator = EstimatorForm::Measured;
     s.controller.estimator_bandwidth_hz = bandwidth_hz;
     s.controller.lqr.chi = 100.0;
-    s.validate().expect("valid");
-    ControllerParams::from_scenario(&s)
+    maglev_scenario::controller_params(&s.clone().validate().expect("valid"))
 }
 
 /// A sample at tick n: all four gaps h0 + y (no pitch), i = γ0 h so e = 0, accelerometer `a`.

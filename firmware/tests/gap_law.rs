@@ -6,8 +6,7 @@ mod common;
 
 use common::{Plant, run};
 use maglev_firmware::Controller;
-use maglev_shared::config::{LawForm, Scenario};
-use maglev_shared::params::ControllerParams;
+use maglev_scenario::{LawForm, ValidScenario};
 use maglev_shared::status::{command, sensor};
 use maglev_shared::{MAX_MAGNETS, SensorSample};
 
@@ -21,17 +20,17 @@ pub const EMS_GAINS: [f64; 5] = [
     0.5501108998337789,
 ];
 
-fn scenario() -> Scenario {
+fn scenario() -> ValidScenario {
     let mut s = common::scenario(0.0, false);
     s.controller.law = LawForm::Gap;
     s.controller.gap.gains = Some(EMS_GAINS);
-    s
+    s.validate().expect("valid scenario")
 }
 
 #[test]
 fn equilibrium_holds() {
     let s = scenario();
-    let p = ControllerParams::from_scenario(&s);
+    let p = maglev_scenario::controller_params(&s);
     let v0 = p.bias_voltage_v;
     let plant = run(
         &s,
@@ -70,7 +69,7 @@ fn steady_lift_leaves_no_steady_gap_error() {
 #[test]
 fn paper_law_drifts_under_the_same_lift() {
     // The contrast that motivates the law (NOTES #8): Eq. 5 holds the force, not the gap.
-    let mut s = scenario();
+    let mut s = scenario().into_inner();
     s.controller.law = LawForm::Paper;
     let f0 = Plant::at_rest(&s).f0;
     let plant = run(
@@ -87,7 +86,7 @@ fn anti_windup_bounds_the_integrators_while_saturated() {
     // Gaps stuck at 3 h0 (a sensor reading the car far too high) with the current rising: the
     // law wants full negative voltage; the voltages sit at the limit and the integrators stop.
     let s = scenario();
-    let p = ControllerParams::from_scenario(&s);
+    let p = maglev_scenario::controller_params(&s);
     let mut c = Controller::new(p);
     let mut sample = SensorSample::zeroed(4);
     sample.status = sensor::ACCEL_VALID;
@@ -119,7 +118,7 @@ fn anti_windup_bounds_the_integrators_while_saturated() {
 #[test]
 fn garbage_samples_give_finite_limited_outputs() {
     let s = scenario();
-    let p = ControllerParams::from_scenario(&s);
+    let p = maglev_scenario::controller_params(&s);
     let mut c = Controller::new(p);
     // xorshift: reproducible garbage, including NaN/inf bit patterns.
     let mut x = 0x9E37_79B9_7F4A_7C15u64;

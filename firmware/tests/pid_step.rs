@@ -2,13 +2,12 @@
 
 use maglev_firmware::Controller;
 use maglev_shared::SensorSample;
-use maglev_shared::config::Scenario;
 use maglev_shared::params::ControllerParams;
 use maglev_shared::status::{command, sensor};
 
 /// γ0 = 100 A/m, h = 0.25 m, so i = 25 A gives e = 0 and i = 24.5 A gives e = 2 A/m exactly.
 fn params(kp: f32, ki: f32, kd: f32, tau: f32) -> ControllerParams {
-    let mut p = ControllerParams::from_scenario(&Scenario::default());
+    let mut p = maglev_scenario::controller_params(&maglev_scenario::ValidScenario::default());
     p.gamma0_apm = 100.0;
     p.nominal_gap_m = 0.25;
     p.bias_voltage_v = 25.0;

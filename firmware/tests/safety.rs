@@ -2,7 +2,7 @@
 //! bit, hold, ramp to the safe voltage, recovery — and never a panic or a NaN.
 
 use maglev_firmware::{Controller, Mode};
-use maglev_shared::config::Scenario;
+use maglev_scenario::Scenario;
 use maglev_shared::params::ControllerParams;
 use maglev_shared::status::{command, sensor};
 use maglev_shared::{CommandSample, SAMPLE_VERSION, SensorSample};
@@ -17,8 +17,7 @@ fn params() -> ControllerParams {
     s.controller.safety.ramp_s = 0.1; // 100 ticks
     s.controller.safety.safe_voltage_v = -20.0;
     s.controller.safety.recover_ticks = 10;
-    s.validate().expect("valid");
-    ControllerParams::from_scenario(&s)
+    maglev_scenario::controller_params(&s.clone().validate().expect("valid"))
 }
 
 /// Equilibrium sample (h0 = 0.02 m, i0 = 25 A) with a small truth displacement so the LQR

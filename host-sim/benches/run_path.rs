@@ -19,7 +19,7 @@ use std::time::Instant;
 use maglev_host_sim::link::inproc;
 use maglev_host_sim::runner::{LinkSpec, RunOptions, TickRecord, run_scenario};
 use maglev_plant::Plant;
-use maglev_shared::config::Scenario;
+use maglev_scenario::{Scenario, ValidScenario};
 use maglev_wind::{Aerodynamics, WindField};
 
 fn config(name: &str) -> PathBuf {
@@ -43,7 +43,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 /// Phase times of one replica run [ns per tick]: sense, link + controller, apply, advance, rest.
-fn replica(s: &Scenario) -> anyhow::Result<[f64; 5]> {
+fn replica(s: &ValidScenario) -> anyhow::Result<[f64; 5]> {
     let mut plant = Plant::new(s).map_err(|e| anyhow::anyhow!("{e}"))?;
     let mut link = inproc::open(s);
     let n = plant.total_ticks() as usize;

@@ -11,13 +11,12 @@
 use embedded_can::{Frame, Id};
 
 use crate::canlog::FdFlags;
+use maglev_scenario::{EstimatorForm, ValidScenario};
 use maglev_shared::can::handshake::ConfigSet;
 use maglev_shared::can::{
     self, AssembledCommand, BusMode, CommandAssembler, LinkCounters, MAX_SENSOR_FRAMES,
     ProtocolConfig,
 };
-use maglev_shared::config::{EstimatorForm, Scenario};
-use maglev_shared::params::ControllerParams;
 use maglev_shared::{CommandSample, SensorSample};
 
 /// The valid CAN FD payload lengths (ISO 11898-1:2015).
@@ -158,7 +157,7 @@ pub struct UnsupportedMagnetCount {
 /// vehicle's magnet layout, the accelerometer node always present, and the simulation-only truth
 /// frame exactly when the controller uses the plant's true state (`controller.estimator =
 /// "ideal"`, the paper's assumption).
-pub fn protocol_config(scenario: &Scenario) -> Result<ProtocolConfig, UnsupportedMagnetCount> {
+pub fn protocol_config(scenario: &ValidScenario) -> Result<ProtocolConfig, UnsupportedMagnetCount> {
     let mode = if scenario.can.fd {
         BusMode::Fd
     } else {
@@ -171,10 +170,10 @@ pub fn protocol_config(scenario: &Scenario) -> Result<ProtocolConfig, Unsupporte
 
 /// What the plant side and a controller built from `scenario` must agree on before the first
 /// tick (`maglev_shared::can::handshake`): its `ControllerParams` and protocol configuration.
-pub fn config_set(scenario: &Scenario) -> Result<ConfigSet, UnsupportedMagnetCount> {
+pub fn config_set(scenario: &ValidScenario) -> Result<ConfigSet, UnsupportedMagnetCount> {
     let cfg = protocol_config(scenario)?;
     Ok(ConfigSet::new(
-        &ControllerParams::from_scenario(scenario),
+        &maglev_scenario::controller_params(scenario),
         &cfg,
     ))
 }

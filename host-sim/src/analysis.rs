@@ -16,8 +16,9 @@
 //!
 //! The roots are found as eigenvalues of the companion matrix.
 
-use maglev_shared::config::Scenario;
-use maglev_shared::params::{VehicleDerived, lqr_gains};
+use maglev_scenario::Scenario;
+use maglev_scenario::VehicleDerived;
+use maglev_shared::params::lqr_gains;
 use nalgebra::DMatrix;
 
 /// A complex root `re + i·im` [1/s].
@@ -163,7 +164,7 @@ mod tests {
         s.magnets.nominal_gap_m = gap;
         s.vehicle.magnet_positions_m.clear();
         for p in positions {
-            s.vehicle.magnet_positions_m.push(*p).unwrap();
+            s.vehicle.magnet_positions_m.push(*p);
         }
         s.vehicle.magnet_mass_kg = mw;
         s.controller.kp = kp;

@@ -10,7 +10,7 @@ use std::time::Instant;
 
 use anyhow::{Result, anyhow};
 use maglev_plant::{Channel, Metrics, Recording, Retention};
-use maglev_shared::config::Scenario;
+use maglev_scenario::{Scenario, ValidScenario};
 
 use crate::progress::Progress;
 use crate::runner::{LinkSpec, RunOptions, TickRecord, TickSink, run_scenario_into};
@@ -62,7 +62,7 @@ impl TickSink for Discard {
 
 /// Run one scenario in process; `keep` names recording columns (CSV names, e.g. `gap1_m`) to
 /// keep as time histories.
-pub fn run_point(s: &Scenario, keep: &[&str]) -> Result<PointResult> {
+pub fn run_point(s: &ValidScenario, keep: &[&str]) -> Result<PointResult> {
     let layout = Channel::layout(s.magnet_count(), s.guideway.spans as usize);
     let channels: Vec<Channel> = layout
         .into_iter()
@@ -73,7 +73,7 @@ pub fn run_point(s: &Scenario, keep: &[&str]) -> Result<PointResult> {
 
 /// Run one scenario in process keeping the histories of `keep`; `stop` ends it early.
 pub fn run_point_keeping(
-    s: &Scenario,
+    s: &ValidScenario,
     keep: &[Channel],
     stop: Option<&Arc<AtomicBool>>,
 ) -> Result<PointResult> {
@@ -98,7 +98,7 @@ pub fn run_point_keeping(
         })
         .collect();
     Ok(PointResult {
-        scenario: s.clone(),
+        scenario: s.scenario().clone(),
         metrics: rec.metrics(),
         wall_s: start.elapsed().as_secs_f64(),
         stopped_by_event: r.stopped_by_event,
@@ -114,7 +114,7 @@ pub fn run_point_keeping(
 /// Run every scenario on `jobs` threads; results come back in input order. `label` heads the
 /// progress bar (drawn on stderr when it is a terminal, otherwise one line per 10 %).
 pub fn run_many(
-    scenarios: &[Scenario],
+    scenarios: &[ValidScenario],
     keep: &[&str],
     jobs: usize,
     label: &str,
@@ -133,22 +133,22 @@ pub fn run_many(
 /// current tick and come back with [`PointResult::interrupted`]; runs not started are `Err`),
 /// calling `done(i, result)` as each point finishes, in completion order.
 pub fn run_many_with(
-    scenarios: &[Scenario],
+    scenarios: &[ValidScenario],
     jobs: usize,
     label: &str,
     stop: &Arc<AtomicBool>,
     done: &mut (dyn FnMut(usize, &Result<PointResult>) + Send),
 ) -> Vec<Result<PointResult>> {
-    let run = |s: &Scenario| run_point_keeping(s, &[], Some(stop));
+    let run = |s: &ValidScenario| run_point_keeping(s, &[], Some(stop));
     run_queue(scenarios, jobs, label, Some(stop), &run, done)
 }
 
 fn run_queue(
-    scenarios: &[Scenario],
+    scenarios: &[ValidScenario],
     jobs: usize,
     label: &str,
     stop: Option<&Arc<AtomicBool>>,
-    run: &(dyn Fn(&Scenario) -> Result<PointResult> + Sync),
+    run: &(dyn Fn(&ValidScenario) -> Result<PointResult> + Sync),
     done: &mut (dyn FnMut(usize, &Result<PointResult>) + Send),
 ) -> Vec<Result<PointResult>> {
     let n = scenarios.len();

@@ -1,6 +1,6 @@
 //! Faults injected into a run (issue 10 robustness; the list issue 12's fault campaign extends).
 //!
-//! The scenario's `[[faults]]` entries (`maglev_shared::config::FaultConfig`: a kind, its
+//! The scenario's `[[faults]]` entries (`maglev_scenario::FaultConfig`: a kind, its
 //! parameters, a start tick and an optional duration) are parsed once into a [`FaultPlan`] of
 //! typed [`Fault`]s. Each kind acts where the hardware it models sits:
 //!
@@ -13,8 +13,8 @@
 //! handled where it acts; the plan, the windows and the seeding stay as they are. The paper
 //! loop form (`controller.loop = "paper"`) has no command and no link, so no fault acts there.
 
+use maglev_scenario::{FaultKind, Scenario};
 use maglev_shared::CommandSample;
-use maglev_shared::config::{FaultKind, Scenario};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -157,7 +157,9 @@ mod tests {
     use super::*;
 
     fn scenario(faults: &str) -> Scenario {
-        crate::scenario::from_toml_str(faults, &[]).unwrap()
+        crate::scenario::from_toml_str(faults, &[])
+            .unwrap()
+            .into_inner()
     }
 
     #[test]

@@ -25,7 +25,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Result, anyhow, bail};
 use maglev_plant::{Plant, Recording, Retention};
-use maglev_shared::config::{LoopForm, Scenario};
+use maglev_scenario::{LoopForm, Scenario, ValidScenario};
 use maglev_shared::{CommandSample, SensorSample};
 
 use crate::ctl::process::{CtlArgs, CtlLink, CtlSpawn};
@@ -116,7 +116,7 @@ pub fn planned_ticks(s: &Scenario) -> u64 {
 }
 
 /// Open the link a [`RunOptions`] names (not used in paper loop form).
-pub fn open_link(scenario: &Scenario, opts: &RunOptions) -> Result<Box<dyn ControllerLink>> {
+pub fn open_link(scenario: &ValidScenario, opts: &RunOptions) -> Result<Box<dyn ControllerLink>> {
     match &opts.link {
         LinkSpec::Inproc => Ok(inproc::open(scenario)),
         LinkSpec::Iceoryx2 => {
@@ -201,14 +201,14 @@ impl TickSink for InMemory {
 /// after the first tick is reported in [`RunResult::error`] with the records so far. Safe to
 /// call from several threads at once (each call owns its plant, controller and link; iceoryx2
 /// runs get unique service names unless `opts.service` is set).
-pub fn run_scenario(scenario: &Scenario, opts: &RunOptions) -> Result<RunResult> {
+pub fn run_scenario(scenario: &ValidScenario, opts: &RunOptions) -> Result<RunResult> {
     run_in_memory(scenario, opts, None)
 }
 
 /// [`run_scenario`] through a link the caller built (tests, custom transports); `opts.link`
 /// is then only used in the summary's name of the link.
 pub fn run_scenario_with_link(
-    scenario: &Scenario,
+    scenario: &ValidScenario,
     opts: &RunOptions,
     link: Box<dyn ControllerLink>,
 ) -> Result<RunResult> {
@@ -216,7 +216,7 @@ pub fn run_scenario_with_link(
 }
 
 fn run_in_memory(
-    scenario: &Scenario,
+    scenario: &ValidScenario,
     opts: &RunOptions,
     link: Option<Box<dyn ControllerLink>>,
 ) -> Result<RunResult> {
@@ -230,7 +230,7 @@ fn run_in_memory(
 /// keeps only what `retention` asks for ([`Retention::LastRow`]: memory independent of the
 /// run's length). [`RunResult::records`] stays empty.
 pub fn run_scenario_into(
-    scenario: &Scenario,
+    scenario: &ValidScenario,
     opts: &RunOptions,
     retention: Retention,
     sink: &mut dyn TickSink,
@@ -238,11 +238,11 @@ pub fn run_scenario_into(
     run_inner(scenario, opts, retention, None, sink)
 }
 
-/// Largest run accepted [ticks] (10⁵ s at 1 kHz).
-pub const MAX_TICKS: u64 = 100_000_000;
+/// Largest run accepted [ticks] (10⁵ s at 1 kHz): a rule of the valid scenario.
+pub use maglev_scenario::MAX_TICKS;
 
 /// The plant of a run and its tick count, after checking the options fit the scenario.
-fn build_plant(scenario: &Scenario, opts: &RunOptions) -> Result<(Plant, u64)> {
+fn build_plant(scenario: &ValidScenario, opts: &RunOptions) -> Result<(Plant, u64)> {
     if scenario.controller.loop_form == LoopForm::Paper && opts.link != LinkSpec::Inproc {
         bail!(
             "controller.loop = paper closes the loop inside the plant (Eqs. 6, 16–17): no \
@@ -258,17 +258,11 @@ fn build_plant(scenario: &Scenario, opts: &RunOptions) -> Result<(Plant, u64)> {
             scenario.duration_s()
         );
     }
-    if ticks_planned > MAX_TICKS {
-        bail!(
-            "the scenario has {ticks_planned} ticks (duration {} s); limit sim.duration_s",
-            scenario.duration_s()
-        );
-    }
     Ok((plant, ticks_planned))
 }
 
 fn run_inner(
-    scenario: &Scenario,
+    scenario: &ValidScenario,
     opts: &RunOptions,
     retention: Retention,
     given_link: Option<Box<dyn ControllerLink>>,

@@ -9,17 +9,15 @@
 //! * [`status`] — status and fault bits carried in those samples.
 //! * [`can`] — the CAN / CAN FD wire protocol (IDs, layouts, scaling, sequence counter, checksum),
 //!   encoded and decoded through [`embedded_can::Frame`].
-//! * [`config`] — the scenario (vehicle, magnets, controller, guideway, irregularity, wind,
-//!   simulation) with validation that names the offending field.
-//! * [`params`] — numbers derived from a scenario (M0, f0, κ0, Γ0, γ0, V0, LQR gains) per the
-//!   paper's Eqs. 1–4 and 14, in the f32 form the controller uses.
+//! * [`params`] — [`params::ControllerParams`], everything the controller is configured with
+//!   (M0, κ0, Γ0, γ0, V0, gains, limits) in f32, as plain data, and the LQR gains of Eq. 14.
+//!   The scenario they come from lives on the host (`maglev-scenario`).
 //!
-//! `#![no_std]`; the `std` and `serde` features add `std` error impls and (de)serialisation.
+//! `#![no_std]`; the `std` feature adds `std` error impls.
 #![cfg_attr(not(feature = "std"), no_std)]
 #![deny(missing_docs)]
 
 pub mod can;
-pub mod config;
 pub mod params;
 pub mod sample;
 pub mod status;

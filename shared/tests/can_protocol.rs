@@ -749,11 +749,9 @@ fn bus_load_matches_hand_counted_frames() {
     assert!(fd8 < 0.35, "{fd8}");
     // 2 Mbit/s data still fits K = 8 below 60 %.
     assert!(load(BusMode::Fd, 8, true, 2_000_000) < 0.6);
-    // The default CanConfig (FD 1M/5M) with the default K = 4.
-    let d = maglev_shared::config::CanConfig::default();
-    assert!(d.fd);
+    // The default bus (FD 1M/5M, the scenario's `[can]` defaults) with the default K = 4.
     let cfg = ProtocolConfig::new(BusMode::Fd, 4, true, true).unwrap();
-    assert!(bus_load(&cfg, d.bitrate_bps, d.data_bitrate_bps, 1e-3).load < 0.3);
+    assert!(bus_load(&cfg, 1_000_000, 5_000_000, 1e-3).load < 0.3);
 }
 
 #[cfg(target_os = "linux")]

@@ -4,7 +4,7 @@
 //! speeds and winds. `GAP_LAW_GRID=1 cargo test -p maglev-tests --test gap_law -- --ignored
 //! --nocapture grid` prints the full table (150–600 km/h, U ∈ {0, 15, 40}).
 use maglev_host_sim::batch::{PointResult, default_jobs, run_many};
-use maglev_shared::config::{EstimatorForm, LawForm, Scenario};
+use maglev_scenario::{EstimatorForm, LawForm, ValidScenario};
 use maglev_tests::hil_config;
 
 /// What the targets are measured on.
@@ -19,7 +19,7 @@ struct Figures {
     trip: bool,
 }
 
-fn load(file: &str, sets: &[String]) -> Scenario {
+fn load(file: &str, sets: &[String]) -> ValidScenario {
     maglev_host_sim::scenario::load(&hil_config(file), sets).unwrap()
 }
 

@@ -33,13 +33,13 @@ use maglev_host_sim::link::{ControllerLink, LinkStats};
 use maglev_host_sim::output::Summary;
 use maglev_host_sim::runner::{Mode, RunResult, TickRecord};
 use maglev_plant::Plant;
+use maglev_scenario::ValidScenario;
 use maglev_shared::can::frames::FD_LENGTHS;
-use maglev_shared::config::Scenario;
 use maglev_shared::status::command;
 use maglev_tests::{hil_config, temp_dir};
 
 /// EMS-MG at 300 km/h, 0.4 s (400 ticks), wind and irregularity as in the file, CAN FD.
-fn short_scenario(extra: &[&str]) -> Scenario {
+fn short_scenario(extra: &[&str]) -> ValidScenario {
     let mut sets = vec!["sim.duration_s=0.4".to_string(), "seed=7".to_string()];
     sets.extend(extra.iter().map(|s| s.to_string()));
     maglev_host_sim::scenario::load(&hil_config("ems-mg.toml"), &sets).expect("ems-mg.toml loads")
@@ -49,7 +49,7 @@ fn short_scenario(extra: &[&str]) -> Scenario {
 /// `hook(tick, link)` runs before each tick's sample is sent. Also returns, per tick, the
 /// controller's own (unquantised) command when `ctl_cmd` can see it.
 fn run_link<L: ControllerLink>(
-    scenario: &Scenario,
+    scenario: &ValidScenario,
     link: &mut L,
     mut hook: impl FnMut(u32, &mut L),
     mut ctl_cmd: impl FnMut(&L) -> Option<maglev_shared::CommandSample>,
@@ -165,9 +165,7 @@ fn can_loopback_is_exactly_inproc_with_the_protocols_rounding() {
     for fd in ["can.fd=true", "can.fd=false"] {
         let s = short_scenario(&[fd]);
         let mut reference = QuantisedInproc {
-            controller: maglev_firmware::Controller::new(
-                maglev_shared::params::ControllerParams::from_scenario(&s),
-            ),
+            controller: maglev_firmware::Controller::new(maglev_scenario::controller_params(&s)),
             pending: None,
             k: s.magnet_count(),
         };
@@ -450,7 +448,7 @@ fn parse_candump(line: &str) -> Option<(f64, u32, Vec<u8>, Option<u8>)> {
     Some((t, id, data?, fd))
 }
 
-fn check_log(path: &Path, s: &Scenario, ticks: u64) {
+fn check_log(path: &Path, s: &ValidScenario, ticks: u64) {
     use maglev_host_sim::amplifier::{BusFrame, protocol_config};
     let text = std::fs::read_to_string(path).expect("log written");
     let cfg = protocol_config(s).expect("cfg");

@@ -12,11 +12,11 @@ use std::time::{Duration, Instant};
 use maglev_host_sim::link::iceoryx::WakeUp;
 use maglev_host_sim::output;
 use maglev_host_sim::runner::{LinkSpec, RunOptions, RunResult, run_scenario};
-use maglev_shared::config::Scenario;
+use maglev_scenario::ValidScenario;
 use maglev_tests::{comparable_summary, hil_config, host_sim_bins, temp_dir};
 
 /// EMS-MG at 300 km/h, 0.4 s (400 ticks) with wind and irregularity as in the file.
-fn short_scenario() -> (Scenario, Vec<String>) {
+fn short_scenario() -> (ValidScenario, Vec<String>) {
     let sets = vec!["sim.duration_s=0.4".to_string(), "seed=7".to_string()];
     let path = hil_config("ems-mg.toml");
     let s = maglev_host_sim::scenario::load(&path, &sets).expect("ems-mg.toml loads");
@@ -26,7 +26,7 @@ fn short_scenario() -> (Scenario, Vec<String>) {
 fn run(
     link: LinkSpec,
     wakeup: Option<WakeUp>,
-    s: &Scenario,
+    s: &ValidScenario,
     sets: &[String],
     ctl: &std::path::Path,
 ) -> RunResult {
@@ -279,9 +279,7 @@ fn can_loopback_is_inproc_plus_exactly_the_can_quantisation() {
         &s,
         &opts,
         Box::new(QuantisedInproc {
-            controller: maglev_firmware::Controller::new(
-                maglev_shared::params::ControllerParams::from_scenario(&s),
-            ),
+            controller: maglev_firmware::Controller::new(maglev_scenario::controller_params(&s)),
             pending: None,
             stats: Default::default(),
         }),

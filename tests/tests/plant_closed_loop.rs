@@ -3,11 +3,10 @@
 //! the plant, EMS-MG and EDS-MG at 300 km/h over the 24 spans of Table 1.
 use maglev_firmware::Controller;
 use maglev_plant::{EventKind, Metrics, Plant};
-use maglev_shared::config::Scenario;
-use maglev_shared::params::ControllerParams;
+use maglev_scenario::ValidScenario;
 use maglev_tests::hil_config;
 
-fn scenario(file: &str, sets: &[&str]) -> Scenario {
+fn scenario(file: &str, sets: &[&str]) -> ValidScenario {
     let mut all: Vec<String> = vec![
         "irregularity.enabled=false".into(),
         "wind.enabled=false".into(),
@@ -21,10 +20,10 @@ fn scenario(file: &str, sets: &[&str]) -> Scenario {
 }
 
 /// Run to the end (or to a stopping event) and return the plant.
-fn run(s: &Scenario) -> Plant {
+fn run(s: &ValidScenario) -> Plant {
     let mut plant = Plant::new(s).unwrap();
-    let sampled = s.controller.loop_form == maglev_shared::config::LoopForm::Sampled;
-    let mut ctrl = Controller::new(ControllerParams::from_scenario(s));
+    let sampled = s.controller.loop_form == maglev_scenario::LoopForm::Sampled;
+    let mut ctrl = Controller::new(maglev_scenario::controller_params(s));
     while !plant.is_finished() {
         if sampled {
             let cmd = ctrl.step(&plant.sense());
@@ -190,8 +189,7 @@ fn lqr_actuator_agrees_between_paper_and_sampled_loops() {
         );
         // the recorded force is the law g = −(χ u_v + √(2 M0 χ) u̇_v) of Eq. 14
         let r = paper.recording();
-        let m0 = maglev_shared::params::VehicleDerived::from_scenario(&scenario(file, &[]))
-            .total_mass_kg;
+        let m0 = maglev_scenario::VehicleDerived::from_scenario(&scenario(file, &[])).total_mass_kg;
         let kv = (2.0 * m0 * 100.0f64).sqrt();
         for i in (1..r.len()).step_by(501) {
             let g = -(100.0 * r.col(r.cols.u[0])[i] + kv * r.col(r.cols.u[1])[i]);

@@ -5,10 +5,10 @@ use std::path::PathBuf;
 
 use maglev_host_sim::analysis::{Gains, linear_stability};
 use maglev_host_sim::batch::{run_many, run_point};
-use maglev_shared::config::{LoopForm, Scenario};
-use maglev_shared::params::VehicleDerived;
+use maglev_scenario::VehicleDerived;
+use maglev_scenario::{LoopForm, Scenario, ValidScenario};
 
-fn load(name: &str, sets: &[&str]) -> Scenario {
+fn load(name: &str, sets: &[&str]) -> ValidScenario {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../hil-configs")
         .join(name);
@@ -24,8 +24,9 @@ fn load(name: &str, sets: &[&str]) -> Scenario {
 #[test]
 fn tr06_sampled_matches_paper_loop_and_statics() {
     let sampled = run_point(&load("tr06.toml", &[]), &[]).unwrap();
-    let mut s = load("tr06.toml", &[]);
+    let mut s = load("tr06.toml", &[]).into_inner();
     s.controller.loop_form = LoopForm::Paper;
+    let s = s.validate().unwrap();
     let paper = run_point(&s, &[]).unwrap();
     for p in [&sampled, &paper] {
         assert!(p.error.is_none() && !p.stopped_by_event, "{:?}", p.error);
@@ -111,7 +112,7 @@ fn eds_mg_diverges_with_table3_gains_and_relay_gains_hold_it() {
 /// (The LQR acts on heave only: the pitch drift remains.)
 #[test]
 fn lqr_weight_needed_for_ride_comfort() {
-    let runs: Vec<Scenario> = [0.0, 100.0, 1.0e6]
+    let runs: Vec<ValidScenario> = [0.0, 100.0, 1.0e6]
         .iter()
         .map(|chi| {
             load(
@@ -143,7 +144,7 @@ fn lqr_weight_needed_for_ride_comfort() {
 /// its gap (no contact) over the whole speed range.
 #[test]
 fn no_wind_speed_trend() {
-    let runs: Vec<Scenario> = [150.0, 300.0, 450.0, 600.0]
+    let runs: Vec<ValidScenario> = [150.0, 300.0, 450.0, 600.0]
         .iter()
         .map(|v| {
             load(

@@ -4,8 +4,8 @@
 #![allow(dead_code)]
 
 use maglev_firmware::Controller;
-use maglev_shared::config::Scenario;
-use maglev_shared::params::{ControllerParams, VehicleDerived};
+use maglev_scenario::Scenario;
+use maglev_scenario::VehicleDerived;
 use maglev_shared::status::sensor;
 use maglev_shared::{CommandSample, MAX_MAGNETS, SensorSample};
 
@@ -142,9 +142,9 @@ pub fn scenario(chi: f64, ideal: bool) -> Scenario {
     let mut s = Scenario::default();
     s.controller.lqr.chi = chi;
     s.controller.estimator = if ideal {
-        maglev_shared::config::EstimatorForm::Ideal
+        maglev_scenario::EstimatorForm::Ideal
     } else {
-        maglev_shared::config::EstimatorForm::Measured
+        maglev_scenario::EstimatorForm::Measured
     };
     s
 }
@@ -157,9 +157,9 @@ pub fn run(
     force: impl Fn(f64) -> f64,
     mut each: impl FnMut(u32, &Plant, &CommandSample),
 ) -> Plant {
-    s.validate().expect("valid scenario");
+    let valid = s.clone().validate().expect("valid scenario");
     let mut plant = Plant::at_rest(s);
-    let mut ctl = Controller::new(ControllerParams::from_scenario(s));
+    let mut ctl = Controller::new(maglev_scenario::controller_params(&valid));
     for n in 0..ticks {
         plant.ext_n = force(n as f64 * plant.dt);
         let cmd = ctl.step(&plant.sense(n));

@@ -7,8 +7,8 @@ use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use maglev_plant::Plant;
+use maglev_scenario::{LoopForm, Scenario};
 use maglev_shared::CommandSample;
-use maglev_shared::config::{LoopForm, Scenario};
 
 fn scenario(loop_form: LoopForm, irregular: bool) -> Scenario {
     let mut s = Scenario::default();
@@ -18,7 +18,7 @@ fn scenario(loop_form: LoopForm, irregular: bool) -> Scenario {
 }
 
 fn bench_loop(c: &mut Criterion, name: &str, s: Scenario) {
-    let mut plant = match Plant::new(&s) {
+    let mut plant = match Plant::from_scenario(s.clone()) {
         Ok(p) => p,
         Err(e) => {
             eprintln!("{name}: {e}");
@@ -35,7 +35,7 @@ fn bench_loop(c: &mut Criterion, name: &str, s: Scenario) {
             let mut done = 0;
             while done < iters {
                 if plant.is_finished() {
-                    match Plant::new(&s) {
+                    match Plant::from_scenario(s.clone()) {
                         Ok(p) => plant = p,
                         Err(_) => break,
                     }

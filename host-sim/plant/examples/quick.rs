@@ -1,15 +1,15 @@
 //! Runs the default EMS-MG (or EDS-MG with `eds`) in the paper loop and prints the metrics.
 //! `cargo run --release -p maglev-plant --example quick -- [eds] [wind] [irr] [newmark] [modes] [speed_kmh] [spans]`
 use maglev_plant::Plant;
-use maglev_shared::config::{LoopForm, Scenario};
+use maglev_scenario::{LoopForm, Scenario};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let mut s = Scenario::default();
     if args.iter().any(|a| a == "eds") {
         s.vehicle.magnet_positions_m.clear();
-        let _ = s.vehicle.magnet_positions_m.push(12.5);
-        let _ = s.vehicle.magnet_positions_m.push(-12.5);
+        s.vehicle.magnet_positions_m.push(12.5);
+        s.vehicle.magnet_positions_m.push(-12.5);
         s.vehicle.magnet_mass_kg = 4000.0;
         s.magnets.nominal_gap_m = 0.15;
         s.controller.ki = 16.0;
@@ -36,7 +36,7 @@ fn main() {
         },
         ..Default::default()
     };
-    let mut p = match Plant::with_options(&s, opts) {
+    let mut p = match Plant::with_options(&s.clone().validate().expect("valid scenario"), opts) {
         Ok(p) => p,
         Err(e) => {
             eprintln!("{e}");

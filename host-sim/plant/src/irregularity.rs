@@ -8,7 +8,7 @@
 //! On the guideway (x ≥ start) the plant uses r(x) − r(start), and r = 0 on the rigid approach
 //! ground, so the car starts in exact equilibrium and the profile is continuous (NOTES #21).
 
-use maglev_shared::config::IrregularityConfig;
+use maglev_scenario::IrregularityConfig;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rustfft::{FftPlanner, num_complex::Complex};

@@ -75,6 +75,9 @@ pub enum PlantError {
     /// The scenario cannot be simulated.
     #[error("plant: {0}")]
     Invalid(String),
+    /// The scenario failed validation ([`Plant::from_scenario`]).
+    #[error("plant: {0}")]
+    Config(#[from] maglev_scenario::ConfigError),
     /// The wind field or the aerodynamics could not be built.
     #[error("plant: {0}")]
     Wind(#[from] maglev_wind::WindError),

@@ -1,7 +1,8 @@
 //! The constants of one run, derived once from the validated scenario.
 
-use maglev_shared::config::{EventAction, GuidewayLoadForm, LoopForm, Scenario};
-use maglev_shared::params::{VehicleDerived, lqr_gains};
+use maglev_scenario::VehicleDerived;
+use maglev_scenario::{EventAction, GuidewayLoadForm, LoopForm, Scenario};
+use maglev_shared::params::lqr_gains;
 use maglev_shared::sample::MAX_MAGNETS;
 
 use crate::car::CarConsts;

@@ -2,8 +2,8 @@
 //! recording, and the per-tick interface the runner calls: [`Plant::sense`] → (controller) →
 //! [`Plant::apply`] → [`Plant::advance`].
 
-use maglev_shared::config::{ModalIntegration, Scenario};
-use maglev_shared::params::VehicleDerived;
+use maglev_scenario::VehicleDerived;
+use maglev_scenario::{ModalIntegration, Scenario, ValidScenario};
 use maglev_shared::status::sensor;
 use maglev_shared::{CommandSample, SAMPLE_VERSION, SensorSample};
 use maglev_wind::{Aerodynamics, WindField};
@@ -36,9 +36,9 @@ pub struct Plant {
 
 impl Plant {
     /// Build the plant of a validated scenario: derived parameters
-    /// (`maglev_shared::params::VehicleDerived`), the irregularity profile (Eq. 30), the wind
+    /// (`maglev_scenario::VehicleDerived`), the irregularity profile (Eq. 30), the wind
     /// field (Eqs. 23–25, only when `wind.enabled`), and the equilibrium initial state.
-    pub fn new(scenario: &Scenario) -> Result<Self, PlantError> {
+    pub fn new(scenario: &ValidScenario) -> Result<Self, PlantError> {
         let modal_scheme = match scenario.sim.modal_scheme {
             ModalIntegration::Exact => ModalScheme::Exact,
             ModalIntegration::Newmark => ModalScheme::Newmark,
@@ -52,13 +52,15 @@ impl Plant {
         )
     }
 
+    /// Validate `scenario` (the one validation) and build its plant ([`Plant::new`]).
+    pub fn from_scenario(scenario: Scenario) -> Result<Self, PlantError> {
+        Self::new(&scenario.validate()?)
+    }
+
     /// [`Plant::new`] with explicit options (`opts.modal_scheme` overrides
     /// `sim.modal_scheme`).
-    pub fn with_options(scenario: &Scenario, opts: PlantOptions) -> Result<Self, PlantError> {
-        scenario
-            .validate()
-            .map_err(|e| PlantError::Invalid(e.to_string()))?;
-        let s = scenario;
+    pub fn with_options(scenario: &ValidScenario, opts: PlantOptions) -> Result<Self, PlantError> {
+        let s: &Scenario = scenario;
         // Plant ≠ model: the true plant's constants (plant_error.*); r0 is the true R0.
         let (dv, _r0_true) = crate::plant_error::true_plant(
             VehicleDerived::from_scenario(s),
@@ -76,14 +78,8 @@ impl Plant {
             opts.modal_scheme,
         )?;
         let duration = s.duration_s();
-        let total = ((duration / p.period) - 1e-9).ceil();
-        if !(1.0..2.0e8).contains(&total) {
-            return Err(PlantError::Invalid(format!(
-                "run length {duration} s at control period {} s gives {total} ticks",
-                p.period
-            )));
-        }
-        let total_ticks = total as u32;
+        // 1 ≤ ticks ≤ maglev_scenario::MAX_TICKS: a rule of the valid scenario.
+        let total_ticks = s.tick_count() as u32;
         let guideway_end = p.geo.approach + p.geo.spans as f64 * p.geo.span_length;
         let irregularity = if s.irregularity.enabled {
             Irregularity::generate(

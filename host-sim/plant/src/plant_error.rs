@@ -2,8 +2,8 @@
 //! scaled by `plant_error.*`; the controller keeps the design values (it is built from the
 //! unscaled scenario). Applied in one place, where the plant derives its constants.
 
-use maglev_shared::config::PlantErrorConfig;
-use maglev_shared::params::VehicleDerived;
+use maglev_scenario::PlantErrorConfig;
+use maglev_scenario::VehicleDerived;
 
 /// The true mass properties, force constant, inductance and equilibrium (γ0 such that the
 /// K magnets carry the true weight at h0 with the true κ0, Eq. 3), and the true R0.

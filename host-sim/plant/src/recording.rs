@@ -3,7 +3,7 @@
 //! the run's [`Metrics`] computed online row by row (Eq. 31, NOTES #20), so they do not need the
 //! history.
 
-use maglev_shared::config::{GuidewayLoadForm, ModalIntegration};
+use maglev_scenario::{GuidewayLoadForm, ModalIntegration};
 
 /// What happened (each [`Event`] also carries its tick and magnet).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]

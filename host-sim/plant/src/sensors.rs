@@ -7,8 +7,8 @@
 //! derived from the scenario seed, so `Plant::sense` stays `&self` and sensing twice in one
 //! tick reads the same values.
 
+use maglev_scenario::SensorsConfig;
 use maglev_shared::SensorSample;
-use maglev_shared::config::SensorsConfig;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

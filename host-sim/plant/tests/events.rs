@@ -1,16 +1,16 @@
 //! Events (issue 3): contact, gap band, non-convergence, non-finite state, bad commands — each
 //! with its tick and magnet, stop or continue as configured, the recording kept, no panic.
 use maglev_plant::{EventKind, Plant, PlantError};
+use maglev_scenario::{EventAction, LoopForm, Scenario};
 use maglev_shared::CommandSample;
-use maglev_shared::config::{EventAction, LoopForm, Scenario};
 
 fn eds_paper(speed_kmh: f64) -> Scenario {
     let mut s = Scenario::default();
     s.speed_kmh = speed_kmh;
     s.controller.loop_form = LoopForm::Paper;
     s.vehicle.magnet_positions_m.clear();
-    let _ = s.vehicle.magnet_positions_m.push(12.5);
-    let _ = s.vehicle.magnet_positions_m.push(-12.5);
+    s.vehicle.magnet_positions_m.push(12.5);
+    s.vehicle.magnet_positions_m.push(-12.5);
     s.vehicle.magnet_mass_kg = 4000.0;
     s.magnets.nominal_gap_m = 0.15;
     s.controller.ki = 16.0;
@@ -36,7 +36,7 @@ fn run(plant: &mut Plant) -> u32 {
 #[test]
 fn contact_stops_the_run_and_keeps_the_recording() {
     // NOTES #19: the literal EDS-MG loop reaches contact at 150 km/h
-    let mut plant = Plant::new(&eds_paper(150.0)).unwrap();
+    let mut plant = Plant::from_scenario(eds_paper(150.0).clone()).unwrap();
     assert_eq!(run(&mut plant), 1);
     let m = plant.metrics();
     let c: Vec<_> = m
@@ -64,7 +64,7 @@ fn contact_stops_the_run_and_keeps_the_recording() {
 fn contact_continue_runs_to_the_end() {
     let mut s = eds_paper(150.0);
     s.sim.on_contact = EventAction::Continue;
-    let mut plant = Plant::new(&s).unwrap();
+    let mut plant = Plant::from_scenario(s.clone()).unwrap();
     assert_eq!(run(&mut plant), 0);
     assert_eq!(plant.tick(), plant.total_ticks());
     let m = plant.metrics();
@@ -79,7 +79,7 @@ fn gap_band_events_name_the_magnet_once_per_excursion() {
     s.guideway.spans = 2;
     s.sim.gap_band_min_m = 0.0195;
     s.sim.gap_band_max_m = 0.0205;
-    let mut plant = Plant::new(&s).unwrap();
+    let mut plant = Plant::from_scenario(s.clone()).unwrap();
     run(&mut plant);
     let m = plant.metrics();
     let band: Vec<_> = m
@@ -100,7 +100,7 @@ fn gap_band_events_name_the_magnet_once_per_excursion() {
     }
     // stop on the first excursion
     s.sim.on_gap_band = EventAction::Stop;
-    let mut plant = Plant::new(&s).unwrap();
+    let mut plant = Plant::from_scenario(s.clone()).unwrap();
     assert_eq!(run(&mut plant), 1);
     assert_eq!(plant.tick(), band[0].tick);
 }
@@ -112,7 +112,7 @@ fn non_convergence_is_reported_and_counted() {
     s.guideway.spans = 1;
     s.sim.max_iterations = 1;
     s.sim.tolerance = 1e-12;
-    let mut plant = Plant::new(&s).unwrap();
+    let mut plant = Plant::from_scenario(s.clone()).unwrap();
     run(&mut plant);
     let m = plant.metrics();
     assert!(m.not_converged_steps > 0);
@@ -133,7 +133,7 @@ fn non_convergence_is_reported_and_counted() {
 fn non_finite_state_stops_without_panic() {
     let mut s = Scenario::default();
     s.controller.loop_form = LoopForm::Paper;
-    let mut plant = Plant::new(&s).unwrap();
+    let mut plant = Plant::from_scenario(s.clone()).unwrap();
     for _ in 0..10 {
         plant.advance().unwrap();
     }
@@ -152,7 +152,7 @@ fn non_finite_state_stops_without_panic() {
 #[test]
 fn bad_commands_hold_the_previous_value() {
     let s = Scenario::default(); // sampled loop
-    let mut plant = Plant::new(&s).unwrap();
+    let mut plant = Plant::from_scenario(s.clone()).unwrap();
     let mut cmd = CommandSample::zeroed(4);
     for (v, b) in cmd.voltage_v.iter_mut().zip(plant.bias_voltages_v()) {
         *v = *b as f32;
@@ -181,11 +181,11 @@ fn bad_commands_hold_the_previous_value() {
 fn invalid_scenarios_are_errors_not_panics() {
     let mut s = Scenario::default();
     s.guideway.modes = 0;
-    assert!(Plant::new(&s).is_err());
+    assert!(Plant::from_scenario(s.clone()).is_err());
     let mut s = Scenario::default();
-    s.guideway.load_form = maglev_shared::config::GuidewayLoadForm::Paper;
+    s.guideway.load_form = maglev_scenario::GuidewayLoadForm::Paper;
     s.vehicle.magnet_positions_m[1] = 0.0;
-    let e = Plant::new(&s)
+    let e = Plant::from_scenario(s.clone())
         .err()
         .map(|e| e.to_string())
         .unwrap_or_default();

@@ -1,7 +1,7 @@
 //! Verification of the plant against closed-form results (issue 3). Each test compares with an
 //! independent formula, so a wrong factor, sign or index makes it fail.
 use maglev_plant::{ModalScheme, Plant, PlantOptions, SpanModel, SpanState};
-use maglev_shared::config::{LoopForm, Scenario};
+use maglev_scenario::{LoopForm, Scenario};
 use std::f64::consts::PI;
 
 const L: f64 = 25.0;
@@ -200,7 +200,7 @@ fn static_mid(p: f64, a: f64) -> f64 {
 #[test]
 fn slow_car_deflects_span_as_statics() {
     let s = ems_paper(10.0, 1, 20);
-    let mut plant = Plant::new(&s).unwrap();
+    let mut plant = Plant::from_scenario(s.clone()).unwrap();
     run(&mut plant);
     let rec = plant.recording();
     let c = &rec.cols;
@@ -242,7 +242,7 @@ fn slow_car_deflects_span_as_statics() {
 fn mode_convergence_10_20_40() {
     let mut res = Vec::new();
     for modes in [10, 20, 40] {
-        let mut plant = Plant::new(&ems_paper(300.0, 4, modes)).unwrap();
+        let mut plant = Plant::from_scenario(ems_paper(300.0, 4, modes).clone()).unwrap();
         run(&mut plant);
         res.push((modes, plant.metrics()));
     }
@@ -260,7 +260,7 @@ fn mode_convergence_10_20_40() {
 #[test]
 fn span_crossing_has_no_spurious_jumps() {
     let s = ems_paper(300.0, 3, 20);
-    let mut plant = Plant::new(&s).unwrap();
+    let mut plant = Plant::from_scenario(s.clone()).unwrap();
     run(&mut plant);
     let rec = plant.recording();
     let c = &rec.cols;
@@ -311,7 +311,7 @@ fn rigid_guideway_paper_loop_stays_in_equilibrium() {
     // NOTES #21: the car starts in exact equilibrium; with no excitation nothing moves
     let s = ems_paper(300.0, 2, 20);
     let mut plant = Plant::with_options(
-        &s,
+        &s.clone().validate().expect("valid scenario"),
         PlantOptions {
             rigid_guideway: true,
             ..PlantOptions::default()
@@ -327,8 +327,8 @@ fn rigid_guideway_paper_loop_stays_in_equilibrium() {
 fn eds_paper(speed_kmh: f64) -> Scenario {
     let mut s = ems_paper(speed_kmh, 24, 20);
     s.vehicle.magnet_positions_m.clear();
-    let _ = s.vehicle.magnet_positions_m.push(12.5);
-    let _ = s.vehicle.magnet_positions_m.push(-12.5);
+    s.vehicle.magnet_positions_m.push(12.5);
+    s.vehicle.magnet_positions_m.push(-12.5);
     s.vehicle.magnet_mass_kg = 4000.0;
     s.magnets.nominal_gap_m = 0.15;
     s.controller.ki = 16.0;
@@ -339,7 +339,7 @@ fn eds_paper(speed_kmh: f64) -> Scenario {
 /// The linearised vertical loop of NOTES #19 (rigid guideway, K identical magnets, paper law):
 /// M0 ü = −(2 f0/γ0) e, Γ' ė + (K_p + R0 h0) e + K_i E = R0 γ0 u, Ė = e, integrated by RK4.
 fn linear_vertical(s: &Scenario, u0: f64, t_end: f64, dt: f64) -> Vec<f64> {
-    let d = maglev_shared::params::VehicleDerived::from_scenario(s);
+    let d = maglev_scenario::VehicleDerived::from_scenario(s);
     let (m0, f0, g0) = (d.total_mass_kg, d.weight_n, d.gamma0_apm);
     let gp = d.inductance_hm + s.controller.kd;
     let (kp, ki) = (s.controller.kp, s.controller.ki);
@@ -382,7 +382,7 @@ fn vertical_response_matches_linearised_loop() {
     ] {
         s.sim.duration_s = Some(secs);
         let mut plant = Plant::with_options(
-            &s,
+            &s.clone().validate().expect("valid scenario"),
             PlantOptions {
                 rigid_guideway: true,
                 ..PlantOptions::default()
@@ -432,11 +432,11 @@ fn aerodynamic_forces_follow_pitch_and_steady_lift_drifts_the_car() {
     let mut s = ems_paper(300.0, 24, 20);
     s.wind.enabled = true;
     s.wind.turbulence = false;
-    let mut plant = Plant::new(&s).unwrap();
+    let mut plant = Plant::from_scenario(s.clone()).unwrap();
     run(&mut plant);
     let rec = plant.recording();
     let c = &rec.cols;
-    let interp = |t: &maglev_shared::config::CoefficientTable, a: f64| {
+    let interp = |t: &maglev_scenario::CoefficientTable, a: f64| {
         let (x, y) = (&t.alpha_deg, &t.value);
         let i = (0..x.len() - 1)
             .find(|&i| a <= x[i + 1])
@@ -501,7 +501,7 @@ fn substeps_converge() {
     for sub in [1, 4] {
         let mut s = ems_paper(300.0, 4, 20);
         s.sim.substeps = sub;
-        let mut plant = Plant::new(&s).unwrap();
+        let mut plant = Plant::from_scenario(s.clone()).unwrap();
         run(&mut plant);
         out.push(plant.metrics());
     }
@@ -525,14 +525,14 @@ fn substeps_converge() {
 fn paper_load_form_adds_the_aerodynamic_terms() {
     let mut res = Vec::new();
     for form in [
-        maglev_shared::config::GuidewayLoadForm::Physical,
-        maglev_shared::config::GuidewayLoadForm::Paper,
+        maglev_scenario::GuidewayLoadForm::Physical,
+        maglev_scenario::GuidewayLoadForm::Paper,
     ] {
         let mut s = ems_paper(300.0, 24, 20);
         s.wind.enabled = true;
         s.wind.turbulence = false;
         s.guideway.load_form = form;
-        let mut plant = Plant::new(&s).unwrap();
+        let mut plant = Plant::from_scenario(s.clone()).unwrap();
         run(&mut plant);
         let rec = plant.recording();
         // the last span: the lift has reached its steady value (L_w = 12 L)
@@ -542,8 +542,8 @@ fn paper_load_form_adds_the_aerodynamic_terms() {
         res.push((rec.load_form, peak, lift));
     }
     println!("{res:?}");
-    assert_eq!(res[0].0, maglev_shared::config::GuidewayLoadForm::Physical);
-    assert_eq!(res[1].0, maglev_shared::config::GuidewayLoadForm::Paper);
+    assert_eq!(res[0].0, maglev_scenario::GuidewayLoadForm::Physical);
+    assert_eq!(res[1].0, maglev_scenario::GuidewayLoadForm::Paper);
     // extra static deflection of F_y spread over the 4 magnets of the centred car (same
     // influence line as the weight); M_z/d_k cancels pairwise for the symmetric layout
     let extra: f64 = [3.125, 9.375, 15.625, 21.875]
@@ -564,7 +564,7 @@ fn gap_contains_the_irregularity_at_each_magnet() {
     let mut s = ems_paper(300.0, 4, 20);
     s.irregularity.enabled = true;
     let mut plant = Plant::with_options(
-        &s,
+        &s.clone().validate().expect("valid scenario"),
         PlantOptions {
             rigid_guideway: true,
             ..PlantOptions::default()

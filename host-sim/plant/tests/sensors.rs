@@ -2,8 +2,8 @@
 
 use maglev_plant::Plant;
 use maglev_plant::sensors::SensorNoise;
+use maglev_scenario::{Scenario, SensorsConfig};
 use maglev_shared::SensorSample;
-use maglev_shared::config::{Scenario, SensorsConfig};
 
 fn cfg() -> SensorsConfig {
     SensorsConfig {
@@ -94,8 +94,8 @@ fn short(mut s: Scenario) -> Scenario {
 fn the_plant_reports_noisy_readings_but_keeps_its_truth() {
     let mut s = short(Scenario::default());
     s.sensors = cfg();
-    let mut noisy = Plant::new(&s).unwrap();
-    let mut clean = Plant::new(&short(Scenario::default())).unwrap();
+    let mut noisy = Plant::from_scenario(s.clone()).unwrap();
+    let mut clean = Plant::from_scenario(short(Scenario::default()).clone()).unwrap();
     for _ in 0..5 {
         let (a, b) = (noisy.sense(), clean.sense());
         assert_ne!(a.gap_m, b.gap_m);
@@ -119,7 +119,7 @@ fn plant_error_moves_the_true_equilibrium_not_the_scenario() {
     let mut s = short(Scenario::default());
     s.plant_error.mass_scale = 1.2;
     s.plant_error.kappa_scale = 1.5;
-    let p = Plant::new(&s).unwrap();
+    let p = Plant::from_scenario(s.clone()).unwrap();
     // the true magnets carry the true weight at h0: i = i0 √(m/κ) (Eq. 3)
     let i = p.sense().current_a[0] as f64;
     let expect = 25.0 * (1.2f64 / 1.5).sqrt();
@@ -134,7 +134,7 @@ fn plant_error_moves_the_true_equilibrium_not_the_scenario() {
         p.state.car.ddu_mps2
     );
     let w = p.recording().weight_n;
-    let w0 = Plant::new(&short(Scenario::default()))
+    let w0 = Plant::from_scenario(short(Scenario::default()).clone())
         .unwrap()
         .recording()
         .weight_n;
@@ -142,8 +142,8 @@ fn plant_error_moves_the_true_equilibrium_not_the_scenario() {
     // resistance: the equilibrium voltage is the true R0 γ0 h
     let mut s = short(Scenario::default());
     s.plant_error.resistance_scale = 0.8;
-    let p = Plant::new(&s).unwrap();
-    let v0 = Plant::new(&short(Scenario::default()))
+    let p = Plant::from_scenario(s.clone()).unwrap();
+    let v0 = Plant::from_scenario(short(Scenario::default()).clone())
         .unwrap()
         .bias_voltages_v()[0];
     assert!((p.bias_voltages_v()[0] / v0 - 0.8).abs() < 1e-12);

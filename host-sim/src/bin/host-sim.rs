@@ -70,7 +70,7 @@ fn main() -> ExitCode {
         Cmd::Design(a) => commands::design::execute(a),
         Cmd::Check { scenario, sets } => {
             maglev_host_sim::scenario::load(&scenario, &sets).map(|s| {
-                println!("{s:#?}");
+                println!("{:#?}", s.scenario());
             })
         }
     };

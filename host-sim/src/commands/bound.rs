@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use maglev_shared::config::Scenario;
+use maglev_scenario::Scenario;
 
 use crate::bound::{self, BoundOptions, BoundReport};
 use crate::figures::{self, Series};

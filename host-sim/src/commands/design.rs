@@ -5,7 +5,6 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use maglev_shared::params::ControllerParams;
 
 use crate::design::{self, lqr};
 
@@ -21,7 +20,7 @@ pub struct Args {
 
 /// Run the subcommand.
 pub fn execute(args: Args) -> anyhow::Result<()> {
-    let mut s = crate::scenario::load(&args.scenario, &args.sets)?;
+    let mut s = crate::scenario::load(&args.scenario, &args.sets)?.into_inner();
     s.controller.gap.gains = None;
     let d = design::design(&s).context("gap-law design")?;
     let g = &s.controller.gap;
@@ -81,8 +80,8 @@ pub fn execute(args: Args) -> anyhow::Result<()> {
     println!(
         "modal masses: heave M0 = {mass:.0} kg, pitch I_vT = {inertia:.4e} kg m^2 (force = M0 (g + u_h), moment = I_vT u_p)"
     );
-    s.controller.gap.gains = Some(d.gains);
-    let p = ControllerParams::from_scenario(&s);
+    let s = s.validate()?.with_gap_gains(d.gains)?;
+    let p = maglev_scenario::controller_params(&s);
     println!("ControllerParams (gap law):");
     println!("  gap_law: {}", p.gap_law);
     println!("  gap_k_int: {:e}  [1/s^3]", p.gap_k_int);

@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow};
-use maglev_shared::config::{GuidewayLoadForm, Scenario};
+use maglev_scenario::{GuidewayLoadForm, ValidScenario};
 
 use crate::batch::{default_jobs, run_many};
 use crate::commands::sweep::parse_speeds;
@@ -46,7 +46,7 @@ fn plan(args: &Args) -> Result<Plan> {
     // The paper's studies run the paper's law (Eq. 5), whatever the shipped default is.
     let load = |v: Vehicle| {
         crate::scenario::load(&args.configs.join(v.config_file()), &args.sets)
-            .map(maglev_shared::config::Scenario::with_paper_law)
+            .map(|s| s.with_paper_law().into_inner())
     };
     let speeds = if args.quick {
         "150:600:50"
@@ -116,14 +116,17 @@ pub fn execute(args: Args) -> Result<()> {
     let jobs_n = args.jobs.unwrap_or_else(default_jobs).max(1);
     let studies = studies::paper();
     let jobs = studies::jobs(&studies, &plan);
-    for j in &jobs {
-        j.scenario
-            .validate()
-            .map_err(|e| anyhow!("{}: {e}", j.scenario.name))?;
-    }
+    let scenarios: Vec<ValidScenario> = jobs
+        .iter()
+        .map(|j| {
+            j.scenario
+                .clone()
+                .validate()
+                .map_err(|e| anyhow!("{}: {e}", j.scenario.name))
+        })
+        .collect::<Result<_>>()?;
     let keep = history::columns(&studies::histories(&studies));
     let keep: Vec<&str> = keep.iter().map(String::as_str).collect();
-    let scenarios: Vec<Scenario> = jobs.iter().map(|j| j.scenario.clone()).collect();
     eprintln!("reproduce: {} runs on {} jobs", scenarios.len(), jobs_n);
     let results = run_many(&scenarios, &keep, jobs_n, "reproduce");
     let sim_wall_s = start.elapsed().as_secs_f64();

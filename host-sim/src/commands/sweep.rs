@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
 use maglev_plant::Metrics;
-use maglev_shared::config::Scenario;
+use maglev_scenario::{Scenario, ValidScenario};
 
 use crate::batch::{PointResult, default_jobs, run_many_with};
 use crate::figures::{Reference, Series, line_chart};
@@ -169,14 +169,13 @@ pub fn curve(rows: &[Vec<String>], figure: &str) -> Vec<(f64, f64)> {
 }
 
 /// Speed sweep of `base`: one scenario per speed.
-pub fn scenarios(base: &Scenario, speeds: &[f64]) -> Result<Vec<Scenario>> {
+pub fn scenarios(base: &Scenario, speeds: &[f64]) -> Result<Vec<ValidScenario>> {
     speeds
         .iter()
         .map(|v| {
             let mut s = base.clone();
             s.speed_kmh = *v;
-            s.validate().map_err(|e| anyhow!("{e}"))?;
-            Ok(s)
+            Ok(s.validate()?)
         })
         .collect()
 }
@@ -235,7 +234,7 @@ pub fn execute(args: Args) -> Result<()> {
     let todo: Vec<usize> = (0..speeds.len())
         .filter(|&i| !rows.iter().any(|r| r[0] == format!("{}", speeds[i])))
         .collect();
-    let todo_list: Vec<Scenario> = todo.iter().map(|&i| list[i].clone()).collect();
+    let todo_list: Vec<ValidScenario> = todo.iter().map(|&i| list[i].clone()).collect();
     let interrupt = Interrupt::install()?;
     let jobs = args.jobs.unwrap_or_else(default_jobs).max(1);
     let start = std::time::Instant::now();

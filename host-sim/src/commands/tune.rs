@@ -22,7 +22,7 @@ mod procedure;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
-use maglev_shared::config::Scenario;
+use maglev_scenario::Scenario;
 use plotters::prelude::*;
 
 pub use oscillation::{Oscillation, analyse};

@@ -8,7 +8,7 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
-use maglev_shared::config::WindConfig;
+use maglev_scenario::WindConfig;
 use maglev_wind::analysis::{band_average, cross_periodogram, spectra};
 use maglev_wind::field::grid;
 use maglev_wind::{WindField, WindSpectrum};

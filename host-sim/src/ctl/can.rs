@@ -18,11 +18,10 @@ use std::time::{Duration, Instant};
 
 use maglev_firmware::Controller;
 use maglev_firmware::can_node::{CanNode, NodeStats};
+use maglev_scenario::ValidScenario;
 use maglev_shared::CommandSample;
 use maglev_shared::can::handshake::{self, Outcome, Responder};
 use maglev_shared::can::{LinkCounters, ProtocolConfig};
-use maglev_shared::config::Scenario;
-use maglev_shared::params::ControllerParams;
 
 use crate::amplifier::{self, BusFrame, UnsupportedMagnetCount};
 use crate::ctl::process::READY_LINE;
@@ -50,9 +49,9 @@ pub struct CtlNode<P: embedded_can::nb::Can<Frame = BusFrame>> {
 
 impl<P: embedded_can::nb::Can<Frame = BusFrame>> CtlNode<P> {
     /// A node on `port` with a fresh controller for this scenario.
-    pub fn new(scenario: &Scenario, port: P) -> Result<Self, UnsupportedMagnetCount> {
+    pub fn new(scenario: &ValidScenario, port: P) -> Result<Self, UnsupportedMagnetCount> {
         let cfg = amplifier::protocol_config(scenario)?;
-        let controller = Controller::new(ControllerParams::from_scenario(scenario));
+        let controller = Controller::new(maglev_scenario::controller_params(scenario));
         Ok(Self {
             cfg,
             node: CanNode::new(port, controller, cfg),
@@ -285,7 +284,11 @@ fn serve_handshake(
 ///
 /// Errors (interface missing, permission, bus-off, a mismatched plant side) name the link and
 /// what to do.
-pub fn run(iface: &str, scenario: &Scenario, connect_timeout: Duration) -> Result<(), LinkError> {
+pub fn run(
+    iface: &str,
+    scenario: &ValidScenario,
+    connect_timeout: Duration,
+) -> Result<(), LinkError> {
     install_stop_handlers();
     let link = format!("can:{iface}");
     let port = SocketPort::open(iface, scenario.can.fd, None, &link)?;

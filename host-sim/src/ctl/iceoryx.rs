@@ -15,9 +15,8 @@ use std::time::{Duration, Instant};
 use iceoryx2::node::Node;
 use iceoryx2::prelude::*;
 use maglev_firmware::Controller;
+use maglev_scenario::ValidScenario;
 use maglev_shared::can::handshake::{self, ConfigSet};
-use maglev_shared::config::Scenario;
-use maglev_shared::params::ControllerParams;
 
 use crate::ctl::process::READY_LINE;
 use crate::link::LinkError;
@@ -117,7 +116,7 @@ fn controller_handshake(
 /// Serve one run; returns when the runner sends its stop message or a termination signal
 /// arrives. `config`: what the plant side must agree on (see [`crate::ctl::process`]).
 pub fn run(
-    scenario: &Scenario,
+    scenario: &ValidScenario,
     config: &ConfigSet,
     opts: &CtlOptions,
 ) -> Result<CtlReport, LinkError> {
@@ -156,7 +155,7 @@ pub fn run(
     );
     controller_handshake(&node, &config_ports, config, opts)?;
 
-    let mut controller = Controller::new(ControllerParams::from_scenario(scenario));
+    let mut controller = Controller::new(maglev_scenario::controller_params(scenario));
     let mut last_sample = Instant::now();
     let mut last_tick: Option<u32> = None;
     let mut polls: u32 = 0;

@@ -20,7 +20,7 @@ use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use maglev_shared::config::Scenario;
+use maglev_scenario::ValidScenario;
 
 use crate::link::iceoryx::WakeUp;
 
@@ -267,7 +267,7 @@ pub fn find_controller_exe() -> Result<PathBuf, CtlProcessError> {
 }
 
 /// Write the effective scenario (file + every `--set`) to a fresh temporary file.
-fn write_effective_scenario(scenario: &Scenario) -> Result<PathBuf, CtlProcessError> {
+fn write_effective_scenario(scenario: &ValidScenario) -> Result<PathBuf, CtlProcessError> {
     static SEQ: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
     let n = SEQ.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let path = std::env::temp_dir().join(format!("maglev-ctl-{}-{n}.toml", std::process::id()));
@@ -289,7 +289,7 @@ pub struct CtlSpawn {
     /// Path of `maglev-ctl` (None: [`find_controller_exe`]).
     pub exe: Option<PathBuf>,
     /// The scenario as the runner loaded it (file + every `--set`).
-    pub scenario: Scenario,
+    pub scenario: ValidScenario,
     /// The arguments; `scenario`, `sets` and `exit_with_parent` are set by
     /// [`CtlProcess::spawn`].
     pub args: CtlArgs,

@@ -22,8 +22,8 @@
 pub mod lqr;
 pub mod margins;
 
-use maglev_shared::config::Scenario;
-use maglev_shared::params::VehicleDerived;
+use maglev_scenario::VehicleDerived;
+use maglev_scenario::{Scenario, ValidScenario};
 use nalgebra::{DMatrix, DVector};
 
 pub use lqr::{Lqr, dare};
@@ -41,6 +41,9 @@ pub enum DesignError {
     /// `delay_ticks` beyond what the firmware implements.
     #[error("controller.gap.delay_ticks = {0}: the firmware implements 0 or 1")]
     Delay(u32),
+    /// The designed gains break the field's declared range.
+    #[error(transparent)]
+    Gains(#[from] maglev_scenario::ConfigError),
 }
 
 /// The discrete model of one normalised rigid mode (module docs).
@@ -143,12 +146,14 @@ pub fn design(s: &Scenario) -> Result<Design, DesignError> {
 }
 
 /// The scenario with `controller.gap.gains` filled from its design when not given (the run
-/// path's hook: every host-side `ControllerParams::from_scenario` then sees the designed gains).
-pub fn with_designed_gains(mut s: Scenario) -> Result<Scenario, DesignError> {
-    if s.controller.gap.gains.is_none() {
-        s.controller.gap.gains = Some(design(&s)?.gains);
+/// path's hook: every host-side `maglev_scenario::controller_params` then sees the designed
+/// gains).
+pub fn with_designed_gains(s: ValidScenario) -> Result<ValidScenario, DesignError> {
+    if s.controller.gap.gains.is_some() {
+        return Ok(s);
     }
-    Ok(s)
+    let gains = design(&s)?.gains;
+    Ok(s.with_gap_gains(gains)?)
 }
 
 /// The modal masses the gains act through: heave M0 [kg], pitch I_vT [kg·m²].

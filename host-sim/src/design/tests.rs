@@ -5,7 +5,7 @@ use super::*;
 
 fn ems() -> Scenario {
     let mut s = Scenario::default();
-    s.controller.law = maglev_shared::config::LawForm::Gap;
+    s.controller.law = maglev_scenario::LawForm::Gap;
     s
 }
 

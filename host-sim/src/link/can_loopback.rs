@@ -20,8 +20,8 @@ use std::path::Path;
 use std::rc::Rc;
 use std::time::{Duration, Instant};
 
+use maglev_scenario::ValidScenario;
 use maglev_shared::can::LinkCounters;
-use maglev_shared::config::Scenario;
 use maglev_shared::{CommandSample, SensorSample};
 
 use maglev_shared::can::handshake::{ConfigSet, Responder, is_handshake};
@@ -257,7 +257,7 @@ fn bus_full() -> LinkError {
 
 impl CanLoopback {
     /// A loopback bus with fresh amplifiers and a fresh controller node for the scenario.
-    pub fn new(scenario: &Scenario, can_log: Option<&Path>) -> Result<Self, LinkError> {
+    pub fn new(scenario: &ValidScenario, can_log: Option<&Path>) -> Result<Self, LinkError> {
         Self::with_controller(scenario, scenario, can_log)
     }
 
@@ -266,8 +266,8 @@ impl CanLoopback {
     /// [`LinkError::ConfigMismatch`] naming the first differing item. The `--can-log` starts
     /// after the handshake (a lockstep log is the tick stream, tick 0 first).
     pub fn with_controller(
-        scenario: &Scenario,
-        controller: &Scenario,
+        scenario: &ValidScenario,
+        controller: &ValidScenario,
         can_log: Option<&Path>,
     ) -> Result<Self, LinkError> {
         let protocol = |error| LinkError::Protocol {
@@ -379,7 +379,7 @@ impl CanLoopback {
 
 /// Open the `can-loopback` link for a scenario (`can_log`: write every frame, candump -L).
 pub fn open(
-    scenario: &Scenario,
+    scenario: &ValidScenario,
     can_log: Option<&Path>,
 ) -> Result<Box<dyn ControllerLink>, LinkError> {
     Ok(Box::new(CanLoopback::new(scenario, can_log)?))

@@ -7,8 +7,7 @@
 use std::time::Instant;
 
 use maglev_firmware::Controller;
-use maglev_shared::config::Scenario;
-use maglev_shared::params::ControllerParams;
+use maglev_scenario::ValidScenario;
 use maglev_shared::{CommandSample, SensorSample};
 
 use super::{ControllerLink, LinkError, LinkStats};
@@ -22,10 +21,10 @@ pub struct InprocLink {
 }
 
 impl InprocLink {
-    /// A link to a fresh controller built from the scenario (`ControllerParams::from_scenario`).
-    pub fn new(scenario: &Scenario) -> Self {
+    /// A link to a fresh controller built from the scenario (`maglev_scenario::controller_params`).
+    pub fn new(scenario: &ValidScenario) -> Self {
         Self {
-            controller: Controller::new(ControllerParams::from_scenario(scenario)),
+            controller: Controller::new(maglev_scenario::controller_params(scenario)),
             pending: None,
             stats: LinkStats::default(),
         }
@@ -33,7 +32,7 @@ impl InprocLink {
 }
 
 /// Open the `inproc` link for a scenario.
-pub fn open(scenario: &Scenario) -> Box<dyn ControllerLink> {
+pub fn open(scenario: &ValidScenario) -> Box<dyn ControllerLink> {
     Box::new(InprocLink::new(scenario))
 }
 

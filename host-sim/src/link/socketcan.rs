@@ -21,7 +21,7 @@ use socketcan::{
     CanAnyFrame, CanDataFrame, CanFdFrame, CanFdSocket, EmbeddedFrame, Socket, SocketOptions,
 };
 
-use maglev_shared::config::Scenario;
+use maglev_scenario::ValidScenario;
 use maglev_shared::{CommandSample, SensorSample};
 
 use maglev_shared::can::handshake;
@@ -368,7 +368,7 @@ impl HandshakePort for SocketCanLink {
 pub fn open(
     iface: &str,
     scenario_path: &Path,
-    scenario: &Scenario,
+    scenario: &ValidScenario,
     can_log: Option<&Path>,
     spawn_controller: bool,
 ) -> Result<Box<dyn ControllerLink>, LinkError> {

@@ -16,9 +16,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use maglev_plant::{EventKind, Metrics};
-use maglev_shared::config::{
-    EstimatorForm, GuidewayLoadForm, LoopForm, ModalIntegration, Scenario,
-};
+use maglev_scenario::{EstimatorForm, GuidewayLoadForm, LoopForm, ModalIntegration, Scenario};
 
 use crate::link::LinkStats;
 use crate::runner::{Lateness, Mode, RunResult};

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use anyhow::Result;
-use maglev_shared::params::VehicleDerived;
+use maglev_scenario::VehicleDerived;
 
 use super::wind_lqr::{PAPER_CHI, WIND_MPS};
 use super::{

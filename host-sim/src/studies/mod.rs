@@ -29,8 +29,8 @@ pub(crate) mod testing;
 use std::path::Path;
 
 use anyhow::Result;
+use maglev_scenario::Scenario;
 use maglev_shared::GRAVITY_MPS2;
-use maglev_shared::config::Scenario;
 
 use crate::batch::PointResult;
 use crate::figures::Reference;

@@ -16,6 +16,7 @@ pub fn plan() -> Plan {
         crate::scenario::load(&dir.join(v.config_file()), &[])
             .unwrap()
             .with_paper_law()
+            .into_inner()
     };
     Plan {
         ems: load(Vehicle::EmsMg),
@@ -45,7 +46,7 @@ pub fn point(edit: impl FnOnce(&mut Metrics)) -> PointResult {
     };
     edit(&mut metrics);
     PointResult {
-        scenario: maglev_shared::config::Scenario::default(),
+        scenario: maglev_scenario::Scenario::default(),
         metrics,
         wall_s: 0.0,
         stopped_by_event: false,

@@ -5,8 +5,8 @@ use std::ops::Range;
 use std::path::Path;
 
 use anyhow::Result;
-use maglev_shared::config::Scenario;
-use maglev_shared::params::VehicleDerived;
+use maglev_scenario::Scenario;
+use maglev_scenario::VehicleDerived;
 
 use super::{
     Finding, History, Job, Outcome, Plan, ResultSet, RunKind, Section, Study, Vehicle, Verdict,

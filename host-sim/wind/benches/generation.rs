@@ -6,7 +6,7 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use maglev_shared::config::WindConfig;
+use maglev_scenario::WindConfig;
 use maglev_wind::WindField;
 use maglev_wind::field::direct_sum;
 

@@ -1,6 +1,6 @@
 //! Quasi-steady lift and pitching moment on the car (Eqs. 26, 27, 29; Sections 3.1–3.3).
 
-use maglev_shared::config::{CoefficientTable, VehicleConfig, WindConfig};
+use maglev_scenario::{CoefficientTable, VehicleConfig, WindConfig};
 
 use crate::WindError;
 

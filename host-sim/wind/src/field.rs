@@ -17,7 +17,7 @@
 
 use std::f64::consts::PI;
 
-use maglev_shared::config::WindConfig;
+use maglev_scenario::WindConfig;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rustfft::FftPlanner;

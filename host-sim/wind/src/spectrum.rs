@@ -6,7 +6,7 @@
 //! one-sided density per Hz, so ∫₀^∞ S(n) dn = 6 u*² is the variance; the amplitude of each
 //! harmonic in Eq. 23 is √(2 S(n_i) Δf) with Δf in Hz (the paper's "Δω = 0.002 Hz").
 
-use maglev_shared::config::WindConfig;
+use maglev_scenario::WindConfig;
 
 /// von Kármán's constant, written K in Eq. 24 (NOTES #5).
 pub const VON_KARMAN: f64 = 0.4;

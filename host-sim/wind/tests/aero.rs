@@ -1,15 +1,15 @@
 //! Quasi-steady forces (Eq. 26), coefficient tables (Eq. 27) and the transition (Eq. 29).
 
-use maglev_shared::config::{CoefficientTable, VehicleConfig, WindConfig};
+use maglev_scenario::{CoefficientTable, VehicleConfig, WindConfig};
 use maglev_wind::{Aerodynamics, CoefficientCurve, transition_factor};
 
 fn table(a: &[f64], v: &[f64]) -> CoefficientTable {
     let mut t = CoefficientTable::default();
     for &x in a {
-        t.alpha_deg.push(x).unwrap();
+        t.alpha_deg.push(x);
     }
     for &x in v {
-        t.value.push(x).unwrap();
+        t.value.push(x);
     }
     t
 }

@@ -1,6 +1,6 @@
 //! Statistical and exactness tests of the generated wind field (Eqs. 23–25, NOTES #17, #18).
 
-use maglev_shared::config::WindConfig;
+use maglev_scenario::WindConfig;
 use maglev_wind::analysis::{band_average, cross_periodogram, spectra};
 use maglev_wind::field::{direct_sum, grid};
 use maglev_wind::{WindField, WindSpectrum};

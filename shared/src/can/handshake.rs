@@ -652,12 +652,15 @@ impl Responder {
 mod tests {
     use super::*;
     use crate::can::{BusMode, RawFrame};
-    use crate::config::Scenario;
 
-    fn set_of(s: &Scenario) -> ConfigSet {
-        let p = ControllerParams::from_scenario(s);
+    /// The K = 4 parameters the MCU vectors use (the default scenario with designed gains).
+    fn k4() -> ControllerParams {
+        include!("../../../tests/vectors/k4_params.rs")
+    }
+
+    fn set_of(p: &ControllerParams) -> ConfigSet {
         let cfg = ProtocolConfig::new(BusMode::Fd, p.magnet_count, true, p.ideal_state);
-        ConfigSet::new(&p, &cfg.expect("config"))
+        ConfigSet::new(p, &cfg.expect("config"))
     }
 
     /// Run both machines against each other over an ideal bus.
@@ -685,15 +688,15 @@ mod tests {
 
     #[test]
     fn equal_sets_agree_on_the_digest_alone() {
-        let s = set_of(&Scenario::default());
+        let s = set_of(&k4());
         assert_eq!(exchange(s, s), (Outcome::Agreed, Outcome::Agreed));
     }
 
     #[test]
     fn a_differing_gain_is_named_on_both_sides() {
-        let plant = set_of(&Scenario::default());
-        let mut sc = Scenario::default();
-        sc.controller.kp *= 2.0;
+        let plant = set_of(&k4());
+        let mut sc = k4();
+        sc.kp *= 2.0;
         let ctl = set_of(&sc);
         assert_ne!(plant.digest(), ctl.digest());
         let (a, b) = exchange(plant, ctl);
@@ -703,15 +706,12 @@ mod tests {
         };
         let text = format!("{m}");
         assert!(text.starts_with("controller.kp: plant "), "{text}");
-        assert!(
-            text.contains(&format!("controller {}", sc.controller.kp as f32)),
-            "{text}"
-        );
+        assert!(text.contains(&format!("controller {}", sc.kp)), "{text}");
     }
 
     #[test]
     fn frames_round_trip_and_a_flipped_bit_is_rejected() {
-        let set = set_of(&Scenario::default());
+        let set = set_of(&k4());
         let f: RawFrame = encode_summary(ID_CFG_REQUEST, &set.summary()).expect("frame");
         assert_eq!(f.data().len(), LEN_CFG);
         assert!(is_handshake(&f));
@@ -732,7 +732,7 @@ mod tests {
 
     #[test]
     fn mismatch_text_names_the_magnet_count() {
-        let plant = set_of(&Scenario::default());
+        let plant = set_of(&k4());
         let mut ctl = plant;
         ctl.words[Item::MagnetCount as usize] = 2;
         let m = compare(&plant, &ctl).expect("differs");

@@ -79,22 +79,6 @@ impl ProtocolConfig {
         })
     }
 
-    /// The layout a scenario's [`crate::config::CanConfig`] selects (FD or classic) for K
-    /// magnets; None unless 1 ≤ `magnet_count` ≤ [`MAX_MAGNETS`].
-    pub fn from_can_config(
-        can: &crate::config::CanConfig,
-        magnet_count: usize,
-        accel_node: bool,
-        sim_truth: bool,
-    ) -> Option<Self> {
-        let mode = if can.fd {
-            BusMode::Fd
-        } else {
-            BusMode::Classic
-        };
-        Self::new(mode, magnet_count, accel_node, sim_truth)
-    }
-
     /// K as usize, clamped to 1..=[`MAX_MAGNETS`].
     pub fn k(&self) -> usize {
         (self.magnet_count as usize).clamp(1, MAX_MAGNETS)

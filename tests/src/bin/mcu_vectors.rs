@@ -31,9 +31,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use maglev_firmware::Controller;
 use maglev_firmware::can_node::CanNode;
+use maglev_scenario::VehicleDerived;
+use maglev_scenario::{Scenario, ValidScenario};
 use maglev_shared::can::{BusMode, ProtocolConfig, RawFrame, encode_sensor_sample};
-use maglev_shared::config::Scenario;
-use maglev_shared::params::{ControllerParams, VehicleDerived};
+use maglev_shared::params::ControllerParams;
 use maglev_shared::status::sensor;
 use maglev_shared::{CommandSample, GRAVITY_MPS2, MAX_MAGNETS, SAMPLE_VERSION, SensorSample};
 
@@ -132,7 +133,7 @@ fn run() -> Result<()> {
             &out,
             k,
             bus,
-            &ControllerParams::from_scenario(&scenario),
+            &maglev_scenario::controller_params(&scenario),
             records,
             g.counts,
         )?;
@@ -154,8 +155,8 @@ struct Generated {
 }
 
 /// Close the loop for `ticks` periods, with the bus silent at [`OUTAGE_TICK`].
-fn generate(scenario: &Scenario, ticks: u32, source: Source) -> Result<Generated> {
-    let params = ControllerParams::from_scenario(scenario);
+fn generate(scenario: &ValidScenario, ticks: u32, source: Source) -> Result<Generated> {
+    let params = maglev_scenario::controller_params(scenario);
     let use_plant = match source {
         Source::Plant => true,
         Source::Model => false,
@@ -207,7 +208,7 @@ fn generate(scenario: &Scenario, ticks: u32, source: Source) -> Result<Generated
 
 /// The bus of a scenario: FD or classic per `can.fd`, with the accelerometer node and the
 /// simulation truth frame (the ideal-state LQR option needs it).
-fn protocol(scenario: &Scenario) -> Result<ProtocolConfig> {
+fn protocol(scenario: &ValidScenario) -> Result<ProtocolConfig> {
     let mode = if scenario.can.fd {
         BusMode::Fd
     } else {
@@ -296,11 +297,14 @@ impl embedded_can::nb::Can for Loopback {
 /// Whether the same samples over classic CAN (one frame per amplifier, packed command frames)
 /// give bit-identical commands: then the image replays the case on a classic bus too, against
 /// the same expected commands (both layouts use the same scalings).
-fn classic_agrees(scenario: &Scenario, records: &[(SensorSample, CommandSample)]) -> Result<bool> {
+fn classic_agrees(
+    scenario: &ValidScenario,
+    records: &[(SensorSample, CommandSample)],
+) -> Result<bool> {
     let fd = protocol(scenario)?;
     let cfg = ProtocolConfig::new(BusMode::Classic, fd.k(), fd.accel_node, fd.sim_truth)
         .context("no classic CAN protocol for this K")?;
-    let mut bus = HostBus::new(cfg, ControllerParams::from_scenario(scenario));
+    let mut bus = HostBus::new(cfg, maglev_scenario::controller_params(scenario));
     for (i, (sample, want)) in records.iter().enumerate() {
         let got = bus.tick(sample, i as u32 == OUTAGE_TICK)?;
         if command_bytes(&got) != command_bytes(want) {
@@ -311,7 +315,7 @@ fn classic_agrees(scenario: &Scenario, records: &[(SensorSample, CommandSample)]
 }
 
 /// Whether the plant's first sample is a car levitating near h0 (all K gaps within ±50 % of h0).
-fn plant_levitates(scenario: &Scenario) -> Result<bool> {
+fn plant_levitates(scenario: &ValidScenario) -> Result<bool> {
     let plant = maglev_plant::Plant::new(scenario)?;
     let s = plant.sense();
     let h0 = scenario.magnets.nominal_gap_m as f32;

@@ -20,7 +20,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use maglev_shared::config::{FaultConfig, FaultKind, Scenario};
+use maglev_scenario::{FaultConfig, FaultKind, Scenario, ValidScenario};
 
 use crate::batch::default_jobs;
 use crate::bound::{self, BoundOptions, Track};
@@ -70,8 +70,9 @@ pub struct Case {
     pub vehicle: Vehicle,
     /// "grid", or the robustness variant's name.
     pub variant: String,
-    /// The scenario (speed, wind, seed and the variant applied).
-    pub scenario: Scenario,
+    /// The scenario (speed, wind, seed and the variant applied), validated when the case is
+    /// made.
+    pub scenario: ValidScenario,
     /// The link (can-loopback for frame loss, inproc otherwise).
     pub link: LinkSpec,
     /// Compute the bound beside it.
@@ -127,20 +128,15 @@ pub fn execute(args: Args) -> Result<()> {
     for &v in &vehicles {
         let path = args.configs.join(format!("{}.toml", v.name()));
         let base = crate::scenario::load(&path, &args.sets)?;
-        cases.extend(grid_cases(v, &base, &speeds, seeds));
+        cases.extend(grid_cases(v, &base, &speeds, seeds)?);
         if !args.no_robustness {
             let at: &[f64] = if args.quick {
                 &[300.0]
             } else {
                 &[300.0, 600.0]
             };
-            cases.extend(robustness_cases(v, &base, at, args.quick));
+            cases.extend(robustness_cases(v, &base, at, args.quick)?);
         }
-    }
-    for c in &cases {
-        c.scenario
-            .validate()
-            .with_context(|| format!("{} {}", c.vehicle.name(), c.variant))?;
     }
     let jobs = args.jobs.unwrap_or_else(default_jobs).max(1);
     eprintln!(
@@ -176,7 +172,7 @@ pub fn execute(args: Args) -> Result<()> {
 }
 
 /// The grid: every speed × U ∈ {0, 15, 40} × seed.
-pub fn grid_cases(v: Vehicle, base: &Scenario, speeds: &[f64], seeds: u64) -> Vec<Case> {
+pub fn grid_cases(v: Vehicle, base: &Scenario, speeds: &[f64], seeds: u64) -> Result<Vec<Case>> {
     let mut out = Vec::new();
     for &speed in speeds {
         for u in [0.0, 15.0, 40.0] {
@@ -188,14 +184,16 @@ pub fn grid_cases(v: Vehicle, base: &Scenario, speeds: &[f64], seeds: u64) -> Ve
                 out.push(Case {
                     vehicle: v,
                     variant: "grid".into(),
-                    scenario: sc,
+                    scenario: sc
+                        .validate()
+                        .with_context(|| format!("{} grid", v.name()))?,
                     link: LinkSpec::Inproc,
                     with_bound: v == Vehicle::EmsMg && u == 15.0 && s == 0,
                 });
             }
         }
     }
-    out
+    Ok(out)
 }
 
 /// U = 0: the car's own speed only (no mean wind, no turbulence), as the reproduction's calm
@@ -207,7 +205,7 @@ fn set_wind(s: &mut Scenario, u: f64) {
 }
 
 /// The robustness list at each speed of `at`, U = 15, the scenario's seed.
-pub fn robustness_cases(v: Vehicle, base: &Scenario, at: &[f64], quick: bool) -> Vec<Case> {
+pub fn robustness_cases(v: Vehicle, base: &Scenario, at: &[f64], quick: bool) -> Result<Vec<Case>> {
     let mut variants: Vec<(String, Scenario, LinkSpec)> = Vec::new();
     let nominal = base.clone();
     variants.push(("nominal".into(), nominal.clone(), LinkSpec::Inproc));
@@ -246,8 +244,7 @@ pub fn robustness_cases(v: Vehicle, base: &Scenario, at: &[f64], quick: bool) ->
         LinkSpec::Inproc,
     ));
     let mut s = nominal.clone();
-    let _ = s
-        .faults
+    s.faults
         .push(fault(FaultKind::CanFrameLoss, None, Some(0.01), 0));
     variants.push((
         "1 % CAN frame loss (can-loopback)".into(),
@@ -256,8 +253,7 @@ pub fn robustness_cases(v: Vehicle, base: &Scenario, at: &[f64], quick: bool) ->
     ));
     if base.magnet_count() == 4 {
         let mut s = nominal.clone();
-        let _ = s
-            .faults
+        s.faults
             .push(fault(FaultKind::AmplifierDead, Some(1), None, 500));
         variants.push(("amplifier 2 dead from 0.5 s".into(), s, LinkSpec::Inproc));
     }
@@ -270,13 +266,15 @@ pub fn robustness_cases(v: Vehicle, base: &Scenario, at: &[f64], quick: bool) ->
             out.push(Case {
                 vehicle: v,
                 variant: name.clone(),
-                scenario: sc,
+                scenario: sc
+                    .validate()
+                    .with_context(|| format!("{} {name}", v.name()))?,
                 link: link.clone(),
                 with_bound: false,
             });
         }
     }
-    out
+    Ok(out)
 }
 
 /// `plant_error` field i: mass, kappa, resistance, inductance.

@@ -5,8 +5,8 @@
 use anyhow::{Result, anyhow};
 use maglev_firmware::Controller;
 use maglev_plant::Plant;
-use maglev_shared::config::{EventAction, LoopForm, Scenario};
-use maglev_shared::params::{ControllerParams, VehicleDerived};
+use maglev_scenario::VehicleDerived;
+use maglev_scenario::{EventAction, LoopForm, Scenario, ValidScenario};
 use maglev_shared::{CommandSample, SensorSample};
 use serde::Serialize;
 
@@ -136,10 +136,10 @@ enum Law {
 
 impl Law {
     /// The firmware controller with the gains of `s`.
-    fn pid(s: &Scenario) -> Self {
-        Law::Pid(Box::new(Controller::new(ControllerParams::from_scenario(
-            s,
-        ))))
+    fn pid(s: &ValidScenario) -> Self {
+        Law::Pid(Box::new(Controller::new(
+            maglev_scenario::controller_params(s),
+        )))
     }
 
     fn step(&mut self, s: &SensorSample, k: usize) -> CommandSample {
@@ -176,7 +176,11 @@ impl Law {
 }
 
 /// Run `law` on the plant of `s` for `duration_s`; returns (t, ē) and whether contact happened.
-fn simulate(s: &Scenario, mut law: Law, duration_s: f64) -> Result<(Vec<f64>, Vec<f64>, bool)> {
+fn simulate(
+    s: &ValidScenario,
+    mut law: Law,
+    duration_s: f64,
+) -> Result<(Vec<f64>, Vec<f64>, bool)> {
     let mut plant = Plant::new(s).map_err(|e| anyhow!("{e}"))?;
     let d = VehicleDerived::from_scenario(s);
     let k = d.magnet_count;
@@ -218,17 +222,17 @@ fn tuning_scenario(base: &Scenario, speed_kmh: f64) -> Scenario {
     s
 }
 
-/// `s0` with the gains `g`.
-fn with_gains(s0: &Scenario, g: Gains) -> Scenario {
-    let mut s = s0.clone();
+/// `s0` with the gains `g` (validated: tuned gains may leave the declared ranges).
+fn with_gains(s0: &ValidScenario, g: Gains) -> Result<ValidScenario> {
+    let mut s = s0.scenario().clone();
     s.controller.kp = g.kp;
     s.controller.ki = g.ki;
     s.controller.kd = g.kd;
-    s
+    Ok(s.validate()?)
 }
 
 /// The P-only runs, one per K_p, and their traces.
-fn p_only_runs(s0: &Scenario, o: &TuneOptions) -> Result<(Vec<PRun>, Vec<Trace>)> {
+fn p_only_runs(s0: &ValidScenario, o: &TuneOptions) -> Result<(Vec<PRun>, Vec<Trace>)> {
     let mut p_only = Vec::new();
     let mut traces = Vec::new();
     for &kp in &o.kp {
@@ -237,7 +241,7 @@ fn p_only_runs(s0: &Scenario, o: &TuneOptions) -> Result<(Vec<PRun>, Vec<Trace>)
             ki: 0.0,
             kd: 0.0,
         };
-        let s = with_gains(s0, g);
+        let s = with_gains(s0, g)?;
         let (t, e, contact) = simulate(&s, Law::pid(&s), o.duration_s)?;
         p_only.push(PRun {
             kp,
@@ -267,7 +271,7 @@ fn critical_point(p_only: &[PRun], control_period_s: f64) -> Option<(f64, f64)> 
 
 /// The relay test: (K_u, T_u) if a limit cycle was found, and its (t, ē).
 fn relay_test(
-    s0: &Scenario,
+    s0: &ValidScenario,
     o: &TuneOptions,
 ) -> Result<(Option<(f64, f64)>, (Vec<f64>, Vec<f64>))> {
     let d = VehicleDerived::from_scenario(s0);
@@ -298,15 +302,14 @@ pub fn tune_with_relay_trace(
     base: &Scenario,
     o: &TuneOptions,
 ) -> Result<(TuneReport, Vec<Trace>, (Vec<f64>, Vec<f64>))> {
-    let s0 = tuning_scenario(base, o.speed_kmh);
-    s0.validate().map_err(|e| anyhow!("{e}"))?;
+    let s0 = tuning_scenario(base, o.speed_kmh).validate()?;
     let (p_only, traces) = p_only_runs(&s0, o)?;
     let zn_critical = critical_point(&p_only, s0.sim.control_period_s);
     let (relay_critical, relay_trace) = relay_test(&s0, o)?;
     let relay_gains = relay_critical.map(|(k, t)| ziegler_nichols(k, t));
     let relay_gains_closed_loop = match relay_gains {
         Some(g) => {
-            let s = with_gains(&s0, g);
+            let s = with_gains(&s0, g)?;
             let (_, e, contact) = simulate(&s, Law::pid(&s), o.duration_s)?;
             Some((contact, e.iter().fold(0.0f64, |m, v| m.max(v.abs()))))
         }

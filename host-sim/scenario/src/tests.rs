@@ -1,0 +1,140 @@
+//! Validation and loading name the field, with a typed problem.
+
+use crate::error::{Problem, SerdeProblem};
+use crate::load::{LoadError, from_toml_str};
+use crate::scenario::Scenario;
+
+/// The config error of loading `text` with `sets`.
+fn config_error(text: &str, sets: &[&str]) -> crate::ConfigError {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    match from_toml_str(text, &sets) {
+        Err(LoadError::Config(e)) => e,
+        other => panic!("expected a config error, got {other:?}"),
+    }
+}
+
+fn read_kind(e: &crate::ConfigError) -> SerdeProblem {
+    match &e.problem {
+        Problem::Read { kind, .. } => *kind,
+        p => panic!("expected a read problem, got {p:?}"),
+    }
+}
+
+#[test]
+fn default_is_valid() {
+    Scenario::default().validate().unwrap();
+}
+
+#[test]
+fn bad_field_is_named() {
+    let mut s = Scenario::default();
+    s.guideway.spans = 0;
+    let e = s.validate().unwrap_err();
+    assert_eq!(e.path.as_str(), "guideway.spans");
+    assert!(matches!(e.problem, Problem::OutOfRange { value, .. } if value == 0.0));
+    let mut s = Scenario::default();
+    s.wind.lift.alpha_deg = vec![0.0, -1.0, 2.0];
+    let e = s.validate().unwrap_err();
+    assert_eq!(e.path.as_str(), "wind.lift.alpha_deg[1]");
+}
+
+#[test]
+fn seed_abc_names_seed() {
+    let e = config_error("", &["seed=abc"]);
+    assert_eq!(e.path.as_str(), "seed");
+    assert_eq!(read_kind(&e), SerdeProblem::WrongType);
+    assert!(e.to_string().contains("`seed`"), "{e}");
+}
+
+#[test]
+fn bad_enum_names_the_field() {
+    let e = config_error("", &["controller.loop=bogus"]);
+    assert_eq!(e.path.as_str(), "controller.loop");
+    assert_eq!(read_kind(&e), SerdeProblem::UnknownVariant);
+    assert!(!e.to_string().contains("NaN"), "{e}");
+}
+
+#[test]
+fn empty_value_names_the_field() {
+    let e = config_error("", &["speed_kmh="]);
+    assert_eq!(e.path.as_str(), "speed_kmh");
+    assert_eq!(read_kind(&e), SerdeProblem::WrongType);
+}
+
+#[test]
+fn long_name_is_too_long() {
+    let name = "x".repeat(65);
+    let e = config_error(&format!("name = \"{name}\""), &[]);
+    assert_eq!(e.path.as_str(), "name");
+    assert_eq!(e.problem, Problem::TooLong { len: 65, max: 64 });
+    // 64 bytes are fine
+    from_toml_str(&format!("name = \"{}\"", "x".repeat(64)), &[]).unwrap();
+}
+
+#[test]
+fn string_for_a_number_names_the_path() {
+    let e = config_error("[guideway]\nspan_length_m = \"long\"\n", &[]);
+    assert_eq!(e.path.as_str(), "guideway.span_length_m");
+    assert_eq!(read_kind(&e), SerdeProblem::WrongType);
+    let e = config_error("speed_kmh = \"fast\"", &[]);
+    assert_eq!(e.path.as_str(), "speed_kmh");
+}
+
+#[test]
+fn overflow_names_the_path() {
+    let e = config_error("", &["guideway.spans=5000000000"]);
+    assert_eq!(e.path.as_str(), "guideway.spans");
+    assert_eq!(read_kind(&e), SerdeProblem::InvalidValue);
+    let e = config_error("", &["seed=-1"]);
+    assert_eq!(e.path.as_str(), "seed");
+}
+
+#[test]
+fn unknown_key_is_named() {
+    let e = config_error("[guideway]\nspanz = 3\n", &[]);
+    assert!(e.to_string().contains("spanz"), "{e}");
+    assert_eq!(read_kind(&e), SerdeProblem::UnknownKey);
+    let e = config_error("", &["controller.lqr.chii=3"]);
+    assert_eq!(e.path.as_str(), "controller.lqr.chii");
+    assert_eq!(e.problem, Problem::NoSuchKey);
+}
+
+#[test]
+fn fault_entries_are_named() {
+    let e = config_error("[[faults]]\nkind = \"amplifier_dead\"\nmagnet = 9\n", &[]);
+    assert_eq!(e.path.as_str(), "faults[0].magnet");
+    let e = config_error("[[faults]]\nkind = \"can_frame_loss\"\n", &[]);
+    assert_eq!(e.path.as_str(), "faults[0].rate");
+    assert!(matches!(e.problem, Problem::Required { .. }));
+    let e = config_error("[[faults]]\nkind = \"melt\"\n", &[]);
+    assert_eq!(e.path.as_str(), "faults[0].kind");
+    assert_eq!(read_kind(&e), SerdeProblem::UnknownVariant);
+}
+
+#[test]
+fn run_length_is_checked_with_the_field_and_the_limit() {
+    let e = config_error("", &["speed_kmh=0.001"]);
+    assert_eq!(e.path.as_str(), "speed_kmh");
+    assert!(matches!(e.problem, Problem::TickCount { max, .. } if max == crate::MAX_TICKS));
+    assert!(e.to_string().contains("ticks"), "{e}");
+    from_toml_str("", &["sim.duration_s=1e5".into()]).unwrap();
+}
+
+#[test]
+fn law_and_loop_error_carries_no_number() {
+    let e = config_error("", &["controller.law=gap", "controller.loop=paper"]);
+    assert_eq!(e.path.as_str(), "controller.law");
+    assert!(matches!(e.problem, Problem::NotAllowed { .. }));
+    assert!(!e.to_string().contains("NaN"), "{e}");
+}
+
+#[test]
+fn fields_table_matches_the_serde_names() {
+    // every declared name of every section appears in the serialised default
+    let v = toml::Value::try_from(Scenario::default()).unwrap();
+    let controller = v.get("controller").unwrap();
+    for f in crate::ControllerConfig::FIELDS {
+        assert!(controller.get(f.name).is_some(), "{}", f.name);
+    }
+    assert_eq!(crate::ControllerConfig::NAMES.loop_form, "loop");
+}
