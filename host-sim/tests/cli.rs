@@ -79,6 +79,38 @@ fn bad_set_key_range_and_file_are_clear_errors() {
     assert!(e.contains("wind.lift.alpha_deg[1]"), "{e}");
 }
 
+/// `check` names the TOML path of every bad value (issue 12 item 5), and rejects what `run`
+/// would reject (the tick count) with the field and the limit.
+#[test]
+fn check_names_the_field_of_every_bad_value() {
+    let ems = configs().join("ems-mg.toml");
+    let ems = ems.to_str().unwrap();
+    for (set, path) in [
+        ("seed=abc", "`seed`"),
+        ("controller.loop=bogus", "`controller.loop`"),
+        ("speed_kmh=", "`speed_kmh`"),
+        ("guideway.spans=5000000000", "`guideway.spans`"),
+        ("speed_kmh=0.001", "`speed_kmh`"),
+        ("controller.law=bogus", "`controller.law`"),
+    ] {
+        let e = fails(&["check", ems, "--set", set]);
+        assert!(e.contains(path), "--set {set}: {e}");
+        assert!(!e.contains("NaN"), "--set {set}: {e}");
+    }
+    let e = fails(&["check", ems, "--set", "speed_kmh=0.001"]);
+    assert!(e.contains("100000000"), "the limit: {e}");
+    let dir = tmp("long-name");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("long.toml");
+    std::fs::write(&file, format!("name = \"{}\"\n", "n".repeat(65))).unwrap();
+    let e = fails(&["check", file.to_str().unwrap()]);
+    assert!(e.contains("`name`") && e.contains("64"), "{e}");
+    std::fs::write(&file, "[magnets]\nnominal_gap_m = \"small\"\n").unwrap();
+    let e = fails(&["check", file.to_str().unwrap()]);
+    assert!(e.contains("`magnets.nominal_gap_m`"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 #[test]
 fn modal_prints_closed_form_frequencies() {
     let out = host_sim()

@@ -64,11 +64,8 @@ impl Irregularity {
         }
         let d_omega = (cfg.omega_max_radpm - cfg.omega_min_radpm) / n as f64;
         let omega_first = cfg.omega_min_radpm + 0.5 * d_omega;
-        // grid fine enough for linear interpolation at Ω_max (≤ 1/16 of the shortest wavelength)
-        let dx_target = (2.0 * core::f64::consts::PI / cfg.omega_max_radpm / 16.0).min(0.05);
-        let m_needed = (2.0 * core::f64::consts::PI / (d_omega * dx_target)).ceil() as usize;
-        let m = m_needed.max(n).next_power_of_two();
-        if m > (1 << 24) {
+        let m = maglev_scenario::bounds::irregularity_grid_points(cfg);
+        if m > maglev_scenario::bounds::MAX_IRREGULARITY_POINTS {
             return Err(PlantError::Invalid(format!(
                 "irregularity: the FFT grid would need {m} points; reduce \
                  irregularity.frequencies or raise omega_max_radpm/omega_min_radpm"

@@ -135,6 +135,15 @@ pub enum Problem {
         /// The most allowed.
         max: u64,
     },
+    /// A generated input (turbulence field, irregularity grid) would exceed its memory bound.
+    TooLarge {
+        /// What would be too large, in words.
+        what: &'static str,
+        /// Its size.
+        size: f64,
+        /// The most allowed.
+        max: usize,
+    },
     /// The value cannot be read as the field's type (serde's message).
     Read {
         /// The kind of failure.
@@ -178,6 +187,9 @@ impl fmt::Display for Problem {
                 "gives a run of {ticks} control ticks: allowed 1 ..= {max} (sim.duration_s / \
                  sim.control_period_s)"
             ),
+            Problem::TooLarge { what, size, max } => {
+                write!(f, "gives {size} {what}: allowed at most {max}")
+            }
             Problem::Read { message, .. } => write!(f, "cannot be read: {message}"),
             Problem::NoSuchKey => {
                 f.write_str("is no scenario field (keys are TOML paths, e.g. `controller.lqr.chi`)")

@@ -21,6 +21,7 @@
 //! `impl Rules`, naming fields through `Section::NAMES.field`. A new enum type needs
 //! `no_check!(Type)`.
 
+pub mod bounds;
 pub mod controller;
 pub mod derived;
 pub mod error;

@@ -58,11 +58,12 @@ section! {
 
 impl Rules for Scenario {
     /// The rules across sections: the safe voltage within the amplifier's range, fault magnets
-    /// among the K, and a run the plant can count.
+    /// among the K, a run the plant can count, generated inputs within their memory bounds.
     fn rules(&self, at: &Path) -> Result<(), ConfigError> {
         self.safe_voltage_rule(at)?;
         self.fault_magnet_rule(at)?;
-        self.tick_count_rule(at)
+        self.tick_count_rule(at)?;
+        crate::bounds::check(self, at)
     }
 }
 

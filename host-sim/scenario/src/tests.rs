@@ -138,3 +138,48 @@ fn fields_table_matches_the_serde_names() {
     }
     assert_eq!(crate::ControllerConfig::NAMES.loop_form, "loop");
 }
+
+#[test]
+fn generated_inputs_beyond_their_memory_bound_are_named() {
+    let e = config_error(
+        "",
+        &[
+            "wind.enabled=true",
+            "wind.time_step_s=0.001",
+            "wind.frequency_step_hz=0.00025",
+            "sim.duration_s=1e4",
+        ],
+    );
+    assert_eq!(e.path.as_str(), "wind.points");
+    assert!(
+        matches!(e.problem, Problem::TooLarge { max, .. } if max == crate::bounds::MAX_FIELD_VALUES)
+    );
+    let e = config_error(
+        "",
+        &[
+            "wind.enabled=true",
+            "wind.time_step_s=0.001",
+            "wind.frequency_step_hz=1e-5",
+        ],
+    );
+    assert_eq!(e.path.as_str(), "wind.frequency_step_hz");
+    let e = config_error(
+        "",
+        &[
+            "irregularity.enabled=true",
+            "irregularity.frequencies=100000",
+            "irregularity.omega_min_radpm=19",
+            "irregularity.omega_max_radpm=20",
+        ],
+    );
+    assert_eq!(e.path.as_str(), "irregularity.frequencies");
+    // the same numbers with the generator off are not generated, so not bounded
+    from_toml_str(
+        "",
+        &[
+            "wind.time_step_s=0.001".into(),
+            "wind.frequency_step_hz=1e-5".into(),
+        ],
+    )
+    .unwrap();
+}

@@ -26,10 +26,9 @@ use rustfft::num_complex::Complex;
 use crate::WindError;
 use crate::spectrum::{WindSpectrum, coherence_factor, neighbour_factors};
 
-/// Largest number of time samples in one period (M = ⌈1/(Δf Δt)⌉) that we accept.
-pub const MAX_PERIOD_SAMPLES: usize = 1 << 22;
-/// Largest number of stored values (points × time samples) that we accept.
-pub const MAX_FIELD_VALUES: usize = 1 << 27;
+/// The field's memory bounds, defined beside the scenario (its validation checks them).
+pub use maglev_scenario::bounds::{MAX_FIELD_VALUES, MAX_PERIOD_SAMPLES};
+use maglev_scenario::bounds::{wind_period_samples, wind_stored_samples as stored_samples};
 
 /// A generated turbulence field w(x, t) (Eq. 23), sampled on points × time steps.
 ///
@@ -56,8 +55,7 @@ pub struct WindField {
 /// paper's Δf = 0.002 Hz, Δt = 0.1 s).
 pub fn grid(cfg: &WindConfig) -> Result<(usize, f64), WindError> {
     check_config(cfg)?;
-    let m_real = 1.0 / (cfg.frequency_step_hz * cfg.time_step_s);
-    let m = (m_real - 1e-9 * m_real).ceil().max(1.0);
+    let m = wind_period_samples(cfg);
     if m > MAX_PERIOD_SAMPLES as f64 {
         return Err(WindError::Invalid(format!(
             "wind.frequency_step_hz × wind.time_step_s = {:e} gives {m:e} samples per period \
@@ -152,17 +150,6 @@ fn harmonics(cfg: &WindConfig) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
         a.push(spec.decay_exponent(n, cfg.point_spacing_m));
     }
     (freq, amp, a)
-}
-
-/// Number of stored samples for `duration_s`: the whole period M if the run is at least that
-/// long, else ⌈duration/Δt⌉ + 1 (so that `at` never needs a sample past the end).
-fn stored_samples(m: usize, dt: f64, duration_s: f64) -> usize {
-    let need = (duration_s / dt).ceil() + 1.0;
-    if need >= m as f64 {
-        m
-    } else {
-        (need as usize).max(2).min(m)
-    }
 }
 
 impl WindField {
