@@ -13,7 +13,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rustfft::{FftPlanner, num_complex::Complex};
 
-use crate::PlantError;
+use crate::{PlantError, Unusable};
 
 /// Stream id of the irregularity phases in the seeded ChaCha8 generator.
 const IRREGULARITY_STREAM: u64 = 0x1_77e6;
@@ -57,19 +57,19 @@ impl Irregularity {
                 != Some(core::cmp::Ordering::Greater)
             || !(span.is_finite() && span > 0.0)
         {
-            return Err(PlantError::Invalid(format!(
-                "irregularity: frequencies = {n}, omega range [{}, {}], extent {span} m unusable",
-                cfg.omega_min_radpm, cfg.omega_max_radpm
-            )));
+            return Err(Unusable::IrregularityBand {
+                frequencies: n,
+                omega_min_radpm: cfg.omega_min_radpm,
+                omega_max_radpm: cfg.omega_max_radpm,
+                extent_m: span,
+            }
+            .into());
         }
         let d_omega = (cfg.omega_max_radpm - cfg.omega_min_radpm) / n as f64;
         let omega_first = cfg.omega_min_radpm + 0.5 * d_omega;
         let m = maglev_scenario::bounds::irregularity_grid_points(cfg);
         if m > maglev_scenario::bounds::MAX_IRREGULARITY_POINTS {
-            return Err(PlantError::Invalid(format!(
-                "irregularity: the FFT grid would need {m} points; reduce \
-                 irregularity.frequencies or raise omega_max_radpm/omega_min_radpm"
-            )));
+            return Err(Unusable::IrregularityGrid(m).into());
         }
         let dx = 2.0 * core::f64::consts::PI / (m as f64 * d_omega);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);

@@ -74,7 +74,7 @@ pub const LOW_MODE_LIMIT_HZ: f64 = 100.0;
 pub enum PlantError {
     /// The scenario cannot be simulated.
     #[error("plant: {0}")]
-    Invalid(String),
+    Invalid(#[from] Unusable),
     /// The scenario failed validation ([`Plant::from_scenario`]).
     #[error("plant: {0}")]
     Config(#[from] maglev_scenario::ConfigError),
@@ -84,6 +84,60 @@ pub enum PlantError {
     /// `advance` was called after the run finished or stopped.
     #[error("plant: the run is over (finished at t_end or stopped by an event) at tick {0}")]
     Finished(u32),
+}
+
+/// What makes numbers unusable to the plant (beyond the scenario's validation, or given
+/// directly to a model's constructor).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum Unusable {
+    /// K outside 1..=MAX_MAGNETS.
+    #[error("vehicle.magnet_positions_m: {0} magnets (1..={max})", max = maglev_shared::MAX_MAGNETS)]
+    MagnetCount(usize),
+    /// Eq. 18 as printed divides by d_k.
+    #[error(
+        "guideway.load_form = \"paper\" divides M_z by d_k (Eq. 18): no magnet may sit at d_k = 0"
+    )]
+    PaperLoadAtZero,
+    /// The span model's constants are not positive and finite.
+    #[error(
+        "span model: L = {length_m}, EI = {flexural_rigidity_nm2}, m = {mass_per_m_kgpm}, \
+         c = {damping_nspm2}, modes = {modes}, h = {step_s} must be positive and finite"
+    )]
+    SpanModel {
+        /// L [m].
+        length_m: f64,
+        /// EI [N·m²].
+        flexural_rigidity_nm2: f64,
+        /// m [kg/m].
+        mass_per_m_kgpm: f64,
+        /// c [N·s/m²].
+        damping_nspm2: f64,
+        /// Modes.
+        modes: usize,
+        /// Step h [s].
+        step_s: f64,
+    },
+    /// The irregularity's band or extent is empty.
+    #[error(
+        "irregularity: frequencies = {frequencies}, omega range [{omega_min_radpm}, \
+         {omega_max_radpm}], extent {extent_m} m unusable"
+    )]
+    IrregularityBand {
+        /// Spatial frequencies.
+        frequencies: usize,
+        /// Ω_min [rad/m].
+        omega_min_radpm: f64,
+        /// Ω_max [rad/m].
+        omega_max_radpm: f64,
+        /// Extent of the profile [m].
+        extent_m: f64,
+    },
+    /// The irregularity's FFT grid beyond its bound.
+    #[error(
+        "irregularity: the FFT grid would need {0} points; reduce irregularity.frequencies or \
+         raise omega_max_radpm/omega_min_radpm"
+    )]
+    IrregularityGrid(usize),
 }
 
 /// Options of the plant that are not part of the scenario file.

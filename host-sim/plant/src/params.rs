@@ -10,7 +10,7 @@ use crate::coils::CoilConsts;
 use crate::geometry::Geometry;
 use crate::loop_closure::LoopClosure;
 use crate::paper_loop::PaperLaw;
-use crate::{PlantError, PlantOptions};
+use crate::{PlantError, PlantOptions, Unusable};
 
 /// Constants of one run.
 #[derive(Clone, Debug)]
@@ -48,18 +48,12 @@ impl Params {
     ) -> Result<(Self, LoopClosure), PlantError> {
         let k = dv.magnet_count;
         if k == 0 || k > MAX_MAGNETS {
-            return Err(PlantError::Invalid(format!(
-                "vehicle.magnet_positions_m: {k} magnets (1..={MAX_MAGNETS})"
-            )));
+            return Err(Unusable::MagnetCount(k).into());
         }
         let d: Vec<f64> = s.vehicle.magnet_positions_m.iter().copied().collect();
         let paper_load = s.guideway.load_form == GuidewayLoadForm::Paper;
         if paper_load && d.iter().any(|x| x.abs() < 1e-9) {
-            return Err(PlantError::Invalid(
-                "guideway.load_form = \"paper\" divides M_z by d_k (Eq. 18): no magnet may sit \
-                 at d_k = 0"
-                    .into(),
-            ));
+            return Err(Unusable::PaperLoadAtZero.into());
         }
         let period = s.sim.control_period_s;
         let (lqr_pos, lqr_vel) = lqr_gains(dv.total_mass_kg, s.controller.lqr.chi);

@@ -229,10 +229,15 @@ impl SpanModel {
             && damping_nspm2 >= 0.0
             && modes >= 1)
         {
-            return Err(crate::PlantError::Invalid(format!(
-                "span model: L = {length_m}, EI = {flexural_rigidity_nm2}, m = {mass_per_m_kgpm}, \
-                 c = {damping_nspm2}, modes = {modes}, h = {step_s} must be positive and finite"
-            )));
+            return Err(crate::Unusable::SpanModel {
+                length_m,
+                flexural_rigidity_nm2,
+                mass_per_m_kgpm,
+                damping_nspm2,
+                modes,
+                step_s,
+            }
+            .into());
         }
         let root = (flexural_rigidity_nm2 / mass_per_m_kgpm).sqrt();
         let cm = damping_nspm2 / mass_per_m_kgpm;

@@ -19,7 +19,10 @@
 //! "…", rule;` with `closed(lo, hi)`, `open(lo, hi)` (lo excluded), `max_len(n)`,
 //! `count(min, max)` or `any()`); a rule relating it to other fields goes in the section's
 //! `impl Rules`, naming fields through `Section::NAMES.field`. A new enum type needs
-//! `no_check!(Type)`.
+//! `no_check!(Type)`; a new section is a `section!` block, an `impl Rules` and a field of its
+//! parent. A new `[[faults]]` kind is a [`FaultKind`] variant naming its parameters in
+//! [`FaultKind::params`]; a new fault parameter is an `Option` line in `FaultConfig`'s block
+//! and a line in `FaultConfig::optional_params`.
 
 pub mod bounds;
 pub mod controller;

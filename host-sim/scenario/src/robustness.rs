@@ -57,11 +57,14 @@ pub enum FaultKind {
 }
 
 impl FaultKind {
-    /// Which optional parameters this kind takes: (`magnet`, `rate`).
-    pub fn takes(self) -> (bool, bool) {
+    /// The optional parameters of [`FaultConfig`] this kind takes, by TOML name; every other
+    /// optional parameter must be absent. A new kind names its parameters here.
+    pub fn params(self) -> &'static [&'static str] {
+        const MAGNET: &[&str] = &[FaultConfig::NAMES.magnet];
+        const RATE: &[&str] = &[FaultConfig::NAMES.rate];
         match self {
-            FaultKind::AmplifierDead => (true, false),
-            FaultKind::CanFrameLoss => (false, true),
+            FaultKind::AmplifierDead => MAGNET,
+            FaultKind::CanFrameLoss => RATE,
         }
     }
 }
@@ -89,16 +92,23 @@ section! {
     }
 }
 
+impl FaultConfig {
+    /// Each optional parameter: its TOML name, whether it is given, and what it must be when
+    /// required. A new optional parameter adds its line here (and its `section!` line above).
+    fn optional_params(&self) -> [(&'static str, bool, &'static str); 2] {
+        [
+            (Self::NAMES.magnet, self.magnet.is_some(), "0..K-1"),
+            (Self::NAMES.rate, self.rate.is_some(), "0..=1"),
+        ]
+    }
+}
+
 impl Rules for FaultConfig {
-    /// `magnet` and `rate` are given exactly when the kind takes them.
+    /// The optional parameters are given exactly when the kind takes them.
     fn rules(&self, at: &Path) -> Result<(), ConfigError> {
-        let (magnet, rate) = self.kind.takes();
-        let given = [
-            (Self::NAMES.magnet, magnet, self.magnet.is_some(), "0..K-1"),
-            (Self::NAMES.rate, rate, self.rate.is_some(), "0..=1"),
-        ];
-        for (name, takes, is_given, rule) in given {
-            let problem = match (takes, is_given) {
+        let takes = self.kind.params();
+        for (name, given, rule) in self.optional_params() {
+            let problem = match (takes.contains(&name), given) {
                 (true, false) => Problem::Required { rule },
                 (false, true) => Problem::NotAllowed {
                     rule: "absent for this kind",

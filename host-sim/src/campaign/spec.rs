@@ -380,8 +380,13 @@ mod tests {
     fn spec(text: &str) -> Result<Campaign, SpecError> {
         let dir = std::env::temp_dir().join(format!("maglev-spec-test-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        std::fs::write(dir.join("a.toml"), "name = \"a\"\n").unwrap();
-        std::fs::write(dir.join("b.toml"), "name = \"b\"\n").unwrap();
+        // Tests run in parallel in one process and share `dir`: a plain rewrite could let
+        // another test read (and hash) a truncated file, so each file is replaced atomically.
+        for (file, text) in [("a.toml", "name = \"a\"\n"), ("b.toml", "name = \"b\"\n")] {
+            let tmp = dir.join(format!("{file}.{:?}.tmp", std::thread::current().id()));
+            std::fs::write(&tmp, text).unwrap();
+            std::fs::rename(&tmp, dir.join(file)).unwrap();
+        }
         Campaign::from_str(text, &dir.join("spec.toml"), &dir)
     }
 
