@@ -100,8 +100,8 @@ pub struct RunResult {
     pub stopped_by_event: bool,
     /// The run was stopped by [`RunOptions::stop`] (an interrupt) before its end.
     pub interrupted: bool,
-    /// The first tick whose command carried a fault bit, hold or safe ramp (the controller's
-    /// safety logic acted), if any.
+    /// The first tick whose command was a safety trip (`status::command::TRIP`: a data fault
+    /// or the safe ramp; a bridged hold over a lost frame is not one), if any.
     pub safety_trip_tick: Option<u64>,
 }
 
@@ -321,7 +321,9 @@ fn run_inner(
         ticks_planned,
         magnets: scenario.magnet_count() as u32,
         faults: crate::faults::FaultPlan::from_scenario(scenario),
+        sensor_faults: None,
     };
+    tl.sensor_faults = tl.faults.sensor_faults();
     let period_ns = (scenario.sim.control_period_s * 1e9).round() as u64;
     let start = Instant::now();
     let (mut end, lateness) = match opts.mode {
@@ -383,6 +385,8 @@ struct TickLoop<'a> {
     magnets: u32,
     /// Plant-side faults (`[[faults]]`), applied to each command before the plant sees it.
     faults: crate::faults::FaultPlan,
+    /// Sensor faults (`[[faults]]`), applied to each sample before the link sees it.
+    sensor_faults: Option<crate::faults::SensorFaults>,
 }
 
 /// How the tick loop ended.
@@ -395,10 +399,9 @@ struct LoopEnd {
     safety_trip_tick: Option<u64>,
 }
 
-/// Command status bits that mean the controller's safety logic acted.
-const SAFETY_BITS: u32 = maglev_shared::status::command::ANY_FAULT
-    | maglev_shared::status::command::HOLDING
-    | maglev_shared::status::command::SAFE_RAMP;
+/// Command status bits that mean the controller's safety logic tripped (a bridged hold over a
+/// lost frame does not: `maglev_firmware::controller`, "What is a trip").
+const SAFETY_BITS: u32 = maglev_shared::status::command::TRIP;
 
 /// The tick loop, the same under every pacing policy.
 fn run_ticks<P: Pacing>(tl: &mut TickLoop<'_>, pacing: &mut P) -> LoopEnd {
@@ -415,9 +418,15 @@ fn run_ticks<P: Pacing>(tl: &mut TickLoop<'_>, pacing: &mut P) -> LoopEnd {
         }
         let lateness_ns = pacing.start_tick(tick);
         let tick_start = Instant::now();
-        let sample = tl.plant.sense();
+        let mut sample = tl.plant.sense();
+        if let Some(f) = tl.sensor_faults.as_mut() {
+            f.apply(&mut sample);
+        }
+        let stalled = tl.faults.stalled(sample.tick);
         let (command, command_late) = match tl.link.as_deref_mut() {
             None => (last_cmd, false),
+            // A stalled plant side sends nothing; the amplifiers hold the last command.
+            Some(_) if stalled => (last_cmd, true),
             Some(l) => match exchange(l, &sample, tick, tick_start, pacing, tl.link_name) {
                 Ok(Some(c)) => (c, false),
                 Ok(None) => (last_cmd, true),

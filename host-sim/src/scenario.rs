@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use maglev_scenario::ValidScenario;
+use maglev_scenario::{Scenario, ValidScenario};
 
 pub use maglev_scenario::{apply_set, is_known_key};
 
@@ -26,6 +26,12 @@ fn designed(scenario: ValidScenario) -> Result<ValidScenario> {
     crate::design::with_designed_gains(scenario).context("controller.gap")
 }
 
+/// A scenario as TOML text that [`from_toml_str`] reads back to the same scenario (floats in
+/// shortest round-trip form), e.g. the effective scenario of a run recorded in its MCAP.
+pub fn to_toml(s: &Scenario) -> Result<String> {
+    toml::to_string(s).context("cannot write the scenario as TOML")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -41,6 +47,13 @@ mod tests {
         assert_eq!(s.controller.loop_form, maglev_scenario::LoopForm::Paper);
         let s = from_toml_str("", &["sim.duration_s=2.5".into()]).unwrap();
         assert_eq!(s.sim.duration_s, Some(2.5));
+    }
+
+    #[test]
+    fn toml_round_trips_the_scenario() {
+        let s = from_toml_str("speed_kmh = 333.3\n", &["controller.lqr.chi=0.1".into()]).unwrap();
+        let back = from_toml_str(&to_toml(&s).unwrap(), &[]).unwrap();
+        assert_eq!(back, s);
     }
 
     #[test]

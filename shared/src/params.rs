@@ -81,6 +81,8 @@ pub struct ControllerParams {
     pub gap_flux_tau_s: f32,
     /// Heave acceleration command limit [m/s²] (pitch: divided by max |d_k|).
     pub gap_accel_limit_mps2: f32,
+    /// Bandwidth of the heave force observer [Hz] (0 = off).
+    pub gap_force_observer_hz: f32,
     /// Coil resistance R0 [Ω] (Eq. 4).
     pub resistance_ohm: f32,
     /// Γ0 [H·m] (Eq. 4).

@@ -120,6 +120,9 @@ section! {
         delay_ticks: u32 = 1, unit "ticks", closed(0.0, 1.0);
         /// Limit of each modal acceleration command (heave; pitch: divided by max |d_k|) [m/s²].
         accel_limit_mps2: f64 = 4.9, unit "m/s²", open(0.0, 9.81);
+        /// Bandwidth of the heave force observer (accelerometer vs the measured forces; it learns
+        /// a weight or κ0 error, or a steady lift, within ~1/(2π f) s) [Hz] (0 = off).
+        force_observer_hz: f64 = 20.0, unit "Hz", closed(0.0, 100.0);
         /// Gains (k_int, k_gap, k_vel, k_acc, k_prev) given directly instead of designed.
         gains: Option<[f64; 5]> = None, unit "-", closed(-1e9, 1e9);
     }

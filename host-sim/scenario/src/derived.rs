@@ -111,6 +111,7 @@ pub fn controller_params(s: &ValidScenario) -> ControllerParams {
         gap_k_prev: gap[4] as f32,
         gap_flux_tau_s: c.gap.flux_tau_s as f32,
         gap_accel_limit_mps2: c.gap.accel_limit_mps2 as f32,
+        gap_force_observer_hz: c.gap.force_observer_hz as f32,
         resistance_ohm: s.magnets.resistance_ohm as f32,
         inductance_hm: d.inductance_hm as f32,
         kappa0: d.kappa0 as f32,

@@ -52,20 +52,62 @@ pub enum FaultKind {
     /// Magnet `magnet`'s amplifier delivers 0 V whatever it is commanded.
     AmplifierDead,
     /// Each CAN frame of the `can-loopback` link (both directions) is lost with probability
-    /// `rate` (seeded).
+    /// `rate` (seeded); `rate = 1` over a short window is a burst.
     CanFrameLoss,
+    /// Magnet `magnet`'s amplifier delivers its upper voltage limit whatever it is commanded.
+    AmplifierSaturated,
+    /// Magnet `magnet`'s gap reading stays at its value of the fault's first tick.
+    GapStuck,
+    /// Magnet `magnet`'s gap reading is off by `offset_m`.
+    GapOffset,
+    /// White noise of RMS `rms_m` on magnet `magnet`'s gap reading (seeded).
+    GapNoise,
+    /// Magnet `magnet`'s gap sensor gives no reading (NaN).
+    GapDropout,
+    /// The accelerometer reading stays at its value of the fault's first tick.
+    AccelStuck,
+    /// Every CAN frame (both directions) arrives `delay_ticks` ticks late (`can-loopback`).
+    CanDelay,
+    /// Each CAN frame has one payload bit flipped with probability `rate` (seeded;
+    /// `can-loopback`).
+    CanBitFlip,
+    /// A foreign node sends a frame with an identifier outside the protocol's with probability
+    /// `rate` per received frame slot (seeded; `can-loopback`).
+    CanBabble,
+    /// The plant side stalls: no sample is sent for the fault's ticks and the amplifiers hold
+    /// the last command (a late tick as the controller sees it).
+    PlantStall,
 }
 
 impl FaultKind {
     /// The optional parameters of [`FaultConfig`] this kind takes, by TOML name; every other
     /// optional parameter must be absent. A new kind names its parameters here.
     pub fn params(self) -> &'static [&'static str] {
-        const MAGNET: &[&str] = &[FaultConfig::NAMES.magnet];
-        const RATE: &[&str] = &[FaultConfig::NAMES.rate];
+        const N: FaultNames = FaultConfig::NAMES;
+        const NONE: &[&str] = &[];
+        const MAGNET: &[&str] = &[N.magnet];
+        const RATE: &[&str] = &[N.rate];
+        const OFFSET: &[&str] = &[N.magnet, N.offset_m];
+        const NOISE: &[&str] = &[N.magnet, N.rms_m];
+        const DELAY: &[&str] = &[N.delay_ticks];
         match self {
-            FaultKind::AmplifierDead => MAGNET,
-            FaultKind::CanFrameLoss => RATE,
+            Self::AmplifierDead | Self::AmplifierSaturated | Self::GapStuck | Self::GapDropout => {
+                MAGNET
+            }
+            Self::GapOffset => OFFSET,
+            Self::GapNoise => NOISE,
+            Self::CanFrameLoss | Self::CanBitFlip | Self::CanBabble => RATE,
+            Self::CanDelay => DELAY,
+            Self::AccelStuck | Self::PlantStall => NONE,
         }
+    }
+
+    /// Whether it acts on the CAN bus (only the `can-loopback` link has one to act on).
+    pub fn is_can(self) -> bool {
+        matches!(
+            self,
+            Self::CanFrameLoss | Self::CanDelay | Self::CanBitFlip | Self::CanBabble
+        )
     }
 }
 
@@ -86,19 +128,39 @@ section! {
         /// `amplifier_dead`: the magnet (0-based, nose first).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         magnet: Option<u32> = None, unit "-", any();
-        /// `can_frame_loss`: probability a frame is lost (0..=1).
+        /// `can_frame_loss`, `can_bit_flip`, `can_babble`: probability per frame (0..=1).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         rate: Option<f64> = None, unit "-", closed(0.0, 1.0);
+        /// `gap_offset`: the offset added to the gap reading [m].
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        offset_m: Option<f64> = None, unit "m", closed(-0.05, 0.05);
+        /// `gap_noise`: RMS of the white noise on the gap reading [m].
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        rms_m: Option<f64> = None, unit "m RMS", closed(0.0, 0.01);
+        /// `can_delay`: how many ticks every frame is held back.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        delay_ticks: Option<u32> = None, unit "ticks", closed(1.0, 1000.0);
     }
 }
 
 impl FaultConfig {
     /// Each optional parameter: its TOML name, whether it is given, and what it must be when
     /// required. A new optional parameter adds its line here (and its `section!` line above).
-    fn optional_params(&self) -> [(&'static str, bool, &'static str); 2] {
+    fn optional_params(&self) -> [(&'static str, bool, &'static str); 5] {
         [
             (Self::NAMES.magnet, self.magnet.is_some(), "0..K-1"),
             (Self::NAMES.rate, self.rate.is_some(), "0..=1"),
+            (
+                Self::NAMES.offset_m,
+                self.offset_m.is_some(),
+                "-0.05..=0.05 m",
+            ),
+            (Self::NAMES.rms_m, self.rms_m.is_some(), "0..=0.01 m RMS"),
+            (
+                Self::NAMES.delay_ticks,
+                self.delay_ticks.is_some(),
+                "1..=1000 ticks",
+            ),
         ]
     }
 }

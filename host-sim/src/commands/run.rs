@@ -144,7 +144,9 @@ pub fn execute(args: Args) -> Result<()> {
         pin_cpus,
         stop: Some(interrupt.flag()),
     };
-    let mut streamer = Streamer::new(&out, scenario.sim.control_period_s, mode == Mode::Realtime);
+    let scenario_toml = crate::scenario::to_toml(&scenario)?;
+    let mut streamer = Streamer::new(&out, scenario.sim.control_period_s, mode == Mode::Realtime)
+        .with_scenario(scenario_toml);
     let result = runner::run_scenario_into(&scenario, &opts, Retention::LastRow, &mut streamer)?;
     let streamed = streamer.finish()?;
     let (summary, written) =

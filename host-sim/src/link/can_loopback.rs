@@ -24,13 +24,14 @@ use maglev_scenario::ValidScenario;
 use maglev_shared::can::LinkCounters;
 use maglev_shared::{CommandSample, SensorSample};
 
-use maglev_shared::can::handshake::{ConfigSet, Responder, is_handshake};
+use maglev_shared::can::handshake::ConfigSet;
 
 use super::can_handshake::{self, HandshakePort};
 use super::{ControllerLink, LinkError, LinkStats};
 use crate::amplifier::{self, Amplifiers, BusFrame};
 use crate::canlog::CanLog;
 use crate::ctl::can::CtlNode;
+use crate::faults::{BusFaults, BusVerdict};
 
 /// Interface name written in the `--can-log` of a `can-loopback` run.
 pub const LOOP_IFACE: &str = "loop0";
@@ -47,6 +48,16 @@ pub enum Side {
     Controller,
 }
 
+impl Side {
+    /// The end that receives what this end transmits.
+    fn other(self) -> Self {
+        match self {
+            Self::Amplifiers => Self::Controller,
+            Self::Controller => Self::Amplifiers,
+        }
+    }
+}
+
 /// An in-memory CAN bus between two ends: a frame one end transmits is received by the other
 /// (as on a real bus, a sender does not receive its own frames).
 pub struct MemBus {
@@ -58,8 +69,9 @@ pub struct MemBus {
     pub dropped: u64,
     /// Frames carried.
     pub carried: u64,
-    /// Injected random frame loss (`[[faults]]` `can_frame_loss`) and the tick it is drawn for.
-    pub loss: Option<(crate::faults::FrameLoss, u32)>,
+    /// Injected bus faults (`[[faults]]` `can_frame_loss`, `can_bit_flip`, `can_delay`,
+    /// `can_babble`), drawn for the tick set by [`MemBus::set_tick`].
+    pub faults: Option<BusFaults<Side>>,
 }
 
 impl MemBus {
@@ -72,7 +84,7 @@ impl MemBus {
             time: Duration::ZERO,
             dropped: 0,
             carried: 0,
-            loss: None,
+            faults: None,
         }))
     }
 
@@ -81,23 +93,48 @@ impl MemBus {
         self.time = time;
     }
 
+    /// The tick whose frames follow: held frames due by then arrive first.
+    pub fn set_tick(&mut self, tick: u32) {
+        let due = match self.faults.as_mut() {
+            Some(f) => {
+                f.set_tick(tick);
+                f.release()
+            }
+            None => return,
+        };
+        for (to, frame) in due {
+            self.enqueue(to, frame);
+        }
+    }
+
     fn deliver(&mut self, from: Side, frame: &BusFrame) {
         if let Some(log) = self.log.as_mut() {
             log.record(self.time, frame, frame.fd_flags());
         }
-        if let Some((loss, tick)) = self.loss.as_mut()
-            && loss.drops(*tick)
-        {
-            return; // on the wire (logged) but lost: no receiver gets it
+        let to = from.other();
+        let Some(faults) = self.faults.as_mut() else {
+            self.enqueue(to, frame.clone());
+            return;
+        };
+        // Lost frames are on the wire (logged) but no receiver gets them.
+        if let BusVerdict::Deliver { frame, foreign } = faults.on_frame(to, frame) {
+            if let Some(f) = foreign {
+                self.enqueue(to, f);
+            }
+            self.enqueue(to, frame);
         }
-        let q = match from {
-            Side::Amplifiers => &mut self.to_controller,
-            Side::Controller => &mut self.to_amplifiers,
+    }
+
+    /// Put `frame` into `to`'s receive queue (dropped and counted when it is full).
+    fn enqueue(&mut self, to: Side, frame: BusFrame) {
+        let q = match to {
+            Side::Controller => &mut self.to_controller,
+            Side::Amplifiers => &mut self.to_amplifiers,
         };
         if q.len() >= QUEUE_FRAMES {
             self.dropped += 1;
         } else {
-            q.push_back(frame.clone());
+            q.push_back(frame);
             self.carried += 1;
         }
     }
@@ -218,16 +255,18 @@ pub struct CanLoopback {
     faults: VecDeque<Fault>,
     history: VecDeque<BusFrame>,
     stats: LinkStats,
+    /// The last command the amplifiers assembled (held when a tick's command is missing).
+    held: Option<CommandSample>,
 }
 
 const LINK: &str = "can-loopback";
 
-/// The plant side's end of the in-memory bus during the handshake, with the controller's
-/// [`Responder`] answering in the same thread (nothing else runs on this bus).
+/// The plant side's end of the in-memory bus during the handshake; the controller node
+/// (its firmware `HandshakeCan`) answers in the same thread, polled while the plant side waits
+/// (nothing else runs on this bus).
 struct LoopbackHandshake<'a> {
     amp: &'a mut MemPort,
-    ctl: &'a mut MemPort,
-    responder: Responder,
+    ctl: &'a mut CtlNode<MemPort>,
 }
 
 impl HandshakePort for LoopbackHandshake<'_> {
@@ -237,13 +276,7 @@ impl HandshakePort for LoopbackHandshake<'_> {
 
     fn recv_until(&mut self, _deadline: Instant) -> Result<Option<BusFrame>, LinkError> {
         use embedded_can::nb::Can;
-        while let Ok(f) = self.ctl.receive() {
-            if is_handshake(&f) {
-                for reply in self.responder.on_frame(&f) {
-                    let _ = embedded_can::blocking::Can::transmit(&mut *self.ctl, &reply);
-                }
-            }
-        }
+        self.ctl.poll();
         Ok(self.amp.receive().ok())
     }
 }
@@ -276,18 +309,14 @@ impl CanLoopback {
         };
         let cfg = amplifier::protocol_config(scenario).map_err(protocol)?;
         let bus = MemBus::new(None);
-        bus.borrow_mut().loss = crate::faults::FaultPlan::from_scenario(scenario)
-            .frame_loss()
-            .map(|l| (l, 0));
+        bus.borrow_mut().faults = crate::faults::FaultPlan::from_scenario(scenario).bus_faults();
         let mut node =
             CtlNode::new(controller, MemPort::new(&bus, Side::Controller)).map_err(protocol)?;
         let mut amp_port = MemPort::new(&bus, Side::Amplifiers);
         let own: ConfigSet = amplifier::config_set(scenario).map_err(protocol)?;
-        let theirs: ConfigSet = amplifier::config_set(controller).map_err(protocol)?;
         let mut hs = LoopbackHandshake {
             amp: &mut amp_port,
-            ctl: node.port_mut(),
-            responder: Responder::new(theirs),
+            ctl: &mut node,
         };
         can_handshake::plant_side(&mut hs, &own, LINK, Duration::from_secs(1), "in-process")?;
         if let Some(p) = can_log {
@@ -315,6 +344,7 @@ impl CanLoopback {
             faults: VecDeque::new(),
             history: VecDeque::new(),
             stats: LinkStats::default(),
+            held: None,
         })
     }
 
@@ -392,9 +422,7 @@ impl ControllerLink for CanLoopback {
 
     fn send(&mut self, sample: &SensorSample) -> Result<(), LinkError> {
         self.bus.borrow_mut().set_time(self.period * sample.tick);
-        if let Some((_, tick)) = self.bus.borrow_mut().loss.as_mut() {
-            *tick = sample.tick;
-        }
+        self.bus.borrow_mut().set_tick(sample.tick);
         let frames = self
             .amps
             .encode(sample)
@@ -437,6 +465,13 @@ impl ControllerLink for CanLoopback {
         }
         if answer.is_some() {
             self.stats.commands_received += 1;
+            self.held = answer;
+        } else if self.held.is_some() {
+            // In-process nothing else can arrive: the command frames of this tick were lost or
+            // held back on the bus, and the amplifiers keep driving their last command, as real
+            // ones do (counted as an answer to an old tick).
+            self.stats.commands_late += 1;
+            answer = self.held;
         }
         let (c, a) = (self.node.counters(), self.amps.counters());
         self.stats.lost = u64::from(c.lost) + u64::from(a.lost);
