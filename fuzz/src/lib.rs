@@ -3,9 +3,9 @@
 
 use embedded_can::{ExtendedId, Frame, Id, StandardId};
 use maglev_firmware::controller::Controller;
+use maglev_scenario::{LawForm, Scenario};
 use maglev_shared::can::frames::FD_LENGTHS;
 use maglev_shared::can::{BusMode, ProtocolConfig, RawFrame};
-use maglev_scenario::{LawForm, Scenario};
 use maglev_shared::params::ControllerParams;
 use maglev_shared::{CommandSample, MAX_MAGNETS, SensorSample};
 
@@ -106,6 +106,9 @@ pub fn controller(b: &mut Bytes) -> (Controller, ControllerParams) {
         s.controller.law = LawForm::Gap;
         s.controller.gap.gains = Some([40.0, 2.0e4, 600.0, 5.0, 0.3]);
     }
+    let s = s
+        .validate()
+        .unwrap_or_else(|e| unreachable!("the fuzz controller's scenario is valid: {e}"));
     let p = maglev_scenario::controller_params(&s);
     (Controller::new(p), p)
 }

@@ -183,3 +183,64 @@ fn generated_inputs_beyond_their_memory_bound_are_named() {
     )
     .unwrap();
 }
+
+#[test]
+fn the_fault_matrix_kinds_take_their_parameters_and_only_theirs() {
+    // each kind with exactly its parameters validates
+    let ok = [
+        "kind = \"amplifier_saturated\"\nmagnet = 1",
+        "kind = \"gap_stuck\"\nmagnet = 0",
+        "kind = \"gap_offset\"\nmagnet = 2\noffset_m = -0.002",
+        "kind = \"gap_noise\"\nmagnet = 3\nrms_m = 2e-4",
+        "kind = \"gap_dropout\"\nmagnet = 0",
+        "kind = \"accel_stuck\"",
+        "kind = \"can_delay\"\ndelay_ticks = 3",
+        "kind = \"can_bit_flip\"\nrate = 0.1",
+        "kind = \"can_babble\"\nrate = 0.5",
+        "kind = \"plant_stall\"\nduration_ticks = 20",
+    ];
+    for f in ok {
+        from_toml_str(&format!("[[faults]]\n{f}\n"), &[]).unwrap_or_else(|e| panic!("{f}: {e}"));
+    }
+    // a missing, a foreign and an out-of-range parameter are named
+    let cases = [
+        ("kind = \"gap_offset\"\nmagnet = 0", "faults[0].offset_m"),
+        (
+            "kind = \"gap_noise\"\nmagnet = 0\nrms_m = 0.02",
+            "faults[0].rms_m",
+        ),
+        (
+            "kind = \"can_delay\"\ndelay_ticks = 0",
+            "faults[0].delay_ticks",
+        ),
+        (
+            "kind = \"can_delay\"\ndelay_ticks = 1001",
+            "faults[0].delay_ticks",
+        ),
+        ("kind = \"accel_stuck\"\nrate = 0.1", "faults[0].rate"),
+        (
+            "kind = \"can_babble\"\nrate = 0.1\noffset_m = 0.0",
+            "faults[0].offset_m",
+        ),
+        (
+            "kind = \"gap_offset\"\nmagnet = 0\noffset_m = 0.06",
+            "faults[0].offset_m",
+        ),
+        ("kind = \"gap_stuck\"\nmagnet = 4", "faults[0].magnet"),
+    ];
+    for (f, path) in cases {
+        let e = config_error(&format!("[[faults]]\n{f}\n"), &[]);
+        assert_eq!(e.path.as_str(), path, "{f}: {e}");
+    }
+    assert!(crate::FaultKind::CanDelay.is_can() && !crate::FaultKind::PlantStall.is_can());
+}
+
+#[test]
+fn force_observer_bandwidth_is_checked() {
+    assert_eq!(Scenario::default().controller.gap.force_observer_hz, 20.0);
+    from_toml_str("", &["controller.gap.force_observer_hz=0".into()]).unwrap();
+    let e = config_error("", &["controller.gap.force_observer_hz=101"]);
+    assert_eq!(e.path.as_str(), "controller.gap.force_observer_hz");
+    let e = config_error("", &["controller.gap.force_observer_hz=-1"]);
+    assert_eq!(e.path.as_str(), "controller.gap.force_observer_hz");
+}
