@@ -191,10 +191,9 @@ mod tests {
     extern crate std;
     use super::*;
     use embedded_can::ErrorKind;
+    use maglev_scenario::Scenario;
     use maglev_shared::can::handshake::{Initiator, Mismatch};
     use maglev_shared::can::{BusMode, ProtocolConfig, RawFrame};
-    use maglev_shared::config::Scenario;
-    use maglev_shared::params::ControllerParams;
     use std::collections::VecDeque;
     use std::vec::Vec;
 
@@ -247,7 +246,7 @@ mod tests {
     }
 
     fn set_of(s: &Scenario) -> ConfigSet {
-        let p = ControllerParams::from_scenario(s);
+        let p = maglev_scenario::controller_params(&s.clone().validate().expect("valid scenario"));
         let proto = ProtocolConfig::new(BusMode::Fd, p.magnet_count, true, false).expect("K");
         ConfigSet::new(&p, &proto)
     }

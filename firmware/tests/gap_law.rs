@@ -6,8 +6,7 @@ mod common;
 
 use common::{Plant, run};
 use maglev_firmware::Controller;
-use maglev_shared::config::{LawForm, Scenario};
-use maglev_shared::params::ControllerParams;
+use maglev_scenario::{LawForm, ValidScenario};
 use maglev_shared::status::{command, sensor};
 use maglev_shared::{MAX_MAGNETS, SensorSample};
 
@@ -21,17 +20,17 @@ pub const EMS_GAINS: [f64; 5] = [
     0.5501108998337789,
 ];
 
-fn scenario() -> Scenario {
+fn scenario() -> ValidScenario {
     let mut s = common::scenario(0.0, false);
     s.controller.law = LawForm::Gap;
     s.controller.gap.gains = Some(EMS_GAINS);
-    s
+    s.validate().expect("valid scenario")
 }
 
 #[test]
 fn equilibrium_holds() {
     let s = scenario();
-    let p = ControllerParams::from_scenario(&s);
+    let p = maglev_scenario::controller_params(&s);
     let v0 = p.bias_voltage_v;
     let plant = run(
         &s,
@@ -72,7 +71,7 @@ fn steady_lift_leaves_no_steady_gap_error() {
 #[test]
 fn paper_law_drifts_under_the_same_lift() {
     // The contrast that motivates the law (NOTES #8): Eq. 5 holds the force, not the gap.
-    let mut s = scenario();
+    let mut s = scenario().into_inner();
     s.controller.law = LawForm::Paper;
     let f0 = Plant::at_rest(&s).f0;
     let plant = run(
@@ -89,7 +88,7 @@ fn anti_windup_bounds_the_integrators_while_saturated() {
     // Gaps stuck at 3 h0 (a sensor reading the car far too high) with the current rising: the
     // law wants full negative voltage; the voltages sit at the limit and the integrators stop.
     let s = scenario();
-    let p = ControllerParams::from_scenario(&s);
+    let p = maglev_scenario::controller_params(&s);
     let mut c = Controller::new(p);
     let mut sample = SensorSample::zeroed(4);
     sample.status = sensor::ACCEL_VALID;
@@ -121,7 +120,7 @@ fn anti_windup_bounds_the_integrators_while_saturated() {
 #[test]
 fn garbage_samples_give_finite_limited_outputs() {
     let s = scenario();
-    let p = ControllerParams::from_scenario(&s);
+    let p = maglev_scenario::controller_params(&s);
     let mut c = Controller::new(p);
     // xorshift: reproducible garbage, including NaN/inf bit patterns.
     let mut x = 0x9E37_79B9_7F4A_7C15u64;
@@ -170,7 +169,7 @@ fn garbage_samples_give_finite_limited_outputs() {
 /// step at t = 0, as `plant_error.*` gives the full plant). Returns the extreme and final
 /// displacements [m], the force observer's estimate and whether the safety logic tripped.
 fn plant_error_run(
-    s: &Scenario,
+    s: &ValidScenario,
     mass_scale: f64,
     kappa_scale: f64,
     ticks: u32,
@@ -179,7 +178,7 @@ fn plant_error_run(
     plant.m0 *= mass_scale;
     plant.f0 *= mass_scale;
     plant.kappa0 *= kappa_scale;
-    let mut ctl = Controller::new(ControllerParams::from_scenario(s));
+    let mut ctl = Controller::new(maglev_scenario::controller_params(s));
     let (mut worst, mut trip) = (0.0f64, false);
     for n in 0..ticks {
         let cmd = ctl.step(&plant.sense(n));
@@ -218,8 +217,9 @@ fn weight_and_kappa_errors_are_learnt_by_the_force_observer() {
 #[test]
 fn without_the_force_observer_a_heavy_car_sinks_far() {
     // The contrast: the same 20 % overweight with the observer off loses far more gap.
-    let mut s = scenario();
+    let mut s = scenario().into_inner();
     s.controller.gap.force_observer_hz = 0.0;
+    let s = s.validate().expect("valid scenario");
     let h0 = Plant::at_rest(&s).h0;
     let (worst, _, deficit, trip) = plant_error_run(&s, 1.2, 1.0, 2000);
     assert_eq!(deficit, 0.0);

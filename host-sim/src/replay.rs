@@ -11,7 +11,6 @@
 use std::path::{Path, PathBuf};
 
 use maglev_firmware::Controller;
-use maglev_shared::params::ControllerParams;
 use maglev_shared::{CommandSample, MAX_MAGNETS, SensorSample};
 
 use crate::output::mcap_log::SCENARIO_METADATA;
@@ -124,7 +123,7 @@ pub fn replay(path: &Path, sets: &[String]) -> Result<Replayed, ReplayError> {
             commands: rec.commands.len(),
         });
     }
-    let mut controller = Controller::new(ControllerParams::from_scenario(&scenario));
+    let mut controller = Controller::new(maglev_scenario::controller_params(&scenario));
     for (s, recorded) in rec.sensors.iter().zip(&rec.commands) {
         let replayed = controller.step(s);
         compare(s.tick, recorded, &replayed)?;

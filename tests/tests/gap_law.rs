@@ -4,7 +4,7 @@
 //! speeds and winds. `GAP_LAW_GRID=1 cargo test -p maglev-tests --test gap_law -- --ignored
 //! --nocapture grid` prints the full table (150–600 km/h, U ∈ {0, 15, 40}).
 use maglev_host_sim::batch::{PointResult, default_jobs, run_many};
-use maglev_shared::config::{EstimatorForm, LawForm, Scenario};
+use maglev_scenario::{EstimatorForm, LawForm, ValidScenario};
 use maglev_tests::hil_config;
 
 /// What the targets are measured on.
@@ -19,7 +19,7 @@ struct Figures {
     trip: bool,
 }
 
-fn load(file: &str, sets: &[String]) -> Scenario {
+fn load(file: &str, sets: &[String]) -> ValidScenario {
     maglev_host_sim::scenario::load(&hil_config(file), sets).unwrap()
 }
 
@@ -273,10 +273,10 @@ fn mass_and_kappa_errors_do_not_reach_contact() {
 #[test]
 fn one_percent_frame_loss_on_can_loopback_is_bridged() {
     use maglev_host_sim::runner::{LinkSpec, RunOptions, run_scenario};
-    use maglev_shared::config::{FaultConfig, FaultKind};
+    use maglev_scenario::{FaultConfig, FaultKind};
     use maglev_shared::status::command;
-    let mut s = load("ems-mg.toml", &["sim.duration_s=1.0".into()]);
-    let _ = s.faults.push(FaultConfig {
+    let mut s = load("ems-mg.toml", &["sim.duration_s=1.0".into()]).into_inner();
+    s.faults.push(FaultConfig {
         kind: FaultKind::CanFrameLoss,
         start_tick: 0,
         duration_ticks: None,
@@ -286,7 +286,7 @@ fn one_percent_frame_loss_on_can_loopback_is_bridged() {
         rms_m: None,
         delay_ticks: None,
     });
-    s.validate().unwrap();
+    let s = s.validate().unwrap();
     let r = run_scenario(&s, &RunOptions::new(LinkSpec::CanLoopback)).unwrap();
     assert!(r.error.is_none(), "{:?}", r.error);
     let holds = r

@@ -29,7 +29,7 @@ fn recorded_run(dir: &std::path::Path) -> std::path::PathBuf {
     path
 }
 
-fn toml_text(s: &maglev_shared::config::Scenario) -> String {
+fn toml_text(s: &maglev_scenario::Scenario) -> String {
     maglev_host_sim::scenario::to_toml(s).unwrap()
 }
 

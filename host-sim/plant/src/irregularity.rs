@@ -8,12 +8,12 @@
 //! On the guideway (x ≥ start) the plant uses r(x) − r(start), and r = 0 on the rigid approach
 //! ground, so the car starts in exact equilibrium and the profile is continuous (NOTES #21).
 
-use maglev_shared::config::IrregularityConfig;
+use maglev_scenario::IrregularityConfig;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rustfft::{FftPlanner, num_complex::Complex};
 
-use crate::PlantError;
+use crate::{PlantError, Unusable};
 
 /// Stream id of the irregularity phases in the seeded ChaCha8 generator.
 const IRREGULARITY_STREAM: u64 = 0x1_77e6;
@@ -164,22 +164,19 @@ impl Spectral {
                 != Some(core::cmp::Ordering::Greater)
             || !(span.is_finite() && span > 0.0)
         {
-            return Err(PlantError::Invalid(format!(
-                "irregularity: frequencies = {n}, omega range [{}, {}], extent {span} m unusable",
-                cfg.omega_min_radpm, cfg.omega_max_radpm
-            )));
+            return Err(Unusable::IrregularityBand {
+                frequencies: n,
+                omega_min_radpm: cfg.omega_min_radpm,
+                omega_max_radpm: cfg.omega_max_radpm,
+                extent_m: span,
+            }
+            .into());
         }
         let d_omega = (cfg.omega_max_radpm - cfg.omega_min_radpm) / n as f64;
         let omega_first = cfg.omega_min_radpm + 0.5 * d_omega;
-        // grid fine enough for linear interpolation at Ω_max (≤ 1/16 of the shortest wavelength)
-        let dx_target = (2.0 * core::f64::consts::PI / cfg.omega_max_radpm / 16.0).min(0.05);
-        let m_needed = (2.0 * core::f64::consts::PI / (d_omega * dx_target)).ceil() as usize;
-        let m = m_needed.max(n).next_power_of_two();
-        if m > (1 << 24) {
-            return Err(PlantError::Invalid(format!(
-                "irregularity: the FFT grid would need {m} points; reduce \
-                 irregularity.frequencies or raise omega_max_radpm/omega_min_radpm"
-            )));
+        let m = maglev_scenario::bounds::irregularity_grid_points(cfg);
+        if m > maglev_scenario::bounds::MAX_IRREGULARITY_POINTS {
+            return Err(Unusable::IrregularityGrid(m).into());
         }
         let dx = 2.0 * core::f64::consts::PI / (m as f64 * d_omega);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);

@@ -79,7 +79,7 @@ fn main() -> ExitCode {
         Cmd::Faults(a) => commands::faults::execute(a),
         Cmd::Check { scenario, sets } => {
             maglev_host_sim::scenario::load(&scenario, &sets).map(|s| {
-                println!("{s:#?}");
+                println!("{:#?}", s.scenario());
             })
         }
     };

@@ -4,7 +4,7 @@
 //! Findings: every point ran, no contact, and a_v,max under the 0.05 g ride-comfort line at
 //! every speed; then the two figures and the table of the points.
 
-use maglev_shared::config::Scenario;
+use maglev_scenario::Scenario;
 
 use super::sweep::{SweepSummary, columns, curve};
 use crate::report::{Block, Figure, Finding, Findings, Report, Section, Table, Verdict};

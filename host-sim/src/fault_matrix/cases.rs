@@ -6,7 +6,7 @@
 //! off the guideway; faults it can see must raise the named bit or counter, make the safe
 //! reaction, and recover.
 
-use maglev_shared::config::{FaultConfig, FaultKind};
+use maglev_scenario::{FaultConfig, FaultKind};
 use maglev_shared::status::command as bit;
 
 use super::Case;

@@ -13,7 +13,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use maglev_plant::Retention;
-use maglev_shared::config::{FaultConfig, Scenario};
+use maglev_scenario::{FaultConfig, Scenario};
 
 pub use expect::{Check, Counter, Detect, Expectation, Observed};
 use observe::StatusTrace;
@@ -100,11 +100,11 @@ fn run_and_check(
     opts: &MatrixOptions,
 ) -> Result<Vec<Check>, String> {
     let mut scenario = base.clone();
-    scenario
-        .faults
-        .push(case.fault.clone())
-        .map_err(|_| "the scenario already has the most [[faults]] entries".to_string())?;
-    scenario
+    if scenario.faults.len() >= maglev_scenario::MAX_FAULTS {
+        return Err("the scenario already has the most [[faults]] entries".to_string());
+    }
+    scenario.faults.push(case.fault.clone());
+    let scenario = scenario
         .validate()
         .map_err(|e| format!("the case's fault: {e}"))?;
     let mut run_opts = RunOptions::new(link.clone());

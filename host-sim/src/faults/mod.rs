@@ -1,6 +1,6 @@
 //! Faults injected into a run (issue 10 robustness; issue 12's fault campaign, `host-sim faults`).
 //!
-//! The scenario's `[[faults]]` entries (`maglev_shared::config::FaultConfig`: a kind, its
+//! The scenario's `[[faults]]` entries (`maglev_scenario::FaultConfig`: a kind, its
 //! parameters, a start tick and an optional duration) are parsed once into a [`FaultPlan`] of
 //! typed [`Fault`]s. Each kind acts where the hardware it models sits:
 //!
@@ -22,8 +22,8 @@ mod sensor;
 pub use bus::{BusFaultCounts, BusFaults, BusVerdict, FrameLoss};
 pub use sensor::SensorFaults;
 
+use maglev_scenario::{FaultConfig, FaultKind, Scenario};
 use maglev_shared::CommandSample;
-use maglev_shared::config::{FaultConfig, FaultKind, Scenario};
 
 /// One fault, with its parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -221,7 +221,9 @@ mod tests {
     use super::*;
 
     fn scenario(faults: &str) -> Scenario {
-        crate::scenario::from_toml_str(faults, &[]).unwrap()
+        crate::scenario::from_toml_str(faults, &[])
+            .unwrap()
+            .into_inner()
     }
 
     #[test]
