@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
 use maglev_scenario::WindConfig;
-use maglev_wind::analysis::{band_average, cross_periodogram, spectra};
+use maglev_wind::analysis::{Complex, band_average, cross_periodogram, spectra};
 use maglev_wind::field::grid;
 use maglev_wind::{WindField, WindSpectrum};
 use plotters::prelude::*;
@@ -121,6 +121,8 @@ fn write_csv(path: &Path, field: &WindField, duration_s: f64) -> Result<usize> {
     Ok(n)
 }
 
+/// `wind.png`: the sample PSD against Eq. 24 (left) and the sample co-coherence against Eq. 25
+/// (right), one realisation over the field's full period.
 fn plot(
     path: &Path,
     field: &WindField,
@@ -129,60 +131,124 @@ fn plot(
     seed: u64,
 ) -> Result<()> {
     let pe = |e: &dyn std::fmt::Display| anyhow!("plotting `{}`: {e}", path.display());
-    let ns = field.series.len();
     let refs: Vec<&[f64]> = field.series.iter().map(|s| s.as_slice()).collect();
-    let xs = spectra(&refs);
-    let f_lo = cfg.frequency_step_hz;
-    let f_hi = cfg.frequencies as f64 * cfg.frequency_step_hz * 1.0001;
+    let spectra = spectra(&refs);
+    let bands = Bands {
+        f_lo: cfg.frequency_step_hz,
+        f_hi: cfg.frequencies as f64 * cfg.frequency_step_hz * 1.0001,
+    };
+    let psd = psd_at_two_points(field, &spectra, spec, &bands);
+    psd.check_positive().map_err(|e| pe(&e))?;
 
     let root = BitMapBackend::new(path, (1400, 600)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| pe(&e))?;
     let root = root
-        .titled(
-            &format!(
-                "Turbulent wind (Eqs. 23–25): U = {} m/s, z = {} m, z0 = {} m, λ = {}, \
-                 {} points × {} m, seed {} — one realisation, full period {} s",
-                cfg.mean_speed_mps,
-                cfg.height_m,
-                cfg.roughness_m,
-                cfg.coherence_decay,
-                ns,
-                cfg.point_spacing_m,
-                seed,
-                field.period_s
-            ),
-            ("sans-serif", 18),
-        )
+        .titled(&title(field, cfg, seed), ("sans-serif", 18))
         .map_err(|e| pe(&e))?;
     let panels = root.split_evenly((1, 2));
+    draw_psd(&panels[0], &psd, field, &bands).map_err(|e| pe(&e))?;
+    draw_coherence(&panels[1], field, &spectra, cfg, spec, &bands).map_err(|e| pe(&e))?;
+    root.present().map_err(|e| pe(&e))?;
+    Ok(())
+}
 
-    // Left: PSD at two points, log-band averaged (10 bands per decade).
-    let (j1, j2) = if ns > 5 {
-        ((ns - 1) / 5, (ns - 1) / 2)
+type Panel<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
+type PlotError = DrawingAreaErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>;
+
+const COLOURS: [RGBColor; 2] = [RGBColor(200, 30, 30), RGBColor(30, 90, 200)];
+
+/// The frequency range of both panels and their averaging (10 log bands per decade).
+struct Bands {
+    f_lo: f64,
+    f_hi: f64,
+}
+
+impl Bands {
+    const PER_DECADE: usize = 10;
+}
+
+fn title(field: &WindField, cfg: &WindConfig, seed: u64) -> String {
+    format!(
+        "Turbulent wind (Eqs. 23–25): U = {} m/s, z = {} m, z0 = {} m, λ = {}, \
+         {} points × {} m, seed {} — one realisation, full period {} s",
+        cfg.mean_speed_mps,
+        cfg.height_m,
+        cfg.roughness_m,
+        cfg.coherence_decay,
+        field.series.len(),
+        cfg.point_spacing_m,
+        seed,
+        field.period_s
+    )
+}
+
+/// Band-averaged PSDs at two points along the line, and the target in the same bands.
+struct PsdBands {
+    points: [usize; 2],
+    centres_hz: Vec<f64>,
+    /// `[point 1, point 2, target]`.
+    means: Vec<Vec<f64>>,
+}
+
+fn positive(v: &f64) -> bool {
+    v.is_finite() && *v > 0.0
+}
+
+impl PsdBands {
+    fn y_range(&self) -> (f64, f64) {
+        let all = self.means.iter().flatten().copied().filter(positive);
+        let (lo, hi) = all.fold((f64::INFINITY, 0.0_f64), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+        (lo / 2.0, hi * 2.0)
+    }
+
+    fn check_positive(&self) -> std::result::Result<(), &'static str> {
+        let (y_lo, y_hi) = self.y_range();
+        if y_lo.is_finite() && y_hi > y_lo {
+            Ok(())
+        } else {
+            Err("the spectrum has no positive values")
+        }
+    }
+}
+
+fn psd_at_two_points(
+    field: &WindField,
+    spectra: &[Vec<Complex<f64>>],
+    spec: &WindSpectrum,
+    bands: &Bands,
+) -> PsdBands {
+    let ns = field.series.len();
+    let points = if ns > 5 {
+        [(ns - 1) / 5, (ns - 1) / 2]
     } else {
-        (0, ns - 1)
+        [0, ns - 1]
     };
-    let mut psd_sets = Vec::new();
+    let mut sets = Vec::new();
     let mut freq = Vec::new();
-    for &j in &[j1, j2] {
-        let (f, s) = cross_periodogram(&xs[j], &xs[j], field.dt_s);
-        psd_sets.push(s.iter().map(|v| v.re).collect::<Vec<f64>>());
+    for &j in &points {
+        let (f, s) = cross_periodogram(&spectra[j], &spectra[j], field.dt_s);
+        sets.push(s.iter().map(|v| v.re).collect::<Vec<f64>>());
         freq = f;
     }
-    let target: Vec<f64> = freq.iter().map(|&n| spec.psd_per_hz(n)).collect();
-    psd_sets.push(target);
-    let (centres, means) = band_average(&freq, &psd_sets, f_lo, f_hi, 10);
-    let positive = |v: &f64| v.is_finite() && *v > 0.0;
-    let all: Vec<f64> = means.iter().flatten().copied().filter(positive).collect();
-    let y_lo = all.iter().copied().fold(f64::INFINITY, f64::min) / 2.0;
-    let y_hi = all.iter().copied().fold(0.0, f64::max) * 2.0;
-    if !(y_lo.is_finite() && y_hi > y_lo) {
-        bail!(
-            "plotting `{}`: the spectrum has no positive values",
-            path.display()
-        );
+    sets.push(freq.iter().map(|&n| spec.psd_per_hz(n)).collect());
+    let (centres_hz, means) = band_average(&freq, &sets, bands.f_lo, bands.f_hi, Bands::PER_DECADE);
+    PsdBands {
+        points,
+        centres_hz,
+        means,
     }
-    let mut chart = ChartBuilder::on(&panels[0])
+}
+
+fn draw_psd(
+    panel: &Panel<'_>,
+    psd: &PsdBands,
+    field: &WindField,
+    bands: &Bands,
+) -> std::result::Result<(), PlotError> {
+    let (y_lo, y_hi) = psd.y_range();
+    let mut chart = ChartBuilder::on(panel)
         .caption(
             "Sample PSD vs Kaimal target (Eq. 24, per Hz)",
             ("sans-serif", 18),
@@ -190,44 +256,48 @@ fn plot(
         .margin(12)
         .x_label_area_size(45)
         .y_label_area_size(70)
-        .build_cartesian_2d((f_lo..f_hi).log_scale(), (y_lo..y_hi).log_scale())
-        .map_err(|e| pe(&e))?;
+        .build_cartesian_2d(
+            (bands.f_lo..bands.f_hi).log_scale(),
+            (y_lo..y_hi).log_scale(),
+        )?;
     chart
         .configure_mesh()
         .x_desc("frequency n [Hz]")
         .y_desc("S_w(n) [m²/s²/Hz]")
         .label_style(("sans-serif", 14))
         .axis_desc_style(("sans-serif", 16))
-        .draw()
-        .map_err(|e| pe(&e))?;
-    let colours = [RGBColor(200, 30, 30), RGBColor(30, 90, 200)];
-    for (k, &j) in [j1, j2].iter().enumerate() {
-        let c = colours[k];
-        let pts: Vec<(f64, f64)> = centres
+        .draw()?;
+    for (k, &j) in psd.points.iter().enumerate() {
+        let c = COLOURS[k];
+        let pts: Vec<(f64, f64)> = psd
+            .centres_hz
             .iter()
-            .zip(&means[k])
+            .zip(&psd.means[k])
             .filter(|(_, v)| positive(v))
             .map(|(&f, &v)| (f, v))
             .collect();
         chart
-            .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))
-            .map_err(|e| pe(&e))?
+            .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))?
             .label(format!("sample, x = {} m", field.x_m[j]))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
-        chart
-            .draw_series(pts.iter().map(|&p| Circle::new(p, 3, c.filled())))
-            .map_err(|e| pe(&e))?;
+        chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, c.filled())))?;
     }
-    let tgt: Vec<(f64, f64)> = centres
+    let target: Vec<(f64, f64)> = psd
+        .centres_hz
         .iter()
-        .zip(&means[2])
+        .zip(&psd.means[2])
         .map(|(&f, &v)| (f, v))
         .collect();
     chart
-        .draw_series(LineSeries::new(tgt, BLACK.stroke_width(2)))
-        .map_err(|e| pe(&e))?
+        .draw_series(LineSeries::new(target, BLACK.stroke_width(2)))?
         .label("target S_w (Eq. 24)")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
+    draw_legend(&mut chart)
+}
+
+fn draw_legend<'a>(
+    chart: &mut ChartContext<'a, BitMapBackend<'a>, impl CoordTranslate>,
+) -> std::result::Result<(), PlotError> {
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::LowerLeft)
@@ -235,12 +305,62 @@ fn plot(
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .draw()
-        .map_err(|e| pe(&e))?;
+}
 
-    // Right: co-coherence for two separations, averaged over every pair and 10 bands/decade.
+/// Co-coherence of the points `lag` apart, averaged over every such pair and in log bands:
+/// `(band centres, coherence)`.
+fn coherence_bands(
+    field: &WindField,
+    spectra: &[Vec<Complex<f64>>],
+    lag: usize,
+    bands: &Bands,
+) -> Vec<(f64, f64)> {
+    let ns = field.series.len();
+    let mut co = Vec::new();
+    let (mut paa, mut pbb) = (Vec::new(), Vec::new());
+    let mut freq = Vec::new();
+    for a in 0..ns - lag {
+        let (f, sab) = cross_periodogram(&spectra[a], &spectra[a + lag], field.dt_s);
+        let (_, saa) = cross_periodogram(&spectra[a], &spectra[a], field.dt_s);
+        let (_, sbb) = cross_periodogram(&spectra[a + lag], &spectra[a + lag], field.dt_s);
+        if co.is_empty() {
+            (co, paa, pbb) = (vec![0.0; f.len()], vec![0.0; f.len()], vec![0.0; f.len()]);
+            freq = f;
+        }
+        for i in 0..freq.len() {
+            co[i] += sab[i].re;
+            paa[i] += saa[i].re;
+            pbb[i] += sbb[i].re;
+        }
+    }
+    let (centres, mm) = band_average(
+        &freq,
+        &[co, paa, pbb],
+        bands.f_lo,
+        bands.f_hi,
+        Bands::PER_DECADE,
+    );
+    centres
+        .iter()
+        .enumerate()
+        .map(|(i, &f)| (f, mm[0][i] / (mm[1][i] * mm[2][i]).sqrt()))
+        .filter(|(_, v)| v.is_finite())
+        .collect()
+}
+
+fn draw_coherence(
+    panel: &Panel<'_>,
+    field: &WindField,
+    spectra: &[Vec<Complex<f64>>],
+    cfg: &WindConfig,
+    spec: &WindSpectrum,
+    bands: &Bands,
+) -> std::result::Result<(), PlotError> {
+    let ns = field.series.len();
     let mut lags = if ns > 5 { vec![1, 5] } else { vec![1, ns - 1] };
     lags.dedup();
-    let mut chart = ChartBuilder::on(&panels[1])
+    let (f_lo, f_hi) = (bands.f_lo, bands.f_hi);
+    let mut chart = ChartBuilder::on(panel)
         .caption(
             "Sample coherence vs target exp(−λ n ℓ / U) (Eq. 25)",
             ("sans-serif", 18),
@@ -248,44 +368,23 @@ fn plot(
         .margin(12)
         .x_label_area_size(45)
         .y_label_area_size(60)
-        .build_cartesian_2d((f_lo..f_hi).log_scale(), -0.2f64..1.05f64)
-        .map_err(|e| pe(&e))?;
+        .build_cartesian_2d((f_lo..f_hi).log_scale(), -0.2f64..1.05f64)?;
     chart
         .configure_mesh()
         .x_desc("frequency n [Hz]")
         .y_desc("co-coherence [-]")
         .label_style(("sans-serif", 14))
         .axis_desc_style(("sans-serif", 16))
-        .draw()
-        .map_err(|e| pe(&e))?;
+        .draw()?;
     for (k, &lag) in lags.iter().enumerate() {
         if lag == 0 || lag >= ns {
             continue;
         }
         let d = lag as f64 * cfg.point_spacing_m;
-        let nb = freq.len();
-        let (mut co, mut paa, mut pbb) = (vec![0.0; nb], vec![0.0; nb], vec![0.0; nb]);
-        for a in 0..ns - lag {
-            let (_, sab) = cross_periodogram(&xs[a], &xs[a + lag], field.dt_s);
-            let (_, saa) = cross_periodogram(&xs[a], &xs[a], field.dt_s);
-            let (_, sbb) = cross_periodogram(&xs[a + lag], &xs[a + lag], field.dt_s);
-            for i in 0..nb {
-                co[i] += sab[i].re;
-                paa[i] += saa[i].re;
-                pbb[i] += sbb[i].re;
-            }
-        }
-        let (cent, mm) = band_average(&freq, &[co, paa, pbb], f_lo, f_hi, 10);
-        let c = colours[k];
-        let pts: Vec<(f64, f64)> = cent
-            .iter()
-            .enumerate()
-            .map(|(i, &f)| (f, mm[0][i] / (mm[1][i] * mm[2][i]).sqrt()))
-            .filter(|(_, v)| v.is_finite())
-            .collect();
+        let c = COLOURS[k];
+        let pts = coherence_bands(field, spectra, lag, bands);
         chart
-            .draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))
-            .map_err(|e| pe(&e))?
+            .draw_series(pts.iter().map(|&p| Circle::new(p, 4, c.filled())))?
             .label(format!("sample, ℓ = {d} m"))
             .legend(move |(x, y)| Circle::new((x + 10, y), 4, c.filled()));
         let line: Vec<(f64, f64)> = (0..=200)
@@ -295,21 +394,11 @@ fn plot(
             })
             .collect();
         chart
-            .draw_series(LineSeries::new(line, c.stroke_width(2)))
-            .map_err(|e| pe(&e))?
+            .draw_series(LineSeries::new(line, c.stroke_width(2)))?
             .label(format!("target, ℓ = {d} m"))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerLeft)
-        .label_font(("sans-serif", 15))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| pe(&e))?;
-    root.present().map_err(|e| pe(&e))?;
-    Ok(())
+    draw_legend(&mut chart)
 }
 
 #[cfg(test)]
