@@ -23,40 +23,15 @@ import sys
 
 import cantools
 
+from checklib import Tally, parse_candump
+
 SENSOR_IDS = {0x170} | set(range(0x180, 0x188)) | {0x190}
 COMMAND_IDS = {0x0F0, 0x100, 0x101, 0x102, 0x103}
 
 
-class Tally:
-    def __init__(self):
-        self.passed = self.failed = self.shown = 0
-
-    def check(self, ok, what):
-        if ok:
-            self.passed += 1
-        else:
-            self.failed += 1
-            if self.shown < 30:
-                print("FAIL:", what)
-            self.shown += 1
-        return ok
-
-
 def parse_log(path):
-    """(line_no, time_s, frame_id, is_fd, data) of every frame of a candump -L log."""
-    out = []
-    with open(path) as f:
-        for no, line in enumerate(f, 1):
-            parts = line.split()
-            if len(parts) < 3 or "#" not in parts[2]:
-                continue
-            ident, _, rest = parts[2].partition("#")
-            fd = rest.startswith("#")
-            if fd:
-                rest = rest[2:]
-            out.append((no, float(parts[0].strip("()")), int(ident, 16), fd, bytes.fromhex(rest)))
-    return out
-
+    """(line_no, time_s, frame_id, is_fd, data) of every data frame of a candump -L log."""
+    return [r for r in parse_candump(path) if r[4] is not None]
 
 def check_cli(dbc, log, t, n_frames):
     """Plain `cantools decode`: one decoded line per frame, none an error."""

@@ -21,22 +21,9 @@ import sys
 
 from mcap.reader import make_reader
 
+from checklib import Tally
+
 K_MAX = 8
-
-
-class Tally:
-    def __init__(self):
-        self.passed = self.failed = self.shown = 0
-
-    def check(self, ok, what):
-        if ok:
-            self.passed += 1
-        else:
-            self.failed += 1
-            if self.shown < 30:
-                print("FAIL:", what)
-            self.shown += 1
-        return ok
 
 
 def f32(x):

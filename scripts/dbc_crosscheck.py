@@ -28,6 +28,8 @@ try:
 except ImportError:  # scripts/setup.sh installs it
     sys.exit("dbc_crosscheck: cantools is not installed (python3 -m pip install cantools)")
 
+from checklib import Tally, parse_candump
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DBC = os.path.join(ROOT, "hil-configs", "maglev.dbc")
 FD_LENGTHS = [0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64]
@@ -65,26 +67,6 @@ def expected_len(msg, data):
     if msg.name.startswith("CMD_VOLTAGE_"):
         return len(data) if len(data) in (4, 6, 8) and len(data) <= msg.length else msg.length
     return msg.length
-
-
-class Tally:
-    def __init__(self):
-        self.passed = 0
-        self.failed = 0
-        self.shown = 0
-
-    def check(self, ok, what):
-        if ok:
-            self.passed += 1
-        else:
-            self.failed += 1
-            if self.shown < 40:
-                print("FAIL:", what)
-                self.shown += 1
-            elif self.shown == 40:
-                print("FAIL: ... (further failures not shown)")
-                self.shown += 1
-        return ok
 
 
 def decode(db, frame_id, data):
@@ -138,26 +120,10 @@ def check_dump(db, records, t):
                         f"DBC signal {m.name}.{s.name} never checked (encoder does not report it)")
 
 
-def parse_candump(path):
-    """Yield (line_no, frame_id, data) from a candump -L log (classic `ID#DATA`, FD `ID##FDATA`)."""
-    with open(path) as f:
-        for no, line in enumerate(f, 1):
-            parts = line.split()
-            if len(parts) < 3 or "#" not in parts[2]:
-                continue
-            ident, _, rest = parts[2].partition("#")
-            if rest.startswith("#"):  # FD: one flags nibble, then data
-                rest = rest[2:]
-            if rest.startswith("R"):
-                yield no, int(ident, 16), None
-                continue
-            yield no, int(ident, 16), bytes.fromhex(rest)
-
-
 def check_candump(db, path, t, ignore_unknown=False):
     last_counter = {}
     gaps = unknown = 0
-    for no, fid, data in parse_candump(path):
+    for no, _, fid, _, data in parse_candump(path):
         where = f"{os.path.basename(path)}:{no} 0x{fid:03X}"
         if data is None:
             t.check(False, f"{where}: remote frame")
@@ -205,7 +171,7 @@ def main():
                     help="candump mode: count frames with ids outside the DBC instead of failing")
     a = ap.parse_args()
     db = cantools.database.load_file(a.dbc)  # strict: overlapping / out-of-frame signals fail
-    t = Tally()
+    t = Tally(shown_max=40)
     if a.candump:
         check_candump(db, a.candump, t, a.ignore_unknown)
     else:
