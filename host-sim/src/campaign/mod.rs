@@ -3,6 +3,7 @@
 //! and percentiles ([`merge`], [`stats`], [`report`]). A case's result depends only on the spec
 //! and its id, so a campaign merged from N shards is byte-identical to one run as a single shard.
 
+pub mod cpu;
 pub mod merge;
 pub mod report;
 pub mod row;

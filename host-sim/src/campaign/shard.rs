@@ -5,7 +5,7 @@
 //! * `results.csv` — one row per finished case, appended and flushed as each case ends, in
 //!   completion order (the merge sorts); a rerun reads it, drops a torn last line and runs only
 //!   the cases that are missing (resume after preemption);
-//! * `timing.csv` — wall time per case (kept apart: it is the only non-reproducible figure).
+//! * `timing.csv` — wall and CPU time per case (kept apart: the only non-reproducible figures).
 
 use std::collections::BTreeSet;
 use std::fs::{File, OpenOptions};
@@ -136,8 +136,27 @@ pub struct ShardReport {
     pub ran: usize,
     /// Wall time of this run [s].
     pub wall_s: f64,
-    /// Sum of the cases' own simulation wall times [s] (for the overhead figure).
-    pub sim_s: f64,
+    /// CPU time of the whole process during this run, every thread [s].
+    pub process_cpu_s: f64,
+    /// Sum of the cases' own CPU times (scenario parse + simulation) [s]; the rest of
+    /// `process_cpu_s` is the campaign machinery (threads, channel, writing rows, progress).
+    pub case_cpu_s: f64,
+}
+
+impl ShardReport {
+    /// Cases run per CPU-second (= per second per fully used core).
+    pub fn cases_per_cpu_s(&self) -> f64 {
+        self.ran as f64 / self.process_cpu_s.max(1e-9)
+    }
+
+    /// The machinery's share of the process's CPU time, 0–1.
+    pub fn overhead(&self) -> f64 {
+        if self.process_cpu_s > 0.0 {
+            (1.0 - self.case_cpu_s / self.process_cpu_s).max(0.0)
+        } else {
+            0.0
+        }
+    }
 }
 
 /// Run (or resume) shard `shard` of `campaign` into `out/shards/…` on `jobs` threads.
@@ -148,6 +167,7 @@ pub fn run_shard(
     jobs: usize,
 ) -> Result<ShardReport> {
     let start = Instant::now();
+    let cpu_start = super::cpu::process_cpu_s();
     let dir = out.join("shards").join(shard.dir_name());
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create `{}`", dir.display()))?;
     let owned: Vec<u64> = (0..campaign.case_count())
@@ -177,10 +197,10 @@ pub fn run_shard(
         .with_context(|| format!("cannot append to `{}`", results_path.display()))?;
     let mut timing = open_timing(&dir.join("timing.csv"))?;
     let label = format!("{} {}", campaign.name, shard.dir_name());
-    let sim_s = run_cases(campaign, &todo, jobs, &label, |line, id, wall_s| {
+    let case_cpu_s = run_cases(campaign, &todo, jobs, &label, |line, id, time| {
         results.write_all(line.as_bytes())?;
         results.flush()?;
-        writeln!(timing, "{id},{wall_s:.6}")?;
+        writeln!(timing, "{id},{:.6},{:.6}", time.wall_s, time.cpu_s)?;
         Ok(())
     })?;
     timing.flush()?;
@@ -190,7 +210,8 @@ pub fn run_shard(
         resumed: done.len(),
         ran: todo.len(),
         wall_s: start.elapsed().as_secs_f64(),
-        sim_s,
+        process_cpu_s: super::cpu::process_cpu_s() - cpu_start,
+        case_cpu_s,
     })
 }
 
@@ -301,28 +322,28 @@ fn open_timing(path: &Path) -> Result<File> {
         .open(path)
         .with_context(|| format!("cannot write `{}`", path.display()))?;
     if fresh {
-        writeln!(f, "case,wall_s")?;
+        writeln!(f, "case,wall_s,cpu_s")?;
     } else {
         f.seek(SeekFrom::End(0))?;
     }
     Ok(f)
 }
 
-/// Run `cases` on `jobs` threads; `sink(csv_line, id, wall_s)` is called on this thread as
-/// each case finishes. Returns the summed simulation wall time.
+/// Run `cases` on `jobs` threads; `sink(csv_line, id, time)` is called on this thread as
+/// each case finishes. Returns the cases' summed CPU time.
 fn run_cases(
     campaign: &Campaign,
     cases: &[Case],
     jobs: usize,
     label: &str,
-    mut sink: impl FnMut(&str, u64, f64) -> std::io::Result<()>,
+    mut sink: impl FnMut(&str, u64, CaseTime) -> std::io::Result<()>,
 ) -> Result<f64> {
     let n = cases.len();
     let jobs = jobs.clamp(1, n.max(1));
     let next = AtomicUsize::new(0);
-    let (tx, rx) = mpsc::sync_channel::<(u64, String, f64)>(jobs * 4);
+    let (tx, rx) = mpsc::sync_channel::<(u64, String, CaseTime)>(jobs * 4);
     let progress = crate::progress::Progress::new(label, "cases", n);
-    let mut sim_s = 0.0;
+    let mut case_cpu_s = 0.0;
     std::thread::scope(|scope| -> Result<()> {
         for _ in 0..jobs {
             let tx = tx.clone();
@@ -331,17 +352,17 @@ fn run_cases(
                 loop {
                     let i = next.fetch_add(1, Ordering::Relaxed);
                     let Some(case) = cases.get(i) else { break };
-                    let (line, wall_s) = run_case(campaign, case);
-                    if tx.send((case.id, line, wall_s)).is_err() {
+                    let (line, time) = run_case(campaign, case);
+                    if tx.send((case.id, line, time)).is_err() {
                         break;
                     }
                 }
             });
         }
         drop(tx);
-        for (id, line, wall_s) in rx {
-            sim_s += wall_s;
-            if let Err(e) = sink(&line, id, wall_s) {
+        for (id, line, time) in rx {
+            case_cpu_s += time.cpu_s;
+            if let Err(e) = sink(&line, id, time) {
                 next.store(usize::MAX / 2, Ordering::Relaxed); // stop the workers
                 return Err(anyhow!("cannot record case {id}: {e}"));
             }
@@ -350,15 +371,28 @@ fn run_cases(
         Ok(())
     })?;
     progress.finish();
-    Ok(sim_s)
+    Ok(case_cpu_s)
 }
 
-/// One case → (CSV line with newline, its simulation wall time).
-pub fn run_case(campaign: &Campaign, case: &Case) -> (String, f64) {
+/// What one case cost.
+#[derive(Clone, Copy, Debug)]
+pub struct CaseTime {
+    /// Wall time [s] (includes time the thread was not scheduled).
+    pub wall_s: f64,
+    /// CPU time of the thread that ran it [s].
+    pub cpu_s: f64,
+}
+
+/// One case → (CSV line with newline, what it cost).
+pub fn run_case(campaign: &Campaign, case: &Case) -> (String, CaseTime) {
     let start = Instant::now();
+    let cpu_start = super::cpu::thread_cpu_s();
     let base = &campaign.scenarios[case.scenario.min(campaign.scenarios.len() - 1)];
     let result = crate::scenario::from_toml_str(&base.text, &campaign.case_sets(case))
         .and_then(|s| run_point(&s, &[]));
-    let wall_s = start.elapsed().as_secs_f64();
-    (row(campaign, case, &result), wall_s)
+    let time = CaseTime {
+        wall_s: start.elapsed().as_secs_f64(),
+        cpu_s: super::cpu::thread_cpu_s() - cpu_start,
+    };
+    (row(campaign, case, &result), time)
 }

@@ -61,14 +61,8 @@ pub fn execute(args: Args) -> Result<()> {
             let shard = Shard::parse(&shard)?;
             let jobs = jobs.unwrap_or_else(default_jobs).max(1);
             let r = run_shard(&campaign, shard, &out, jobs)?;
-            let busy = r.wall_s * jobs.min(r.ran.max(1)) as f64;
-            let overhead = if busy > 0.0 {
-                1.0 - r.sim_s / busy
-            } else {
-                0.0
-            };
             println!(
-                "campaign {} shard {}/{}: {} cases owned, {} finished earlier, {} run now in {:.2} s on {} jobs ({:.1} cases/s/core, machinery overhead {:.1} %); {}",
+                "campaign {} shard {}/{}: {} cases owned, {} finished earlier, {} run now in {:.2} s on {} jobs ({:.1} cases per CPU-second, {:.1} CPU-s; campaign machinery {:.1} % of the CPU time); {}",
                 campaign.name,
                 shard.index,
                 shard.count,
@@ -77,8 +71,9 @@ pub fn execute(args: Args) -> Result<()> {
                 r.ran,
                 r.wall_s,
                 jobs,
-                r.ran as f64 / busy.max(1e-9),
-                100.0 * overhead,
+                r.cases_per_cpu_s(),
+                r.process_cpu_s,
+                100.0 * r.overhead(),
                 r.dir.display()
             );
             Ok(())
@@ -125,14 +120,14 @@ fn plan(spec: &std::path::Path, calibrate: u64) -> Result<()> {
     for j in 0..k {
         let id = j * n / k;
         let case = campaign.case(id).context("case id out of range")?;
-        let (_, wall_s) = shard::run_case(&campaign, &case);
-        times.push(wall_s);
+        let (_, time) = shard::run_case(&campaign, &case);
+        times.push(time.cpu_s);
     }
     let mean = times.iter().sum::<f64>() / times.len() as f64;
     let cpu_s = mean * n as f64;
     let cores = default_jobs();
     println!(
-        "  calibration: {k} cases in {:.2} s, {:.4} s per case (min {:.4}, max {:.4})",
+        "  calibration: {k} cases in {:.2} s wall, {:.4} CPU-s per case (min {:.4}, max {:.4})",
         start.elapsed().as_secs_f64(),
         mean,
         times.iter().copied().fold(f64::INFINITY, f64::min),
