@@ -2,7 +2,10 @@
 """Render DIR/report.html in headless Chromium and check that every figure of DIR/REPORT.md is
 on the page as a decoded image; write a screenshot.
 
-  check-report-chromium.py DIR [--screenshot FILE.png]
+  check-report-chromium.py DIR [--screenshot FILE.png] [--md NAME]
+
+With --md NAME (a report without figures, e.g. `faults.md`) the figures of NAME are checked
+when there are any, and the page must render a table row for every table row of NAME.
 
 A copy of the page with a small script appended is loaded with `--dump-dom`: on `load` the
 script lists every <figure> with its <img>'s decode state (complete, natural size) into a <pre>,
@@ -27,7 +30,7 @@ window.addEventListener('load', () => {
   });
   const pre = document.createElement('pre');
   pre.id = 'render-check';
-  pre.textContent = JSON.stringify(figs);
+  pre.textContent = JSON.stringify({figs, rows: document.querySelectorAll('tr').length});
   document.body.appendChild(pre);
 });
 </script>"""
@@ -52,9 +55,12 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("dir")
     ap.add_argument("--screenshot")
+    ap.add_argument("--md")
     a = ap.parse_args()
     d = pathlib.Path(a.dir)
-    wanted = re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", (d / "REPORT.md").read_text())
+    md = (d / (a.md or "REPORT.md")).read_text()
+    wanted = re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", md)
+    md_rows = sum(1 for line in md.splitlines() if line.startswith("| "))  # heading + body rows
     page = (d / "report.html").read_text()
     passed = failed = 0
 
@@ -72,9 +78,14 @@ def main():
         res = run(["--dump-dom", probe.as_uri()])
         m = re.search(r'<pre id="render-check">(.*?)</pre>', res.stdout, re.S)
         check(m is not None, f"chromium rendered no probe result (exit {res.returncode}): {res.stderr[-300:]}")
-        figs = json.loads(m.group(1).replace("&quot;", '"').replace("&amp;", "&")) if m else []
+        probe = json.loads(m.group(1).replace("&quot;", '"').replace("&amp;", "&")) if m else {}
+        figs = probe.get("figs", [])
         rendered = {f["file"]: f for f in figs}
-        check(len(wanted) > 0, "REPORT.md references no figure")
+        if a.md:
+            check(probe.get("rows", 0) >= md_rows > 0,
+                  f"{probe.get('rows')} table rows rendered, {md_rows} in {a.md}")
+        else:
+            check(len(wanted) > 0, "REPORT.md references no figure")
         for w in wanted:
             f = rendered.get(w)
             check(f is not None, f"{w}: not on the rendered page")

@@ -3,6 +3,8 @@
 # - Debian packages: QEMU (x86 guest for vcan, arm for the MCU image), Debian's rustc-web/cargo-web
 #   with library source (to build `core` for thumbv7em-none-eabihf), lld, busybox, can-utils.
 # - Debian: chromium (renders report.html headless in the report tests).
+# - npm (Node 20, from the registry): @foxglove/ws-protocol + ws into scripts/foxglove/ from its
+#   committed package-lock.json (the real Foxglove client of the live-stream stage 27).
 # - PyPI: cantools (the independent DBC decoder used in the protocol cross-check), mcap (the
 #   third-party reader samples.mcap is checked with).
 set -euo pipefail
@@ -23,4 +25,13 @@ fi
 if ! python3 -c "import mcap.reader" 2>/dev/null; then
   echo "setup: installing mcap (PyPI)"
   python3 -m pip install -q mcap
+fi
+if ! command -v npm >/dev/null; then
+  echo "setup: installing nodejs and npm (Debian)"
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO=sudo
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends nodejs npm >/dev/null
+fi
+if ! [ -d "$(dirname "$0")/foxglove/node_modules/@foxglove/ws-protocol" ]; then
+  echo "setup: installing @foxglove/ws-protocol and ws (npm ci, scripts/foxglove)"
+  (cd "$(dirname "$0")/foxglove" && npm ci --no-audit --no-fund --silent)
 fi

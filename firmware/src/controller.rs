@@ -233,6 +233,33 @@ impl Controller {
         *self = Self::new(self.params);
     }
 
+    /// Take new parameters at a tick boundary without a bump (live tuning): the constants are
+    /// recomputed as [`Controller::new`] does, the memory — PID and modal integrators, estimator
+    /// states, last outputs, safety mode and counters, tick history — is kept, so the next
+    /// `step` continues from where this one left off with the new gains and limits. A change of
+    /// K or of the law (gap ↔ paper) cannot carry the state and starts the law at rest.
+    /// Allocation-free, no panic path.
+    pub fn apply_params(&mut self, params: ControllerParams) {
+        let mut next = Self::new(params);
+        if next.k == self.k && next.gap_law == self.gap_law {
+            next.gap.carry_state_from(&self.gap);
+            next.estimator.carry_state_from(&self.estimator);
+            next.pids = self.pids;
+            next.last_voltage_v = self.last_voltage_v;
+            next.last_force_n = self.last_force_n;
+            next.mode = self.mode;
+            next.fault_run = self.fault_run;
+            next.good_run = self.good_run;
+            next.ramp_n = self.ramp_n;
+            next.ramp_frac = self.ramp_frac;
+            next.last_tick = self.last_tick;
+            next.have_tick = self.have_tick;
+            next.law_started = self.law_started;
+            next.diag = self.diag;
+        }
+        *self = next;
+    }
+
     /// The parameters this controller was built from.
     pub fn params(&self) -> &ControllerParams {
         &self.params

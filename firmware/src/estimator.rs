@@ -60,6 +60,13 @@ pub struct VerticalEstimator {
 }
 
 impl VerticalEstimator {
+    /// Keep `old`'s estimate and history under these gains (a live parameter change).
+    pub fn carry_state_from(&mut self, old: &VerticalEstimator) {
+        self.state = old.state;
+        self.prev_accel_mps2 = old.prev_accel_mps2;
+        self.initialised = old.initialised;
+    }
+
     /// Precompute the gains for period `period_s` [s], bandwidth `bandwidth_hz` [Hz] (a
     /// non-finite or non-positive value gives 0.5 Hz), the first `magnet_count` magnet
     /// positions `positions_m` [m] and nominal gap `nominal_gap_m` [m].

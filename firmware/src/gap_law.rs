@@ -110,6 +110,15 @@ pub struct GapLaw {
 }
 
 impl GapLaw {
+    /// Keep `old`'s memory (modal integrators and previous commands, the pitch estimator's
+    /// state, the force observer's δ̂) under this law's constants: a live parameter change
+    /// without a bump (`Controller::apply_params`).
+    pub fn carry_state_from(&mut self, old: &GapLaw) {
+        self.modes = old.modes;
+        self.pitch.carry_state_from(&old.pitch);
+        self.deficit_mps2 = old.deficit_mps2;
+    }
+
     /// Precompute from the parameters (non-finite values → 0; a non-positive τ_c → 10 ms).
     pub fn new(p: &ControllerParams, period_s: f32, k: usize) -> Self {
         let k = k.min(MAX_MAGNETS);

@@ -20,6 +20,7 @@ pub mod fault_matrix;
 pub mod faults;
 pub mod figures;
 pub mod link;
+pub mod live;
 pub mod output;
 pub mod progress;
 pub mod replay;

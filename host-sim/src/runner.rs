@@ -31,6 +31,7 @@ use maglev_shared::{CommandSample, SensorSample};
 use crate::ctl::process::{CtlArgs, CtlLink, CtlSpawn};
 use crate::link::iceoryx::{self, IceoryxOptions, WakeUp};
 use crate::link::{ControllerLink, LinkError, LinkStats, inproc};
+use crate::live::params::{ParamChange, ParamInbox};
 pub use options::{LinkSpec, Mode, RealtimeOptions, RunOptions};
 pub use pacing::pin_thread_to_cpu;
 use pacing::{AffinityGuard, Lockstep, Pacing, Realtime};
@@ -178,6 +179,20 @@ pub trait TickSink {
     /// One finished tick: the recording's row at its end and what the tick left behind.
     /// An error (e.g. the disk is full) ends the run with that error.
     fn tick(&mut self, row: &[f64], record: &TickRecord) -> Result<(), String>;
+    /// How often (every n-th tick, 0 = never) the sink wants the link's counters
+    /// ([`Self::link_stats`]); asked once before the first tick.
+    fn link_stats_every(&self) -> u64 {
+        0
+    }
+    /// The link's counters after `record`'s tick (runs with a link only).
+    fn link_stats(&mut self, _record: &TickRecord, _stats: &LinkStats) -> Result<(), String> {
+        Ok(())
+    }
+    /// A live parameter change took effect at `tick` (its command is the first computed with
+    /// it; `--live-params`).
+    fn parameter_change(&mut self, _tick: u64, _change: &ParamChange) -> Result<(), String> {
+        Ok(())
+    }
 }
 
 /// Keeps every [`TickRecord`] in memory (the rows stay in the plant's recording).
@@ -322,6 +337,7 @@ fn run_inner(
         magnets: scenario.magnet_count() as u32,
         faults: crate::faults::FaultPlan::from_scenario(scenario),
         sensor_faults: None,
+        params: opts.live_params.as_deref(),
     };
     tl.sensor_faults = tl.faults.sensor_faults();
     let period_ns = (scenario.sim.control_period_s * 1e9).round() as u64;
@@ -387,6 +403,8 @@ struct TickLoop<'a> {
     faults: crate::faults::FaultPlan,
     /// Sensor faults (`[[faults]]`), applied to each sample before the link sees it.
     sensor_faults: Option<crate::faults::SensorFaults>,
+    /// Live parameter changes (`--live-params`), taken at the start of a tick.
+    params: Option<&'a ParamInbox>,
 }
 
 /// How the tick loop ended.
@@ -411,9 +429,16 @@ fn run_ticks<P: Pacing>(tl: &mut TickLoop<'_>, pacing: &mut P) -> LoopEnd {
         return end;
     }
     let mut last_cmd = CommandSample::zeroed(tl.magnets);
+    let stats_every = tl.sink.link_stats_every();
     for tick in 0..tl.ticks_planned {
         if tl.stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
             end.interrupted = true;
+            break;
+        }
+        if let Some(inbox) = tl.params
+            && let Err(e) = apply_param_changes(tl, inbox, tick)
+        {
+            end.error = Some(e);
             break;
         }
         let lateness_ns = pacing.start_tick(tick);
@@ -463,6 +488,14 @@ fn run_ticks<P: Pacing>(tl: &mut TickLoop<'_>, pacing: &mut P) -> LoopEnd {
             end.error = Some(format!("tick {tick}: {e}"));
             break;
         }
+        if let Some(l) = tl.link.as_deref()
+            && stats_every > 0
+            && tick % stats_every == 0
+            && let Err(e) = tl.sink.link_stats(&record, &l.stats())
+        {
+            end.error = Some(format!("tick {tick}: {e}"));
+            break;
+        }
         if report.stop {
             end.stopped_by_event = true;
             break;
@@ -472,6 +505,25 @@ fn run_ticks<P: Pacing>(tl: &mut TickLoop<'_>, pacing: &mut P) -> LoopEnd {
         }
     }
     end
+}
+
+/// Hand the live parameter changes queued since the last tick to the link, before tick `tick`'s
+/// sample (so its command is the first computed with them), and to the sink.
+fn apply_param_changes(tl: &mut TickLoop<'_>, inbox: &ParamInbox, tick: u64) -> Result<(), String> {
+    let Some(changes) = inbox.take() else {
+        return Ok(());
+    };
+    let Some(link) = tl.link.as_deref_mut() else {
+        return Err("live parameters: the paper loop form has no controller to tune".into());
+    };
+    for c in &changes {
+        link.apply_params(c, tick)
+            .map_err(|e| format!("tick {tick}: live parameter {}: {e}", c.name))?;
+        tl.sink
+            .parameter_change(tick, c)
+            .map_err(|e| format!("tick {tick}: {e}"))?;
+    }
+    Ok(())
 }
 
 /// Send tick `tick`'s sample and wait for its command until the pacing's deadline.

@@ -35,5 +35,12 @@ python3 scripts/check-report-chromium.py target/ci-sweep --screenshot target/ci-
 cat target/ci-sweep/chromium.txt
 check "sweep report.html renders in Chromium with every figure" "tail -n 1 target/ci-sweep/chromium.txt | grep -q ' 0 failed$'"
 check "sweep report.html embeds every figure (HTML parser)" "python3 scripts/check-report-html.py target/ci-sweep"
+# host-sim faults (two cases on inproc): faults.md beside a report.html checked the same two ways.
+$B faults hil-configs/ems-mg.toml --cases gap_dropout,amplifier_dead --links inproc --out target/ci-faults --force >target/ci-faults.log 2>&1 || { cat target/ci-faults.log; }
+check "faults wrote faults.md, faults.xml and report.html" "[ -s target/ci-faults/faults.md ] && [ -s target/ci-faults/faults.xml ] && [ -s target/ci-faults/report.html ]"
+check "faults report.html has every table row of faults.md (HTML parser)" "python3 scripts/check-report-html.py target/ci-faults --md faults.md"
+python3 scripts/check-report-chromium.py target/ci-faults --md faults.md --screenshot target/ci-faults/report.png >target/ci-faults/chromium.txt 2>&1 || true
+cat target/ci-faults/chromium.txt
+check "faults report.html renders in Chromium" "tail -n 1 target/ci-faults/chromium.txt | grep -q ' 0 failed$'"
 echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]

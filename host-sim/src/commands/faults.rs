@@ -1,7 +1,8 @@
 //! `host-sim faults SCENARIO --out DIR`: the fault matrix (issue 12 item 6). Every case of
 //! [`crate::fault_matrix::cases::standard`] (or those `--cases` names) runs on every link of
 //! `--links` it applies to (CAN faults on `can-loopback` only), each checked against its
-//! expectation; writes `faults.md` (the case × link verdict table and every check) and
+//! expectation; writes `faults.md` (the case × link verdict table and every check), the same
+//! as a self-contained `report.html` (both rendered from one [`crate::report::Report`]) and
 //! `faults.xml` (JUnit), prints the table, and exits 3 when a case fails.
 
 use std::path::PathBuf;
@@ -14,7 +15,7 @@ use crate::output::outdir::OutDir;
 use crate::runner::LinkSpec;
 
 /// The files `host-sim faults` writes (what `--force` may remove).
-pub const FAULT_FILES: &[&str] = &["faults.md", "faults.xml"];
+pub const FAULT_FILES: &[&str] = &["faults.md", "faults.xml", "report.html"];
 
 /// Arguments of `host-sim faults`.
 #[derive(clap::Args, Debug)]
@@ -94,9 +95,12 @@ pub fn execute(args: Args) -> Result<()> {
             r.wall_s
         );
     });
-    let md = report::markdown(scenario.name.as_str(), &results);
+    let doc = report::report(scenario.name.as_str(), &results);
+    let md = crate::report::markdown::render(&doc);
     out.write_atomic("faults.xml", report::junit(&results).as_bytes())?;
     out.write_atomic("faults.md", md.as_bytes())?;
+    let html = crate::report::html::render(&doc, out.path());
+    out.write_atomic("report.html", html.as_bytes())?;
     println!("{}", md.split("\n## Checks").next().unwrap_or(&md));
     let failed: Vec<String> = results
         .iter()

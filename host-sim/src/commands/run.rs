@@ -78,6 +78,53 @@ pub struct Args {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Stream the run live over the Foxglove WebSocket protocol on HOST:PORT (default
+    /// 127.0.0.1:8765; port 0 picks a free one): the same channels as samples.mcap.
+    #[arg(long, num_args = 0..=1, default_missing_value = crate::live::DEFAULT_ADDR)]
+    pub live: Option<String>,
+    /// --live: publish every N-th tick (1 = every tick).
+    #[arg(long, default_value_t = 10)]
+    pub live_decimation: u32,
+    /// --live: before the first tick, wait up to this long for a client to subscribe [s].
+    #[arg(long)]
+    pub live_wait_client_s: Option<f64>,
+    /// --live: let clients set the controller's gains and limits (Parameters capability),
+    /// validated like --set and applied at a tick boundary (links: inproc).
+    #[arg(long, requires = "live")]
+    pub live_params: bool,
+}
+
+/// The `--live*` options, checked (None without `--live`).
+fn live_options(args: &Args) -> Result<Option<crate::live::LiveOptions>> {
+    let Some(addr) = &args.live else {
+        return Ok(None);
+    };
+    let wait = match args.live_wait_client_s {
+        None => None,
+        Some(s) if s.is_finite() && s > 0.0 && s <= 3600.0 => Some(Duration::from_secs_f64(s)),
+        Some(s) => bail!("--live-wait-client-s {s}: expected 0 < s <= 3600"),
+    };
+    Ok(Some(crate::live::LiveOptions::new(addr, args.live_decimation, wait)?))
+}
+
+/// `--live-params`: the tuner the server answers parameter requests with; its inbox goes to
+/// the tick loop.
+fn live_tuner(
+    args: &Args,
+    scenario: &maglev_scenario::ValidScenario,
+    opts: &mut RunOptions,
+) -> Result<std::sync::Arc<crate::live::params::Tuner>> {
+    use crate::live::params::{ParamInbox, Tuner};
+    if opts.link != LinkSpec::Inproc {
+        bail!(
+            "--live-params: link `{}` does not carry live parameter changes yet (use --link inproc)",
+            opts.link
+        );
+    }
+    let inbox = std::sync::Arc::new(ParamInbox::default());
+    opts.live_params = Some(inbox.clone());
+    let tuner = Tuner::new(args.scenario.clone(), args.sets.clone(), scenario, inbox)?;
+    Ok(std::sync::Arc::new(tuner))
 }
 
 /// Run the subcommand.
@@ -124,7 +171,7 @@ pub fn execute(args: Args) -> Result<()> {
     }
     let out = OutDir::prepare(&args.out, RUN_FILES, args.force, &inputs)?;
     let interrupt = Interrupt::install()?;
-    let opts = RunOptions {
+    let mut opts = RunOptions {
         link,
         mode,
         scenario_path: Some(args.scenario.clone()),
@@ -143,14 +190,43 @@ pub fn execute(args: Args) -> Result<()> {
         wakeup,
         pin_cpus,
         stop: Some(interrupt.flag()),
+        live_params: None,
     };
     let scenario_toml = crate::scenario::to_toml(&scenario)?;
     let mut streamer = Streamer::new(&out, scenario.sim.control_period_s, mode == Mode::Realtime)
         .with_scenario(scenario_toml);
-    let result = runner::run_scenario_into(&scenario, &opts, Retention::LastRow, &mut streamer)?;
+    let live = live_options(&args)?;
+    let (result, live_stats) = match &live {
+        None => (
+            runner::run_scenario_into(&scenario, &opts, Retention::LastRow, &mut streamer)?,
+            None,
+        ),
+        Some(o) => {
+            let tuner = match args.live_params {
+                false => None,
+                true => Some(live_tuner(&args, &scenario, &mut opts)?),
+            };
+            let server = crate::live::LiveServer::start(o, tuner)?;
+            eprintln!("host-sim: live on ws://{} (Foxglove: open a WebSocket connection)", server.addr());
+            if let Some(wait) = o.wait_client {
+                server.wait_for_subscriber(wait)?;
+            }
+            let period_s = scenario.sim.control_period_s;
+            let mut sink = crate::live::LiveSink::new(&mut streamer, server, o, period_s);
+            let r = runner::run_scenario_into(&scenario, &opts, Retention::LastRow, &mut sink);
+            let stats = sink.finish()?;
+            (r?, Some(stats))
+        }
+    };
     let streamed = streamer.finish()?;
-    let (summary, written) =
-        crate::output::commit_run(&out, &scenario, &result, streamed, &args.fail_on)?;
+    let (summary, written) = crate::output::commit_run(
+        &out,
+        &scenario,
+        &result,
+        streamed,
+        &args.fail_on,
+        live_stats,
+    )?;
     println!("{}", summary.one_line());
     eprintln!(
         "host-sim: wrote {}, {}, {} and {} plots in {}",

@@ -5,6 +5,7 @@
 use std::fmt::Write as _;
 
 use super::CaseResult;
+use crate::report::{Block, Report, Section, Table};
 
 /// Escape text for XML attribute values and character data.
 fn xml_escape(s: &str) -> String {
@@ -49,23 +50,13 @@ fn links(results: &[CaseResult]) -> Vec<&str> {
     v
 }
 
-/// The Markdown report: the case × link verdict table, then every check of every result.
-pub fn markdown(scenario: &str, results: &[CaseResult]) -> String {
+/// The report as data ([`crate::report`]): the case × link verdict table, then every check of
+/// every result. `faults.md` and `report.html` are rendered from it.
+pub fn report(scenario: &str, results: &[CaseResult]) -> Report {
     let links = links(results);
     let failed = results.iter().filter(|r| !r.passed()).count();
-    let mut s = format!(
-        "# Fault matrix: {}\n\n{} runs, {} passed, {} failed.\n\n| case | what |",
-        md_cell(scenario),
-        results.len(),
-        results.len() - failed,
-        failed
-    );
-    for l in &links {
-        let _ = write!(s, " {l} |");
-    }
-    s.push_str("\n|---|---|");
-    s.push_str(&"---|".repeat(links.len()));
-    s.push('\n');
+    let mut matrix = Section::new("Matrix");
+    let mut t = Table::new(["case", "what"].into_iter().chain(links.iter().copied()));
     let mut cases: Vec<&str> = Vec::new();
     for r in results {
         if !cases.contains(&r.case.as_str()) {
@@ -77,39 +68,47 @@ pub fn markdown(scenario: &str, results: &[CaseResult]) -> String {
             .iter()
             .find(|r| r.case == *c)
             .map_or("", |r| &r.description);
-        let _ = write!(s, "| {c} | {} |", md_cell(desc));
+        let mut row = vec![c.to_string(), md_cell(desc)];
         for l in &links {
             let v = results
                 .iter()
                 .find(|r| r.case == *c && r.link == *l)
                 .map_or("—", verdict);
-            let _ = write!(s, " {v} |");
+            row.push(v.to_string());
         }
-        s.push('\n');
+        t.row(row);
     }
-    s.push_str("\n## Checks\n");
+    matrix.table(t);
+    let mut checks = Section::new("Checks");
     for r in results {
-        let _ = write!(
-            s,
-            "\n### {} on {}: {} ({:.2} s)\n\n",
+        checks.paragraph(format!(
+            "**{} on {}: {}** ({:.2} s)",
             r.case,
             r.link,
             verdict(r),
             r.wall_s
-        );
-        if let Some(e) = &r.error {
-            let _ = writeln!(s, "- error: {}", md_cell(e));
-        }
+        ));
+        let mut items: Vec<String> = r.error.iter().map(|e| format!("error: {}", md_cell(e))).collect();
         for c in &r.checks {
             let mark = if c.passed { "pass" } else { "FAIL" };
-            let _ = writeln!(
-                s,
-                "- {mark}: expected {}; observed {}",
-                c.expected, c.observed
-            );
+            items.push(format!("{mark}: expected {}; observed {}", c.expected, c.observed));
+        }
+        if !items.is_empty() {
+            checks.blocks.push(Block::Bullets(items));
         }
     }
-    s
+    Report {
+        title: format!("Fault matrix: {}", md_cell(scenario)),
+        preamble: vec![Block::Paragraph(format!(
+            "{} runs, {} passed, {} failed.",
+            results.len(),
+            results.len() - failed,
+            failed
+        ))],
+        findings: None,
+        sections: vec![matrix, checks],
+        footer: None,
+    }
 }
 
 /// The JUnit XML report.

@@ -68,4 +68,14 @@ impl ControllerLink for InprocLink {
     fn stats(&self) -> LinkStats {
         self.stats
     }
+
+    fn apply_params(
+        &mut self,
+        change: &crate::live::params::ParamChange,
+        _tick: u64,
+    ) -> Result<(), LinkError> {
+        self.controller.apply_params(change.params);
+        Ok(())
+    }
+
 }

@@ -110,6 +110,18 @@ pub trait ControllerLink {
     -> Result<Option<CommandSample>, LinkError>;
     /// Counters so far.
     fn stats(&self) -> LinkStats;
+    /// Give the controller a new configuration before the sample of tick `tick` (a live
+    /// parameter change, `--live-params`). Links that cannot carry one refuse.
+    fn apply_params(
+        &mut self,
+        _change: &crate::live::params::ParamChange,
+        _tick: u64,
+    ) -> Result<(), LinkError> {
+        Err(LinkError::Transport {
+            link: self.name().to_string(),
+            detail: "this link does not carry live parameter changes (--live-params)".into(),
+        })
+    }
     /// Stop the peer (if this link started it) and release resources.
     fn shutdown(&mut self) -> Result<(), LinkError> {
         Ok(())

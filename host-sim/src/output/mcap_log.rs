@@ -12,15 +12,9 @@ use std::io::{BufWriter, Seek, Write};
 use std::path::Path;
 
 use anyhow::{Result, anyhow};
-use serde_json::json;
-
+use super::topics::{self, Topic};
+use crate::link::LinkStats;
 use crate::runner::TickRecord;
-
-const SENSOR_SCHEMA: &str = r#"{"type":"object","title":"maglev SensorSample v1","properties":{"tick":{"type":"integer"},"status":{"type":"integer"},"gap_m":{"type":"array","items":{"type":"number"}},"current_a":{"type":"array","items":{"type":"number"}},"accel_mps2":{"type":"number"},"truth_disp_m":{"type":"number"},"truth_vel_mps":{"type":"number"}}}"#;
-const COMMAND_SCHEMA: &str = r#"{"type":"object","title":"maglev CommandSample v1","properties":{"tick":{"type":"integer"},"status":{"type":"integer"},"voltage_v":{"type":"array","items":{"type":"number"}},"lqr_force_n":{"type":"number"},"late":{"type":"boolean"},"lateness_us":{"type":"number"}}}"#;
-
-const SENSOR_RAW_SCHEMA: &str = r#"{"type":"object","title":"maglev SensorSample v1, raw words","properties":{"tick":{"type":"integer"},"words":{"type":"array","items":{"type":"integer"},"description":"the #[repr(C)] fields in order as u32 (f32 as bits)"}}}"#;
-const COMMAND_RAW_SCHEMA: &str = r#"{"type":"object","title":"maglev CommandSample v1, raw words","properties":{"tick":{"type":"integer"},"words":{"type":"array","items":{"type":"integer"},"description":"the #[repr(C)] fields in order as u32 (f32 as bits)"}}}"#;
 
 /// Name of the metadata record holding the run's effective scenario (key `toml`).
 pub const SCENARIO_METADATA: &str = "maglev.scenario";
@@ -28,10 +22,14 @@ pub const SCENARIO_METADATA: &str = "maglev.scenario";
 /// An MCAP file being written record by record (memory: one open chunk).
 pub struct McapLog<W: Write + Seek> {
     w: mcap::Writer<W>,
-    sensor: u16,
-    command: u16,
-    sensor_raw: u16,
-    command_raw: u16,
+    /// The channels of [`topics::TICK_TOPICS`], in that order.
+    tick_channels: [u16; 4],
+    /// `/link`.
+    link: u16,
+    link_seq: u32,
+    /// `/parameter_changes`.
+    changes: u16,
+    changes_seq: u32,
     /// `/plant` and the recording's channel names (its fields), once added.
     plant: Option<(u16, Vec<String>)>,
     json: String,
@@ -45,65 +43,29 @@ fn mcap_err(e: mcap::McapError) -> anyhow::Error {
 }
 
 impl<W: Write + Seek> McapLog<W> {
-    /// Start the file: header, schemas and the `/sensor` and `/command` channels.
+    /// Start the file: header, and the channels of [`topics::TICK_TOPICS`], `/link` and
+    /// `/parameter_changes` with their schemas.
     pub fn new(out: W, control_period_s: f64) -> Result<Self> {
         let mut w = mcap::Writer::new(out).map_err(mcap_err)?;
-        let s_schema = w
-            .add_schema(
-                "maglev.SensorSample.v1",
-                "jsonschema",
-                SENSOR_SCHEMA.as_bytes(),
-            )
-            .map_err(mcap_err)?;
-        let c_schema = w
-            .add_schema(
-                "maglev.CommandSample.v1",
-                "jsonschema",
-                COMMAND_SCHEMA.as_bytes(),
-            )
-            .map_err(mcap_err)?;
-        let meta = BTreeMap::new();
-        let sensor = w
-            .add_channel(s_schema, "/sensor", "json", &meta)
-            .map_err(mcap_err)?;
-        let command = w
-            .add_channel(c_schema, "/command", "json", &meta)
-            .map_err(mcap_err)?;
-        let (sensor_raw, command_raw) = Self::add_raw_channels(&mut w)?;
+        let mut tick_channels = [0u16; 4];
+        for (id, t) in tick_channels.iter_mut().zip(topics::TICK_TOPICS) {
+            *id = add_topic(&mut w, &t)?;
+        }
+        let link = add_topic(&mut w, &topics::LINK)?;
+        let changes = add_topic(&mut w, &topics::PARAMETER_CHANGES)?;
         Ok(Self {
             w,
-            sensor,
-            command,
-            sensor_raw,
-            command_raw,
+            tick_channels,
+            link,
+            link_seq: 0,
+            changes,
+            changes_seq: 0,
             plant: None,
             json: String::new(),
             plant_seq: 0,
             control_period_s,
             seq: 0,
         })
-    }
-
-    /// The `/sensor_raw` and `/command_raw` channels with their schemas.
-    fn add_raw_channels(w: &mut mcap::Writer<W>) -> Result<(u16, u16)> {
-        let meta = BTreeMap::new();
-        let mut add = |schema_name: &str, schema: &str, topic: &str| -> Result<u16> {
-            let id = w
-                .add_schema(schema_name, "jsonschema", schema.as_bytes())
-                .map_err(mcap_err)?;
-            w.add_channel(id, topic, "json", &meta).map_err(mcap_err)
-        };
-        let s = add(
-            "maglev.SensorSampleRaw.v1",
-            SENSOR_RAW_SCHEMA,
-            "/sensor_raw",
-        )?;
-        let c = add(
-            "maglev.CommandSampleRaw.v1",
-            COMMAND_RAW_SCHEMA,
-            "/command_raw",
-        )?;
-        Ok((s, c))
     }
 
     /// Record the run's effective scenario as TOML (metadata [`SCENARIO_METADATA`], key `toml`).
@@ -120,21 +82,14 @@ impl<W: Write + Seek> McapLog<W> {
     /// Add the `/plant` topic: one JSON message per recorded row, a field per
     /// [`maglev_plant::Channel`] named by its CSV name (`Channel::mcap_name`).
     pub fn add_plant(&mut self, names: &[String]) -> Result<()> {
-        let props: Vec<String> = names
-            .iter()
-            .map(|n| format!("{n:?}:{{\"type\":\"number\"}}"))
-            .collect();
-        let schema = format!(
-            r#"{{"type":"object","title":"maglev plant row","properties":{{{}}}}}"#,
-            props.join(",")
-        );
+        let schema = topics::plant_schema(names);
         let id = self
             .w
-            .add_schema("maglev.PlantRow.v1", "jsonschema", schema.as_bytes())
+            .add_schema(topics::PLANT_SCHEMA_NAME, "jsonschema", schema.as_bytes())
             .map_err(mcap_err)?;
         let chan = self
             .w
-            .add_channel(id, "/plant", "json", &BTreeMap::new())
+            .add_channel(id, topics::PLANT_TOPIC, "json", &BTreeMap::new())
             .map_err(mcap_err)?;
         self.plant = Some((chan, names.to_vec()));
         Ok(())
@@ -142,87 +97,42 @@ impl<W: Write + Seek> McapLog<W> {
 
     /// Append one recorded row at time `t_s` to `/plant` (no-op before [`Self::add_plant`]).
     pub fn push_plant(&mut self, t_s: f64, row: &[f64]) -> Result<()> {
-        use std::fmt::Write as _;
         let Some((chan, names)) = &self.plant else {
             return Ok(());
         };
-        self.json.clear();
-        self.json.push('{');
-        for (i, (n, v)) in names.iter().zip(row).enumerate() {
-            if i > 0 {
-                self.json.push(',');
-            }
-            let _ = write!(self.json, "\"{n}\":");
-            if v.is_finite() {
-                let _ = write!(self.json, "{v:e}");
-            } else {
-                self.json.push_str("null");
-            }
-        }
-        self.json.push('}');
+        topics::plant_json(names, row, &mut self.json);
         let t_ns = (t_s * 1e9).round().max(0.0) as u64;
-        self.w
-            .write_to_known_channel(
-                &mcap::records::MessageHeader {
-                    channel_id: *chan,
-                    sequence: self.plant_seq,
-                    log_time: t_ns,
-                    publish_time: t_ns,
-                },
-                self.json.as_bytes(),
-            )
-            .map_err(mcap_err)?;
+        write_message(&mut self.w, *chan, self.plant_seq, t_ns, self.json.as_bytes())?;
         self.plant_seq = self.plant_seq.wrapping_add(1);
         Ok(())
     }
 
-    /// Append one tick's sample and command.
+    /// Append one tick's messages on [`topics::TICK_TOPICS`].
     pub fn push(&mut self, r: &TickRecord) -> Result<()> {
-        let k = (r.sample.magnet_count as usize).min(maglev_shared::MAX_MAGNETS);
-        let t_ns = (r.sample.tick as f64 * self.control_period_s * 1e9).round() as u64;
-        let s = json!({
-            "tick": r.sample.tick,
-            "status": r.sample.status,
-            "gap_m": &r.sample.gap_m[..k],
-            "current_a": &r.sample.current_a[..k],
-            "accel_mps2": r.sample.accel_mps2,
-            "truth_disp_m": r.sample.truth_disp_m,
-            "truth_vel_mps": r.sample.truth_vel_mps,
-        });
-        let kc = (r.command.magnet_count as usize).min(maglev_shared::MAX_MAGNETS);
-        let c = json!({
-            "tick": r.command.tick,
-            "status": r.command.status,
-            "voltage_v": &r.command.voltage_v[..kc],
-            "lqr_force_n": r.command.lqr_force_n,
-            "late": r.command_late,
-            "lateness_us": r.lateness_ns as f64 / 1e3,
-        });
-        let s_raw =
-            json!({"tick": r.sample.tick, "words": super::raw_sample::sensor_words(&r.sample)});
-        let c_raw =
-            json!({"tick": r.command.tick, "words": super::raw_sample::command_words(&r.command)});
-        let messages = [
-            (self.sensor, s),
-            (self.command, c),
-            (self.sensor_raw, s_raw),
-            (self.command_raw, c_raw),
-        ];
-        for (chan, v) in messages {
+        let t_ns = topics::tick_time_ns(r.sample.tick, self.control_period_s);
+        for (chan, v) in self.tick_channels.into_iter().zip(topics::tick_messages(r)) {
             let data = serde_json::to_vec(&v)?;
-            self.w
-                .write_to_known_channel(
-                    &mcap::records::MessageHeader {
-                        channel_id: chan,
-                        sequence: self.seq,
-                        log_time: t_ns,
-                        publish_time: t_ns,
-                    },
-                    &data,
-                )
-                .map_err(mcap_err)?;
+            write_message(&mut self.w, chan, self.seq, t_ns, &data)?;
         }
         self.seq = self.seq.wrapping_add(1);
+        Ok(())
+    }
+
+    /// Append one `/link` message: tick `r`'s controller state and the link's counters `s`.
+    pub fn push_link(&mut self, r: &TickRecord, s: &LinkStats) -> Result<()> {
+        let t_ns = topics::tick_time_ns(r.sample.tick, self.control_period_s);
+        let data = serde_json::to_vec(&topics::link_json(r, s))?;
+        write_message(&mut self.w, self.link, self.link_seq, t_ns, &data)?;
+        self.link_seq = self.link_seq.wrapping_add(1);
+        Ok(())
+    }
+
+    /// Append one `/parameter_changes` message: `name` went from `old` to `new` at `tick`.
+    pub fn push_parameter_change(&mut self, tick: u64, name: &str, old: f64, new: f64) -> Result<()> {
+        let t_ns = topics::tick_time_ns(tick as u32, self.control_period_s);
+        let data = serde_json::to_vec(&topics::parameter_change_json(tick, name, old, new))?;
+        write_message(&mut self.w, self.changes, self.changes_seq, t_ns, &data)?;
+        self.changes_seq = self.changes_seq.wrapping_add(1);
         Ok(())
     }
 
@@ -231,6 +141,35 @@ impl<W: Write + Seek> McapLog<W> {
         self.w.finish().map_err(mcap_err)?;
         Ok(self.w.into_inner())
     }
+}
+
+/// Add `t`'s schema and channel (JSON).
+fn add_topic<W: Write + Seek>(w: &mut mcap::Writer<W>, t: &Topic) -> Result<u16> {
+    let id = w
+        .add_schema(t.schema_name, "jsonschema", t.schema.as_bytes())
+        .map_err(mcap_err)?;
+    w.add_channel(id, t.topic, "json", &BTreeMap::new())
+        .map_err(mcap_err)
+}
+
+/// One message stamped `t_ns` (log and publish time) on `channel_id`.
+fn write_message<W: Write + Seek>(
+    w: &mut mcap::Writer<W>,
+    channel_id: u16,
+    sequence: u32,
+    t_ns: u64,
+    data: &[u8],
+) -> Result<()> {
+    w.write_to_known_channel(
+        &mcap::records::MessageHeader {
+            channel_id,
+            sequence,
+            log_time: t_ns,
+            publish_time: t_ns,
+        },
+        data,
+    )
+    .map_err(mcap_err)
 }
 
 /// Write the records of a run to `path` (zstd-compressed chunks), with the run's effective
@@ -304,6 +243,7 @@ mod tests {
                 "/sensor_raw" | "/command_raw" => {
                     assert!(v["words"].as_array().unwrap().len() > 10);
                 }
+                "/link" | "/parameter_changes" => {}
                 t => panic!("unexpected topic {t}"),
             }
         }

@@ -12,6 +12,7 @@ pub mod outdir;
 pub mod plots;
 pub mod raw_sample;
 pub mod stream;
+pub mod topics;
 
 use std::path::{Path, PathBuf};
 
@@ -154,6 +155,9 @@ pub struct Summary {
     pub wind_enabled: bool,
     /// Track irregularity on.
     pub irregularity_enabled: bool,
+    /// `--live`: what the live stream published and dropped (absent without `--live`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub live: Option<crate::live::LiveStats>,
 }
 
 /// The outcomes a run ended with.
@@ -220,6 +224,7 @@ impl Summary {
             lqr_chi: scenario.controller.lqr.chi,
             wind_enabled: scenario.wind.enabled,
             irregularity_enabled: scenario.irregularity.enabled,
+            live: None,
         }
     }
 
@@ -328,7 +333,7 @@ pub fn write_run(dir: &Path, scenario: &Scenario, r: &RunResult) -> Result<(Summ
         }
     }
     let streamed = s.finish()?;
-    commit_run(&out, scenario, r, streamed, &[])
+    commit_run(&out, scenario, r, streamed, &[], None)
 }
 
 /// Finish the outputs of a run whose rows were streamed: rename the data files into place,
@@ -340,11 +345,13 @@ pub fn commit_run(
     r: &RunResult,
     streamed: Streamed,
     fail_on: &[Outcome],
+    live: Option<crate::live::LiveStats>,
 ) -> Result<(Summary, Written)> {
     let timeseries = dir.commit(&streamed.timeseries_partial, "timeseries.csv")?;
     let mcap = dir.commit(&streamed.mcap_partial, "samples.mcap")?;
     let plots = write_plots(dir, &streamed.plots);
     let mut summary = Summary::new(scenario, r);
+    summary.live = live;
     summary.apply_fail_on(fail_on);
     let json = serde_json::to_string_pretty(&summary).context("serialising summary.json")?;
     let summary_path = dir.write_atomic("summary.json", (json + "\n").as_bytes())?;

@@ -17,6 +17,9 @@ use maglev_plant::{Columns, Recording};
 use super::mcap_log::McapLog;
 use super::outdir::OutDir;
 use super::plots::MinMax;
+use super::topics;
+use crate::link::LinkStats;
+use crate::live::params::ParamChange;
 use crate::runner::{TickRecord, TickSink};
 
 /// Rows per chunk handed to the writer thread.
@@ -27,10 +30,14 @@ const CHUNKS_IN_FLIGHT: usize = 8;
 /// The link-side columns of `timeseries.csv`, after the recording's channels.
 pub const LINK_COLUMNS: &str = "cmd_tick,cmd_status,cmd_lqr_force_n,lateness_us,command_late";
 
-/// A batch of rows (flat, `width` values each) and the record of each row (None for row 0).
+/// A batch of rows (flat, `width` values each), the record of each row (None for row 0) and
+/// the link's counters at every [`topics::LINK_EVERY_TICKS`]-th tick (`/link`).
 struct Chunk {
     values: Vec<f64>,
     records: Vec<Option<TickRecord>>,
+    links: Vec<(TickRecord, LinkStats)>,
+    /// Live parameter changes (`/parameter_changes`): tick, name, old, new.
+    changes: Vec<(u64, String, f64, f64)>,
 }
 
 impl Chunk {
@@ -38,6 +45,8 @@ impl Chunk {
         Self {
             values: Vec::with_capacity(width * CHUNK_ROWS),
             records: Vec::with_capacity(CHUNK_ROWS),
+            links: Vec::with_capacity(CHUNK_ROWS / topics::LINK_EVERY_TICKS as usize + 1),
+            changes: Vec::new(),
         }
     }
 }
@@ -183,6 +192,8 @@ impl Streamer {
                     w.write_chunk(&chunk)?;
                     chunk.values.clear();
                     chunk.records.clear();
+                    chunk.links.clear();
+                    chunk.changes.clear();
                     let _ = free_tx.try_send(chunk);
                 }
                 w.finish(csv_partial, mcap_partial)
@@ -256,6 +267,18 @@ impl TickSink for Streamer {
     fn tick(&mut self, row: &[f64], record: &TickRecord) -> Result<(), String> {
         self.push(row, Some(record))
     }
+    fn link_stats_every(&self) -> u64 {
+        topics::LINK_EVERY_TICKS
+    }
+    fn link_stats(&mut self, record: &TickRecord, stats: &LinkStats) -> Result<(), String> {
+        // Pushed after the tick's row, so it belongs to the current chunk (or the next one).
+        self.cur.links.push((*record, *stats));
+        Ok(())
+    }
+    fn parameter_change(&mut self, tick: u64, c: &ParamChange) -> Result<(), String> {
+        self.cur.changes.push((tick, c.name.clone(), c.old, c.new));
+        Ok(())
+    }
 }
 
 impl Writer {
@@ -272,6 +295,12 @@ impl Writer {
             self.mcap.push_plant(row[self.cols.t], row)?;
             self.plots
                 .push(&self.cols, row, rec.as_ref(), self.period_s);
+        }
+        for (rec, stats) in &chunk.links {
+            self.mcap.push_link(rec, stats)?;
+        }
+        for (tick, name, old, new) in &chunk.changes {
+            self.mcap.push_parameter_change(*tick, name, *old, *new)?;
         }
         Ok(())
     }

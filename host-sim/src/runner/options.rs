@@ -139,6 +139,8 @@ pub struct RunOptions {
     pub pin_cpus: Option<(usize, usize)>,
     /// Set (e.g. by a SIGINT handler) to end the run after the current tick.
     pub stop: Option<Arc<AtomicBool>>,
+    /// Live parameter changes to apply at tick boundaries (`--live-params`).
+    pub live_params: Option<Arc<crate::live::params::ParamInbox>>,
 }
 
 impl RunOptions {
@@ -159,6 +161,7 @@ impl RunOptions {
             wakeup: None,
             pin_cpus: None,
             stop: None,
+            live_params: None,
         }
     }
 }

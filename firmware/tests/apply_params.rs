@@ -1,0 +1,100 @@
+//! `Controller::apply_params` (live tuning at a tick boundary) on the heave-only test plant:
+//! re-applying the same parameters mid-run changes nothing bit for bit (the whole memory is
+//! carried), a new voltage limit binds from the very next command, and a gain change starts
+//! from the running state (no jump back to the rest command, no fault).
+mod common;
+
+use common::Plant;
+use maglev_firmware::Controller;
+use maglev_scenario::LawForm;
+use maglev_shared::CommandSample;
+use maglev_shared::status::command;
+
+/// Gap law, EMS-MG designed gains, a 5 % lift from t = 0.05 s so the integrators are busy.
+fn setup() -> (Plant, Controller) {
+    let mut s = common::scenario(0.0, false);
+    s.controller.law = LawForm::Gap;
+    s.controller.gap.gains = Some([469.2, 370.4, 79.98, 4.99, 0.55]);
+    let v = s.clone().validate().expect("valid scenario");
+    (
+        Plant::at_rest(&s),
+        Controller::new(maglev_scenario::controller_params(&v)),
+    )
+}
+
+/// Run `ticks` ticks from tick `from`; `at(n, ctl)` may change the controller before tick n.
+fn run(
+    plant: &mut Plant,
+    ctl: &mut Controller,
+    ticks: u32,
+    mut at: impl FnMut(u32, &mut Controller),
+) -> Vec<CommandSample> {
+    let f0 = plant.f0;
+    let mut out = Vec::new();
+    for n in 0..ticks {
+        at(n, ctl);
+        plant.ext_n = if n >= 50 { 0.05 * f0 } else { 0.0 };
+        let c = ctl.step(&plant.sense(n));
+        plant.apply(&c);
+        plant.advance();
+        out.push(c);
+    }
+    out
+}
+
+#[test]
+fn same_parameters_mid_run_are_bit_identical() {
+    let (mut p1, mut c1) = setup();
+    let a = run(&mut p1, &mut c1, 600, |_, _| {});
+    let (mut p2, mut c2) = setup();
+    let b = run(&mut p2, &mut c2, 600, |n, c| {
+        if n == 300 {
+            let same = *c.params();
+            c.apply_params(same);
+        }
+    });
+    assert_eq!(a, b);
+}
+
+#[test]
+fn a_new_voltage_limit_binds_from_the_next_command() {
+    let (mut plant, mut ctl) = setup();
+    let v0 = ctl.params().bias_voltage_v;
+    let limit = 0.5 * v0;
+    let cmds = run(&mut plant, &mut ctl, 400, |n, c| {
+        if n == 200 {
+            let mut p = *c.params();
+            p.voltage_max_v = limit;
+            c.apply_params(p);
+        }
+    });
+    // Before: the law holds the car near V0 (> limit); from tick 200 on: clamped to the limit.
+    assert!(cmds[199].voltage_v[..4].iter().all(|v| *v > limit), "{:?}", cmds[199]);
+    for (n, c) in cmds.iter().enumerate().skip(200) {
+        assert!(c.voltage_v[..4].iter().all(|v| *v <= limit), "tick {n}: {c:?}");
+        assert_eq!(c.status & command::ANY_FAULT, 0, "tick {n}");
+    }
+}
+
+#[test]
+fn a_gain_change_continues_from_the_running_state() {
+    let (mut p1, mut c1) = setup();
+    let a = run(&mut p1, &mut c1, 400, |_, _| {});
+    let (mut p2, mut c2) = setup();
+    let b = run(&mut p2, &mut c2, 400, |n, c| {
+        if n == 200 {
+            let mut p = *c.params();
+            p.gap_k_gap *= 1.1;
+            c.apply_params(p);
+        }
+    });
+    assert_eq!(a[..200], b[..200]);
+    // The first command after the change stays within 5 % of the unchanged law's (only the
+    // k_gap term moved; the integrators and filters carried on), then the two runs differ.
+    for k in 0..4 {
+        let (x, y) = (a[200].voltage_v[k], b[200].voltage_v[k]);
+        assert!((x - y).abs() <= 0.05 * x.abs(), "magnet {k}: {x} vs {y}");
+    }
+    assert_ne!(a[399], b[399]);
+    assert!(b.iter().all(|c| c.status & command::ANY_FAULT == 0));
+}

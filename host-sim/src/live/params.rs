@@ -1,0 +1,306 @@
+//! Live parameters (`--live-params`): the controller's gains and limits through the Foxglove
+//! Parameters capability.
+//!
+//! A parameter is a scenario TOML path (`controller.kp`, `controller.gap.bandwidth_hz`,
+//! `magnets.voltage_max_v`, …). A set is applied exactly like `--set PATH=VALUE`: the scenario
+//! is loaded again from its file with every earlier `--set` and live change plus this one,
+//! validated (`maglev-scenario`) and its gap-law gains designed; `controller_params` of that
+//! scenario is the controller's new configuration. A value that does not validate is refused
+//! with the validation error (a status message to the client) and nothing changes. An accepted
+//! change is queued in the [`ParamInbox`]; the tick loop takes it at the start of the next tick
+//! and hands it to the link (`ControllerLink::apply_params`), and the sink records it on
+//! `/parameter_changes` with that tick.
+
+use std::collections::VecDeque;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, OnceLock, Weak};
+
+use foxglove::WebSocketServerHandle;
+use foxglove::websocket::{
+    AnyClient, GetParametersResponder, Parameter, ParameterHandler, ParameterValue,
+    SetParametersResponder,
+};
+use maglev_scenario::{ControllerConfig, GapLawConfig, LqrConfig, SafetyConfig, ValidScenario};
+use maglev_shared::params::ControllerParams;
+
+/// Why a live set was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ParamError {
+    /// Not one of the tunable paths.
+    #[error("`{0}` is not a live parameter (tunable: controller.*, magnets.voltage_min_v/max_v)")]
+    NotTunable(String),
+    /// The value is not a number.
+    #[error("{0}: expected a number")]
+    NotANumber(String),
+    /// The scenario with this value does not validate (the error names the field).
+    #[error("{name} = {value}: {source:#}")]
+    Invalid {
+        /// The path.
+        name: String,
+        /// The value refused.
+        value: f64,
+        /// The loader's error.
+        source: anyhow::Error,
+    },
+}
+
+/// One accepted change, waiting for (or taken at) a tick boundary.
+#[derive(Clone, Debug)]
+pub struct ParamChange {
+    /// The scenario TOML path.
+    pub name: String,
+    /// The value before.
+    pub old: f64,
+    /// The value now.
+    pub new: f64,
+    /// `--set` of the change (`name=value`), for a controller process that derives its own.
+    pub set: String,
+    /// The controller's configuration with the change.
+    pub params: ControllerParams,
+}
+
+/// Accepted changes between the server's threads and the tick loop. Checking costs the tick
+/// loop one relaxed atomic load while nothing is pending.
+#[derive(Debug, Default)]
+pub struct ParamInbox {
+    pending: AtomicBool,
+    queue: Mutex<VecDeque<ParamChange>>,
+}
+
+impl ParamInbox {
+    /// Queue a change for the next tick boundary.
+    pub fn push(&self, c: ParamChange) {
+        if let Ok(mut q) = self.queue.lock() {
+            q.push_back(c);
+            self.pending.store(true, Ordering::Release);
+        }
+    }
+
+    /// The changes queued since the last call, oldest first (None: nothing pending).
+    pub fn take(&self) -> Option<Vec<ParamChange>> {
+        if !self.pending.load(Ordering::Acquire) {
+            return None;
+        }
+        let mut q = self.queue.lock().ok()?;
+        self.pending.store(false, Ordering::Release);
+        Some(q.drain(..).collect())
+    }
+}
+
+/// The tunable paths: every numeric field of the controller's sections, and the amplifier
+/// voltage limits as the controller applies them (the emulated plant keeps the limits it
+/// started with).
+fn tunable_paths() -> Vec<String> {
+    let sections: [(&str, &[maglev_scenario::section::Field]); 4] = [
+        ("controller.", ControllerConfig::FIELDS),
+        ("controller.lqr.", LqrConfig::FIELDS),
+        ("controller.gap.", GapLawConfig::FIELDS),
+        ("controller.safety.", SafetyConfig::FIELDS),
+    ];
+    let mut v: Vec<String> = sections
+        .iter()
+        .flat_map(|(prefix, fields)| fields.iter().map(move |f| format!("{prefix}{}", f.name)))
+        .collect();
+    v.push("magnets.voltage_min_v".into());
+    v.push("magnets.voltage_max_v".into());
+    v
+}
+
+/// The number at `path` in a scenario rendered as TOML (None: absent or not a number).
+fn number_at(doc: &toml::Table, path: &str) -> Option<f64> {
+    let mut parts = path.split('.');
+    let mut cur = doc.get(parts.next()?)?;
+    for p in parts {
+        cur = cur.as_table()?.get(p)?;
+    }
+    match cur {
+        toml::Value::Float(f) => Some(*f),
+        toml::Value::Integer(i) => Some(*i as f64),
+        _ => None,
+    }
+}
+
+/// The effective scenario as a TOML table (the values a client sees).
+fn table_of(s: &ValidScenario) -> anyhow::Result<toml::Table> {
+    let text = crate::scenario::to_toml(s)?;
+    Ok(text.parse::<toml::Table>()?)
+}
+
+struct TunerState {
+    sets: Vec<String>,
+    values: toml::Table,
+}
+
+/// The [`ParameterHandler`] of a live run.
+pub struct Tuner {
+    path: PathBuf,
+    names: Vec<String>,
+    state: Mutex<TunerState>,
+    inbox: Arc<ParamInbox>,
+    server: OnceLock<Weak<WebSocketServerHandle>>,
+}
+
+impl Tuner {
+    /// A tuner for the run of `scenario` loaded from `path` with `sets`.
+    pub fn new(
+        path: PathBuf,
+        sets: Vec<String>,
+        scenario: &ValidScenario,
+        inbox: Arc<ParamInbox>,
+    ) -> anyhow::Result<Self> {
+        let values = table_of(scenario)?;
+        let names = tunable_paths()
+            .into_iter()
+            .filter(|n| number_at(&values, n).is_some())
+            .collect();
+        Ok(Self {
+            path,
+            names,
+            state: Mutex::new(TunerState { sets, values }),
+            inbox,
+            server: OnceLock::new(),
+        })
+    }
+
+    /// The server to send status messages through (set once it started).
+    pub fn attach(&self, server: Weak<WebSocketServerHandle>) {
+        let _ = self.server.set(server);
+    }
+
+    /// The tunable paths with their current values.
+    pub fn values(&self, only: &[String]) -> Vec<Parameter> {
+        let Ok(st) = self.state.lock() else {
+            return Vec::new();
+        };
+        self.names
+            .iter()
+            .filter(|n| only.is_empty() || only.contains(n))
+            .filter_map(|n| Some(Parameter::float64(n.clone(), number_at(&st.values, n)?)))
+            .collect()
+    }
+
+    /// Validate and queue one change.
+    pub fn set_one(&self, name: &str, value: f64) -> Result<ParamChange, ParamError> {
+        if !self.names.iter().any(|n| n == name) {
+            return Err(ParamError::NotTunable(name.to_string()));
+        }
+        let mut st = self
+            .state
+            .lock()
+            .map_err(|_| ParamError::NotTunable(name.to_string()))?;
+        let set = format!("{name}={value:?}");
+        let mut sets = st.sets.clone();
+        sets.push(set.clone());
+        let invalid = |source: anyhow::Error| ParamError::Invalid {
+            name: name.to_string(),
+            value,
+            source,
+        };
+        let s = crate::scenario::load(&self.path, &sets).map_err(invalid)?;
+        let values = table_of(&s).map_err(invalid)?;
+        let old = number_at(&st.values, name).unwrap_or(f64::NAN);
+        let new = number_at(&values, name).unwrap_or(value);
+        let change = ParamChange {
+            name: name.to_string(),
+            old,
+            new,
+            set,
+            params: maglev_scenario::controller_params(&s),
+        };
+        st.sets = sets;
+        st.values = values;
+        self.inbox.push(change.clone());
+        Ok(change)
+    }
+
+    fn status(&self, level: foxglove::websocket::StatusLevel, message: String) {
+        if let Some(s) = self.server.get().and_then(Weak::upgrade) {
+            s.publish_status(foxglove::websocket::Status::new(level, message));
+        }
+    }
+}
+
+fn as_number(v: &ParameterValue) -> Option<f64> {
+    match v {
+        ParameterValue::Float64(f) => Some(*f),
+        ParameterValue::Integer(i) => Some(*i as f64),
+        _ => None,
+    }
+}
+
+impl ParameterHandler for Tuner {
+    fn get(
+        &self,
+        _client: AnyClient,
+        names: Vec<String>,
+        _request_id: Option<String>,
+        responder: GetParametersResponder,
+    ) {
+        responder.respond(self.values(&names));
+    }
+
+    fn set(
+        &self,
+        _client: AnyClient,
+        parameters: Vec<Parameter>,
+        _request_id: Option<String>,
+        responder: SetParametersResponder,
+    ) {
+        use foxglove::websocket::StatusLevel;
+        let mut names = Vec::new();
+        for p in parameters {
+            let result = match p.value.as_ref().and_then(as_number) {
+                None => Err(ParamError::NotANumber(p.name.clone())),
+                Some(v) => self.set_one(&p.name, v),
+            };
+            match result {
+                Ok(c) => self.status(
+                    StatusLevel::Info,
+                    format!("{} = {} accepted (was {}); takes effect at the next tick", c.name, c.new, c.old),
+                ),
+                Err(e) => self.status(StatusLevel::Error, format!("refused: {e}")),
+            }
+            names.push(p.name);
+        }
+        let values = self.values(&names);
+        if let Some(s) = self.server.get().and_then(Weak::upgrade) {
+            s.publish_parameter_values(values.clone());
+        }
+        responder.respond(values);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tunable_paths_name_real_fields() {
+        let s = crate::scenario::load(
+            std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../hil-configs/ems-mg.toml")),
+            &[],
+        )
+        .unwrap();
+        let inbox = Arc::new(ParamInbox::default());
+        let path = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../hil-configs/ems-mg.toml"));
+        let t = Tuner::new(path, Vec::new(), &s, inbox.clone()).unwrap();
+        assert!(t.names.iter().any(|n| n == "controller.kp"));
+        assert!(t.names.iter().any(|n| n == "magnets.voltage_max_v"));
+        assert!(t.names.iter().any(|n| n == "controller.gap.bandwidth_hz"));
+        // A bad value is refused naming the field; nothing is queued or changed.
+        let e = t.set_one("controller.kp", -1.0).unwrap_err();
+        assert!(e.to_string().contains("controller.kp"), "{e}");
+        assert!(inbox.take().is_none());
+        assert!(matches!(t.set_one("seed", 3.0), Err(ParamError::NotTunable(_))));
+        // A good one is queued with its derived parameters.
+        let c = t.set_one("magnets.voltage_max_v", 300.0).unwrap();
+        assert_eq!((c.old, c.new), (500.0, 300.0));
+        assert_eq!(c.params.voltage_max_v, 300.0);
+        let q = inbox.take().unwrap();
+        assert_eq!(q.len(), 1);
+        assert!(inbox.take().is_none());
+        let v = t.values(&["magnets.voltage_max_v".into()]);
+        assert_eq!(v.len(), 1);
+    }
+}
