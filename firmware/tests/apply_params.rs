@@ -42,17 +42,28 @@ fn run(
     out
 }
 
-#[test]
-fn same_parameters_mid_run_are_bit_identical() {
+/// The commands of `ticks` ticks without and with `change` applied before tick `at`.
+fn with_and_without(
+    ticks: u32,
+    at: u32,
+    change: impl Fn(&mut maglev_shared::params::ControllerParams),
+) -> (Vec<CommandSample>, Vec<CommandSample>) {
     let (mut p1, mut c1) = setup();
-    let a = run(&mut p1, &mut c1, 600, |_, _| {});
+    let a = run(&mut p1, &mut c1, ticks, |_, _| {});
     let (mut p2, mut c2) = setup();
-    let b = run(&mut p2, &mut c2, 600, |n, c| {
-        if n == 300 {
-            let same = *c.params();
-            c.apply_params(same);
+    let b = run(&mut p2, &mut c2, ticks, |n, c| {
+        if n == at {
+            let mut p = *c.params();
+            change(&mut p);
+            c.apply_params(p);
         }
     });
+    (a, b)
+}
+
+#[test]
+fn same_parameters_mid_run_are_bit_identical() {
+    let (a, b) = with_and_without(600, 300, |_| {});
     assert_eq!(a, b);
 }
 
@@ -69,25 +80,23 @@ fn a_new_voltage_limit_binds_from_the_next_command() {
         }
     });
     // Before: the law holds the car near V0 (> limit); from tick 200 on: clamped to the limit.
-    assert!(cmds[199].voltage_v[..4].iter().all(|v| *v > limit), "{:?}", cmds[199]);
+    assert!(
+        cmds[199].voltage_v[..4].iter().all(|v| *v > limit),
+        "{:?}",
+        cmds[199]
+    );
     for (n, c) in cmds.iter().enumerate().skip(200) {
-        assert!(c.voltage_v[..4].iter().all(|v| *v <= limit), "tick {n}: {c:?}");
+        assert!(
+            c.voltage_v[..4].iter().all(|v| *v <= limit),
+            "tick {n}: {c:?}"
+        );
         assert_eq!(c.status & command::ANY_FAULT, 0, "tick {n}");
     }
 }
 
 #[test]
 fn a_gain_change_continues_from_the_running_state() {
-    let (mut p1, mut c1) = setup();
-    let a = run(&mut p1, &mut c1, 400, |_, _| {});
-    let (mut p2, mut c2) = setup();
-    let b = run(&mut p2, &mut c2, 400, |n, c| {
-        if n == 200 {
-            let mut p = *c.params();
-            p.gap_k_gap *= 1.1;
-            c.apply_params(p);
-        }
-    });
+    let (a, b) = with_and_without(400, 200, |p| p.gap_k_gap *= 1.1);
     assert_eq!(a[..200], b[..200]);
     // The first command after the change stays within 5 % of the unchanged law's (only the
     // k_gap term moved; the integrators and filters carried on), then the two runs differ.

@@ -104,7 +104,11 @@ fn live_options(args: &Args) -> Result<Option<crate::live::LiveOptions>> {
         Some(s) if s.is_finite() && s > 0.0 && s <= 3600.0 => Some(Duration::from_secs_f64(s)),
         Some(s) => bail!("--live-wait-client-s {s}: expected 0 < s <= 3600"),
     };
-    Ok(Some(crate::live::LiveOptions::new(addr, args.live_decimation, wait)?))
+    Ok(Some(crate::live::LiveOptions::new(
+        addr,
+        args.live_decimation,
+        wait,
+    )?))
 }
 
 /// `--live-params`: the tuner the server answers parameter requests with; its inbox goes to
@@ -207,7 +211,10 @@ pub fn execute(args: Args) -> Result<()> {
                 true => Some(live_tuner(&args, &scenario, &mut opts)?),
             };
             let server = crate::live::LiveServer::start(o, tuner)?;
-            eprintln!("host-sim: live on ws://{} (Foxglove: open a WebSocket connection)", server.addr());
+            eprintln!(
+                "host-sim: live on ws://{} (Foxglove: open a WebSocket connection)",
+                server.addr()
+            );
             if let Some(wait) = o.wait_client {
                 server.wait_for_subscriber(wait)?;
             }

@@ -88,10 +88,17 @@ pub fn report(scenario: &str, results: &[CaseResult]) -> Report {
             verdict(r),
             r.wall_s
         ));
-        let mut items: Vec<String> = r.error.iter().map(|e| format!("error: {}", md_cell(e))).collect();
+        let mut items: Vec<String> = r
+            .error
+            .iter()
+            .map(|e| format!("error: {}", md_cell(e)))
+            .collect();
         for c in &r.checks {
             let mark = if c.passed { "pass" } else { "FAIL" };
-            items.push(format!("{mark}: expected {}; observed {}", c.expected, c.observed));
+            items.push(format!(
+                "{mark}: expected {}; observed {}",
+                c.expected, c.observed
+            ));
         }
         if !items.is_empty() {
             checks.blocks.push(Block::Bullets(items));

@@ -77,5 +77,4 @@ impl ControllerLink for InprocLink {
         self.controller.apply_params(change.params);
         Ok(())
     }
-
 }

@@ -63,7 +63,11 @@ pub enum LiveError {
 
 impl LiveOptions {
     /// Parse `HOST:PORT` and check the decimation.
-    pub fn new(addr: &str, decimation: u32, wait_client: Option<Duration>) -> Result<Self, LiveError> {
+    pub fn new(
+        addr: &str,
+        decimation: u32,
+        wait_client: Option<Duration>,
+    ) -> Result<Self, LiveError> {
         let (host, port) = addr
             .rsplit_once(':')
             .and_then(|(h, p)| Some((h, p.parse::<u16>().ok()?)))
@@ -96,6 +100,9 @@ pub struct LiveStats {
     pub time_broadcasts: u64,
     /// Most clients connected at once, as seen by the publisher.
     pub max_clients: u64,
+    /// The server's connections closed within `server::STOP_WAIT` at the end (false: a slow
+    /// client was still draining and was cut off with the process).
+    pub stopped_cleanly: bool,
 }
 
 #[cfg(test)]
@@ -106,9 +113,21 @@ mod tests {
     fn addresses_and_decimation_are_checked() {
         let o = LiveOptions::new("127.0.0.1:8765", 10, None).unwrap();
         assert_eq!((o.host.as_str(), o.port), ("127.0.0.1", 8765));
-        assert!(matches!(LiveOptions::new("8765", 1, None), Err(LiveError::Address(_))));
-        assert!(matches!(LiveOptions::new(":8765", 1, None), Err(LiveError::Address(_))));
-        assert!(matches!(LiveOptions::new("h:99999", 1, None), Err(LiveError::Address(_))));
-        assert!(matches!(LiveOptions::new("h:1", 0, None), Err(LiveError::Decimation)));
+        assert!(matches!(
+            LiveOptions::new("8765", 1, None),
+            Err(LiveError::Address(_))
+        ));
+        assert!(matches!(
+            LiveOptions::new(":8765", 1, None),
+            Err(LiveError::Address(_))
+        ));
+        assert!(matches!(
+            LiveOptions::new("h:99999", 1, None),
+            Err(LiveError::Address(_))
+        ));
+        assert!(matches!(
+            LiveOptions::new("h:1", 0, None),
+            Err(LiveError::Decimation)
+        ));
     }
 }

@@ -257,7 +257,10 @@ impl ParameterHandler for Tuner {
             match result {
                 Ok(c) => self.status(
                     StatusLevel::Info,
-                    format!("{} = {} accepted (was {}); takes effect at the next tick", c.name, c.new, c.old),
+                    format!(
+                        "{} = {} accepted (was {}); takes effect at the next tick",
+                        c.name, c.new, c.old
+                    ),
                 ),
                 Err(e) => self.status(StatusLevel::Error, format!("refused: {e}")),
             }
@@ -278,12 +281,18 @@ mod tests {
     #[test]
     fn tunable_paths_name_real_fields() {
         let s = crate::scenario::load(
-            std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../hil-configs/ems-mg.toml")),
+            std::path::Path::new(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../hil-configs/ems-mg.toml"
+            )),
             &[],
         )
         .unwrap();
         let inbox = Arc::new(ParamInbox::default());
-        let path = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../hil-configs/ems-mg.toml"));
+        let path = PathBuf::from(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../hil-configs/ems-mg.toml"
+        ));
         let t = Tuner::new(path, Vec::new(), &s, inbox.clone()).unwrap();
         assert!(t.names.iter().any(|n| n == "controller.kp"));
         assert!(t.names.iter().any(|n| n == "magnets.voltage_max_v"));
@@ -292,7 +301,10 @@ mod tests {
         let e = t.set_one("controller.kp", -1.0).unwrap_err();
         assert!(e.to_string().contains("controller.kp"), "{e}");
         assert!(inbox.take().is_none());
-        assert!(matches!(t.set_one("seed", 3.0), Err(ParamError::NotTunable(_))));
+        assert!(matches!(
+            t.set_one("seed", 3.0),
+            Err(ParamError::NotTunable(_))
+        ));
         // A good one is queued with its derived parameters.
         let c = t.set_one("magnets.voltage_max_v", 300.0).unwrap();
         assert_eq!((c.old, c.new), (500.0, 300.0));
@@ -302,5 +314,33 @@ mod tests {
         assert!(inbox.take().is_none());
         let v = t.values(&["magnets.voltage_max_v".into()]);
         assert_eq!(v.len(), 1);
+    }
+
+    #[test]
+    fn the_tick_loop_applies_a_queued_change_at_the_next_tick() {
+        use crate::runner::{LinkSpec, RunOptions, run_scenario};
+        let path = PathBuf::from(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../hil-configs/ems-mg.toml"
+        ));
+        let sets = vec!["sim.duration_s=0.3".to_string()];
+        let s = crate::scenario::load(&path, &sets).unwrap();
+        let plain = run_scenario(&s, &RunOptions::new(LinkSpec::Inproc)).unwrap();
+        let peak = |r: &crate::runner::RunResult| {
+            r.records
+                .iter()
+                .flat_map(|t| t.command.voltage_v[..4].to_vec())
+                .fold(f32::MIN, f32::max)
+        };
+        assert!(peak(&plain) > 40.0, "{}", peak(&plain));
+        // A change queued before the run takes effect at tick 0: every command obeys it.
+        let inbox = Arc::new(ParamInbox::default());
+        let t = Tuner::new(path, sets, &s, inbox.clone()).unwrap();
+        t.set_one("magnets.voltage_max_v", 40.0).unwrap();
+        let mut opts = RunOptions::new(LinkSpec::Inproc);
+        opts.live_params = Some(inbox);
+        let tuned = run_scenario(&s, &opts).unwrap();
+        assert!(tuned.error.is_none(), "{:?}", tuned.error);
+        assert!(peak(&tuned) <= 40.0, "{}", peak(&tuned));
     }
 }

@@ -4,11 +4,16 @@
 use std::sync::Arc;
 
 use foxglove::websocket::Capability;
-use foxglove::{Context, PartialMetadata, RawChannel, Schema, WebSocketServer, WebSocketServerHandle};
+use foxglove::{
+    Context, PartialMetadata, RawChannel, Schema, WebSocketServer, WebSocketServerHandle,
+};
 
 use super::params::Tuner;
 use super::{LiveError, LiveOptions};
 use crate::output::topics::{self, Topic};
+
+/// Longest wait for the server's connections to close when a run ends.
+pub const STOP_WAIT: std::time::Duration = std::time::Duration::from_secs(2);
 
 /// A running server with the per-tick channels, `/link` and (once known) `/plant`.
 pub struct LiveServer {
@@ -28,7 +33,11 @@ pub struct LiveServer {
 fn channel(ctx: &Arc<Context>, t: &Topic, addr: &str) -> Result<Arc<RawChannel>, LiveError> {
     ctx.channel_builder(t.topic)
         .message_encoding("json")
-        .schema(Schema::new(t.schema_name, "jsonschema", t.schema.as_bytes()))
+        .schema(Schema::new(
+            t.schema_name,
+            "jsonschema",
+            t.schema.as_bytes(),
+        ))
         .build_raw()
         .map_err(|source| LiveError::Server {
             addr: addr.to_string(),
@@ -58,10 +67,14 @@ impl LiveServer {
                 .capabilities([Capability::Time, Capability::Parameters])
                 .parameter_handler(t.clone());
         }
-        let handle = Arc::new(server.start_blocking().map_err(|source| LiveError::Server {
-            addr: addr.clone(),
-            source,
-        })?);
+        let handle = Arc::new(
+            server
+                .start_blocking()
+                .map_err(|source| LiveError::Server {
+                    addr: addr.clone(),
+                    source,
+                })?,
+        );
         if let Some(t) = &tuner {
             t.attach(Arc::downgrade(&handle));
         }
@@ -89,7 +102,11 @@ impl LiveServer {
             .ctx
             .channel_builder(topics::PLANT_TOPIC)
             .message_encoding("json")
-            .schema(Schema::new(topics::PLANT_SCHEMA_NAME, "jsonschema", schema.into_bytes()))
+            .schema(Schema::new(
+                topics::PLANT_SCHEMA_NAME,
+                "jsonschema",
+                schema.into_bytes(),
+            ))
             .build_raw()
             .map_err(|source| LiveError::Server {
                 addr: self.addr.clone(),
@@ -131,13 +148,29 @@ impl LiveServer {
 
     /// Log an encoded message on `ch` stamped with the simulated time `t_ns`.
     pub fn log(ch: &RawChannel, t_ns: u64, msg: &[u8]) {
-        ch.log_with_meta(msg, PartialMetadata { log_time: Some(t_ns) });
+        ch.log_with_meta(
+            msg,
+            PartialMetadata {
+                log_time: Some(t_ns),
+            },
+        );
     }
 
-    /// Stop the server and wait until its connections are closed.
-    pub fn stop(self) {
-        if let Some(h) = Arc::into_inner(self.handle) {
-            h.stop().wait_blocking();
-        }
+    /// Stop the server and wait until its connections are closed, at most [`STOP_WAIT`] (a
+    /// slow client still draining its backlog does not hold the process; its connection ends
+    /// with the process). Returns whether the shutdown completed in time.
+    pub fn stop(self) -> bool {
+        let Some(h) = Arc::into_inner(self.handle) else {
+            return true;
+        };
+        let shutdown = h.stop();
+        let (tx, rx) = std::sync::mpsc::channel();
+        let waiter = std::thread::Builder::new()
+            .name("live-shutdown".into())
+            .spawn(move || {
+                shutdown.wait_blocking();
+                let _ = tx.send(());
+            });
+        waiter.is_ok() && rx.recv_timeout(STOP_WAIT).is_ok()
     }
 }

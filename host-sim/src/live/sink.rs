@@ -53,7 +53,12 @@ pub struct LiveSink<'a> {
 
 impl<'a> LiveSink<'a> {
     /// Stream through `server`, passing every tick on to `inner`.
-    pub fn new(inner: &'a mut dyn TickSink, server: LiveServer, o: &LiveOptions, period_s: f64) -> Self {
+    pub fn new(
+        inner: &'a mut dyn TickSink,
+        server: LiveServer,
+        o: &LiveOptions,
+        period_s: f64,
+    ) -> Self {
         let stats = LiveStats {
             addr: server.addr().to_string(),
             decimation: o.decimation,
@@ -130,16 +135,17 @@ impl<'a> LiveSink<'a> {
         };
         buf.clear();
         buf.extend_from_slice(row);
-        self.send(Msg::Tick { rec: *rec, row: buf });
+        self.send(Msg::Tick {
+            rec: *rec,
+            row: buf,
+        });
     }
 
     /// End the stream: wait for the publisher, stop the server, return what it did.
     pub fn finish(mut self) -> Result<LiveStats, LiveError> {
         drop(self.tx.take());
         if let Some(t) = self.thread.take() {
-            let p = t
-                .join()
-                .map_err(|_| LiveError::Thread("panicked".into()))?;
+            let p = t.join().map_err(|_| LiveError::Thread("panicked".into()))?;
             self.stats.time_broadcasts = p.time_broadcasts;
             self.stats.max_clients = p.max_clients;
         }
@@ -148,7 +154,7 @@ impl<'a> LiveSink<'a> {
             None => self.pending.take(),
         };
         if let Some(s) = server {
-            s.stop();
+            self.stats.stopped_cleanly = s.stop();
         }
         Ok(self.stats)
     }

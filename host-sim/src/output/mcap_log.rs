@@ -11,10 +11,10 @@ use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
 use std::path::Path;
 
-use anyhow::{Result, anyhow};
 use super::topics::{self, Topic};
 use crate::link::LinkStats;
 use crate::runner::TickRecord;
+use anyhow::{Result, anyhow};
 
 /// Name of the metadata record holding the run's effective scenario (key `toml`).
 pub const SCENARIO_METADATA: &str = "maglev.scenario";
@@ -102,7 +102,13 @@ impl<W: Write + Seek> McapLog<W> {
         };
         topics::plant_json(names, row, &mut self.json);
         let t_ns = (t_s * 1e9).round().max(0.0) as u64;
-        write_message(&mut self.w, *chan, self.plant_seq, t_ns, self.json.as_bytes())?;
+        write_message(
+            &mut self.w,
+            *chan,
+            self.plant_seq,
+            t_ns,
+            self.json.as_bytes(),
+        )?;
         self.plant_seq = self.plant_seq.wrapping_add(1);
         Ok(())
     }
@@ -128,7 +134,13 @@ impl<W: Write + Seek> McapLog<W> {
     }
 
     /// Append one `/parameter_changes` message: `name` went from `old` to `new` at `tick`.
-    pub fn push_parameter_change(&mut self, tick: u64, name: &str, old: f64, new: f64) -> Result<()> {
+    pub fn push_parameter_change(
+        &mut self,
+        tick: u64,
+        name: &str,
+        old: f64,
+        new: f64,
+    ) -> Result<()> {
         let t_ns = topics::tick_time_ns(tick as u32, self.control_period_s);
         let data = serde_json::to_vec(&topics::parameter_change_json(tick, name, old, new))?;
         write_message(&mut self.w, self.changes, self.changes_seq, t_ns, &data)?;

@@ -189,7 +189,10 @@ mod tests {
         let mut msgs: Vec<(Topic, serde_json::Value)> =
             TICK_TOPICS.into_iter().zip(tick_messages(&rec)).collect();
         msgs.push((LINK, link_json(&rec, &LinkStats::default())));
-        msgs.push((PARAMETER_CHANGES, parameter_change_json(3, "controller.kp", 1.0, 2.0)));
+        msgs.push((
+            PARAMETER_CHANGES,
+            parameter_change_json(3, "controller.kp", 1.0, 2.0),
+        ));
         for (t, m) in msgs {
             let schema: serde_json::Value = serde_json::from_str(t.schema).unwrap();
             let props = schema["properties"].as_object().unwrap();
