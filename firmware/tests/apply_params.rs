@@ -22,7 +22,7 @@ fn setup() -> (Plant, Controller) {
     )
 }
 
-/// Run `ticks` ticks from tick `from`; `at(n, ctl)` may change the controller before tick n.
+/// Run `ticks` ticks from tick 0; `at(n, ctl)` may change the controller before tick n.
 fn run(
     plant: &mut Plant,
     ctl: &mut Controller,
@@ -96,14 +96,41 @@ fn a_new_voltage_limit_binds_from_the_next_command() {
 
 #[test]
 fn a_gain_change_continues_from_the_running_state() {
-    let (a, b) = with_and_without(400, 200, |p| p.gap_k_gap *= 1.1);
-    assert_eq!(a[..200], b[..200]);
-    // The first command after the change stays within 5 % of the unchanged law's (only the
-    // k_gap term moved; the integrators and filters carried on), then the two runs differ.
+    // 200 ticks into the run (the 5 % lift acting), the same sample goes to: the unchanged
+    // controller (a), the controller after apply_params with k_gap × 1.1 (b), and a fresh
+    // controller with the new parameters (r, what a restart would do). The carried state keeps
+    // b nearer a than the restart is; the change still shows.
+    let (mut plant, mut ctl) = setup();
+    run(&mut plant, &mut ctl, 200, |_, _| {});
+    let sample = plant.sense(200);
+    let mut p = *ctl.params();
+    p.gap_k_gap *= 1.1;
+    let a = ctl.clone().step(&sample);
+    let mut carried = ctl.clone();
+    carried.apply_params(p);
+    let b = carried.step(&sample);
+    let r = Controller::new(p).step(&sample);
     for k in 0..4 {
-        let (x, y) = (a[200].voltage_v[k], b[200].voltage_v[k]);
-        assert!((x - y).abs() <= 0.05 * x.abs(), "magnet {k}: {x} vs {y}");
+        let (da, dr) = (
+            (b.voltage_v[k] - a.voltage_v[k]).abs(),
+            (r.voltage_v[k] - a.voltage_v[k]).abs(),
+        );
+        assert!(
+            da < dr,
+            "magnet {k}: carried {} restart {} unchanged {}",
+            b.voltage_v[k],
+            r.voltage_v[k],
+            a.voltage_v[k]
+        );
     }
-    assert_ne!(a[399], b[399]);
-    assert!(b.iter().all(|c| c.status & command::ANY_FAULT == 0));
+    assert_ne!(a.voltage_v, b.voltage_v);
+    // It keeps levitating with the new gain: no fault over the next 300 ticks.
+    plant.apply(&b);
+    plant.advance();
+    for n in 201..500 {
+        let c = carried.step(&plant.sense(n));
+        assert_eq!(c.status & command::ANY_FAULT, 0, "tick {n}: {c:?}");
+        plant.apply(&c);
+        plant.advance();
+    }
 }
