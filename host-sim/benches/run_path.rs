@@ -42,14 +42,31 @@ fn median(mut v: Vec<f64>) -> f64 {
     }
 }
 
-/// Phase times of one replica run [ns per tick]: sense, link + controller, apply, advance, rest.
-fn replica(s: &ValidScenario) -> anyhow::Result<[f64; 5]> {
+/// CPU time of the calling thread [s] (unlike the wall clock, not inflated when the shared
+/// machine's other jobs take the core).
+fn thread_cpu_s() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: a valid clock id and a valid pointer to a timespec.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    if rc != 0 {
+        return f64::NAN;
+    }
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+/// Phase times of one replica run [ns per tick]: sense, link + controller, apply, advance, rest,
+/// and the tick loop's thread CPU time [ns per tick].
+fn replica(s: &ValidScenario) -> anyhow::Result<[f64; 6]> {
     let mut plant = Plant::new(s).map_err(|e| anyhow::anyhow!("{e}"))?;
     let mut link = inproc::open(s);
     let n = plant.total_ticks() as usize;
     let mut records: Vec<TickRecord> = Vec::with_capacity(n);
     let mut acc = [0u128; 5];
     let deadline = Instant::now() + std::time::Duration::from_secs(3600);
+    let cpu0 = thread_cpu_s();
     let mut t_prev = Instant::now();
     for tick in 0..n {
         let t0 = Instant::now();
@@ -80,9 +97,11 @@ fn replica(s: &ValidScenario) -> anyhow::Result<[f64; 5]> {
             break;
         }
     }
+    let cpu_ns = (thread_cpu_s() - cpu0) * 1e9;
     std::hint::black_box(&records);
     let ticks = records.len().max(1) as f64;
-    Ok(acc.map(|a| a as f64 / ticks))
+    let p = acc.map(|a| a as f64 / ticks);
+    Ok([p[0], p[1], p[2], p[3], p[4], cpu_ns / ticks])
 }
 
 /// The wind (field + relative speed) and irregularity (K magnets) lookups along the run's
@@ -126,9 +145,12 @@ fn bench(name: &str, reps: usize) -> anyhow::Result<()> {
     let s = maglev_host_sim::scenario::load(&config(name), &sets)?;
     let opts = RunOptions::new(LinkSpec::Inproc);
     let mut walls = Vec::with_capacity(reps);
+    let mut cpus = Vec::with_capacity(reps);
     let mut ticks = 0;
     for _ in 0..reps {
+        let cpu0 = thread_cpu_s();
         let r = run_scenario(&s, &opts)?;
+        cpus.push(thread_cpu_s() - cpu0);
         if let Some(e) = r.error {
             anyhow::bail!("{name}: {e}");
         }
@@ -146,19 +168,30 @@ fn bench(name: &str, reps: usize) -> anyhow::Result<()> {
         sim_s / wall,
         wall / ticks as f64 * 1e6
     );
-    let mut phases: Vec<[f64; 5]> = Vec::new();
+    println!(
+        "        CPU of the whole call (plant set-up + tick loop): median {:.2} ms",
+        median(cpus) * 1e3
+    );
+    let mut phases: Vec<[f64; 6]> = Vec::new();
     for _ in 0..reps.clamp(1, 7) {
         phases.push(replica(&s)?);
     }
-    let m: Vec<f64> = (0..5)
+    let m: Vec<f64> = (0..6)
         .map(|i| median(phases.iter().map(|p| p[i]).collect()))
         .collect();
     let plant = Plant::new(&s).map_err(|e| anyhow::anyhow!("{e}"))?;
     let (wind_ns, irr_ns) = lookups(&s, &plant)?;
     println!(
         "        per tick [ns]: sense {:.0} | link+controller {:.0} | apply {:.0} | plant advance {:.0} \
-         (incl. recording) | loop bookkeeping + timers {:.0}",
-        m[0], m[1], m[2], m[3], m[4]
+         (incl. recording) | loop bookkeeping + timers {:.0}; tick loop thread CPU {:.0} ns/tick \
+         ({:.0}x real time on CPU time)",
+        m[0],
+        m[1],
+        m[2],
+        m[3],
+        m[4],
+        m[5],
+        s.sim.control_period_s * 1e9 / m[5]
     );
     println!(
         "        alone [ns/tick]: wind field + U_r lookup {wind_ns:.0}, irregularity x{} magnets {irr_ns:.0}",

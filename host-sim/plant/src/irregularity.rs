@@ -12,8 +12,18 @@ use maglev_scenario::IrregularityConfig;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rustfft::{FftPlanner, num_complex::Complex};
+use std::sync::Arc;
+
+use maglev_wind::memo::Memo;
 
 use crate::{PlantError, Unusable};
+
+/// Spectral buffers by config, start and seed, and the re-zeroed grid values computed from
+/// them (the longest profile asked for so far; a shorter one is its prefix): the set-up of a
+/// batch's runs on one guideway is done once ([`maglev_wind::memo`]; exact keys, so the same
+/// numbers as a fresh computation).
+static SPECTRA: Memo<Vec<Complex<f64>>> = Memo::new();
+static REZEROED: Memo<Vec<f64>> = Memo::new();
 
 /// Stream id of the irregularity phases in the seeded ChaCha8 generator.
 const IRREGULARITY_STREAM: u64 = 0x1_77e6;
@@ -49,7 +59,7 @@ pub struct Irregularity {
 #[derive(Clone, Debug)]
 struct Lazy {
     /// The inverse FFT of the phased amplitudes (periodic in k with period `buf.len()`).
-    buf: Vec<Complex<f64>>,
+    buf: Arc<Vec<Complex<f64>>>,
     /// Ω of the first frequency [rad/m].
     omega_first: f64,
     /// Number of grid points.
@@ -142,7 +152,9 @@ impl Irregularity {
 
 /// The spectral sum of Eq. 30 on a grid: the periodic inverse FFT and the grid it covers.
 struct Spectral {
-    buf: Vec<Complex<f64>>,
+    buf: Arc<Vec<Complex<f64>>>,
+    /// The memo key of `buf`.
+    key: String,
     omega_first: f64,
     x0: f64,
     dx: f64,
@@ -179,21 +191,26 @@ impl Spectral {
             return Err(Unusable::IrregularityGrid(m).into());
         }
         let dx = 2.0 * core::f64::consts::PI / (m as f64 * d_omega);
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        rng.set_stream(IRREGULARITY_STREAM);
-        let mut buf = vec![Complex::new(0.0, 0.0); m];
-        for (i, b) in buf.iter_mut().take(n).enumerate() {
-            let u = (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
-            let phi = 2.0 * core::f64::consts::PI * u;
-            let omega = omega_first + i as f64 * d_omega;
-            let amp = (2.0 * target_psd(cfg, omega) * d_omega).sqrt();
-            // c_i = a_i exp(i(φ_i + i ΔΩ x_start))
-            let arg = phi + i as f64 * d_omega * x_start_m;
-            *b = Complex::new(amp * arg.cos(), amp * arg.sin());
-        }
-        FftPlanner::new().plan_fft_inverse(m).process(&mut buf);
+        let key = format!("{cfg:?} from {:?} seed {seed}", x_start_m.to_bits());
+        let buf = SPECTRA.get_or_try(key.clone(), || {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            rng.set_stream(IRREGULARITY_STREAM);
+            let mut buf = vec![Complex::new(0.0, 0.0); m];
+            for (i, b) in buf.iter_mut().take(n).enumerate() {
+                let u = (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
+                let phi = 2.0 * core::f64::consts::PI * u;
+                let omega = omega_first + i as f64 * d_omega;
+                let amp = (2.0 * target_psd(cfg, omega) * d_omega).sqrt();
+                // c_i = a_i exp(i(φ_i + i ΔΩ x_start))
+                let arg = phi + i as f64 * d_omega * x_start_m;
+                *b = Complex::new(amp * arg.cos(), amp * arg.sin());
+            }
+            FftPlanner::new().plan_fft_inverse(m).process(&mut buf);
+            Ok::<_, PlantError>(buf)
+        })?;
         Ok(Self {
             buf,
+            key,
             omega_first,
             x0: x_start_m,
             dx,
@@ -220,7 +237,21 @@ impl Spectral {
     fn rezeroed(self, lazy: bool) -> Irregularity {
         let r0 = self.value(0);
         if !lazy {
-            return self.stored(r0);
+            let values_m = match REZEROED.take(&self.key) {
+                Some(v) if v.len() >= self.points => v[..self.points].to_vec(),
+                _ => {
+                    let key = self.key.clone();
+                    let profile = self.stored(r0);
+                    REZEROED.put(key, Arc::new(profile.values_m.clone()));
+                    return profile;
+                }
+            };
+            return Irregularity {
+                x0_m: self.x0,
+                dx_m: self.dx,
+                values_m,
+                lazy: None,
+            };
         }
         Irregularity {
             x0_m: self.x0,

@@ -24,6 +24,7 @@ use rustfft::FftPlanner;
 use rustfft::num_complex::Complex;
 
 use crate::WindError;
+use crate::memo::Memo;
 use crate::spectrum::{WindSpectrum, coherence_factor, neighbour_factors};
 
 /// The field's memory bounds, defined beside the scenario (its validation checks them).
@@ -152,6 +153,41 @@ fn harmonics(cfg: &WindConfig) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     (freq, amp, a)
 }
 
+/// Full periods of generated fields, by config and seed (see [`crate::memo`]): the series of
+/// a shorter run is a prefix of the period, so runs at different speeds share one.
+static FULL_PERIODS: Memo<Vec<Vec<f64>>> = Memo::new();
+
+/// w at every point, the first `n_keep` ≤ M samples of the period of M (Eqs. 23, 25 by FFT):
+/// `series[j][p]`.
+fn leading_samples(cfg: &WindConfig, seed: u64, m: usize, n_keep: usize) -> Vec<Vec<f64>> {
+    let ns = cfg.points as usize;
+    let nf = cfg.frequencies as usize;
+    let (_, amp, a) = harmonics(cfg);
+    let (c, s): (Vec<f64>, Vec<f64>) = a.iter().map(|&ai| neighbour_factors(ai)).unzip();
+    let psi = phases(seed, ns, nf);
+
+    let fft = FftPlanner::<f64>::new().plan_fft_inverse(m);
+    let mut scratch = vec![Complex::new(0.0, 0.0); fft.get_inplace_scratch_len()];
+    let mut buf = vec![Complex::new(0.0, 0.0); m];
+    // Q_ji = Σ_{n≤j} G_jn(n_i) e^{iψ_ni}, advanced point by point (AR(1) recursion).
+    let mut q = vec![Complex::new(0.0, 0.0); nf];
+    let mut series = Vec::with_capacity(ns);
+    for j in 0..ns {
+        let row = &psi[j * nf..(j + 1) * nf];
+        buf.iter_mut().for_each(|b| *b = Complex::new(0.0, 0.0));
+        for i in 0..nf {
+            let (sn, cs) = row[i].sin_cos();
+            let e = Complex::new(cs, sn);
+            q[i] = if j == 0 { e } else { q[i] * c[i] + e * s[i] };
+            // Frequency (i+1)Δf is DFT bin (i+1) mod M (folding keeps the sum exact).
+            buf[(i + 1) % m] += q[i] * amp[i];
+        }
+        fft.process_with_scratch(&mut buf, &mut scratch);
+        series.push(buf[..n_keep].iter().map(|z| z.re).collect());
+    }
+    series
+}
+
 impl WindField {
     /// Generate the field for `duration_s` with the seeded random phases (Eqs. 23–25, FFT form;
     /// see the module doc for the frequencies). With `enabled == false` or
@@ -174,29 +210,14 @@ impl WindField {
                  (limit {MAX_FIELD_VALUES} values); reduce wind.points, wind.frequencies or the duration"
             )));
         }
-        let (_, amp, a) = harmonics(cfg);
-        let (c, s): (Vec<f64>, Vec<f64>) = a.iter().map(|&ai| neighbour_factors(ai)).unzip();
-        let psi = phases(seed, ns, nf);
-
-        let fft = FftPlanner::<f64>::new().plan_fft_inverse(m);
-        let mut scratch = vec![Complex::new(0.0, 0.0); fft.get_inplace_scratch_len()];
-        let mut buf = vec![Complex::new(0.0, 0.0); m];
-        // Q_ji = Σ_{n≤j} G_jn(n_i) e^{iψ_ni}, advanced point by point (AR(1) recursion).
-        let mut q = vec![Complex::new(0.0, 0.0); nf];
-        let mut series = Vec::with_capacity(ns);
-        for j in 0..ns {
-            let row = &psi[j * nf..(j + 1) * nf];
-            buf.iter_mut().for_each(|b| *b = Complex::new(0.0, 0.0));
-            for i in 0..nf {
-                let (sn, cs) = row[i].sin_cos();
-                let e = Complex::new(cs, sn);
-                q[i] = if j == 0 { e } else { q[i] * c[i] + e * s[i] };
-                // Frequency (i+1)Δf is DFT bin (i+1) mod M (folding keeps the sum exact).
-                buf[(i + 1) % m] += q[i] * amp[i];
-            }
-            fft.process_with_scratch(&mut buf, &mut scratch);
-            series.push(buf[..n_t].iter().map(|z| z.re).collect());
-        }
+        let series = if ns.saturating_mul(m) <= MAX_FIELD_VALUES {
+            let full = FULL_PERIODS.get_or_try(format!("{cfg:?} seed {seed}"), || {
+                Ok::<_, WindError>(leading_samples(cfg, seed, m, m))
+            })?;
+            full.iter().map(|p| p[..n_t].to_vec()).collect()
+        } else {
+            leading_samples(cfg, seed, m, n_t)
+        };
         Ok(Self {
             x_m: (0..ns).map(|j| j as f64 * cfg.point_spacing_m).collect(),
             dt_s: dt,

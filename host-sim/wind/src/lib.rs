@@ -13,6 +13,7 @@
 pub mod aero;
 pub mod analysis;
 pub mod field;
+pub mod memo;
 pub mod spectrum;
 
 pub use aero::{AeroForces, Aerodynamics, CoefficientCurve, transition_factor};
