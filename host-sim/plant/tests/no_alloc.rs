@@ -80,18 +80,29 @@ fn allocations_in_ticks(loop_form: LoopForm, retention: Retention, ticks: u32) -
 }
 
 #[test]
+fn the_counter_sees_an_allocation() {
+    let before = allocations();
+    let v = std::hint::black_box(vec![1u8; 10]);
+    assert!(allocations() > before, "{v:?} not counted");
+}
+
+#[test]
 fn sampled_loop_tick_allocates_nothing() {
-    // 3 000 ticks: the car crosses spans, the wind chunk (1 024 ticks) is refilled twice.
+    // The held bias voltages are open loop (the car reaches contact near tick 1 170): 1 100
+    // ticks, across spans and past the wind chunk's first refill (tick 1 024).
     for retention in [Retention::All, Retention::LastRow] {
-        let (n, done) = allocations_in_ticks(LoopForm::Sampled, retention.clone(), 3000);
-        assert_eq!(done, 3000);
+        let (n, done) = allocations_in_ticks(LoopForm::Sampled, retention.clone(), 1100);
+        assert_eq!(done, 1100);
         assert_eq!(n, 0, "{n} allocations in {done} ticks ({retention:?})");
     }
 }
 
 #[test]
 fn paper_loop_tick_allocates_nothing() {
-    let (n, done) = allocations_in_ticks(LoopForm::Paper, Retention::LastRow, 3000);
-    assert_eq!(done, 3000);
-    assert_eq!(n, 0, "{n} allocations in {done} ticks");
+    // 3 000 ticks: five spans, the wind chunk refilled twice.
+    for retention in [Retention::All, Retention::LastRow] {
+        let (n, done) = allocations_in_ticks(LoopForm::Paper, retention.clone(), 3000);
+        assert_eq!(done, 3000);
+        assert_eq!(n, 0, "{n} allocations in {done} ticks ({retention:?})");
+    }
 }
