@@ -322,6 +322,7 @@ fn run_inner(
         magnets: scenario.magnet_count() as u32,
         faults: crate::faults::FaultPlan::from_scenario(scenario),
         sensor_faults: None,
+        restart: RestartState::default(),
     };
     tl.sensor_faults = tl.faults.sensor_faults();
     let period_ns = (scenario.sim.control_period_s * 1e9).round() as u64;
@@ -339,11 +340,14 @@ fn run_inner(
         }
     };
     let wall_s = start.elapsed().as_secs_f64();
+    let restart = tl.restart;
     drop(progress);
 
     let mut link_stats = LinkStats::default();
     if let Some(mut l) = link.take() {
         link_stats = l.stats();
+        link_stats.peer_deaths += restart.deaths;
+        link_stats.controller_restarts += restart.restarts;
         if let Err(e) = l.shutdown()
             && end.error.is_none()
         {
@@ -387,6 +391,21 @@ struct TickLoop<'a> {
     faults: crate::faults::FaultPlan,
     /// Sensor faults (`[[faults]]`), applied to each sample before the link sees it.
     sensor_faults: Option<crate::faults::SensorFaults>,
+    /// Where a `controller_restart` fault stands.
+    restart: RestartState,
+}
+
+/// Where a `controller_restart` fault stands (the runner's side of it).
+#[derive(Clone, Copy, Debug, Default)]
+struct RestartState {
+    /// The controller was killed and not restarted yet.
+    killed: bool,
+    /// The plant side has found it dead: the amplifiers hold the last command.
+    dead: bool,
+    /// Deaths found.
+    deaths: u64,
+    /// Controllers started again.
+    restarts: u64,
 }
 
 /// How the tick loop ended.
@@ -427,7 +446,15 @@ fn run_ticks<P: Pacing>(tl: &mut TickLoop<'_>, pacing: &mut P) -> LoopEnd {
             None => (last_cmd, false),
             // A stalled plant side sends nothing; the amplifiers hold the last command.
             Some(_) if stalled => (last_cmd, true),
-            Some(l) => match exchange(l, &sample, tick, tick_start, pacing, tl.link_name) {
+            Some(l) => match link_command(
+                l,
+                &mut tl.restart,
+                &tl.faults,
+                &sample,
+                (tick, tick_start),
+                pacing,
+                tl.link_name,
+            ) {
                 Ok(Some(c)) => (c, false),
                 Ok(None) => (last_cmd, true),
                 Err(e) => {
@@ -472,6 +499,63 @@ fn run_ticks<P: Pacing>(tl: &mut TickLoop<'_>, pacing: &mut P) -> LoopEnd {
         }
     }
     end
+}
+
+/// The command of one tick through the link, with the steps of a `controller_restart` fault:
+/// on its first tick the controller is killed, and the plant side finds out as it would about
+/// a crash (the link's dead-peer error, counted); until the window ends the amplifiers hold the
+/// last command (`Ok(None)`); on the first tick after it a fresh controller is started and
+/// agrees on the configuration again, and the tick is exchanged with it.
+fn link_command<P: Pacing>(
+    link: &mut dyn ControllerLink,
+    r: &mut RestartState,
+    faults: &crate::faults::FaultPlan,
+    sample: &SensorSample,
+    (tick, tick_start): (u64, Instant),
+    pacing: &P,
+    link_name: &str,
+) -> Result<Option<CommandSample>, String> {
+    use crate::faults::RestartStep;
+    let mut tick_start = tick_start;
+    match faults.restart(sample.tick) {
+        Some(RestartStep::Kill) if !r.killed => {
+            link.kill_controller()
+                .map_err(|e| format!("tick {tick}: {e}"))?;
+            r.killed = true;
+        }
+        Some(RestartStep::Start) if r.killed => {
+            link.restart_controller()
+                .map_err(|e| format!("tick {tick}: {e}"))?;
+            // The tick's command is due a period after the new controller agreed (lockstep
+            // time stands still meanwhile; in realtime this tick is late, and counted).
+            tick_start = Instant::now();
+            *r = RestartState {
+                killed: false,
+                dead: false,
+                restarts: r.restarts + 1,
+                ..*r
+            };
+        }
+        _ => {}
+    }
+    if r.dead {
+        return Ok(None);
+    }
+    if !r.killed {
+        return exchange(link, sample, tick, tick_start, pacing, link_name);
+    }
+    let got = link
+        .send(sample)
+        .and_then(|()| link.receive(sample.tick, pacing.command_deadline(tick, tick_start)));
+    match got {
+        Ok(Some(c)) => Ok(Some(c)),
+        Ok(None) | Err(LinkError::PeerDead { .. }) => {
+            r.dead = true;
+            r.deaths += 1;
+            Ok(None)
+        }
+        Err(e) => Err(format!("tick {tick}: {e}")),
+    }
 }
 
 /// Send tick `tick`'s sample and wait for its command until the pacing's deadline.

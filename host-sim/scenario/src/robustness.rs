@@ -77,6 +77,15 @@ pub enum FaultKind {
     /// The plant side stalls: no sample is sent for the fault's ticks and the amplifiers hold
     /// the last command (a late tick as the controller sees it).
     PlantStall,
+    /// The CAN bus goes bus-off for the fault's ticks: the plant side's controller leaves the
+    /// bus (no frame crosses in either direction, each tick counted as a bus error) and
+    /// rejoins when it ends, as after automatic bus-off recovery (`can-loopback`).
+    CanBusOff,
+    /// The controller is killed at the fault's first tick (the `maglev-ctl` process over
+    /// `iceoryx2`; the in-process controller's state on `inproc` and `can-loopback`) and a
+    /// fresh one is started when it ends: the plant side sees the dead peer, the amplifiers
+    /// hold the last command meanwhile, then the handshake runs again and the law resumes.
+    ControllerRestart,
 }
 
 impl FaultKind {
@@ -98,7 +107,7 @@ impl FaultKind {
             Self::GapNoise => NOISE,
             Self::CanFrameLoss | Self::CanBitFlip | Self::CanBabble => RATE,
             Self::CanDelay => DELAY,
-            Self::AccelStuck | Self::PlantStall => NONE,
+            Self::AccelStuck | Self::PlantStall | Self::CanBusOff | Self::ControllerRestart => NONE,
         }
     }
 
@@ -106,7 +115,11 @@ impl FaultKind {
     pub fn is_can(self) -> bool {
         matches!(
             self,
-            Self::CanFrameLoss | Self::CanDelay | Self::CanBitFlip | Self::CanBabble
+            Self::CanFrameLoss
+                | Self::CanDelay
+                | Self::CanBitFlip
+                | Self::CanBabble
+                | Self::CanBusOff
         )
     }
 }

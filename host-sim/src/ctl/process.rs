@@ -400,6 +400,18 @@ impl CtlProcess {
         Ok(())
     }
 
+    /// SIGKILL and reap (a crash, as a fault injects it); idempotent.
+    pub fn kill(&mut self) -> Result<(), CtlProcessError> {
+        if let Some(mut child) = self.child.take() {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+        if let Some(p) = self.scenario_file.take() {
+            let _ = std::fs::remove_file(p);
+        }
+        Ok(())
+    }
+
     /// Stop and reap: give the link's own stop request `linger` to end the process, then
     /// SIGTERM and [`STOP_GRACE`], then SIGKILL. `Ok` when it exited successfully. Idempotent.
     pub fn stop(&mut self, linger: Duration) -> Result<(), CtlProcessError> {

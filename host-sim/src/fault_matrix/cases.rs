@@ -10,7 +10,7 @@ use maglev_scenario::{FaultConfig, FaultKind};
 use maglev_shared::status::command as bit;
 
 use super::Case;
-use super::expect::{Counter, Detect, Expectation};
+use super::expect::{Bumpless, Counter, Detect, Expectation};
 
 /// Tick every fault starts on (the car has settled by then).
 pub const START_TICK: u32 = 1000;
@@ -101,6 +101,34 @@ fn counted(counter: Counter, mut e: Expectation) -> Expectation {
     e
 }
 
+/// Ticks the controller is down in `controller_restart` (a process start + handshake).
+pub const RESTART_DOWN_TICKS: u32 = 50;
+
+/// Bumpless resume of a restarted controller: no command voltage step larger than this in
+/// the ticks after the restart [V]. The undisturbed law's steps on this scenario are
+/// well under it (see docs/fault-matrix.md); a fresh controller that resumed from zero state
+/// without its start-up rules would step by the feed-forward V0 (tens of volts).
+pub const BUMPLESS_STEP_V: f64 = 5.0;
+
+/// The controller killed and restarted: seen dead (counted), held meanwhile, started again
+/// (handshake), resumed bumplessly, back to its normal law within 500 ticks.
+fn restarted() -> Expectation {
+    let mut e = counted(Counter::PeerDeaths, unseen());
+    e.detect.push(Detect::Counter {
+        counter: Counter::ControllerRestarts,
+        min: 1,
+    });
+    Expectation {
+        holds: true,
+        bumpless: Some(Bumpless {
+            max_step_v: BUMPLESS_STEP_V,
+            ticks: 100,
+        }),
+        recover_within_ticks: Some(500),
+        ..e
+    }
+}
+
 /// The sensor, amplifier and plant-side cases (every link).
 fn plant_side_cases() -> Vec<Case> {
     vec![
@@ -158,6 +186,12 @@ fn plant_side_cases() -> Vec<Case> {
             fault(FaultKind::PlantStall, 5),
             seen(bit::FAULT_TICK_JUMP, 5, 500),
         ),
+        case(
+            "controller_restart",
+            "controller killed, a new one started 50 ticks later (handshake again)",
+            fault(FaultKind::ControllerRestart, RESTART_DOWN_TICKS),
+            restarted(),
+        ),
     ]
 }
 
@@ -203,6 +237,20 @@ fn can_cases() -> Vec<Case> {
                 unnoticed: true,
                 ..unseen()
             },
+        ),
+        case(
+            "can_bus_off",
+            "the bus is off for 20 ticks, then recovers",
+            fault(FaultKind::CanBusOff, 20),
+            // No frame crosses: the amplifiers hold their last command, the controller sees
+            // no sample and holds; both come back when the bus does.
+            counted(
+                Counter::BusErrors,
+                Expectation {
+                    holds: true,
+                    ..reacts(500)
+                },
+            ),
         ),
     ]
 }

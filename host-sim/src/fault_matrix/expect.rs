@@ -16,6 +16,12 @@ pub enum Counter {
     Corrupt,
     /// Commands that arrived late or answered an old tick.
     CommandsLate,
+    /// Ticks the bus was off.
+    BusErrors,
+    /// Times the plant side found its controller dead.
+    PeerDeaths,
+    /// Controllers started again (handshake agreed again).
+    ControllerRestarts,
 }
 
 impl Counter {
@@ -26,6 +32,9 @@ impl Counter {
             Self::Stale => "stale",
             Self::Corrupt => "corrupt",
             Self::CommandsLate => "commands_late",
+            Self::BusErrors => "bus_errors",
+            Self::PeerDeaths => "peer_deaths",
+            Self::ControllerRestarts => "controller_restarts",
         }
     }
 
@@ -35,6 +44,9 @@ impl Counter {
             Self::Stale => s.stale,
             Self::Corrupt => s.corrupt,
             Self::CommandsLate => s.commands_late,
+            Self::BusErrors => s.bus_errors,
+            Self::PeerDeaths => s.peer_deaths,
+            Self::ControllerRestarts => s.controller_restarts,
         }
     }
 }
@@ -76,6 +88,23 @@ pub struct Expectation {
     pub no_contact: bool,
     /// The smallest gap of any magnet stays at or above this [m].
     pub min_gap_m: Option<f64>,
+    /// The amplifiers hold the last command on every tick the fault acts after the first
+    /// (the plant side's reaction to a silent controller).
+    pub holds: bool,
+    /// Bumpless resume: no magnet's command voltage steps by more than this from one tick to
+    /// the next in the ticks given after the fault's end [V] (see [`Bumpless`]).
+    pub bumpless: Option<Bumpless>,
+}
+
+/// What "bumpless" means for a resumed law: the largest tick-to-tick step of any magnet's
+/// commanded voltage in `ticks` ticks from the fault's end (the resume, its first command
+/// against the held one included) stays within `max_step_v`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bumpless {
+    /// The largest allowed step [V].
+    pub max_step_v: f64,
+    /// Ticks from the fault's end checked.
+    pub ticks: u32,
 }
 
 /// What a run showed, as the checks read it.
@@ -169,6 +198,30 @@ impl Expectation {
                     )
                 }),
                 passed: got.is_none(),
+            });
+        }
+        if self.holds {
+            let from = o.start_tick.saturating_add(1);
+            let fresh = o.trace.first_fresh(from, o.end_tick);
+            out.push(Check {
+                expected: "safe reaction: the amplifiers hold the last command while it acts"
+                    .into(),
+                observed: fresh.map_or("held on every tick".into(), |t| {
+                    format!("a new command on tick {t}")
+                }),
+                passed: fresh.is_none() && o.end_tick > from,
+            });
+        }
+        if let Some(b) = self.bumpless {
+            let to = o.end_tick.saturating_add(b.ticks);
+            let (step, at) = o.trace.largest_step(o.end_tick, to);
+            out.push(Check {
+                expected: format!(
+                    "bumpless: voltage step ≤ {:.2} V in the {} ticks from the resume",
+                    b.max_step_v, b.ticks
+                ),
+                observed: format!("largest {step:.3} V at tick {at}"),
+                passed: f64::from(step) <= b.max_step_v && (to as usize) <= o.trace.status.len(),
             });
         }
         if self.no_contact {

@@ -9,11 +9,17 @@ use crate::runner::{TickRecord, TickSink};
 /// Status bits that mean the controller's safety logic acted (as the runner's trip figure).
 pub const SAFETY_BITS: u32 = command::ANY_FAULT | command::HOLDING | command::SAFE_RAMP;
 
-/// Keeps the command status of every tick (4 bytes a tick: fault cases are short runs).
+/// Keeps the command status of every tick, whether it was a held (late) one, and its largest
+/// voltage step against the tick before (9 bytes a tick: fault cases are short runs).
 #[derive(Debug, Default)]
 pub struct StatusTrace {
     /// `status` of the command applied on tick i (a late command's is the last one's).
     pub status: Vec<u32>,
+    /// Tick i's command was a held one (none came in time, or an older tick's).
+    pub held: Vec<bool>,
+    /// max over magnets |V_i − V_(i−1)| of the applied commands [V] (0 on tick 0).
+    pub step_v: Vec<f32>,
+    last_voltage_v: Option<[f32; maglev_shared::MAX_MAGNETS]>,
 }
 
 impl TickSink for StatusTrace {
@@ -23,6 +29,18 @@ impl TickSink for StatusTrace {
 
     fn tick(&mut self, _row: &[f64], record: &TickRecord) -> Result<(), String> {
         self.status.push(record.command.status);
+        // Late, or an older tick's command the amplifiers kept (can-loopback holds in place).
+        self.held
+            .push(record.command_late || record.command.tick != record.sample.tick);
+        let v = record.command.voltage_v;
+        let step = self.last_voltage_v.map_or(0.0, |last| {
+            v.iter()
+                .zip(last.iter())
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0f32, f32::max)
+        });
+        self.step_v.push(step);
+        self.last_voltage_v = Some(v);
         Ok(())
     }
 }
@@ -34,6 +52,20 @@ impl StatusTrace {
         (from as usize..end)
             .find(|&t| self.status[t] & mask != 0)
             .map(|t| t as u32)
+    }
+
+    /// The first tick in `from..to` that got a fresh (not held) command.
+    pub fn first_fresh(&self, from: u32, to: u32) -> Option<u32> {
+        let end = (to as usize).min(self.held.len());
+        (from as usize..end).find(|&t| !self.held[t]).map(|t| t as u32)
+    }
+
+    /// The largest voltage step in `from..to` and its tick.
+    pub fn largest_step(&self, from: u32, to: u32) -> (f32, u32) {
+        let end = (to as usize).min(self.step_v.len());
+        (from as usize..end)
+            .map(|t| (self.step_v[t], t as u32))
+            .fold((0.0, from), |a, b| if b.0 > a.0 { b } else { a })
     }
 
     /// The first tick ≥ `from` from which the controller runs its normal law (ACTIVE, no

@@ -1,5 +1,5 @@
-//! Faults on the `can-loopback` bus: frames lost, bit-flipped, held back, or foreign frames
-//! added by a babbling node. Each seeded process draws from its own generator, so adding one
+//! Faults on the `can-loopback` bus: frames lost, bit-flipped, held back, foreign frames
+//! added by a babbling node, or the bus off (no frame crosses) for a while. Each seeded process draws from its own generator, so adding one
 //! kind to a scenario does not change the draws of another (and a scenario with only
 //! `can_frame_loss` draws exactly as before these kinds existed).
 
@@ -101,6 +101,10 @@ pub struct BusFaultCounts {
     pub delayed: u64,
     /// Foreign frames added.
     pub babbled: u64,
+    /// Frames not sent because the bus was off.
+    pub bus_off_frames: u64,
+    /// Ticks the bus was off (what a CAN controller reports as bus-off / error counters).
+    pub bus_off_ticks: u64,
 }
 
 /// Every fault a plan puts on a CAN bus, for frames of one direction or the other (`D` names
@@ -113,6 +117,7 @@ pub struct BusFaults<D> {
     babble: Vec<(Scheduled, f64)>,
     babble_rng: ChaCha8Rng,
     delays: Vec<(Scheduled, u32)>,
+    bus_off: Vec<Scheduled>,
     held: VecDeque<(u32, D, BusFrame)>,
     tick: u32,
     /// What the faults did so far.
@@ -139,7 +144,17 @@ impl<D: Copy> BusFaults<D> {
                 _ => None,
             })
             .collect();
-        let any = loss.is_some() || !flips.is_empty() || !babble.is_empty() || !delays.is_empty();
+        let bus_off: Vec<Scheduled> = plan
+            .faults
+            .iter()
+            .filter(|f| matches!(f.fault, Fault::CanBusOff))
+            .copied()
+            .collect();
+        let any = loss.is_some()
+            || !flips.is_empty()
+            || !babble.is_empty()
+            || !delays.is_empty()
+            || !bus_off.is_empty();
         any.then(|| Self {
             loss,
             flips,
@@ -147,15 +162,22 @@ impl<D: Copy> BusFaults<D> {
             babble,
             babble_rng: ChaCha8Rng::seed_from_u64(plan.seed ^ BABBLE_SALT),
             delays,
+            bus_off,
             held: VecDeque::new(),
             tick: 0,
             counts: BusFaultCounts::default(),
         })
     }
 
-    /// The tick whose frames follow.
+    /// The tick whose frames follow (a tick of a `can_bus_off` window is counted).
     pub fn set_tick(&mut self, tick: u32) {
         self.tick = tick;
+        self.counts.bus_off_ticks += u64::from(self.is_bus_off());
+    }
+
+    /// Whether the bus is off on the current tick.
+    pub fn is_bus_off(&self) -> bool {
+        self.bus_off.iter().any(|w| w.active(self.tick))
     }
 
     /// The held frames due by the current tick, oldest first, with their receiving end.
@@ -177,6 +199,10 @@ impl<D: Copy> BusFaults<D> {
     /// comes first (and is the only draw of a loss-only plan).
     pub fn on_frame(&mut self, to: D, frame: &BusFrame) -> BusVerdict {
         let tick = self.tick;
+        if self.is_bus_off() {
+            self.counts.bus_off_frames += 1;
+            return BusVerdict::Lost;
+        }
         if let Some(loss) = self.loss.as_mut()
             && loss.drops(tick)
         {

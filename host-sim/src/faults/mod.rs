@@ -11,6 +11,8 @@
 //! | `gap_stuck`, `gap_offset`, `gap_noise`, `gap_dropout { magnet }`, `accel_stuck` | the runner, between plant and link ([`SensorFaults`]) | the reading the controller gets |
 //! | `plant_stall` | the runner ([`FaultPlan::stalled`]) | no sample is sent; the amplifiers hold the last command |
 //! | `can_frame_loss`, `can_bit_flip { rate }`, `can_delay { delay_ticks }`, `can_babble { rate }` | the `can-loopback` bus ([`BusFaults`]) | frames lost, flipped, held back, or foreign frames added |
+//! | `can_bus_off` | the `can-loopback` bus ([`BusFaults`]) | no frame crosses while it acts; each tick is counted as a bus error (`LinkStats::bus_errors`) |
+//! | `controller_restart` | the runner ([`FaultPlan::restart`]) and the link (`ControllerLink::kill_controller` / `restart_controller`) | the controller is killed on its first tick, the amplifiers hold the last command, a fresh controller is started (handshake again) on its end |
 //!
 //! A new kind is a new [`Fault`] variant (and its `FaultKind` + parameter fields in the config),
 //! handled where it acts; the plan, the windows and the seeding stay as they are. The paper
@@ -86,6 +88,10 @@ pub enum Fault {
     AccelStuck,
     /// No sample is sent; the amplifiers hold the last command.
     PlantStall,
+    /// The bus is off: no frame crosses.
+    CanBusOff,
+    /// The controller is killed on the first tick and restarted after the last.
+    ControllerRestart,
 }
 
 impl Fault {
@@ -115,8 +121,19 @@ impl Fault {
             FaultKind::GapDropout => Self::GapDropout { magnet },
             FaultKind::AccelStuck => Self::AccelStuck,
             FaultKind::PlantStall => Self::PlantStall,
+            FaultKind::CanBusOff => Self::CanBusOff,
+            FaultKind::ControllerRestart => Self::ControllerRestart,
         }
     }
+}
+
+/// The step of a `controller_restart` due on a tick.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RestartStep {
+    /// Kill the controller (its window starts).
+    Kill,
+    /// Start a fresh controller (its window has ended).
+    Start,
 }
 
 /// A fault and the ticks it acts on: `start_tick ≤ tick < end_tick` (no end = to the end).
@@ -198,6 +215,22 @@ impl FaultPlan {
     pub fn stalled(&self, tick: u32) -> bool {
         self.active(tick)
             .any(|f| matches!(f.fault, Fault::PlantStall))
+    }
+
+    /// What a `controller_restart` does on `tick`: kill the controller on the first tick of
+    /// its window, start a fresh one on the first tick after it (None otherwise).
+    pub fn restart(&self, tick: u32) -> Option<RestartStep> {
+        self.faults.iter().find_map(|f| match f.fault {
+            Fault::ControllerRestart if f.start_tick == tick => Some(RestartStep::Kill),
+            Fault::ControllerRestart if f.end_tick == Some(tick) => Some(RestartStep::Start),
+            _ => None,
+        })
+    }
+
+    /// Whether a `controller_restart` window covers `tick` (the controller is down).
+    pub fn controller_down(&self, tick: u32) -> bool {
+        self.active(tick)
+            .any(|f| matches!(f.fault, Fault::ControllerRestart))
     }
 
     /// The sensor faults of the plan, if it has any.

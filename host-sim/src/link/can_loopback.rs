@@ -257,6 +257,11 @@ pub struct CanLoopback {
     stats: LinkStats,
     /// The last command the amplifiers assembled (held when a tick's command is missing).
     held: Option<CommandSample>,
+    /// The plant side's scenario and the controller node's (a restarted node is built from
+    /// the latter and agrees with the former again).
+    scenarios: Box<(ValidScenario, ValidScenario)>,
+    /// Killed (a `controller_restart` fault): the node is silent from this tick on.
+    killed_at: Option<u32>,
 }
 
 const LINK: &str = "can-loopback";
@@ -310,15 +315,8 @@ impl CanLoopback {
         let cfg = amplifier::protocol_config(scenario).map_err(protocol)?;
         let bus = MemBus::new(None);
         bus.borrow_mut().faults = crate::faults::FaultPlan::from_scenario(scenario).bus_faults();
-        let mut node =
-            CtlNode::new(controller, MemPort::new(&bus, Side::Controller)).map_err(protocol)?;
         let mut amp_port = MemPort::new(&bus, Side::Amplifiers);
-        let own: ConfigSet = amplifier::config_set(scenario).map_err(protocol)?;
-        let mut hs = LoopbackHandshake {
-            amp: &mut amp_port,
-            ctl: &mut node,
-        };
-        can_handshake::plant_side(&mut hs, &own, LINK, Duration::from_secs(1), "in-process")?;
+        let node = start_node(&bus, &mut amp_port, scenario, controller)?;
         if let Some(p) = can_log {
             bus.borrow_mut().log =
                 Some(
@@ -345,6 +343,8 @@ impl CanLoopback {
             history: VecDeque::new(),
             stats: LinkStats::default(),
             held: None,
+            scenarios: Box::new((scenario.clone(), controller.clone())),
+            killed_at: None,
         })
     }
 
@@ -407,6 +407,29 @@ impl CanLoopback {
     }
 }
 
+/// A fresh controller node for `controller` on `bus`, after the configuration handshake with
+/// the plant side of `scenario` (its firmware `HandshakeCan` answers in this thread).
+fn start_node(
+    bus: &Rc<RefCell<MemBus>>,
+    amp_port: &mut MemPort,
+    scenario: &ValidScenario,
+    controller: &ValidScenario,
+) -> Result<CtlNode<MemPort>, LinkError> {
+    let protocol = |error| LinkError::Protocol {
+        link: LINK.into(),
+        error,
+    };
+    let mut node =
+        CtlNode::new(controller, MemPort::new(bus, Side::Controller)).map_err(protocol)?;
+    let own: ConfigSet = amplifier::config_set(scenario).map_err(protocol)?;
+    let mut hs = LoopbackHandshake {
+        amp: amp_port,
+        ctl: &mut node,
+    };
+    can_handshake::plant_side(&mut hs, &own, LINK, Duration::from_secs(1), "in-process")?;
+    Ok(node)
+}
+
 /// Open the `can-loopback` link for a scenario (`can_log`: write every frame, candump -L).
 pub fn open(
     scenario: &ValidScenario,
@@ -432,6 +455,11 @@ impl ControllerLink for CanLoopback {
             })?;
         self.send_frames(&frames);
         self.stats.samples_sent += 1;
+        if self.killed_at.is_some() {
+            // A dead node takes nothing off the bus.
+            while self.bus.borrow_mut().take(Side::Controller).is_some() {}
+            return Ok(());
+        }
         // The firmware node: receive everything, answer every complete tick.
         let mut answered = false;
         while self.bus.borrow().pending(Side::Controller) > 0 {
@@ -452,6 +480,13 @@ impl ControllerLink for CanLoopback {
         _deadline: Instant,
     ) -> Result<Option<CommandSample>, LinkError> {
         use embedded_can::nb::Can;
+        if let Some(at) = self.killed_at {
+            // In-process the period's deadline has passed: no command frame came.
+            return Err(LinkError::PeerDead {
+                link: LINK.into(),
+                detail: format!("no command frame since tick {at} (the controller node is silent)"),
+            });
+        }
         while let Ok(f) = self.amp_port.receive() {
             self.amps.push(&f);
         }
@@ -478,7 +513,28 @@ impl ControllerLink for CanLoopback {
         self.stats.repeated = u64::from(c.repeated) + u64::from(a.repeated);
         self.stats.stale = u64::from(c.stale) + u64::from(a.stale);
         self.stats.corrupt = u64::from(c.corrupt()) + u64::from(a.corrupt());
+        self.stats.bus_errors = self
+            .bus
+            .borrow()
+            .faults
+            .as_ref()
+            .map_or(0, |f| f.counts.bus_off_ticks);
         Ok(answer)
+    }
+
+    fn kill_controller(&mut self) -> Result<(), LinkError> {
+        self.killed_at = Some(self.stats.samples_sent as u32);
+        Ok(())
+    }
+
+    /// A fresh controller node (every state reset, as after a power cycle of the board) that
+    /// runs the handshake again before it takes ticks.
+    fn restart_controller(&mut self) -> Result<(), LinkError> {
+        while self.bus.borrow_mut().take(Side::Controller).is_some() {}
+        let (plant, controller) = &*self.scenarios;
+        self.node = start_node(&self.bus, &mut self.amp_port, plant, controller)?;
+        self.killed_at = None;
+        Ok(())
     }
 
     fn stats(&self) -> LinkStats {

@@ -15,7 +15,9 @@ use super::{ControllerLink, LinkError, LinkStats};
 /// The controller in the same process; a command is computed in [`ControllerLink::send`] and
 /// handed out by [`ControllerLink::receive`].
 pub struct InprocLink {
-    controller: Controller,
+    /// None while killed (a `controller_restart` fault).
+    controller: Option<Controller>,
+    params: maglev_shared::params::ControllerParams,
     pending: Option<CommandSample>,
     stats: LinkStats,
 }
@@ -23,8 +25,10 @@ pub struct InprocLink {
 impl InprocLink {
     /// A link to a fresh controller built from the scenario (`maglev_scenario::controller_params`).
     pub fn new(scenario: &ValidScenario) -> Self {
+        let params = maglev_scenario::controller_params(scenario);
         Self {
-            controller: Controller::new(maglev_scenario::controller_params(scenario)),
+            controller: Some(Controller::new(params)),
+            params,
             pending: None,
             stats: LinkStats::default(),
         }
@@ -42,8 +46,26 @@ impl ControllerLink for InprocLink {
     }
 
     fn send(&mut self, sample: &SensorSample) -> Result<(), LinkError> {
+        let Some(c) = self.controller.as_mut() else {
+            return Err(LinkError::PeerDead {
+                link: "inproc".into(),
+                detail: "the in-process controller was killed".into(),
+            });
+        };
         self.stats.samples_sent += 1;
-        self.pending = Some(self.controller.step(sample));
+        self.pending = Some(c.step(sample));
+        Ok(())
+    }
+
+    fn kill_controller(&mut self) -> Result<(), LinkError> {
+        self.controller = None;
+        self.pending = None;
+        Ok(())
+    }
+
+    /// A fresh controller (all its state reset), as a restarted process has.
+    fn restart_controller(&mut self) -> Result<(), LinkError> {
+        self.controller = Some(Controller::new(self.params));
         Ok(())
     }
 

@@ -70,6 +70,14 @@ pub enum LinkError {
         /// The file and the OS error.
         error: crate::canlog::CanLogError,
     },
+    /// The link cannot do what a fault asks of it (e.g. restart an external controller).
+    #[error("link {link}: {what} is not supported on this link")]
+    Unsupported {
+        /// Link name.
+        link: String,
+        /// What was asked.
+        what: &'static str,
+    },
     /// Setting up or using the transport failed.
     #[error("link {link}: {detail}")]
     Transport {
@@ -97,6 +105,12 @@ pub struct LinkStats {
     pub stale: u64,
     /// Frames rejected for a bad checksum or layout.
     pub corrupt: u64,
+    /// Ticks the bus was in an error state (bus-off) as the CAN controller reports it.
+    pub bus_errors: u64,
+    /// Times the plant side found its controller dead (a `controller_restart` fault).
+    pub peer_deaths: u64,
+    /// Controllers started again after a death (handshake agreed again).
+    pub controller_restarts: u64,
 }
 
 /// One way of reaching a controller.
@@ -110,6 +124,24 @@ pub trait ControllerLink {
     -> Result<Option<CommandSample>, LinkError>;
     /// Counters so far.
     fn stats(&self) -> LinkStats;
+    /// Kill the controller (a `controller_restart` fault): from now on it answers nothing
+    /// until [`ControllerLink::restart_controller`]; the plant side finds out as it would
+    /// find out about a crash (an error from [`ControllerLink::send`]/`receive`, or missing
+    /// commands).
+    fn kill_controller(&mut self) -> Result<(), LinkError> {
+        Err(LinkError::Unsupported {
+            link: self.name().to_string(),
+            what: "killing the controller",
+        })
+    }
+    /// Start a fresh controller in place of a killed one and agree on the configuration
+    /// again (the handshake) before the next tick.
+    fn restart_controller(&mut self) -> Result<(), LinkError> {
+        Err(LinkError::Unsupported {
+            link: self.name().to_string(),
+            what: "restarting the controller",
+        })
+    }
     /// Stop the peer (if this link started it) and release resources.
     fn shutdown(&mut self) -> Result<(), LinkError> {
         Ok(())

@@ -93,6 +93,8 @@ pub struct IceoryxLink {
     // Field order = drop order: ports before their node.
     publisher: Publisher<ipc::Service, SensorPayload, ()>,
     subscriber: Subscriber<ipc::Service, CommandPayload, ()>,
+    /// The handshake's ports, kept for a restarted controller.
+    config_ports: ConfigPorts,
     _node: Node<ipc::Service>,
     child: Option<CtlProcess>,
     peer_timeout: Duration,
@@ -104,6 +106,8 @@ pub struct IceoryxLink {
     unanswered_since: Option<Instant>,
     stats: LinkStats,
     stopped: bool,
+    /// The options it was opened with (a restarted controller is spawned from them).
+    opts: IceoryxOptions,
 }
 
 /// Open the link: clean up dead nodes, create the services, start `maglev-ctl` if asked
@@ -153,18 +157,7 @@ impl IceoryxLink {
             open_doorbell(&node, &ev_sensor, &ev_command).map_err(transport)?;
         let config_ports = ConfigPorts::open(&node, &opts.service, true).map_err(transport)?;
 
-        let mut child = match &opts.spawn {
-            Some(spec) => {
-                let mut spec = spec.clone();
-                spec.args.service = Some(opts.service.clone());
-                spec.args.peer_timeout_ms = opts.peer_timeout.as_millis() as u64;
-                spec.args.wakeup = opts.wakeup;
-                let mut p = CtlProcess::spawn(&spec).map_err(process)?;
-                p.wait_ready(opts.connect_timeout).map_err(process)?;
-                Some(p)
-            }
-            None => None,
-        };
+        let mut child = Self::spawn_child(opts)?;
         let connected = |child: &mut Option<CtlProcess>| -> Result<bool, LinkError> {
             if let Some(p) = child.as_mut() {
                 p.check_alive().map_err(process)?;
@@ -189,6 +182,7 @@ impl IceoryxLink {
             service: opts.service.clone(),
             publisher,
             subscriber,
+            config_ports,
             _node: node,
             child,
             peer_timeout: opts.peer_timeout,
@@ -199,7 +193,22 @@ impl IceoryxLink {
             unanswered_since: None,
             stats: LinkStats::default(),
             stopped: false,
+            opts: opts.clone(),
         })
+    }
+
+    /// Start `maglev-ctl` as [`IceoryxOptions::spawn`] says, wait for its ready line.
+    fn spawn_child(opts: &IceoryxOptions) -> Result<Option<CtlProcess>, LinkError> {
+        let Some(spec) = &opts.spawn else {
+            return Ok(None);
+        };
+        let mut spec = spec.clone();
+        spec.args.service = Some(opts.service.clone());
+        spec.args.peer_timeout_ms = opts.peer_timeout.as_millis() as u64;
+        spec.args.wakeup = opts.wakeup;
+        let mut p = CtlProcess::spawn(&spec).map_err(process)?;
+        p.wait_ready(opts.connect_timeout).map_err(process)?;
+        Ok(Some(p))
     }
 
     /// The service name of this run.
@@ -402,6 +411,42 @@ impl ControllerLink for IceoryxLink {
 
     fn shutdown(&mut self) -> Result<(), LinkError> {
         self.stop_child()
+    }
+
+    /// SIGKILL to the spawned `maglev-ctl` (reaped): a crash, no stop message.
+    fn kill_controller(&mut self) -> Result<(), LinkError> {
+        match self.child.as_mut() {
+            Some(p) => p.kill().map_err(process),
+            None => Err(LinkError::Unsupported {
+                link: self.name.clone(),
+                what: "killing an external controller (--external-controller)",
+            }),
+        }
+    }
+
+    /// A new `maglev-ctl` (dead nodes of the killed one cleaned up first), then the
+    /// handshake again; the next sample goes to it.
+    fn restart_controller(&mut self) -> Result<(), LinkError> {
+        if let Some(mut old) = self.child.take() {
+            let _ = old.kill();
+        }
+        cleanup_dead_nodes();
+        self._node.try_cleanup_dead_nodes();
+        let mut child = Self::spawn_child(&self.opts)?;
+        let alive = |c: &mut Option<CtlProcess>| -> Result<bool, LinkError> {
+            if let Some(p) = c.as_mut() {
+                p.check_alive().map_err(process)?;
+            }
+            Ok(true)
+        };
+        if let Some(own) = self.opts.config {
+            plant_handshake(&self.config_ports, &own, &self.opts, &mut child, &alive)?;
+        }
+        // Whatever the dead one left in the buffer answers no tick of the new one.
+        while let Ok(Some(_)) = self.subscriber.receive() {}
+        self.child = child;
+        self.unanswered_since = None;
+        Ok(())
     }
 }
 
