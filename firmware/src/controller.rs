@@ -35,6 +35,14 @@
 //!   it: a bumpless transfer (each integrator set so that the law's output equals the ramp's
 //!   present output, [`crate::pid::PidGains::bumpless`]) and back to Normal.
 //!
+//! # Joining a running plant
+//! A controller whose first good sample is not tick 0 (restarted mid-run: a new `maglev-ctl`
+//! after a crash, a board reset) starts its law from no history while the car is wherever the
+//! held command has taken it; started cold, the gap law stepped from the held 10–20 V to the
+//! 500 V limit and back. For [`JOIN_BLEND_TICKS`] ticks its output moves linearly from
+//! V = R0·i (Eq. 4 with d(i/h)/dt = 0) to the law's own output. A run that starts at tick 0
+//! is unchanged.
+//!
 //! # What is a trip (`maglev_shared::status::command::TRIP`)
 //! The reaction is the same for every fault kind; what differs is whether the tick counts as a
 //! *safety trip* (the run's `safety_trip`, a campaign's trip column):
@@ -148,8 +156,14 @@ pub struct Controller {
     last_tick: u32,
     have_tick: bool,
     law_started: bool,
+    /// Ticks of the join blend left (module docs, "Joining a running plant").
+    join_left: u32,
     diag: Diagnostics,
 }
+
+/// Ticks over which a controller that joins a running plant blends from holding the present
+/// flux (V = R0·i, Eq. 4 with d(i/h)/dt = 0) to the law's output.
+pub const JOIN_BLEND_TICKS: u32 = 40;
 
 impl Controller {
     /// A controller at rest (equilibrium command, no history) for these parameters. Everything
@@ -223,6 +237,7 @@ impl Controller {
             last_tick: 0,
             have_tick: false,
             law_started: false,
+            join_left: 0,
             diag: Diagnostics::default(),
             params,
         }
@@ -399,6 +414,9 @@ impl Controller {
         }
 
         let started = self.law_started;
+        if !started && s.tick != 0 {
+            self.join_left = JOIN_BLEND_TICKS;
+        }
         let reseed = !started || self.mode == Mode::Hold;
         self.mode = Mode::Normal;
         self.law_started = true;
@@ -444,6 +462,7 @@ impl Controller {
                 limited |= lim;
             }
         }
+        self.join_blend(s, &mut out.voltage_v);
         let (force, force_lim) = self.lqr.force(disp, vel);
         out.lqr_force_n = force;
         out.status = command::ACTIVE;
@@ -459,6 +478,24 @@ impl Controller {
         self.last_force_n = force;
         self.diag.good_ticks = self.diag.good_ticks.saturating_add(1);
         out
+    }
+
+    /// Joining a running plant (a restarted controller, first sample tick ≠ 0): the law's
+    /// estimators and integrators start from nothing, so for [`JOIN_BLEND_TICKS`] ticks the
+    /// output moves linearly from V = R0·i per magnet (the voltage that holds the present
+    /// flux, Eq. 4 with d(i/h)/dt = 0, i.e. what the amplifiers' held command is doing in
+    /// steady state) to the law's own, while the law runs and settles.
+    fn join_blend(&mut self, s: &SensorSample, voltage_v: &mut [f32; MAX_MAGNETS]) {
+        if self.join_left == 0 {
+            return;
+        }
+        let a = 1.0 - self.join_left as f32 / (JOIN_BLEND_TICKS + 1) as f32;
+        let r = finite_or(self.params.resistance_ohm, 0.0);
+        for (v, i) in voltage_v.iter_mut().zip(s.current_a.iter()).take(self.k) {
+            let hold = clampf(r * *i, self.pid.voltage_min_v, self.pid.voltage_max_v);
+            *v = hold + (*v - hold) * a;
+        }
+        self.join_left -= 1;
     }
 
     fn faulty_tick(&mut self, tick: u32, faults: u32) -> CommandSample {

@@ -105,10 +105,14 @@ fn counted(counter: Counter, mut e: Expectation) -> Expectation {
 pub const RESTART_DOWN_TICKS: u32 = 50;
 
 /// Bumpless resume of a restarted controller: no command voltage step larger than this in
-/// the ticks after the restart [V]. The undisturbed law's steps on this scenario are
-/// well under it (see docs/fault-matrix.md); a fresh controller that resumed from zero state
-/// without its start-up rules would step by the feed-forward V0 (tens of volts).
-pub const BUMPLESS_STEP_V: f64 = 5.0;
+/// the ticks after the restart [V], 15 % of the amplifiers' 500 V range. Measured on
+/// ems-mg (docs/fault-matrix.md): the undisturbed law's own largest step is 11.9 V; a fresh
+/// law started cold at the restart stepped by 489 V (to the limit and back, every tick); with
+/// the firmware's join blend (`maglev_firmware::controller::JOIN_BLEND_TICKS`) the largest
+/// step is 23 V on inproc/iceoryx2 and 50 V on can-loopback (its first command three ticks
+/// later, against an older held command). The first tick's step cannot be zero: the new
+/// controller does not know the held voltage, only R0·i.
+pub const BUMPLESS_STEP_V: f64 = 75.0;
 
 /// The controller killed and restarted: seen dead (counted), held meanwhile, started again
 /// (handshake), resumed bumplessly, back to its normal law within 500 ticks.
