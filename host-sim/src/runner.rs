@@ -323,6 +323,7 @@ fn run_inner(
         faults: crate::faults::FaultPlan::from_scenario(scenario),
         sensor_faults: None,
         restart: RestartState::default(),
+        record_every: u64::from(scenario.sim.record_every.max(1)),
     };
     tl.sensor_faults = tl.faults.sensor_faults();
     let period_ns = (scenario.sim.control_period_s * 1e9).round() as u64;
@@ -393,6 +394,8 @@ struct TickLoop<'a> {
     sensor_faults: Option<crate::faults::SensorFaults>,
     /// Where a `controller_restart` fault stands.
     restart: RestartState,
+    /// Hand every N-th tick (and the last) to the sink (`sim.record_every`).
+    record_every: u64,
 }
 
 /// Where a `controller_restart` fault stands (the runner's side of it).
@@ -486,7 +489,13 @@ fn run_ticks<P: Pacing>(tl: &mut TickLoop<'_>, pacing: &mut P) -> LoopEnd {
         };
         end.ticks = tick + 1;
         tl.counter.store(end.ticks, Ordering::Relaxed);
-        if let Err(e) = tl.sink.tick(tl.plant.recording().last_row(), &record) {
+        let last = report.stop
+            || report.finished
+            || tl.plant.is_finished()
+            || end.ticks == tl.ticks_planned;
+        if (end.ticks % tl.record_every == 0 || last)
+            && let Err(e) = tl.sink.tick(tl.plant.recording().last_row(), &record)
+        {
             end.error = Some(format!("tick {tick}: {e}"));
             break;
         }

@@ -145,3 +145,67 @@ fn negative_control_fails_and_a_failing_case_exits_3() {
     );
     let _ = std::fs::remove_dir_all(&out);
 }
+
+fn standard_case(name: &str) -> fault_matrix::Case {
+    cases::standard()
+        .into_iter()
+        .find(|c| c.name == name)
+        .unwrap_or_else(|| panic!("no case {name}"))
+}
+
+/// The controller killed and restarted mid-run on every host link (over iceoryx2 a real
+/// `maglev-ctl` is SIGKILLed and a new one spawned): the death is counted, the amplifiers
+/// hold, the handshake runs again, the resume stays within the bumpless bound. The same run
+/// checked against a 1 V bound fails on its bumpless check alone (the check can fail).
+#[test]
+fn controller_restart_resumes_bumplessly_on_every_host_link() {
+    let s = maglev_host_sim::scenario::load(&ems(), &["sim.duration_s=1.6".into()]).unwrap();
+    let links = [LinkSpec::Inproc, LinkSpec::Iceoryx2, LinkSpec::CanLoopback];
+    let opts = MatrixOptions {
+        links: links.to_vec(),
+        controller_exe: Some(env!("CARGO_BIN_EXE_maglev-ctl").into()),
+    };
+    let case = standard_case("controller_restart");
+    for link in &links {
+        let r = fault_matrix::run_case(&s, &case, link, &opts);
+        assert!(r.passed(), "{link}: {r:#?}");
+        let step = r
+            .checks
+            .iter()
+            .find(|c| c.expected.starts_with("bumpless"))
+            .expect("a bumpless check");
+        eprintln!("{link}: {}", step.observed);
+    }
+    let mut tight = case.clone();
+    if let Some(b) = tight.expect.bumpless.as_mut() {
+        b.max_step_v = 1.0;
+    }
+    let r = fault_matrix::run_case(&s, &tight, &LinkSpec::Inproc, &opts);
+    let failed: Vec<_> = r.checks.iter().filter(|c| !c.passed).collect();
+    assert_eq!(failed.len(), 1, "{r:#?}");
+    assert!(failed[0].expected.starts_with("bumpless"), "{failed:?}");
+}
+
+/// Bus-off for 20 ticks on can-loopback: counted as bus errors, the amplifiers hold, the
+/// controller holds and recovers; a bus-off that outlasts the run cannot recover (fails).
+#[test]
+fn bus_off_is_counted_held_and_recovered() {
+    let s = maglev_host_sim::scenario::load(&ems(), &["sim.duration_s=1.6".into()]).unwrap();
+    let opts = MatrixOptions {
+        links: vec![LinkSpec::CanLoopback],
+        controller_exe: None,
+    };
+    let case = standard_case("can_bus_off");
+    let r = fault_matrix::run_case(&s, &case, &LinkSpec::CanLoopback, &opts);
+    assert!(r.passed(), "{r:#?}");
+    assert!(
+        r.checks
+            .iter()
+            .any(|c| c.observed == "bus_errors = 20" && c.passed),
+        "{r:#?}"
+    );
+    let mut forever = case.clone();
+    forever.fault.duration_ticks = None;
+    let r = fault_matrix::run_case(&s, &forever, &LinkSpec::CanLoopback, &opts);
+    assert!(!r.passed(), "{r:#?}");
+}

@@ -22,6 +22,8 @@
 #   * run E: a bus-off error frame on the bus; host-sim must fail with a bus-off error;
 #   * run F: an external maglev-ctl with another controller.kp; both sides must refuse to start
 #     (configuration handshake) with an error naming controller.kp, before any tick;
+#   * run G: `host-sim faults --links can:<iface>`, the matrix's plant-side cases and the
+#     controller killed and restarted mid-run, one check per verdict;
 #   * run D: realtime 1 kHz over vcan, a benchmark line only.
 # Smoke mode (--mode smoke): only candump/cansend round trips of a classic and an FD+BRS frame.
 # Exit status 0 = pass.
@@ -43,9 +45,9 @@ done
 # Runs A, C and E act on the bus while the loop runs. In the guest (TCG) a lockstep run lasts
 # seconds; on a real kernel it is over in a blink, so there they are paced at 1 kHz (realtime).
 [ -n "$TIMING" ] || { [ "$GUEST" = 1 ] && TIMING=lockstep || TIMING=realtime; }
-FAILS=0
+FAILS=0 PASSES=0
 fail() { echo "guest-test: FAIL: $*"; FAILS=$((FAILS + 1)); }
-ok() { echo "guest-test: ok: $*"; }
+ok() { echo "guest-test: ok: $*"; PASSES=$((PASSES + 1)); }
 now_ms() { awk '{printf "%d", $1 * 1000}' /proc/uptime; }
 # Microsecond naps (busybox usleep in the guest; fractional sleep elsewhere).
 nap() { usleep "$1" 2>/dev/null || sleep "$(awk -v u="$1" 'BEGIN { print u / 1e6 }')"; }
@@ -263,6 +265,30 @@ else
 fi
 [ -e "$OUT/mismatch/timeseries.csv" ] && fail "mismatch: ticks ran against a mismatched controller" || ok "mismatch: no tick ran"
 
+# Run G: a subset of the fault matrix over real SocketCAN (`host-sim faults --links can:IFACE`):
+# the faults that act on the plant side of the bus (a gap sensor dropout, a plant stall, a dead
+# amplifier) and the controller process killed and restarted mid-run (SIGKILL; the plant side
+# sees the process gone, the amplifiers hold, a new maglev-ctl agrees again and the law resumes
+# bumplessly). The bus faults of the matrix act on can-loopback's in-memory bus; on vcan the
+# kernel carries the frames, and cansend's injections (run A) and the bus-off frame (run E) are
+# the bus faults here. Each case's verdict is one check.
+echo "guest-test: run G (fault matrix subset over $IFACE)"
+G_CASES=gap_dropout,plant_stall,amplifier_dead,controller_restart
+"$HS" faults "$OUT/scenario-fd.toml" --links "can:$IFACE" --cases "$G_CASES" --duration-s 1.6 \
+  --out "$OUT/faults" > "$OUT/faults.out" 2>&1
+rc=$?
+grep -a "host-sim faults:" "$OUT/faults.out" | sed 's/^/guest-test: /'
+for c in $(echo "$G_CASES" | tr ',' ' '); do
+  if grep -aqE "host-sim faults: $c +can:$IFACE +pass" "$OUT/faults.out"; then
+    ok "faults: $c over can:$IFACE passes"
+  else
+    fail "faults: $c over can:$IFACE: $(grep -a "host-sim faults: $c " "$OUT/faults.out" | tail -1)"
+    sed -n "/^### $c on/,/^### /p" "$OUT/faults/faults.md" 2>/dev/null | head -12
+  fi
+done
+[ "$rc" = 0 ] || fail "faults: host-sim faults exited $rc"
+[ -s "$OUT/faults/faults.xml" ] && ok "faults: JUnit verdicts written" || fail "faults: no faults.xml"
+
 # Run D (a benchmark, not a check): the same FD loop paced to the wall clock at 1 kHz. Under
 # TCG one tick's round trip costs more than 1 ms, so this mostly measures the emulator.
 echo "guest-test: run D (CAN FD, realtime 1 kHz, benchmark only)"
@@ -306,4 +332,5 @@ if [ "$GUEST" = 0 ]; then
   fi
 fi
 echo "guest-test: $FAILS failure(s)"
+echo "VCAN-GUEST-COUNT: $PASSES passed, $FAILS failed"
 [ "$FAILS" = 0 ]

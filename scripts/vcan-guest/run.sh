@@ -181,3 +181,5 @@ if [ "$MODE" = full ]; then
 fi
 [ -s "$OUT/figures.txt" ] && sed 's/^/vcan-guest: figure: /' "$OUT/figures.txt"
 log "PASS ($MODE) in $(( $(date +%s) - t0 )) s"
+count="$(tr -d '\r' < "$CONSOLE" | grep -a '^VCAN-GUEST-COUNT:' | tail -1 | sed 's/^VCAN-GUEST-COUNT: //')"
+echo "vcan-guest: ${count:-1 passed, 0 failed}"

@@ -53,6 +53,10 @@ section! {
         duration_s: Option<f64> = None, unit "s", open(0.0, 1e5);
         /// Integration of the guideway's modal equations (NOTES #20).
         modal_scheme: ModalIntegration = ModalIntegration::Exact, unit "-", any();
+        /// Write every N-th tick to timeseries.csv / samples.mcap / the plots (and the last
+        /// one); 1 = every tick. The summary's figures still see every tick. A 1e5 s run at
+        /// `record_every = 1000` writes 1e5 rows instead of 1e8.
+        record_every: u32 = 1, unit "ticks", closed(1.0, 1.0e9);
     }
 }
 

@@ -104,6 +104,8 @@ fn run_and_check(
         return Err("the scenario already has the most [[faults]] entries".to_string());
     }
     scenario.faults.push(case.fault.clone());
+    // The checks read every tick's status.
+    scenario.sim.record_every = 1;
     let scenario = scenario
         .validate()
         .map_err(|e| format!("the case's fault: {e}"))?;

@@ -340,6 +340,9 @@ pub struct SocketCanLink {
     /// Commands closed as degraded by the amplifiers (a frame of the tick missing at the
     /// deadline; the missing voltages are the last good ones).
     pub degraded_commands: u64,
+    /// How the controller was started (None: external) and what it must agree on, for a
+    /// restart (`controller_restart`).
+    restart: Option<(CtlSpawn, maglev_shared::can::handshake::ConfigSet)>,
 }
 
 impl HandshakePort for SocketCanLink {
@@ -392,34 +395,52 @@ pub fn open(
         accepted_at_answer: 0,
         stats: LinkStats::default(),
         degraded_commands: 0,
+        restart: None,
     };
     if spawn_controller {
-        let process = |error| LinkError::Process {
-            link: name.clone(),
-            error,
-        };
         let spec = CtlSpawn {
             exe: None,
             scenario: scenario.clone(),
             args: CtlArgs::new(CtlLink::Can(iface.to_string()), scenario_path.to_path_buf()),
         };
-        let mut child = CtlProcess::spawn(&spec).map_err(process)?;
-        // Keeps the controller's start-up out of the first tick (a realtime run's clock starts
-        // after `open`).
-        let ready = child.wait_ready(CONNECT_TIMEOUT).map_err(process);
-        link.child = Some(child);
-        ready?;
+        link.restart = Some((spec, own));
+        link.spawn_child()?;
     }
-    let hint = format!(
-        "is `maglev-ctl --link {name}` running on the same interface (can.fd = {})?",
-        scenario.can.fd
-    );
-    can_handshake::plant_side(&mut link, &own, &name, CONNECT_TIMEOUT, &hint)?;
-    link.opened_at = Instant::now();
+    link.agree(&own)?;
     Ok(Box::new(link))
 }
 
 impl SocketCanLink {
+    /// Start the controller process of `self.restart` and wait for its ready line (keeps the
+    /// controller's start-up out of the first tick: a realtime run's clock starts after).
+    fn spawn_child(&mut self) -> Result<(), LinkError> {
+        let Some((spec, _)) = &self.restart else {
+            return Ok(());
+        };
+        let process = |error| LinkError::Process {
+            link: self.name.clone(),
+            error,
+        };
+        let mut child = CtlProcess::spawn(spec).map_err(process)?;
+        let ready = child.wait_ready(CONNECT_TIMEOUT).map_err(process);
+        self.child = Some(child);
+        ready
+    }
+
+    /// The configuration handshake; the tick stream starts afresh after it.
+    fn agree(&mut self, own: &maglev_shared::can::handshake::ConfigSet) -> Result<(), LinkError> {
+        let hint = format!(
+            "is `maglev-ctl --link {}` running on the same interface (can.fd = {})?",
+            self.name,
+            self.port.is_fd()
+        );
+        let name = self.name.clone();
+        can_handshake::plant_side(self, own, &name, CONNECT_TIMEOUT, &hint)?;
+        self.opened_at = Instant::now();
+        self.answered = false;
+        Ok(())
+    }
+
     fn dead(&self, detail: impl Into<String>) -> LinkError {
         LinkError::PeerDead {
             link: self.name.clone(),
@@ -571,6 +592,35 @@ impl ControllerLink for SocketCanLink {
 
     fn stats(&self) -> LinkStats {
         self.stats
+    }
+
+    /// SIGKILL to the `maglev-ctl` this link started (a crash: it just stops answering).
+    fn kill_controller(&mut self) -> Result<(), LinkError> {
+        match self.child.as_mut() {
+            Some(p) => p.kill().map_err(|error| LinkError::Process {
+                link: self.name.clone(),
+                error,
+            }),
+            None => Err(LinkError::Unsupported {
+                link: self.name.clone(),
+                what: "killing an external controller (--external-controller)",
+            }),
+        }
+    }
+
+    /// A new `maglev-ctl` on the same interface, then the handshake again.
+    fn restart_controller(&mut self) -> Result<(), LinkError> {
+        if let Some(mut old) = self.child.take() {
+            let _ = old.kill();
+        }
+        let Some((_, own)) = self.restart else {
+            return Err(LinkError::Unsupported {
+                link: self.name.clone(),
+                what: "restarting an external controller (--external-controller)",
+            });
+        };
+        self.spawn_child()?;
+        self.agree(&own)
     }
 
     fn shutdown(&mut self) -> Result<(), LinkError> {

@@ -60,11 +60,14 @@ pub struct Realtime {
     hist: LatenessHistogram,
     missed_ticks: u64,
     late_commands: u64,
+    /// Ticks accounted so far.
+    recorded: u64,
     guard: RtGuard,
 }
 
 impl Realtime {
-    /// Enter realtime scheduling; tick 0 is due two periods from now.
+    /// Enter realtime scheduling; tick 0 is due two periods from now, tick n ≥ 1 n periods
+    /// after tick 0 ended (see [`Pacing::record`]).
     pub fn new(opts: &RealtimeOptions, period_ns: u64, peer_timeout: Duration) -> Self {
         let guard = RtGuard::enter(opts.fifo_priority);
         Self {
@@ -75,6 +78,7 @@ impl Realtime {
             hist: LatenessHistogram::new(),
             missed_ticks: 0,
             late_commands: 0,
+            recorded: 0,
             guard,
         }
     }
@@ -98,6 +102,14 @@ impl Pacing for Realtime {
         tick > 0
     }
     fn record(&mut self, lateness_ns: u64, command_late: bool) {
+        if self.recorded == 0 {
+            // Tick 0 waits for the peer to come up (up to the peer timeout: a spawned
+            // controller's start, the first page faults); the schedule starts when it is done,
+            // tick 1 one period later. Anchored at t0, that start-up delay was counted into the
+            // lateness of every later tick (in the vcan guest: p50 80 ms, every tick "missed").
+            self.t0_ns = mono_ns();
+        }
+        self.recorded += 1;
         self.hist.record(lateness_ns);
         self.missed_ticks += u64::from(lateness_ns > self.period_ns);
         self.late_commands += u64::from(command_late);
