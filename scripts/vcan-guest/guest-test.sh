@@ -127,6 +127,7 @@ check_run() { # $1 = name, $2 = out dir, $3 = host-sim rc, $4 = log with maglev-
   if tr -d ' \n' < "$sum" | grep -qi '"contact'; then fail "$1: contact event in summary"; else ok "$1: no contact event"; fi
   md=$(tr -d ' \n' < "$sum" | sed -n 's/.*"mode":"\([a-z]*\)".*/\1/p')
   awk -v t="$ticks" -v w="$wall" -v n="$1" -v m="$md" 'BEGIN { if (w > 0) printf "VCAN-GUEST-FIGURE: %s %s_ticks_per_s=%.0f ticks=%d wall_s=%.3f\n", n, m, t / w, t, w }'
+  [ "$1" = fd ] && FD_RATE=$(awk -v t="$ticks" -v w="$wall" 'BEGIN { if (w > 0) printf "%.0f", t / w }')
   grep -a 'maglev-ctl: can counters' "$4" | tail -1 | sed 's/^/guest-test: /'
 }
 
@@ -289,16 +290,33 @@ done
 [ "$rc" = 0 ] || fail "faults: host-sim faults exited $rc"
 [ -s "$OUT/faults/faults.xml" ] && ok "faults: JUnit verdicts written" || fail "faults: no faults.xml"
 
-# Run D (a benchmark, not a check): the same FD loop paced to the wall clock at 1 kHz. Under
-# TCG one tick's round trip costs more than 1 ms, so this mostly measures the emulator.
-echo "guest-test: run D (CAN FD, realtime 1 kHz, benchmark only)"
+# Run D: the same FD loop paced to the wall clock at 1 kHz, its accounting checked. Tick n ≥ 1
+# is due n periods after tick 0 ended (tick 0 waits for the controller to come up; that wait
+# used to be counted into every later tick: p50 80 ms, 1000 of 1000 "missed"). Under TCG one
+# tick's round trip costs more than 1 ms (run A's lockstep rate), so the loop cannot hold 1 kHz
+# and lateness grows tick by tick; checked: every tick done, no tick later than the run's own
+# overrun (wall time − 1 s: a wrong unit or reference time breaks it), and missed ticks
+# reported when the lockstep rate is under 1 kHz.
+echo "guest-test: run D (CAN FD, realtime 1 kHz)"
 "$HS" run "$OUT/scenario-fd.toml" --link "can:$IFACE" --mode realtime --set sim.duration_s=1.0 \
   --out "$OUT/realtime" > "$OUT/realtime.out" 2>&1
 rc=$?
 tail -1 "$OUT/realtime.out"
 if [ -s "$OUT/realtime/summary.json" ]; then
   r="$OUT/realtime/summary.json"
-  echo "VCAN-GUEST-FIGURE: fd realtime_1khz rc=$rc ticks=$(json_num "$r" ticks) lateness_p50_us=$(json_num "$r" p50_us) p99_us=$(json_num "$r" p99_us) max_us=$(json_num "$r" max_us) missed_ticks=$(json_num "$r" missed_ticks) late_commands=$(json_num "$r" late_commands) gap_min_m=$(json_num "$r" gap_min_m)"
+  rt_ticks=$(json_num "$r" ticks); rt_wall=$(json_num "$r" wall_s); rt_max=$(json_num "$r" max_us)
+  rt_p50=$(json_num "$r" p50_us); rt_missed=$(json_num "$r" missed_ticks)
+  echo "VCAN-GUEST-FIGURE: fd realtime_1khz rc=$rc ticks=$rt_ticks wall_s=$rt_wall lateness_p50_us=$rt_p50 p99_us=$(json_num "$r" p99_us) max_us=$rt_max missed_ticks=$rt_missed late_commands=$(json_num "$r" late_commands) gap_min_m=$(json_num "$r" gap_min_m) lockstep_ticks_per_s=${FD_RATE:-?}"
+  [ "$rc" = 0 ] && [ "$rt_ticks" = 1000 ] && ok "realtime: 1000 ticks done" || fail "realtime: rc $rc, ticks $rt_ticks"
+  awk -v m="$rt_max" -v w="$rt_wall" 'BEGIN { exit !(m <= (w - 1.0) * 1e6 + 2000) }' &&
+    ok "realtime: max lateness $rt_max us within the run's overrun ($rt_wall s for 1 s)" ||
+    fail "realtime: max lateness $rt_max us exceeds the run's overrun ($rt_wall s for 1 s)"
+  if awk -v f="${FD_RATE:-0}" 'BEGIN { exit !(f > 0 && f < 1000) }'; then
+    [ "${rt_missed:-0}" -gt 0 ] && ok "realtime: $rt_missed missed ticks reported (lockstep holds only $FD_RATE ticks/s here)" ||
+      fail "realtime: no missed tick reported although lockstep holds only $FD_RATE ticks/s"
+  fi
+else
+  fail "realtime: no summary.json"
 fi
 
 same_frames() { # $1 = candump log, $2 = host-sim --can-log: exactly the same frames

@@ -148,6 +148,24 @@ pub trait ControllerLink {
     }
 }
 
+/// SIGKILL to the controller process a link spawned (a `controller_restart` fault); an
+/// external controller (`--external-controller`) is not this process's to kill.
+pub(crate) fn kill_spawned(
+    child: Option<&mut crate::ctl::process::CtlProcess>,
+    link: &str,
+) -> Result<(), LinkError> {
+    match child {
+        Some(p) => p.kill().map_err(|error| LinkError::Process {
+            link: link.to_string(),
+            error,
+        }),
+        None => Err(LinkError::Unsupported {
+            link: link.to_string(),
+            what: "killing an external controller (--external-controller)",
+        }),
+    }
+}
+
 pub mod can_handshake;
 pub mod can_loopback;
 pub mod iceoryx;

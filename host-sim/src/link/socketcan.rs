@@ -596,16 +596,7 @@ impl ControllerLink for SocketCanLink {
 
     /// SIGKILL to the `maglev-ctl` this link started (a crash: it just stops answering).
     fn kill_controller(&mut self) -> Result<(), LinkError> {
-        match self.child.as_mut() {
-            Some(p) => p.kill().map_err(|error| LinkError::Process {
-                link: self.name.clone(),
-                error,
-            }),
-            None => Err(LinkError::Unsupported {
-                link: self.name.clone(),
-                what: "killing an external controller (--external-controller)",
-            }),
-        }
+        super::kill_spawned(self.child.as_mut(), &self.name)
     }
 
     /// A new `maglev-ctl` on the same interface, then the handshake again.

@@ -415,13 +415,7 @@ impl ControllerLink for IceoryxLink {
 
     /// SIGKILL to the spawned `maglev-ctl` (reaped): a crash, no stop message.
     fn kill_controller(&mut self) -> Result<(), LinkError> {
-        match self.child.as_mut() {
-            Some(p) => p.kill().map_err(process),
-            None => Err(LinkError::Unsupported {
-                link: self.name.clone(),
-                what: "killing an external controller (--external-controller)",
-            }),
-        }
+        super::kill_spawned(self.child.as_mut(), &self.name)
     }
 
     /// A new `maglev-ctl` (dead nodes of the killed one cleaned up first), then the
