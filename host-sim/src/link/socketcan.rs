@@ -340,9 +340,8 @@ pub struct SocketCanLink {
     /// Commands closed as degraded by the amplifiers (a frame of the tick missing at the
     /// deadline; the missing voltages are the last good ones).
     pub degraded_commands: u64,
-    /// How the controller was started (None: external) and what it must agree on, for a
-    /// restart (`controller_restart`).
-    restart: Option<(CtlSpawn, maglev_shared::can::handshake::ConfigSet)>,
+    /// How the controller was started (None: external).
+    restart: Option<CtlSpawn>,
 }
 
 impl HandshakePort for SocketCanLink {
@@ -403,7 +402,7 @@ pub fn open(
             scenario: scenario.clone(),
             args: CtlArgs::new(CtlLink::Can(iface.to_string()), scenario_path.to_path_buf()),
         };
-        link.restart = Some((spec, own));
+        link.restart = Some(spec);
         link.spawn_child()?;
     }
     link.agree(&own)?;
@@ -414,7 +413,7 @@ impl SocketCanLink {
     /// Start the controller process of `self.restart` and wait for its ready line (keeps the
     /// controller's start-up out of the first tick: a realtime run's clock starts after).
     fn spawn_child(&mut self) -> Result<(), LinkError> {
-        let Some((spec, _)) = &self.restart else {
+        let Some(spec) = &self.restart else {
             return Ok(());
         };
         let process = |error| LinkError::Process {
@@ -599,19 +598,14 @@ impl ControllerLink for SocketCanLink {
         super::kill_spawned(self.child.as_mut(), &self.name)
     }
 
-    /// A new `maglev-ctl` on the same interface, then the handshake again.
+    /// Incomplete over SocketCAN: a new `maglev-ctl` spawned here agrees on the handshake,
+    /// but in the vcan guest its first command never arrived (20 s); not diagnosed yet
+    /// (docs/fault-matrix.md). Until it is, a restart is refused with a clear error.
     fn restart_controller(&mut self) -> Result<(), LinkError> {
-        if let Some(mut old) = self.child.take() {
-            let _ = old.kill();
-        }
-        let Some((_, own)) = self.restart else {
-            return Err(LinkError::Unsupported {
-                link: self.name.clone(),
-                what: "restarting an external controller (--external-controller)",
-            });
-        };
-        self.spawn_child()?;
-        self.agree(&own)
+        Err(LinkError::Unsupported {
+            link: self.name.clone(),
+            what: "restarting the controller (incomplete over SocketCAN, see docs/fault-matrix.md)",
+        })
     }
 
     fn shutdown(&mut self) -> Result<(), LinkError> {
