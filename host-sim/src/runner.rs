@@ -338,6 +338,8 @@ fn run_inner(
         faults: crate::faults::FaultPlan::from_scenario(scenario),
         sensor_faults: None,
         params: opts.live_params.as_deref(),
+        restart: RestartState::default(),
+        record_every: u64::from(scenario.sim.record_every.max(1)),
     };
     tl.sensor_faults = tl.faults.sensor_faults();
     let period_ns = (scenario.sim.control_period_s * 1e9).round() as u64;
@@ -355,11 +357,14 @@ fn run_inner(
         }
     };
     let wall_s = start.elapsed().as_secs_f64();
+    let restart = tl.restart;
     drop(progress);
 
     let mut link_stats = LinkStats::default();
     if let Some(mut l) = link.take() {
         link_stats = l.stats();
+        link_stats.peer_deaths += restart.deaths;
+        link_stats.controller_restarts += restart.restarts;
         if let Err(e) = l.shutdown()
             && end.error.is_none()
         {
@@ -405,6 +410,23 @@ struct TickLoop<'a> {
     sensor_faults: Option<crate::faults::SensorFaults>,
     /// Live parameter changes (`--live-params`), taken at the start of a tick.
     params: Option<&'a ParamInbox>,
+    /// Where a `controller_restart` fault stands.
+    restart: RestartState,
+    /// Hand every N-th tick (and the last) to the sink (`sim.record_every`).
+    record_every: u64,
+}
+
+/// Where a `controller_restart` fault stands (the runner's side of it).
+#[derive(Clone, Copy, Debug, Default)]
+struct RestartState {
+    /// The controller was killed and not restarted yet.
+    killed: bool,
+    /// The plant side has found it dead: the amplifiers hold the last command.
+    dead: bool,
+    /// Deaths found.
+    deaths: u64,
+    /// Controllers started again.
+    restarts: u64,
 }
 
 /// How the tick loop ended.
@@ -452,7 +474,15 @@ fn run_ticks<P: Pacing>(tl: &mut TickLoop<'_>, pacing: &mut P) -> LoopEnd {
             None => (last_cmd, false),
             // A stalled plant side sends nothing; the amplifiers hold the last command.
             Some(_) if stalled => (last_cmd, true),
-            Some(l) => match exchange(l, &sample, tick, tick_start, pacing, tl.link_name) {
+            Some(l) => match link_command(
+                l,
+                &mut tl.restart,
+                &tl.faults,
+                &sample,
+                (tick, tick_start),
+                pacing,
+                tl.link_name,
+            ) {
                 Ok(Some(c)) => (c, false),
                 Ok(None) => (last_cmd, true),
                 Err(e) => {
@@ -484,7 +514,13 @@ fn run_ticks<P: Pacing>(tl: &mut TickLoop<'_>, pacing: &mut P) -> LoopEnd {
         };
         end.ticks = tick + 1;
         tl.counter.store(end.ticks, Ordering::Relaxed);
-        if let Err(e) = tl.sink.tick(tl.plant.recording().last_row(), &record) {
+        let last = report.stop
+            || report.finished
+            || tl.plant.is_finished()
+            || end.ticks == tl.ticks_planned;
+        if (end.ticks % tl.record_every == 0 || last)
+            && let Err(e) = tl.sink.tick(tl.plant.recording().last_row(), &record)
+        {
             end.error = Some(format!("tick {tick}: {e}"));
             break;
         }
@@ -524,6 +560,63 @@ fn apply_param_changes(tl: &mut TickLoop<'_>, inbox: &ParamInbox, tick: u64) -> 
             .map_err(|e| format!("tick {tick}: {e}"))?;
     }
     Ok(())
+}
+
+/// The command of one tick through the link, with the steps of a `controller_restart` fault:
+/// on its first tick the controller is killed, and the plant side finds out as it would about
+/// a crash (the link's dead-peer error, counted); until the window ends the amplifiers hold the
+/// last command (`Ok(None)`); on the first tick after it a fresh controller is started and
+/// agrees on the configuration again, and the tick is exchanged with it.
+fn link_command<P: Pacing>(
+    link: &mut dyn ControllerLink,
+    r: &mut RestartState,
+    faults: &crate::faults::FaultPlan,
+    sample: &SensorSample,
+    (tick, tick_start): (u64, Instant),
+    pacing: &P,
+    link_name: &str,
+) -> Result<Option<CommandSample>, String> {
+    use crate::faults::RestartStep;
+    let mut tick_start = tick_start;
+    match faults.restart(sample.tick) {
+        Some(RestartStep::Kill) if !r.killed => {
+            link.kill_controller()
+                .map_err(|e| format!("tick {tick}: {e}"))?;
+            r.killed = true;
+        }
+        Some(RestartStep::Start) if r.killed => {
+            link.restart_controller()
+                .map_err(|e| format!("tick {tick}: {e}"))?;
+            // The tick's command is due a period after the new controller agreed (lockstep
+            // time stands still meanwhile; in realtime this tick is late, and counted).
+            tick_start = Instant::now();
+            *r = RestartState {
+                killed: false,
+                dead: false,
+                restarts: r.restarts + 1,
+                ..*r
+            };
+        }
+        _ => {}
+    }
+    if r.dead {
+        return Ok(None);
+    }
+    if !r.killed {
+        return exchange(link, sample, tick, tick_start, pacing, link_name);
+    }
+    let got = link
+        .send(sample)
+        .and_then(|()| link.receive(sample.tick, pacing.command_deadline(tick, tick_start)));
+    match got {
+        Ok(Some(c)) => Ok(Some(c)),
+        Ok(None) | Err(LinkError::PeerDead { .. }) => {
+            r.dead = true;
+            r.deaths += 1;
+            Ok(None)
+        }
+        Err(e) => Err(format!("tick {tick}: {e}")),
+    }
 }
 
 /// Send tick `tick`'s sample and wait for its command until the pacing's deadline.

@@ -22,6 +22,8 @@
 #   * run E: a bus-off error frame on the bus; host-sim must fail with a bus-off error;
 #   * run F: an external maglev-ctl with another controller.kp; both sides must refuse to start
 #     (configuration handshake) with an error naming controller.kp, before any tick;
+#   * run G: `host-sim faults --links can:<iface>`, three of the matrix's plant-side cases, one
+#     check per verdict;
 #   * run D: realtime 1 kHz over vcan, a benchmark line only.
 # Smoke mode (--mode smoke): only candump/cansend round trips of a classic and an FD+BRS frame.
 # Exit status 0 = pass.
@@ -43,9 +45,9 @@ done
 # Runs A, C and E act on the bus while the loop runs. In the guest (TCG) a lockstep run lasts
 # seconds; on a real kernel it is over in a blink, so there they are paced at 1 kHz (realtime).
 [ -n "$TIMING" ] || { [ "$GUEST" = 1 ] && TIMING=lockstep || TIMING=realtime; }
-FAILS=0
+FAILS=0 PASSES=0
 fail() { echo "guest-test: FAIL: $*"; FAILS=$((FAILS + 1)); }
-ok() { echo "guest-test: ok: $*"; }
+ok() { echo "guest-test: ok: $*"; PASSES=$((PASSES + 1)); }
 now_ms() { awk '{printf "%d", $1 * 1000}' /proc/uptime; }
 # Microsecond naps (busybox usleep in the guest; fractional sleep elsewhere).
 nap() { usleep "$1" 2>/dev/null || sleep "$(awk -v u="$1" 'BEGIN { print u / 1e6 }')"; }
@@ -125,6 +127,7 @@ check_run() { # $1 = name, $2 = out dir, $3 = host-sim rc, $4 = log with maglev-
   if tr -d ' \n' < "$sum" | grep -qi '"contact'; then fail "$1: contact event in summary"; else ok "$1: no contact event"; fi
   md=$(tr -d ' \n' < "$sum" | sed -n 's/.*"mode":"\([a-z]*\)".*/\1/p')
   awk -v t="$ticks" -v w="$wall" -v n="$1" -v m="$md" 'BEGIN { if (w > 0) printf "VCAN-GUEST-FIGURE: %s %s_ticks_per_s=%.0f ticks=%d wall_s=%.3f\n", n, m, t / w, t, w }'
+  [ "$1" = fd ] && FD_RATE=$(awk -v t="$ticks" -v w="$wall" 'BEGIN { if (w > 0) printf "%.0f", t / w }')
   grep -a 'maglev-ctl: can counters' "$4" | tail -1 | sed 's/^/guest-test: /'
 }
 
@@ -263,16 +266,56 @@ else
 fi
 [ -e "$OUT/mismatch/timeseries.csv" ] && fail "mismatch: ticks ran against a mismatched controller" || ok "mismatch: no tick ran"
 
-# Run D (a benchmark, not a check): the same FD loop paced to the wall clock at 1 kHz. Under
-# TCG one tick's round trip costs more than 1 ms, so this mostly measures the emulator.
-echo "guest-test: run D (CAN FD, realtime 1 kHz, benchmark only)"
+# Run G: a subset of the fault matrix over real SocketCAN (`host-sim faults --links can:IFACE`):
+# the faults that act on the plant side of the bus (a gap sensor dropout, a plant stall, a dead
+# amplifier). The controller restart is not in it yet: over SocketCAN a restarted maglev-ctl
+# agreed on the handshake but its first command never arrived (docs/fault-matrix.md). The bus faults of the matrix act on can-loopback's in-memory bus; on vcan the
+# kernel carries the frames, and cansend's injections (run A) and the bus-off frame (run E) are
+# the bus faults here. Each case's verdict is one check.
+echo "guest-test: run G (fault matrix subset over $IFACE)"
+G_CASES=gap_dropout,plant_stall,amplifier_dead
+"$HS" faults "$OUT/scenario-fd.toml" --links "can:$IFACE" --cases "$G_CASES" --duration-s 1.6 \
+  --out "$OUT/faults" > "$OUT/faults.out" 2>&1
+rc=$?
+grep -a "host-sim faults:" "$OUT/faults.out" | sed 's/^/guest-test: /'
+for c in $(echo "$G_CASES" | tr ',' ' '); do
+  if grep -aqE "host-sim faults: $c +can:$IFACE +pass" "$OUT/faults.out"; then
+    ok "faults: $c over can:$IFACE passes"
+  else
+    fail "faults: $c over can:$IFACE: $(grep -a "host-sim faults: $c " "$OUT/faults.out" | tail -1)"
+    sed -n "/^### $c on/,/^### /p" "$OUT/faults/faults.md" 2>/dev/null | head -12
+  fi
+done
+[ "$rc" = 0 ] || fail "faults: host-sim faults exited $rc"
+[ -s "$OUT/faults/faults.xml" ] && ok "faults: JUnit verdicts written" || fail "faults: no faults.xml"
+
+# Run D: the same FD loop paced to the wall clock at 1 kHz, its accounting checked. Tick n ≥ 1
+# is due n periods after tick 0 ended (tick 0 waits for the controller to come up; that wait
+# used to be counted into every later tick: p50 80 ms, 1000 of 1000 "missed"). Under TCG one
+# tick's round trip costs more than 1 ms (run A's lockstep rate), so the loop cannot hold 1 kHz
+# and lateness grows tick by tick; checked: every tick done, no tick later than the run's own
+# overrun (wall time − 1 s: a wrong unit or reference time breaks it), and missed ticks
+# reported when the lockstep rate is under 1 kHz.
+echo "guest-test: run D (CAN FD, realtime 1 kHz)"
 "$HS" run "$OUT/scenario-fd.toml" --link "can:$IFACE" --mode realtime --set sim.duration_s=1.0 \
   --out "$OUT/realtime" > "$OUT/realtime.out" 2>&1
 rc=$?
 tail -1 "$OUT/realtime.out"
 if [ -s "$OUT/realtime/summary.json" ]; then
   r="$OUT/realtime/summary.json"
-  echo "VCAN-GUEST-FIGURE: fd realtime_1khz rc=$rc ticks=$(json_num "$r" ticks) lateness_p50_us=$(json_num "$r" p50_us) p99_us=$(json_num "$r" p99_us) max_us=$(json_num "$r" max_us) missed_ticks=$(json_num "$r" missed_ticks) late_commands=$(json_num "$r" late_commands) gap_min_m=$(json_num "$r" gap_min_m)"
+  rt_ticks=$(json_num "$r" ticks); rt_wall=$(json_num "$r" wall_s); rt_max=$(json_num "$r" max_us)
+  rt_p50=$(json_num "$r" p50_us); rt_missed=$(json_num "$r" missed_ticks)
+  echo "VCAN-GUEST-FIGURE: fd realtime_1khz rc=$rc ticks=$rt_ticks wall_s=$rt_wall lateness_p50_us=$rt_p50 p99_us=$(json_num "$r" p99_us) max_us=$rt_max missed_ticks=$rt_missed late_commands=$(json_num "$r" late_commands) gap_min_m=$(json_num "$r" gap_min_m) lockstep_ticks_per_s=${FD_RATE:-?}"
+  [ "$rc" = 0 ] && [ "$rt_ticks" = 1000 ] && ok "realtime: 1000 ticks done" || fail "realtime: rc $rc, ticks $rt_ticks"
+  awk -v m="$rt_max" -v w="$rt_wall" 'BEGIN { exit !(m <= (w - 1.0) * 1e6 + 2000) }' &&
+    ok "realtime: max lateness $rt_max us within the run's overrun ($rt_wall s for 1 s)" ||
+    fail "realtime: max lateness $rt_max us exceeds the run's overrun ($rt_wall s for 1 s)"
+  if awk -v f="${FD_RATE:-0}" 'BEGIN { exit !(f > 0 && f < 1000) }'; then
+    [ "${rt_missed:-0}" -gt 0 ] && ok "realtime: $rt_missed missed ticks reported (lockstep holds only $FD_RATE ticks/s here)" ||
+      fail "realtime: no missed tick reported although lockstep holds only $FD_RATE ticks/s"
+  fi
+else
+  fail "realtime: no summary.json"
 fi
 
 same_frames() { # $1 = candump log, $2 = host-sim --can-log: exactly the same frames
@@ -306,4 +349,5 @@ if [ "$GUEST" = 0 ]; then
   fi
 fi
 echo "guest-test: $FAILS failure(s)"
+echo "VCAN-GUEST-COUNT: $PASSES passed, $FAILS failed"
 [ "$FAILS" = 0 ]

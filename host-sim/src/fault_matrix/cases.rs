@@ -10,7 +10,7 @@ use maglev_scenario::{FaultConfig, FaultKind};
 use maglev_shared::status::command as bit;
 
 use super::Case;
-use super::expect::{Counter, Detect, Expectation};
+use super::expect::{Bumpless, Counter, Detect, Expectation};
 
 /// Tick every fault starts on (the car has settled by then).
 pub const START_TICK: u32 = 1000;
@@ -101,6 +101,38 @@ fn counted(counter: Counter, mut e: Expectation) -> Expectation {
     e
 }
 
+/// Ticks the controller is down in `controller_restart` (a process start + handshake).
+pub const RESTART_DOWN_TICKS: u32 = 50;
+
+/// Bumpless resume of a restarted controller: no command voltage step larger than this in
+/// the ticks after the restart [V], 15 % of the amplifiers' 500 V range. Measured on
+/// ems-mg (docs/fault-matrix.md): the undisturbed law's own largest step is 11.9 V; a fresh
+/// law started cold at the restart stepped by 489 V (to the limit and back, every tick); with
+/// the firmware's join blend (`maglev_firmware::controller::JOIN_BLEND_TICKS`) the largest
+/// step is 23 V on inproc/iceoryx2 and 50 V on can-loopback (its first command three ticks
+/// later, against an older held command). The first tick's step cannot be zero: the new
+/// controller does not know the held voltage, only R0·i.
+pub const BUMPLESS_STEP_V: f64 = 75.0;
+
+/// The controller killed and restarted: seen dead (counted), held meanwhile, started again
+/// (handshake), resumed bumplessly, back to its normal law within 500 ticks.
+fn restarted() -> Expectation {
+    let mut e = counted(Counter::PeerDeaths, unseen());
+    e.detect.push(Detect::Counter {
+        counter: Counter::ControllerRestarts,
+        min: 1,
+    });
+    Expectation {
+        holds: true,
+        bumpless: Some(Bumpless {
+            max_step_v: BUMPLESS_STEP_V,
+            ticks: 100,
+        }),
+        recover_within_ticks: Some(500),
+        ..e
+    }
+}
+
 /// The sensor, amplifier and plant-side cases (every link).
 fn plant_side_cases() -> Vec<Case> {
     vec![
@@ -158,6 +190,12 @@ fn plant_side_cases() -> Vec<Case> {
             fault(FaultKind::PlantStall, 5),
             seen(bit::FAULT_TICK_JUMP, 5, 500),
         ),
+        case(
+            "controller_restart",
+            "controller killed, a new one started 50 ticks later (handshake again)",
+            fault(FaultKind::ControllerRestart, RESTART_DOWN_TICKS),
+            restarted(),
+        ),
     ]
 }
 
@@ -203,6 +241,20 @@ fn can_cases() -> Vec<Case> {
                 unnoticed: true,
                 ..unseen()
             },
+        ),
+        case(
+            "can_bus_off",
+            "the bus is off for 20 ticks, then recovers",
+            fault(FaultKind::CanBusOff, 20),
+            // No frame crosses: the amplifiers hold their last command, the controller sees
+            // no sample and holds; both come back when the bus does.
+            counted(
+                Counter::BusErrors,
+                Expectation {
+                    holds: true,
+                    ..reacts(500)
+                },
+            ),
         ),
     ]
 }
