@@ -426,7 +426,13 @@ impl Controller {
             };
             limited = self
                 .gap
-                .step(&s.gap_m, &s.current_a, vel, accel, &mut out.voltage_v)
+                .step(
+                    &s.gap_m,
+                    &s.current_a,
+                    [disp, vel],
+                    accel,
+                    &mut out.voltage_v,
+                )
                 .limited;
         } else {
             for ((p, e), v) in self

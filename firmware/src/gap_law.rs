@@ -40,6 +40,12 @@
 //!    deflection, and the integral (f_i ≈ 0.3 Hz) is too slow: contact in ~0.15 s. The ∫e still
 //!    removes what δ̂ leaves (an accelerometer bias b̂ has not learnt yet).
 //!
+//! 6. **Rail preview** ([`crate::preview`]): the leading magnet records the rail height under it
+//!    (ẑ = û_v + d_1 θ̂ − (h_1 − h0)); every magnet behind it regulates its gap against the rail
+//!    it will meet τ_p later, z(x_k + v τ_p), τ_p ≈ k_vel/k_gap (the modal loop's rail-tracking
+//!    lag), capped at what the leading magnet has already seen. `gap_preview_speed_mps = 0`
+//!    switches it off (then every magnet uses h_k − h0).
+//!
 //! Anti-windup: when a modal command is at its limit, or so many voltages are that fewer than
 //! two magnets are free (K = 2: any), an integrator is not moved further from zero. The paper's LQR actuator (χ, Eq. 14) runs beside it unchanged
 //! ([`crate::controller`]).
@@ -54,6 +60,7 @@ use maglev_shared::params::ControllerParams;
 
 use crate::estimator::VerticalEstimator;
 use crate::pid::{clampf, finite_or};
+use crate::preview::RailPreview;
 
 /// Standard gravity [m/s²], as the plant uses (`maglev_shared::GRAVITY_MPS2`).
 const GRAVITY_MPS2: f32 = maglev_shared::GRAVITY_MPS2 as f32;
@@ -107,6 +114,8 @@ pub struct GapLaw {
     observer_gain: f32,
     /// Force observer state δ̂ [m/s²].
     deficit_mps2: f32,
+    /// The leading magnet's rail record (module docs, item 6).
+    preview: RailPreview,
 }
 
 impl GapLaw {
@@ -171,6 +180,7 @@ impl GapLaw {
             modes: [ModeState::default(); 2],
             observer_gain: observer_gain(p.gap_force_observer_hz, period_s),
             deficit_mps2: 0.0,
+            preview: RailPreview::new(&positions, k, p.gap_preview_speed_mps, p.gap_preview_s),
         }
     }
 
@@ -197,33 +207,41 @@ impl GapLaw {
         }
     }
 
+    /// The leading magnet's rail record (module docs, item 6).
+    pub fn preview(&self) -> &RailPreview {
+        &self.preview
+    }
+
     /// One tick: gaps `gap_m` and currents `current_a` (first K finite and plausible, checked
-    /// by the caller), absolute heave velocity `heave_vel_mps`, the accelerometer reading less
-    /// its estimated bias `accel_mps2` (None: missing, the force observer holds); writes the
-    /// voltages.
+    /// by the caller), estimated heave `heave_disp_m` and absolute heave velocity
+    /// `heave_vel_mps`, the accelerometer reading less its estimated bias `accel_mps2` (None:
+    /// missing, the force observer holds); writes the voltages.
     #[inline]
     pub fn step(
         &mut self,
         gap_m: &[f32; MAX_MAGNETS],
         current_a: &[f32; MAX_MAGNETS],
-        heave_vel_mps: f32,
+        [heave_disp_m, heave_vel_mps]: [f32; 2],
         accel_mps2: Option<f32>,
         voltage_v: &mut [f32; MAX_MAGNETS],
     ) -> GapLawOutput {
         let mut gamma = [0.0f32; MAX_MAGNETS];
+        let mut err = [0.0f32; MAX_MAGNETS];
         let (mut e_h, mut e_p, mut force, mut moment) = (0.0f32, 0.0f32, 0.0f32, 0.0f32);
-        for ((((g, h), i), (hw, sw)), d) in gamma
+        for (((((g, h), i), (hw, sw)), d), ek) in gamma
             .iter_mut()
             .zip(gap_m.iter())
             .zip(current_a.iter())
             .zip(self.heave_w.iter().zip(self.slope_w.iter()))
             .zip(self.positions.iter())
+            .zip(err.iter_mut())
             .take(self.k)
         {
             // The caller guarantees h ≥ GAP_FLOOR_M > 0.
             *g = *i / *h;
             let f = self.kappa0 * *g * *g;
             let e = *h - self.nominal_gap_m;
+            *ek = e;
             e_h += hw * e;
             e_p += sw * e;
             force += f;
@@ -231,6 +249,7 @@ impl GapLaw {
         }
         let acc_p = moment * self.inv_inertia;
         self.pitch.update_measured(e_p, Some(acc_p));
+        let [e_h, e_p] = self.previewed_errors(&err, [e_h, e_p], heave_disp_m);
         let acc_forces = force * self.inv_mass - GRAVITY_MPS2;
         let deficit = self.observe_deficit(acc_forces, accel_mps2);
         let acc_h = acc_forces + deficit;
@@ -269,6 +288,39 @@ impl GapLaw {
             command: [u_h, u_p],
             limited: v_limited || lim_h || lim_p,
         }
+    }
+
+    /// Record the leading magnet's rail and shift each previewed magnet's gap error by the rail
+    /// it will meet (module docs, item 6): e'_k = e_k + z_k − z_ref,k with z_k = û_v + d_k θ̂ − e_k;
+    /// returns the projected (heave, pitch) errors.
+    #[inline]
+    fn previewed_errors(&mut self, err: &[f32; MAX_MAGNETS], e: [f32; 2], disp_m: f32) -> [f32; 2] {
+        if !self.preview.active() {
+            return e;
+        }
+        let theta = self.pitch.estimate().disp_m;
+        let lead = self.preview.lead();
+        let rail = |d: f32, e: f32| disp_m + d * theta - e;
+        let d_lead = self.positions.get(lead).copied().unwrap_or(0.0);
+        let e_lead = err.get(lead).copied().unwrap_or(0.0);
+        self.preview.record(rail(d_lead, e_lead), self.period_s);
+        let [mut e_h, mut e_p] = e;
+        for (j, ((ek, d), (hw, sw))) in err
+            .iter()
+            .zip(self.positions.iter())
+            .zip(self.heave_w.iter().zip(self.slope_w.iter()))
+            .enumerate()
+            .take(self.k)
+        {
+            if let Some(z_ref) = self.preview.rail_ahead_m(j) {
+                let shift = rail(*d, *ek) - z_ref;
+                if shift.is_finite() {
+                    e_h += hw * shift;
+                    e_p += sw * shift;
+                }
+            }
+        }
+        [e_h, e_p]
     }
 
     /// Advance the force observer δ̂ (module docs, item 5) with the acceleration the measured

@@ -10,6 +10,7 @@
 //!   documented there.
 //! * [`gap_law`] — the gap-holding law (`controller.law = "gap"`): heave/pitch state feedback
 //!   on the projected gap errors with integral action and skyhook damping, an exact flux loop.
+//! * [`preview`] — the leading magnet's rail record, previewed to the magnets behind it (gap law).
 //! * [`lqr`] — the LQR actuator g = −(√(2 M0 χ) u̇_v + χ u_v) (Eqs. 9–15, NOTES #10).
 //! * [`estimator`] — u_v, u̇_v from the accelerometer and the gaps (3rd-order complementary
 //!   filter), or the plant's truth with `ideal_state`.
@@ -24,6 +25,7 @@ pub mod estimator;
 pub mod gap_law;
 pub mod lqr;
 pub mod pid;
+pub mod preview;
 
 pub use controller::{Controller, Diagnostics, Mode};
 pub use estimator::VerticalEstimate;

@@ -83,6 +83,10 @@ pub struct ControllerParams {
     pub gap_accel_limit_mps2: f32,
     /// Bandwidth of the heave force observer [Hz] (0 = off).
     pub gap_force_observer_hz: f32,
+    /// Vehicle speed v for the rail preview from the leading magnet [m/s] (0 = no preview).
+    pub gap_preview_speed_mps: f32,
+    /// Preview time τ_p of the magnets behind the leading one [s] (0 = no preview).
+    pub gap_preview_s: f32,
     /// Coil resistance R0 [Ω] (Eq. 4).
     pub resistance_ohm: f32,
     /// Γ0 [H·m] (Eq. 4).

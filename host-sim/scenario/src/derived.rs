@@ -73,6 +73,10 @@ pub fn controller_params(s: &ValidScenario) -> ControllerParams {
     let c = &s.controller;
     let (k_pos, k_vel) = lqr_gains(d.total_mass_kg, c.lqr.chi);
     let gap = c.gap.gains.unwrap_or([0.0; 5]);
+    // Rail preview (maglev_firmware::preview): τ_p = scale · k_vel/k_gap, the modal loop's lag.
+    let lag_s = if gap[1] > 0.0 { gap[2] / gap[1] } else { 0.0 };
+    let preview_s = c.gap.preview_scale * lag_s.max(0.0);
+    let preview_speed_mps = if preview_s > 0.0 { s.speed_mps() } else { 0.0 };
     let mut pos = [0.0f32; MAX_MAGNETS];
     for (p, d) in pos.iter_mut().zip(s.vehicle.magnet_positions_m.iter()) {
         *p = *d as f32;
@@ -112,6 +116,8 @@ pub fn controller_params(s: &ValidScenario) -> ControllerParams {
         gap_flux_tau_s: c.gap.flux_tau_s as f32,
         gap_accel_limit_mps2: c.gap.accel_limit_mps2 as f32,
         gap_force_observer_hz: c.gap.force_observer_hz as f32,
+        gap_preview_speed_mps: preview_speed_mps as f32,
+        gap_preview_s: preview_s as f32,
         resistance_ohm: s.magnets.resistance_ohm as f32,
         inductance_hm: d.inductance_hm as f32,
         kappa0: d.kappa0 as f32,

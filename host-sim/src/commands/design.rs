@@ -96,6 +96,10 @@ pub fn execute(args: Args) -> anyhow::Result<()> {
         p.gap_force_observer_hz
     );
     println!(
+        "  gap_preview_speed_mps: {:e}  gap_preview_s: {:e}  (rail preview from the leading magnet: tau_p = preview_scale * k_vel/k_gap)",
+        p.gap_preview_speed_mps, p.gap_preview_s
+    );
+    println!(
         "  resistance_ohm: {:e}  inductance_hm: {:e}  kappa0: {:e}  pitch_inertia_kgm2: {:e}  total_mass_kg: {:e}",
         p.resistance_ohm, p.inductance_hm, p.kappa0, p.pitch_inertia_kgm2, p.total_mass_kg
     );

@@ -39,7 +39,7 @@ pub const ID_CFG_ITEM_CONTROLLER: u16 = 0x703;
 pub const LEN_CFG: usize = 8;
 
 /// Version of the handshake and its item list; bump when [`Item::ALL`] changes.
-pub const HANDSHAKE_VERSION: u8 = 2;
+pub const HANDSHAKE_VERSION: u8 = 3;
 
 /// How an item's word is read.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -128,10 +128,12 @@ items! {
     Kappa0 = "kappa0 (f0 (h0/i0)^2 / K)", F32;
     PitchInertia = "pitch_inertia_kgm2 (I_vT)", F32;
     GapForceObserver = "controller.gap.force_observer_hz", F32;
+    GapPreviewSpeed = "speed_kmh (controller.gap.preview_scale > 0)", F32;
+    GapPreviewTime = "controller.gap.preview_scale (k_vel/k_gap)", F32;
 }
 
 /// Number of items of [`HANDSHAKE_VERSION`].
-pub const ITEM_COUNT: usize = 49;
+pub const ITEM_COUNT: usize = 51;
 const _: () = assert!(Item::ALL.len() == ITEM_COUNT);
 const _: () = assert!(ITEM_COUNT < 64, "the item collector is a u64 bit set");
 const _: () = assert!(MAX_MAGNETS == 8, "one position item per magnet slot");
@@ -257,6 +259,8 @@ fn word_of(item: Item, p: &ControllerParams, cfg: &ProtocolConfig) -> u32 {
         kappa0,
         pitch_inertia_kgm2,
         gap_force_observer_hz,
+        gap_preview_speed_mps,
+        gap_preview_s,
     } = *p;
     let pos = |k: usize| magnet_positions_m.get(k).copied().unwrap_or(0.0).to_bits();
     match item {
@@ -309,6 +313,8 @@ fn word_of(item: Item, p: &ControllerParams, cfg: &ProtocolConfig) -> u32 {
         Item::Kappa0 => kappa0.to_bits(),
         Item::PitchInertia => pitch_inertia_kgm2.to_bits(),
         Item::GapForceObserver => gap_force_observer_hz.to_bits(),
+        Item::GapPreviewSpeed => gap_preview_speed_mps.to_bits(),
+        Item::GapPreviewTime => gap_preview_s.to_bits(),
     }
 }
 
