@@ -152,12 +152,12 @@ impl RailPreview {
         if behind <= 0.0 {
             return Some(self.at(0));
         }
-        let whole = libm::ceilf(behind);
-        let far = whole as usize; // the older bin; the newer is far − 1
+        // The older bin (truncation + 1: an exact bin start takes the newer one at weight 1).
+        let far = behind as usize + 1;
         if far >= self.valid {
             return None;
         }
-        let frac = whole - behind; // 0 at the older bin, → 1 towards the newer
+        let frac = far as f32 - behind; // 0 at the older bin, → 1 towards the newer
         let (a, b) = (self.at(far), self.at(far - 1));
         Some(a + frac * (b - a))
     }
