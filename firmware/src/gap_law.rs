@@ -226,22 +226,19 @@ impl GapLaw {
         voltage_v: &mut [f32; MAX_MAGNETS],
     ) -> GapLawOutput {
         let mut gamma = [0.0f32; MAX_MAGNETS];
-        let mut err = [0.0f32; MAX_MAGNETS];
         let (mut e_h, mut e_p, mut force, mut moment) = (0.0f32, 0.0f32, 0.0f32, 0.0f32);
-        for (((((g, h), i), (hw, sw)), d), ek) in gamma
+        for ((((g, h), i), (hw, sw)), d) in gamma
             .iter_mut()
             .zip(gap_m.iter())
             .zip(current_a.iter())
             .zip(self.heave_w.iter().zip(self.slope_w.iter()))
             .zip(self.positions.iter())
-            .zip(err.iter_mut())
             .take(self.k)
         {
             // The caller guarantees h ≥ GAP_FLOOR_M > 0.
             *g = *i / *h;
             let f = self.kappa0 * *g * *g;
             let e = *h - self.nominal_gap_m;
-            *ek = e;
             e_h += hw * e;
             e_p += sw * e;
             force += f;
@@ -249,7 +246,7 @@ impl GapLaw {
         }
         let acc_p = moment * self.inv_inertia;
         self.pitch.update_measured(e_p, Some(acc_p));
-        let [e_h, e_p] = self.previewed_errors(&err, [e_h, e_p], heave_disp_m);
+        let [e_h, e_p] = self.previewed_errors(gap_m, [e_h, e_p], heave_disp_m);
         let acc_forces = force * self.inv_mass - GRAVITY_MPS2;
         let deficit = self.observe_deficit(acc_forces, accel_mps2);
         let acc_h = acc_forces + deficit;
@@ -294,18 +291,25 @@ impl GapLaw {
     /// it will meet (module docs, item 6): e'_k = e_k + z_k − z_ref,k with z_k = û_v + d_k θ̂ − e_k;
     /// returns the projected (heave, pitch) errors.
     #[inline]
-    fn previewed_errors(&mut self, err: &[f32; MAX_MAGNETS], e: [f32; 2], disp_m: f32) -> [f32; 2] {
+    fn previewed_errors(
+        &mut self,
+        gap_m: &[f32; MAX_MAGNETS],
+        e: [f32; 2],
+        disp_m: f32,
+    ) -> [f32; 2] {
         if !self.preview.active() {
             return e;
         }
         let theta = self.pitch.estimate().disp_m;
+        // z_k = û_v + d_k θ̂ − (h_k − h0) = base + d_k θ̂ − h_k.
+        let base = disp_m + self.nominal_gap_m;
         let lead = self.preview.lead();
-        let rail = |d: f32, e: f32| disp_m + d * theta - e;
         let d_lead = self.positions.get(lead).copied().unwrap_or(0.0);
-        let e_lead = err.get(lead).copied().unwrap_or(0.0);
-        self.preview.record(rail(d_lead, e_lead), self.period_s);
+        let h_lead = gap_m.get(lead).copied().unwrap_or(0.0);
+        self.preview
+            .record(base + d_lead * theta - h_lead, self.period_s);
         let [mut e_h, mut e_p] = e;
-        for (j, ((ek, d), (hw, sw))) in err
+        for (j, ((h, d), (hw, sw))) in gap_m
             .iter()
             .zip(self.positions.iter())
             .zip(self.heave_w.iter().zip(self.slope_w.iter()))
@@ -313,14 +317,17 @@ impl GapLaw {
             .take(self.k)
         {
             if let Some(z_ref) = self.preview.rail_ahead_m(j) {
-                let shift = rail(*d, *ek) - z_ref;
-                if shift.is_finite() {
-                    e_h += hw * shift;
-                    e_p += sw * shift;
-                }
+                let shift = base + d * theta - h - z_ref;
+                e_h += hw * shift;
+                e_p += sw * shift;
             }
         }
-        [e_h, e_p]
+        // A non-finite estimate must not reach the integrators: keep the measured errors.
+        if e_h.is_finite() && e_p.is_finite() {
+            [e_h, e_p]
+        } else {
+            e
+        }
     }
 
     /// Advance the force observer δ̂ (module docs, item 5) with the acceleration the measured

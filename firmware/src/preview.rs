@@ -16,7 +16,7 @@
 //!
 //! Memory: a ring of [`BINS`] rail heights, one per [`BIN_M`] of travelled distance (the
 //! distance integrates the speed, so a varying speed would index it correctly too); the first
-//! sample entering a bin is kept (the rail at the bin's start), a tick crossing several bins
+//! sample entering a bin is kept (the rail at the bin's start; read back from the nearest bin), a tick crossing several bins
 //! fills each. Unfilled bins, or a look-back
 //! beyond the ring (a car longer than ~31 m), give no preview for that magnet. A preview
 //! distance or speed that is not finite and positive switches it off.
@@ -38,8 +38,8 @@ const REACH_M: f32 = (BINS - 3) as f32 * BIN_M;
 pub struct RailPreview {
     step_m: f32,
     lead: usize,
-    /// Look-back of magnet k's preview point behind the leading magnet [m] (< 0: none).
-    lookback_m: [f32; MAX_MAGNETS],
+    /// Look-back of magnet k's preview point behind the leading magnet [bins] (< 0: none).
+    lookback_bins: [f32; MAX_MAGNETS],
     ring: [f32; BINS],
     /// The bin under the leading magnet (a wrapping count; its ring slot is `head & (BINS − 1)`).
     head: usize,
@@ -65,12 +65,12 @@ impl RailPreview {
             }
         }
         let d_lead = positions_m.get(lead).copied().unwrap_or(0.0);
-        let mut lookback_m = [-1.0f32; MAX_MAGNETS];
-        for (l, d) in lookback_m.iter_mut().zip(positions_m.iter()).take(k) {
+        let mut lookback_bins = [-1.0f32; MAX_MAGNETS];
+        for (l, d) in lookback_bins.iter_mut().zip(positions_m.iter()).take(k) {
             let behind = d_lead - *d;
             let back = behind - (v * tp).min(behind);
             *l = if on && behind > 0.0 && back <= REACH_M {
-                back
+                back * INV_BIN
             } else {
                 -1.0
             };
@@ -78,7 +78,7 @@ impl RailPreview {
         Self {
             step_m: if on { v } else { 0.0 },
             lead,
-            lookback_m,
+            lookback_bins,
             ring: [0.0; BINS],
             head: 0,
             offset_m: 0.0,
@@ -140,26 +140,21 @@ impl RailPreview {
         self.ring.get(i).copied().unwrap_or(0.0)
     }
 
-    /// The previewed rail height for magnet `j` [m], if it has one (module docs): linear
-    /// between the bins around its preview point, the head bin's value inside the head bin.
+    /// The previewed rail height for magnet `j` [m], if it has one (module docs): the bin
+    /// nearest its preview point (±BIN_M/2: at 300 km/h ±1.5 ms against τ_p ≈ 0.2 s).
     #[inline]
     pub fn rail_ahead_m(&self, j: usize) -> Option<f32> {
-        let back = self.lookback_m.get(j).copied().unwrap_or(-1.0);
-        if back < 0.0 || self.valid == 0 {
+        let back = self.lookback_bins.get(j).copied().unwrap_or(-1.0);
+        if back < 0.0 {
             return None;
         }
-        let behind = (back - self.offset_m) * INV_BIN; // bins behind the head bin's start
-        if behind <= 0.0 {
-            return Some(self.at(0));
-        }
-        // The older bin (truncation + 1: an exact bin start takes the newer one at weight 1).
-        let far = behind as usize + 1;
-        if far >= self.valid {
+        // Bins behind the head bin's start, rounded to the nearest (≤ 0: the head bin).
+        let behind = back - self.offset_m * INV_BIN + 0.5;
+        let n = if behind > 0.0 { behind as usize } else { 0 };
+        if n >= self.valid {
             return None;
         }
-        let frac = far as f32 - behind; // 0 at the older bin, → 1 towards the newer
-        let (a, b) = (self.at(far), self.at(far - 1));
-        Some(a + frac * (b - a))
+        Some(self.at(n))
     }
 }
 
@@ -190,8 +185,8 @@ mod tests {
                 }
             }
         }
-        // Bin quantisation: ≤ the interpolation error of a 0.25 m grid plus one tick of travel.
-        assert!(worst < 0.02, "{worst}");
+        // Nearest bin: |z'| · (BIN_M/2 + one tick of travel) = 0.2 · 0.21 m.
+        assert!(worst < 0.045, "{worst}");
     }
 
     #[test]

@@ -187,7 +187,7 @@ fn gap_law_holds_contact_trip_and_eds_band_on_a_reduced_grid() {
 }
 
 #[test]
-#[ignore = "issue 10 targets not met yet (EMS 300 km/h 9.7-27.6 mm and smallest gap < 0.5 h0, TR06 150 km/h 1.9 mm, last-second means 1.3-8 % off): the acceptance check for the tuning still to do"]
+#[ignore = "issue 10 targets not met yet (EMS 300 km/h 10.3-27.3 mm with the rail preview, 600 km/h 2.0x the bound; last-second means 1.3-15 % off): the acceptance check for the tuning still to do"]
 fn gap_law_holds_the_bands_on_a_reduced_grid() {
     let points = [
         ("ems-mg.toml", 300.0, 15.0),
