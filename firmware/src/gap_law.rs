@@ -246,7 +246,11 @@ impl GapLaw {
         }
         let acc_p = moment * self.inv_inertia;
         self.pitch.update_measured(e_p, Some(acc_p));
-        let [e_h, e_p] = self.previewed_errors(gap_m, [e_h, e_p], heave_disp_m);
+        let [e_h, e_p] = if self.preview.active() {
+            self.previewed_errors(gap_m, [e_h, e_p], heave_disp_m)
+        } else {
+            [e_h, e_p]
+        };
         let acc_forces = force * self.inv_mass - GRAVITY_MPS2;
         let deficit = self.observe_deficit(acc_forces, accel_mps2);
         let acc_h = acc_forces + deficit;
@@ -290,16 +294,13 @@ impl GapLaw {
     /// Record the leading magnet's rail and shift each previewed magnet's gap error by the rail
     /// it will meet (module docs, item 6): e'_k = e_k + z_k − z_ref,k with z_k = û_v + d_k θ̂ − e_k;
     /// returns the projected (heave, pitch) errors.
-    #[inline]
+    #[inline(never)]
     fn previewed_errors(
         &mut self,
         gap_m: &[f32; MAX_MAGNETS],
         e: [f32; 2],
         disp_m: f32,
     ) -> [f32; 2] {
-        if !self.preview.active() {
-            return e;
-        }
         let theta = self.pitch.estimate().disp_m;
         // z_k = û_v + d_k θ̂ − (h_k − h0) = base + d_k θ̂ − h_k.
         let base = disp_m + self.nominal_gap_m;
