@@ -17,8 +17,10 @@
 # README.md).
 set -euo pipefail
 source "$(dirname "$0")/env.sh"
-# measured (worst tick, FD bus), gap law (the shipped default) with its heave force observer:
-# tick 2259 / 2766 / 3737, step 704 / 985 / 1543 for K = 2 / 4 / 8 (without the observer: tick
+# measured (worst tick, FD bus), gap law (the shipped default) with its heave force observer and
+# the rail preview compiled in but off: tick 2262 / 2775 / 3758, step 707 / 994 / 1563 (preview on,
+# controller.gap.preview_scale = 1: tick 2385 / 2962 / 4076, step 830 / 1181 / 1881; before the
+# preview: tick 2259 / 2766 / 3737, step 704 / 985 / 1543) for K = 2 / 4 / 8 (without the observer: tick
 # 2211 / 2722 / 3701, step 671 / 956 / 1521); paper law: tick 1974 / 2422 / 3265, step 436 / 655 / 1084
 # (before the codec work of issue 7: tick 3871 / 4451 / 5560). Budgets: measured + ~15 %; the
 # K = 4 step budget stays the 1000-instruction goal.
