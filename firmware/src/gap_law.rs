@@ -40,6 +40,12 @@
 //!    deflection, and the integral (f_i ≈ 0.3 Hz) is too slow: contact in ~0.15 s. The ∫e still
 //!    removes what δ̂ leaves (an accelerometer bias b̂ has not learnt yet).
 //!
+//! 6. **Rail preview** ([`crate::preview`]): the leading magnet records the rail height under it
+//!    (ẑ = û_v + d_1 θ̂ − (h_1 − h0)); every magnet behind it regulates its gap against the rail
+//!    it will meet τ_p later, z(x_k + v τ_p), τ_p ≈ k_vel/k_gap (the modal loop's rail-tracking
+//!    lag), capped at what the leading magnet has already seen. `gap_preview_speed_mps = 0`
+//!    switches it off (then every magnet uses h_k − h0).
+//!
 //! Anti-windup: when a modal command is at its limit, or so many voltages are that fewer than
 //! two magnets are free (K = 2: any), an integrator is not moved further from zero. The paper's LQR actuator (χ, Eq. 14) runs beside it unchanged
 //! ([`crate::controller`]).
@@ -54,6 +60,7 @@ use maglev_shared::params::ControllerParams;
 
 use crate::estimator::VerticalEstimator;
 use crate::pid::{clampf, finite_or};
+use crate::preview::RailPreview;
 
 /// Standard gravity [m/s²], as the plant uses (`maglev_shared::GRAVITY_MPS2`).
 const GRAVITY_MPS2: f32 = maglev_shared::GRAVITY_MPS2 as f32;
@@ -107,16 +114,19 @@ pub struct GapLaw {
     observer_gain: f32,
     /// Force observer state δ̂ [m/s²].
     deficit_mps2: f32,
+    /// The leading magnet's rail record (module docs, item 6).
+    preview: RailPreview,
 }
 
 impl GapLaw {
     /// Keep `old`'s memory (modal integrators and previous commands, the pitch estimator's
-    /// state, the force observer's δ̂) under this law's constants: a live parameter change
+    /// state, the force observer's δ̂, the rail preview's record) under this law's constants: a live parameter change
     /// without a bump (`Controller::apply_params`).
     pub fn carry_state_from(&mut self, old: &GapLaw) {
         self.modes = old.modes;
         self.pitch.carry_state_from(&old.pitch);
         self.deficit_mps2 = old.deficit_mps2;
+        self.preview.carry_state_from(&old.preview);
     }
 
     /// Precompute from the parameters (non-finite values → 0; a non-positive τ_c → 10 ms).
@@ -180,6 +190,7 @@ impl GapLaw {
             modes: [ModeState::default(); 2],
             observer_gain: observer_gain(p.gap_force_observer_hz, period_s),
             deficit_mps2: 0.0,
+            preview: RailPreview::new(&positions, k, p.gap_preview_speed_mps, p.gap_preview_s),
         }
     }
 
@@ -206,16 +217,21 @@ impl GapLaw {
         }
     }
 
+    /// The leading magnet's rail record (module docs, item 6).
+    pub fn preview(&self) -> &RailPreview {
+        &self.preview
+    }
+
     /// One tick: gaps `gap_m` and currents `current_a` (first K finite and plausible, checked
-    /// by the caller), absolute heave velocity `heave_vel_mps`, the accelerometer reading less
-    /// its estimated bias `accel_mps2` (None: missing, the force observer holds); writes the
-    /// voltages.
+    /// by the caller), estimated heave `heave_disp_m` and absolute heave velocity
+    /// `heave_vel_mps`, the accelerometer reading less its estimated bias `accel_mps2` (None:
+    /// missing, the force observer holds); writes the voltages.
     #[inline]
     pub fn step(
         &mut self,
         gap_m: &[f32; MAX_MAGNETS],
         current_a: &[f32; MAX_MAGNETS],
-        heave_vel_mps: f32,
+        [heave_disp_m, heave_vel_mps]: [f32; 2],
         accel_mps2: Option<f32>,
         voltage_v: &mut [f32; MAX_MAGNETS],
     ) -> GapLawOutput {
@@ -240,6 +256,11 @@ impl GapLaw {
         }
         let acc_p = moment * self.inv_inertia;
         self.pitch.update_measured(e_p, Some(acc_p));
+        let [e_h, e_p] = if self.preview.active() {
+            self.previewed_errors(gap_m, [e_h, e_p], heave_disp_m)
+        } else {
+            [e_h, e_p]
+        };
         let acc_forces = force * self.inv_mass - GRAVITY_MPS2;
         let deficit = self.observe_deficit(acc_forces, accel_mps2);
         let acc_h = acc_forces + deficit;
@@ -277,6 +298,46 @@ impl GapLaw {
             gap_error: [e_h, e_p],
             command: [u_h, u_p],
             limited: v_limited || lim_h || lim_p,
+        }
+    }
+
+    /// Record the leading magnet's rail and shift each previewed magnet's gap error by the rail
+    /// it will meet (module docs, item 6): e'_k = e_k + z_k − z_ref,k with z_k = û_v + d_k θ̂ − e_k;
+    /// returns the projected (heave, pitch) errors.
+    #[inline(never)]
+    fn previewed_errors(
+        &mut self,
+        gap_m: &[f32; MAX_MAGNETS],
+        e: [f32; 2],
+        disp_m: f32,
+    ) -> [f32; 2] {
+        let theta = self.pitch.estimate().disp_m;
+        // z_k = û_v + d_k θ̂ − (h_k − h0) = base + d_k θ̂ − h_k.
+        let base = disp_m + self.nominal_gap_m;
+        let lead = self.preview.lead();
+        let d_lead = self.positions.get(lead).copied().unwrap_or(0.0);
+        let h_lead = gap_m.get(lead).copied().unwrap_or(0.0);
+        self.preview
+            .record(base + d_lead * theta - h_lead, self.period_s);
+        let [mut e_h, mut e_p] = e;
+        for (j, ((h, d), (hw, sw))) in gap_m
+            .iter()
+            .zip(self.positions.iter())
+            .zip(self.heave_w.iter().zip(self.slope_w.iter()))
+            .enumerate()
+            .take(self.k)
+        {
+            if let Some(z_ref) = self.preview.rail_ahead_m(j) {
+                let shift = base + d * theta - h - z_ref;
+                e_h += hw * shift;
+                e_p += sw * shift;
+            }
+        }
+        // A non-finite estimate must not reach the integrators: keep the measured errors.
+        if e_h.is_finite() && e_p.is_finite() {
+            [e_h, e_p]
+        } else {
+            e
         }
     }
 
