@@ -57,7 +57,9 @@ impl StatusTrace {
     /// The first tick in `from..to` that got a fresh (not held) command.
     pub fn first_fresh(&self, from: u32, to: u32) -> Option<u32> {
         let end = (to as usize).min(self.held.len());
-        (from as usize..end).find(|&t| !self.held[t]).map(|t| t as u32)
+        (from as usize..end)
+            .find(|&t| !self.held[t])
+            .map(|t| t as u32)
     }
 
     /// The largest voltage step in `from..to` and its tick.
