@@ -270,6 +270,7 @@ impl Controller {
             next.last_tick = self.last_tick;
             next.have_tick = self.have_tick;
             next.law_started = self.law_started;
+            next.join_left = self.join_left;
             next.diag = self.diag;
         }
         *self = next;

@@ -97,9 +97,11 @@ fn a_new_voltage_limit_binds_from_the_next_command() {
 #[test]
 fn a_gain_change_continues_from_the_running_state() {
     // 200 ticks into the run (the 5 % lift acting), the same sample goes to: the unchanged
-    // controller (a), the controller after apply_params with k_gap × 1.1 (b), and a fresh
-    // controller with the new parameters (r, what a restart would do). The carried state keeps
-    // b nearer a than the restart is; the change still shows.
+    // controller (a), the controller after apply_params with k_gap × 1.1 (b), and the law
+    // started cold with the new parameters (r: a fresh controller given the sample as its tick
+    // 0, i.e. without the join blend a restart mid-run adds, which holds R0·i at first and
+    // would hide the law). The carried state keeps b nearer a than the cold law is; the change
+    // still shows.
     let (mut plant, mut ctl) = setup();
     run(&mut plant, &mut ctl, 200, |_, _| {});
     let sample = plant.sense(200);
@@ -109,7 +111,9 @@ fn a_gain_change_continues_from_the_running_state() {
     let mut carried = ctl.clone();
     carried.apply_params(p);
     let b = carried.step(&sample);
-    let r = Controller::new(p).step(&sample);
+    let mut first = sample;
+    first.tick = 0;
+    let r = Controller::new(p).step(&first);
     for k in 0..4 {
         let (da, dr) = (
             (b.voltage_v[k] - a.voltage_v[k]).abs(),
@@ -124,6 +128,10 @@ fn a_gain_change_continues_from_the_running_state() {
         );
     }
     assert_ne!(a.voltage_v, b.voltage_v);
+    // Nor is it a restart: a fresh controller joining at this tick (the join blend) is what b
+    // would be bit for bit had apply_params dropped the state.
+    let joined = Controller::new(p).step(&sample);
+    assert_ne!(joined.voltage_v, b.voltage_v);
     // It keeps levitating with the new gain: no fault over the next 300 ticks.
     plant.apply(&b);
     plant.advance();
