@@ -158,6 +158,8 @@ pub struct Controller {
     law_started: bool,
     /// Ticks of the join blend left (module docs, "Joining a running plant").
     join_left: u32,
+    /// The voltages the join blend starts from: R0·i per magnet at the joining tick.
+    join_hold_v: [f32; MAX_MAGNETS],
     diag: Diagnostics,
 }
 
@@ -238,6 +240,7 @@ impl Controller {
             have_tick: false,
             law_started: false,
             join_left: 0,
+            join_hold_v: [0.0; MAX_MAGNETS],
             diag: Diagnostics::default(),
             params,
         }
@@ -271,6 +274,7 @@ impl Controller {
             next.have_tick = self.have_tick;
             next.law_started = self.law_started;
             next.join_left = self.join_left;
+            next.join_hold_v = self.join_hold_v;
             next.diag = self.diag;
         }
         *self = next;
@@ -443,7 +447,7 @@ impl Controller {
 
         let started = self.law_started;
         if !started && s.tick != 0 {
-            self.join_left = JOIN_BLEND_TICKS;
+            self.start_join(s);
         }
         let reseed = !started || self.mode == Mode::Hold;
         self.mode = Mode::Normal;
@@ -496,7 +500,9 @@ impl Controller {
                 limited |= lim;
             }
         }
-        self.join_blend(s, &mut out.voltage_v);
+        if self.join_left != 0 {
+            self.join_blend(&mut out.voltage_v);
+        }
         let (force, force_lim) = self.lqr.force(disp, vel);
         out.lqr_force_n = force;
         out.status = command::ACTIVE;
@@ -516,18 +522,37 @@ impl Controller {
 
     /// Joining a running plant (a restarted controller, first sample tick ≠ 0): the law's
     /// estimators and integrators start from nothing, so for [`JOIN_BLEND_TICKS`] ticks the
-    /// output moves linearly from V = R0·i per magnet (the voltage that holds the present
-    /// flux, Eq. 4 with d(i/h)/dt = 0, i.e. what the amplifiers' held command is doing in
-    /// steady state) to the law's own, while the law runs and settles.
-    fn join_blend(&mut self, s: &SensorSample, voltage_v: &mut [f32; MAX_MAGNETS]) {
-        if self.join_left == 0 {
-            return;
-        }
-        let a = 1.0 - self.join_left as f32 / (JOIN_BLEND_TICKS + 1) as f32;
+    /// output moves linearly from V = R0·i per magnet at the joining tick (the voltage that
+    /// holds the present flux, Eq. 4 with d(i/h)/dt = 0, i.e. what the amplifiers' held command
+    /// is doing in steady state) to the law's own, while the law runs and settles. Both halves
+    /// are out of line and cold: the tick of a controller that started with the plant pays only
+    /// the callers' tests (the K = 4 step budget has no room for more).
+    #[cold]
+    #[inline(never)]
+    fn start_join(&mut self, s: &SensorSample) {
         let r = finite_or(self.params.resistance_ohm, 0.0);
-        for (v, i) in voltage_v.iter_mut().zip(s.current_a.iter()).take(self.k) {
-            let hold = clampf(r * *i, self.pid.voltage_min_v, self.pid.voltage_max_v);
-            *v = hold + (*v - hold) * a;
+        for (hold, i) in self
+            .join_hold_v
+            .iter_mut()
+            .zip(s.current_a.iter())
+            .take(self.k)
+        {
+            *hold = clampf(r * *i, self.pid.voltage_min_v, self.pid.voltage_max_v);
+        }
+        self.join_left = JOIN_BLEND_TICKS;
+    }
+
+    /// One tick of the join blend (see [`Controller::start_join`]).
+    #[cold]
+    #[inline(never)]
+    fn join_blend(&mut self, voltage_v: &mut [f32; MAX_MAGNETS]) {
+        let a = 1.0 - self.join_left as f32 / (JOIN_BLEND_TICKS + 1) as f32;
+        for (v, hold) in voltage_v
+            .iter_mut()
+            .zip(self.join_hold_v.iter())
+            .take(self.k)
+        {
+            *v = *hold + (*v - *hold) * a;
         }
         self.join_left -= 1;
     }
