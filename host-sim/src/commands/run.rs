@@ -16,9 +16,9 @@ use maglev_plant::Retention;
 
 use crate::output::outdir::{OutDir, check_output_file};
 use crate::output::stream::Streamer;
-use crate::output::{Outcome, RUN_FILES, RunExit, Status};
+use crate::output::{Outcome, RUN_FILES, RunExit, Status, Summary};
 use crate::runner::interrupt::Interrupt;
-use crate::runner::{self, LinkSpec, Mode, RealtimeOptions, RunOptions};
+use crate::runner::{self, LinkSpec, Mode, RealtimeOptions, RunOptions, RunResult};
 
 /// Arguments of `host-sim run`.
 #[derive(clap::Args, Debug)]
@@ -133,6 +133,55 @@ fn live_tuner(
 
 /// Run the subcommand.
 pub fn execute(args: Args) -> Result<()> {
+    let mut opts = run_options(&args)?;
+    let scenario = crate::scenario::load(&args.scenario, &args.sets)?;
+    let inputs = [args.scenario.as_path()];
+    if let Some(log) = &args.can_log {
+        check_output_file("--can-log", log, &inputs)?;
+    }
+    let out = OutDir::prepare(&args.out, RUN_FILES, args.force, &inputs)?;
+    let interrupt = Interrupt::install()?;
+    opts.stop = Some(interrupt.flag());
+    let scenario_toml = crate::scenario::to_toml(&scenario)?;
+    let mut streamer = Streamer::new(
+        &out,
+        scenario.sim.control_period_s,
+        opts.mode == Mode::Realtime,
+    )
+    .with_scenario(scenario_toml);
+    let (result, live_stats) = match live_options(&args)? {
+        None => (
+            runner::run_scenario_into(&scenario, &opts, Retention::LastRow, &mut streamer)?,
+            None,
+        ),
+        Some(o) => {
+            let (r, stats) = run_live(&args, &scenario, &mut opts, &o, &mut streamer)?;
+            (r, Some(stats))
+        }
+    };
+    let streamed = streamer.finish()?;
+    let (summary, written) = crate::output::commit_run(
+        &out,
+        &scenario,
+        &result,
+        streamed,
+        &args.fail_on,
+        live_stats,
+    )?;
+    println!("{}", summary.one_line());
+    eprintln!(
+        "host-sim: wrote {}, {}, {} and {} plots in {}",
+        written.summary.display(),
+        written.timeseries.display(),
+        written.mcap.display(),
+        written.plots.len(),
+        args.out.display()
+    );
+    exit_status(&summary, &result, args.out.display().to_string())
+}
+
+/// The runner's options from the command line (checked; no stop flag yet).
+fn run_options(args: &Args) -> Result<RunOptions> {
     let link: LinkSpec = args.link.parse()?;
     let mode: Mode = args.mode.parse()?;
     let wakeup: Option<crate::link::iceoryx::WakeUp> = match args.wakeup.as_str() {
@@ -168,14 +217,7 @@ pub fn execute(args: Args) -> Result<()> {
             }
         }
     };
-    let scenario = crate::scenario::load(&args.scenario, &args.sets)?;
-    let inputs = [args.scenario.as_path()];
-    if let Some(log) = &args.can_log {
-        check_output_file("--can-log", log, &inputs)?;
-    }
-    let out = OutDir::prepare(&args.out, RUN_FILES, args.force, &inputs)?;
-    let interrupt = Interrupt::install()?;
-    let mut opts = RunOptions {
+    Ok(RunOptions {
         link,
         mode,
         scenario_path: Some(args.scenario.clone()),
@@ -193,57 +235,42 @@ pub fn execute(args: Args) -> Result<()> {
         peer_timeout: Duration::from_millis(args.peer_timeout_ms),
         wakeup,
         pin_cpus,
-        stop: Some(interrupt.flag()),
+        stop: None,
         live_params: None,
+    })
+}
+
+/// The run with the Foxglove live server (`--live`): start it (with the tuner if
+/// `--live-params`), wait for a client if asked, run through the live sink, stop the server.
+fn run_live(
+    args: &Args,
+    scenario: &maglev_scenario::ValidScenario,
+    opts: &mut RunOptions,
+    live: &crate::live::LiveOptions,
+    streamer: &mut Streamer,
+) -> Result<(RunResult, crate::live::LiveStats)> {
+    let tuner = match args.live_params {
+        false => None,
+        true => Some(live_tuner(args, scenario, opts)?),
     };
-    let scenario_toml = crate::scenario::to_toml(&scenario)?;
-    let mut streamer = Streamer::new(&out, scenario.sim.control_period_s, mode == Mode::Realtime)
-        .with_scenario(scenario_toml);
-    let live = live_options(&args)?;
-    let (result, live_stats) = match &live {
-        None => (
-            runner::run_scenario_into(&scenario, &opts, Retention::LastRow, &mut streamer)?,
-            None,
-        ),
-        Some(o) => {
-            let tuner = match args.live_params {
-                false => None,
-                true => Some(live_tuner(&args, &scenario, &mut opts)?),
-            };
-            let server = crate::live::LiveServer::start(o, tuner)?;
-            eprintln!(
-                "host-sim: live on ws://{} (Foxglove: open a WebSocket connection)",
-                server.addr()
-            );
-            if let Some(wait) = o.wait_client {
-                server.wait_for_subscriber(wait)?;
-            }
-            let period_s = scenario.sim.control_period_s;
-            let mut sink = crate::live::LiveSink::new(&mut streamer, server, o, period_s);
-            let r = runner::run_scenario_into(&scenario, &opts, Retention::LastRow, &mut sink);
-            let stats = sink.finish()?;
-            (r?, Some(stats))
-        }
-    };
-    let streamed = streamer.finish()?;
-    let (summary, written) = crate::output::commit_run(
-        &out,
-        &scenario,
-        &result,
-        streamed,
-        &args.fail_on,
-        live_stats,
-    )?;
-    println!("{}", summary.one_line());
+    let server = crate::live::LiveServer::start(live, tuner)?;
     eprintln!(
-        "host-sim: wrote {}, {}, {} and {} plots in {}",
-        written.summary.display(),
-        written.timeseries.display(),
-        written.mcap.display(),
-        written.plots.len(),
-        args.out.display()
+        "host-sim: live on ws://{} (Foxglove: open a WebSocket connection)",
+        server.addr()
     );
-    let dir = args.out.display().to_string();
+    if let Some(wait) = live.wait_client {
+        server.wait_for_subscriber(wait)?;
+    }
+    let period_s = scenario.sim.control_period_s;
+    let mut sink = crate::live::LiveSink::new(streamer, server, live, period_s);
+    let r = runner::run_scenario_into(scenario, opts, Retention::LastRow, &mut sink);
+    let stats = sink.finish()?;
+    Ok((r?, stats))
+}
+
+/// The exit of `host-sim run` from its summary: ok, interrupted (130), a `--fail-on` outcome,
+/// or a failed run naming its error.
+fn exit_status(summary: &Summary, result: &RunResult, dir: String) -> Result<()> {
     match summary.status {
         Status::Ok => Ok(()),
         Status::Interrupted => Err(RunExit::Interrupted {
