@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
-use anyhow::{Result, anyhow};
+use anyhow::Result;
 use maglev_plant::{Channel, Metrics, Recording, Retention};
 use maglev_scenario::{Scenario, ValidScenario};
 
@@ -48,6 +48,11 @@ impl PointResult {
     }
 }
 
+/// The result of a batch point the stop flag kept from starting.
+#[derive(Debug, thiserror::Error)]
+#[error("run did not complete (stopped before it started)")]
+pub struct NotRun;
+
 /// A sink that keeps nothing (the plant's retention keeps the asked-for histories).
 struct Discard;
 
@@ -63,12 +68,7 @@ impl TickSink for Discard {
 /// Run one scenario in process; `keep` names recording columns (CSV names, e.g. `gap1_m`) to
 /// keep as time histories.
 pub fn run_point(s: &ValidScenario, keep: &[&str]) -> Result<PointResult> {
-    let layout = Channel::layout(s.magnet_count(), s.guideway.spans as usize);
-    let channels: Vec<Channel> = layout
-        .into_iter()
-        .filter(|c| keep.contains(&c.csv_name().as_str()))
-        .collect();
-    run_point_keeping(s, &channels, None)
+    run_point_keeping(s, &kept_channels(s, keep), None)
 }
 
 /// Run one scenario in process keeping the histories of `keep`; `stop` ends it early.
@@ -129,6 +129,30 @@ pub fn run_many(
     )
 }
 
+/// [`run_many`] with a stop flag (`reproduce`'s SIGINT): runs in progress stop after their
+/// current tick and come back with [`PointResult::interrupted`]; runs not started are `Err`.
+pub fn run_many_until(
+    scenarios: &[ValidScenario],
+    keep: &[&str],
+    jobs: usize,
+    label: &str,
+    stop: &Arc<AtomicBool>,
+) -> Vec<Result<PointResult>> {
+    let run = |s: &ValidScenario| {
+        let channels = kept_channels(s, keep);
+        run_point_keeping(s, &channels, Some(stop))
+    };
+    run_queue(scenarios, jobs, label, Some(stop), &run, &mut |_, _| {})
+}
+
+/// The recording channels of `s` named in `keep` (CSV names, e.g. `gap1_m`).
+fn kept_channels(s: &ValidScenario, keep: &[&str]) -> Vec<Channel> {
+    Channel::layout(s.magnet_count(), s.guideway.spans as usize)
+        .into_iter()
+        .filter(|c| keep.contains(&c.csv_name().as_str()))
+        .collect()
+}
+
 /// [`run_many`] without histories, with a stop flag (runs in progress stop after their
 /// current tick and come back with [`PointResult::interrupted`]; runs not started are `Err`),
 /// calling `done(i, result)` as each point finishes, in completion order.
@@ -183,7 +207,7 @@ fn run_queue(
         .into_inner()
         .unwrap_or_default()
         .into_iter()
-        .map(|r| r.unwrap_or_else(|| Err(anyhow!("run did not complete"))))
+        .map(|r| r.unwrap_or_else(|| Err(NotRun.into())))
         .collect()
 }
 

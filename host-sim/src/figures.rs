@@ -45,8 +45,36 @@ pub struct Reference {
     pub y: f64,
 }
 
-/// Draw `series` into a PNG at `path`.
+/// Draw `series` into a PNG at `path`, written under a temporary name
+/// ([`crate::output::outdir::PARTIAL_PREFIX`]) and renamed into place when complete, so an
+/// interrupted report never leaves half a figure.
 pub fn line_chart(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    reference: Option<&Reference>,
+) -> Result<()> {
+    let name = path
+        .file_name()
+        .ok_or_else(|| anyhow!("{}: not a file name", path.display()))?;
+    let partial = path.with_file_name(format!(
+        "{}{}",
+        crate::output::outdir::PARTIAL_PREFIX,
+        name.to_string_lossy()
+    ));
+    draw_line_chart(&partial, title, x_label, y_label, series, reference)?;
+    std::fs::rename(&partial, path).map_err(|e| {
+        anyhow!(
+            "cannot rename `{}` to `{}`: {e}",
+            partial.display(),
+            path.display()
+        )
+    })
+}
+
+fn draw_line_chart(
     path: &Path,
     title: &str,
     x_label: &str,

@@ -440,3 +440,95 @@ fn interrupted_sweep_keeps_finished_points_and_resumes() {
     assert!(speeds.windows(2).all(|w| w[0] < w[1]), "{speeds:?}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// The files of a reproduction directory that are not complete (`.partial.*`).
+fn partial_files(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .map(|rd| {
+            rd.filter_map(|e| e.ok())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| n.starts_with(".partial."))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+fn reproduce_args(d: &Path) -> Vec<String> {
+    let c = configs();
+    // The full study list on a fine speed grid (~1 600 runs, tens of CPU-seconds): long enough
+    // that a signal after a second or two lands while runs are in progress.
+    [
+        "reproduce",
+        "--speeds",
+        "150:600:2",
+        "--jobs",
+        "2",
+        "--configs",
+        s(&c),
+        "--out",
+        s(d),
+    ]
+    .map(String::from)
+    .to_vec()
+}
+
+#[test]
+fn interrupted_reproduce_writes_an_interrupted_summary_and_no_report() {
+    // Two moments while the runs are in progress (0.3 s and 1.5 s after the output directory
+    // appears).
+    for (label, after) in [("early", 300u64), ("mid", 1500)] {
+        let d = tmp(&format!("reproduce-{label}"));
+        let args = reproduce_args(&d);
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let child = spawn(&args);
+        wait_for("the output directory", Duration::from_secs(120), || d.is_dir());
+        std::thread::sleep(Duration::from_millis(after));
+        signal(&child, libc::SIGINT);
+        let (code, stderr) = finish(child);
+        assert_eq!(code, Some(130), "{label}: {stderr}");
+        assert!(stderr.contains("interrupted after"), "{label}: {stderr}");
+        let sm = summary(&d);
+        assert_eq!(sm["status"], "interrupted", "{label}: {sm}");
+        assert_eq!(sm["report_written"], false, "{label}: {sm}");
+        let done = sm["runs_done"].as_u64().unwrap();
+        let planned = sm["runs_planned"].as_u64().unwrap();
+        assert!(done < planned, "{label}: {sm}");
+        assert!(
+            !d.join("REPORT.md").exists() && !d.join("report.html").exists(),
+            "{label}: a report of a part of the grid was written"
+        );
+        assert!(partial_files(&d).is_empty(), "{label}: {:?}", partial_files(&d));
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}
+
+#[test]
+fn reproduce_refuses_a_non_empty_out_and_force_clears_only_its_files() {
+    let d = tmp("reproduce-reuse");
+    std::fs::create_dir_all(&d).unwrap();
+    std::fs::write(d.join("notes.txt"), "mine").unwrap();
+    std::fs::write(d.join("REPORT.md"), "stale").unwrap();
+    let args = reproduce_args(&d);
+    let out = host_sim().args(&args).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "a non-empty --out was used");
+    assert!(stderr.contains("is not empty"), "{stderr}");
+    assert_eq!(std::fs::read_to_string(d.join("REPORT.md")).unwrap(), "stale");
+    // --force: the stale report goes, the user's file stays; SIGINT at once leaves an
+    // interrupted summary and no stale report beside it.
+    let mut forced = args.clone();
+    forced.push("--force".into());
+    let forced: Vec<&str> = forced.iter().map(String::as_str).collect();
+    let child = spawn(&forced);
+    wait_for("the stale report removed", Duration::from_secs(120), || {
+        !d.join("REPORT.md").exists()
+    });
+    std::thread::sleep(Duration::from_millis(300));
+    signal(&child, libc::SIGINT);
+    let (code, stderr) = finish(child);
+    assert_eq!(code, Some(130), "{stderr}");
+    assert_eq!(summary(&d)["status"], "interrupted");
+    assert_eq!(std::fs::read_to_string(d.join("notes.txt")).unwrap(), "mine");
+    assert!(!d.join("REPORT.md").exists());
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -10,10 +10,13 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{Context, Result, anyhow};
+use anyhow::{Result, anyhow};
 use maglev_scenario::{GuidewayLoadForm, ValidScenario};
 
-use crate::batch::{default_jobs, run_many};
+use crate::batch::{NotRun, default_jobs, run_many_until};
+use crate::output::outdir::OutDir;
+use crate::output::{RunExit, Status};
+use crate::runner::interrupt::Interrupt;
 use crate::commands::sweep::parse_speeds;
 use crate::report::{Block, Findings, Report, markdown};
 use crate::studies::{self, COMFORT_MPS2, Plan, ResultSet, Vehicle, history};
@@ -39,6 +42,45 @@ pub struct Args {
     /// Override a field of every scenario (repeatable), e.g. `--set guideway.modes=10`.
     #[arg(long = "set")]
     pub sets: Vec<String>,
+    /// Use a non-empty `--out`, removing the files `reproduce` writes there first (REPORT.md,
+    /// report.html, summary.json, its PNG and CSV files); nothing else is touched.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// `summary.json` of a reproduction, written last (the commit point): what ran, and whether
+/// the report beside it is complete.
+#[derive(Debug, serde::Serialize)]
+pub struct ReproduceSummary {
+    /// `ok` (every run finished, report written), `failed` (some runs failed; the report says
+    /// which) or `interrupted` (SIGINT/SIGTERM: no report, its findings would judge a part of
+    /// the grid).
+    pub status: Status,
+    /// Runs planned.
+    pub runs_planned: u64,
+    /// Runs that ran to their end (with or without an error).
+    pub runs_done: u64,
+    /// Runs that ended with an error (not counting runs the interrupt kept from starting).
+    pub runs_failed: u64,
+    /// Whether REPORT.md and report.html beside this summary belong to it.
+    pub report_written: bool,
+    /// Wall time [s].
+    pub wall_s: f64,
+}
+
+/// The files of a previous reproduction in `dir` (what `--force` may remove): the fixed names
+/// and every PNG and CSV there.
+fn own_files(dir: &std::path::Path) -> Vec<String> {
+    let mut own: Vec<String> = ["REPORT.md", "report.html", "summary.json"]
+        .map(String::from)
+        .to_vec();
+    if let Ok(entries) = std::fs::read_dir(dir) {
+        own.extend(entries.flatten().filter_map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            (name.ends_with(".png") || name.ends_with(".csv")).then_some(name)
+        }));
+    }
+    own
 }
 
 /// The scenarios and grids of the arguments.
@@ -107,11 +149,17 @@ fn preamble(plan: &Plan, runs: &ResultSet, jobs: usize, sim_wall_s: f64) -> Vec<
     blocks
 }
 
-/// Run every study and write the report.
+/// Run every study and write the report; `summary.json` last.
 pub fn execute(args: Args) -> Result<()> {
     let start = Instant::now();
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create `{}`", args.out.display()))?;
+    let inputs: Vec<PathBuf> = [Vehicle::EmsMg, Vehicle::EdsMg, Vehicle::Tr06]
+        .iter()
+        .map(|v| args.configs.join(v.config_file()))
+        .collect();
+    let input_refs: Vec<&std::path::Path> = inputs.iter().map(PathBuf::as_path).collect();
+    let own = own_files(&args.out);
+    let own: Vec<&str> = own.iter().map(String::as_str).collect();
+    let out = OutDir::prepare(&args.out, &own, args.force, &input_refs)?;
     let plan = plan(&args)?;
     let jobs_n = args.jobs.unwrap_or_else(default_jobs).max(1);
     let studies = studies::paper();
@@ -127,36 +175,46 @@ pub fn execute(args: Args) -> Result<()> {
         .collect::<Result<_>>()?;
     let keep = history::columns(&studies::histories(&studies));
     let keep: Vec<&str> = keep.iter().map(String::as_str).collect();
+    let interrupt = Interrupt::install()?;
     eprintln!("reproduce: {} runs on {} jobs", scenarios.len(), jobs_n);
-    let results = run_many(&scenarios, &keep, jobs_n, "reproduce");
+    let results = run_many_until(&scenarios, &keep, jobs_n, "reproduce", &interrupt.flag());
     let sim_wall_s = start.elapsed().as_secs_f64();
     let runs = ResultSet::new(jobs, results);
-    let outcomes = studies
-        .iter()
-        .map(|s| s.evaluate(&plan, &runs, &args.out))
-        .collect::<Result<Vec<_>>>()?;
-    let (sections, findings) = studies::assemble(&studies, outcomes);
-    let findings = Findings {
-        title: "The paper's claims and this run's findings".into(),
-        rows: findings,
+    let mut summary = ReproduceSummary {
+        status: Status::Ok,
+        runs_planned: runs.runs.len() as u64,
+        runs_done: runs.runs.iter().filter(|r| finished(&r.result)).count() as u64,
+        runs_failed: runs
+            .runs
+            .iter()
+            .filter(|r| r.result.as_ref().is_err_and(|e| !e.is::<NotRun>()))
+            .count() as u64,
+        report_written: false,
+        wall_s: sim_wall_s,
     };
-    println!("{}", markdown::findings(&findings).trim_end());
-    let report = Report {
-        title: "Reproduction of Yau's maglev/guideway/wind study".into(),
-        preamble: preamble(&plan, &runs, jobs_n, sim_wall_s),
-        findings: Some(findings),
-        sections,
-        footer: Some(format!(
-            "Total wall time {:.1} s.",
-            start.elapsed().as_secs_f64()
-        )),
-    };
-    let written = crate::report::write(&report, &args.out, "REPORT.md")?;
-    let failed = runs.failures().len();
+    if interrupt.raised() && summary.runs_done < summary.runs_planned {
+        summary.status = Status::Interrupted;
+        write_summary(&out, &summary)?;
+        return Err(RunExit::Interrupted {
+            done: summary.runs_done,
+            planned: summary.runs_planned,
+            unit: "runs",
+            dir: args.out.display().to_string(),
+        }
+        .into());
+    }
+    let written = write_report(&plan, &studies, &runs, &args.out, jobs_n, sim_wall_s, start)?;
+    summary.report_written = true;
+    summary.wall_s = start.elapsed().as_secs_f64();
+    let failed = summary.runs_failed;
+    if failed > 0 {
+        summary.status = Status::Failed;
+    }
+    write_summary(&out, &summary)?;
     println!(
-        "reproduce: {} runs ({failed} failed) in {:.1} s; wrote {} and {}",
+        "reproduce: {} runs ({failed} failed) in {:.1} s; wrote {}, {} and summary.json",
         runs.runs.len(),
-        start.elapsed().as_secs_f64(),
+        summary.wall_s,
         written.markdown.display(),
         written.html.display()
     );
@@ -167,4 +225,49 @@ pub fn execute(args: Args) -> Result<()> {
         ));
     }
     Ok(())
+}
+
+/// A run that reached its end (an error included), not one stopped by the interrupt or never
+/// started.
+fn finished(r: &Result<crate::batch::PointResult>) -> bool {
+    r.as_ref().is_ok_and(|p| !p.interrupted)
+}
+
+fn write_summary(out: &OutDir, summary: &ReproduceSummary) -> Result<()> {
+    let json = serde_json::to_string_pretty(summary)? + "\n";
+    out.write_atomic("summary.json", json.as_bytes())?;
+    Ok(())
+}
+
+/// Evaluate every study on the finished runs and write REPORT.md and report.html.
+fn write_report(
+    plan: &Plan,
+    studies: &[Box<dyn studies::Study>],
+    runs: &ResultSet,
+    dir: &std::path::Path,
+    jobs_n: usize,
+    sim_wall_s: f64,
+    start: Instant,
+) -> Result<crate::report::Written> {
+    let outcomes = studies
+        .iter()
+        .map(|s| s.evaluate(plan, runs, dir))
+        .collect::<Result<Vec<_>>>()?;
+    let (sections, findings) = studies::assemble(studies, outcomes);
+    let findings = Findings {
+        title: "The paper's claims and this run's findings".into(),
+        rows: findings,
+    };
+    println!("{}", markdown::findings(&findings).trim_end());
+    let report = Report {
+        title: "Reproduction of Yau's maglev/guideway/wind study".into(),
+        preamble: preamble(plan, runs, jobs_n, sim_wall_s),
+        findings: Some(findings),
+        sections,
+        footer: Some(format!(
+            "Total wall time {:.1} s.",
+            start.elapsed().as_secs_f64()
+        )),
+    };
+    crate::report::write(&report, dir, "REPORT.md")
 }

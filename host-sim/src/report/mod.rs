@@ -188,10 +188,23 @@ pub struct Written {
 /// and embedded). Returns the paths.
 pub fn write(report: &Report, dir: &Path, md_name: &str) -> Result<Written> {
     let markdown = dir.join(md_name);
-    std::fs::write(&markdown, markdown::render(report))
-        .with_context(|| format!("cannot write `{}`", markdown.display()))?;
+    write_atomic(&markdown, markdown::render(report).as_bytes())?;
     let html = dir.join("report.html");
-    std::fs::write(&html, html::render(report, dir))
-        .with_context(|| format!("cannot write `{}`", html.display()))?;
+    write_atomic(&html, html::render(report, dir).as_bytes())?;
     Ok(Written { markdown, html })
+}
+
+/// Write `bytes` to `path` through a temporary name in the same directory renamed into place
+/// (an interrupt never leaves half a report; a symlink at `path` is replaced, not followed).
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+    let partial = path.with_file_name(format!(
+        "{}{}",
+        crate::output::outdir::PARTIAL_PREFIX,
+        name.unwrap_or_default()
+    ));
+    std::fs::write(&partial, bytes)
+        .with_context(|| format!("cannot write `{}`", partial.display()))?;
+    std::fs::rename(&partial, path)
+        .with_context(|| format!("cannot rename `{}` to `{}`", partial.display(), path.display()))
 }
