@@ -9,11 +9,11 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use anyhow::Result;
-use maglev_plant::{Channel, Metrics, Recording, Retention};
+use maglev_plant::{Channel, Metrics, Retention};
 use maglev_scenario::{Scenario, ValidScenario};
 
 use crate::progress::Progress;
-use crate::runner::{LinkSpec, RunOptions, TickRecord, TickSink, run_scenario_into};
+use crate::runner::{DiscardSink, LinkSpec, RunOptions, run_scenario_into};
 
 /// What one batch run keeps.
 #[derive(Clone, Debug)]
@@ -53,18 +53,6 @@ impl PointResult {
 #[error("run did not complete (stopped before it started)")]
 pub struct NotRun;
 
-/// A sink that keeps nothing (the plant's retention keeps the asked-for histories).
-struct Discard;
-
-impl TickSink for Discard {
-    fn start(&mut self, _recording: &Recording) -> Result<(), String> {
-        Ok(())
-    }
-    fn tick(&mut self, _row: &[f64], _record: &TickRecord) -> Result<(), String> {
-        Ok(())
-    }
-}
-
 /// Run one scenario in process; `keep` names recording columns (CSV names, e.g. `gap1_m`) to
 /// keep as time histories.
 pub fn run_point(s: &ValidScenario, keep: &[&str]) -> Result<PointResult> {
@@ -84,7 +72,7 @@ pub fn run_point_keeping(
     if !keep.is_empty() {
         retained.push(Channel::Time);
     }
-    let r = run_scenario_into(s, &opts, Retention::Channels(retained), &mut Discard)?;
+    let r = run_scenario_into(s, &opts, Retention::Channels(retained), &mut DiscardSink)?;
     let rec = r.plant.recording();
     let t = rec
         .channel(Channel::Time)

@@ -56,6 +56,13 @@ pub fn line_chart(
     series: &[Series],
     reference: Option<&Reference>,
 ) -> Result<()> {
+    let chart = Chart {
+        title,
+        x_label,
+        y_label,
+        series,
+        reference,
+    };
     let name = path
         .file_name()
         .ok_or_else(|| anyhow!("{}: not a file name", path.display()))?;
@@ -64,7 +71,7 @@ pub fn line_chart(
         crate::output::outdir::PARTIAL_PREFIX,
         name.to_string_lossy()
     ));
-    draw_line_chart(&partial, title, x_label, y_label, series, reference)?;
+    draw(&partial, &chart)?;
     std::fs::rename(&partial, path).map_err(|e| {
         anyhow!(
             "cannot rename `{}` to `{}`: {e}",
@@ -74,14 +81,23 @@ pub fn line_chart(
     })
 }
 
-fn draw_line_chart(
-    path: &Path,
-    title: &str,
-    x_label: &str,
-    y_label: &str,
-    series: &[Series],
-    reference: Option<&Reference>,
-) -> Result<()> {
+/// What [`line_chart`] draws.
+struct Chart<'a> {
+    title: &'a str,
+    x_label: &'a str,
+    y_label: &'a str,
+    series: &'a [Series],
+    reference: Option<&'a Reference>,
+}
+
+fn draw(path: &Path, chart_spec: &Chart<'_>) -> Result<()> {
+    let Chart {
+        title,
+        x_label,
+        y_label,
+        series,
+        reference,
+    } = *chart_spec;
     let finite = |p: &&(f64, f64)| p.0.is_finite() && p.1.is_finite();
     let pts: Vec<(f64, f64)> = series
         .iter()

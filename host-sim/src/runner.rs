@@ -15,24 +15,27 @@
 //! returned inside [`RunResult::error`] together with everything recorded so far.
 
 pub mod interrupt;
+mod open;
 mod options;
 pub mod pacing;
 mod progress;
+mod tick_loop;
 
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::time::{Duration, Instant};
+use std::sync::atomic::AtomicU64;
+use std::time::Instant;
 
 use anyhow::{Result, anyhow, bail};
 use maglev_plant::{Plant, Recording, Retention};
 use maglev_scenario::{LoopForm, Scenario, ValidScenario};
 use maglev_shared::{CommandSample, SensorSample};
 
-use crate::ctl::process::{CtlArgs, CtlLink, CtlSpawn};
-use crate::link::iceoryx::{self, IceoryxOptions, WakeUp};
-use crate::link::{ControllerLink, LinkError, LinkStats, inproc};
-use crate::live::params::{ParamChange, ParamInbox};
+use crate::link::iceoryx;
+use crate::link::{ControllerLink, LinkStats};
+use crate::live::params::ParamChange;
+pub use open::open_link;
 pub use options::{LinkSpec, Mode, RealtimeOptions, RunOptions};
+use tick_loop::{RestartState, TickLoop, run_ticks};
 pub use pacing::pin_thread_to_cpu;
 use pacing::{AffinityGuard, Lockstep, Pacing, Realtime};
 use progress::Progress;
@@ -116,61 +119,6 @@ pub fn planned_ticks(s: &Scenario) -> u64 {
     }
 }
 
-/// Open the link a [`RunOptions`] names (not used in paper loop form).
-pub fn open_link(scenario: &ValidScenario, opts: &RunOptions) -> Result<Box<dyn ControllerLink>> {
-    match &opts.link {
-        LinkSpec::Inproc => Ok(inproc::open(scenario)),
-        LinkSpec::Iceoryx2 => {
-            let mut io = IceoryxOptions::new(opts.service.clone());
-            io.peer_timeout = opts.peer_timeout;
-            io.wakeup = opts.wakeup.unwrap_or(match opts.mode {
-                Mode::Lockstep => WakeUp::BusyPoll,
-                Mode::Realtime => WakeUp::Event,
-            });
-            if opts.mode == Mode::Realtime {
-                io.wait_nap = Some(Duration::from_micros(10));
-            }
-            io.config = Some(crate::amplifier::config_set(scenario).map_err(|error| {
-                LinkError::Protocol {
-                    link: opts.link.to_string(),
-                    error,
-                }
-            })?);
-            if !opts.external_controller {
-                // Realtime: let the controller sleep between ticks (see ctl::iceoryx).
-                let path = opts.scenario_path.clone().unwrap_or_default();
-                let mut args = CtlArgs::new(CtlLink::Iceoryx2, path);
-                args.cpu = opts.pin_cpus.map(|(_, cpu)| cpu);
-                if opts.mode == Mode::Realtime {
-                    (args.spin_us, args.nap_us) = (30, 20);
-                    args.rt_priority = opts.realtime.fifo_priority;
-                }
-                io.spawn = Some(CtlSpawn {
-                    exe: opts.controller_exe.clone(),
-                    scenario: scenario.clone(),
-                    args,
-                });
-            }
-            Ok(iceoryx::open(&io)?)
-        }
-        LinkSpec::CanLoopback => Ok(crate::link::can_loopback::open(
-            scenario,
-            opts.can_log.as_deref(),
-        )?),
-        LinkSpec::Can(iface) => {
-            // The controller process gets the effective scenario (file + --set) from the link.
-            let path = opts.scenario_path.clone().unwrap_or_default();
-            Ok(crate::link::socketcan::open(
-                iface,
-                &path,
-                scenario,
-                opts.can_log.as_deref(),
-                !opts.external_controller,
-            )?)
-        }
-    }
-}
-
 /// Where the finished ticks of a run go.
 pub trait TickSink {
     /// Once before the first tick: the plant's recording, holding row 0 (t = 0, before any
@@ -191,6 +139,20 @@ pub trait TickSink {
     /// A live parameter change took effect at `tick` (its command is the first computed with
     /// it; `--live-params`).
     fn parameter_change(&mut self, _tick: u64, _change: &ParamChange) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+/// A sink that keeps nothing (batch runs: the plant's [`Retention`] keeps the asked-for
+/// histories).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct DiscardSink;
+
+impl TickSink for DiscardSink {
+    fn start(&mut self, _recording: &Recording) -> Result<(), String> {
+        Ok(())
+    }
+    fn tick(&mut self, _row: &[f64], _record: &TickRecord) -> Result<(), String> {
         Ok(())
     }
 }
@@ -391,257 +353,6 @@ fn run_inner(
         interrupted: end.interrupted,
         safety_trip_tick: end.safety_trip_tick,
     })
-}
-
-/// What the tick loop works on.
-struct TickLoop<'a> {
-    plant: &'a mut Plant,
-    /// None in the paper loop form (the plant closes the loop itself).
-    link: Option<&'a mut dyn ControllerLink>,
-    link_name: &'a str,
-    sink: &'a mut dyn TickSink,
-    stop: Option<&'a AtomicBool>,
-    counter: &'a AtomicU64,
-    ticks_planned: u64,
-    magnets: u32,
-    /// Plant-side faults (`[[faults]]`), applied to each command before the plant sees it.
-    faults: crate::faults::FaultPlan,
-    /// Sensor faults (`[[faults]]`), applied to each sample before the link sees it.
-    sensor_faults: Option<crate::faults::SensorFaults>,
-    /// Live parameter changes (`--live-params`), taken at the start of a tick.
-    params: Option<&'a ParamInbox>,
-    /// Where a `controller_restart` fault stands.
-    restart: RestartState,
-    /// Hand every N-th tick (and the last) to the sink (`sim.record_every`).
-    record_every: u64,
-}
-
-/// Where a `controller_restart` fault stands (the runner's side of it).
-#[derive(Clone, Copy, Debug, Default)]
-struct RestartState {
-    /// The controller was killed and not restarted yet.
-    killed: bool,
-    /// The plant side has found it dead: the amplifiers hold the last command.
-    dead: bool,
-    /// Deaths found.
-    deaths: u64,
-    /// Controllers started again.
-    restarts: u64,
-}
-
-/// How the tick loop ended.
-#[derive(Default)]
-struct LoopEnd {
-    ticks: u64,
-    error: Option<String>,
-    stopped_by_event: bool,
-    interrupted: bool,
-    safety_trip_tick: Option<u64>,
-}
-
-/// Command status bits that mean the controller's safety logic tripped (a bridged hold over a
-/// lost frame does not: `maglev_firmware::controller`, "What is a trip").
-const SAFETY_BITS: u32 = maglev_shared::status::command::TRIP;
-
-/// The tick loop, the same under every pacing policy.
-fn run_ticks<P: Pacing>(tl: &mut TickLoop<'_>, pacing: &mut P) -> LoopEnd {
-    let mut end = LoopEnd::default();
-    if let Err(e) = tl.sink.start(tl.plant.recording()) {
-        end.error = Some(e);
-        return end;
-    }
-    let mut last_cmd = CommandSample::zeroed(tl.magnets);
-    let stats_every = tl.sink.link_stats_every();
-    for tick in 0..tl.ticks_planned {
-        if tl.stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
-            end.interrupted = true;
-            break;
-        }
-        if let Some(inbox) = tl.params
-            && let Err(e) = apply_param_changes(tl, inbox, tick)
-        {
-            end.error = Some(e);
-            break;
-        }
-        let lateness_ns = pacing.start_tick(tick);
-        let tick_start = Instant::now();
-        let mut sample = tl.plant.sense();
-        if let Some(f) = tl.sensor_faults.as_mut() {
-            f.apply(&mut sample);
-        }
-        let stalled = tl.faults.stalled(sample.tick);
-        let (command, command_late) = match tl.link.as_deref_mut() {
-            None => (last_cmd, false),
-            // A stalled plant side sends nothing; the amplifiers hold the last command.
-            Some(_) if stalled => (last_cmd, true),
-            Some(l) => match link_command(
-                l,
-                &mut tl.restart,
-                &tl.faults,
-                &sample,
-                (tick, tick_start),
-                pacing,
-                tl.link_name,
-            ) {
-                Ok(Some(c)) => (c, false),
-                Ok(None) => (last_cmd, true),
-                Err(e) => {
-                    end.error = Some(e);
-                    break;
-                }
-            },
-        };
-        if tl.link.is_some() {
-            tl.plant.apply(&tl.faults.applied(sample.tick, &command));
-        }
-        last_cmd = command;
-        let report = match tl.plant.advance() {
-            Ok(r) => r,
-            Err(e) => {
-                end.error = Some(format!("tick {tick}: {e}"));
-                break;
-            }
-        };
-        if end.safety_trip_tick.is_none() && command.status & SAFETY_BITS != 0 {
-            end.safety_trip_tick = Some(tick);
-        }
-        pacing.record(lateness_ns, command_late);
-        let record = TickRecord {
-            sample,
-            command,
-            lateness_ns,
-            command_late,
-        };
-        end.ticks = tick + 1;
-        tl.counter.store(end.ticks, Ordering::Relaxed);
-        let last = report.stop
-            || report.finished
-            || tl.plant.is_finished()
-            || end.ticks == tl.ticks_planned;
-        if (end.ticks % tl.record_every == 0 || last)
-            && let Err(e) = tl.sink.tick(tl.plant.recording().last_row(), &record)
-        {
-            end.error = Some(format!("tick {tick}: {e}"));
-            break;
-        }
-        if let Some(l) = tl.link.as_deref()
-            && stats_every > 0
-            && tick % stats_every == 0
-            && let Err(e) = tl.sink.link_stats(&record, &l.stats())
-        {
-            end.error = Some(format!("tick {tick}: {e}"));
-            break;
-        }
-        if report.stop {
-            end.stopped_by_event = true;
-            break;
-        }
-        if report.finished || tl.plant.is_finished() {
-            break;
-        }
-    }
-    end
-}
-
-/// Hand the live parameter changes queued since the last tick to the link, before tick `tick`'s
-/// sample (so its command is the first computed with them), and to the sink.
-fn apply_param_changes(tl: &mut TickLoop<'_>, inbox: &ParamInbox, tick: u64) -> Result<(), String> {
-    let Some(changes) = inbox.take() else {
-        return Ok(());
-    };
-    let Some(link) = tl.link.as_deref_mut() else {
-        return Err("live parameters: the paper loop form has no controller to tune".into());
-    };
-    for c in &changes {
-        link.apply_params(c, tick)
-            .map_err(|e| format!("tick {tick}: live parameter {}: {e}", c.name))?;
-        tl.sink
-            .parameter_change(tick, c)
-            .map_err(|e| format!("tick {tick}: {e}"))?;
-    }
-    Ok(())
-}
-
-/// The command of one tick through the link, with the steps of a `controller_restart` fault:
-/// on its first tick the controller is killed, and the plant side finds out as it would about
-/// a crash (the link's dead-peer error, counted); until the window ends the amplifiers hold the
-/// last command (`Ok(None)`); on the first tick after it a fresh controller is started and
-/// agrees on the configuration again, and the tick is exchanged with it.
-fn link_command<P: Pacing>(
-    link: &mut dyn ControllerLink,
-    r: &mut RestartState,
-    faults: &crate::faults::FaultPlan,
-    sample: &SensorSample,
-    (tick, tick_start): (u64, Instant),
-    pacing: &P,
-    link_name: &str,
-) -> Result<Option<CommandSample>, String> {
-    use crate::faults::RestartStep;
-    let mut tick_start = tick_start;
-    match faults.restart(sample.tick) {
-        Some(RestartStep::Kill) if !r.killed => {
-            link.kill_controller()
-                .map_err(|e| format!("tick {tick}: {e}"))?;
-            r.killed = true;
-        }
-        Some(RestartStep::Start) if r.killed => {
-            link.restart_controller()
-                .map_err(|e| format!("tick {tick}: {e}"))?;
-            // The tick's command is due a period after the new controller agreed (lockstep
-            // time stands still meanwhile; in realtime this tick is late, and counted).
-            tick_start = Instant::now();
-            *r = RestartState {
-                killed: false,
-                dead: false,
-                restarts: r.restarts + 1,
-                ..*r
-            };
-        }
-        _ => {}
-    }
-    if r.dead {
-        return Ok(None);
-    }
-    if !r.killed {
-        return exchange(link, sample, tick, tick_start, pacing, link_name);
-    }
-    let got = link
-        .send(sample)
-        .and_then(|()| link.receive(sample.tick, pacing.command_deadline(tick, tick_start)));
-    match got {
-        Ok(Some(c)) => Ok(Some(c)),
-        Ok(None) | Err(LinkError::PeerDead { .. }) => {
-            r.dead = true;
-            r.deaths += 1;
-            Ok(None)
-        }
-        Err(e) => Err(format!("tick {tick}: {e}")),
-    }
-}
-
-/// Send tick `tick`'s sample and wait for its command until the pacing's deadline.
-/// `Ok(None)`: the command is late and the pacing reuses the last one.
-fn exchange<P: Pacing>(
-    link: &mut dyn ControllerLink,
-    sample: &SensorSample,
-    tick: u64,
-    tick_start: Instant,
-    pacing: &P,
-    link_name: &str,
-) -> Result<Option<CommandSample>, String> {
-    let got = link
-        .send(sample)
-        .and_then(|()| link.receive(sample.tick, pacing.command_deadline(tick, tick_start)));
-    match got {
-        Ok(Some(c)) => Ok(Some(c)),
-        Ok(None) if pacing.reuses_late_command(tick) => Ok(None),
-        Ok(None) => Err(LinkError::PeerDead {
-            link: link_name.to_string(),
-            detail: format!("no command for tick {} in time", sample.tick),
-        }
-        .to_string()),
-        Err(e) => Err(format!("tick {tick}: {e}")),
-    }
 }
 
 #[cfg(test)]

@@ -7,19 +7,8 @@
 
 use std::path::PathBuf;
 
-use maglev_host_sim::runner::{LinkSpec, RunOptions, TickRecord, TickSink, run_scenario_into};
-use maglev_plant::{Recording, Retention};
-
-struct Discard;
-
-impl TickSink for Discard {
-    fn start(&mut self, _recording: &Recording) -> Result<(), String> {
-        Ok(())
-    }
-    fn tick(&mut self, _row: &[f64], _record: &TickRecord) -> Result<(), String> {
-        Ok(())
-    }
-}
+use maglev_host_sim::runner::{DiscardSink, LinkSpec, RunOptions, run_scenario_into};
+use maglev_plant::Retention;
 
 /// Peak resident set size [kB] (`VmHWM`).
 fn peak_rss_kb() -> u64 {
@@ -43,7 +32,7 @@ fn run(duration_s: f64) -> u64 {
         &s,
         &RunOptions::new(LinkSpec::Inproc),
         Retention::LastRow,
-        &mut Discard,
+        &mut DiscardSink,
     )
     .expect("run starts");
     assert!(r.error.is_none(), "{:?}", r.error);
