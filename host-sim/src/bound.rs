@@ -229,24 +229,88 @@ impl Lp {
     }
 }
 
-/// Build and solve one LP. Variables (positions in mm): u_0..u_{N−1}, φ_0..φ_{N−1} with
-/// φ = d_ref θ (d_ref = max |d_k|, so both are displacements), the half-band b [mm] and the
-/// acceleration bound a [m/s²].
+/// Where the LP's variables sit and what the acceleration rows need: positions in mm,
+/// u_0..u_{N−1}, φ_0..φ_{N−1} with φ = d_ref θ (d_ref = max |d_k|, so both are displacements),
+/// the half-band b [mm] and the acceleration bound a [m/s²].
+struct Layout {
+    /// Samples N.
+    n: usize,
+    /// First column of u, of φ; the column of b, of a.
+    u: usize,
+    phi: usize,
+    band: usize,
+    acc: usize,
+    /// d_k / d_ref per magnet.
+    c: Vec<f64>,
+    /// c of the outermost magnets (where |ü + d θ̈| is largest).
+    outer: Vec<f64>,
+    /// mm second difference → m/s².
+    scale: f64,
+}
+
+impl Layout {
+    fn new(t: &Track) -> Self {
+        let n = t.len();
+        let d_ref = t
+            .positions_m
+            .iter()
+            .fold(0.0f64, |m, d| m.max(d.abs()))
+            .max(1e-9);
+        let c: Vec<f64> = t.positions_m.iter().map(|d| d / d_ref).collect();
+        let (c_lo, c_hi) = c
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| {
+                (lo.min(x), hi.max(x))
+            });
+        let outer = if (c_hi - c_lo).abs() < 1e-12 {
+            vec![c_lo]
+        } else {
+            vec![c_lo, c_hi]
+        };
+        Self {
+            n,
+            u: 0,
+            phi: n,
+            band: 2 * n,
+            acc: 2 * n + 1,
+            c,
+            outer,
+            scale: 1.0 / (t.step_s * t.step_s * MM),
+        }
+    }
+
+    /// The coefficients of Δ²(u + c φ)_s / Δt² (m/s²).
+    fn second_difference(&self, ck: f64, s: usize) -> [(usize, f64); 6] {
+        let (u, phi, k) = (self.u, self.phi, self.scale);
+        [
+            (u + s - 1, k),
+            (u + s, -2.0 * k),
+            (u + s + 1, k),
+            (phi + s - 1, ck * k),
+            (phi + s, -2.0 * ck * k),
+            (phi + s + 1, ck * k),
+        ]
+    }
+}
+
+/// Build and solve one LP (see [`Layout`] for its variables).
 fn solve(track: &Track, goal: Goal, opts: BoundOptions) -> Result<BoundPoint, BoundError> {
     track.check()?;
     let t = track.every(opts.step_ticks);
     t.check()?;
-    let n = t.len();
-    let d_ref = t
-        .positions_m
-        .iter()
-        .fold(0.0f64, |m, d| m.max(d.abs()))
-        .max(1e-9);
-    let c: Vec<f64> = t.positions_m.iter().map(|d| d / d_ref).collect();
-    let (u, phi, band, acc) = (0usize, n, 2 * n, 2 * n + 1);
+    let at = Layout::new(&t);
+    let (lp, zero_rows) = build_lp(&t, &at, goal, opts);
+    let x = solve_lp(lp, zero_rows, &at, goal)?;
+    Ok(trajectory_point(&t, &at, &x))
+}
+
+/// The rows of the LP: the rest start (4 equality rows, counted in the second value), the
+/// goal's other figure held, every gap within ±b, the outer magnets' accelerations within ±a.
+fn build_lp(t: &Track, at: &Layout, goal: Goal, opts: BoundOptions) -> (Lp, usize) {
+    let (u, phi, band, acc) = (at.u, at.phi, at.band, at.acc);
     let mut lp = Lp {
         rows: 0,
-        cols: 2 * n + 2,
+        cols: 2 * at.n + 2,
         i: Vec::new(),
         j: Vec::new(),
         v: Vec::new(),
@@ -269,32 +333,14 @@ fn solve(track: &Track, goal: Goal, opts: BoundOptions) -> Result<BoundPoint, Bo
     for (k, rail) in t.rail_m.iter().enumerate() {
         for (s, &z) in rail.iter().enumerate() {
             let z = z * MM;
-            lp.row(&[(u + s, 1.0), (phi + s, c[k]), (band, -1.0)], z);
-            lp.row(&[(u + s, -1.0), (phi + s, -c[k]), (band, -1.0)], -z);
+            lp.row(&[(u + s, 1.0), (phi + s, at.c[k]), (band, -1.0)], z);
+            lp.row(&[(u + s, -1.0), (phi + s, -at.c[k]), (band, -1.0)], -z);
         }
     }
     // accelerations at the outermost magnets: ±Δ²(u + c φ)/Δt² ≤ a
-    let (c_lo, c_hi) = c
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| {
-            (lo.min(x), hi.max(x))
-        });
-    let outer: Vec<f64> = if (c_hi - c_lo).abs() < 1e-12 {
-        vec![c_lo]
-    } else {
-        vec![c_lo, c_hi]
-    };
-    let scale = 1.0 / (t.step_s * t.step_s * MM); // mm second difference → m/s²
-    for &ck in &outer {
-        for s in 1..n - 1 {
-            let e = [
-                (u + s - 1, scale),
-                (u + s, -2.0 * scale),
-                (u + s + 1, scale),
-                (phi + s - 1, ck * scale),
-                (phi + s, -2.0 * ck * scale),
-                (phi + s + 1, ck * scale),
-            ];
+    for &ck in &at.outer {
+        for s in 1..at.n - 1 {
+            let e = at.second_difference(ck, s);
             let mut pos = e.to_vec();
             pos.push((acc, -1.0));
             let mut neg: Vec<(usize, f64)> = e.iter().map(|&(j, v)| (j, -v)).collect();
@@ -303,10 +349,15 @@ fn solve(track: &Track, goal: Goal, opts: BoundOptions) -> Result<BoundPoint, Bo
             lp.row(&neg, 0.0);
         }
     }
+    (lp, zero_rows)
+}
+
+/// Minimise b or a (the goal) over the LP's rows with Clarabel; the solution vector.
+fn solve_lp(lp: Lp, zero_rows: usize, at: &Layout, goal: Goal) -> Result<Vec<f64>, BoundError> {
     let mut q = vec![0.0; lp.cols];
     match goal {
-        Goal::Band { .. } => q[band] = 1.0,
-        Goal::Accel { .. } => q[acc] = 1.0,
+        Goal::Band { .. } => q[at.band] = 1.0,
+        Goal::Accel { .. } => q[at.acc] = 1.0,
     }
     let a = CscMatrix::new_from_triplets(lp.rows, lp.cols, lp.i, lp.j, lp.v);
     let p = CscMatrix::<f64>::zeros((lp.cols, lp.cols));
@@ -344,27 +395,31 @@ fn solve(track: &Track, goal: Goal, opts: BoundOptions) -> Result<BoundPoint, Bo
             what,
         });
     }
-    // Report the figures of the trajectory found (not the bound variables), so a point is
-    // always one that a trajectory reaches.
-    let x = &sol.x;
+    Ok(sol.x.clone())
+}
+
+/// The figures of the trajectory `x` found (not the bound variables), so a point is always
+/// one that a trajectory reaches.
+fn trajectory_point(t: &Track, at: &Layout, x: &[f64]) -> BoundPoint {
+    let (u, phi) = (at.u, at.phi);
     let mut half = 0.0f64;
     for (k, rail) in t.rail_m.iter().enumerate() {
         for (s, &z) in rail.iter().enumerate() {
-            half = half.max((x[u + s] + c[k] * x[phi + s] - z * MM).abs());
+            half = half.max((x[u + s] + at.c[k] * x[phi + s] - z * MM).abs());
         }
     }
     let mut amax = 0.0f64;
-    for &ck in &outer {
-        for s in 1..n - 1 {
+    for &ck in &at.outer {
+        for s in 1..at.n - 1 {
             let d2 = (x[u + s - 1] - 2.0 * x[u + s] + x[u + s + 1])
                 + ck * (x[phi + s - 1] - 2.0 * x[phi + s] + x[phi + s + 1]);
-            amax = amax.max((d2 * scale).abs());
+            amax = amax.max((d2 * at.scale).abs());
         }
     }
-    Ok(BoundPoint {
+    BoundPoint {
         a_v_max_mps2: amax,
         half_band_m: half / MM,
-    })
+    }
 }
 
 /// The run's own point: its largest |h_k − h0| [m] from the recording's gap columns, and
