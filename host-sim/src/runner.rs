@@ -35,10 +35,10 @@ use crate::link::{ControllerLink, LinkStats};
 use crate::live::params::ParamChange;
 pub use open::open_link;
 pub use options::{LinkSpec, Mode, RealtimeOptions, RunOptions};
-use tick_loop::{RestartState, TickLoop, run_ticks};
 pub use pacing::pin_thread_to_cpu;
 use pacing::{AffinityGuard, Lockstep, Pacing, Realtime};
 use progress::Progress;
+use tick_loop::{RestartState, TickLoop, run_ticks};
 
 /// What one tick left behind.
 #[derive(Clone, Copy, Debug, PartialEq)]

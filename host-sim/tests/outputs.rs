@@ -481,7 +481,9 @@ fn interrupted_reproduce_writes_an_interrupted_summary_and_no_report() {
         let args = reproduce_args(&d);
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
         let child = spawn(&args);
-        wait_for("the output directory", Duration::from_secs(120), || d.is_dir());
+        wait_for("the output directory", Duration::from_secs(120), || {
+            d.is_dir()
+        });
         std::thread::sleep(Duration::from_millis(after));
         signal(&child, libc::SIGINT);
         let (code, stderr) = finish(child);
@@ -497,7 +499,11 @@ fn interrupted_reproduce_writes_an_interrupted_summary_and_no_report() {
             !d.join("REPORT.md").exists() && !d.join("report.html").exists(),
             "{label}: a report of a part of the grid was written"
         );
-        assert!(partial_files(&d).is_empty(), "{label}: {:?}", partial_files(&d));
+        assert!(
+            partial_files(&d).is_empty(),
+            "{label}: {:?}",
+            partial_files(&d)
+        );
         let _ = std::fs::remove_dir_all(&d);
     }
 }
@@ -513,7 +519,10 @@ fn reproduce_refuses_a_non_empty_out_and_force_clears_only_its_files() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "a non-empty --out was used");
     assert!(stderr.contains("is not empty"), "{stderr}");
-    assert_eq!(std::fs::read_to_string(d.join("REPORT.md")).unwrap(), "stale");
+    assert_eq!(
+        std::fs::read_to_string(d.join("REPORT.md")).unwrap(),
+        "stale"
+    );
     // --force: the stale report goes, the user's file stays; SIGINT at once leaves an
     // interrupted summary and no stale report beside it.
     let mut forced = args.clone();
@@ -528,7 +537,10 @@ fn reproduce_refuses_a_non_empty_out_and_force_clears_only_its_files() {
     let (code, stderr) = finish(child);
     assert_eq!(code, Some(130), "{stderr}");
     assert_eq!(summary(&d)["status"], "interrupted");
-    assert_eq!(std::fs::read_to_string(d.join("notes.txt")).unwrap(), "mine");
+    assert_eq!(
+        std::fs::read_to_string(d.join("notes.txt")).unwrap(),
+        "mine"
+    );
     assert!(!d.join("REPORT.md").exists());
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -1,5 +1,4 @@
 //! `host-sim`: run, sweep, tune and reproduce maglev HIL scenarios.
-use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
@@ -42,11 +41,8 @@ enum Cmd {
     Faults(commands::faults::Args),
     /// Validate a scenario and print it back.
     Check {
-        /// Scenario TOML.
-        scenario: PathBuf,
-        /// Override a field by its TOML path, e.g. `--set speed_kmh=450`.
-        #[arg(long = "set")]
-        sets: Vec<String>,
+        #[command(flatten)]
+        input: maglev_host_sim::commands::scenario_args::ScenarioArgs,
     },
 }
 
@@ -77,11 +73,9 @@ fn main() -> ExitCode {
         Cmd::Dbc(a) => commands::dbc::execute(a),
         Cmd::Replay(a) => commands::replay::execute(a),
         Cmd::Faults(a) => commands::faults::execute(a),
-        Cmd::Check { scenario, sets } => {
-            maglev_host_sim::scenario::load(&scenario, &sets).map(|s| {
-                println!("{:#?}", s.scenario());
-            })
-        }
+        Cmd::Check { input } => input.load().map(|s| {
+            println!("{:#?}", s.scenario());
+        }),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -15,11 +15,9 @@ use crate::runner::{LinkSpec, RunOptions, run_scenario};
 /// Arguments of `host-sim bound`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Scenario TOML (e.g. `hil-configs/ems-mg.toml`).
-    pub scenario: PathBuf,
-    /// Override a scenario field by its TOML path, e.g. `--set speed_kmh=600`.
-    #[arg(long = "set")]
-    pub sets: Vec<String>,
+    /// The scenario file and its `--set` overrides.
+    #[command(flatten)]
+    pub input: super::scenario_args::ScenarioArgs,
     /// Output directory (created).
     #[arg(long)]
     pub out: PathBuf,
@@ -42,7 +40,7 @@ pub fn execute(args: Args) -> Result<()> {
     if args.step_ticks == 0 {
         bail!("--step-ticks must be ≥ 1");
     }
-    let scenario = crate::scenario::load(&args.scenario, &args.sets)?;
+    let scenario = args.input.load()?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create `{}`", args.out.display()))?;
     let accels = if args.accels.is_empty() {

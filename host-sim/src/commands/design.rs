@@ -2,8 +2,6 @@
 //! LQR per rigid mode, `crate::design`), its closed-loop poles and loop margins, and the numbers
 //! the firmware receives in `ControllerParams`.
 
-use std::path::PathBuf;
-
 use anyhow::Context;
 
 use crate::design::{self, lqr};
@@ -11,16 +9,14 @@ use crate::design::{self, lqr};
 /// Arguments of `host-sim design`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Scenario file (TOML).
-    pub scenario: PathBuf,
-    /// Override a scenario field, e.g. `--set controller.gap.bandwidth_hz=0.8` (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    pub sets: Vec<String>,
+    /// The scenario file and its `--set` overrides.
+    #[command(flatten)]
+    pub input: super::scenario_args::ScenarioArgs,
 }
 
 /// Run the subcommand.
 pub fn execute(args: Args) -> anyhow::Result<()> {
-    let mut s = crate::scenario::load(&args.scenario, &args.sets)?.into_inner();
+    let mut s = args.input.load()?.into_inner();
     s.controller.gap.gains = None;
     let d = design::design(&s).context("gap-law design")?;
     let g = &s.controller.gap;

@@ -20,11 +20,9 @@ pub const FAULT_FILES: &[&str] = &["faults.md", "faults.xml", "report.html"];
 /// Arguments of `host-sim faults`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Scenario TOML (e.g. `hil-configs/ems-mg.toml`); its own `[[faults]]` stay in every case.
-    pub scenario: PathBuf,
-    /// Override a scenario field by its TOML path, e.g. `--set speed_kmh=300`.
-    #[arg(long = "set")]
-    pub sets: Vec<String>,
+    /// The scenario file and its `--set` overrides.
+    #[command(flatten)]
+    pub input: super::scenario_args::ScenarioArgs,
     /// Output directory (new or empty; see `--force`).
     #[arg(long)]
     pub out: PathBuf,
@@ -74,14 +72,14 @@ pub fn execute(args: Args) -> Result<()> {
     if !(args.duration_s.is_finite() && args.duration_s > 0.0) {
         bail!("--duration-s must be a positive number of seconds");
     }
-    let mut sets = args.sets.clone();
+    let mut sets = args.input.sets.clone();
     sets.push(format!("sim.duration_s={}", args.duration_s));
-    let scenario = crate::scenario::load(&args.scenario, &sets)?;
+    let scenario = crate::scenario::load(&args.input.scenario, &sets)?;
     let mut cases = select(&args.cases)?;
     if args.negative_control {
         cases.push(cases::negative_control());
     }
-    let out = OutDir::prepare(&args.out, FAULT_FILES, args.force, &[&args.scenario])?;
+    let out = OutDir::prepare(&args.out, FAULT_FILES, args.force, &[&args.input.scenario])?;
     let opts = MatrixOptions {
         links: args.links.clone(),
         controller_exe: args.controller_exe.clone(),

@@ -9,6 +9,7 @@ pub mod modal;
 pub mod replay;
 pub mod reproduce;
 pub mod run;
+pub mod scenario_args;
 pub mod sweep;
 pub mod sweep_report;
 pub mod tune;

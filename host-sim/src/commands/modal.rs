@@ -1,23 +1,19 @@
 //! `host-sim modal <scenario.toml>`: the natural frequencies of one guideway span (Eq. 21),
 //! mode by mode, beside the closed form f_n = n² (π/2L²) √(EI/m) (NOTES #13).
 
-use std::path::PathBuf;
-
 use maglev_plant::{ModalScheme, SpanModel};
 
 /// Arguments of `host-sim modal`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Scenario file (TOML).
-    pub scenario: PathBuf,
-    /// Override a scenario field, e.g. `--set guideway.modes=40` (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    pub sets: Vec<String>,
+    /// The scenario file and its `--set` overrides.
+    #[command(flatten)]
+    pub input: super::scenario_args::ScenarioArgs,
 }
 
 /// Run the subcommand: print one line per mode.
 pub fn execute(args: Args) -> anyhow::Result<()> {
-    let s = crate::scenario::load(&args.scenario, &args.sets)?;
+    let s = args.input.load()?;
     let g = &s.guideway;
     let model = SpanModel::new(
         g.span_length_m,

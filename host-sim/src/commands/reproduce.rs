@@ -14,11 +14,11 @@ use anyhow::{Result, anyhow};
 use maglev_scenario::{GuidewayLoadForm, ValidScenario};
 
 use crate::batch::{NotRun, default_jobs, run_many_until};
+use crate::commands::sweep::parse_speeds;
 use crate::output::outdir::OutDir;
 use crate::output::{RunExit, Status};
-use crate::runner::interrupt::Interrupt;
-use crate::commands::sweep::parse_speeds;
 use crate::report::{Block, Findings, Report, markdown};
+use crate::runner::interrupt::Interrupt;
 use crate::studies::{self, COMFORT_MPS2, Plan, ResultSet, Vehicle, history};
 
 /// Arguments of `host-sim reproduce`.

@@ -23,8 +23,9 @@ use crate::runner::{self, LinkSpec, Mode, RealtimeOptions, RunOptions, RunResult
 /// Arguments of `host-sim run`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Scenario TOML (e.g. `hil-configs/ems-mg.toml`).
-    pub scenario: PathBuf,
+    /// The scenario file and its `--set` overrides.
+    #[command(flatten)]
+    pub input: super::scenario_args::ScenarioArgs,
     /// `inproc`, `iceoryx2`, `can:<iface>` or `can-loopback`. With `controller.loop = paper`
     /// only `inproc` is accepted (the plant closes the loop itself; no controller runs).
     #[arg(long, default_value = "inproc")]
@@ -43,9 +44,6 @@ pub struct Args {
     /// summary records every outcome either way.
     #[arg(long, value_enum, value_delimiter = ',')]
     pub fail_on: Vec<Outcome>,
-    /// Override a scenario field by its TOML path, e.g. `--set speed_kmh=450`.
-    #[arg(long = "set")]
-    pub sets: Vec<String>,
     /// A controller process is already running (iceoryx2 / CAN): do not start one.
     #[arg(long)]
     pub external_controller: bool,
@@ -127,15 +125,20 @@ fn live_tuner(
     }
     let inbox = std::sync::Arc::new(ParamInbox::default());
     opts.live_params = Some(inbox.clone());
-    let tuner = Tuner::new(args.scenario.clone(), args.sets.clone(), scenario, inbox)?;
+    let tuner = Tuner::new(
+        args.input.scenario.clone(),
+        args.input.sets.clone(),
+        scenario,
+        inbox,
+    )?;
     Ok(std::sync::Arc::new(tuner))
 }
 
 /// Run the subcommand.
 pub fn execute(args: Args) -> Result<()> {
     let mut opts = run_options(&args)?;
-    let scenario = crate::scenario::load(&args.scenario, &args.sets)?;
-    let inputs = [args.scenario.as_path()];
+    let scenario = args.input.load()?;
+    let inputs = [args.input.scenario.as_path()];
     if let Some(log) = &args.can_log {
         check_output_file("--can-log", log, &inputs)?;
     }
@@ -220,8 +223,8 @@ fn run_options(args: &Args) -> Result<RunOptions> {
     Ok(RunOptions {
         link,
         mode,
-        scenario_path: Some(args.scenario.clone()),
-        sets: args.sets.clone(),
+        scenario_path: Some(args.input.scenario.clone()),
+        sets: args.input.sets.clone(),
         service: args.service.clone(),
         external_controller: args.external_controller,
         controller_exe: None,

@@ -21,17 +21,15 @@ use crate::runner::interrupt::Interrupt;
 /// Arguments of `host-sim sweep`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Scenario TOML.
-    pub scenario: PathBuf,
+    /// The scenario file and its `--set` overrides.
+    #[command(flatten)]
+    pub input: super::scenario_args::ScenarioArgs,
     /// Speeds `start:stop:step` [km/h], e.g. `150:600:10`.
     #[arg(long, default_value = "150:600:10")]
     pub speeds: String,
     /// Output directory.
     #[arg(long)]
     pub out: PathBuf,
-    /// Override a scenario field by its TOML path (repeatable).
-    #[arg(long = "set")]
-    pub sets: Vec<String>,
     /// Parallel runs (default: the number of cores).
     #[arg(long)]
     pub jobs: Option<usize>,
@@ -220,10 +218,10 @@ fn append_row(file: &mut std::fs::File, row: &[String]) -> Result<()> {
 
 /// Run the subcommand.
 pub fn execute(args: Args) -> Result<()> {
-    let base = crate::scenario::load(&args.scenario, &args.sets)?;
+    let base = args.input.load()?;
     let speeds = parse_speeds(&args.speeds)?;
     let list = scenarios(&base, &speeds)?;
-    let inputs = [args.scenario.as_path()];
+    let inputs = [args.input.scenario.as_path()];
     let out = if args.resume {
         OutDir::reuse(&args.out, SWEEP_FILES, &inputs)?
     } else {

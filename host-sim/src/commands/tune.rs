@@ -33,11 +33,9 @@ pub use procedure::{
 /// Arguments of `host-sim tune`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Scenario TOML.
-    pub scenario: PathBuf,
-    /// Override a scenario field by its TOML path (repeatable).
-    #[arg(long = "set")]
-    pub sets: Vec<String>,
+    /// The scenario file and its `--set` overrides.
+    #[command(flatten)]
+    pub input: super::scenario_args::ScenarioArgs,
     /// Running speed of the tuning runs [km/h] (Section 6.1: 600).
     #[arg(long, default_value_t = 600.0)]
     pub speed_kmh: f64,
@@ -185,7 +183,7 @@ fn print_relay(report: &TuneReport, o: &TuneOptions) {
 
 /// Run the subcommand.
 pub fn execute(args: Args) -> Result<()> {
-    let base = crate::scenario::load(&args.scenario, &args.sets)?.with_paper_law(); // tunes Eq. 5
+    let base = args.input.load()?.with_paper_law(); // tunes Eq. 5
     let o = args.options()?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create `{}`", args.out.display()))?;

@@ -17,22 +17,20 @@ use plotters::prelude::*;
 /// Arguments of `host-sim wind`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Scenario TOML (its `[wind]` table and `seed` are used).
-    pub scenario: PathBuf,
+    /// The scenario file and its `--set` overrides.
+    #[command(flatten)]
+    pub input: super::scenario_args::ScenarioArgs,
     /// Length of the series written to wind.csv [s]; default: the scenario's run length.
     #[arg(long = "duration-s", allow_hyphen_values = true)]
     pub duration_s: Option<f64>,
     /// Output directory (created if missing).
     #[arg(long)]
     pub out: PathBuf,
-    /// Override a field by its TOML path, e.g. `--set wind.mean_speed_mps=25`.
-    #[arg(long = "set")]
-    pub sets: Vec<String>,
 }
 
 /// Run the subcommand.
 pub fn execute(args: Args) -> Result<()> {
-    let scenario = crate::scenario::load(&args.scenario, &args.sets)?;
+    let scenario = args.input.load()?;
     let duration_s = args.duration_s.unwrap_or_else(|| scenario.duration_s());
     if !(duration_s.is_finite() && duration_s > 0.0 && duration_s <= 1e5) {
         bail!("--duration-s = {duration_s} is invalid: allowed 0 < duration <= 1e5 s");

@@ -205,6 +205,11 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     ));
     std::fs::write(&partial, bytes)
         .with_context(|| format!("cannot write `{}`", partial.display()))?;
-    std::fs::rename(&partial, path)
-        .with_context(|| format!("cannot rename `{}` to `{}`", partial.display(), path.display()))
+    std::fs::rename(&partial, path).with_context(|| {
+        format!(
+            "cannot rename `{}` to `{}`",
+            partial.display(),
+            path.display()
+        )
+    })
 }

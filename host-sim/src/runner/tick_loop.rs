@@ -263,4 +263,3 @@ fn exchange<P: Pacing>(
         Err(e) => Err(format!("tick {tick}: {e}")),
     }
 }
-
