@@ -11,10 +11,14 @@ use maglev_plant::{Recording, Retention};
 struct Count(u64);
 
 impl TickSink for Count {
-    fn start(&mut self, _recording: &Recording) -> Result<(), String> {
+    fn start(&mut self, _recording: &Recording) -> Result<(), maglev_host_sim::runner::SinkError> {
         Ok(())
     }
-    fn tick(&mut self, _row: &[f64], _record: &TickRecord) -> Result<(), String> {
+    fn tick(
+        &mut self,
+        _row: &[f64],
+        _record: &TickRecord,
+    ) -> Result<(), maglev_host_sim::runner::SinkError> {
         self.0 += 1;
         Ok(())
     }

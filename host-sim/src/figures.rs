@@ -66,9 +66,14 @@ pub fn line_chart(
     let name = path
         .file_name()
         .ok_or_else(|| anyhow!("{}: not a file name", path.display()))?;
+    // Unique per call (two writers of one figure never share a temporary file); the name
+    // keeps the extension, which picks the image format.
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let partial = path.with_file_name(format!(
-        "{}{}",
+        "{}{}-{n}.{}",
         crate::output::outdir::PARTIAL_PREFIX,
+        std::process::id(),
         name.to_string_lossy()
     ));
     draw(&partial, &chart)?;

@@ -38,6 +38,7 @@ pub use options::{LinkSpec, Mode, RealtimeOptions, RunOptions};
 pub use pacing::pin_thread_to_cpu;
 use pacing::{AffinityGuard, Lockstep, Pacing, Realtime};
 use progress::Progress;
+pub use tick_loop::TickError;
 use tick_loop::{RestartState, TickLoop, run_ticks};
 
 /// What one tick left behind.
@@ -119,26 +120,40 @@ pub fn planned_ticks(s: &Scenario) -> u64 {
     }
 }
 
+/// Why a [`TickSink`] could not take a tick; the run ends with it (what was written is kept).
+#[derive(Debug, thiserror::Error)]
+pub enum SinkError {
+    /// The sink's outputs could not be opened.
+    #[error("{0:#}")]
+    Open(anyhow::Error),
+    /// The background writer is gone (its own error is reported when the run ends).
+    #[error("the output writer stopped (see the error after the run)")]
+    WriterStopped,
+    /// Another sink's error.
+    #[error(transparent)]
+    Other(Box<dyn std::error::Error + Send + Sync>),
+}
+
 /// Where the finished ticks of a run go.
 pub trait TickSink {
     /// Once before the first tick: the plant's recording, holding row 0 (t = 0, before any
     /// command) as its [`Recording::last_row`](maglev_plant::Recording::last_row).
-    fn start(&mut self, recording: &Recording) -> Result<(), String>;
+    fn start(&mut self, recording: &Recording) -> Result<(), SinkError>;
     /// One finished tick: the recording's row at its end and what the tick left behind.
     /// An error (e.g. the disk is full) ends the run with that error.
-    fn tick(&mut self, row: &[f64], record: &TickRecord) -> Result<(), String>;
+    fn tick(&mut self, row: &[f64], record: &TickRecord) -> Result<(), SinkError>;
     /// How often (every n-th tick, 0 = never) the sink wants the link's counters
     /// ([`Self::link_stats`]); asked once before the first tick.
     fn link_stats_every(&self) -> u64 {
         0
     }
     /// The link's counters after `record`'s tick (runs with a link only).
-    fn link_stats(&mut self, _record: &TickRecord, _stats: &LinkStats) -> Result<(), String> {
+    fn link_stats(&mut self, _record: &TickRecord, _stats: &LinkStats) -> Result<(), SinkError> {
         Ok(())
     }
     /// A live parameter change took effect at `tick` (its command is the first computed with
     /// it; `--live-params`).
-    fn parameter_change(&mut self, _tick: u64, _change: &ParamChange) -> Result<(), String> {
+    fn parameter_change(&mut self, _tick: u64, _change: &ParamChange) -> Result<(), SinkError> {
         Ok(())
     }
 }
@@ -149,10 +164,10 @@ pub trait TickSink {
 pub struct DiscardSink;
 
 impl TickSink for DiscardSink {
-    fn start(&mut self, _recording: &Recording) -> Result<(), String> {
+    fn start(&mut self, _recording: &Recording) -> Result<(), SinkError> {
         Ok(())
     }
-    fn tick(&mut self, _row: &[f64], _record: &TickRecord) -> Result<(), String> {
+    fn tick(&mut self, _row: &[f64], _record: &TickRecord) -> Result<(), SinkError> {
         Ok(())
     }
 }
@@ -162,10 +177,10 @@ impl TickSink for DiscardSink {
 struct InMemory(Vec<TickRecord>);
 
 impl TickSink for InMemory {
-    fn start(&mut self, _recording: &Recording) -> Result<(), String> {
+    fn start(&mut self, _recording: &Recording) -> Result<(), SinkError> {
         Ok(())
     }
-    fn tick(&mut self, _row: &[f64], record: &TickRecord) -> Result<(), String> {
+    fn tick(&mut self, _row: &[f64], record: &TickRecord) -> Result<(), SinkError> {
         self.0.push(*record);
         Ok(())
     }
@@ -322,15 +337,18 @@ fn run_inner(
     let restart = tl.restart;
     drop(progress);
 
+    // The run's error as the message summary.json carries: the tick loop's, else the link's
+    // at shutdown.
+    let mut error = end.error.take().map(|e| e.to_string());
     let mut link_stats = LinkStats::default();
     if let Some(mut l) = link.take() {
         link_stats = l.stats();
         link_stats.peer_deaths += restart.deaths;
         link_stats.controller_restarts += restart.restarts;
         if let Err(e) = l.shutdown()
-            && end.error.is_none()
+            && error.is_none()
         {
-            end.error = Some(e.to_string());
+            error = Some(e.to_string());
         }
     }
     Ok(RunResult {
@@ -348,7 +366,7 @@ fn run_inner(
         mode: opts.mode,
         lateness,
         service,
-        error: end.error,
+        error,
         stopped_by_event: end.stopped_by_event,
         interrupted: end.interrupted,
         safety_trip_tick: end.safety_trip_tick,

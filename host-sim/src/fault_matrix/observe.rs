@@ -4,7 +4,7 @@
 use maglev_plant::Recording;
 use maglev_shared::status::command;
 
-use crate::runner::{TickRecord, TickSink};
+use crate::runner::{SinkError, TickRecord, TickSink};
 
 /// Status bits that mean the controller's safety logic acted (as the runner's trip figure).
 pub const SAFETY_BITS: u32 = command::ANY_FAULT | command::HOLDING | command::SAFE_RAMP;
@@ -23,11 +23,11 @@ pub struct StatusTrace {
 }
 
 impl TickSink for StatusTrace {
-    fn start(&mut self, _recording: &Recording) -> Result<(), String> {
+    fn start(&mut self, _recording: &Recording) -> Result<(), SinkError> {
         Ok(())
     }
 
-    fn tick(&mut self, _row: &[f64], record: &TickRecord) -> Result<(), String> {
+    fn tick(&mut self, _row: &[f64], record: &TickRecord) -> Result<(), SinkError> {
         self.status.push(record.command.status);
         // Late, or an older tick's command the amplifiers kept (can-loopback holds in place).
         self.held

@@ -15,7 +15,7 @@ use super::params::ParamChange;
 use super::{LiveError, LiveOptions, LiveServer, LiveStats};
 use crate::link::LinkStats;
 use crate::output::topics;
-use crate::runner::{TickRecord, TickSink};
+use crate::runner::{SinkError, TickRecord, TickSink};
 
 /// Messages queued to the publisher at most (also the number of pooled row buffers).
 const QUEUE: usize = 256;
@@ -161,13 +161,13 @@ impl<'a> LiveSink<'a> {
 }
 
 impl TickSink for LiveSink<'_> {
-    fn start(&mut self, recording: &Recording) -> Result<(), String> {
+    fn start(&mut self, recording: &Recording) -> Result<(), SinkError> {
         self.inner.start(recording)?;
         self.open(recording.names(), recording.cols.count)
-            .map_err(|e| e.to_string())
+            .map_err(|e| SinkError::Other(Box::new(e)))
     }
 
-    fn tick(&mut self, row: &[f64], record: &TickRecord) -> Result<(), String> {
+    fn tick(&mut self, row: &[f64], record: &TickRecord) -> Result<(), SinkError> {
         self.inner.tick(row, record)?;
         if record.sample.tick % self.decimation == 0 {
             self.offer_tick(row, record);
@@ -179,7 +179,7 @@ impl TickSink for LiveSink<'_> {
         topics::LINK_EVERY_TICKS
     }
 
-    fn parameter_change(&mut self, tick: u64, change: &ParamChange) -> Result<(), String> {
+    fn parameter_change(&mut self, tick: u64, change: &ParamChange) -> Result<(), SinkError> {
         self.inner.parameter_change(tick, change)?;
         // Rare and small: sent whenever a client is connected, dropped (and counted) only when
         // the queue is full.
@@ -190,7 +190,7 @@ impl TickSink for LiveSink<'_> {
         Ok(())
     }
 
-    fn link_stats(&mut self, record: &TickRecord, stats: &LinkStats) -> Result<(), String> {
+    fn link_stats(&mut self, record: &TickRecord, stats: &LinkStats) -> Result<(), SinkError> {
         self.inner.link_stats(record, stats)?;
         if self.subscribed() {
             self.send(Msg::Link {

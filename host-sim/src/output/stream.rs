@@ -20,7 +20,7 @@ use super::plots::MinMax;
 use super::topics;
 use crate::link::LinkStats;
 use crate::live::params::ParamChange;
-use crate::runner::{TickRecord, TickSink};
+use crate::runner::{SinkError, TickRecord, TickSink};
 
 /// Rows per chunk handed to the writer thread.
 const CHUNK_ROWS: usize = 256;
@@ -208,11 +208,11 @@ impl Streamer {
     }
 
     /// Queue one row (`record`: the tick that ended at it; None for row 0).
-    pub fn push_row(&mut self, row: &[f64], record: Option<&TickRecord>) -> Result<(), String> {
+    pub fn push_row(&mut self, row: &[f64], record: Option<&TickRecord>) -> Result<(), SinkError> {
         self.push(row, record)
     }
 
-    fn push(&mut self, row: &[f64], record: Option<&TickRecord>) -> Result<(), String> {
+    fn push(&mut self, row: &[f64], record: Option<&TickRecord>) -> Result<(), SinkError> {
         self.cur
             .values
             .extend_from_slice(&row[..self.width.min(row.len())]);
@@ -223,19 +223,18 @@ impl Streamer {
         Ok(())
     }
 
-    fn send(&mut self) -> Result<(), String> {
+    fn send(&mut self) -> Result<(), SinkError> {
         let next = self
             .free
             .as_ref()
             .and_then(|f| f.try_recv().ok())
             .unwrap_or_else(|| Chunk::new(self.width));
         let full = std::mem::replace(&mut self.cur, next);
-        let stopped = || "the output writer stopped (see the error after the run)".to_string();
         self.tx
             .as_ref()
-            .ok_or_else(stopped)?
+            .ok_or(SinkError::WriterStopped)?
             .send(full)
-            .map_err(|_| stopped())
+            .map_err(|_| SinkError::WriterStopped)
     }
 
     /// Hand over the last rows, wait for the writer and return the complete temporary files.
@@ -253,29 +252,29 @@ impl Streamer {
         let done = handle
             .join()
             .map_err(|_| anyhow!("the output writer thread panicked"))??;
-        sent.map_err(|e| anyhow!(e))?;
+        sent?;
         Ok(done)
     }
 }
 
 impl TickSink for Streamer {
-    fn start(&mut self, recording: &Recording) -> Result<(), String> {
+    fn start(&mut self, recording: &Recording) -> Result<(), SinkError> {
         self.open(&recording.cols, recording.names())
-            .map_err(|e| format!("{e:#}"))?;
+            .map_err(SinkError::Open)?;
         self.push(recording.last_row(), None)
     }
-    fn tick(&mut self, row: &[f64], record: &TickRecord) -> Result<(), String> {
+    fn tick(&mut self, row: &[f64], record: &TickRecord) -> Result<(), SinkError> {
         self.push(row, Some(record))
     }
     fn link_stats_every(&self) -> u64 {
         topics::LINK_EVERY_TICKS
     }
-    fn link_stats(&mut self, record: &TickRecord, stats: &LinkStats) -> Result<(), String> {
+    fn link_stats(&mut self, record: &TickRecord, stats: &LinkStats) -> Result<(), SinkError> {
         // Pushed after the tick's row, so it belongs to the current chunk (or the next one).
         self.cur.links.push((*record, *stats));
         Ok(())
     }
-    fn parameter_change(&mut self, tick: u64, c: &ParamChange) -> Result<(), String> {
+    fn parameter_change(&mut self, tick: u64, c: &ParamChange) -> Result<(), SinkError> {
         self.cur.changes.push((tick, c.name.clone(), c.old, c.new));
         Ok(())
     }

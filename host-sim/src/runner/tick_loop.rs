@@ -5,11 +5,11 @@
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
 
-use maglev_plant::Plant;
+use maglev_plant::{Plant, PlantError};
 use maglev_shared::{CommandSample, SensorSample};
 
 use super::pacing::Pacing;
-use super::{TickRecord, TickSink};
+use super::{SinkError, TickRecord, TickSink};
 use crate::link::{ControllerLink, LinkError};
 use crate::live::params::ParamInbox;
 
@@ -49,11 +49,59 @@ pub(super) struct RestartState {
     pub(super) restarts: u64,
 }
 
+/// Why the tick loop ended early with an error (the run keeps what was recorded).
+#[derive(Debug, thiserror::Error)]
+pub enum TickError {
+    /// The sink could not start (its outputs could not be opened).
+    #[error(transparent)]
+    SinkStart(SinkError),
+    /// The sink could not take a tick.
+    #[error("tick {tick}: {source}")]
+    Sink {
+        /// The tick.
+        tick: u64,
+        /// What the sink said.
+        source: SinkError,
+    },
+    /// The link failed.
+    #[error("tick {tick}: {source}")]
+    Link {
+        /// The tick.
+        tick: u64,
+        /// What the link said.
+        source: LinkError,
+    },
+    /// No command in time where the pacing does not reuse one (lockstep: the peer is dead).
+    #[error(transparent)]
+    NoCommand(LinkError),
+    /// The link refused a live parameter change.
+    #[error("tick {tick}: live parameter {name}: {source}")]
+    Param {
+        /// The tick it was to take effect.
+        tick: u64,
+        /// The parameter's path.
+        name: String,
+        /// What the link said.
+        source: LinkError,
+    },
+    /// Live parameters in the paper loop form (no controller takes part).
+    #[error("live parameters: the paper loop form has no controller to tune")]
+    ParamsWithoutController,
+    /// The plant could not advance.
+    #[error("tick {tick}: {source}")]
+    Plant {
+        /// The tick.
+        tick: u64,
+        /// What the plant said.
+        source: PlantError,
+    },
+}
+
 /// How the tick loop ended.
 #[derive(Default)]
 pub(super) struct LoopEnd {
     pub(super) ticks: u64,
-    pub(super) error: Option<String>,
+    pub(super) error: Option<TickError>,
     pub(super) stopped_by_event: bool,
     pub(super) interrupted: bool,
     pub(super) safety_trip_tick: Option<u64>,
@@ -67,7 +115,7 @@ const SAFETY_BITS: u32 = maglev_shared::status::command::TRIP;
 pub(super) fn run_ticks<P: Pacing>(tl: &mut TickLoop<'_>, pacing: &mut P) -> LoopEnd {
     let mut end = LoopEnd::default();
     if let Err(e) = tl.sink.start(tl.plant.recording()) {
-        end.error = Some(e);
+        end.error = Some(TickError::SinkStart(e));
         return end;
     }
     let mut last_cmd = CommandSample::zeroed(tl.magnets);
@@ -117,8 +165,8 @@ pub(super) fn run_ticks<P: Pacing>(tl: &mut TickLoop<'_>, pacing: &mut P) -> Loo
         last_cmd = command;
         let report = match tl.plant.advance() {
             Ok(r) => r,
-            Err(e) => {
-                end.error = Some(format!("tick {tick}: {e}"));
+            Err(source) => {
+                end.error = Some(TickError::Plant { tick, source });
                 break;
             }
         };
@@ -139,17 +187,17 @@ pub(super) fn run_ticks<P: Pacing>(tl: &mut TickLoop<'_>, pacing: &mut P) -> Loo
             || tl.plant.is_finished()
             || end.ticks == tl.ticks_planned;
         if (end.ticks % tl.record_every == 0 || last)
-            && let Err(e) = tl.sink.tick(tl.plant.recording().last_row(), &record)
+            && let Err(source) = tl.sink.tick(tl.plant.recording().last_row(), &record)
         {
-            end.error = Some(format!("tick {tick}: {e}"));
+            end.error = Some(TickError::Sink { tick, source });
             break;
         }
         if let Some(l) = tl.link.as_deref()
             && stats_every > 0
             && tick % stats_every == 0
-            && let Err(e) = tl.sink.link_stats(&record, &l.stats())
+            && let Err(source) = tl.sink.link_stats(&record, &l.stats())
         {
-            end.error = Some(format!("tick {tick}: {e}"));
+            end.error = Some(TickError::Sink { tick, source });
             break;
         }
         if report.stop {
@@ -165,19 +213,27 @@ pub(super) fn run_ticks<P: Pacing>(tl: &mut TickLoop<'_>, pacing: &mut P) -> Loo
 
 /// Hand the live parameter changes queued since the last tick to the link, before tick `tick`'s
 /// sample (so its command is the first computed with them), and to the sink.
-fn apply_param_changes(tl: &mut TickLoop<'_>, inbox: &ParamInbox, tick: u64) -> Result<(), String> {
+fn apply_param_changes(
+    tl: &mut TickLoop<'_>,
+    inbox: &ParamInbox,
+    tick: u64,
+) -> Result<(), TickError> {
     let Some(changes) = inbox.take() else {
         return Ok(());
     };
     let Some(link) = tl.link.as_deref_mut() else {
-        return Err("live parameters: the paper loop form has no controller to tune".into());
+        return Err(TickError::ParamsWithoutController);
     };
     for c in &changes {
         link.apply_params(c, tick)
-            .map_err(|e| format!("tick {tick}: live parameter {}: {e}", c.name))?;
+            .map_err(|source| TickError::Param {
+                tick,
+                name: c.name.clone(),
+                source,
+            })?;
         tl.sink
             .parameter_change(tick, c)
-            .map_err(|e| format!("tick {tick}: {e}"))?;
+            .map_err(|source| TickError::Sink { tick, source })?;
     }
     Ok(())
 }
@@ -195,18 +251,18 @@ fn link_command<P: Pacing>(
     (tick, tick_start): (u64, Instant),
     pacing: &P,
     link_name: &str,
-) -> Result<Option<CommandSample>, String> {
+) -> Result<Option<CommandSample>, TickError> {
     use crate::faults::RestartStep;
     let mut tick_start = tick_start;
     match faults.restart(sample.tick) {
         Some(RestartStep::Kill) if !r.killed => {
             link.kill_controller()
-                .map_err(|e| format!("tick {tick}: {e}"))?;
+                .map_err(|source| TickError::Link { tick, source })?;
             r.killed = true;
         }
         Some(RestartStep::Start) if r.killed => {
             link.restart_controller()
-                .map_err(|e| format!("tick {tick}: {e}"))?;
+                .map_err(|source| TickError::Link { tick, source })?;
             // The tick's command is due a period after the new controller agreed (lockstep
             // time stands still meanwhile; in realtime this tick is late, and counted).
             tick_start = Instant::now();
@@ -235,7 +291,7 @@ fn link_command<P: Pacing>(
             r.deaths += 1;
             Ok(None)
         }
-        Err(e) => Err(format!("tick {tick}: {e}")),
+        Err(source) => Err(TickError::Link { tick, source }),
     }
 }
 
@@ -248,18 +304,17 @@ fn exchange<P: Pacing>(
     tick_start: Instant,
     pacing: &P,
     link_name: &str,
-) -> Result<Option<CommandSample>, String> {
+) -> Result<Option<CommandSample>, TickError> {
     let got = link
         .send(sample)
         .and_then(|()| link.receive(sample.tick, pacing.command_deadline(tick, tick_start)));
     match got {
         Ok(Some(c)) => Ok(Some(c)),
         Ok(None) if pacing.reuses_late_command(tick) => Ok(None),
-        Ok(None) => Err(LinkError::PeerDead {
+        Ok(None) => Err(TickError::NoCommand(LinkError::PeerDead {
             link: link_name.to_string(),
             detail: format!("no command for tick {} in time", sample.tick),
-        }
-        .to_string()),
-        Err(e) => Err(format!("tick {tick}: {e}")),
+        })),
+        Err(source) => Err(TickError::Link { tick, source }),
     }
 }
