@@ -11,6 +11,5 @@ pub mod reproduce;
 pub mod run;
 pub mod scenario_args;
 pub mod sweep;
-pub mod sweep_report;
 pub mod tune;
 pub mod wind;

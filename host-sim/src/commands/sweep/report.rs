@@ -6,7 +6,8 @@
 
 use maglev_scenario::Scenario;
 
-use super::sweep::{SweepSummary, columns, curve};
+use super::summary::SweepSummary;
+use super::table::{columns, curve};
 use crate::report::{Block, Figure, Finding, Findings, Report, Section, Table, Verdict};
 
 /// The ride-comfort line of the a_v,max figure [m/s²] (0.05 g).

@@ -1,7 +1,7 @@
 //! `host-sim sweep`: one scenario over a range of speeds, in parallel, with a progress bar.
-//! Writes `DIR/sweep.csv` (one row per speed: the [`Metrics`] figures as columns, appended as
+//! Writes `DIR/sweep.csv` (one row per speed: the `Metrics` figures as columns, appended as
 //! each point finishes, sorted by speed at the end), the a_v,max–v (Fig. 11) and a_max–v
-//! (Fig. 12) plots, `REPORT.md` and a self-contained `report.html` ([`super::sweep_report`]),
+//! (Fig. 12) plots, `REPORT.md` and a self-contained `report.html` ([`report`]),
 //! and `summary.json` last (`ok`, `failed` or `interrupted`, points done).
 //! SIGINT/SIGTERM stop the queue: finished points stay in `sweep.csv`, and `--resume` runs only
 //! the speeds it lacks.
@@ -9,7 +9,6 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
-use maglev_plant::Metrics;
 use maglev_scenario::{Scenario, ValidScenario};
 
 use crate::batch::{PointResult, default_jobs, run_many_with};
@@ -17,6 +16,14 @@ use crate::figures::{Reference, Series, line_chart};
 use crate::output::outdir::OutDir;
 use crate::output::{RunExit, Status};
 use crate::runner::interrupt::Interrupt;
+
+mod report;
+mod summary;
+mod table;
+
+pub use summary::SweepSummary;
+use table::append_row;
+pub use table::{columns, curve, read_rows, row, write_csv, write_rows};
 
 /// Arguments of `host-sim sweep`.
 #[derive(clap::Args, Debug)]
@@ -86,94 +93,6 @@ pub fn parse_speeds(s: &str) -> Result<Vec<f64>> {
     Ok((0..n).map(|i| a + i as f64 * st).collect())
 }
 
-/// The CSV header of a sweep: the speed, every figure of [`Metrics`] (in its declaration
-/// order), then the events, contact, ticks, wall time and error.
-pub fn columns() -> Vec<&'static str> {
-    let mut v = vec!["speed_kmh"];
-    v.extend_from_slice(Metrics::FIGURES);
-    v.extend(["events", "contact", "ticks", "wall_s", "error"]);
-    v
-}
-
-/// One CSV row for a run.
-pub fn row(speed_kmh: f64, r: &Result<PointResult>) -> Vec<String> {
-    let mut v = vec![format!("{speed_kmh}")];
-    match r {
-        Ok(p) => {
-            let m = &p.metrics;
-            v.extend(m.figures().iter().map(|(_, x)| format!("{x:.6e}")));
-            v.extend([
-                format!("{}", m.events.len()),
-                format!("{}", m.contact()),
-                format!("{}", m.ticks),
-                format!("{:.3}", p.wall_s),
-                p.error.clone().unwrap_or_default(),
-            ]);
-        }
-        Err(e) => {
-            v.extend(std::iter::repeat_n(String::new(), columns().len() - 2));
-            v.push(format!("{e:#}"));
-        }
-    }
-    v
-}
-
-/// The rows of an existing `sweep.csv` (for `--resume`): its header must be [`columns`].
-pub fn read_rows(path: &Path) -> Result<Vec<Vec<String>>> {
-    let mut r = csv::ReaderBuilder::new()
-        .flexible(true)
-        .from_path(path)
-        .with_context(|| format!("--resume: cannot read `{}`", path.display()))?;
-    let header: Vec<String> = r.headers()?.iter().map(String::from).collect();
-    if header != columns() {
-        bail!(
-            "--resume: `{}` has other columns than this version writes",
-            path.display()
-        );
-    }
-    let width = header.len();
-    // A row cut short by a kill is dropped (and its point runs again).
-    Ok(r.records()
-        .filter_map(|rec| rec.ok())
-        .filter(|rec| rec.len() == width && rec[0].parse::<f64>().is_ok())
-        .map(|rec| rec.iter().map(String::from).collect())
-        .collect())
-}
-
-/// Write a sweep CSV of in-memory results (the reproduction's tables).
-pub fn write_csv(path: &Path, speeds: &[f64], results: &[Result<PointResult>]) -> Result<()> {
-    let mut w = csv::Writer::from_path(path)
-        .with_context(|| format!("cannot write `{}`", path.display()))?;
-    w.write_record(columns())?;
-    for (v, r) in speeds.iter().zip(results) {
-        w.write_record(row(*v, r))?;
-    }
-    w.flush()?;
-    Ok(())
-}
-
-/// Write a sweep CSV (header and rows) atomically.
-pub fn write_rows(dir: &OutDir, rows: &[Vec<String>]) -> Result<PathBuf> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record(columns())?;
-    for r in rows {
-        w.write_record(r)?;
-    }
-    let bytes = w.into_inner().map_err(|e| anyhow!("sweep.csv: {e}"))?;
-    dir.write_atomic("sweep.csv", &bytes)
-}
-
-/// Points (speed, figure) of the successful rows.
-pub fn curve(rows: &[Vec<String>], figure: &str) -> Vec<(f64, f64)> {
-    let Some(col) = columns().iter().position(|c| *c == figure) else {
-        return Vec::new();
-    };
-    rows.iter()
-        .filter(|r| r.last().is_some_and(|e| e.is_empty()))
-        .filter_map(|r| Some((r[0].parse().ok()?, r.get(col)?.parse().ok()?)))
-        .collect()
-}
-
 /// Speed sweep of `base`: one scenario per speed.
 pub fn scenarios(base: &Scenario, speeds: &[f64]) -> Result<Vec<ValidScenario>> {
     speeds
@@ -184,36 +103,6 @@ pub fn scenarios(base: &Scenario, speeds: &[f64]) -> Result<Vec<ValidScenario>> 
             Ok(s.validate()?)
         })
         .collect()
-}
-
-/// `summary.json` of a sweep (written last).
-#[derive(Debug, serde::Serialize)]
-pub struct SweepSummary {
-    /// `ok` (every point ran without error), `failed` (some points failed) or `interrupted`.
-    pub status: Status,
-    /// Scenario name.
-    pub scenario: String,
-    /// Speeds planned.
-    pub points_planned: u64,
-    /// Points in sweep.csv.
-    pub points_done: u64,
-    /// Points whose row carries an error.
-    pub points_failed: u64,
-    /// Points taken over from an earlier sweep.csv (`--resume`).
-    pub points_resumed: u64,
-    /// Wall time of this invocation [s].
-    pub wall_s: f64,
-}
-
-/// A line appended to sweep.csv as a point finishes (flushed at once).
-fn append_row(file: &mut std::fs::File, row: &[String]) -> Result<()> {
-    use std::io::Write as _;
-    let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record(row)?;
-    let bytes = w.into_inner().map_err(|e| anyhow!("sweep.csv: {e}"))?;
-    file.write_all(&bytes)?;
-    file.flush()?;
-    Ok(())
 }
 
 /// Run the subcommand.
@@ -301,7 +190,7 @@ pub fn execute(args: Args) -> Result<()> {
         wall_s: start.elapsed().as_secs_f64(),
     };
     if plots.is_ok() {
-        let report = super::sweep_report::build(&base, &speeds, &rows, &summary);
+        let report = report::build(&base, &speeds, &rows, &summary);
         crate::report::write(&report, out.path(), "REPORT.md")?;
     }
     let json = serde_json::to_string_pretty(&summary)? + "\n";
