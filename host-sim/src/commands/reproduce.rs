@@ -11,12 +11,13 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow};
-use maglev_scenario::{GuidewayLoadForm, ValidScenario};
+use maglev_scenario::{GuidewayLoadForm, LawForm, ValidScenario};
 
 use crate::batch::{default_jobs, run_many};
+use crate::campaign::cpu::process_cpu_s;
 use crate::commands::sweep::parse_speeds;
 use crate::report::{Block, Findings, Report, markdown};
-use crate::studies::{self, COMFORT_MPS2, Plan, ResultSet, Vehicle, history};
+use crate::studies::{self, COMFORT_MPS2, Plan, ResultSet, Vehicle};
 
 /// Arguments of `host-sim reproduce`.
 #[derive(clap::Args, Debug)]
@@ -43,10 +44,17 @@ pub struct Args {
 
 /// The scenarios and grids of the arguments.
 fn plan(args: &Args) -> Result<Plan> {
+    let load_as_shipped =
+        |v: Vehicle| crate::scenario::load(&args.configs.join(v.config_file()), &args.sets);
     // The paper's studies run the paper's law (Eq. 5), whatever the shipped default is.
-    let load = |v: Vehicle| {
-        crate::scenario::load(&args.configs.join(v.config_file()), &args.sets)
-            .map(|s| s.with_paper_law().into_inner())
+    let load = |v: Vehicle| load_as_shipped(v).map(|s| s.with_paper_law().into_inner());
+    // The gap-law section runs the gap law with the scenario's estimator and designed gains.
+    let load_gap = |v: Vehicle| {
+        load_as_shipped(v).map(|s| {
+            let mut s = s.into_inner();
+            s.controller.law = LawForm::Gap;
+            s
+        })
     };
     let speeds = if args.quick {
         "150:600:50"
@@ -62,6 +70,8 @@ fn plan(args: &Args) -> Result<Plan> {
         ems: load(Vehicle::EmsMg)?,
         eds: load(Vehicle::EdsMg)?,
         tr06: load(Vehicle::Tr06)?,
+        ems_gap: load_gap(Vehicle::EmsMg)?,
+        eds_gap: load_gap(Vehicle::EdsMg)?,
         speeds_kmh: parse_speeds(speeds)?,
         winds_mps,
         quick: args.quick,
@@ -107,6 +117,14 @@ fn preamble(plan: &Plan, runs: &ResultSet, jobs: usize, sim_wall_s: f64) -> Vec<
     blocks
 }
 
+/// A job's scenario, validated (the error names the scenario).
+fn validated(j: &studies::Job) -> Result<ValidScenario> {
+    j.scenario
+        .clone()
+        .validate()
+        .map_err(|e| anyhow!("{}: {e}", j.scenario.name))
+}
+
 /// Run every study and write the report.
 pub fn execute(args: Args) -> Result<()> {
     let start = Instant::now();
@@ -114,21 +132,23 @@ pub fn execute(args: Args) -> Result<()> {
         .with_context(|| format!("cannot create `{}`", args.out.display()))?;
     let plan = plan(&args)?;
     let jobs_n = args.jobs.unwrap_or_else(default_jobs).max(1);
-    let studies = studies::paper();
-    let jobs = studies::jobs(&studies, &plan);
-    let scenarios: Vec<ValidScenario> = jobs
+    let studies = studies::all();
+    let batches = studies::batches(&studies, &plan);
+    let scenarios: Vec<Vec<ValidScenario>> = batches
         .iter()
-        .map(|j| {
-            j.scenario
-                .clone()
-                .validate()
-                .map_err(|e| anyhow!("{}: {e}", j.scenario.name))
-        })
+        .map(|b| b.jobs.iter().map(validated).collect::<Result<_>>())
         .collect::<Result<_>>()?;
-    let keep = history::columns(&studies::histories(&studies));
-    let keep: Vec<&str> = keep.iter().map(String::as_str).collect();
-    eprintln!("reproduce: {} runs on {} jobs", scenarios.len(), jobs_n);
-    let results = run_many(&scenarios, &keep, jobs_n, "reproduce");
+    let n: usize = scenarios.iter().map(Vec::len).sum();
+    eprintln!(
+        "reproduce: {n} runs in {} batches on {jobs_n} jobs",
+        batches.len()
+    );
+    let (mut jobs, mut results) = (Vec::new(), Vec::new());
+    for (b, s) in batches.into_iter().zip(&scenarios) {
+        let keep: Vec<&str> = b.keep.iter().map(String::as_str).collect();
+        results.extend(run_many(s, &keep, jobs_n, "reproduce"));
+        jobs.extend(b.jobs);
+    }
     let sim_wall_s = start.elapsed().as_secs_f64();
     let runs = ResultSet::new(jobs, results);
     let outcomes = studies
@@ -137,7 +157,7 @@ pub fn execute(args: Args) -> Result<()> {
         .collect::<Result<Vec<_>>>()?;
     let (sections, findings) = studies::assemble(&studies, outcomes);
     let findings = Findings {
-        title: "The paper's claims and this run's findings".into(),
+        title: "The paper's claims and this run's findings (rows \"Gap law\": the gap-holding law against issue 10's targets)".into(),
         rows: findings,
     };
     println!("{}", markdown::findings(&findings).trim_end());
@@ -153,10 +173,12 @@ pub fn execute(args: Args) -> Result<()> {
     };
     let written = crate::report::write(&report, &args.out, "REPORT.md")?;
     let failed = runs.failures().len();
+    let cpu_s = process_cpu_s();
     println!(
-        "reproduce: {} runs ({failed} failed) in {:.1} s; wrote {} and {}",
+        "reproduce: {} runs ({failed} failed) in {:.1} s wall, {cpu_s:.1} CPU-s ({:.2} runs per CPU-second); wrote {} and {}",
         runs.runs.len(),
         start.elapsed().as_secs_f64(),
+        runs.runs.len() as f64 / cpu_s.max(1e-9),
         written.markdown.display(),
         written.html.display()
     );

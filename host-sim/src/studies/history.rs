@@ -15,6 +15,10 @@ pub enum History {
     Span1MidDisp,
     /// Gap of magnet `k` (1-based) [m] (NOTES #8).
     Gap(usize),
+    /// Car displacement u_v + d_k θ_v at magnet `k` (1-based) [m], + up (the bound's track).
+    MagnetDisp(usize),
+    /// Levitation force G_k of magnet `k` (1-based) [N] (Eq. 2).
+    Force(usize),
 }
 
 impl History {
@@ -23,12 +27,24 @@ impl History {
         (1..=MAX_MAGNETS).map(History::Gap)
     }
 
+    /// Every magnet's displacement, `MagnetDisp(1)` to `MagnetDisp(MAX_MAGNETS)`.
+    pub fn magnet_disps() -> impl Iterator<Item = History> {
+        (1..=MAX_MAGNETS).map(History::MagnetDisp)
+    }
+
+    /// Every magnet's force, `Force(1)` to `Force(MAX_MAGNETS)`.
+    pub fn forces() -> impl Iterator<Item = History> {
+        (1..=MAX_MAGNETS).map(History::Force)
+    }
+
     /// The recording column holding it.
     pub fn column(self) -> String {
         match self {
             History::CarAccel => "ddu_v_mps2".into(),
             History::Span1MidDisp => "span1_mid_disp_m".into(),
             History::Gap(k) => format!("gap{k}_m"),
+            History::MagnetDisp(k) => format!("u_magnet{k}_m"),
+            History::Force(k) => format!("force{k}_n"),
         }
     }
 }

@@ -10,8 +10,14 @@
 //! **Adding a study** is one new file `studies/<name>.rs` holding a unit struct that implements
 //! [`Study`] (jobs + evaluate + a unit test on a synthetic [`ResultSet`]), plus its line in
 //! [`paper`] (and `mod <name>;` below). If it needs runs of a new kind, add a [`RunKind`] variant.
+//!
+//! The paper's studies run the paper's law (Eq. 5); [`gap_law`] runs the gap-holding law
+//! (`controller.law = "gap"`) on the same grids beside it (issue 10 item 6). Its runs are kinds
+//! of their own ([`RunKind::paper_study`] is false), so the paper studies' verdicts stay about
+//! the paper: [`ResultSet::ok`] and [`ResultSet::ok_of`] see only the paper studies' runs.
 
 mod chi;
+pub mod gap_law;
 mod histories;
 pub mod history;
 mod no_wind;
@@ -107,6 +113,34 @@ pub enum RunKind {
     History,
     /// 600 km/h, U = 15 m/s, over LQR weights χ.
     Chi,
+    /// Gap law, no wind, over the speed grid.
+    GapNoWind,
+    /// Gap law, U = 15 m/s, over the speed grid (forces, gaps and magnet displacements kept).
+    GapWind15,
+    /// Gap law, U = 40 m/s, over the speed grid.
+    GapWind40,
+    /// Paper law (PID only), U = 40 m/s, over the speed grid (no paper study runs it).
+    PaperWind40,
+    /// Gap law, U = 15 m/s, at the history speeds (x = speed), gaps kept.
+    GapHistory,
+    /// Paper law (PID only), U = 15 m/s, at the history speeds (x = speed), gaps kept.
+    PaperHistory,
+}
+
+impl RunKind {
+    /// Whether the paper's studies run it (false: the gap-law section's runs, paper-law
+    /// comparison runs included).
+    pub fn paper_study(self) -> bool {
+        !matches!(
+            self,
+            RunKind::GapNoWind
+                | RunKind::GapWind15
+                | RunKind::GapWind40
+                | RunKind::PaperWind40
+                | RunKind::GapHistory
+                | RunKind::PaperHistory
+        )
+    }
 }
 
 /// One run a study needs.
@@ -125,12 +159,16 @@ pub struct Job {
 /// What the studies run on: the vehicles' scenarios and the grids.
 #[derive(Clone, Debug)]
 pub struct Plan {
-    /// EMS-MG scenario (with `--set` applied).
+    /// EMS-MG scenario (with `--set` applied), on the paper's law.
     pub ems: Scenario,
-    /// EDS-MG scenario.
+    /// EDS-MG scenario, on the paper's law.
     pub eds: Scenario,
-    /// TR06 scenario.
+    /// TR06 scenario, on the paper's law.
     pub tr06: Scenario,
+    /// EMS-MG scenario on the gap-holding law (the shipped estimator and designed gains).
+    pub ems_gap: Scenario,
+    /// EDS-MG scenario on the gap-holding law.
+    pub eds_gap: Scenario,
     /// Speed grid of the speed studies [km/h].
     pub speeds_kmh: Vec<f64>,
     /// Mean wind speeds of the wind-speed study [m/s].
@@ -149,6 +187,15 @@ impl Plan {
         }
     }
 
+    /// The gap-law scenario of `vehicle` (TR06: its paper-law scenario; no study asks).
+    pub fn gap_scenario(&self, vehicle: Vehicle) -> &Scenario {
+        match vehicle {
+            Vehicle::EmsMg => &self.ems_gap,
+            Vehicle::EdsMg => &self.eds_gap,
+            Vehicle::Tr06 => &self.tr06,
+        }
+    }
+
     /// A job of `kind` for `vehicle` at abscissa `x`: the vehicle's scenario changed by `edit`.
     pub fn job(
         &self,
@@ -157,7 +204,28 @@ impl Plan {
         x: f64,
         edit: impl FnOnce(&mut Scenario),
     ) -> Job {
-        let mut scenario = self.scenario(vehicle).clone();
+        Self::make(kind, vehicle, x, self.scenario(vehicle), edit)
+    }
+
+    /// [`Plan::job`] on the vehicle's gap-law scenario.
+    pub fn gap_job(
+        &self,
+        kind: RunKind,
+        vehicle: Vehicle,
+        x: f64,
+        edit: impl FnOnce(&mut Scenario),
+    ) -> Job {
+        Self::make(kind, vehicle, x, self.gap_scenario(vehicle), edit)
+    }
+
+    fn make(
+        kind: RunKind,
+        vehicle: Vehicle,
+        x: f64,
+        base: &Scenario,
+        edit: impl FnOnce(&mut Scenario),
+    ) -> Job {
+        let mut scenario = base.clone();
         edit(&mut scenario);
         Job {
             kind,
@@ -217,17 +285,34 @@ impl ResultSet {
             .collect()
     }
 
-    /// Every successful run.
+    /// Every successful run of the paper's studies ([`RunKind::paper_study`]).
     pub fn ok(&self) -> impl Iterator<Item = &PointResult> {
-        self.runs.iter().filter_map(|r| r.result.as_ref().ok())
+        self.runs
+            .iter()
+            .filter(|r| r.job.kind.paper_study())
+            .filter_map(|r| r.result.as_ref().ok())
     }
 
-    /// Every successful run of `vehicle`, whatever its kind.
+    /// Every successful run of the paper's studies for `vehicle`, whatever its kind.
     pub fn ok_of(&self, vehicle: Vehicle) -> impl Iterator<Item = &PointResult> {
         self.runs
             .iter()
-            .filter(move |r| r.job.vehicle == vehicle)
+            .filter(move |r| r.job.vehicle == vehicle && r.job.kind.paper_study())
             .filter_map(|r| r.result.as_ref().ok())
+    }
+
+    /// Every successful run of one of `kinds` for `vehicle` (None: either vehicle).
+    pub fn ok_in<'a>(
+        &'a self,
+        kinds: &'a [RunKind],
+        vehicle: Option<Vehicle>,
+    ) -> impl Iterator<Item = (&'a Job, &'a PointResult)> {
+        self.runs
+            .iter()
+            .filter(move |r| {
+                kinds.contains(&r.job.kind) && vehicle.is_none_or(|v| v == r.job.vehicle)
+            })
+            .filter_map(|r| r.result.as_ref().ok().map(|p| (&r.job, p)))
     }
 
     /// One line per failed run: scenario, kind, abscissa, error.
@@ -275,6 +360,13 @@ pub trait Study {
     fn opens_report(&self) -> bool {
         false
     }
+
+    /// Its runs go in a batch of their own, keeping its histories on its runs only (the gap-law
+    /// studies: their force and displacement histories on every run would cost memory). The
+    /// others share one batch keeping the union of their histories.
+    fn own_batch(&self) -> bool {
+        false
+    }
 }
 
 /// The paper's studies, in the order of the findings table.
@@ -290,6 +382,43 @@ pub fn paper() -> Vec<Box<dyn Study>> {
         Box::new(histories::Histories),
         Box::new(stability::Stability),
     ]
+}
+
+/// Every study of `host-sim reproduce`: the paper's, then the gap law's beside them.
+pub fn all() -> Vec<Box<dyn Study>> {
+    let mut all = paper();
+    all.extend(gap_law::studies());
+    all
+}
+
+/// One batch of runs: jobs and the recording columns they keep.
+pub struct Batch {
+    /// The jobs, in study order.
+    pub jobs: Vec<Job>,
+    /// The columns kept as histories ([`history::columns`]).
+    pub keep: Vec<String>,
+}
+
+/// The batches of `studies`: the shared one (every study without [`Study::own_batch`], the
+/// union of their histories), then one per study with its own; empty batches are left out.
+pub fn batches(studies: &[Box<dyn Study>], plan: &Plan) -> Vec<Batch> {
+    let (own, shared): (Vec<_>, Vec<_>) = studies.iter().partition(|s| s.own_batch());
+    let batch = |group: &[&Box<dyn Study>]| {
+        let mut hs: Vec<History> = Vec::new();
+        for h in group.iter().flat_map(|s| s.histories()) {
+            if !hs.contains(&h) {
+                hs.push(h);
+            }
+        }
+        Batch {
+            jobs: group.iter().flat_map(|s| s.jobs(plan)).collect(),
+            keep: history::columns(&hs),
+        }
+    };
+    std::iter::once(batch(&shared))
+        .chain(own.iter().map(|s| batch(&[*s])))
+        .filter(|b| !b.jobs.is_empty())
+        .collect()
 }
 
 /// Every study's jobs, in study order.

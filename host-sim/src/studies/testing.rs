@@ -12,16 +12,14 @@ use crate::report::Verdict;
 /// The shipped scenarios on the quick grids.
 pub fn plan() -> Plan {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../hil-configs");
-    let load = |v: Vehicle| {
-        crate::scenario::load(&dir.join(v.config_file()), &[])
-            .unwrap()
-            .with_paper_law()
-            .into_inner()
-    };
+    let load_gap = |v: Vehicle| crate::scenario::load(&dir.join(v.config_file()), &[]).unwrap();
+    let load = |v: Vehicle| load_gap(v).with_paper_law().into_inner();
     Plan {
         ems: load(Vehicle::EmsMg),
         eds: load(Vehicle::EdsMg),
         tr06: load(Vehicle::Tr06),
+        ems_gap: load_gap(Vehicle::EmsMg).into_inner(),
+        eds_gap: load_gap(Vehicle::EdsMg).into_inner(),
         speeds_kmh: vec![150.0, 300.0, 450.0, 600.0],
         winds_mps: vec![0.0, 10.0, 20.0, 30.0, 40.0],
         quick: true,
