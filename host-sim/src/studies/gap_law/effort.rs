@@ -99,7 +99,7 @@ impl Study for Effort {
             max_y(&lqr[0]),
             max_y(&lqr[1])
         );
-        section.paragraph(text.clone());
+        section.paragraph(text);
         let finding = Finding {
             figure: "Gap law: effort (cf. Fig. 19)".into(),
             claim: "the force the gap law asks of the magnets beyond the weight".into(),

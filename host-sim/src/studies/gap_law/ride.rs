@@ -13,6 +13,8 @@ use super::{
     WINDS_MPS, band_m, gap_job,
 };
 use crate::analysis::{Gains, linear_stability};
+use crate::batch::PointResult;
+use crate::commands::sweep::write_csv;
 use crate::figures::{Series, figure};
 use crate::report::Figure;
 use crate::studies::{
@@ -33,28 +35,53 @@ fn wind_label(i: usize) -> String {
     }
 }
 
-/// One vehicle's figure: a_v,max against speed, both laws, every wind.
-fn figure_of(v: Vehicle, runs: &ResultSet, out: &Path) -> Result<Figure> {
-    let a_v = |p: &crate::batch::PointResult| p.metrics.a_v_max_mps2;
-    let mut series = Vec::new();
-    for (law, kinds) in [("gap law", GRID), ("paper law", PAPER)] {
-        for (i, kind) in kinds.into_iter().enumerate() {
-            let label = format!("{law}, {}", wind_label(i));
-            series.push(Series::new(label, runs.curve(kind, v, a_v)));
-        }
-    }
+/// The stem of a grid kind's sweep CSV.
+const CSV_STEMS: [&str; 3] = ["nowind", "u15", "u40"];
+
+/// One vehicle's figures: a_v,max against speed, both laws, every wind; and the gap law alone
+/// (its curves sit under the paper law's at the first figure's scale).
+fn figures_of(v: Vehicle, runs: &ResultSet, out: &Path) -> Result<[Figure; 2]> {
+    let a_v = |p: &PointResult| p.metrics.a_v_max_mps2;
+    let curves = |law: &str, kinds: [RunKind; 3]| {
+        kinds
+            .into_iter()
+            .enumerate()
+            .map(|(i, kind)| {
+                Series::new(
+                    format!("{law}, {}", wind_label(i)),
+                    runs.curve(kind, v, a_v),
+                )
+            })
+            .collect::<Vec<_>>()
+    };
+    let gap = curves("gap law", GRID);
+    let both: Vec<Series> = curves("gap law", GRID)
+        .into_iter()
+        .chain(curves("paper law", PAPER))
+        .collect();
+    let comfort = comfort_line();
+    let (y, x) = ("a_v,max [m/s²]", "v [km/h]");
     let file = format!("gaplaw-av-v-{}.png", v.stem());
     let title = format!("{}: a_v,max against speed, gap law and paper law", v.name());
-    let comfort = comfort_line();
-    figure(
-        out,
-        &file,
-        &title,
-        "v [km/h]",
-        "a_v,max [m/s²]",
-        &series,
-        Some(&comfort),
-    )
+    let f_both = figure(out, &file, &title, x, y, &both, Some(&comfort))?;
+    let file = format!("gaplaw-av-v-{}-gap.png", v.stem());
+    let title = format!("{}: a_v,max against speed, gap law", v.name());
+    let f_gap = figure(out, &file, &title, x, y, &gap, Some(&comfort))?;
+    Ok([f_both, f_gap])
+}
+
+/// Each vehicle's gap-law grid runs as sweep CSVs, `sweep-gaplaw-{nowind,u15,u40}-<vehicle>.csv`.
+fn write_csvs(runs: &ResultSet, out: &Path) -> Result<()> {
+    for v in Vehicle::COMPARED {
+        for (kind, stem) in GRID.into_iter().zip(CSV_STEMS) {
+            let pts = runs.points(kind, v);
+            let xs: Vec<f64> = pts.iter().map(|(x, _)| *x).collect();
+            let res: Vec<Result<PointResult>> = pts.iter().map(|(_, p)| Ok((*p).clone())).collect();
+            let path = out.join(format!("sweep-gaplaw-{stem}-{}.csv", v.stem()));
+            write_csv(&path, &xs, &res)?;
+        }
+    }
+    Ok(())
 }
 
 /// The targets of the issue, judged on the gap-law runs.
@@ -182,13 +209,15 @@ impl Study for Ride {
              an exact flux loop, gains designed by `host-sim design`) with the shipped estimator \
              (accelerometer and gaps, no plant truth) and no LQR actuator; the paper-law curves are the \
              paper studies' runs (PID of Eq. 5, plant-truth state) at the same points, U = 40 m/s \
-             run here. \"No wind\" is the paper's: no aerodynamic force at all.",
+             run here. \"No wind\" is the paper's: no aerodynamic force at all. The runs are in \
+             `sweep-gaplaw-{nowind,u15,u40}-<vehicle>.csv`.",
         );
-        let figs = Vehicle::COMPARED
-            .iter()
-            .map(|v| figure_of(*v, runs, out))
-            .collect::<Result<Vec<_>>>()?;
+        let mut figs = Vec::new();
+        for v in Vehicle::COMPARED {
+            figs.extend(figures_of(v, runs, out)?);
+        }
         section.figures(figs);
+        write_csvs(runs, out)?;
         for v in Vehicle::COMPARED {
             let gap = Extremes::select(runs, &GRID, Some(v), f64::INFINITY);
             let paper = Extremes::select(runs, &PAPER, Some(v), f64::INFINITY);
