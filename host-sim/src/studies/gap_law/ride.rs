@@ -17,6 +17,7 @@ use crate::batch::PointResult;
 use crate::commands::sweep::write_csv;
 use crate::figures::{Series, figure};
 use crate::report::Figure;
+use crate::studies::stats::{mean, ratios};
 use crate::studies::{
     Finding, Job, Outcome, Plan, ResultSet, RunKind, Section, Study, Vehicle, Verdict, comfort_line,
 };
@@ -221,15 +222,28 @@ impl Study for Ride {
         for v in Vehicle::COMPARED {
             let gap = Extremes::select(runs, &GRID, Some(v), f64::INFINITY);
             let paper = Extremes::select(runs, &PAPER, Some(v), f64::INFINITY);
+            let a_v = |kind| runs.curve(kind, v, |p| p.metrics.a_v_max_mps2);
+            let calm = a_v(RunKind::GapNoWind);
+            let wind_ratio = |kind| {
+                mean(
+                    &ratios(&a_v(kind), &calm)
+                        .iter()
+                        .map(|r| r.1)
+                        .collect::<Vec<_>>(),
+                )
+            };
             section.paragraph(format!(
                 "{}: gap law gaps {}, a_v,max up to {:.3} m/s², {} contacts, {} trips in {} runs; \
-                 paper law gaps {}, a_v,max up to {:.3} m/s², {} contacts, {} trips in {} runs.",
+                 its a_v,max at U = 15 / 40 m/s is {:.3} / {:.3} × the calm one on average. \
+                 Paper law gaps {}, a_v,max up to {:.3} m/s², {} contacts, {} trips in {} runs.",
                 v.name(),
                 gap.gaps_mm(),
                 gap.a_v_max_mps2,
                 gap.contacts,
                 gap.trips,
                 gap.runs,
+                wind_ratio(RunKind::GapWind15),
+                wind_ratio(RunKind::GapWind40),
                 paper.gaps_mm(),
                 paper.a_v_max_mps2,
                 paper.contacts,
