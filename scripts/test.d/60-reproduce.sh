@@ -31,7 +31,7 @@ check "no failed runs" "! grep -q 'runs failed' $out/REPORT.md"
 # The gap-law section: its findings rows (computed verdicts, some of which differ today), the
 # 600 km/h table of both laws and the bound's table with its LP cost.
 for row in "Gap law: safety" "Gap law: ride" "Gap law: EDS-MG" "Gap law: EMS-MG" "Gap law: EDS-MG stabilised" \
-           "Gap law: effort" "Gap law: bound" "Gap law: histories"; do
+           "Gap law: effort (cf. Fig. 19)" "Gap law: bound" "Gap law: histories"; do
   check "findings row '$row'" "grep -q \"^| $row |\" $out/REPORT.md"
 done
 check "600 km/h table: paper law and gap law rows" "grep -q '| EMS-MG | paper law (PID, Eq. 5) |' $out/REPORT.md && grep -q '| EDS-MG | gap law |' $out/REPORT.md"
