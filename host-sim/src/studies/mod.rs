@@ -402,8 +402,11 @@ pub struct Batch {
 /// The batches of `studies`: the shared one (every study without [`Study::own_batch`], the
 /// union of their histories), then one per study with its own; empty batches are left out.
 pub fn batches(studies: &[Box<dyn Study>], plan: &Plan) -> Vec<Batch> {
-    let (own, shared): (Vec<_>, Vec<_>) = studies.iter().partition(|s| s.own_batch());
-    let batch = |group: &[&Box<dyn Study>]| {
+    let (own, shared): (Vec<&dyn Study>, Vec<&dyn Study>) = studies
+        .iter()
+        .map(|s| s.as_ref())
+        .partition(|s| s.own_batch());
+    let batch = |group: &[&dyn Study]| {
         let mut hs: Vec<History> = Vec::new();
         for h in group.iter().flat_map(|s| s.histories()) {
             if !hs.contains(&h) {

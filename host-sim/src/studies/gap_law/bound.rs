@@ -72,7 +72,7 @@ pub fn track(p: &PointResult) -> Result<Track, String> {
         .collect::<Result<Vec<Vec<f64>>, String>>()?;
     Ok(Track {
         step_s: s.sim.control_period_s,
-        positions_m: s.vehicle.magnet_positions_m.iter().copied().collect(),
+        positions_m: s.vehicle.magnet_positions_m.to_vec(),
         rail_m,
     })
 }

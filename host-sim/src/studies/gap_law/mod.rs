@@ -113,7 +113,7 @@ impl Extremes {
         let mut e = Extremes {
             gap_min_m: f64::INFINITY,
             gap_max_m: f64::NEG_INFINITY,
-            a_v_max_mps2: f64::NAN,
+            a_v_max_mps2: f64::NEG_INFINITY,
             a_v_at_kmh: f64::NAN,
             contacts: 0,
             trips: 0,
@@ -124,7 +124,8 @@ impl Extremes {
             let m = &p.metrics;
             e.gap_min_m = e.gap_min_m.min(m.gap_min_m);
             e.gap_max_m = e.gap_max_m.max(m.gap_max_m);
-            if !(m.a_v_max_mps2 <= e.a_v_max_mps2) {
+            // a NaN figure (a run that did not compute it) is the worst and stays
+            if m.a_v_max_mps2.is_nan() || m.a_v_max_mps2 > e.a_v_max_mps2 {
                 e.a_v_max_mps2 = m.a_v_max_mps2;
                 e.a_v_at_kmh = v;
             }
@@ -132,6 +133,9 @@ impl Extremes {
             e.trips += usize::from(p.safety_trip_s.is_some());
             e.errors += usize::from(p.error.is_some());
             e.runs += 1;
+        }
+        if e.runs == 0 {
+            e.a_v_max_mps2 = f64::NAN;
         }
         e
     }
@@ -183,6 +187,13 @@ mod tests {
         assert_eq!((e.contacts, e.trips, e.errors, e.runs), (1, 1, 0, 2));
         assert!(!e.within(band_m(0.02)), "27 mm is outside 15–25 mm");
         assert!(!Extremes::of([]).within(band_m(0.02)), "no runs: not held");
+        assert!(Extremes::of([]).a_v_max_mps2.is_nan());
+        let nan = point(|m| m.a_v_max_mps2 = f64::NAN);
+        let e = Extremes::of([(150.0, &nan), (300.0, &a)]);
+        assert!(
+            e.a_v_max_mps2.is_nan(),
+            "a run without the figure fails the limit"
+        );
         let (lo, hi) = band_m(0.15);
         assert!((lo - 0.1125).abs() < 1e-12 && (hi - 0.1875).abs() < 1e-12);
     }
