@@ -75,7 +75,13 @@ fn plan(args: &Args) -> Result<Plan> {
         speeds_kmh: parse_speeds(speeds)?,
         winds_mps,
         quick: args.quick,
+        jobs: jobs(args),
     })
+}
+
+/// The parallel runs of the arguments (default: the number of cores).
+fn jobs(args: &Args) -> usize {
+    args.jobs.unwrap_or_else(default_jobs).max(1)
 }
 
 /// What was run (and what failed), before the findings.
@@ -131,7 +137,7 @@ pub fn execute(args: Args) -> Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create `{}`", args.out.display()))?;
     let plan = plan(&args)?;
-    let jobs_n = args.jobs.unwrap_or_else(default_jobs).max(1);
+    let jobs_n = plan.jobs;
     let studies = studies::all();
     let batches = studies::batches(&studies, &plan);
     let scenarios: Vec<Vec<ValidScenario>> = batches

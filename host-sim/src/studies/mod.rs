@@ -175,6 +175,8 @@ pub struct Plan {
     pub winds_mps: Vec<f64>,
     /// Coarse grids (`--quick`): also fewer tuning gains.
     pub quick: bool,
+    /// Threads a study may use for its own procedure (`--jobs`; the bound's LPs).
+    pub jobs: usize,
 }
 
 impl Plan {

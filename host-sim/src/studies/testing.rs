@@ -23,6 +23,7 @@ pub fn plan() -> Plan {
         speeds_kmh: vec![150.0, 300.0, 450.0, 600.0],
         winds_mps: vec![0.0, 10.0, 20.0, 30.0, 40.0],
         quick: true,
+        jobs: 2,
     }
 }
 

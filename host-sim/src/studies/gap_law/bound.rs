@@ -10,7 +10,7 @@ use std::path::Path;
 use anyhow::Result;
 
 use super::{BOUND_FACTOR, BOUND_SPEED_KMH, WINDS_MPS};
-use crate::batch::{PointResult, default_jobs};
+use crate::batch::PointResult;
 use crate::bound::{BoundOptions, Track, min_half_band};
 use crate::campaign::cpu::thread_cpu_s;
 use crate::figures::{Series, figure};
@@ -198,7 +198,7 @@ impl Study for Bound {
             "Gap-holding law: the EMS-MG's gap half-band against the rigid-car bound, U = {} m/s",
             WINDS_MPS[0]
         ));
-        let pts = points(runs, plan.quick, default_jobs());
+        let pts = points(runs, plan.quick, plan.jobs);
         let law: Vec<(f64, f64)> = pts.iter().map(|p| (p.speed_kmh, p.law_m * 1e3)).collect();
         let bound: Vec<(f64, f64)> = pts
             .iter()
