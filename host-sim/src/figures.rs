@@ -45,7 +45,9 @@ pub struct Reference {
     pub y: f64,
 }
 
-/// Draw `series` into a PNG at `path`.
+/// Draw `series` into a PNG at `path`, written under a temporary name
+/// ([`crate::output::outdir::PARTIAL_PREFIX`]) and renamed into place when complete, so an
+/// interrupted report never leaves half a figure.
 pub fn line_chart(
     path: &Path,
     title: &str,
@@ -54,6 +56,48 @@ pub fn line_chart(
     series: &[Series],
     reference: Option<&Reference>,
 ) -> Result<()> {
+    let chart = Chart {
+        title,
+        x_label,
+        y_label,
+        series,
+        reference,
+    };
+    let name = path
+        .file_name()
+        .ok_or_else(|| anyhow!("{}: not a file name", path.display()))?;
+    let partial = path.with_file_name(format!(
+        "{}{}",
+        crate::output::outdir::PARTIAL_PREFIX,
+        name.to_string_lossy()
+    ));
+    draw(&partial, &chart)?;
+    std::fs::rename(&partial, path).map_err(|e| {
+        anyhow!(
+            "cannot rename `{}` to `{}`: {e}",
+            partial.display(),
+            path.display()
+        )
+    })
+}
+
+/// What [`line_chart`] draws.
+struct Chart<'a> {
+    title: &'a str,
+    x_label: &'a str,
+    y_label: &'a str,
+    series: &'a [Series],
+    reference: Option<&'a Reference>,
+}
+
+fn draw(path: &Path, chart_spec: &Chart<'_>) -> Result<()> {
+    let Chart {
+        title,
+        x_label,
+        y_label,
+        series,
+        reference,
+    } = *chart_spec;
     let finite = |p: &&(f64, f64)| p.0.is_finite() && p.1.is_finite();
     let pts: Vec<(f64, f64)> = series
         .iter()

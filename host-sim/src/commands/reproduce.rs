@@ -3,20 +3,24 @@
 //! the paper's claim in one line, what this run found, and whether they agree (the verdicts are
 //! computed from the runs, not written in).
 //!
-//! This is only the orchestration: the studies (`crate::studies`) declare their jobs, the jobs
-//! run in one parallel batch (`crate::batch`), each study evaluates the result set into a section
-//! and findings, and `crate::report` renders them.
+//! This is only the orchestration: the studies (`crate::studies`: the paper's, then the gap law's
+//! beside them) declare their jobs, the jobs run in parallel batches (`crate::batch`; the paper
+//! studies share one, each gap-law study has its own, see `studies::batches`), each study
+//! evaluates the whole result set into a section and findings, and `crate::report` renders them.
 
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{Context, Result, anyhow};
+use anyhow::{Result, anyhow};
 use maglev_scenario::{GuidewayLoadForm, LawForm, ValidScenario};
 
-use crate::batch::{default_jobs, run_many};
+use crate::batch::{NotRun, default_jobs, run_many_until};
 use crate::campaign::cpu::process_cpu_s;
 use crate::commands::sweep::parse_speeds;
+use crate::output::outdir::OutDir;
+use crate::output::{RunExit, Status};
 use crate::report::{Block, Findings, Report, markdown};
+use crate::runner::interrupt::Interrupt;
 use crate::studies::{self, COMFORT_MPS2, Plan, ResultSet, Vehicle};
 
 /// Arguments of `host-sim reproduce`.
@@ -40,6 +44,45 @@ pub struct Args {
     /// Override a field of every scenario (repeatable), e.g. `--set guideway.modes=10`.
     #[arg(long = "set")]
     pub sets: Vec<String>,
+    /// Use a non-empty `--out`, removing the files `reproduce` writes there first (REPORT.md,
+    /// report.html, summary.json, its PNG and CSV files); nothing else is touched.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// `summary.json` of a reproduction, written last (the commit point): what ran, and whether
+/// the report beside it is complete.
+#[derive(Debug, serde::Serialize)]
+pub struct ReproduceSummary {
+    /// `ok` (every run finished, report written), `failed` (some runs failed; the report says
+    /// which) or `interrupted` (SIGINT/SIGTERM: no report, its findings would judge a part of
+    /// the grid).
+    pub status: Status,
+    /// Runs planned.
+    pub runs_planned: u64,
+    /// Runs that ran to their end (with or without an error).
+    pub runs_done: u64,
+    /// Runs that ended with an error (not counting runs the interrupt kept from starting).
+    pub runs_failed: u64,
+    /// Whether REPORT.md and report.html beside this summary belong to it.
+    pub report_written: bool,
+    /// Wall time [s].
+    pub wall_s: f64,
+}
+
+/// The files of a previous reproduction in `dir` (what `--force` may remove): the fixed names
+/// and every PNG and CSV there.
+fn own_files(dir: &std::path::Path) -> Vec<String> {
+    let mut own: Vec<String> = ["REPORT.md", "report.html", "summary.json"]
+        .map(String::from)
+        .to_vec();
+    if let Ok(entries) = std::fs::read_dir(dir) {
+        own.extend(entries.flatten().filter_map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            (name.ends_with(".png") || name.ends_with(".csv")).then_some(name)
+        }));
+    }
+    own
 }
 
 /// The scenarios and grids of the arguments.
@@ -75,13 +118,8 @@ fn plan(args: &Args) -> Result<Plan> {
         speeds_kmh: parse_speeds(speeds)?,
         winds_mps,
         quick: args.quick,
-        jobs: jobs(args),
+        jobs: args.jobs.unwrap_or_else(default_jobs).max(1),
     })
-}
-
-/// The parallel runs of the arguments (default: the number of cores).
-fn jobs(args: &Args) -> usize {
-    args.jobs.unwrap_or_else(default_jobs).max(1)
 }
 
 /// What was run (and what failed), before the findings.
@@ -123,19 +161,17 @@ fn preamble(plan: &Plan, runs: &ResultSet, jobs: usize, sim_wall_s: f64) -> Vec<
     blocks
 }
 
-/// A job's scenario, validated (the error names the scenario).
-fn validated(j: &studies::Job) -> Result<ValidScenario> {
-    j.scenario
-        .clone()
-        .validate()
-        .map_err(|e| anyhow!("{}: {e}", j.scenario.name))
-}
-
-/// Run every study and write the report.
+/// Run every study and write the report; `summary.json` last.
 pub fn execute(args: Args) -> Result<()> {
     let start = Instant::now();
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create `{}`", args.out.display()))?;
+    let inputs: Vec<PathBuf> = [Vehicle::EmsMg, Vehicle::EdsMg, Vehicle::Tr06]
+        .iter()
+        .map(|v| args.configs.join(v.config_file()))
+        .collect();
+    let input_refs: Vec<&std::path::Path> = inputs.iter().map(PathBuf::as_path).collect();
+    let own = own_files(&args.out);
+    let own: Vec<&str> = own.iter().map(String::as_str).collect();
+    let out = OutDir::prepare(&args.out, &own, args.force, &input_refs)?;
     let plan = plan(&args)?;
     let jobs_n = plan.jobs;
     let studies = studies::all();
@@ -145,6 +181,7 @@ pub fn execute(args: Args) -> Result<()> {
         .map(|b| b.jobs.iter().map(validated).collect::<Result<_>>())
         .collect::<Result<_>>()?;
     let n: usize = scenarios.iter().map(Vec::len).sum();
+    let interrupt = Interrupt::install()?;
     eprintln!(
         "reproduce: {n} runs in {} batches on {jobs_n} jobs",
         batches.len()
@@ -152,38 +189,53 @@ pub fn execute(args: Args) -> Result<()> {
     let (mut jobs, mut results) = (Vec::new(), Vec::new());
     for (b, s) in batches.into_iter().zip(&scenarios) {
         let keep: Vec<&str> = b.keep.iter().map(String::as_str).collect();
-        results.extend(run_many(s, &keep, jobs_n, "reproduce"));
+        results.extend(run_many_until(
+            s,
+            &keep,
+            jobs_n,
+            "reproduce",
+            &interrupt.flag(),
+        ));
         jobs.extend(b.jobs);
     }
     let sim_wall_s = start.elapsed().as_secs_f64();
     let runs = ResultSet::new(jobs, results);
-    let outcomes = studies
-        .iter()
-        .map(|s| s.evaluate(&plan, &runs, &args.out))
-        .collect::<Result<Vec<_>>>()?;
-    let (sections, findings) = studies::assemble(&studies, outcomes);
-    let findings = Findings {
-        title: "The paper's claims and this run's findings (rows \"Gap law\": the gap-holding law against issue 10's targets)".into(),
-        rows: findings,
+    let mut summary = ReproduceSummary {
+        status: Status::Ok,
+        runs_planned: runs.runs.len() as u64,
+        runs_done: runs.runs.iter().filter(|r| finished(&r.result)).count() as u64,
+        runs_failed: runs
+            .runs
+            .iter()
+            .filter(|r| r.result.as_ref().is_err_and(|e| !e.is::<NotRun>()))
+            .count() as u64,
+        report_written: false,
+        wall_s: sim_wall_s,
     };
-    println!("{}", markdown::findings(&findings).trim_end());
-    let report = Report {
-        title: "Reproduction of Yau's maglev/guideway/wind study".into(),
-        preamble: preamble(&plan, &runs, jobs_n, sim_wall_s),
-        findings: Some(findings),
-        sections,
-        footer: Some(format!(
-            "Total wall time {:.1} s.",
-            start.elapsed().as_secs_f64()
-        )),
-    };
-    let written = crate::report::write(&report, &args.out, "REPORT.md")?;
-    let failed = runs.failures().len();
+    if interrupt.raised() && summary.runs_done < summary.runs_planned {
+        summary.status = Status::Interrupted;
+        write_summary(&out, &summary)?;
+        return Err(RunExit::Interrupted {
+            done: summary.runs_done,
+            planned: summary.runs_planned,
+            unit: "runs",
+            dir: args.out.display().to_string(),
+        }
+        .into());
+    }
+    let written = write_report(&plan, &studies, &runs, &args.out, jobs_n, sim_wall_s, start)?;
+    summary.report_written = true;
+    summary.wall_s = start.elapsed().as_secs_f64();
+    let failed = summary.runs_failed;
+    if failed > 0 {
+        summary.status = Status::Failed;
+    }
+    write_summary(&out, &summary)?;
     let cpu_s = process_cpu_s();
     println!(
-        "reproduce: {} runs ({failed} failed) in {:.1} s wall, {cpu_s:.1} CPU-s ({:.2} runs per CPU-second); wrote {} and {}",
+        "reproduce: {} runs ({failed} failed) in {:.1} s wall, {cpu_s:.1} CPU-s ({:.2} runs per CPU-second); wrote {}, {} and summary.json",
         runs.runs.len(),
-        start.elapsed().as_secs_f64(),
+        summary.wall_s,
         runs.runs.len() as f64 / cpu_s.max(1e-9),
         written.markdown.display(),
         written.html.display()
@@ -195,4 +247,57 @@ pub fn execute(args: Args) -> Result<()> {
         ));
     }
     Ok(())
+}
+
+/// A job's scenario, validated (the error names the scenario).
+fn validated(j: &studies::Job) -> Result<ValidScenario> {
+    j.scenario
+        .clone()
+        .validate()
+        .map_err(|e| anyhow!("{}: {e}", j.scenario.name))
+}
+
+/// A run that reached its end (an error included), not one stopped by the interrupt or never
+/// started.
+fn finished(r: &Result<crate::batch::PointResult>) -> bool {
+    r.as_ref().is_ok_and(|p| !p.interrupted)
+}
+
+fn write_summary(out: &OutDir, summary: &ReproduceSummary) -> Result<()> {
+    let json = serde_json::to_string_pretty(summary)? + "\n";
+    out.write_atomic("summary.json", json.as_bytes())?;
+    Ok(())
+}
+
+/// Evaluate every study on the finished runs and write REPORT.md and report.html.
+fn write_report(
+    plan: &Plan,
+    studies: &[Box<dyn studies::Study>],
+    runs: &ResultSet,
+    dir: &std::path::Path,
+    jobs_n: usize,
+    sim_wall_s: f64,
+    start: Instant,
+) -> Result<crate::report::Written> {
+    let outcomes = studies
+        .iter()
+        .map(|s| s.evaluate(plan, runs, dir))
+        .collect::<Result<Vec<_>>>()?;
+    let (sections, findings) = studies::assemble(studies, outcomes);
+    let findings = Findings {
+        title: "The paper's claims and this run's findings (rows \"Gap law\": the gap-holding law against issue 10's targets)".into(),
+        rows: findings,
+    };
+    println!("{}", markdown::findings(&findings).trim_end());
+    let report = Report {
+        title: "Reproduction of Yau's maglev/guideway/wind study".into(),
+        preamble: preamble(plan, runs, jobs_n, sim_wall_s),
+        findings: Some(findings),
+        sections,
+        footer: Some(format!(
+            "Total wall time {:.1} s.",
+            start.elapsed().as_secs_f64()
+        )),
+    };
+    crate::report::write(&report, dir, "REPORT.md")
 }
