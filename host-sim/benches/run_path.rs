@@ -11,7 +11,10 @@
 //! tick from a replica of the runner's loop timed phase by phase (sense, link + controller,
 //! apply, plant advance, bookkeeping), plus the wind and irregularity lookups on the car's path
 //! timed alone (the plant now samples them once per plant step, inside `advance`).
-//! Medians, not means: the machine is shared.
+//! Medians, not means: the machine is shared. Also prints the plant's corrector iteration
+//! counts, and a digest of every recorded value's bits and of every command, so an
+//! optimisation that claims to keep the numbers bit for bit can be checked against a run of
+//! the code before it.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -140,6 +143,45 @@ fn lookups(s: &Scenario, plant: &Plant) -> anyhow::Result<(f64, f64)> {
     Ok((wind_ns, t.elapsed().as_nanos() as f64 / n as f64))
 }
 
+/// FNV-1a over 64-bit words.
+fn fnv(hash: u64, word: u64) -> u64 {
+    let mut h = hash;
+    for b in word.to_le_bytes() {
+        h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+/// Digest of a run: every recorded value's bits, column by column, and every command's
+/// voltages (the controller's view of the same plant).
+fn digest(r: &maglev_host_sim::runner::RunResult) -> u64 {
+    let mut h = 0xcbf2_9ce4_8422_2325;
+    for col in r.plant.recording().columns() {
+        for v in col {
+            h = fnv(h, v.to_bits());
+        }
+    }
+    for rec in &r.records {
+        for v in rec.command.voltage_v.iter() {
+            h = fnv(h, v.to_bits() as u64);
+        }
+    }
+    h
+}
+
+/// Corrector iterations per plant step over the run: mean, max and a histogram (1..=8+).
+fn iterations(r: &maglev_host_sim::runner::RunResult) -> String {
+    let it = r.plant.recording().column("iterations").unwrap_or(&[]);
+    let it = it.get(1..).unwrap_or(&[]);
+    let mut hist = [0usize; 8];
+    for v in it {
+        hist[(*v as usize).clamp(1, 8) - 1] += 1;
+    }
+    let mean = it.iter().sum::<f64>() / it.len().max(1) as f64;
+    let max = it.iter().copied().fold(0.0, f64::max);
+    format!("mean {mean:.3}, max {max}, histogram 1..8+ {hist:?}")
+}
+
 fn bench(name: &str, reps: usize) -> anyhow::Result<()> {
     let sets = ["wind.enabled=true", "irregularity.enabled=true"].map(String::from);
     let s = maglev_host_sim::scenario::load(&config(name), &sets)?;
@@ -147,15 +189,19 @@ fn bench(name: &str, reps: usize) -> anyhow::Result<()> {
     let mut walls = Vec::with_capacity(reps);
     let mut cpus = Vec::with_capacity(reps);
     let mut ticks = 0;
-    for _ in 0..reps {
+    let mut check = (0, String::new());
+    for rep in 0..reps {
         let cpu0 = thread_cpu_s();
         let r = run_scenario(&s, &opts)?;
         cpus.push(thread_cpu_s() - cpu0);
-        if let Some(e) = r.error {
+        if let Some(e) = &r.error {
             anyhow::bail!("{name}: {e}");
         }
         ticks = r.ticks;
         walls.push(r.wall_s);
+        if rep == 0 {
+            check = (digest(&r), iterations(&r));
+        }
     }
     let wall = median(walls.clone());
     let lo = walls.iter().copied().fold(f64::INFINITY, f64::min);
@@ -171,6 +217,10 @@ fn bench(name: &str, reps: usize) -> anyhow::Result<()> {
     println!(
         "        CPU of the whole call (plant set-up + tick loop): median {:.2} ms",
         median(cpus) * 1e3
+    );
+    println!(
+        "        corrector iterations per step: {}; digest of the recording and commands {:016x}",
+        check.1, check.0
     );
     let mut phases: Vec<[f64; 6]> = Vec::new();
     for _ in 0..reps.clamp(1, 7) {

@@ -23,6 +23,8 @@ use crate::state::CarState;
 pub(crate) struct Workspace {
     /// Trial end states of the active spans.
     pub trial: Vec<SpanState>,
+    /// The active spans' end states without the end load (A x₀ + b₀ f₀), once per step.
+    pub unforced: Vec<SpanState>,
     /// Modal loads of the active spans at the end of the step.
     pub load: Vec<Vec<f64>>,
     /// Span and local position of each magnet at the start and the end of the step.
@@ -61,6 +63,11 @@ impl Plant {
         let t1 = t0 + h;
         let active = self.locate_magnets(t0, t1);
         self.step_free_spans(&active);
+        for j in active.clone() {
+            let slot = j - active.start;
+            self.span
+                .unforced_step(&self.state.spans[j], &mut self.ws.unforced[slot]);
+        }
 
         let c0 = self.state.car;
         let mut car1 = c0.extrapolated(h);
@@ -161,7 +168,8 @@ impl Plant {
         }
     }
 
-    /// Trial end state of the active spans for the current force guesses `ws.g1` (Eq. 22).
+    /// Trial end state of the active spans for the current force guesses `ws.g1` (Eq. 22),
+    /// from their unforced parts `ws.unforced` (the same numbers as a full `step_into`).
     fn girder_trial(&mut self, active: &Range<usize>, aero: &AeroForces) {
         let k = self.p.k;
         let modes = self.span.modes();
@@ -188,8 +196,8 @@ impl Plant {
         }
         for j in active.clone() {
             let slot = j - active.start;
-            self.span.step_into(
-                &self.state.spans[j],
+            self.span.forced_step(
+                &self.ws.unforced[slot],
                 &self.ws.load[slot],
                 &mut self.ws.trial[slot],
             );
@@ -287,6 +295,7 @@ impl Workspace {
     pub fn sized(k: usize, modes: usize, active_max: usize, recording: &crate::Recording) -> Self {
         Self {
             trial: vec![SpanState::at_rest(modes); active_max],
+            unforced: vec![SpanState::at_rest(modes); active_max],
             load: vec![vec![0.0; modes]; active_max],
             span0: vec![None; k],
             span1: vec![None; k],

@@ -37,6 +37,8 @@ pub struct SpanModel {
     pub mass_per_m_kgpm: f64,
     /// ω_n = (nπ/L)² √(EI/m) [rad/s], n = 1.. (Eq. 21).
     pub omega_radps: Vec<f64>,
+    /// ω_n² [rad²/s²] (the stiffness term of Eq. 21, squared once here).
+    omega_sq: Vec<f64>,
     /// c/m [1/s] (Eq. 21; the same for every mode).
     pub damping_per_mass_ps: f64,
     /// Plant step h [s].
@@ -261,10 +263,12 @@ impl SpanModel {
                 _ => 0.0,
             })
             .collect();
+        let omega_sq = omega.iter().map(|w| w * w).collect();
         Ok(Self {
             length_m,
             mass_per_m_kgpm,
             omega_radps: omega,
+            omega_sq,
             damping_per_mass_ps: cm,
             step_s,
             scheme,
@@ -347,6 +351,38 @@ impl SpanModel {
         }
     }
 
+    /// The part of [`SpanModel::step_into`] that does not depend on the end load,
+    /// A x₀ + b₀ f₀, into `unforced` (q and q̇; its loads untouched). The iteration computes it
+    /// once per step and [`SpanModel::forced_step`] adds b₁ f₁ per trial load.
+    #[inline]
+    pub fn unforced_step(&self, state: &SpanState, unforced: &mut SpanState) {
+        let n = self.maps.len();
+        let (q0, v0, f0) = (&state.q_m[..n], &state.qd_mps[..n], &state.load_mps2[..n]);
+        let (q1, v1) = (&mut unforced.q_m[..n], &mut unforced.qd_mps[..n]);
+        for (i, m) in self.maps.iter().enumerate() {
+            q1[i] = m.a[0][0] * q0[i] + m.a[0][1] * v0[i] + m.b0[0] * f0[i];
+            v1[i] = m.a[1][0] * q0[i] + m.a[1][1] * v0[i] + m.b0[1] * f0[i];
+        }
+    }
+
+    /// [`SpanModel::step_into`] from its unforced part: x₁ = (A x₀ + b₀ f₀) + b₁ f₁, the same
+    /// sum in the same order, so the same numbers bit for bit.
+    #[inline]
+    pub fn forced_step(&self, unforced: &SpanState, load_end: &[f64], out: &mut SpanState) {
+        let n = self.maps.len();
+        let (u, w, f1) = (&unforced.q_m[..n], &unforced.qd_mps[..n], &load_end[..n]);
+        let (q1, v1, l1) = (
+            &mut out.q_m[..n],
+            &mut out.qd_mps[..n],
+            &mut out.load_mps2[..n],
+        );
+        for (i, m) in self.maps.iter().enumerate() {
+            q1[i] = u[i] + m.b1[0] * f1[i];
+            v1[i] = w[i] + m.b1[1] * f1[i];
+            l1[i] = f1[i];
+        }
+    }
+
     /// Advance an unloaded span in place (load zero at both ends of the step).
     #[inline]
     pub fn step_free(&self, state: &mut SpanState) {
@@ -397,16 +433,17 @@ impl SpanModel {
     /// vanish at mid-span); the even modes are left for [`SpanModel::catch_up_even`].
     #[inline]
     pub fn step_free_odd(&self, state: &mut SpanState) {
-        let mut n = 0;
-        while n < self.maps.len() {
-            let m = &self.maps[n];
-            let q = state.q_m[n];
-            let v = state.qd_mps[n];
-            let f0 = state.load_mps2[n];
-            state.q_m[n] = m.a[0][0] * q + m.a[0][1] * v + m.b0[0] * f0;
-            state.qd_mps[n] = m.a[1][0] * q + m.a[1][1] * v + m.b0[1] * f0;
-            state.load_mps2[n] = 0.0;
-            n += 2;
+        let n = self.maps.len();
+        let (q, v, f) = (
+            &mut state.q_m[..n],
+            &mut state.qd_mps[..n],
+            &mut state.load_mps2[..n],
+        );
+        for (i, m) in self.maps.iter().enumerate().step_by(2) {
+            let (q0, v0, f0) = (q[i], v[i], f[i]);
+            q[i] = m.a[0][0] * q0 + m.a[0][1] * v0 + m.b0[0] * f0;
+            v[i] = m.a[1][0] * q0 + m.a[1][1] * v0 + m.b0[1] * f0;
+            f[i] = 0.0;
         }
     }
 
@@ -466,8 +503,9 @@ impl SpanModel {
     /// Modal acceleration q̈_n = f_n − (c/m) q̇_n − ω_n² q_n from the modal equation (Eq. 21).
     #[inline]
     pub fn modal_acceleration(&self, state: &SpanState, n: usize) -> f64 {
-        let w = self.omega_radps[n];
-        state.load_mps2[n] - self.damping_per_mass_ps * state.qd_mps[n] - w * w * state.q_m[n]
+        state.load_mps2[n]
+            - self.damping_per_mass_ps * state.qd_mps[n]
+            - self.omega_sq[n] * state.q_m[n]
     }
 
     /// Mid-span deflection [m], and mid-span acceleration [m/s²] summed over all modes and over
@@ -475,20 +513,21 @@ impl SpanModel {
     #[inline]
     pub fn midspan(&self, state: &SpanState, f_limit_hz: f64) -> (f64, f64, f64) {
         let w_lim = 2.0 * core::f64::consts::PI * f_limit_hz;
+        let m = self.modes();
+        let (q, v, f) = (&state.q_m[..m], &state.qd_mps[..m], &state.load_mps2[..m]);
+        let (shape, w, w2) = (&self.mid_shape[..m], &self.omega_radps[..m], &self.omega_sq[..m]);
         let mut d = 0.0;
         let mut a = 0.0;
         let mut a_low = 0.0;
-        // odd modes only: sin(nπ/2) = 0 for even n
-        let mut n = 0;
-        while n < self.modes() {
-            let s = self.mid_shape[n];
-            d += s * state.q_m[n];
-            let acc = s * self.modal_acceleration(state, n);
+        // odd modes only: sin(nπ/2) = 0 for even n; the acceleration as in `modal_acceleration`
+        for n in (0..m).step_by(2) {
+            let s = shape[n];
+            d += s * q[n];
+            let acc = s * (f[n] - self.damping_per_mass_ps * v[n] - w2[n] * q[n]);
             a += acc;
-            if self.omega_radps[n] <= w_lim {
+            if w[n] <= w_lim {
                 a_low += acc;
             }
-            n += 2;
         }
         (d, a, a_low)
     }
