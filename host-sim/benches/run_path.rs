@@ -20,8 +20,10 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use maglev_host_sim::link::inproc;
-use maglev_host_sim::runner::{LinkSpec, RunOptions, TickRecord, run_scenario};
-use maglev_plant::Plant;
+use maglev_host_sim::runner::{
+    LinkSpec, RunOptions, TickRecord, TickSink, run_scenario, run_scenario_into,
+};
+use maglev_plant::{Plant, Recording, Retention};
 use maglev_scenario::{Scenario, ValidScenario};
 use maglev_wind::{Aerodynamics, WindField};
 
@@ -58,6 +60,33 @@ fn thread_cpu_s() -> f64 {
         return f64::NAN;
     }
     ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+/// Minor page faults of the calling thread so far (first touches of fresh memory: the kernel
+/// time they take is in the wall and CPU times, not in an instruction count).
+fn thread_minor_faults() -> i64 {
+    // SAFETY: an all-zero rusage is a valid value to be overwritten.
+    let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
+    // SAFETY: a valid `who` and a valid pointer to a rusage.
+    let rc = unsafe { libc::getrusage(libc::RUSAGE_THREAD, &mut ru) };
+    if rc != 0 {
+        return -1;
+    }
+    ru.ru_minflt
+}
+
+/// The sink of a streamed run that keeps nothing (what `host-sim run` hands to its writer
+/// thread, minus the hand-over).
+struct Discard(u64);
+
+impl TickSink for Discard {
+    fn start(&mut self, _recording: &Recording) -> Result<(), String> {
+        Ok(())
+    }
+    fn tick(&mut self, row: &[f64], record: &TickRecord) -> Result<(), String> {
+        self.0 = self.0.wrapping_add(row.len() as u64 + record.sample.tick as u64);
+        Ok(())
+    }
 }
 
 /// Phase times of one replica run [ns per tick]: sense, link + controller, apply, advance, rest,
@@ -190,10 +219,13 @@ fn bench(name: &str, reps: usize) -> anyhow::Result<()> {
     let mut cpus = Vec::with_capacity(reps);
     let mut ticks = 0;
     let mut check = (0, String::new());
+    let mut faults = Vec::with_capacity(reps);
     for rep in 0..reps {
         let cpu0 = thread_cpu_s();
+        let f0 = thread_minor_faults();
         let r = run_scenario(&s, &opts)?;
         cpus.push(thread_cpu_s() - cpu0);
+        faults.push((thread_minor_faults() - f0) as f64);
         if let Some(e) = &r.error {
             anyhow::bail!("{name}: {e}");
         }
@@ -215,8 +247,30 @@ fn bench(name: &str, reps: usize) -> anyhow::Result<()> {
         wall / ticks as f64 * 1e6
     );
     println!(
-        "        CPU of the whole call (plant set-up + tick loop): median {:.2} ms",
-        median(cpus) * 1e3
+        "        CPU of the whole call (plant set-up + tick loop): median {:.2} ms, {:.0} minor page faults",
+        median(cpus) * 1e3,
+        median(faults)
+    );
+    let (mut walls, mut cpus, mut faults) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..reps {
+        let mut sink = Discard(0);
+        let cpu0 = thread_cpu_s();
+        let f0 = thread_minor_faults();
+        let r = run_scenario_into(&s, &opts, Retention::LastRow, &mut sink)?;
+        cpus.push(thread_cpu_s() - cpu0);
+        faults.push((thread_minor_faults() - f0) as f64);
+        walls.push(r.wall_s);
+        std::hint::black_box(sink.0);
+    }
+    let wall = median(walls);
+    println!(
+        "        streamed (Retention::LastRow, rows to a sink, as `host-sim run` without its writer): \
+         median {:.2} ms, {:.0} ticks/s, {:.0}x real time; CPU of the whole call {:.2} ms, {:.0} minor page faults",
+        wall * 1e3,
+        ticks as f64 / wall,
+        sim_s / wall,
+        median(cpus) * 1e3,
+        median(faults)
     );
     println!(
         "        corrector iterations per step: {}; digest of the recording and commands {:016x}",

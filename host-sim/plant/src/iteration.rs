@@ -3,8 +3,9 @@
 //! ≤ `sim.tolerance`. Only spans under the car take part; the others evolve freely.
 //!
 //! What does not change within a step is computed once per step, not per iteration: where each
-//! magnet is, the irregularity under it, its mode shapes sin(nπξ/L) (one recurrence per magnet)
-//! and the wind's relative speed ([`crate::wind_path`]). Spans the car has left advance only
+//! magnet is, the irregularity under it, its mode shapes sin(nπξ/L) (one recurrence per magnet),
+//! the wind's relative speed ([`crate::wind_path`]) and the active spans' step without the end
+//! load, A x₀ + b₀ f₀ (each trial adds b₁ f₁: the same sum in the same order as a whole step). Spans the car has left advance only
 //! their odd modes (the mid-span figures need no more); the even ones catch up on demand.
 
 use core::ops::Range;

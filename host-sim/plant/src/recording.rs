@@ -332,6 +332,8 @@ pub struct Recording {
     channels: Vec<Channel>,
     names: Vec<String>,
     keep: Vec<bool>,
+    /// Some entry of `keep` is set.
+    any_kept: bool,
     data: Vec<Vec<f64>>,
     last: Vec<f64>,
     rows: usize,
@@ -360,6 +362,7 @@ impl Recording {
         let data = (0..cols.count).map(|_| Vec::with_capacity(cap)).collect();
         Self {
             keep: vec![true; cols.count],
+            any_kept: true,
             last: vec![0.0; cols.count],
             cols,
             channels,
@@ -398,6 +401,7 @@ impl Recording {
                 col.clear();
             }
         }
+        self.any_kept = keep.iter().any(|k| *k);
         self.keep = keep;
     }
 
@@ -452,6 +456,11 @@ impl Recording {
     pub(crate) fn push_row(&mut self, row: &[f64]) {
         self.peaks.update(&self.cols, row);
         self.last.copy_from_slice(row);
+        if !self.any_kept {
+            // `Retention::LastRow`: no history to append to
+            self.rows += 1;
+            return;
+        }
         for ((c, v), &kept) in self.data.iter_mut().zip(row.iter()).zip(&self.keep) {
             if kept {
                 c.push(*v);

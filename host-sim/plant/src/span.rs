@@ -519,13 +519,15 @@ impl SpanModel {
         let mut d = 0.0;
         let mut a = 0.0;
         let mut a_low = 0.0;
-        // odd modes only: sin(nπ/2) = 0 for even n; the acceleration as in `modal_acceleration`
+        // odd modes only: sin(nπ/2) = 0 for even n; the acceleration as in `modal_acceleration`;
+        // ω_n grows with n, so the modes up to the limit are the first `low`.
+        let low = w.partition_point(|w| *w <= w_lim);
         for n in (0..m).step_by(2) {
             let s = shape[n];
             d += s * q[n];
             let acc = s * (f[n] - self.damping_per_mass_ps * v[n] - w2[n] * q[n]);
             a += acc;
-            if w[n] <= w_lim {
+            if n < low {
                 a_low += acc;
             }
         }
@@ -615,6 +617,31 @@ mod tests {
             );
         }
         assert_eq!(full.load_mps2, lazy.load_mps2);
+    }
+
+    #[test]
+    fn unforced_then_forced_step_is_step_into_bit_for_bit() {
+        for scheme in [ModalScheme::Exact, ModalScheme::Newmark] {
+            let sp = SpanModel::new(25.0, 2.5e10, 3760.0, 15400.0, 20, 1e-3, scheme).unwrap();
+            let mut scratch = vec![0.0; 20];
+            let mut st = SpanState::at_rest(20);
+            let mut load = vec![0.0; 20];
+            sp.add_point_load(3.1, 2.0e5, &mut load, &mut scratch);
+            let mut next = st.clone();
+            sp.step_into(&st, &load, &mut next);
+            st = next;
+            let mut load_end = vec![0.0; 20];
+            sp.add_point_load(11.9, 1.7e5, &mut load_end, &mut scratch);
+            let (mut direct, mut unforced, mut split) = (st.clone(), st.clone(), st.clone());
+            sp.step_into(&st, &load_end, &mut direct);
+            sp.unforced_step(&st, &mut unforced);
+            sp.forced_step(&unforced, &load_end, &mut split);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&direct.q_m), bits(&split.q_m));
+            assert_eq!(bits(&direct.qd_mps), bits(&split.qd_mps));
+            assert_eq!(bits(&direct.load_mps2), bits(&split.load_mps2));
+            assert_ne!(direct.q_m, st.q_m);
+        }
     }
 
     #[test]
