@@ -84,7 +84,9 @@ impl TickSink for Discard {
         Ok(())
     }
     fn tick(&mut self, row: &[f64], record: &TickRecord) -> Result<(), String> {
-        self.0 = self.0.wrapping_add(row.len() as u64 + record.sample.tick as u64);
+        self.0 = self
+            .0
+            .wrapping_add(row.len() as u64 + record.sample.tick as u64);
         Ok(())
     }
 }

@@ -515,7 +515,11 @@ impl SpanModel {
         let w_lim = 2.0 * core::f64::consts::PI * f_limit_hz;
         let m = self.modes();
         let (q, v, f) = (&state.q_m[..m], &state.qd_mps[..m], &state.load_mps2[..m]);
-        let (shape, w, w2) = (&self.mid_shape[..m], &self.omega_radps[..m], &self.omega_sq[..m]);
+        let (shape, w, w2) = (
+            &self.mid_shape[..m],
+            &self.omega_radps[..m],
+            &self.omega_sq[..m],
+        );
         let mut d = 0.0;
         let mut a = 0.0;
         let mut a_low = 0.0;
