@@ -76,16 +76,20 @@ fn thread_minor_faults() -> i64 {
 }
 
 /// The sink of a streamed run that keeps nothing (what `host-sim run` hands to its writer
-/// thread, minus the hand-over).
-struct Discard(u64);
+/// thread, minus the hand-over); notes the thread CPU time when the tick loop starts.
+struct Discard {
+    acc: u64,
+    cpu_start_s: f64,
+}
 
 impl TickSink for Discard {
     fn start(&mut self, _recording: &Recording) -> Result<(), String> {
+        self.cpu_start_s = thread_cpu_s();
         Ok(())
     }
     fn tick(&mut self, row: &[f64], record: &TickRecord) -> Result<(), String> {
-        self.0 = self
-            .0
+        self.acc = self
+            .acc
             .wrapping_add(row.len() as u64 + record.sample.tick as u64);
         Ok(())
     }
@@ -253,26 +257,35 @@ fn bench(name: &str, reps: usize) -> anyhow::Result<()> {
         median(cpus) * 1e3,
         median(faults)
     );
-    let (mut walls, mut cpus, mut faults) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut walls, mut cpus, mut faults, mut loops) = (vec![], vec![], vec![], vec![]);
     for _ in 0..reps {
-        let mut sink = Discard(0);
+        let mut sink = Discard {
+            acc: 0,
+            cpu_start_s: f64::NAN,
+        };
         let cpu0 = thread_cpu_s();
         let f0 = thread_minor_faults();
         let r = run_scenario_into(&s, &opts, Retention::LastRow, &mut sink)?;
-        cpus.push(thread_cpu_s() - cpu0);
+        let cpu1 = thread_cpu_s();
+        cpus.push(cpu1 - cpu0);
+        loops.push((cpu1 - sink.cpu_start_s) / r.ticks.max(1) as f64);
         faults.push((thread_minor_faults() - f0) as f64);
         walls.push(r.wall_s);
-        std::hint::black_box(sink.0);
+        std::hint::black_box(sink.acc);
     }
     let wall = median(walls);
+    let loop_s = median(loops);
     println!(
         "        streamed (Retention::LastRow, rows to a sink, as `host-sim run` without its writer): \
-         median {:.2} ms, {:.0} ticks/s, {:.0}x real time; CPU of the whole call {:.2} ms, {:.0} minor page faults",
+         median {:.2} ms, {:.0} ticks/s, {:.0}x real time; CPU of the whole call {:.2} ms, {:.0} minor page faults; \
+         tick loop thread CPU {:.0} ns/tick ({:.0}x real time on CPU time)",
         wall * 1e3,
         ticks as f64 / wall,
         sim_s / wall,
         median(cpus) * 1e3,
-        median(faults)
+        median(faults),
+        loop_s * 1e9,
+        s.sim.control_period_s / loop_s
     );
     println!(
         "        corrector iterations per step: {}; digest of the recording and commands {:016x}",
