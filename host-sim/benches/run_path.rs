@@ -11,14 +11,19 @@
 //! tick from a replica of the runner's loop timed phase by phase (sense, link + controller,
 //! apply, plant advance, bookkeeping), plus the wind and irregularity lookups on the car's path
 //! timed alone (the plant now samples them once per plant step, inside `advance`).
-//! Medians, not means: the machine is shared.
+//! Medians, not means: the machine is shared. Also prints the plant's corrector iteration
+//! counts, and a digest of every recorded value's bits and of every command, so an
+//! optimisation that claims to keep the numbers bit for bit can be checked against a run of
+//! the code before it.
 
 use std::path::PathBuf;
 use std::time::Instant;
 
 use maglev_host_sim::link::inproc;
-use maglev_host_sim::runner::{LinkSpec, RunOptions, TickRecord, run_scenario};
-use maglev_plant::Plant;
+use maglev_host_sim::runner::{
+    LinkSpec, RunOptions, TickRecord, TickSink, run_scenario, run_scenario_into,
+};
+use maglev_plant::{Plant, Recording, Retention};
 use maglev_scenario::{Scenario, ValidScenario};
 use maglev_wind::{Aerodynamics, WindField};
 
@@ -55,6 +60,39 @@ fn thread_cpu_s() -> f64 {
         return f64::NAN;
     }
     ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+/// Minor page faults of the calling thread so far (first touches of fresh memory: the kernel
+/// time they take is in the wall and CPU times, not in an instruction count).
+fn thread_minor_faults() -> i64 {
+    // SAFETY: an all-zero rusage is a valid value to be overwritten.
+    let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
+    // SAFETY: a valid `who` and a valid pointer to a rusage.
+    let rc = unsafe { libc::getrusage(libc::RUSAGE_THREAD, &mut ru) };
+    if rc != 0 {
+        return -1;
+    }
+    ru.ru_minflt
+}
+
+/// The sink of a streamed run that keeps nothing (what `host-sim run` hands to its writer
+/// thread, minus the hand-over); notes the thread CPU time when the tick loop starts.
+struct Discard {
+    acc: u64,
+    cpu_start_s: f64,
+}
+
+impl TickSink for Discard {
+    fn start(&mut self, _recording: &Recording) -> Result<(), String> {
+        self.cpu_start_s = thread_cpu_s();
+        Ok(())
+    }
+    fn tick(&mut self, row: &[f64], record: &TickRecord) -> Result<(), String> {
+        self.acc = self
+            .acc
+            .wrapping_add(row.len() as u64 + record.sample.tick as u64);
+        Ok(())
+    }
 }
 
 /// Phase times of one replica run [ns per tick]: sense, link + controller, apply, advance, rest,
@@ -140,6 +178,45 @@ fn lookups(s: &Scenario, plant: &Plant) -> anyhow::Result<(f64, f64)> {
     Ok((wind_ns, t.elapsed().as_nanos() as f64 / n as f64))
 }
 
+/// FNV-1a over 64-bit words.
+fn fnv(hash: u64, word: u64) -> u64 {
+    let mut h = hash;
+    for b in word.to_le_bytes() {
+        h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+/// Digest of a run: every recorded value's bits, column by column, and every command's
+/// voltages (the controller's view of the same plant).
+fn digest(r: &maglev_host_sim::runner::RunResult) -> u64 {
+    let mut h = 0xcbf2_9ce4_8422_2325;
+    for col in r.plant.recording().columns() {
+        for v in col {
+            h = fnv(h, v.to_bits());
+        }
+    }
+    for rec in &r.records {
+        for v in rec.command.voltage_v.iter() {
+            h = fnv(h, v.to_bits() as u64);
+        }
+    }
+    h
+}
+
+/// Corrector iterations per plant step over the run: mean, max and a histogram (1..=8+).
+fn iterations(r: &maglev_host_sim::runner::RunResult) -> String {
+    let it = r.plant.recording().column("iterations").unwrap_or(&[]);
+    let it = it.get(1..).unwrap_or(&[]);
+    let mut hist = [0usize; 8];
+    for v in it {
+        hist[(*v as usize).clamp(1, 8) - 1] += 1;
+    }
+    let mean = it.iter().sum::<f64>() / it.len().max(1) as f64;
+    let max = it.iter().copied().fold(0.0, f64::max);
+    format!("mean {mean:.3}, max {max}, histogram 1..8+ {hist:?}")
+}
+
 fn bench(name: &str, reps: usize) -> anyhow::Result<()> {
     let sets = ["wind.enabled=true", "irregularity.enabled=true"].map(String::from);
     let s = maglev_host_sim::scenario::load(&config(name), &sets)?;
@@ -147,15 +224,22 @@ fn bench(name: &str, reps: usize) -> anyhow::Result<()> {
     let mut walls = Vec::with_capacity(reps);
     let mut cpus = Vec::with_capacity(reps);
     let mut ticks = 0;
-    for _ in 0..reps {
+    let mut check = (0, String::new());
+    let mut faults = Vec::with_capacity(reps);
+    for rep in 0..reps {
         let cpu0 = thread_cpu_s();
+        let f0 = thread_minor_faults();
         let r = run_scenario(&s, &opts)?;
         cpus.push(thread_cpu_s() - cpu0);
-        if let Some(e) = r.error {
+        faults.push((thread_minor_faults() - f0) as f64);
+        if let Some(e) = &r.error {
             anyhow::bail!("{name}: {e}");
         }
         ticks = r.ticks;
         walls.push(r.wall_s);
+        if rep == 0 {
+            check = (digest(&r), iterations(&r));
+        }
     }
     let wall = median(walls.clone());
     let lo = walls.iter().copied().fold(f64::INFINITY, f64::min);
@@ -169,8 +253,43 @@ fn bench(name: &str, reps: usize) -> anyhow::Result<()> {
         wall / ticks as f64 * 1e6
     );
     println!(
-        "        CPU of the whole call (plant set-up + tick loop): median {:.2} ms",
-        median(cpus) * 1e3
+        "        CPU of the whole call (plant set-up + tick loop): median {:.2} ms, {:.0} minor page faults",
+        median(cpus) * 1e3,
+        median(faults)
+    );
+    let (mut walls, mut cpus, mut faults, mut loops) = (vec![], vec![], vec![], vec![]);
+    for _ in 0..reps {
+        let mut sink = Discard {
+            acc: 0,
+            cpu_start_s: f64::NAN,
+        };
+        let cpu0 = thread_cpu_s();
+        let f0 = thread_minor_faults();
+        let r = run_scenario_into(&s, &opts, Retention::LastRow, &mut sink)?;
+        let cpu1 = thread_cpu_s();
+        cpus.push(cpu1 - cpu0);
+        loops.push((cpu1 - sink.cpu_start_s) / r.ticks.max(1) as f64);
+        faults.push((thread_minor_faults() - f0) as f64);
+        walls.push(r.wall_s);
+        std::hint::black_box(sink.acc);
+    }
+    let wall = median(walls);
+    let loop_s = median(loops);
+    println!(
+        "        streamed (Retention::LastRow, rows to a sink, as `host-sim run` without its writer): \
+         median {:.2} ms, {:.0} ticks/s, {:.0}x real time; CPU of the whole call {:.2} ms, {:.0} minor page faults; \
+         tick loop thread CPU {:.0} ns/tick ({:.0}x real time on CPU time)",
+        wall * 1e3,
+        ticks as f64 / wall,
+        sim_s / wall,
+        median(cpus) * 1e3,
+        median(faults),
+        loop_s * 1e9,
+        s.sim.control_period_s / loop_s
+    );
+    println!(
+        "        corrector iterations per step: {}; digest of the recording and commands {:016x}",
+        check.1, check.0
     );
     let mut phases: Vec<[f64; 6]> = Vec::new();
     for _ in 0..reps.clamp(1, 7) {
