@@ -21,7 +21,7 @@ use std::time::Instant;
 
 use maglev_host_sim::link::inproc;
 use maglev_host_sim::runner::{
-    LinkSpec, RunOptions, TickRecord, TickSink, run_scenario, run_scenario_into,
+    LinkSpec, RunOptions, SinkError, TickRecord, TickSink, run_scenario, run_scenario_into,
 };
 use maglev_plant::{Plant, Recording, Retention};
 use maglev_scenario::{Scenario, ValidScenario};
@@ -83,11 +83,11 @@ struct Discard {
 }
 
 impl TickSink for Discard {
-    fn start(&mut self, _recording: &Recording) -> Result<(), String> {
+    fn start(&mut self, _recording: &Recording) -> Result<(), SinkError> {
         self.cpu_start_s = thread_cpu_s();
         Ok(())
     }
-    fn tick(&mut self, row: &[f64], record: &TickRecord) -> Result<(), String> {
+    fn tick(&mut self, row: &[f64], record: &TickRecord) -> Result<(), SinkError> {
         self.acc = self
             .acc
             .wrapping_add(row.len() as u64 + record.sample.tick as u64);
