@@ -65,6 +65,7 @@ use maglev_shared::params::ControllerParams;
 use maglev_shared::status::{command, sensor};
 use maglev_shared::{CommandSample, MAX_MAGNETS, SAMPLE_VERSION, SensorSample};
 
+use crate::accel_guard::AccelGuard;
 use crate::estimator::{VerticalEstimate, VerticalEstimator};
 use crate::gap_law::GapLaw;
 use crate::lqr::LqrGains;
@@ -125,42 +126,53 @@ pub struct Diagnostics {
 
 /// Per-magnet PID + LQR + estimator + safety (module docs). Allocation-free; `step` is
 /// deterministic and never panics.
+///
+/// Field order is part of the instruction budget (`scripts/mcu/budget.sh`): `#[repr(C)]` keeps
+/// what every tick reads or writes first, within the ±1 020-byte immediate offset of the
+/// Cortex-M4's VLDR/VSTR from `self` (a hot f32 beyond it costs an address computation at each
+/// use); the gap law's rail preview ring (512 B) is the last hot-path member, and what only the
+/// PID law, the safety ramp, the join blend or a reset reads (the PID gains and memories, the
+/// join voltages, `params`, 200 B) comes after it.
 #[derive(Clone, Debug)]
+#[repr(C)]
 pub struct Controller {
-    params: ControllerParams,
+    // Read or written on every tick.
     k: usize,
+    last_tick: u32,
+    fault_run: u32,
+    good_run: u32,
+    /// Ticks of the join blend left (module docs, "Joining a running plant").
+    join_left: u32,
     gamma0_apm: f32,
     gap_lo_m: f32,
     gap_hi_m: f32,
     current_max_a: f32,
-    pid: PidGains,
+    last_force_n: f32,
+    mode: Mode,
+    have_tick: bool,
+    law_started: bool,
+    ideal_state: bool,
+    gap_law: bool,
+    diag: Diagnostics,
+    /// The accelerometer's plausibility (a stuck reading is rejected).
+    accel: AccelGuard,
     lqr: LqrGains,
+    last_voltage_v: [f32; MAX_MAGNETS],
     estimator: VerticalEstimator,
+    gap: GapLaw,
+    // Cold: the PID law, the safety ramp, the join blend, `reset`/`apply_params`.
+    pid: PidGains,
+    pids: [PidState; MAX_MAGNETS],
     safe_voltage_v: f32,
     ramp_ticks: u32,
     ramp_step: f32,
     hold_ticks: u32,
     recover_ticks: u32,
-    ideal_state: bool,
-    gap_law: bool,
-    // Mutable state.
-    gap: GapLaw,
-    pids: [PidState; MAX_MAGNETS],
-    last_voltage_v: [f32; MAX_MAGNETS],
-    last_force_n: f32,
-    mode: Mode,
-    fault_run: u32,
-    good_run: u32,
     ramp_n: u32,
     ramp_frac: f32,
-    last_tick: u32,
-    have_tick: bool,
-    law_started: bool,
-    /// Ticks of the join blend left (module docs, "Joining a running plant").
-    join_left: u32,
     /// The voltages the join blend starts from: R0·i per magnet at the joining tick.
     join_hold_v: [f32; MAX_MAGNETS],
-    diag: Diagnostics,
+    params: ControllerParams,
 }
 
 /// Ticks over which a controller that joins a running plant blends from holding the present
@@ -242,6 +254,7 @@ impl Controller {
             join_left: 0,
             join_hold_v: [0.0; MAX_MAGNETS],
             diag: Diagnostics::default(),
+            accel: AccelGuard::default(),
             params,
         }
     }
@@ -276,6 +289,7 @@ impl Controller {
             next.join_left = self.join_left;
             next.join_hold_v = self.join_hold_v;
             next.diag = self.diag;
+            next.accel = self.accel;
         }
         *self = next;
     }
@@ -397,7 +411,10 @@ impl Controller {
 
     fn good_tick(&mut self, s: &SensorSample, errors: &[f32; MAX_MAGNETS]) -> CommandSample {
         let accel_ok = s.status & sensor::ACCEL_VALID != 0
-            && s.accel_mps2.abs() <= crate::estimator::ACCEL_PLAUSIBLE_MPS2;
+            && s.accel_mps2.abs() <= crate::estimator::ACCEL_PLAUSIBLE_MPS2
+            && self
+                .accel
+                .admit(s.accel_mps2.to_bits(), &mut self.gap);
         if !accel_ok {
             self.diag.accel_missing = self.diag.accel_missing.saturating_add(1);
         }
@@ -441,7 +458,7 @@ impl Controller {
             self.diag.good_ticks = self.diag.good_ticks.saturating_add(1);
             out.voltage_v = self.last_voltage_v;
             out.lqr_force_n = self.last_force_n;
-            out.status = command::ACTIVE;
+            out.status = command::ACTIVE | self.accel.status();
             return out;
         }
 
@@ -505,7 +522,7 @@ impl Controller {
         }
         let (force, force_lim) = self.lqr.force(disp, vel);
         out.lqr_force_n = force;
-        out.status = command::ACTIVE;
+        out.status = command::ACTIVE | self.accel.status();
         if limited {
             out.status |= command::VOLTAGE_LIMITED;
             self.diag.voltage_limited = self.diag.voltage_limited.saturating_add(1);
@@ -568,7 +585,7 @@ impl Controller {
                 self.mode = Mode::Hold;
                 out.voltage_v = self.last_voltage_v;
                 out.lqr_force_n = self.last_force_n;
-                out.status = faults | command::HOLDING;
+                out.status = faults | command::HOLDING | self.accel.status();
                 out
             }
             Mode::Normal | Mode::Hold => {
@@ -604,7 +621,7 @@ impl Controller {
             *o = *v + (self.safe_voltage_v - *v) * frac;
         }
         out.lqr_force_n = self.last_force_n * (1.0 - frac);
-        out.status = faults | command::SAFE_RAMP;
+        out.status = faults | command::SAFE_RAMP | self.accel.status();
         out
     }
 

@@ -86,7 +86,10 @@ pub struct GapLawOutput {
 }
 
 /// The gap-holding law's constants and memory (module docs). `Copy`, allocation-free.
+/// `#[repr(C)]`: the rail preview (its 512-byte ring) last, so every field a tick reads stays
+/// within VLDR's immediate offset range of the controller (`Controller`'s layout note).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
 pub struct GapLaw {
     k: usize,
     period_s: f32,
@@ -114,6 +117,8 @@ pub struct GapLaw {
     observer_gain: f32,
     /// Force observer state δ̂ [m/s²].
     deficit_mps2: f32,
+    /// a_F of the last tick (`force_accel_mps2`).
+    accel_forces_mps2: f32,
     /// The leading magnet's rail record (module docs, item 6).
     preview: RailPreview,
 }
@@ -190,6 +195,7 @@ impl GapLaw {
             modes: [ModeState::default(); 2],
             observer_gain: observer_gain(p.gap_force_observer_hz, period_s),
             deficit_mps2: 0.0,
+            accel_forces_mps2: 0.0,
             preview: RailPreview::new(&positions, k, p.gap_preview_speed_mps, p.gap_preview_s),
         }
     }
@@ -198,6 +204,22 @@ impl GapLaw {
     /// acceleration minus the one the measured forces give for the design mass M0.
     pub fn force_deficit_mps2(&self) -> f32 {
         self.deficit_mps2
+    }
+
+    /// Set the force observer's δ̂ [m/s²] (kept within ± the heave command limit; a non-finite
+    /// value leaves it unchanged): [`crate::accel_guard`] drops what a stuck accelerometer
+    /// taught it.
+    pub fn set_force_deficit_mps2(&mut self, deficit_mps2: f32) {
+        if deficit_mps2.is_finite() {
+            self.deficit_mps2 = clampf(deficit_mps2, -self.limit[0], self.limit[0]);
+        }
+    }
+
+    /// The heave acceleration the measured forces gave on the last tick for the design mass
+    /// M0, a_F = Σ κ0 (i_k/h_k)² / M0 − g (Eqs. 1, 3) [m/s²] (0 before the first tick), for
+    /// [`crate::accel_guard`].
+    pub fn force_accel_mps2(&self) -> f32 {
+        self.accel_forces_mps2
     }
 
     /// The modal memories (heave, pitch).
@@ -262,6 +284,7 @@ impl GapLaw {
             [e_h, e_p]
         };
         let acc_forces = force * self.inv_mass - GRAVITY_MPS2;
+        self.accel_forces_mps2 = acc_forces;
         let deficit = self.observe_deficit(acc_forces, accel_mps2);
         let acc_h = acc_forces + deficit;
         let [heave, pitch] = self.modes;
@@ -279,7 +302,7 @@ impl GapLaw {
             .take(self.k)
         {
             let g_ref = (af * f_total + bm * m_total).max(0.0);
-            let gamma_ref = libm::sqrtf(g_ref * self.inv_kappa0);
+            let gamma_ref = sqrt_f32(g_ref * self.inv_kappa0);
             let raw = self.resistance_ohm * *i + self.flux_gain * (gamma_ref - *g);
             let out = clampf(raw, self.voltage_min_v, self.voltage_max_v);
             saturated += usize::from(out != raw);
@@ -368,6 +391,39 @@ impl GapLaw {
         } else {
             (c, c != raw)
         }
+    }
+}
+
+/// √x, correctly rounded (IEEE 754) — the same bits on every target: on a hard-float Arm core
+/// (Cortex-M4F/M7) the FPU's `VSQRT.F32`, one instruction where libm's generic software root
+/// costs ~45 (it has no Arm-specific path); libm's (itself correctly rounded) elsewhere.
+#[inline(always)]
+fn sqrt_f32(x: f32) -> f32 {
+    #[cfg(all(target_arch = "arm", target_abi = "eabihf", target_feature = "fpregs"))]
+    {
+        let r: u32;
+        // SAFETY: only registers: s0 is saved in a core register and restored (the FPU
+        // register classes of `asm!` are not available on a single-precision-only FPU), the
+        // operand goes in and the root comes out through core registers. VSQRT.F32 touches no
+        // memory and no condition flags (only the FPSCR's cumulative exception bits).
+        unsafe {
+            core::arch::asm!(
+                "vmov {t}, s0",
+                "vmov s0, {x}",
+                "vsqrt.f32 s0, s0",
+                "vmov {r}, s0",
+                "vmov s0, {t}",
+                x = in(reg) x.to_bits(),
+                r = lateout(reg) r,
+                t = out(reg) _,
+                options(pure, nomem, nostack, preserves_flags)
+            );
+        }
+        f32::from_bits(r)
+    }
+    #[cfg(not(all(target_arch = "arm", target_abi = "eabihf", target_feature = "fpregs")))]
+    {
+        libm::sqrtf(x)
     }
 }
 

@@ -14,12 +14,15 @@
 //! * [`lqr`] — the LQR actuator g = −(√(2 M0 χ) u̇_v + χ u_v) (Eqs. 9–15, NOTES #10).
 //! * [`estimator`] — u_v, u̇_v from the accelerometer and the gaps (3rd-order complementary
 //!   filter), or the plant's truth with `ideal_state`.
+//! * [`accel_guard`] — a stuck accelerometer (bit-identical readings while the measured forces
+//!   move) is rejected; estimator and force observer then run without it.
 //! * [`controller`] — [`Controller`] and its safety state machine (hold, ramp, recover).
 //!
 //! f32 arithmetic only (the Cortex-M4F FPU is single precision); no heap, no panics in `step`.
 #![no_std]
 #![deny(missing_docs)]
 
+pub mod accel_guard;
 pub mod controller;
 pub mod estimator;
 pub mod gap_law;

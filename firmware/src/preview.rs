@@ -34,13 +34,12 @@ const INV_BIN: f32 = 1.0 / BIN_M;
 const REACH_M: f32 = (BINS - 3) as f32 * BIN_M;
 
 /// The ring buffer of rail heights under the leading magnet, indexed by travelled distance.
+/// `#[repr(C)]` with the ring last (the fields a tick reads stay near the start).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
 pub struct RailPreview {
     step_m: f32,
     lead: usize,
-    /// Look-back of magnet k's preview point behind the leading magnet [bins] (< 0: none).
-    lookback_bins: [f32; MAX_MAGNETS],
-    ring: [f32; BINS],
     /// The bin under the leading magnet (a wrapping count; its ring slot is `head & (BINS − 1)`).
     head: usize,
     /// The leading magnet's distance into the head bin [m], in [0, BIN_M): the travelled
@@ -48,6 +47,9 @@ pub struct RailPreview {
     offset_m: f32,
     /// Consecutive written bins up to the head (0: nothing recorded yet; at most `BINS`).
     valid: usize,
+    /// Look-back of magnet k's preview point behind the leading magnet [bins] (< 0: none).
+    lookback_bins: [f32; MAX_MAGNETS],
+    ring: [f32; BINS],
 }
 
 impl RailPreview {

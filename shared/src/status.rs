@@ -42,6 +42,13 @@ pub mod command {
     pub const VOLTAGE_LIMITED: u32 = 1 << 10;
     /// The LQR actuator force hit its limit this tick.
     pub const FORCE_LIMITED: u32 = 1 << 11;
+    /// The accelerometer is judged stuck (its reading bit for bit the same for
+    /// `maglev_firmware::controller::ACCEL_STUCK_TICKS` ticks while the acceleration the
+    /// measured magnet forces give moved by more than `ACCEL_STUCK_MOVE_MPS2`) and is not used:
+    /// the estimator and the gap law's force observer run without it until the reading moves
+    /// again. A degraded sensor, not a fault of the tick: the law keeps running on gaps and
+    /// currents, so it is neither in [`ANY_FAULT`] nor a [`TRIP`]. Carried on the wire (bit 12).
+    pub const ACCEL_REJECTED: u32 = 1 << 12;
     /// Any fault bit.
     pub const ANY_FAULT: u32 = FAULT_GAP_IMPLAUSIBLE
         | FAULT_CURRENT_IMPLAUSIBLE

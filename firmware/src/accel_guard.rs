@@ -1,0 +1,153 @@
+//! Accelerometer plausibility: a stuck accelerometer is detected and left out.
+//!
+//! The gap law's heave force observer ([`crate::gap_law`], module docs item 5) compares the
+//! accelerometer with the acceleration the measured magnet forces give,
+//! a_F = Σ κ0 (i_k/h_k)² / M0 − g (Eqs. 1, 3). A reading frozen at a_s turns it into a force
+//! integrator: δ̂ → a_s − b̂ − a_F, so the commanded force F = M0 (g + u_h − δ̂) becomes the
+//! measured force plus M0 (u_h − a_s + b̂), and the car leaves its gap within a fraction of a
+//! second (the fault matrix's `accel_stuck`, which touched down on every link).
+//!
+//! # The check
+//! A real accelerometer's reading moves every sample (MEMS noise, and the car is never still
+//! to 10 µm/s², the CAN step); a simulated one without noise moves with the car. A reading that
+//! stays the same **bit for bit** carries no information by itself (a quiet car, a coarse
+//! quantisation), so a repeat alone is not a fault: the reading is *rejected* only when it has
+//! stayed bit-identical for [`ACCEL_STUCK_TICKS`] ticks **while a_F moved** by at least
+//! [`ACCEL_STUCK_MOVE_MPS2`] from its value at the run's start — the car's acceleration
+//! changed and the sensor did not see it. The move is far beyond what the force measurement's
+//! noise gives over the run and far below what a touch-down needs.
+//!
+//! On rejection ([`maglev_shared::status::command::ACCEL_REJECTED`] on every command while it
+//! lasts): the force observer's δ̂ goes back to its value before the repeats began (what it
+//! learnt from the stuck value is dropped) and holds; the vertical estimator predicts without
+//! the accelerometer (zero net acceleration, no bias adaption) and follows the gaps; the law
+//! keeps levitating on gaps and currents. The rejection ends once the reading has changed on
+//! [`ACCEL_RELEASE_TICKS`] consecutive ticks.
+//!
+//! Cost on the tick: one comparison of the reading's bits with the previous one and a flag
+//! test; everything else runs only on a repeated reading ([`AccelGuard::judge`], cold).
+
+use maglev_shared::status::command;
+
+use crate::gap_law::GapLaw;
+
+/// Bit-identical readings in a row (after the first) before a stuck accelerometer is rejected.
+pub const ACCEL_STUCK_TICKS: u32 = 8;
+/// Least move of the force-implied acceleration a_F over the repeated readings [m/s²].
+pub const ACCEL_STUCK_MOVE_MPS2: f32 = 0.05;
+/// Consecutive changing readings that end a rejection.
+pub const ACCEL_RELEASE_TICKS: u32 = 20;
+
+/// The check's memory (module docs). `#[repr(C)]`: the two words the tick reads first.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
+pub struct AccelGuard {
+    /// Bits of the last accepted-or-judged reading.
+    prev_bits: u32,
+    /// [`command::ACCEL_REJECTED`] while rejected, else 0 (OR-ed into the command status).
+    status: u32,
+    /// A repeat run or a rejection is under way: every reading goes through [`Self::judge`].
+    watching: bool,
+    /// Bit-identical readings so far in this run.
+    repeats: u32,
+    /// Consecutive changed readings while rejected.
+    changes: u32,
+    /// a_F at the run's first repeat [m/s²].
+    anchor_mps2: f32,
+    /// Largest |a_F − anchor| over the run [m/s²].
+    moved_mps2: f32,
+    /// The force observer's δ̂ before the run began [m/s²].
+    deficit_mps2: f32,
+    /// Ticks on which the reading was rejected (saturating).
+    rejected_ticks: u32,
+}
+
+impl Default for AccelGuard {
+    /// No reading seen: the previous bits are a NaN's, which no admitted (finite) reading has.
+    fn default() -> Self {
+        Self {
+            prev_bits: NO_READING,
+            status: 0,
+            watching: false,
+            repeats: 0,
+            changes: 0,
+            anchor_mps2: 0.0,
+            moved_mps2: 0.0,
+            deficit_mps2: 0.0,
+            rejected_ticks: 0,
+        }
+    }
+}
+
+/// The bits of a quiet NaN: never equal to a finite reading's.
+const NO_READING: u32 = 0x7FC0_0001;
+
+impl AccelGuard {
+    /// [`command::ACCEL_REJECTED`] while the accelerometer is rejected, else 0.
+    #[inline]
+    pub fn status(&self) -> u32 {
+        self.status
+    }
+
+    /// Ticks on which the reading was rejected.
+    pub fn rejected_ticks(&self) -> u32 {
+        self.rejected_ticks
+    }
+
+    /// Whether this tick's valid, in-range reading (bits `bits`) may be used; `law` gives a_F
+    /// (of the tick before: the law runs after the estimator has taken the reading) and holds
+    /// the force observer (module docs).
+    #[inline]
+    pub fn admit(&mut self, bits: u32, law: &mut GapLaw) -> bool {
+        if bits != self.prev_bits && !self.watching {
+            self.prev_bits = bits;
+            return true;
+        }
+        self.judge(bits, law)
+    }
+
+    /// A repeated reading, or any reading during a run or a rejection (module docs).
+    #[cold]
+    #[inline(never)]
+    fn judge(&mut self, bits: u32, law: &mut GapLaw) -> bool {
+        let rejected = self.status != 0;
+        if bits == self.prev_bits {
+            let a_f = law.force_accel_mps2();
+            if self.repeats == 0 {
+                self.anchor_mps2 = a_f;
+                self.moved_mps2 = 0.0;
+                self.deficit_mps2 = law.force_deficit_mps2();
+            }
+            self.repeats = self.repeats.saturating_add(1);
+            let moved = (a_f - self.anchor_mps2).abs();
+            // Written so that a NaN move does not count.
+            if moved > self.moved_mps2 {
+                self.moved_mps2 = moved;
+            }
+            self.changes = 0;
+            if !rejected
+                && self.repeats >= ACCEL_STUCK_TICKS
+                && self.moved_mps2 >= ACCEL_STUCK_MOVE_MPS2
+            {
+                self.status = command::ACCEL_REJECTED;
+                law.set_force_deficit_mps2(self.deficit_mps2);
+            }
+        } else {
+            self.prev_bits = bits;
+            self.repeats = 0;
+            if rejected {
+                self.changes = self.changes.saturating_add(1);
+                if self.changes >= ACCEL_RELEASE_TICKS {
+                    self.status = 0;
+                    self.changes = 0;
+                }
+            }
+        }
+        self.watching = self.status != 0 || self.repeats != 0;
+        if self.status != 0 {
+            self.rejected_ticks = self.rejected_ticks.saturating_add(1);
+            return false;
+        }
+        true
+    }
+}
