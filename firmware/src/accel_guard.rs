@@ -19,16 +19,31 @@
 //!
 //! On rejection ([`maglev_shared::status::command::ACCEL_REJECTED`] on every command while it
 //! lasts): the force observer's δ̂ goes back to its value before the repeats began (what it
-//! learnt from the stuck value is dropped) and holds; the vertical estimator predicts without
-//! the accelerometer (zero net acceleration, no bias adaption) and follows the gaps; the law
-//! keeps levitating on gaps and currents. The rejection ends once the reading has changed on
-//! [`ACCEL_RELEASE_TICKS`] consecutive ticks.
+//! learnt from the stuck value is dropped) and holds; the vertical estimator takes, instead of
+//! the reading, what a sound accelerometer would read if that δ̂ holds, a_F + δ̂ + b̂ (a_F of
+//! the tick before, b̂ its own bias estimate: the heave acceleration of the measured forces, as
+//! the pitch estimator always does with the moment), and its bias state absorbs what δ̂ no
+//! longer follows; the law keeps levitating on gaps and currents. The rejection ends once the
+//! reading has changed on [`ACCEL_RELEASE_TICKS`] consecutive ticks; the estimator's bias goes
+//! back to its value at the rejection (what it absorbed meanwhile was not the sensor's bias).
+//!
+//! Measured on the heave-only test plant (`firmware/tests/accel_guard.rs`, EMS-MG gains):
+//! predicting with no acceleration at all instead (gaps only, at the estimator's 0.5 Hz) left
+//! the skyhook velocity lagging so far that the loop oscillated with a growing amplitude after
+//! a 3 % weight step; with the replacement the loop stays stable, but the ∫e and the bias
+//! state are slow: a 1 % weight step *while rejected* costs ≈ 8 mm of gap and 3 % reaches the
+//! rail. The check protects against the stuck reading itself (which on its own drives the car
+//! to the rail, the fault matrix's `accel_stuck`), not against every disturbance during it.
+//!
+//! Only the gap law forms a_F (`GapLaw::force_accel_mps2`); under the paper law (whose PID
+//! does not use the accelerometer) a_F stays 0 and a stuck reading is not rejected.
 //!
 //! Cost on the tick: one comparison of the reading's bits with the previous one and a flag
 //! test; everything else runs only on a repeated reading ([`AccelGuard::judge`], cold).
 
 use maglev_shared::status::command;
 
+use crate::estimator::VerticalEstimator;
 use crate::gap_law::GapLaw;
 
 /// Bit-identical readings in a row (after the first) before a stuck accelerometer is rejected.
@@ -58,6 +73,8 @@ pub struct AccelGuard {
     moved_mps2: f32,
     /// The force observer's δ̂ before the run began [m/s²].
     deficit_mps2: f32,
+    /// The estimator's accelerometer bias when the reading was rejected [m/s²].
+    bias_mps2: f32,
     /// Ticks on which the reading was rejected (saturating).
     rejected_ticks: u32,
 }
@@ -74,6 +91,7 @@ impl Default for AccelGuard {
             anchor_mps2: 0.0,
             moved_mps2: 0.0,
             deficit_mps2: 0.0,
+            bias_mps2: 0.0,
             rejected_ticks: 0,
         }
     }
@@ -94,22 +112,28 @@ impl AccelGuard {
         self.rejected_ticks
     }
 
-    /// Whether this tick's valid, in-range reading (bits `bits`) may be used; `law` gives a_F
-    /// (of the tick before: the law runs after the estimator has taken the reading) and holds
-    /// the force observer (module docs).
+    /// Whether this tick's valid, in-range reading `accel_mps2` may be used (module docs);
+    /// `law` gives a_F (of the tick before: the law runs after the estimator has taken the
+    /// reading) and holds the force observer.
     #[inline]
-    pub fn admit(&mut self, bits: u32, law: &mut GapLaw) -> bool {
+    pub fn admit(
+        &mut self,
+        accel_mps2: f32,
+        law: &mut GapLaw,
+        estimator: &mut VerticalEstimator,
+    ) -> bool {
+        let bits = accel_mps2.to_bits();
         if bits != self.prev_bits && !self.watching {
             self.prev_bits = bits;
             return true;
         }
-        self.judge(bits, law)
+        self.judge(bits, law, estimator)
     }
 
     /// A repeated reading, or any reading during a run or a rejection (module docs).
     #[cold]
     #[inline(never)]
-    fn judge(&mut self, bits: u32, law: &mut GapLaw) -> bool {
+    fn judge(&mut self, bits: u32, law: &mut GapLaw, estimator: &mut VerticalEstimator) -> bool {
         let rejected = self.status != 0;
         if bits == self.prev_bits {
             let a_f = law.force_accel_mps2();
@@ -131,6 +155,7 @@ impl AccelGuard {
             {
                 self.status = command::ACCEL_REJECTED;
                 law.set_force_deficit_mps2(self.deficit_mps2);
+                self.bias_mps2 = estimator.estimate().accel_bias_mps2;
             }
         } else {
             self.prev_bits = bits;
@@ -140,14 +165,15 @@ impl AccelGuard {
                 if self.changes >= ACCEL_RELEASE_TICKS {
                     self.status = 0;
                     self.changes = 0;
+                    estimator.set_accel_bias_mps2(self.bias_mps2);
                 }
             }
         }
         self.watching = self.status != 0 || self.repeats != 0;
-        if self.status != 0 {
-            self.rejected_ticks = self.rejected_ticks.saturating_add(1);
-            return false;
+        if self.status == 0 {
+            return true;
         }
-        true
+        self.rejected_ticks = self.rejected_ticks.saturating_add(1);
+        false
     }
 }

@@ -414,12 +414,18 @@ impl Controller {
             && s.accel_mps2.abs() <= crate::estimator::ACCEL_PLAUSIBLE_MPS2
             && self
                 .accel
-                .admit(s.accel_mps2.to_bits(), &mut self.gap);
+                .admit(s.accel_mps2, &mut self.gap, &mut self.estimator);
         if !accel_ok {
             self.diag.accel_missing = self.diag.accel_missing.saturating_add(1);
         }
-        self.estimator
-            .update(&s.gap_m, if accel_ok { Some(s.accel_mps2) } else { None });
+        let reading = if accel_ok {
+            Some(s.accel_mps2)
+        } else if self.accel.status() != 0 {
+            self.accel_substitute()
+        } else {
+            None
+        };
+        self.estimator.update(&s.gap_m, reading);
         self.fault_run = 0;
         let mut out = CommandSample::zeroed(self.k as u32);
         out.tick = s.tick;
@@ -557,6 +563,17 @@ impl Controller {
             *hold = clampf(r * *i, self.pid.voltage_min_v, self.pid.voltage_max_v);
         }
         self.join_left = JOIN_BLEND_TICKS;
+    }
+
+    /// While the accelerometer is rejected: what a sound one would read if the frozen force
+    /// observer holds, a_F + δ̂ + b̂ (`accel_guard`).
+    #[cold]
+    #[inline(never)]
+    fn accel_substitute(&self) -> Option<f32> {
+        let a = self.gap.force_accel_mps2()
+            + self.gap.force_deficit_mps2()
+            + self.estimator.estimate().accel_bias_mps2;
+        (a.abs() <= crate::estimator::ACCEL_PLAUSIBLE_MPS2).then_some(a)
     }
 
     /// One tick of the join blend (see [`Controller::start_join`]).

@@ -119,6 +119,15 @@ impl VerticalEstimator {
         &self.gap_weights
     }
 
+    /// Set the accelerometer bias estimate [m/s²] (a non-finite value is ignored): a stuck
+    /// accelerometer's replacement input (`crate::accel_guard`) moved it; its value from before
+    /// goes back when the reading does.
+    pub fn set_accel_bias_mps2(&mut self, bias_mps2: f32) {
+        if bias_mps2.is_finite() {
+            self.state.accel_bias_mps2 = bias_mps2;
+        }
+    }
+
     /// Forget the state; the next update re-initialises from the gaps.
     pub fn reset(&mut self) {
         self.state = VerticalEstimate::default();

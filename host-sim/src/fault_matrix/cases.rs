@@ -1,16 +1,16 @@
 //! The standard fault matrix: one case per fault kind of issue 12 item 6, each with what the
 //! controller and the protocol must make of it on the default scenario's timing (fault from
 //! [`START_TICK`], most lasting [`WINDOW_TICKS`]). Expectations are stated for what this
-//! controller can do: faults it has no means of seeing (a stuck or offset gap, a stuck
-//! accelerometer — there is no cross-check of redundant sensors) must at least leave the car
-//! off the guideway; faults it can see must raise the named bit or counter, make the safe
+//! controller can do: faults it has no means of seeing (a stuck or offset gap — there is no
+//! cross-check of redundant sensors) must at least leave the car off the guideway; a stuck
+//! accelerometer is seen against the measured forces (`maglev_firmware::accel_guard`); faults it can see must raise the named bit or counter, make the safe
 //! reaction, and recover.
 
 use maglev_scenario::{FaultConfig, FaultKind};
 use maglev_shared::status::command as bit;
 
 use super::Case;
-use super::expect::{Bumpless, Counter, Detect, Expectation};
+use super::expect::{Bumpless, Cleared, Counter, Detect, Expectation};
 
 /// Tick every fault starts on (the car has settled by then).
 pub const START_TICK: u32 = 1000;
@@ -69,6 +69,29 @@ fn unseen() -> Expectation {
         no_contact: true,
         min_gap_m: Some(MIN_GAP_M),
         ..Expectation::default()
+    }
+}
+
+/// Ticks from a stuck accelerometer's first repeated reading until `ACCEL_REJECTED` must be on
+/// a command: the firmware's `ACCEL_STUCK_TICKS` plus room for the car to move the measured
+/// forces by `ACCEL_STUCK_MOVE_MPS2` (measured on ems-mg: docs/fault-matrix.md).
+pub const ACCEL_DETECT_TICKS: u32 = 50;
+
+/// A stuck accelerometer: seen (`ACCEL_REJECTED`) within [`ACCEL_DETECT_TICKS`], no hold or
+/// ramp (the law keeps levitating on gaps and currents, so no safety bit at all), the
+/// accelerometer taken back once its reading moves again, no contact.
+fn accel_rejected() -> Expectation {
+    Expectation {
+        detect: vec![Detect::Status {
+            mask: bit::ACCEL_REJECTED,
+            within_ticks: ACCEL_DETECT_TICKS,
+        }],
+        unnoticed: true,
+        cleared: Some(Cleared {
+            mask: bit::ACCEL_REJECTED,
+            within_ticks: 100,
+        }),
+        ..unseen()
     }
 }
 
@@ -170,7 +193,7 @@ fn plant_side_cases() -> Vec<Case> {
             "accel_stuck",
             "accelerometer stuck for 200 ticks",
             fault(FaultKind::AccelStuck, WINDOW_TICKS),
-            unseen(),
+            accel_rejected(),
         ),
         case(
             "amplifier_saturated",

@@ -94,6 +94,19 @@ pub struct Expectation {
     /// Bumpless resume: no magnet's command voltage steps by more than this from one tick to
     /// the next in the ticks given after the fault's end [V] (see [`Bumpless`]).
     pub bumpless: Option<Bumpless>,
+    /// A status bit that must be gone again (e.g. a rejected sensor taken back; see
+    /// [`Cleared`]).
+    pub cleared: Option<Cleared>,
+}
+
+/// A status bit of `mask` on no command from `within_ticks` after the fault's end to the end
+/// of the run (and the run reaches that tick).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Cleared {
+    /// Status bits (`maglev_shared::status::command`).
+    pub mask: u32,
+    /// Ticks from the fault's end.
+    pub within_ticks: u32,
 }
 
 /// What "bumpless" means for a resumed law: the largest tick-to-tick step of any magnet's
@@ -136,7 +149,7 @@ pub struct Check {
 
 /// The names of the status bits of `mask`, `|`-joined.
 pub fn bit_names(mask: u32) -> String {
-    const NAMES: [(u32, &str); 11] = [
+    const NAMES: [(u32, &str); 12] = [
         (command::FAULT_GAP_IMPLAUSIBLE, "FAULT_GAP_IMPLAUSIBLE"),
         (
             command::FAULT_CURRENT_IMPLAUSIBLE,
@@ -151,6 +164,7 @@ pub fn bit_names(mask: u32) -> String {
         (command::SAFE_RAMP, "SAFE_RAMP"),
         (command::VOLTAGE_LIMITED, "VOLTAGE_LIMITED"),
         (command::FORCE_LIMITED, "FORCE_LIMITED"),
+        (command::ACCEL_REJECTED, "ACCEL_REJECTED"),
     ];
     let names: Vec<&str> = NAMES
         .iter()
@@ -222,6 +236,24 @@ impl Expectation {
                 ),
                 observed: format!("largest {step:.3} V at tick {at}"),
                 passed: f64::from(step) <= b.max_step_v && (to as usize) <= o.trace.status.len(),
+            });
+        }
+        if let Some(c) = self.cleared {
+            let from = o.end_tick.saturating_add(c.within_ticks);
+            let last = o.trace.last_with(c.mask);
+            out.push(Check {
+                expected: format!(
+                    "cleared: no {} from {} ticks after the fault's end",
+                    bit_names(c.mask),
+                    c.within_ticks
+                ),
+                observed: last.map_or("never set".into(), |t| {
+                    format!(
+                        "last on tick {t} (+{} from the end)",
+                        i64::from(t) - i64::from(o.end_tick)
+                    )
+                }),
+                passed: last.is_none_or(|t| t < from) && (from as usize) < o.trace.status.len(),
             });
         }
         if self.no_contact {

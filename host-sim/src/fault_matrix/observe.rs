@@ -54,6 +54,14 @@ impl StatusTrace {
             .map(|t| t as u32)
     }
 
+    /// The last tick whose status has a bit of `mask`.
+    pub fn last_with(&self, mask: u32) -> Option<u32> {
+        self.status
+            .iter()
+            .rposition(|&s| s & mask != 0)
+            .map(|t| t as u32)
+    }
+
     /// The first tick in `from..to` that got a fresh (not held) command.
     pub fn first_fresh(&self, from: u32, to: u32) -> Option<u32> {
         let end = (to as usize).min(self.held.len());
