@@ -14,8 +14,11 @@
 //! quantisation), so a repeat alone is not a fault: the reading is *rejected* only when it has
 //! stayed bit-identical for [`ACCEL_STUCK_TICKS`] ticks **while a_F moved** by at least
 //! [`ACCEL_STUCK_MOVE_MPS2`] from its value at the run's start — the car's acceleration
-//! changed and the sensor did not see it. The move is far beyond what the force measurement's
-//! noise gives over the run and far below what a touch-down needs.
+//! changed and the sensor did not see it. The move also bounds what the stuck reading can
+//! have taught the observer by then (and that is undone, below). With noisy current readings
+//! a_F moves by that much within the 8 ticks (ems-mg with `sensors.current_noise_a = 0.1`:
+//! rejected 8 ticks after the fault's start); without noise the car's own motion takes longer
+//! (28 ticks on ems-mg at 300 km/h).
 //!
 //! On rejection ([`maglev_shared::status::command::ACCEL_REJECTED`] on every command while it
 //! lasts): the force observer's δ̂ goes back to its value before the repeats began (what it
@@ -36,7 +39,8 @@
 //! to the rail, the fault matrix's `accel_stuck`), not against every disturbance during it.
 //!
 //! Only the gap law forms a_F (`GapLaw::force_accel_mps2`); under the paper law (whose PID
-//! does not use the accelerometer) a_F stays 0 and a stuck reading is not rejected.
+//! does not use the accelerometer; only the LQR actuator's estimate does) a_F stays 0 and a
+//! stuck reading is not rejected.
 //!
 //! Cost on the tick: one comparison of the reading's bits with the previous one and a flag
 //! test; everything else runs only on a repeated reading ([`AccelGuard::judge`], cold).

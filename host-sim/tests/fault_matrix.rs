@@ -186,6 +186,36 @@ fn controller_restart_resumes_bumplessly_on_every_host_link() {
     assert!(failed[0].expected.starts_with("bumpless"), "{failed:?}");
 }
 
+/// The accelerometer stuck for 200 ticks on every host link: rejected (`ACCEL_REJECTED`, the
+/// firmware's `accel_guard`) without a hold or trip, taken back after the fault, no contact.
+/// (Without the rejection the stuck reading put the car on the rail.) The same run checked
+/// for the bit gone already at the fault's end fails on that check alone: the accelerometer
+/// is taken back only once its reading has moved on 20 ticks (the check can fail).
+#[test]
+fn accel_stuck_is_rejected_and_the_car_stays_up_on_every_host_link() {
+    let s = maglev_host_sim::scenario::load(&ems(), &["sim.duration_s=1.6".into()]).unwrap();
+    let links = [LinkSpec::Inproc, LinkSpec::Iceoryx2, LinkSpec::CanLoopback];
+    let opts = MatrixOptions {
+        links: links.to_vec(),
+        controller_exe: Some(env!("CARGO_BIN_EXE_maglev-ctl").into()),
+    };
+    let case = standard_case("accel_stuck");
+    for link in &links {
+        let r = fault_matrix::run_case(&s, &case, link, &opts);
+        assert!(r.passed(), "{link}: {r:#?}");
+    }
+    let mut blind = case.clone();
+    blind.expect.detect.clear();
+    blind.expect.cleared = Some(fault_matrix::expect::Cleared {
+        mask: maglev_shared::status::command::ACCEL_REJECTED,
+        within_ticks: 0,
+    });
+    let r = fault_matrix::run_case(&s, &blind, &LinkSpec::Inproc, &opts);
+    let failed: Vec<_> = r.checks.iter().filter(|c| !c.passed).collect();
+    assert_eq!(failed.len(), 1, "{r:#?}");
+    assert!(failed[0].expected.starts_with("cleared"), "{failed:?}");
+}
+
 /// Bus-off for 20 ticks on can-loopback: counted as bus errors, the amplifiers hold, the
 /// controller holds and recovers; a bus-off that outlasts the run cannot recover (fails).
 #[test]

@@ -23,13 +23,15 @@ source "$(dirname "$0")/env.sh"
 # preview: tick 2259 / 2766 / 3737, step 704 / 985 / 1543) for K = 2 / 4 / 8 (without the observer: tick
 # 2211 / 2722 / 3701, step 671 / 956 / 1521); paper law: tick 1974 / 2422 / 3265, step 436 / 655 / 1084
 # (before the codec work of issue 7: tick 3871 / 4451 / 5560). Budgets: measured + ~15 %.
-# The K = 4 step goal is 1000 instructions (issue 10). With the restart join blend (issue 12:
-# a cold `start_join` + `join_blend`, each behind one test on the tick) and `apply_params`
-# merged, the step measures 729 / 1016 / 1585 (tick 2283 / 2797 / 3797): the K = 4 step is
-# 16 over the goal, so its budget is 1030 until the step is brought back under 1000 (a
-# regression beyond that still fails; the goal is unmet and said so in README and the docs).
+# The K = 4 step goal is 1000 instructions (issue 10). With the restart join blend (issue 12)
+# and `apply_params` merged the step had reached 729 / 1016 / 1585 (tick 2283 / 2797 / 3797);
+# the gap law's square root through the FPU's VSQRT.F32 (libm's generic software root had cost
+# ~50 instructions a magnet on the M4F) and the accelerometer's stuck check (firmware
+# accel_guard: one compare on the tick, cold otherwise) give step 706 / 896 / 1279, tick
+# 2262 / 2678 / 3475 (the worst step is a tick with a repeated CAN-quantised accelerometer
+# reading, whose check runs out of line: mean step 651 / 849 / 1226). The goal is met again.
 declare -A BUDGET=([2]=2550 [4]=3150 [8]=4250)
-declare -A STEP_BUDGET=([2]=780 [4]=1030 [8]=1750)
+declare -A STEP_BUDGET=([2]=780 [4]=1000 [8]=1750)
 check=0; build=1
 for a in "$@"; do
   case "$a" in
