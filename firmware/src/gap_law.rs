@@ -196,7 +196,13 @@ impl GapLaw {
             observer_gain: observer_gain(p.gap_force_observer_hz, period_s),
             deficit_mps2: 0.0,
             accel_forces_mps2: 0.0,
-            preview: RailPreview::new(&positions, k, p.gap_preview_speed_mps, p.gap_preview_s),
+            preview: RailPreview::new(
+                &positions,
+                k,
+                p.gap_preview_speed_mps,
+                p.gap_preview_s,
+                period_s,
+            ),
         }
     }
 
@@ -327,7 +333,7 @@ impl GapLaw {
     /// Record the leading magnet's rail and shift each previewed magnet's gap error by the rail
     /// it will meet (module docs, item 6): e'_k = e_k + z_k − z_ref,k with z_k = û_v + d_k θ̂ − e_k;
     /// returns the projected (heave, pitch) errors.
-    #[inline(never)]
+    #[inline]
     fn previewed_errors(
         &mut self,
         gap_m: &[f32; MAX_MAGNETS],
@@ -337,27 +343,28 @@ impl GapLaw {
         let theta = self.pitch.estimate().disp_m;
         // z_k = û_v + d_k θ̂ − (h_k − h0) = base + d_k θ̂ − h_k.
         let base = disp_m + self.nominal_gap_m;
-        let lead = self.preview.lead();
-        let d_lead = self.positions.get(lead).copied().unwrap_or(0.0);
-        let h_lead = gap_m.get(lead).copied().unwrap_or(0.0);
-        self.preview
-            .record(base + d_lead * theta - h_lead, self.period_s);
+        // Always < MAX_MAGNETS (`RailPreview::new`); the modulo (a mask: MAX_MAGNETS is a power
+        // of two) lets the compiler drop the bounds checks.
+        let lead = self.preview.lead() % MAX_MAGNETS;
+        let (d_lead, h_lead) = (self.positions[lead], gap_m[lead]);
+        self.preview.record(base + d_lead * theta - h_lead);
         let [mut e_h, mut e_p] = e;
-        for (j, ((h, d), (hw, sw))) in gap_m
+        for (((h, d), (hw, sw)), lag) in gap_m
             .iter()
             .zip(self.positions.iter())
             .zip(self.heave_w.iter().zip(self.slope_w.iter()))
-            .enumerate()
+            .zip(self.preview.lag_ticks().iter())
             .take(self.k)
         {
-            if let Some(z_ref) = self.preview.rail_ahead_m(j) {
+            if let Some(z_ref) = self.preview.rail_at_lag(*lag) {
                 let shift = base + d * theta - h - z_ref;
                 e_h += hw * shift;
                 e_p += sw * shift;
             }
         }
-        // A non-finite estimate must not reach the integrators: keep the measured errors.
-        if e_h.is_finite() && e_p.is_finite() {
+        // A non-finite estimate must not reach the integrators: keep the measured errors (one
+        // test for both: the sum is finite only if both are, or — harmlessly — overflows).
+        if (e_h + e_p).is_finite() {
             [e_h, e_p]
         } else {
             e
