@@ -31,7 +31,7 @@
 //! back to its value at the rejection (what it absorbed meanwhile was not the sensor's bias).
 //!
 //! Measured on the heave-only test plant (`firmware/tests/accel_guard.rs`, EMS-MG gains):
-//! predicting with no acceleration at all instead (gaps only, at the estimator's 0.5 Hz) left
+//! predicting with no acceleration at all instead (gaps only, at the estimator's bandwidth) left
 //! the skyhook velocity lagging so far that the loop oscillated with a growing amplitude after
 //! a 3 % weight step; with the replacement the loop stays stable, but the ∫e and the bias
 //! state are slow: a 1 % weight step *while rejected* costs ≈ 8 mm of gap and 3 % reaches the

@@ -26,10 +26,12 @@ source "$(dirname "$0")/env.sh"
 # The K = 4 step goal is 1000 instructions (issue 10). With the restart join blend (issue 12)
 # and `apply_params` merged the step had reached 729 / 1016 / 1585 (tick 2283 / 2797 / 3797);
 # the gap law's square root through the FPU's VSQRT.F32 (libm's generic software root had cost
-# ~50 instructions a magnet on the M4F) and the accelerometer's stuck check (firmware
-# accel_guard: one compare on the tick, cold otherwise) give step 706 / 896 / 1279, tick
-# 2262 / 2678 / 3475 (the worst step is a tick with a repeated CAN-quantised accelerometer
-# reading, whose check runs out of line: mean step 651 / 849 / 1226). The goal is met again.
+# ~50 instructions a magnet on the M4F), the accelerometer's stuck check (firmware
+# accel_guard: one compare on the tick, cold otherwise) and the tick-indexed rail preview give
+# step 692 / 886 / 1266, tick 2257 / 2678 / 3471 (the worst step is a tick with a repeated
+# CAN-quantised accelerometer reading, whose check runs out of line). The goal is met again.
+# Preview on (vectors regenerated with preview_scale = 1): step 758 / 990 / 1450, tick
+# 2323 / 2781 / 3655 — within these budgets too (the shipped default stays off).
 declare -A BUDGET=([2]=2550 [4]=3150 [8]=4250)
 declare -A STEP_BUDGET=([2]=780 [4]=1000 [8]=1750)
 check=0; build=1
