@@ -409,7 +409,11 @@ impl Controller {
         faults
     }
 
-    fn good_tick(&mut self, s: &SensorSample, errors: &[f32; MAX_MAGNETS]) -> CommandSample {
+    /// The vertical estimator's tick on the gaps and the accelerometer reading if it is valid,
+    /// in range and not rejected as stuck ([`crate::accel_guard`]; while it is rejected, the
+    /// replacement [`Controller::accel_substitute`]); returns whether the reading was used.
+    #[inline]
+    fn update_estimator(&mut self, s: &SensorSample) -> bool {
         let accel_ok = s.status & sensor::ACCEL_VALID != 0
             && s.accel_mps2.abs() <= crate::estimator::ACCEL_PLAUSIBLE_MPS2
             && self
@@ -426,6 +430,11 @@ impl Controller {
             None
         };
         self.estimator.update(&s.gap_m, reading);
+        accel_ok
+    }
+
+    fn good_tick(&mut self, s: &SensorSample, errors: &[f32; MAX_MAGNETS]) -> CommandSample {
+        let accel_ok = self.update_estimator(s);
         self.fault_run = 0;
         let mut out = CommandSample::zeroed(self.k as u32);
         out.tick = s.tick;

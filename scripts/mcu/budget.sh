@@ -28,10 +28,10 @@ source "$(dirname "$0")/env.sh"
 # the gap law's square root through the FPU's VSQRT.F32 (libm's generic software root had cost
 # ~50 instructions a magnet on the M4F), the accelerometer's stuck check (firmware
 # accel_guard: one compare on the tick, cold otherwise) and the tick-indexed rail preview give
-# step 692 / 886 / 1266, tick 2257 / 2678 / 3471 (the worst step is a tick with a repeated
+# step 688 / 883 / 1262, tick 2253 / 2673 / 3467 (the worst step is a tick with a repeated
 # CAN-quantised accelerometer reading, whose check runs out of line). The goal is met again.
-# Preview on (vectors regenerated with preview_scale = 1): step 758 / 990 / 1450, tick
-# 2323 / 2781 / 3655 — within these budgets too (the shipped default stays off).
+# Preview on (vectors regenerated with preview_scale = 1): step 754 / 986 / 1446, tick
+# 2319 / 2778 / 3651 — within these budgets too (the shipped default stays off).
 declare -A BUDGET=([2]=2550 [4]=3150 [8]=4250)
 declare -A STEP_BUDGET=([2]=780 [4]=1000 [8]=1750)
 check=0; build=1
