@@ -86,7 +86,10 @@ pub struct GapLawOutput {
 }
 
 /// The gap-holding law's constants and memory (module docs). `Copy`, allocation-free.
+/// `#[repr(C)]`: the rail preview (its 512-byte ring) last, so every field a tick reads stays
+/// within VLDR's immediate offset range of the controller (`Controller`'s layout note).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
 pub struct GapLaw {
     k: usize,
     period_s: f32,
@@ -114,6 +117,8 @@ pub struct GapLaw {
     observer_gain: f32,
     /// Force observer state δ̂ [m/s²].
     deficit_mps2: f32,
+    /// a_F of the last tick (`force_accel_mps2`).
+    accel_forces_mps2: f32,
     /// The leading magnet's rail record (module docs, item 6).
     preview: RailPreview,
 }
@@ -190,7 +195,14 @@ impl GapLaw {
             modes: [ModeState::default(); 2],
             observer_gain: observer_gain(p.gap_force_observer_hz, period_s),
             deficit_mps2: 0.0,
-            preview: RailPreview::new(&positions, k, p.gap_preview_speed_mps, p.gap_preview_s),
+            accel_forces_mps2: 0.0,
+            preview: RailPreview::new(
+                &positions,
+                k,
+                p.gap_preview_speed_mps,
+                p.gap_preview_s,
+                period_s,
+            ),
         }
     }
 
@@ -198,6 +210,22 @@ impl GapLaw {
     /// acceleration minus the one the measured forces give for the design mass M0.
     pub fn force_deficit_mps2(&self) -> f32 {
         self.deficit_mps2
+    }
+
+    /// Set the force observer's δ̂ [m/s²] (kept within ± the heave command limit; a non-finite
+    /// value leaves it unchanged): [`crate::accel_guard`] drops what a stuck accelerometer
+    /// taught it.
+    pub fn set_force_deficit_mps2(&mut self, deficit_mps2: f32) {
+        if deficit_mps2.is_finite() {
+            self.deficit_mps2 = clampf(deficit_mps2, -self.limit[0], self.limit[0]);
+        }
+    }
+
+    /// The heave acceleration the measured forces gave on the last tick for the design mass
+    /// M0, a_F = Σ κ0 (i_k/h_k)² / M0 − g (Eqs. 1, 3) [m/s²] (0 before the first tick), for
+    /// [`crate::accel_guard`].
+    pub fn force_accel_mps2(&self) -> f32 {
+        self.accel_forces_mps2
     }
 
     /// The modal memories (heave, pitch).
@@ -262,6 +290,7 @@ impl GapLaw {
             [e_h, e_p]
         };
         let acc_forces = force * self.inv_mass - GRAVITY_MPS2;
+        self.accel_forces_mps2 = acc_forces;
         let deficit = self.observe_deficit(acc_forces, accel_mps2);
         let acc_h = acc_forces + deficit;
         let [heave, pitch] = self.modes;
@@ -279,7 +308,7 @@ impl GapLaw {
             .take(self.k)
         {
             let g_ref = (af * f_total + bm * m_total).max(0.0);
-            let gamma_ref = libm::sqrtf(g_ref * self.inv_kappa0);
+            let gamma_ref = sqrt_f32(g_ref * self.inv_kappa0);
             let raw = self.resistance_ohm * *i + self.flux_gain * (gamma_ref - *g);
             let out = clampf(raw, self.voltage_min_v, self.voltage_max_v);
             saturated += usize::from(out != raw);
@@ -304,7 +333,7 @@ impl GapLaw {
     /// Record the leading magnet's rail and shift each previewed magnet's gap error by the rail
     /// it will meet (module docs, item 6): e'_k = e_k + z_k − z_ref,k with z_k = û_v + d_k θ̂ − e_k;
     /// returns the projected (heave, pitch) errors.
-    #[inline(never)]
+    #[inline]
     fn previewed_errors(
         &mut self,
         gap_m: &[f32; MAX_MAGNETS],
@@ -314,27 +343,28 @@ impl GapLaw {
         let theta = self.pitch.estimate().disp_m;
         // z_k = û_v + d_k θ̂ − (h_k − h0) = base + d_k θ̂ − h_k.
         let base = disp_m + self.nominal_gap_m;
-        let lead = self.preview.lead();
-        let d_lead = self.positions.get(lead).copied().unwrap_or(0.0);
-        let h_lead = gap_m.get(lead).copied().unwrap_or(0.0);
-        self.preview
-            .record(base + d_lead * theta - h_lead, self.period_s);
+        // Always < MAX_MAGNETS (`RailPreview::new`); the modulo (a mask: MAX_MAGNETS is a power
+        // of two) lets the compiler drop the bounds checks.
+        let lead = self.preview.lead() % MAX_MAGNETS;
+        let (d_lead, h_lead) = (self.positions[lead], gap_m[lead]);
+        self.preview.record(base + d_lead * theta - h_lead);
         let [mut e_h, mut e_p] = e;
-        for (j, ((h, d), (hw, sw))) in gap_m
+        for (((h, d), (hw, sw)), lag) in gap_m
             .iter()
             .zip(self.positions.iter())
             .zip(self.heave_w.iter().zip(self.slope_w.iter()))
-            .enumerate()
+            .zip(self.preview.lag_ticks().iter())
             .take(self.k)
         {
-            if let Some(z_ref) = self.preview.rail_ahead_m(j) {
+            if let Some(z_ref) = self.preview.rail_at_lag(*lag) {
                 let shift = base + d * theta - h - z_ref;
                 e_h += hw * shift;
                 e_p += sw * shift;
             }
         }
-        // A non-finite estimate must not reach the integrators: keep the measured errors.
-        if e_h.is_finite() && e_p.is_finite() {
+        // A non-finite estimate must not reach the integrators: keep the measured errors (one
+        // test for both: the sum is finite only if both are, or — harmlessly — overflows).
+        if (e_h + e_p).is_finite() {
             [e_h, e_p]
         } else {
             e
@@ -368,6 +398,39 @@ impl GapLaw {
         } else {
             (c, c != raw)
         }
+    }
+}
+
+/// √x, correctly rounded (IEEE 754) — the same bits on every target: on a hard-float Arm core
+/// (Cortex-M4F/M7) the FPU's `VSQRT.F32`, one instruction where libm's generic software root
+/// costs ~45 (it has no Arm-specific path); libm's (itself correctly rounded) elsewhere.
+#[inline(always)]
+fn sqrt_f32(x: f32) -> f32 {
+    #[cfg(all(target_arch = "arm", target_abi = "eabihf", target_feature = "fpregs"))]
+    {
+        let r: u32;
+        // SAFETY: only registers: s0 is saved in a core register and restored (the FPU
+        // register classes of `asm!` are not available on a single-precision-only FPU), the
+        // operand goes in and the root comes out through core registers. VSQRT.F32 touches no
+        // memory and no condition flags (only the FPSCR's cumulative exception bits).
+        unsafe {
+            core::arch::asm!(
+                "vmov {t}, s0",
+                "vmov s0, {x}",
+                "vsqrt.f32 s0, s0",
+                "vmov {r}, s0",
+                "vmov s0, {t}",
+                x = in(reg) x.to_bits(),
+                r = lateout(reg) r,
+                t = out(reg) _,
+                options(pure, nomem, nostack, preserves_flags)
+            );
+        }
+        f32::from_bits(r)
+    }
+    #[cfg(not(all(target_arch = "arm", target_abi = "eabihf", target_feature = "fpregs")))]
+    {
+        libm::sqrtf(x)
     }
 }
 
