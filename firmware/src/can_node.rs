@@ -26,6 +26,9 @@ use maglev_shared::can::{
     EncodeError, LinkCounters, MAX_COMMAND_FRAMES, ProtocolConfig, SensorAssembler,
     encode_command_with,
 };
+use maglev_shared::can::handshake::ConfigSet;
+use maglev_shared::can::param_change::{self, ACK_APPLIED, Ack};
+use maglev_shared::params::ControllerParams;
 use maglev_shared::status::sensor;
 use maglev_shared::{CommandSample, SensorSample};
 
@@ -57,8 +60,19 @@ pub struct NodeStats {
     pub steps_complete: u32,
     /// Controller steps forced by the deadline (partial tick or none).
     pub steps_deadline: u32,
+    /// Live parameter changes applied at their tick (`param_change`).
+    pub params_applied: u32,
     /// Kind of the last driver error.
     pub last_error: Option<ErrorKind>,
+}
+
+/// A live parameter change waiting for its tick ([`CanNode::stage_params`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StagedParams {
+    /// Low 16 bits of the tick before whose step it applies.
+    pub tick16: u16,
+    /// The complete new configuration.
+    pub params: ControllerParams,
 }
 
 fn inc(c: &mut u32) {
@@ -75,6 +89,7 @@ pub struct CanNode<C: Can> {
     stats: NodeStats,
     stepped_since_deadline: bool,
     last_command: Option<CommandSample>,
+    staged: Option<StagedParams>,
 }
 
 impl<C: Can> CanNode<C> {
@@ -89,7 +104,21 @@ impl<C: Can> CanNode<C> {
             stats: NodeStats::default(),
             stepped_since_deadline: false,
             last_command: None,
+            staged: None,
         }
+    }
+
+    /// Apply `staged` before stepping the first tick at or past `staged.tick16` (the whole set
+    /// at once, `Controller::apply_params`: integrators, filters and safety state carried),
+    /// then acknowledge with the digest of the set it now runs ([`param_change::ID_PARAM_ACK`],
+    /// sent before that tick's command frames). A later call replaces one not yet applied.
+    pub fn stage_params(&mut self, staged: StagedParams) {
+        self.staged = Some(staged);
+    }
+
+    /// The parameter change waiting for its tick, if any.
+    pub fn staged_params(&self) -> Option<&StagedParams> {
+        self.staged.as_ref()
     }
 
     /// Service the bus: receive, step the controller on each completed tick, transmit.
@@ -113,7 +142,13 @@ impl<C: Can> CanNode<C> {
         // The sample is read in place from the assembler's queue (not copied out).
         while let Some(sample) = self.assembler.peek_ready() {
             inc(&mut self.stats.steps_complete);
-            let cmd = self.controller.step(sample);
+            // One test per tick while no change is staged; the rest is out of line.
+            let cmd = if self.staged.is_some() {
+                let tick = sample.tick;
+                self.step_staged(tick)
+            } else {
+                self.controller.step(sample)
+            };
             self.assembler.drop_ready();
             out = Some(self.send(cmd));
         }
@@ -147,7 +182,74 @@ impl<C: Can> CanNode<C> {
         self.stepped_since_deadline = false;
     }
 
+    /// The staged change, if `tick` is at or past its tick: applied and acknowledged.
+    #[cold]
+    #[inline(never)]
+    fn apply_staged(&mut self, tick: u32) {
+        let Some(st) = self.staged else { return };
+        if !param_change::is_due(tick, st.tick16) {
+            return;
+        }
+        self.staged = None;
+        self.controller.apply_params(st.params);
+        inc(&mut self.stats.params_applied);
+        let ack = Ack {
+            status: ACK_APPLIED,
+            tick16: tick as u16,
+            digest: ConfigSet::new(&st.params, &self.proto).digest(),
+        };
+        if let Some(f) = param_change::encode_ack::<C::Frame>(&ack) {
+            self.queue_frame(f);
+        }
+    }
+
+    /// The ready sample of `tick` stepped after applying the staged change if it is due.
+    #[cold]
+    #[inline(never)]
+    fn step_staged(&mut self, tick: u32) -> CommandSample {
+        self.apply_staged(tick);
+        let Self {
+            assembler,
+            controller,
+            ..
+        } = self;
+        match assembler.peek_ready() {
+            Some(s) => controller.step(s),
+            None => controller.step_missing(),
+        }
+    }
+
+    /// One frame to the driver, or to the back of the transmit queue (bus order kept).
+    fn queue_frame(&mut self, f: C::Frame) {
+        if self.tx.is_empty() {
+            match self.can.transmit(&f) {
+                Ok(replaced) => {
+                    inc(&mut self.stats.tx_frames);
+                    if let Some(r) = replaced {
+                        inc(&mut self.stats.tx_requeued);
+                        let _ = self.tx.push_back(r);
+                    }
+                    return;
+                }
+                Err(nb::Error::WouldBlock) => {}
+                Err(nb::Error::Other(e)) => {
+                    inc(&mut self.stats.tx_errors);
+                    self.stats.last_error = Some(e.kind());
+                    return;
+                }
+            }
+        }
+        if self.tx.is_full() {
+            let _ = self.tx.pop_front();
+            inc(&mut self.stats.tx_dropped);
+        }
+        let _ = self.tx.push_back(f);
+    }
+
     fn step(&mut self, sample: Option<&SensorSample>) -> CommandSample {
+        if let (Some(s), true) = (sample, self.staged.is_some()) {
+            self.apply_staged(s.tick);
+        }
         let cmd = match sample {
             Some(s) => self.controller.step(s),
             None => self.controller.step_missing(),

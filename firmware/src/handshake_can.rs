@@ -21,7 +21,11 @@
 
 use embedded_can::nb::Can;
 use heapless::Deque;
-use maglev_shared::can::handshake::{ConfigSet, ITEM_COUNT, Outcome, Responder, is_handshake};
+use embedded_can::{Frame, Id};
+use maglev_shared::can::handshake::{ConfigSet, ID_CFG_REQUEST, ITEM_COUNT, Outcome, Responder};
+use maglev_shared::can::param_change::{
+    self, ACK_REJECTED, Ack, ID_PARAM_ACK, ID_PARAM_ITEM, ParamMessage, Staged, Stager,
+};
 
 /// Capacity of the adapter's own transmit queue: a summary and every item.
 pub const REPLY_QUEUE: usize = ITEM_COUNT + 1;
@@ -43,6 +47,29 @@ pub struct HandshakeStats {
     pub gated_frames: u32,
     /// Exchanges started over by a new plant side.
     pub restarts: u32,
+    /// Live parameter-change frames received (items and commits, `param_change`).
+    pub param_frames: u32,
+    /// Parameter-change frames with a bad CRC or layout (not staged).
+    pub param_corrupt: u32,
+    /// Transfers committed (verified, handed to the node by [`HandshakeCan::take_commit`]).
+    pub param_commits: u32,
+    /// Transfers rejected (incomplete, corrupt, or changing the protocol): nothing applied.
+    pub param_rejected: u32,
+}
+
+/// A verified live parameter change the node is to apply before stepping tick `tick16`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Commit {
+    /// Low 16 bits of the tick.
+    pub tick16: u16,
+    /// The complete new set.
+    pub set: ConfigSet,
+}
+
+/// Whether `frame` is a handshake (0x700–0x703) or parameter-change (0x704–0x706) frame: one
+/// range test, the only cost these add to a frame of the tick stream.
+fn is_config_frame<F: Frame>(frame: &F) -> bool {
+    matches!(frame.id(), Id::Standard(s) if (ID_CFG_REQUEST..=ID_PARAM_ACK).contains(&s.as_raw()))
 }
 
 fn inc(c: &mut u32) {
@@ -56,6 +83,8 @@ pub struct HandshakeCan<C: Can> {
     responder: Responder,
     replies: Deque<C::Frame, REPLY_QUEUE>,
     stats: HandshakeStats,
+    stager: Stager,
+    commit: Option<Commit>,
 }
 
 impl<C: Can> HandshakeCan<C> {
@@ -67,6 +96,8 @@ impl<C: Can> HandshakeCan<C> {
             responder: Responder::new(own),
             replies: Deque::new(),
             stats: HandshakeStats::default(),
+            stager: Stager::new(own),
+            commit: None,
         }
     }
 
@@ -93,6 +124,17 @@ impl<C: Can> HandshakeCan<C> {
     /// The adapter's counters.
     pub fn stats(&self) -> &HandshakeStats {
         &self.stats
+    }
+
+    /// The verified parameter change received since the last call, if any (the caller hands
+    /// it to `CanNode::stage_params`).
+    pub fn take_commit(&mut self) -> Option<Commit> {
+        self.commit.take()
+    }
+
+    /// The set this controller answers the handshake with (changed by a committed transfer).
+    pub fn own(&self) -> &ConfigSet {
+        self.responder.own()
     }
 
     /// Replies waiting for the driver.
@@ -139,7 +181,50 @@ impl<C: Can> HandshakeCan<C> {
         self.can
     }
 
+    /// A parameter-change frame (`param_change`): stage it; at a commit, keep the verified
+    /// set for the node (and answer with it from now on) or reject the transfer (counted,
+    /// acknowledged as rejected with the unchanged digest). Only once both ends agreed.
+    #[cold]
+    #[inline(never)]
+    fn on_param(&mut self, frame: &C::Frame) {
+        inc(&mut self.stats.param_frames);
+        let Some(m) = param_change::decode(frame) else {
+            inc(&mut self.stats.param_corrupt);
+            return;
+        };
+        if !self.agreed() {
+            inc(&mut self.stats.gated_frames);
+            return;
+        }
+        let own = *self.responder.own();
+        match self.stager.on_message(&own, m) {
+            Staged::Pending => {}
+            Staged::Committed { tick16, set } => {
+                inc(&mut self.stats.param_commits);
+                self.responder.set_own(set);
+                self.commit = Some(Commit { tick16, set });
+            }
+            Staged::Rejected { tick16, .. } => {
+                inc(&mut self.stats.param_rejected);
+                let ack = Ack {
+                    status: ACK_REJECTED,
+                    tick16,
+                    digest: own.digest(),
+                };
+                match param_change::encode_ack(&ack) {
+                    Some(f) if self.replies.push_back(f).is_ok() => {}
+                    _ => inc(&mut self.stats.replies_dropped),
+                }
+                self.service();
+            }
+        }
+    }
+
     fn on_handshake(&mut self, frame: &C::Frame) {
+        let is_param = matches!(frame.id(), Id::Standard(s) if s.as_raw() >= ID_PARAM_ITEM);
+        if is_param {
+            return self.on_param(frame);
+        }
         inc(&mut self.stats.handshake_frames);
         let before = self.responder.plant();
         for reply in self.responder.on_frame(frame) {
@@ -174,7 +259,7 @@ impl<C: Can> Can for HandshakeCan<C> {
         self.service();
         for _ in 0..RECEIVE_BUDGET {
             let frame = self.can.receive()?;
-            if is_handshake(&frame) {
+            if is_config_frame(&frame) {
                 self.on_handshake(&frame);
             } else if self.agreed() {
                 return Ok(frame);

@@ -205,6 +205,90 @@ impl ConfigSet {
             .unwrap_or(0)
     }
 
+    /// `self` with the controller parameters of `p` (the protocol items — sample version,
+    /// magnet count, bus mode, optional nodes — kept): the set a controller runs after a live
+    /// parameter change ([`super::param_change`]).
+    pub fn with_params(&self, p: &ControllerParams) -> Self {
+        let mut next = *self;
+        for (w, item) in next.words.iter_mut().zip(Item::ALL.iter()) {
+            if let (false, Some(v)) = (is_protocol_item(*item), param_word(*item, p)) {
+                *w = v;
+            }
+        }
+        next
+    }
+
+    /// The [`ControllerParams`] these words encode (the inverse of [`ConfigSet::new`] for
+    /// every parameter item); None if the version is not [`HANDSHAKE_VERSION`] or the magnet
+    /// count is outside 1..=[`MAX_MAGNETS`].
+    pub fn params(&self) -> Option<ControllerParams> {
+        if self.version != u32::from(HANDSHAKE_VERSION) {
+            return None;
+        }
+        let w = |i: Item| self.words.get(i as usize).copied().unwrap_or(0);
+        let f = |i: Item| f32::from_bits(w(i));
+        let k = w(Item::MagnetCount) as usize;
+        if !(1..=MAX_MAGNETS).contains(&k) {
+            return None;
+        }
+        let positions = [
+            Item::Position0,
+            Item::Position1,
+            Item::Position2,
+            Item::Position3,
+            Item::Position4,
+            Item::Position5,
+            Item::Position6,
+            Item::Position7,
+        ];
+        let mut magnet_positions_m = [0.0f32; MAX_MAGNETS];
+        for (d, i) in magnet_positions_m.iter_mut().zip(positions) {
+            *d = f(i);
+        }
+        Some(ControllerParams {
+            magnet_count: k,
+            period_s: f(Item::ControlPeriod),
+            gamma0_apm: f(Item::Gamma0),
+            nominal_gap_m: f(Item::NominalGap),
+            bias_voltage_v: f(Item::BiasVoltage),
+            kp: f(Item::Kp),
+            ki: f(Item::Ki),
+            kd: f(Item::Kd),
+            derivative_filter_s: f(Item::DerivativeFilter),
+            voltage_min_v: f(Item::VoltageMin),
+            voltage_max_v: f(Item::VoltageMax),
+            magnet_positions_m,
+            total_mass_kg: f(Item::TotalMass),
+            lqr_k_pos_npm: f(Item::LqrKPos),
+            lqr_k_vel_nspm: f(Item::LqrKVel),
+            lqr_force_limit_n: f(Item::LqrForceLimit),
+            ideal_state: w(Item::IdealState) != 0,
+            gap_min_m: f(Item::GapMin),
+            gap_max_m: f(Item::GapMax),
+            current_max_a: f(Item::CurrentMax),
+            hold_ticks: w(Item::HoldTicks),
+            safe_voltage_v: f(Item::SafeVoltage),
+            ramp_s: f(Item::Ramp),
+            recover_ticks: w(Item::RecoverTicks),
+            estimator_bandwidth_hz: f(Item::EstimatorBandwidth),
+            gap_law: w(Item::GapLaw) != 0,
+            gap_k_int: f(Item::GapKInt),
+            gap_k_gap: f(Item::GapKGap),
+            gap_k_vel: f(Item::GapKVel),
+            gap_k_acc: f(Item::GapKAcc),
+            gap_k_prev: f(Item::GapKPrev),
+            gap_flux_tau_s: f(Item::GapFluxTau),
+            gap_accel_limit_mps2: f(Item::GapAccelLimit),
+            resistance_ohm: f(Item::Resistance),
+            inductance_hm: f(Item::Inductance),
+            kappa0: f(Item::Kappa0),
+            pitch_inertia_kgm2: f(Item::PitchInertia),
+            gap_force_observer_hz: f(Item::GapForceObserver),
+            gap_preview_speed_mps: f(Item::GapPreviewSpeed),
+            gap_preview_s: f(Item::GapPreviewTime),
+        })
+    }
+
     /// The summary both sides send first.
     pub fn summary(&self) -> Summary {
         Summary {
@@ -220,6 +304,27 @@ impl ConfigSet {
 /// added without a handshake item fails to compile here, so nothing the controller runs on can
 /// differ between the two ends unnoticed.
 fn word_of(item: Item, p: &ControllerParams, cfg: &ProtocolConfig) -> u32 {
+    match item {
+        Item::SampleVersion => SAMPLE_VERSION,
+        Item::BusMode => u32::from(cfg.mode == super::BusMode::Fd),
+        Item::AccelNode => u32::from(cfg.accel_node),
+        Item::SimTruth => u32::from(cfg.sim_truth),
+        _ => param_word(item, p).unwrap_or(0),
+    }
+}
+
+/// Whether `item` describes the protocol (sample version, magnet count, bus mode, optional
+/// nodes) rather than a tunable parameter: a live parameter change never alters these.
+pub const fn is_protocol_item(item: Item) -> bool {
+    matches!(
+        item,
+        Item::SampleVersion | Item::MagnetCount | Item::BusMode | Item::AccelNode | Item::SimTruth
+    )
+}
+
+/// The word of an item taken from `p` (None for the items `p` does not hold: sample version,
+/// bus mode, optional nodes).
+fn param_word(item: Item, p: &ControllerParams) -> Option<u32> {
     let ControllerParams {
         magnet_count,
         period_s,
@@ -263,12 +368,9 @@ fn word_of(item: Item, p: &ControllerParams, cfg: &ProtocolConfig) -> u32 {
         gap_preview_s,
     } = *p;
     let pos = |k: usize| magnet_positions_m.get(k).copied().unwrap_or(0.0).to_bits();
-    match item {
-        Item::SampleVersion => SAMPLE_VERSION,
+    Some(match item {
+        Item::SampleVersion | Item::BusMode | Item::AccelNode | Item::SimTruth => return None,
         Item::MagnetCount => magnet_count as u32,
-        Item::BusMode => u32::from(cfg.mode == super::BusMode::Fd),
-        Item::AccelNode => u32::from(cfg.accel_node),
-        Item::SimTruth => u32::from(cfg.sim_truth),
         Item::ControlPeriod => period_s.to_bits(),
         Item::Position0 => pos(0),
         Item::Position1 => pos(1),
@@ -315,7 +417,7 @@ fn word_of(item: Item, p: &ControllerParams, cfg: &ProtocolConfig) -> u32 {
         Item::GapForceObserver => gap_force_observer_hz.to_bits(),
         Item::GapPreviewSpeed => gap_preview_speed_mps.to_bits(),
         Item::GapPreviewTime => gap_preview_s.to_bits(),
-    }
+    })
 }
 
 /// Why the two ends do not agree. `Display` names the first differing item, plant side first.
@@ -667,6 +769,18 @@ impl Responder {
     /// Whether a request arrived.
     pub fn requested(&self) -> bool {
         self.requested
+    }
+
+    /// The set this end answers with.
+    pub fn own(&self) -> &ConfigSet {
+        &self.own
+    }
+
+    /// Answer with `own` from now on (a live parameter change took), keeping the decision:
+    /// an agreed exchange stays agreed, and a request of the same plant side is answered with
+    /// the new summary.
+    pub fn set_own(&mut self, own: ConfigSet) {
+        self.own = own;
     }
 
     /// The summary of the plant side being answered (None before its first request).

@@ -11,13 +11,14 @@ use heapless::Vec;
 use super::BusMode;
 use super::frames::{self, FrameKind};
 use super::handshake;
+use super::param_change;
 use super::scaling::{self, Scale};
 use crate::MAX_MAGNETS;
 
 /// Most signals of one message (the FD sensor frame at K = 8: 7 + 2·8).
 pub const MAX_SIGNALS: usize = 24;
 /// Most messages of one description ([`Bus::Reference`] at K = 8).
-pub const MAX_MESSAGES: usize = 24;
+pub const MAX_MESSAGES: usize = 28;
 
 /// Which bus a description is for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -526,6 +527,57 @@ fn handshake_frames() -> [Message; 4] {
     ]
 }
 
+/// The three live parameter-change frames ([`param_change::encode_item`],
+/// [`param_change::encode_commit`], [`param_change::encode_ack`]).
+fn param_frames() -> [Message; 3] {
+    let len = param_change::LEN_PARAM;
+    let crc = || sig("CRC", 0, raw(8, 255), "").about(CRC_COMMENT);
+    let tick = || {
+        sig("Tick", 16, raw(16, u32::from(u16::MAX)), "")
+            .about("Low 16 bits of the tick the change applies at")
+    };
+    let digest = |about| sig("Digest", 32, raw(32, u32::MAX), "").about(about);
+    [
+        Message::new(
+            param_change::ID_PARAM_ITEM,
+            "PARAM_ITEM",
+            len,
+            Node::PlantSim,
+            Receivers::Controller,
+        )
+        .about("Live parameter change (shared/src/can/param_change.rs): one changed item of the new configuration set (Index in handshake::Item::ALL order; Value = f32 bits or integer), a few per tick next to the sensor frames")
+        .with(crc())
+        .with(sig("Index", 8, raw(8, 255), ""))
+        .with(sig("ItemCount", 16, raw(8, 255), ""))
+        .with(sig("Seq", 24, raw(8, 255), "").about("Transfer number (the commit's)"))
+        .with(sig("Value", 32, raw(32, u32::MAX), "")),
+        Message::new(
+            param_change::ID_PARAM_COMMIT,
+            "PARAM_COMMIT",
+            len,
+            Node::PlantSim,
+            Receivers::Controller,
+        )
+        .about("Live parameter change: the transfer is complete; the controller applies the staged set before stepping Tick, or rejects it (digest mismatch: an item lost or corrupt) and changes nothing")
+        .with(crc())
+        .with(sig("Seq", 8, raw(8, 255), "").about("Transfer number (its items')"))
+        .with(tick())
+        .with(digest("FNV-1a 32 of the whole new configuration set (as CFG_REQUEST's)")),
+        Message::new(
+            param_change::ID_PARAM_ACK,
+            "PARAM_ACK",
+            len,
+            Node::Controller,
+            Receivers::PlantSim,
+        )
+        .about("Live parameter change: the controller's answer to PARAM_COMMIT")
+        .with(crc())
+        .with(sig("Status", 8, raw(8, 1), "").about("0 applied at Tick, 1 rejected (nothing changed)"))
+        .with(tick())
+        .with(digest("FNV-1a 32 of the configuration set the controller runs now")),
+    ]
+}
+
 /// Every message on `bus` with `k` magnets, in identifier order within the sensor, status,
 /// command and handshake groups; None unless 1 ≤ `k` ≤ [`MAX_MAGNETS`].
 pub fn messages(k: usize, bus: Bus) -> Option<Vec<Message, MAX_MESSAGES>> {
@@ -558,14 +610,15 @@ pub fn messages(k: usize, bus: Bus) -> Option<Vec<Message, MAX_MESSAGES>> {
         add(fd_sensor(k)?);
         add(fd_command(k)?);
     }
-    for mut m in handshake_frames() {
+    for mut m in handshake_frames().into_iter().chain(param_frames()) {
         m.fd = shared_fd;
         add(m);
     }
     Some(out)
 }
 
-/// The frame kind of a message's identifier ([`None`] for the handshake frames).
+/// The frame kind of a message's identifier ([`None`] for the handshake and parameter-change
+/// frames).
 pub fn frame_kind(m: &Message) -> Option<FrameKind> {
     FrameKind::from_id(m.id)
 }

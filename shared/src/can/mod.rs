@@ -22,6 +22,7 @@ pub mod crc;
 pub mod frames;
 pub mod handshake;
 pub mod layout;
+pub mod param_change;
 pub mod scaling;
 
 pub use assembler::{AssembledCommand, CommandAssembler, LinkCounters, SensorAssembler};
