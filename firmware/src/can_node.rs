@@ -348,6 +348,11 @@ impl<C: Can> CanNode<C> {
         &self.controller
     }
 
+    /// The driver, read-only.
+    pub fn can(&self) -> &C {
+        &self.can
+    }
+
     /// The driver (e.g. to read its error counters).
     pub fn can_mut(&mut self) -> &mut C {
         &mut self.can

@@ -24,7 +24,7 @@ use heapless::Deque;
 use embedded_can::{Frame, Id};
 use maglev_shared::can::handshake::{ConfigSet, ID_CFG_REQUEST, ITEM_COUNT, Outcome, Responder};
 use maglev_shared::can::param_change::{
-    self, ACK_REJECTED, Ack, ID_PARAM_ACK, ID_PARAM_ITEM, ParamMessage, Staged, Stager,
+    self, ACK_REJECTED, Ack, ID_PARAM_ACK, ID_PARAM_ITEM, Staged, Stager,
 };
 
 /// Capacity of the adapter's own transmit queue: a summary and every item.
@@ -211,9 +211,9 @@ impl<C: Can> HandshakeCan<C> {
                     tick16,
                     digest: own.digest(),
                 };
-                match param_change::encode_ack(&ack) {
-                    Some(f) if self.replies.push_back(f).is_ok() => {}
-                    _ => inc(&mut self.stats.replies_dropped),
+                let queued = param_change::encode_ack(&ack).map(|f| self.replies.push_back(f));
+                if !matches!(queued, Some(Ok(()))) {
+                    inc(&mut self.stats.replies_dropped);
                 }
                 self.service();
             }

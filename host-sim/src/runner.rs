@@ -553,10 +553,13 @@ fn apply_param_changes(tl: &mut TickLoop<'_>, inbox: &ParamInbox, tick: u64) -> 
         return Err("live parameters: the paper loop form has no controller to tune".into());
     };
     for c in &changes {
-        link.apply_params(c, tick)
+        // The tick the controller runs it from (later than `tick` on CAN: several ticks on
+        // the wire, applied at the tick the link announced).
+        let at = link
+            .apply_params(c, tick)
             .map_err(|e| format!("tick {tick}: live parameter {}: {e}", c.name))?;
         tl.sink
-            .parameter_change(tick, c)
+            .parameter_change(at, c)
             .map_err(|e| format!("tick {tick}: {e}"))?;
     }
     Ok(())

@@ -119,9 +119,13 @@ fn live_tuner(
     opts: &mut RunOptions,
 ) -> Result<std::sync::Arc<crate::live::params::Tuner>> {
     use crate::live::params::{ParamInbox, Tuner};
-    if opts.link != LinkSpec::Inproc {
+    if !matches!(
+        opts.link,
+        LinkSpec::Inproc | LinkSpec::Iceoryx2 | LinkSpec::CanLoopback
+    ) {
         bail!(
-            "--live-params: link `{}` does not carry live parameter changes yet (use --link inproc)",
+            "--live-params: link `{}` does not carry live parameter changes yet (use inproc, \
+             iceoryx2 or can-loopback)",
             opts.link
         );
     }

@@ -93,6 +93,11 @@ impl<P: embedded_can::nb::Can<Frame = BusFrame>> CtlNode<P> {
         self.node.last_command().copied()
     }
 
+    /// The handshake adapter's counters (handshake and parameter-change frames).
+    pub fn handshake_stats(&self) -> maglev_firmware::handshake_can::HandshakeStats {
+        *self.node.can().stats()
+    }
+
     /// The port.
     pub fn port_mut(&mut self) -> &mut P {
         self.node.can_mut().inner_mut()
@@ -108,6 +113,10 @@ impl<P: embedded_can::nb::Can<Frame = BusFrame>> CtlNode<P> {
     /// Returns the last command produced, if any; a command ends the control period.
     pub fn poll(&mut self) -> Option<CommandSample> {
         let cmd = self.node.poll();
+        // A verified live parameter change (`param_change`): the node applies it at its tick.
+        if let Some(c) = self.node.can_mut().take_commit() {
+            self.stage(c);
+        }
         if cmd.is_some() {
             // The period is over: the firmware's deadline finds a command sent and only
             // re-arms (returns None).
@@ -115,6 +124,17 @@ impl<P: embedded_can::nb::Can<Frame = BusFrame>> CtlNode<P> {
             self.accepted_at_answer = self.counters().accepted;
         }
         cmd
+    }
+
+    #[cold]
+    fn stage(&mut self, c: maglev_firmware::handshake_can::Commit) {
+        // The adapter verified the set (digest, protocol items, decodable).
+        if let Some(params) = c.set.params() {
+            self.node.stage_params(maglev_firmware::can_node::StagedParams {
+                tick16: c.tick16,
+                params,
+            });
+        }
     }
 
     /// The open tick's deadline passed: the firmware closes it as degraded (`LINK_DEGRADED`
@@ -132,7 +152,8 @@ impl<P: embedded_can::nb::Can<Frame = BusFrame>> CtlNode<P> {
         format!(
             "maglev-ctl: can counters lost={} repeated={} stale={} corrupt={} bad_crc={} \
              rx_frames={} tx_frames={} steps_complete={} steps_deadline={} rx_errors={} \
-             tx_errors={} tx_dropped={}",
+             tx_errors={} tx_dropped={} params_applied={} param_commits={} \
+             param_rejected={} param_corrupt={}",
             c.lost,
             c.repeated,
             c.stale,
@@ -144,7 +165,11 @@ impl<P: embedded_can::nb::Can<Frame = BusFrame>> CtlNode<P> {
             n.steps_deadline,
             n.rx_errors,
             n.tx_errors,
-            n.tx_dropped
+            n.tx_dropped,
+            n.params_applied,
+            self.node.can().stats().param_commits,
+            self.node.can().stats().param_rejected,
+            self.node.can().stats().param_corrupt,
         )
     }
 }

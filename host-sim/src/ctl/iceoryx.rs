@@ -22,7 +22,7 @@ use maglev_shared::can::handshake::{self, ConfigSet};
 use crate::ctl::process::READY_LINE;
 use crate::link::LinkError;
 use crate::link::iceoryx::{
-    CONTROL_STOP, CommandPayload, ConfigPorts, EVENT_SPIN, IoxError, SensorPayload, WakeUp,
+    CONTROL_PARAMS, CONTROL_STOP, CommandPayload, ConfigPorts, EVENT_SPIN, IoxError, SensorPayload, WakeUp,
     backoff, cleanup_dead_nodes, event_names, iox, open_doorbell, open_pubsub, service_names,
 };
 
@@ -68,6 +68,31 @@ pub struct CtlReport {
     pub tick_jumps: u64,
     /// Dead iceoryx2 nodes cleaned up at start.
     pub dead_nodes_cleaned: usize,
+    /// Live parameter changes applied.
+    pub param_changes: u64,
+}
+
+/// A live parameter change ([`CONTROL_PARAMS`]): take the plant's newest set, apply it if it
+/// is a configuration this controller can run (same protocol items, decodable), and answer with
+/// the set it runs now — the new one, or the unchanged one so that the plant side names the
+/// first differing item.
+#[cold]
+fn apply_live_params(
+    ports: &ConfigPorts,
+    controller: &mut Controller,
+    own: &mut ConfigSet,
+) -> Result<bool, LinkError> {
+    let mut applied = false;
+    if let Some(set) = ports.receive().map_err(transport)?
+        && let Some(params) = set.params()
+        && own.with_params(&params) == set
+    {
+        controller.apply_params(params);
+        *own = set;
+        applied = true;
+    }
+    ports.publish(own).map_err(transport)?;
+    Ok(applied)
 }
 
 /// How long a controller that found a mismatch waits for the plant side to read its set.
@@ -157,6 +182,7 @@ pub fn run(
     controller_handshake(&node, &config_ports, config, opts)?;
 
     let mut controller = Controller::new(maglev_scenario::controller_params(scenario));
+    let mut own = *config;
     let mut last_sample = Instant::now();
     let mut last_tick: Option<u32> = None;
     let mut polls: u32 = 0;
@@ -169,6 +195,11 @@ pub fn run(
             drop(s);
             if payload.control == CONTROL_STOP {
                 return Ok(report);
+            }
+            if payload.control == CONTROL_PARAMS
+                && apply_live_params(&config_ports, &mut controller, &mut own)?
+            {
+                report.param_changes += 1;
             }
             let sample = payload.sample;
             if let Some(t) = last_tick

@@ -27,6 +27,7 @@ use maglev_shared::{CommandSample, SensorSample};
 use maglev_shared::can::handshake::ConfigSet;
 
 use super::can_handshake::{self, HandshakePort};
+use super::can_params::ParamSender;
 use super::{ControllerLink, LinkError, LinkStats};
 use crate::amplifier::{self, Amplifiers, BusFrame};
 use crate::canlog::CanLog;
@@ -262,6 +263,8 @@ pub struct CanLoopback {
     scenarios: Box<(ValidScenario, ValidScenario)>,
     /// Killed (a `controller_restart` fault): the node is silent from this tick on.
     killed_at: Option<u32>,
+    /// Live parameter changes in flight (`--live-params`).
+    params: ParamSender,
 }
 
 const LINK: &str = "can-loopback";
@@ -317,6 +320,7 @@ impl CanLoopback {
         bus.borrow_mut().faults = crate::faults::FaultPlan::from_scenario(scenario).bus_faults();
         let mut amp_port = MemPort::new(&bus, Side::Amplifiers);
         let node = start_node(&bus, &mut amp_port, scenario, controller)?;
+        let agreed = amplifier::config_set(scenario).map_err(protocol)?;
         if let Some(p) = can_log {
             bus.borrow_mut().log =
                 Some(
@@ -345,6 +349,7 @@ impl CanLoopback {
             held: None,
             scenarios: Box::new((scenario.clone(), controller.clone())),
             killed_at: None,
+            params: ParamSender::new(LINK, agreed),
         })
     }
 
@@ -361,6 +366,23 @@ impl CanLoopback {
     /// The amplifier side's counters (command frames).
     pub fn amplifier_counters(&self) -> LinkCounters {
         *self.amps.counters()
+    }
+
+    /// Flip a bit in the next live-parameter frame sent (the controller must reject the
+    /// transfer and count it).
+    pub fn corrupt_next_param_frame(&mut self) {
+        self.params.corrupt_next_frame();
+    }
+
+    /// The live-parameter frames of tick `tick`, before its sensor frames.
+    #[cold]
+    fn send_param_frames(&mut self, tick: u32) {
+        use embedded_can::nb::Can;
+        let mut out = Vec::new();
+        self.params.frames_for(u64::from(tick), &mut out);
+        for f in &out {
+            let _ = self.amp_port.transmit(f);
+        }
     }
 
     /// The controller node (its controller's diagnostics).
@@ -453,6 +475,9 @@ impl ControllerLink for CanLoopback {
                 link: LINK.into(),
                 error,
             })?;
+        if self.params.busy() {
+            self.send_param_frames(sample.tick);
+        }
         self.send_frames(&frames);
         self.stats.samples_sent += 1;
         if self.killed_at.is_some() {
@@ -488,7 +513,13 @@ impl ControllerLink for CanLoopback {
             });
         }
         while let Ok(f) = self.amp_port.receive() {
+            if self.params.busy() && self.params.on_frame(&f)? {
+                continue;
+            }
             self.amps.push(&f);
+        }
+        if self.params.busy() {
+            self.params.check(u64::from(tick))?;
         }
         let mut answer = None;
         while let Some(c) = self.amps.pop_ready() {
@@ -534,7 +565,34 @@ impl ControllerLink for CanLoopback {
         let (plant, controller) = &*self.scenarios;
         self.node = start_node(&self.bus, &mut self.amp_port, plant, controller)?;
         self.killed_at = None;
+        // The live changes so far go to the fresh node before its first tick (the frames at
+        // once, taken in this thread), so it runs what the killed one ran (as inproc's).
+        let running = *self.params.running();
+        let agreed = amplifier::config_set(plant).map_err(|error| LinkError::Protocol {
+            link: LINK.into(),
+            error,
+        })?;
+        self.params = ParamSender::new(LINK, agreed);
+        if let (true, Some(p)) = (running != agreed, running.params()) {
+            use embedded_can::nb::Can;
+            for f in self.params.immediate(&p, self.stats.samples_sent) {
+                let _ = self.amp_port.transmit(&f);
+            }
+            while self.bus.borrow().pending(Side::Controller) > 0 {
+                self.node.poll();
+            }
+        }
         Ok(())
+    }
+
+    /// The change travels as a transfer ([`ParamSender`]): a few frames per tick next to the
+    /// sensor frames, then the commit; the node applies it at the tick returned.
+    fn apply_params(
+        &mut self,
+        change: &crate::live::params::ParamChange,
+        tick: u64,
+    ) -> Result<u64, LinkError> {
+        Ok(self.params.plan(&change.params, tick))
     }
 
     fn stats(&self) -> LinkStats {

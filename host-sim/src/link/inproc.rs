@@ -94,13 +94,13 @@ impl ControllerLink for InprocLink {
     fn apply_params(
         &mut self,
         change: &crate::live::params::ParamChange,
-        _tick: u64,
-    ) -> Result<(), LinkError> {
+        tick: u64,
+    ) -> Result<u64, LinkError> {
         // A controller started later (a restart) starts with the changed parameters too.
         self.params = change.params;
         if let Some(c) = self.controller.as_mut() {
             c.apply_params(change.params);
         }
-        Ok(())
+        Ok(tick)
     }
 }

@@ -70,6 +70,17 @@ pub enum LinkError {
         /// The file and the OS error.
         error: crate::canlog::CanLogError,
     },
+    /// A live parameter change did not take: the controller rejected it or acknowledged
+    /// another configuration or tick than the one sent.
+    #[error("link {link}: live parameter change for tick {tick}: {detail}")]
+    ParamChange {
+        /// Link name.
+        link: String,
+        /// The tick the change was to apply at.
+        tick: u64,
+        /// What the controller answered.
+        detail: String,
+    },
     /// The link cannot do what a fault asks of it (e.g. restart an external controller).
     #[error("link {link}: {what} is not supported on this link")]
     Unsupported {
@@ -124,13 +135,16 @@ pub trait ControllerLink {
     -> Result<Option<CommandSample>, LinkError>;
     /// Counters so far.
     fn stats(&self) -> LinkStats;
-    /// Give the controller a new configuration before the sample of tick `tick` (a live
-    /// parameter change, `--live-params`). Links that cannot carry one refuse.
+    /// Give the controller a new configuration from tick `tick` on (a live parameter change,
+    /// `--live-params`), asked before that tick's sample is sent. Returns the tick from which
+    /// the controller runs it — `tick` where the change travels with the sample (inproc,
+    /// iceoryx2), a later announced tick where it needs several ticks on the wire (CAN,
+    /// `maglev_shared::can::param_change`). Links that cannot carry one refuse.
     fn apply_params(
         &mut self,
         _change: &crate::live::params::ParamChange,
         _tick: u64,
-    ) -> Result<(), LinkError> {
+    ) -> Result<u64, LinkError> {
         Err(LinkError::Unsupported {
             link: self.name().to_string(),
             what: "live parameter changes (--live-params)",
@@ -179,6 +193,7 @@ pub(crate) fn kill_spawned(
 }
 
 pub mod can_handshake;
+pub mod can_params;
 pub mod can_loopback;
 pub mod iceoryx;
 pub mod inproc;

@@ -108,6 +108,13 @@ pub struct IceoryxLink {
     stopped: bool,
     /// The options it was opened with (a restarted controller is spawned from them).
     opts: IceoryxOptions,
+    /// The set the controller runs after the live parameter changes so far (None: no
+    /// handshake, no live parameters).
+    running: Option<ConfigSet>,
+    /// A live parameter change to send with the next sample.
+    params_next: Option<ConfigSet>,
+    /// The set the controller must acknowledge with the command of this tick.
+    ack_expected: Option<(u32, ConfigSet)>,
 }
 
 /// Open the link: clean up dead nodes, create the services, start `maglev-ctl` if asked
@@ -194,6 +201,9 @@ impl IceoryxLink {
             stats: LinkStats::default(),
             stopped: false,
             opts: opts.clone(),
+            running: opts.config,
+            params_next: None,
+            ack_expected: None,
         })
     }
 
@@ -238,6 +248,50 @@ impl IceoryxLink {
         LinkError::PeerDead {
             link: self.name.clone(),
             detail,
+        }
+    }
+
+    /// Publish the pending live parameter change on the configuration service, just before
+    /// the sample that carries [`CONTROL_PARAMS`]; its acknowledgement is due with that
+    /// sample's command.
+    #[cold]
+    fn publish_params(&mut self, tick: u32) -> Result<u32, LinkError> {
+        let Some(set) = self.params_next.take() else {
+            return Ok(CONTROL_TICK);
+        };
+        // Anything the controller left on its configuration service is no answer to this.
+        while self.config_ports.receive().map_err(transport)?.is_some() {}
+        self.config_ports.publish(&set).map_err(transport)?;
+        self.ack_expected = Some((tick, set));
+        Ok(CONTROL_PARAMS)
+    }
+
+    /// The controller's acknowledgement of the change sent with tick `tick`'s sample (it
+    /// publishes it before that tick's command): the set it runs now must be the one sent,
+    /// else the first differing item is named, as in the handshake.
+    #[cold]
+    fn check_ack(&mut self, tick: u32) -> Result<(), LinkError> {
+        let Some((at, want)) = self.ack_expected.take() else {
+            return Ok(());
+        };
+        let got = self.config_ports.receive().map_err(transport)?;
+        let Some(got) = got else {
+            return Err(LinkError::ParamChange {
+                link: LINK.into(),
+                tick: u64::from(at),
+                detail: format!(
+                    "the controller answered tick {tick} without acknowledging the new \
+                     configuration (digest 0x{:08X})",
+                    want.digest()
+                ),
+            });
+        };
+        match handshake::compare(&want, &got) {
+            None => Ok(()),
+            Some(mismatch) => Err(LinkError::ConfigMismatch {
+                link: LINK.into(),
+                mismatch,
+            }),
         }
     }
 
@@ -321,9 +375,14 @@ impl ControllerLink for IceoryxLink {
     }
 
     fn send(&mut self, sample: &SensorSample) -> Result<(), LinkError> {
+        let control = if self.params_next.is_some() {
+            self.publish_params(sample.tick)?
+        } else {
+            CONTROL_TICK
+        };
         let delivered = self.publish(SensorPayload {
             sample: *sample,
-            control: CONTROL_TICK,
+            control,
             reserved: 0,
         })?;
         if delivered == 0 {
@@ -355,6 +414,9 @@ impl ControllerLink for IceoryxLink {
                         let cmd = s.payload().command;
                         self.unanswered_since = None;
                         if cmd.tick == tick {
+                            if self.ack_expected.is_some() {
+                                self.check_ack(tick)?;
+                            }
                             self.stats.commands_received += 1;
                             return Ok(Some(cmd));
                         }
@@ -409,6 +471,26 @@ impl ControllerLink for IceoryxLink {
         self.stats
     }
 
+    /// The new set ([`ConfigSet::with_params`] of the running one) goes to the controller with
+    /// this tick's sample ([`CONTROL_PARAMS`]); the controller applies it before stepping that
+    /// sample, so the change runs from `tick`, as on inproc.
+    fn apply_params(
+        &mut self,
+        change: &crate::live::params::ParamChange,
+        tick: u64,
+    ) -> Result<u64, LinkError> {
+        let Some(base) = self.params_next.or(self.running) else {
+            return Err(LinkError::Unsupported {
+                link: self.name.clone(),
+                what: "live parameter changes without the configuration handshake",
+            });
+        };
+        let next = base.with_params(&change.params);
+        self.params_next = Some(next);
+        self.running = Some(next);
+        Ok(tick)
+    }
+
     fn shutdown(&mut self) -> Result<(), LinkError> {
         self.stop_child()
     }
@@ -440,6 +522,12 @@ impl ControllerLink for IceoryxLink {
         while let Ok(Some(_)) = self.subscriber.receive() {}
         self.child = child;
         self.unanswered_since = None;
+        // A fresh controller starts from the scenario; the live changes so far go to it with
+        // the next sample, so it runs what the killed one ran (as inproc's restart does).
+        self.ack_expected = None;
+        if self.running != self.opts.config {
+            self.params_next = self.running;
+        }
         Ok(())
     }
 }

@@ -26,6 +26,11 @@ const _: () = assert!(
 pub const CONTROL_TICK: u32 = 0;
 /// [`SensorPayload::control`]: the run is over; the controller exits cleanly.
 pub const CONTROL_STOP: u32 = 1;
+/// [`SensorPayload::control`]: a live parameter change. Just before this sample the plant side
+/// published the new [`ConfigSet`] on its configuration service (the handshake's); the
+/// controller applies it (`Controller::apply_params`) before stepping this sample and answers
+/// on its own configuration service with the set it now runs, before this tick's command.
+pub const CONTROL_PARAMS: u32 = 2;
 
 /// What the runner publishes each tick: the plant's [`SensorSample`] plus a control word.
 #[repr(C)]
@@ -33,7 +38,7 @@ pub const CONTROL_STOP: u32 = 1;
 pub struct SensorPayload {
     /// The sample of this tick.
     pub sample: SensorSample,
-    /// [`CONTROL_TICK`] or [`CONTROL_STOP`].
+    /// [`CONTROL_TICK`], [`CONTROL_STOP`] or [`CONTROL_PARAMS`].
     pub control: u32,
     /// Reserved, zero.
     pub reserved: u32,
