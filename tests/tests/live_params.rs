@@ -1,0 +1,134 @@
+//! Live parameter changes (`--live-params`, issue 13 item 2) over every link that carries one.
+//!
+//! A change is asked (through the same `Tuner` the Foxglove Parameters capability uses: the
+//! scenario reloaded with the value, validated, the gap law redesigned) right after tick N − 1
+//! finished, so the runner hands it to the link at the start of tick N:
+//! * **inproc** (the reference) runs it from tick N, and the sink is told tick N;
+//! * **iceoryx2** sends the new configuration set with the sample of tick N (`CONTROL_PARAMS`),
+//!   `maglev-ctl` applies it before stepping that sample and acknowledges with its set: every
+//!   sample and command equals inproc's bit for bit, and differs from the run without the
+//!   change from tick N on;
+//! * **can-loopback** moves the changed items a few frames per tick and commits them for a
+//!   later tick N' it announces (> N), which the sink records; up to N' the commands equal the
+//!   run without the change bit for bit, from N' on they differ. (That they equal the
+//!   quantised in-process reference with the change at N' bit for bit is
+//!   `links_can.rs::a_live_change_over_can_is_the_quantised_reference_changed_at_the_announced_tick`.)
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+
+use maglev_host_sim::live::params::{ParamChange, ParamInbox, Tuner};
+use maglev_host_sim::runner::{LinkSpec, RunOptions, TickRecord, TickSink, run_scenario_into};
+use maglev_plant::{Recording, Retention};
+use maglev_scenario::ValidScenario;
+use maglev_tests::{hil_config, host_sim_bins};
+
+/// The tick the change is asked for.
+const N: u64 = 150;
+const NAME: &str = "controller.gap.bandwidth_hz";
+const VALUE: f64 = 2.0;
+
+fn short_scenario() -> (PathBuf, Vec<String>, ValidScenario) {
+    let sets = vec!["sim.duration_s=0.4".to_string(), "seed=7".to_string()];
+    let path = hil_config("ems-mg.toml");
+    let s = maglev_host_sim::scenario::load(&path, &sets).expect("ems-mg.toml loads");
+    (path, sets, s)
+}
+
+/// Keeps every tick; asks the tuner for the change after tick N − 1 (if given one); keeps the
+/// ticks the runner reports changes at.
+struct ChangeAt {
+    tuner: Option<Arc<Tuner>>,
+    records: Vec<TickRecord>,
+    changes: Vec<(u64, String, f64)>,
+}
+
+impl TickSink for ChangeAt {
+    fn start(&mut self, _recording: &Recording) -> Result<(), String> {
+        Ok(())
+    }
+    fn tick(&mut self, _row: &[f64], record: &TickRecord) -> Result<(), String> {
+        self.records.push(*record);
+        if u64::from(record.sample.tick) + 1 == N
+            && let Some(t) = &self.tuner
+        {
+            t.set_one(NAME, VALUE).map_err(|e| e.to_string())?;
+        }
+        Ok(())
+    }
+    fn parameter_change(&mut self, tick: u64, change: &ParamChange) -> Result<(), String> {
+        self.changes.push((tick, change.name.clone(), change.new));
+        Ok(())
+    }
+}
+
+fn run(link: LinkSpec, change: bool) -> ChangeAt {
+    let (_, ctl) = host_sim_bins().expect("binaries");
+    let (path, sets, s) = short_scenario();
+    let mut opts = RunOptions::new(link);
+    opts.scenario_path = Some(path.clone());
+    opts.sets = sets.clone();
+    opts.controller_exe = Some(ctl);
+    opts.peer_timeout = Duration::from_millis(2000);
+    let inbox = Arc::new(ParamInbox::default());
+    opts.live_params = Some(inbox.clone());
+    let tuner = change.then(|| Arc::new(Tuner::new(path, sets, &s, inbox).expect("tuner")));
+    let mut sink = ChangeAt {
+        tuner,
+        records: Vec::new(),
+        changes: Vec::new(),
+    };
+    let r = run_scenario_into(&s, &opts, Retention::LastRow, &mut sink).expect("run starts");
+    assert_eq!(r.error, None, "{}: run failed", opts.link);
+    assert_eq!(sink.records.len(), 400, "{}", opts.link);
+    sink
+}
+
+fn command_bits(r: &TickRecord) -> Vec<u32> {
+    let c = &r.command;
+    let mut v = vec![c.tick, c.status, c.lqr_force_n.to_bits()];
+    v.extend(c.voltage_v.iter().map(|x| x.to_bits()));
+    v
+}
+
+/// The first tick whose command differs between two runs.
+fn first_difference(a: &ChangeAt, b: &ChangeAt) -> Option<u64> {
+    a.records
+        .iter()
+        .zip(&b.records)
+        .position(|(x, y)| command_bits(x) != command_bits(y))
+        .map(|i| i as u64)
+}
+
+#[test]
+fn inproc_and_iceoryx2_run_a_live_change_from_the_same_tick_bit_for_bit() {
+    let plain = run(LinkSpec::Inproc, false);
+    let inproc = run(LinkSpec::Inproc, true);
+    let iox = run(LinkSpec::Iceoryx2, true);
+    assert_eq!(inproc.changes, vec![(N, NAME.to_string(), VALUE)]);
+    assert_eq!(iox.changes, inproc.changes, "iceoryx2 records the same tick");
+    // The change acts from tick N on: the commands equal the unchanged run before it.
+    assert_eq!(first_difference(&plain, &inproc), Some(N));
+    // iceoryx2 equals inproc: every sample and command, bit for bit.
+    for (i, (a, b)) in inproc.records.iter().zip(&iox.records).enumerate() {
+        assert_eq!(a.sample, b.sample, "tick {i}: samples differ");
+        assert_eq!(command_bits(a), command_bits(b), "tick {i}: commands differ");
+    }
+    // The control: without the change iceoryx2 is the unchanged run, not this one.
+    let iox_plain = run(LinkSpec::Iceoryx2, false);
+    assert_eq!(first_difference(&iox_plain, &iox), Some(N));
+}
+
+#[test]
+fn can_loopback_applies_a_live_change_at_the_tick_it_announces() {
+    let plain = run(LinkSpec::CanLoopback, false);
+    let changed = run(LinkSpec::CanLoopback, true);
+    let [(at, name, new)] = changed.changes.as_slice() else {
+        panic!("one change expected: {:?}", changed.changes)
+    };
+    assert_eq!((name.as_str(), *new), (NAME, VALUE));
+    // Several gains change (the gap law is redesigned), two frames a tick, a margin of two.
+    assert!(*at > N + 2 && *at < N + 20, "announced tick {at}");
+    assert_eq!(first_difference(&plain, &changed), Some(*at));
+}
