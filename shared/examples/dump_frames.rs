@@ -20,6 +20,7 @@ use maglev_shared::can::frames::{
     MagnetSensor, SimTruth,
 };
 use maglev_shared::can::handshake::{self, ConfigSet};
+use maglev_shared::can::param_change;
 use maglev_shared::can::scaling::{self, Scale};
 use serde_json::{Map, Value, json};
 
@@ -96,7 +97,8 @@ impl Out {
         for (name, v) in ints {
             signals.insert(name, json!(v));
         }
-        if !(handshake::ID_CFG_REQUEST..=handshake::ID_CFG_ITEM_CONTROLLER).contains(&(id as u16)) {
+        // The handshake and live parameter-change frames carry no rolling counter.
+        if !(handshake::ID_CFG_REQUEST..=param_change::ID_PARAM_ACK).contains(&(id as u16)) {
             signals.insert("Counter".into(), json!(tick & 0xFF));
         }
         self.json.push(
@@ -339,6 +341,55 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 ],
             );
         }
+    }
+    // The live parameter change: items of several transfers, commits and both acks.
+    for (n, i) in [0usize, 17, 37, handshake::ITEM_COUNT - 1].into_iter().enumerate() {
+        let seq = (n as u8).wrapping_mul(97);
+        let f: RawFrame =
+            param_change::encode_item(seq, i as u8, set.words[i]).ok_or("param item frame")?;
+        out.add(
+            &f,
+            0,
+            vec![],
+            vec![
+                ("Index".into(), i as u64),
+                ("ItemCount".into(), handshake::ITEM_COUNT as u64),
+                ("Seq".into(), u64::from(seq)),
+                ("Value".into(), u64::from(set.words[i])),
+            ],
+        );
+    }
+    for (seq, tick16) in [(0u8, 0u16), (200, 0xFFFF), (42, 1234)] {
+        let f: RawFrame = param_change::encode_commit(seq, tick16, set.digest() ^ u32::from(seq))
+            .ok_or("param commit frame")?;
+        out.add(
+            &f,
+            0,
+            vec![],
+            vec![
+                ("Seq".into(), u64::from(seq)),
+                ("Tick".into(), u64::from(tick16)),
+                ("Digest".into(), u64::from(set.digest() ^ u32::from(seq))),
+            ],
+        );
+    }
+    for status in [param_change::ACK_APPLIED, param_change::ACK_REJECTED] {
+        let a = param_change::Ack {
+            status,
+            tick16: 0x8001,
+            digest: sum.digest.rotate_left(u32::from(status) * 7),
+        };
+        let f: RawFrame = param_change::encode_ack(&a).ok_or("param ack frame")?;
+        out.add(
+            &f,
+            0,
+            vec![],
+            vec![
+                ("Status".into(), u64::from(a.status)),
+                ("Tick".into(), u64::from(a.tick16)),
+                ("Digest".into(), u64::from(a.digest)),
+            ],
+        );
     }
     let json = out.json.join("\n") + "\n";
     match arg("--json") {
