@@ -1,13 +1,15 @@
 #!/usr/bin/env bash
 # The live Foxglove stream with a real client: `host-sim run --live` (realtime, so the run plays
-# at 1 kHz; it waits for the client to subscribe) over inproc and can-loopback, watched by npm
+# at 1 kHz; it waits for the client to subscribe) over inproc, iceoryx2 and can-loopback, watched by npm
 # @foxglove/ws-protocol's FoxgloveClient on `ws` (scripts/foxglove/live-client.mjs, installed by
 # scripts/setup.sh from the committed package-lock.json). scripts/foxglove/check-live.py then
 # checks >= 1000 decoded /sensor messages against timeseries.csv at the same ticks, the live
 # channels and schemas against samples.mcap's, the time messages and the summary's counters.
-# On inproc the run also has --live-params: after 1000 messages the client sets a bad gain
-# (refused, unchanged) and a lower voltage limit, which must bind in the recorded commands from
-# the tick /parameter_changes announces.
+# Every run also has --live-params: after 1000 messages the client sets a bad gain (refused,
+# unchanged) and a lower voltage limit, which must bind in the recorded commands from the tick
+# /parameter_changes announces — the tick of the set on inproc and iceoryx2 (the new
+# configuration travels with that tick's sample to maglev-ctl), a few ticks later on
+# can-loopback (the CAN transfer: items, then a commit naming the tick it applies at).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 cargo build -q --locked --profile test -p maglev-host-sim --bins
@@ -19,13 +21,10 @@ cleanup() { [ -n "$pid" ] && kill "$pid" 2>/dev/null; wait 2>/dev/null; rm -rf "
 trap cleanup EXIT
 pass=0; fail=0
 LIMIT=75
-for link in inproc can-loopback; do
+for link in inproc iceoryx2 can-loopback; do
   d="$tmp/$link"
-  extra=(); tune=()
-  if [ "$link" = inproc ]; then
-    extra=(--live-params)
-    tune=(--set "magnets.voltage_max_v=$LIMIT" --bad controller.kp=-1 --after 1000)
-  fi
+  extra=(--live-params)
+  tune=(--set "magnets.voltage_max_v=$LIMIT" --bad controller.kp=-1 --after 1000)
   $B run hil-configs/ems-mg.toml --link "$link" --mode realtime --set sim.duration_s=3 --quiet \
     --live 127.0.0.1:0 --live-decimation 1 --live-wait-client-s 60 "${extra[@]}" --out "$d" >"$d.log" 2>&1 &
   pid=$!
