@@ -119,16 +119,8 @@ fn live_tuner(
     opts: &mut RunOptions,
 ) -> Result<std::sync::Arc<crate::live::params::Tuner>> {
     use crate::live::params::{ParamInbox, Tuner};
-    if !matches!(
-        opts.link,
-        LinkSpec::Inproc | LinkSpec::Iceoryx2 | LinkSpec::CanLoopback
-    ) {
-        bail!(
-            "--live-params: link `{}` does not carry live parameter changes yet (use inproc, \
-             iceoryx2 or can-loopback)",
-            opts.link
-        );
-    }
+    // Every link carries a change (inproc and iceoryx2 from the tick it is taken at, the CAN
+    // links from the tick their transfer announces).
     let inbox = std::sync::Arc::new(ParamInbox::default());
     opts.live_params = Some(inbox.clone());
     let tuner = Tuner::new(args.scenario.clone(), args.sets.clone(), scenario, inbox)?;

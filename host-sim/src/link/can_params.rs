@@ -38,7 +38,7 @@ struct Transfer {
 
 /// The plant side's transfers in flight (see the module docs).
 pub struct ParamSender {
-    link: &'static str,
+    link: String,
     running: ConfigSet,
     seq: u8,
     queue: VecDeque<Transfer>,
@@ -49,9 +49,9 @@ pub struct ParamSender {
 
 impl ParamSender {
     /// A sender for a controller that runs `running` (the handshake's agreed set).
-    pub fn new(link: &'static str, running: ConfigSet) -> Self {
+    pub fn new(link: &str, running: ConfigSet) -> Self {
         Self {
-            link,
+            link: link.to_string(),
             running,
             seq: 0,
             queue: VecDeque::new(),
@@ -147,7 +147,7 @@ impl ParamSender {
 
     fn fail(&self, tick: u64, detail: String) -> LinkError {
         LinkError::ParamChange {
-            link: self.link.to_string(),
+            link: self.link.clone(),
             tick,
             detail,
         }

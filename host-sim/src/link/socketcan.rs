@@ -342,6 +342,8 @@ pub struct SocketCanLink {
     pub degraded_commands: u64,
     /// How the controller was started (None: external).
     restart: Option<CtlSpawn>,
+    /// Live parameter changes in flight (`--live-params`).
+    params: super::can_params::ParamSender,
 }
 
 impl HandshakePort for SocketCanLink {
@@ -395,6 +397,7 @@ pub fn open(
         stats: LinkStats::default(),
         degraded_commands: 0,
         restart: None,
+        params: super::can_params::ParamSender::new(&name, own),
     };
     if spawn_controller {
         let spec = CtlSpawn {
@@ -478,6 +481,17 @@ impl SocketCanLink {
         answer
     }
 
+    /// The live-parameter frames of tick `tick`, before its sensor frames.
+    #[cold]
+    fn send_param_frames(&mut self, tick: u32) -> Result<(), LinkError> {
+        let mut out = Vec::new();
+        self.params.frames_for(u64::from(tick), &mut out);
+        for f in &out {
+            self.port.transmit(f)?;
+        }
+        Ok(())
+    }
+
     /// The process lifecycle's stop: SIGTERM at once (there is no stop message on the bus).
     fn stop_child(&mut self) -> Result<(), LinkError> {
         match self.child.take() {
@@ -503,6 +517,9 @@ impl ControllerLink for SocketCanLink {
                 link: self.name.clone(),
                 error,
             })?;
+        if self.params.busy() {
+            self.send_param_frames(sample.tick)?;
+        }
         for f in frames.iter() {
             self.port.transmit(f)?;
         }
@@ -529,12 +546,19 @@ impl ControllerLink for SocketCanLink {
             // Everything already queued first, so a process descheduled past its deadline
             // still finds an answer that did arrive.
             while let Some(f) = self.port.receive_until(None)? {
-                // A repeated handshake answer is no command frame.
-                if !handshake::is_handshake(&f) {
-                    self.amps.push(&f);
+                // A repeated handshake answer is no command frame, nor is a live parameter
+                // change's acknowledgement.
+                if handshake::is_handshake(&f)
+                    || (self.params.busy() && self.params.on_frame(&f)?)
+                {
+                    continue;
                 }
+                self.amps.push(&f);
             }
             if let Some(c) = self.take_answer(tick) {
+                if self.params.busy() {
+                    self.params.check(u64::from(tick))?;
+                }
                 self.answered = true;
                 self.stats.commands_received += 1;
                 self.update_stats();
@@ -606,6 +630,16 @@ impl ControllerLink for SocketCanLink {
             link: self.name.clone(),
             what: "restarting the controller (incomplete over SocketCAN, see docs/fault-matrix.md)",
         })
+    }
+
+    /// The change travels as a CAN transfer (`can_params::ParamSender`, as on can-loopback):
+    /// `maglev-ctl`'s firmware node applies it at the tick returned.
+    fn apply_params(
+        &mut self,
+        change: &crate::live::params::ParamChange,
+        tick: u64,
+    ) -> Result<u64, LinkError> {
+        Ok(self.params.plan(&change.params, tick))
     }
 
     fn shutdown(&mut self) -> Result<(), LinkError> {
