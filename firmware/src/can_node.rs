@@ -22,12 +22,12 @@
 use embedded_can::nb::Can;
 use embedded_can::{Error as _, ErrorKind};
 use heapless::Deque;
+use maglev_shared::can::handshake::ConfigSet;
+use maglev_shared::can::param_change::{self, ACK_APPLIED, Ack};
 use maglev_shared::can::{
     EncodeError, LinkCounters, MAX_COMMAND_FRAMES, ProtocolConfig, SensorAssembler,
     encode_command_with,
 };
-use maglev_shared::can::handshake::ConfigSet;
-use maglev_shared::can::param_change::{self, ACK_APPLIED, Ack};
 use maglev_shared::params::ControllerParams;
 use maglev_shared::status::sensor;
 use maglev_shared::{CommandSample, SensorSample};
@@ -80,7 +80,13 @@ fn inc(c: &mut u32) {
 }
 
 /// The controller's CAN node: assembler → [`Controller`] → command frames.
-pub struct CanNode<C: Can> {
+///
+/// `LIVE_PARAMS`: whether the node takes live parameter changes ([`CanNode::stage_params`],
+/// `maglev_shared::can::param_change`). Off by default ([`CanNode::new`]: the MCU image, the
+/// board): the tick path then has no test for a staged change at all and its code is the same
+/// as without the feature. [`CanNode::with_live_params`] turns it on (maglev-ctl on SocketCAN,
+/// can-loopback): one test of the staged slot per tick while nothing is staged.
+pub struct CanNode<C: Can, const LIVE_PARAMS: bool = false> {
     can: C,
     controller: Controller,
     proto: ProtocolConfig,
@@ -93,8 +99,30 @@ pub struct CanNode<C: Can> {
 }
 
 impl<C: Can> CanNode<C> {
-    /// A node on `can` running `controller` for the bus layout `proto`.
+    /// A node on `can` running `controller` for the bus layout `proto` (no live parameter
+    /// changes).
     pub fn new(can: C, controller: Controller, proto: ProtocolConfig) -> Self {
+        Self::build(can, controller, proto)
+    }
+}
+
+impl<C: Can> CanNode<C, true> {
+    /// A node that also takes live parameter changes ([`CanNode::stage_params`]).
+    pub fn with_live_params(can: C, controller: Controller, proto: ProtocolConfig) -> Self {
+        Self::build(can, controller, proto)
+    }
+
+    /// Apply `staged` before stepping the first tick at or past `staged.tick16` (the whole set
+    /// at once, `Controller::apply_params`: integrators, filters and safety state carried),
+    /// then acknowledge with the digest of the set it now runs ([`param_change::ID_PARAM_ACK`],
+    /// sent before that tick's command frames). A later call replaces one not yet applied.
+    pub fn stage_params(&mut self, staged: StagedParams) {
+        self.staged = Some(staged);
+    }
+}
+
+impl<C: Can, const LIVE_PARAMS: bool> CanNode<C, LIVE_PARAMS> {
+    fn build(can: C, controller: Controller, proto: ProtocolConfig) -> Self {
         Self {
             can,
             controller,
@@ -106,14 +134,6 @@ impl<C: Can> CanNode<C> {
             last_command: None,
             staged: None,
         }
-    }
-
-    /// Apply `staged` before stepping the first tick at or past `staged.tick16` (the whole set
-    /// at once, `Controller::apply_params`: integrators, filters and safety state carried),
-    /// then acknowledge with the digest of the set it now runs ([`param_change::ID_PARAM_ACK`],
-    /// sent before that tick's command frames). A later call replaces one not yet applied.
-    pub fn stage_params(&mut self, staged: StagedParams) {
-        self.staged = Some(staged);
     }
 
     /// The parameter change waiting for its tick, if any.
@@ -143,7 +163,7 @@ impl<C: Can> CanNode<C> {
         while let Some(sample) = self.assembler.peek_ready() {
             inc(&mut self.stats.steps_complete);
             // One test per tick while no change is staged; the rest is out of line.
-            let cmd = if self.staged.is_some() {
+            let cmd = if LIVE_PARAMS && self.staged.is_some() {
                 let tick = sample.tick;
                 self.step_staged(tick)
             } else {
@@ -247,7 +267,7 @@ impl<C: Can> CanNode<C> {
     }
 
     fn step(&mut self, sample: Option<&SensorSample>) -> CommandSample {
-        if let (Some(s), true) = (sample, self.staged.is_some()) {
+        if LIVE_PARAMS && let (Some(s), true) = (sample, self.staged.is_some()) {
             self.apply_staged(s.tick);
         }
         let cmd = match sample {
@@ -495,6 +515,55 @@ mod tests {
             assert_eq!(node.stats().steps_complete, 200);
             assert_eq!(node.stats().steps_deadline, 0);
         }
+    }
+
+    #[test]
+    fn a_staged_change_applies_whole_at_its_tick_and_is_acknowledged() {
+        use maglev_shared::can::param_change::{ParamMessage, decode};
+        let p = params();
+        let k = p.magnet_count;
+        let mut q = p;
+        q.kp *= 1.5;
+        q.gap_k_gap *= 0.8;
+        q.voltage_max_v = 30.0;
+        let proto = ProtocolConfig::new(BusMode::Classic, k, true, false).unwrap();
+        let mut node = CanNode::with_live_params(MockCan::default(), Controller::new(p), proto);
+        let mut reference = Controller::new(p);
+        let mut ref_asm = SensorAssembler::new(proto);
+        node.stage_params(StagedParams {
+            tick16: 50,
+            params: q,
+        });
+        for tick in 0..100u32 {
+            if tick == 50 {
+                reference.apply_params(q);
+            }
+            for f in frames_of(&proto, &sample(k, tick)).iter() {
+                node.can_mut().rx.push_back(Ok(*f));
+                ref_asm.push(f);
+            }
+            let cmd = node.poll().expect("a command");
+            assert_eq!(
+                cmd,
+                reference.step(&ref_asm.pop_ready().unwrap()),
+                "tick {tick}"
+            );
+            assert_eq!(node.staged_params().is_some(), tick < 50, "tick {tick}");
+        }
+        assert_eq!(node.controller().params(), &q);
+        assert_eq!(node.stats().params_applied, 1);
+        let acks: StdVec<_> = node
+            .can_mut()
+            .sent
+            .iter()
+            .filter_map(|f| match decode(f) {
+                Some(ParamMessage::Ack(a)) => Some(a),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(acks.len(), 1);
+        assert_eq!((acks[0].status, acks[0].tick16), (ACK_APPLIED, 50));
+        assert_eq!(acks[0].digest, ConfigSet::new(&q, &proto).digest());
     }
 
     #[test]

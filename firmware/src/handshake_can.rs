@@ -20,8 +20,8 @@
 //! never arrive calls [`HandshakeCan::give_up`].
 
 use embedded_can::nb::Can;
-use heapless::Deque;
 use embedded_can::{Frame, Id};
+use heapless::Deque;
 use maglev_shared::can::handshake::{ConfigSet, ID_CFG_REQUEST, ITEM_COUNT, Outcome, Responder};
 use maglev_shared::can::param_change::{
     self, ACK_REJECTED, Ack, ID_PARAM_ACK, ID_PARAM_ITEM, Staged, Stager,
@@ -414,6 +414,48 @@ mod tests {
         assert_eq!(exchange(own, &mut a), Outcome::Agreed);
         assert!(a.agreed());
         assert_eq!(a.stats().restarts, 1);
+    }
+
+    /// After agreement, a transfer's items and commit are staged and verified; a transfer with
+    /// a lost item is rejected (counted, answered `rejected` with the unchanged digest) and the
+    /// adapter keeps answering with its set.
+    #[test]
+    fn a_transfer_is_committed_and_a_lost_item_rejects_the_next() {
+        use maglev_shared::can::param_change::{self, ParamMessage, TransferFrames};
+        let own = set_of(&Scenario::default());
+        let mut a = HandshakeCan::new(Mailboxes::new(3), own);
+        assert_eq!(exchange(own, &mut a), Outcome::Agreed);
+        let mut sc = Scenario::default();
+        sc.controller.kp += 0.5;
+        sc.magnets.voltage_max_v = 300.0;
+        let new = set_of(&sc);
+        let frames: TransferFrames<RawFrame> = param_change::transfer(3, &own, &new, 700);
+        assert!(frames.len() >= 3, "{}", frames.len());
+        for f in &frames {
+            a.inner_mut().rx.push_back(*f);
+        }
+        assert!(matches!(a.receive(), Err(nb::Error::WouldBlock)));
+        let c = a.take_commit().expect("committed");
+        assert_eq!((c.tick16, c.set), (700, new));
+        assert_eq!(a.own(), &new);
+        // The next transfer loses its first item.
+        let frames: TransferFrames<RawFrame> = param_change::transfer(4, &new, &own, 800);
+        for f in frames.iter().skip(1) {
+            a.inner_mut().rx.push_back(*f);
+        }
+        assert!(matches!(a.receive(), Err(nb::Error::WouldBlock)));
+        assert_eq!(a.take_commit(), None);
+        assert_eq!(a.own(), &new, "nothing changed");
+        let st = a.stats();
+        assert_eq!((st.param_commits, st.param_rejected), (1, 1));
+        let sent = a.inner_mut().drain();
+        let ack = sent.iter().find_map(|f| match param_change::decode(f) {
+            Some(ParamMessage::Ack(x)) => Some(x),
+            _ => None,
+        });
+        let ack = ack.expect("a rejection is answered");
+        assert_eq!(ack.status, param_change::ACK_REJECTED);
+        assert_eq!((ack.tick16, ack.digest), (800, new.digest()));
     }
 
     #[test]

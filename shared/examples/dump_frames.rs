@@ -343,7 +343,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     // The live parameter change: items of several transfers, commits and both acks.
-    for (n, i) in [0usize, 17, 37, handshake::ITEM_COUNT - 1].into_iter().enumerate() {
+    for (n, i) in [0usize, 17, 37, handshake::ITEM_COUNT - 1]
+        .into_iter()
+        .enumerate()
+    {
         let seq = (n as u8).wrapping_mul(97);
         let f: RawFrame =
             param_change::encode_item(seq, i as u8, set.words[i]).ok_or("param item frame")?;

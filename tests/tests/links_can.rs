@@ -738,7 +738,10 @@ fn a_corrupt_live_change_over_can_changes_nothing_and_is_counted() {
     let err = b.error.clone().expect("the rejection ends the run");
     assert!(err.contains("rejected"), "{err}");
     let h = can.node().handshake_stats();
-    assert_eq!((h.param_corrupt, h.param_rejected, h.param_commits), (1, 1, 0));
+    assert_eq!(
+        (h.param_corrupt, h.param_rejected, h.param_commits),
+        (1, 1, 0)
+    );
     assert_eq!(can.node().stats().params_applied, 0);
     assert_eq!(
         can.node().controller().params(),
@@ -747,7 +750,10 @@ fn a_corrupt_live_change_over_can_changes_nothing_and_is_counted() {
     );
     assert!(b.ticks > 150, "{}", b.ticks);
     for (t, (ra, rb)) in a.records.iter().zip(&b.records).enumerate() {
-        assert_eq!(ra.command, rb.command, "tick {t} differs from the unchanged run");
+        assert_eq!(
+            ra.command, rb.command,
+            "tick {t} differs from the unchanged run"
+        );
     }
     // The sensor frames were not disturbed: the assembler counted nothing.
     assert_eq!(can.controller_counters().corrupt(), 0);

@@ -107,13 +107,20 @@ fn inproc_and_iceoryx2_run_a_live_change_from_the_same_tick_bit_for_bit() {
     let inproc = run(LinkSpec::Inproc, true);
     let iox = run(LinkSpec::Iceoryx2, true);
     assert_eq!(inproc.changes, vec![(N, NAME.to_string(), VALUE)]);
-    assert_eq!(iox.changes, inproc.changes, "iceoryx2 records the same tick");
+    assert_eq!(
+        iox.changes, inproc.changes,
+        "iceoryx2 records the same tick"
+    );
     // The change acts from tick N on: the commands equal the unchanged run before it.
     assert_eq!(first_difference(&plain, &inproc), Some(N));
     // iceoryx2 equals inproc: every sample and command, bit for bit.
     for (i, (a, b)) in inproc.records.iter().zip(&iox.records).enumerate() {
         assert_eq!(a.sample, b.sample, "tick {i}: samples differ");
-        assert_eq!(command_bits(a), command_bits(b), "tick {i}: commands differ");
+        assert_eq!(
+            command_bits(a),
+            command_bits(b),
+            "tick {i}: commands differ"
+        );
     }
     // The control: without the change iceoryx2 is the unchanged run, not this one.
     let iox_plain = run(LinkSpec::Iceoryx2, false);

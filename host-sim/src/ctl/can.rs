@@ -45,7 +45,7 @@ pub const TICK_EXPIRY: Duration = Duration::from_millis(50);
 /// tick stays open past its deadline ([`CtlNode::expire`]).
 pub struct CtlNode<P: embedded_can::nb::Can<Frame = BusFrame>> {
     cfg: ProtocolConfig,
-    node: CanNode<HandshakeCan<P>>,
+    node: CanNode<HandshakeCan<P>, true>,
     accepted_at_answer: u32,
 }
 
@@ -58,7 +58,7 @@ impl<P: embedded_can::nb::Can<Frame = BusFrame>> CtlNode<P> {
         let controller = Controller::new(maglev_scenario::controller_params(scenario));
         Ok(Self {
             cfg,
-            node: CanNode::new(HandshakeCan::new(port, own), controller, cfg),
+            node: CanNode::with_live_params(HandshakeCan::new(port, own), controller, cfg),
             accepted_at_answer: 0,
         })
     }
@@ -130,10 +130,11 @@ impl<P: embedded_can::nb::Can<Frame = BusFrame>> CtlNode<P> {
     fn stage(&mut self, c: maglev_firmware::handshake_can::Commit) {
         // The adapter verified the set (digest, protocol items, decodable).
         if let Some(params) = c.set.params() {
-            self.node.stage_params(maglev_firmware::can_node::StagedParams {
-                tick16: c.tick16,
-                params,
-            });
+            self.node
+                .stage_params(maglev_firmware::can_node::StagedParams {
+                    tick16: c.tick16,
+                    params,
+                });
         }
     }
 

@@ -22,8 +22,9 @@ use maglev_shared::can::handshake::{self, ConfigSet};
 use crate::ctl::process::READY_LINE;
 use crate::link::LinkError;
 use crate::link::iceoryx::{
-    CONTROL_PARAMS, CONTROL_STOP, CommandPayload, ConfigPorts, EVENT_SPIN, IoxError, SensorPayload, WakeUp,
-    backoff, cleanup_dead_nodes, event_names, iox, open_doorbell, open_pubsub, service_names,
+    CONTROL_PARAMS, CONTROL_STOP, CommandPayload, ConfigPorts, EVENT_SPIN, IoxError, SensorPayload,
+    WakeUp, backoff, cleanup_dead_nodes, event_names, iox, open_doorbell, open_pubsub,
+    service_names,
 };
 
 const LINK: &str = "iceoryx2";

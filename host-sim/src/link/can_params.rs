@@ -14,9 +14,7 @@
 use std::collections::VecDeque;
 
 use maglev_shared::can::handshake::ConfigSet;
-use maglev_shared::can::param_change::{
-    self, ACK_APPLIED, ParamMessage, TransferFrames, is_param,
-};
+use maglev_shared::can::param_change::{self, ACK_APPLIED, ParamMessage, TransferFrames, is_param};
 use maglev_shared::params::ControllerParams;
 
 use super::LinkError;

@@ -193,8 +193,8 @@ pub(crate) fn kill_spawned(
 }
 
 pub mod can_handshake;
-pub mod can_params;
 pub mod can_loopback;
+pub mod can_params;
 pub mod iceoryx;
 pub mod inproc;
 pub mod socketcan;

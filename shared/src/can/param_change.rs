@@ -371,10 +371,7 @@ mod tests {
         bad[0] = RawFrame::new(StandardId::new(ID_PARAM_ITEM).expect("id"), &bytes).expect("f");
         assert_eq!(decode(&bad[0]), None);
         let mut st = Stager::new(a);
-        assert!(matches!(
-            feed(&mut st, &a, &bad),
-            Staged::Rejected { .. }
-        ));
+        assert!(matches!(feed(&mut st, &a, &bad), Staged::Rejected { .. }));
         // Every item lost: the commit alone changes the set.
         let mut st = Stager::new(a);
         assert_eq!(
