@@ -69,7 +69,8 @@ pub struct NodeStats {
 /// A live parameter change waiting for its tick ([`CanNode::stage_params`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StagedParams {
-    /// Low 16 bits of the tick before whose step it applies.
+    /// Low 16 bits of the plant's tick before whose step it applies (matched to the node's
+    /// ticks mod 256, `param_change::is_due`).
     pub tick16: u16,
     /// The complete new configuration.
     pub params: ControllerParams,
@@ -213,9 +214,12 @@ impl<C: Can, const LIVE_PARAMS: bool> CanNode<C, LIVE_PARAMS> {
         self.staged = None;
         self.controller.apply_params(st.params);
         inc(&mut self.stats.params_applied);
+        // The plant's tick it applied at (the node's own ticks agree with the plant's only
+        // mod 256, `param_change::is_due`).
+        let late = param_change::lateness(tick, st.tick16);
         let ack = Ack {
             status: ACK_APPLIED,
-            tick16: tick as u16,
+            tick16: st.tick16.wrapping_add(u16::from(late)),
             digest: ConfigSet::new(&st.params, &self.proto).digest(),
         };
         if let Some(f) = param_change::encode_ack::<C::Frame>(&ack) {

@@ -63,9 +63,37 @@ impl TickSink for ChangeAt {
     }
 }
 
+/// The tick the controller is killed at in [`run_restarted`] (a new one starts 20 ticks later).
+const RESTART: u32 = 250;
+
 fn run(link: LinkSpec, change: bool) -> ChangeAt {
+    run_with(link, change, false)
+}
+
+/// [`run`] with the controller killed at [`RESTART`] and a fresh one started 20 ticks later.
+fn run_restarted(link: LinkSpec, change: bool) -> ChangeAt {
+    run_with(link, change, true)
+}
+
+fn run_with(link: LinkSpec, change: bool, restart: bool) -> ChangeAt {
     let (_, ctl) = host_sim_bins().expect("binaries");
     let (path, sets, s) = short_scenario();
+    let s = if restart {
+        let mut sc = s.into_inner();
+        sc.faults.push(maglev_scenario::FaultConfig {
+            kind: maglev_scenario::FaultKind::ControllerRestart,
+            start_tick: RESTART,
+            duration_ticks: Some(20),
+            magnet: None,
+            rate: None,
+            offset_m: None,
+            rms_m: None,
+            delay_ticks: None,
+        });
+        sc.validate().expect("valid with the restart")
+    } else {
+        s
+    };
     let mut opts = RunOptions::new(link);
     opts.scenario_path = Some(path.clone());
     opts.sets = sets.clone();
@@ -138,4 +166,38 @@ fn can_loopback_applies_a_live_change_at_the_tick_it_announces() {
     // Several gains change (the gap law is redesigned), two frames a tick, a margin of two.
     assert!(*at > N + 2 && *at < N + 20, "announced tick {at}");
     assert_eq!(first_difference(&plain, &changed), Some(*at));
+}
+
+/// A controller restarted after a live change runs the changed configuration, as inproc's
+/// restarted controller does: iceoryx2 sends the changed set to the fresh `maglev-ctl` with its
+/// first sample, can-loopback moves it to the fresh node before its first tick. Every command
+/// equals inproc's (iceoryx2) / the same link's run is the unchanged run's until the change and
+/// differs after the restart (can-loopback, the controller's parameters checked directly in
+/// links_can.rs).
+#[test]
+fn a_restarted_controller_keeps_the_live_change() {
+    let inproc = run_restarted(LinkSpec::Inproc, true);
+    let iox = run_restarted(LinkSpec::Iceoryx2, true);
+    assert_eq!(iox.changes, inproc.changes);
+    for (i, (a, b)) in inproc.records.iter().zip(&iox.records).enumerate() {
+        assert_eq!(a.sample, b.sample, "tick {i}: samples differ");
+        assert_eq!(
+            command_bits(a),
+            command_bits(b),
+            "tick {i}: commands differ"
+        );
+    }
+    // The control: a restart without the change gives other commands after the restart.
+    let plain = run_restarted(LinkSpec::Inproc, false);
+    assert_eq!(first_difference(&plain, &inproc), Some(N));
+    let can = run_restarted(LinkSpec::CanLoopback, true);
+    let can_plain = run_restarted(LinkSpec::CanLoopback, false);
+    let at = can.changes[0].0;
+    assert_eq!(first_difference(&can_plain, &can), Some(at));
+    let after = u64::from(RESTART) + 21;
+    assert!(
+        (after as usize..400)
+            .any(|t| command_bits(&can.records[t]) != command_bits(&can_plain.records[t])),
+        "can-loopback: the restarted node runs the unchanged configuration"
+    );
 }

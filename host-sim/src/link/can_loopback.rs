@@ -349,7 +349,7 @@ impl CanLoopback {
             held: None,
             scenarios: Box::new((scenario.clone(), controller.clone())),
             killed_at: None,
-            params: ParamSender::new(LINK, agreed),
+            params: ParamSender::new(LINK, agreed, scenario.can.fd),
         })
     }
 
@@ -382,6 +382,13 @@ impl CanLoopback {
         self.params.frames_for(u64::from(tick), &mut out);
         for f in &out {
             let _ = self.amp_port.transmit(f);
+        }
+        // The node takes them before the tick's sensor frames are on the bus (a commit for
+        // this very tick — a restarted node's — is staged in time; none of its ticks steps).
+        if self.killed_at.is_none() {
+            while self.bus.borrow().pending(Side::Controller) > 0 {
+                self.node.poll();
+            }
         }
     }
 
@@ -572,15 +579,9 @@ impl ControllerLink for CanLoopback {
             link: LINK.into(),
             error,
         })?;
-        self.params = ParamSender::new(LINK, agreed);
-        if let (true, Some(p)) = (running != agreed, running.params()) {
-            use embedded_can::nb::Can;
-            for f in self.params.immediate(&p, self.stats.samples_sent) {
-                let _ = self.amp_port.transmit(&f);
-            }
-            while self.bus.borrow().pending(Side::Controller) > 0 {
-                self.node.poll();
-            }
+        self.params = ParamSender::new(LINK, agreed, plant.can.fd);
+        if running != agreed {
+            self.params.resync(running);
         }
         Ok(())
     }

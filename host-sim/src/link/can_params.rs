@@ -1,15 +1,15 @@
 //! The plant side of a live parameter change over CAN (`maglev_shared::can::param_change`),
 //! shared by `can-loopback` and `can:<iface>`.
 //!
-//! A change becomes one transfer: an [`ID_PARAM_ITEM`](maglev_shared::can::param_change::ID_PARAM_ITEM)
-//! per configuration word that differs from the set the controller runs, then the commit with
-//! the tick it applies at and the new set's digest. At most [`FRAMES_PER_TICK`] of them go out
-//! with each tick's sensor frames (the bus carries a tick's sensor and command frames every
-//! millisecond); the apply tick is picked so that the commit leaves [`MARGIN_TICKS`] ticks
-//! before it. Transfers queue behind each other: the next one starts after the previous one
-//! applied. The controller's acknowledgement must name that tick and the new digest, within
-//! [`ACK_TICKS`] ticks of it; a rejection, another tick or another digest is
-//! [`LinkError::ParamChange`].
+//! A change becomes one transfer: a `PARAM_ITEM` per configuration word that differs from the
+//! set the controller runs, then the `PARAM_COMMIT` with the tick it applies at and the new
+//! set's digest. At most [`FRAMES_PER_TICK_FD`] ([`FRAMES_PER_TICK_CLASSIC`] on classic CAN)
+//! of them go out with each tick's sensor frames (the bus carries a tick's sensor and command
+//! frames every millisecond); the apply tick is picked so that the commit leaves
+//! [`MARGIN_TICKS`] ticks before it. Transfers queue behind each other: the next one starts
+//! after the previous one applied. The controller's acknowledgement must name that tick and
+//! the new digest, within [`ACK_TICKS`] ticks of it; a rejection, another tick or another
+//! digest is [`LinkError::ParamChange`].
 
 use std::collections::VecDeque;
 
@@ -20,8 +20,13 @@ use maglev_shared::params::ControllerParams;
 use super::LinkError;
 use crate::amplifier::BusFrame;
 
-/// Parameter-change frames sent with one tick's sensor frames (at most).
-pub const FRAMES_PER_TICK: usize = 2;
+/// Parameter-change frames sent with one tick's sensor frames (at most), CAN FD: two 8-byte
+/// frames at 1/5 Mbit/s with BRS take 2 × 56.6 µs, 11 % of the tick (K = 8 with the truth
+/// frame: 28.4 % → 39.7 % of the bus; `maglev_shared::can::busload::frame_time_s`).
+pub const FRAMES_PER_TICK_FD: usize = 2;
+/// The same on classic CAN: one 8-byte frame at 1 Mbit/s takes 135 µs, 13.5 % of the tick
+/// (K = 2: 62.5 % → 76 %; two would leave no margin).
+pub const FRAMES_PER_TICK_CLASSIC: usize = 1;
 /// Ticks between the tick whose frames carry the commit and the tick the change applies at.
 pub const MARGIN_TICKS: u64 = 2;
 /// Ticks after the apply tick by which the acknowledgement must have arrived.
@@ -37,24 +42,34 @@ struct Transfer {
 /// The plant side's transfers in flight (see the module docs).
 pub struct ParamSender {
     link: String,
+    per_tick: usize,
     running: ConfigSet,
     seq: u8,
     queue: VecDeque<Transfer>,
     awaiting: VecDeque<(u64, ConfigSet)>,
     /// Corrupt the next frame handed out (a test of the controller's rejection).
     corrupt_next: bool,
+    /// A restarted controller's transfer from → to, all of it with the next tick.
+    resync: Option<(ConfigSet, ConfigSet)>,
 }
 
 impl ParamSender {
-    /// A sender for a controller that runs `running` (the handshake's agreed set).
-    pub fn new(link: &str, running: ConfigSet) -> Self {
+    /// A sender for a controller that runs `running` (the handshake's agreed set) on a CAN FD
+    /// (`fd`) or classic bus.
+    pub fn new(link: &str, running: ConfigSet, fd: bool) -> Self {
         Self {
             link: link.to_string(),
+            per_tick: if fd {
+                FRAMES_PER_TICK_FD
+            } else {
+                FRAMES_PER_TICK_CLASSIC
+            },
             running,
             seq: 0,
             queue: VecDeque::new(),
             awaiting: VecDeque::new(),
             corrupt_next: false,
+            resync: None,
         }
     }
 
@@ -65,7 +80,7 @@ impl ParamSender {
 
     /// Whether a transfer is queued, on the wire or unacknowledged.
     pub fn busy(&self) -> bool {
-        !(self.queue.is_empty() && self.awaiting.is_empty())
+        !(self.queue.is_empty() && self.awaiting.is_empty() && self.resync.is_none())
     }
 
     /// Queue the change to `params` asked at tick `tick`; returns the tick it applies at.
@@ -84,7 +99,7 @@ impl ParamSender {
             .zip(to.words.iter())
             .filter(|(a, b)| a != b)
             .count();
-        let ticks = (changed + 1).div_ceil(FRAMES_PER_TICK) as u64;
+        let ticks = (changed + 1).div_ceil(self.per_tick) as u64;
         let apply = start + ticks - 1 + MARGIN_TICKS;
         let frames: TransferFrames<BusFrame> =
             param_change::transfer(self.seq, &self.running, &to, apply as u16);
@@ -99,17 +114,13 @@ impl ParamSender {
         apply
     }
 
-    /// Every frame of a change to `params` applying at `tick`, at once (a restarted
-    /// controller, brought to the set its predecessor ran before its first tick; the caller
-    /// sends them and lets the controller take them before that tick).
-    pub fn immediate(&mut self, params: &ControllerParams, tick: u64) -> Vec<BusFrame> {
-        let to = self.running.with_params(params);
-        let frames: TransferFrames<BusFrame> =
-            param_change::transfer(self.seq, &self.running, &to, tick as u16);
-        self.seq = self.seq.wrapping_add(1);
+    /// Bring a restarted controller (which runs the agreed set again) to `to`, the set its
+    /// predecessor ran: every frame of that transfer goes out with the next tick's, applying at
+    /// that very tick (the caller lets the controller take the commit before the tick's sensor
+    /// frames).
+    pub fn resync(&mut self, to: ConfigSet) {
+        self.resync = Some((self.running, to));
         self.running = to;
-        self.awaiting.push_back((tick, to));
-        frames.into_iter().collect()
     }
 
     /// Flip a bit in the next parameter frame sent (its CRC then fails at the controller).
@@ -119,13 +130,20 @@ impl ParamSender {
 
     /// The parameter frames to send with the sample of `tick` (before its sensor frames).
     pub fn frames_for(&mut self, tick: u64, out: &mut Vec<BusFrame>) {
+        if let Some((from, to)) = self.resync.take() {
+            let frames: TransferFrames<BusFrame> =
+                param_change::transfer(self.seq, &from, &to, tick as u16);
+            self.seq = self.seq.wrapping_add(1);
+            self.awaiting.push_back((tick, to));
+            out.extend(frames);
+        }
         let Some(t) = self.queue.front_mut() else {
             return;
         };
         if t.start > tick {
             return;
         }
-        for _ in 0..FRAMES_PER_TICK {
+        for _ in 0..self.per_tick {
             let Some(mut f) = t.frames.pop_front() else {
                 break;
             };

@@ -397,7 +397,7 @@ pub fn open(
         stats: LinkStats::default(),
         degraded_commands: 0,
         restart: None,
-        params: super::can_params::ParamSender::new(&name, own),
+        params: super::can_params::ParamSender::new(&name, own, scenario.can.fd),
     };
     if spawn_controller {
         let spec = CtlSpawn {

@@ -7,9 +7,10 @@
 //! ends run now:
 //! 1. [`ID_PARAM_ITEM`] `{seq, index, word}` per changed item (a few per tick, next to the
 //!    sensor frames; `seq` numbers the transfer);
-//! 2. [`ID_PARAM_COMMIT`] `{seq, tick, digest}`: apply at tick `tick` (its low 16 bits; the
-//!    plant side picks it far enough ahead for the frames to arrive), and the
-//!    [`ConfigSet::digest`] of the whole new set;
+//! 2. [`ID_PARAM_COMMIT`] `{seq, tick, digest}`: apply at the plant's tick `tick` (its low 16
+//!    bits; the plant side picks it far enough ahead for the frames to arrive, and less than
+//!    128 ticks ahead: the controller matches it to its own ticks mod 256, [`is_due`]), and
+//!    the [`ConfigSet::digest`] of the whole new set;
 //! 3. the controller's [`Stager`] overlays the items on its running set; at the commit the
 //!    overlay's digest must equal the commit's (a lost or corrupt item frame, an item of
 //!    another transfer, a changed protocol item: the transfer is rejected, counted, nothing
@@ -282,10 +283,19 @@ fn verify(running: &ConfigSet, st: &Stager, seq: u8, digest: u32) -> Result<Conf
     Ok(overlay)
 }
 
-/// Whether tick `tick` is at or past the tick whose low 16 bits are `tick16` (within half the
-/// 16-bit window, 32.7 s at 1 kHz).
+/// Whether the controller's tick `tick` is at or past the plant's tick `tick16`. Only the low
+/// 8 bits are compared: they are what the controller's ticks share with the plant's (the
+/// assembler reconstructs its tick from the frames' rolling counter, tick ≡ counter mod 256,
+/// and a restarted controller counts from where it joined), so a commit is announced less
+/// than 128 ticks ahead ([`Stager`] callers: the plant side sends it a few ticks before).
 pub fn is_due(tick: u32, tick16: u16) -> bool {
-    (tick as u16).wrapping_sub(tick16) < 0x8000
+    lateness(tick, tick16) < 0x80
+}
+
+/// Ticks from the plant's tick `tick16` to the controller's tick `tick` (mod 256): the plant's
+/// tick at which a change applied is `tick16 + lateness` (what the acknowledgement reports).
+pub fn lateness(tick: u32, tick16: u16) -> u8 {
+    (tick as u8).wrapping_sub(tick16 as u8)
 }
 
 #[cfg(test)]
@@ -412,5 +422,9 @@ mod tests {
         assert!(is_due(0x1_FFFE, 0xFFFE));
         assert!(is_due(0x2_0001, 0xFFFE));
         assert!(!is_due(0x1_FFFD, 0xFFFE));
+        // A restarted controller counts from where it joined: only tick mod 256 is shared.
+        assert!(is_due(14, 270));
+        assert!(!is_due(13, 270));
+        assert_eq!(lateness(16, 270), 2);
     }
 }
