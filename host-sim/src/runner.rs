@@ -546,7 +546,7 @@ fn run_ticks<P: Pacing>(tl: &mut TickLoop<'_>, pacing: &mut P) -> LoopEnd {
 /// Hand the live parameter changes queued since the last tick to the link, before tick `tick`'s
 /// sample (so its command is the first computed with them), and to the sink.
 fn apply_param_changes(tl: &mut TickLoop<'_>, inbox: &ParamInbox, tick: u64) -> Result<(), String> {
-    let Some(changes) = inbox.take() else {
+    let Some(changes) = inbox.take(tick) else {
         return Ok(());
     };
     let Some(link) = tl.link.as_deref_mut() else {

@@ -89,9 +89,64 @@ pub struct Args {
     #[arg(long)]
     pub live_wait_client_s: Option<f64>,
     /// --live: let clients set the controller's gains and limits (Parameters capability),
-    /// validated like --set and applied at a tick boundary (links: inproc).
+    /// validated like --set and applied at a tick boundary (every link carries it).
     #[arg(long, requires = "live")]
     pub live_params: bool,
+    /// A scripted live parameter change, TICK:PATH=VALUE (repeatable): validated like a
+    /// client's set before the run starts, handed to the link at tick TICK's boundary and
+    /// recorded on /parameter_changes with the tick it takes effect at.
+    #[arg(
+        long = "param-at",
+        value_name = "TICK:PATH=VALUE",
+        conflicts_with = "live_params"
+    )]
+    pub param_at: Vec<String>,
+}
+
+/// `--param-at TICK:PATH=VALUE`, parsed.
+fn parse_param_at(s: &str) -> Result<(u64, &str, f64)> {
+    let bad =
+        || anyhow::anyhow!("--param-at {s}: expected TICK:PATH=VALUE, e.g. 500:controller.kp=1.5");
+    let (tick, set) = s.split_once(':').ok_or_else(bad)?;
+    let (name, value) = set.split_once('=').ok_or_else(bad)?;
+    Ok((
+        tick.trim().parse().map_err(|_| bad())?,
+        name.trim(),
+        value.trim().parse().map_err(|_| bad())?,
+    ))
+}
+
+/// `--param-at`: every change validated now (a bad one fails before the first tick, naming the
+/// field) and scheduled in the run's inbox, in tick order.
+fn scripted_changes(
+    args: &Args,
+    scenario: &maglev_scenario::ValidScenario,
+    opts: &mut RunOptions,
+) -> Result<()> {
+    use crate::live::params::{ParamInbox, Tuner};
+    if args.param_at.is_empty() {
+        return Ok(());
+    }
+    let mut changes = args
+        .param_at
+        .iter()
+        .map(|s| parse_param_at(s))
+        .collect::<Result<Vec<_>>>()?;
+    changes.sort_by_key(|(t, _, _)| *t);
+    let inbox = std::sync::Arc::new(ParamInbox::default());
+    let tuner = Tuner::new(
+        args.scenario.clone(),
+        args.sets.clone(),
+        scenario,
+        inbox.clone(),
+    )?;
+    for (tick, name, value) in changes {
+        tuner
+            .schedule(tick, name, value)
+            .map_err(|e| anyhow::anyhow!("--param-at {tick}:{name}={value}: {e}"))?;
+    }
+    opts.live_params = Some(inbox);
+    Ok(())
 }
 
 /// The `--live*` options, checked (None without `--live`).
@@ -131,6 +186,7 @@ fn live_tuner(
 pub fn execute(args: Args) -> Result<()> {
     let mut opts = run_options(&args)?;
     let scenario = crate::scenario::load(&args.scenario, &args.sets)?;
+    scripted_changes(&args, &scenario, &mut opts)?;
     let inputs = [args.scenario.as_path()];
     if let Some(log) = &args.can_log {
         check_output_file("--can-log", log, &inputs)?;

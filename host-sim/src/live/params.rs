@@ -13,7 +13,7 @@
 
 use std::collections::VecDeque;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, OnceLock, Weak};
 
 use foxglove::WebSocketServerHandle;
@@ -60,12 +60,28 @@ pub struct ParamChange {
     pub params: ControllerParams,
 }
 
-/// Accepted changes between the server's threads and the tick loop. Checking costs the tick
-/// loop one relaxed atomic load while nothing is pending.
-#[derive(Debug, Default)]
+/// Accepted changes between the server's threads and the tick loop: queued for the next tick
+/// boundary ([`ParamInbox::push`], a client's set) or for a given tick
+/// ([`ParamInbox::schedule`], `host-sim run --param-at`). Checking costs the tick loop two
+/// atomic loads while nothing is due.
+#[derive(Debug)]
 pub struct ParamInbox {
     pending: AtomicBool,
     queue: Mutex<VecDeque<ParamChange>>,
+    /// The earliest scheduled tick (u64::MAX: none).
+    next_due: AtomicU64,
+    scheduled: Mutex<Vec<(u64, ParamChange)>>,
+}
+
+impl Default for ParamInbox {
+    fn default() -> Self {
+        Self {
+            pending: AtomicBool::new(false),
+            queue: Mutex::new(VecDeque::new()),
+            next_due: AtomicU64::new(u64::MAX),
+            scheduled: Mutex::new(Vec::new()),
+        }
+    }
 }
 
 impl ParamInbox {
@@ -77,14 +93,38 @@ impl ParamInbox {
         }
     }
 
-    /// The changes queued since the last call, oldest first (None: nothing pending).
-    pub fn take(&self) -> Option<Vec<ParamChange>> {
-        if !self.pending.load(Ordering::Acquire) {
+    /// Queue a change for the boundary of tick `tick` (or the next one, if that has passed).
+    pub fn schedule(&self, tick: u64, c: ParamChange) {
+        if let Ok(mut q) = self.scheduled.lock() {
+            q.push((tick, c));
+            q.sort_by_key(|(t, _)| *t);
+            self.next_due.fetch_min(tick, Ordering::AcqRel);
+        }
+    }
+
+    /// The changes due at tick `tick`'s boundary, oldest first: every one queued since the last
+    /// call, then the scheduled ones for this tick or earlier (None: nothing due).
+    pub fn take(&self, tick: u64) -> Option<Vec<ParamChange>> {
+        if !self.pending.load(Ordering::Acquire) && tick < self.next_due.load(Ordering::Acquire) {
             return None;
         }
-        let mut q = self.queue.lock().ok()?;
-        self.pending.store(false, Ordering::Release);
-        Some(q.drain(..).collect())
+        self.take_due(tick)
+    }
+
+    #[cold]
+    fn take_due(&self, tick: u64) -> Option<Vec<ParamChange>> {
+        let mut out: Vec<ParamChange> = {
+            let mut q = self.queue.lock().ok()?;
+            self.pending.store(false, Ordering::Release);
+            q.drain(..).collect()
+        };
+        if let Ok(mut s) = self.scheduled.lock() {
+            let due = s.iter().take_while(|(t, _)| *t <= tick).count();
+            out.extend(s.drain(..due).map(|(_, c)| c));
+            let next = s.first().map_or(u64::MAX, |(t, _)| *t);
+            self.next_due.store(next, Ordering::Release);
+        }
+        (!out.is_empty()).then_some(out)
     }
 }
 
@@ -182,6 +222,21 @@ impl Tuner {
 
     /// Validate and queue one change.
     pub fn set_one(&self, name: &str, value: f64) -> Result<ParamChange, ParamError> {
+        let change = self.prepare(name, value)?;
+        self.inbox.push(change.clone());
+        Ok(change)
+    }
+
+    /// Validate one change now and schedule it for tick `tick`'s boundary (a scripted change,
+    /// `host-sim run --param-at`; later values build on earlier ones in call order).
+    pub fn schedule(&self, tick: u64, name: &str, value: f64) -> Result<ParamChange, ParamError> {
+        let change = self.prepare(name, value)?;
+        self.inbox.schedule(tick, change.clone());
+        Ok(change)
+    }
+
+    /// Validate one change (the scenario reloaded with it) and make it the current value.
+    fn prepare(&self, name: &str, value: f64) -> Result<ParamChange, ParamError> {
         if !self.names.iter().any(|n| n == name) {
             return Err(ParamError::NotTunable(name.to_string()));
         }
@@ -210,7 +265,6 @@ impl Tuner {
         };
         st.sets = sets;
         st.values = values;
-        self.inbox.push(change.clone());
         Ok(change)
     }
 
@@ -300,7 +354,7 @@ mod tests {
         // A bad value is refused naming the field; nothing is queued or changed.
         let e = t.set_one("controller.kp", -1.0).unwrap_err();
         assert!(e.to_string().contains("controller.kp"), "{e}");
-        assert!(inbox.take().is_none());
+        assert!(inbox.take(0).is_none());
         assert!(matches!(
             t.set_one("seed", 3.0),
             Err(ParamError::NotTunable(_))
@@ -309,9 +363,15 @@ mod tests {
         let c = t.set_one("magnets.voltage_max_v", 300.0).unwrap();
         assert_eq!((c.old, c.new), (500.0, 300.0));
         assert_eq!(c.params.voltage_max_v, 300.0);
-        let q = inbox.take().unwrap();
+        let q = inbox.take(0).unwrap();
         assert_eq!(q.len(), 1);
-        assert!(inbox.take().is_none());
+        assert!(inbox.take(1).is_none());
+        // A scheduled change waits for its tick.
+        t.schedule(5, "magnets.voltage_max_v", 200.0).unwrap();
+        assert!(inbox.take(4).is_none());
+        let q = inbox.take(6).unwrap();
+        assert_eq!((q.len(), q[0].old, q[0].new), (1, 300.0, 200.0));
+        assert!(inbox.take(7).is_none());
         let v = t.values(&["magnets.voltage_max_v".into()]);
         assert_eq!(v.len(), 1);
     }
