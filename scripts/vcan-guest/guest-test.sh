@@ -11,7 +11,11 @@
 #     and the accelerometer node and starts `maglev-ctl --link can:<iface>` itself; while it runs,
 #     `cansend` replays an amplifier frame already seen on the bus (a stale sequence counter) and
 #     sends a copy with one payload byte flipped (checksum mismatch = corrupt);
-#   * run B, classic CAN: the same with `--external-controller`, maglev-ctl started by this script;
+#   * run B, classic CAN: the same with `--external-controller`, maglev-ctl started by this script,
+#     and a live parameter change (`--param-at 300:controller.gap.bandwidth_hz=1.5`: the gap law
+#     redesigned, its changed items sent as PARAM_ITEM frames, PARAM_COMMIT for a later tick);
+#     host-sim checks the controller's PARAM_ACK (tick and digest; else it fails), and
+#     maglev-ctl must count params_applied=1, param_rejected=0;
 #   * checks: both runs exit 0, no contact / gap event, the controller counted >= 1 stale and
 #     >= 1 corrupt frame in run A and kept levitating (gap_min_m > 0), counted nothing in the
 #     clean run B, every candump line has the -L format, and candump (a real peer) saw exactly
@@ -179,6 +183,7 @@ start_candump "$OUT/candump-classic.log"
 CTL_PID=$!
 t0=$(now_ms)
 "$HS" run "$OUT/scenario-classic.toml" --link "can:$IFACE" --external-controller --mode lockstep \
+  --param-at 300:controller.gap.bandwidth_hz=1.5 \
   --out "$OUT/classic" --can-log "$OUT/classic-host.log" > "$OUT/classic.out" 2>&1
 rc=$?
 echo "guest-test: run B took $(( $(now_ms) - t0 )) ms"
@@ -189,6 +194,9 @@ for c in lost repeated stale corrupt; do
   v=$(ctl_counter "$OUT/classic-ctl.out" $c)
   [ "$v" = 0 ] && ok "classic: controller $c=0" || fail "classic: controller $c='$v' on a clean bus"
 done
+pa=$(ctl_counter "$OUT/classic-ctl.out" params_applied); pr=$(ctl_counter "$OUT/classic-ctl.out" param_rejected)
+[ "$pa" = 1 ] && [ "$pr" = 0 ] && ok "classic: live parameter change applied over vcan (params_applied=$pa, param_rejected=$pr)" ||
+  fail "classic: live parameter change: params_applied='$pa' param_rejected='$pr'"
 
 stop_candump
 
