@@ -22,7 +22,7 @@ use maglev_host_sim::live::params::{ParamChange, ParamInbox, Tuner};
 use maglev_host_sim::runner::{LinkSpec, RunOptions, TickRecord, TickSink, run_scenario_into};
 use maglev_plant::{Recording, Retention};
 use maglev_scenario::ValidScenario;
-use maglev_tests::{hil_config, host_sim_bins};
+use maglev_tests::{hil_config, host_sim_bins, temp_dir};
 
 /// The tick the change is asked for.
 const N: u64 = 150;
@@ -200,4 +200,58 @@ fn a_restarted_controller_keeps_the_live_change() {
             .any(|t| command_bits(&can.records[t]) != command_bits(&can_plain.records[t])),
         "can-loopback: the restarted node runs the unchanged configuration"
     );
+}
+
+/// `host-sim run --param-at 200:magnets.voltage_max_v=40` over each link: `samples.mcap` holds
+/// one `/parameter_changes` message with the tick the change took effect at (200 on inproc and
+/// iceoryx2, the announced later tick on can-loopback), and the recorded commands obey the new
+/// limit from that tick on while one before it exceeded it.
+#[test]
+fn the_mcap_records_each_links_change_at_the_tick_it_takes_effect() {
+    let (host_sim, _) = host_sim_bins().expect("binaries");
+    for link in ["inproc", "iceoryx2", "can-loopback"] {
+        let dir = temp_dir(&format!("param-at-{link}"));
+        let status = std::process::Command::new(&host_sim)
+            .args(["run"])
+            .arg(hil_config("ems-mg.toml"))
+            .args(["--link", link, "--set", "sim.duration_s=0.4", "--quiet"])
+            .args(["--param-at", "200:magnets.voltage_max_v=40", "--out"])
+            .arg(&dir)
+            .status()
+            .expect("host-sim runs");
+        assert!(status.success(), "{link}: host-sim run failed");
+        let bytes = std::fs::read(dir.join("samples.mcap")).expect("samples.mcap");
+        let mut changes = Vec::new();
+        let mut max_v = std::collections::BTreeMap::new();
+        for m in mcap::MessageStream::new(&bytes).expect("mcap") {
+            let m = m.expect("message");
+            let j: serde_json::Value = serde_json::from_slice(&m.data).expect("json");
+            match m.channel.topic.as_str() {
+                "/parameter_changes" => changes.push(j),
+                "/command" => {
+                    let v = j["voltage_v"].as_array().expect("voltages");
+                    let top = v.iter().filter_map(|x| x.as_f64()).fold(f64::MIN, f64::max);
+                    max_v.insert(j["tick"].as_u64().expect("tick"), top);
+                }
+                _ => {}
+            }
+        }
+        assert_eq!(changes.len(), 1, "{link}: {changes:?}");
+        assert_eq!(changes[0]["name"], "magnets.voltage_max_v", "{link}");
+        assert_eq!(changes[0]["new"].as_f64(), Some(40.0), "{link}");
+        let at = changes[0]["tick"].as_u64().expect("tick");
+        match link {
+            "can-loopback" => assert!(at > 200 && at < 210, "{link}: tick {at}"),
+            _ => assert_eq!(at, 200, "{link}"),
+        }
+        assert!(
+            max_v.range(at..).all(|(_, v)| *v <= 40.0),
+            "{link}: a command above 40 V from tick {at}"
+        );
+        assert!(
+            max_v.range(..at).any(|(_, v)| *v > 40.0),
+            "{link}: no command above 40 V before tick {at}: the limit proves nothing"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
