@@ -73,6 +73,9 @@ pub struct MemBus {
     /// Injected bus faults (`[[faults]]` `can_frame_loss`, `can_bit_flip`, `can_delay`,
     /// `can_babble`), drawn for the tick set by [`MemBus::set_tick`].
     pub faults: Option<BusFaults<Side>>,
+    /// A CAN FD bus (`can.fd`) carries every frame as FD with BRS, as a SocketCAN port in FD
+    /// mode sends it: the classic-sized handshake and live-parameter frames too.
+    pub fd: Option<crate::canlog::FdFlags>,
 }
 
 impl MemBus {
@@ -86,6 +89,7 @@ impl MemBus {
             dropped: 0,
             carried: 0,
             faults: None,
+            fd: None,
         }))
     }
 
@@ -109,6 +113,14 @@ impl MemBus {
     }
 
     fn deliver(&mut self, from: Side, frame: &BusFrame) {
+        let as_fd;
+        let frame = match self.fd {
+            Some(flags) if !frame.is_fd() => {
+                as_fd = frame.clone().into_fd(flags);
+                &as_fd
+            }
+            _ => frame,
+        };
         if let Some(log) = self.log.as_mut() {
             log.record(self.time, frame, frame.fd_flags());
         }
@@ -318,6 +330,10 @@ impl CanLoopback {
         let cfg = amplifier::protocol_config(scenario).map_err(protocol)?;
         let bus = MemBus::new(None);
         bus.borrow_mut().faults = crate::faults::FaultPlan::from_scenario(scenario).bus_faults();
+        bus.borrow_mut().fd = scenario.can.fd.then_some(crate::canlog::FdFlags {
+            brs: true,
+            esi: false,
+        });
         let mut amp_port = MemPort::new(&bus, Side::Amplifiers);
         let node = start_node(&bus, &mut amp_port, scenario, controller)?;
         let agreed = amplifier::config_set(scenario).map_err(protocol)?;
