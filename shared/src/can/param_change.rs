@@ -191,6 +191,8 @@ pub enum Reject {
 }
 
 /// What the [`Stager`] decided on a frame.
+// The committed set is moved once per transfer; no heap to box it in (no_std).
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Staged {
     /// Nothing to do yet (an item was staged, or an acknowledgement passed by).
