@@ -758,3 +758,47 @@ fn a_corrupt_live_change_over_can_changes_nothing_and_is_counted() {
     // The sensor frames were not disturbed: the assembler counted nothing.
     assert_eq!(can.controller_counters().corrupt(), 0);
 }
+
+/// A node restarted after a live change (a `controller_restart`: killed at tick 250, a fresh
+/// one at 270 from the scenario's parameters) is brought to the changed set before its first
+/// tick: the plant side sends the whole transfer with tick 270's frames, the fresh node applies
+/// it at 270 and acknowledges (else the link errors), and then runs the changed parameters.
+#[test]
+fn a_restarted_node_is_brought_to_the_live_change() {
+    for fd in ["can.fd=true", "can.fd=false"] {
+        let s = short_scenario(&[fd]);
+        let change = live_change(&[fd]);
+        let mut plant = Plant::new(&s).expect("plant builds");
+        let mut can = CanLoopback::new(&s, None).expect("opens");
+        let mut held = None;
+        for _ in 0..400 {
+            let sample = plant.sense();
+            let tick = sample.tick;
+            if tick == 150 {
+                can.apply_params(&change, 150).expect("accepted");
+            }
+            if tick == 250 {
+                can.kill_controller().expect("killed");
+            }
+            if tick == 270 {
+                can.restart_controller().expect("restarted");
+                assert_eq!(can.node().stats().params_applied, 0, "{fd}: a fresh node");
+            }
+            let cmd = if (250..270).contains(&tick) {
+                held.expect("a command before the kill")
+            } else {
+                can.send(&sample).expect("send");
+                let c = can.receive(tick, Instant::now()).expect("no link error");
+                c.expect("a command")
+            };
+            held = Some(cmd);
+            plant.apply(&cmd);
+            plant.advance().expect("advance");
+            if tick == 270 {
+                assert_eq!(can.node().stats().params_applied, 1, "{fd}: applied at 270");
+            }
+        }
+        assert_eq!(can.node().controller().params(), &change.params, "{fd}");
+        assert_eq!(can.node().handshake_stats().param_rejected, 0, "{fd}");
+    }
+}
