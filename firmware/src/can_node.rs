@@ -22,10 +22,13 @@
 use embedded_can::nb::Can;
 use embedded_can::{Error as _, ErrorKind};
 use heapless::Deque;
+use maglev_shared::can::handshake::ConfigSet;
+use maglev_shared::can::param_change::{self, ACK_APPLIED, Ack};
 use maglev_shared::can::{
     EncodeError, LinkCounters, MAX_COMMAND_FRAMES, ProtocolConfig, SensorAssembler,
     encode_command_with,
 };
+use maglev_shared::params::ControllerParams;
 use maglev_shared::status::sensor;
 use maglev_shared::{CommandSample, SensorSample};
 
@@ -57,8 +60,20 @@ pub struct NodeStats {
     pub steps_complete: u32,
     /// Controller steps forced by the deadline (partial tick or none).
     pub steps_deadline: u32,
+    /// Live parameter changes applied at their tick (`param_change`).
+    pub params_applied: u32,
     /// Kind of the last driver error.
     pub last_error: Option<ErrorKind>,
+}
+
+/// A live parameter change waiting for its tick ([`CanNode::stage_params`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StagedParams {
+    /// Low 16 bits of the plant's tick before whose step it applies (matched to the node's
+    /// ticks mod 256, `param_change::is_due`).
+    pub tick16: u16,
+    /// The complete new configuration.
+    pub params: ControllerParams,
 }
 
 fn inc(c: &mut u32) {
@@ -66,7 +81,13 @@ fn inc(c: &mut u32) {
 }
 
 /// The controller's CAN node: assembler → [`Controller`] → command frames.
-pub struct CanNode<C: Can> {
+///
+/// `LIVE_PARAMS`: whether the node takes live parameter changes ([`CanNode::stage_params`],
+/// `maglev_shared::can::param_change`). Off by default ([`CanNode::new`]: the MCU image, the
+/// board): the tick path then has no test for a staged change at all and its code is the same
+/// as without the feature. [`CanNode::with_live_params`] turns it on (maglev-ctl on SocketCAN,
+/// can-loopback): one test of the staged slot per tick while nothing is staged.
+pub struct CanNode<C: Can, const LIVE_PARAMS: bool = false> {
     can: C,
     controller: Controller,
     proto: ProtocolConfig,
@@ -75,11 +96,34 @@ pub struct CanNode<C: Can> {
     stats: NodeStats,
     stepped_since_deadline: bool,
     last_command: Option<CommandSample>,
+    staged: Option<StagedParams>,
 }
 
 impl<C: Can> CanNode<C> {
-    /// A node on `can` running `controller` for the bus layout `proto`.
+    /// A node on `can` running `controller` for the bus layout `proto` (no live parameter
+    /// changes).
     pub fn new(can: C, controller: Controller, proto: ProtocolConfig) -> Self {
+        Self::build(can, controller, proto)
+    }
+}
+
+impl<C: Can> CanNode<C, true> {
+    /// A node that also takes live parameter changes ([`CanNode::stage_params`]).
+    pub fn with_live_params(can: C, controller: Controller, proto: ProtocolConfig) -> Self {
+        Self::build(can, controller, proto)
+    }
+
+    /// Apply `staged` before stepping the first tick at or past `staged.tick16` (the whole set
+    /// at once, `Controller::apply_params`: integrators, filters and safety state carried),
+    /// then acknowledge with the digest of the set it now runs ([`param_change::ID_PARAM_ACK`],
+    /// sent before that tick's command frames). A later call replaces one not yet applied.
+    pub fn stage_params(&mut self, staged: StagedParams) {
+        self.staged = Some(staged);
+    }
+}
+
+impl<C: Can, const LIVE_PARAMS: bool> CanNode<C, LIVE_PARAMS> {
+    fn build(can: C, controller: Controller, proto: ProtocolConfig) -> Self {
         Self {
             can,
             controller,
@@ -89,7 +133,13 @@ impl<C: Can> CanNode<C> {
             stats: NodeStats::default(),
             stepped_since_deadline: false,
             last_command: None,
+            staged: None,
         }
+    }
+
+    /// The parameter change waiting for its tick, if any.
+    pub fn staged_params(&self) -> Option<&StagedParams> {
+        self.staged.as_ref()
     }
 
     /// Service the bus: receive, step the controller on each completed tick, transmit.
@@ -113,7 +163,13 @@ impl<C: Can> CanNode<C> {
         // The sample is read in place from the assembler's queue (not copied out).
         while let Some(sample) = self.assembler.peek_ready() {
             inc(&mut self.stats.steps_complete);
-            let cmd = self.controller.step(sample);
+            // One test per tick while no change is staged; the rest is out of line.
+            let cmd = if LIVE_PARAMS && self.staged.is_some() {
+                let tick = sample.tick;
+                self.step_staged(tick)
+            } else {
+                self.controller.step(sample)
+            };
             self.assembler.drop_ready();
             out = Some(self.send(cmd));
         }
@@ -147,7 +203,77 @@ impl<C: Can> CanNode<C> {
         self.stepped_since_deadline = false;
     }
 
+    /// The staged change, if `tick` is at or past its tick: applied and acknowledged.
+    #[cold]
+    #[inline(never)]
+    fn apply_staged(&mut self, tick: u32) {
+        let Some(st) = self.staged else { return };
+        if !param_change::is_due(tick, st.tick16) {
+            return;
+        }
+        self.staged = None;
+        self.controller.apply_params(st.params);
+        inc(&mut self.stats.params_applied);
+        // The plant's tick it applied at (the node's own ticks agree with the plant's only
+        // mod 256, `param_change::is_due`).
+        let late = param_change::lateness(tick, st.tick16);
+        let ack = Ack {
+            status: ACK_APPLIED,
+            tick16: st.tick16.wrapping_add(u16::from(late)),
+            digest: ConfigSet::new(&st.params, &self.proto).digest(),
+        };
+        if let Some(f) = param_change::encode_ack::<C::Frame>(&ack) {
+            self.queue_frame(f);
+        }
+    }
+
+    /// The ready sample of `tick` stepped after applying the staged change if it is due.
+    #[cold]
+    #[inline(never)]
+    fn step_staged(&mut self, tick: u32) -> CommandSample {
+        self.apply_staged(tick);
+        let Self {
+            assembler,
+            controller,
+            ..
+        } = self;
+        match assembler.peek_ready() {
+            Some(s) => controller.step(s),
+            None => controller.step_missing(),
+        }
+    }
+
+    /// One frame to the driver, or to the back of the transmit queue (bus order kept).
+    fn queue_frame(&mut self, f: C::Frame) {
+        if self.tx.is_empty() {
+            match self.can.transmit(&f) {
+                Ok(replaced) => {
+                    inc(&mut self.stats.tx_frames);
+                    if let Some(r) = replaced {
+                        inc(&mut self.stats.tx_requeued);
+                        let _ = self.tx.push_back(r);
+                    }
+                    return;
+                }
+                Err(nb::Error::WouldBlock) => {}
+                Err(nb::Error::Other(e)) => {
+                    inc(&mut self.stats.tx_errors);
+                    self.stats.last_error = Some(e.kind());
+                    return;
+                }
+            }
+        }
+        if self.tx.is_full() {
+            let _ = self.tx.pop_front();
+            inc(&mut self.stats.tx_dropped);
+        }
+        let _ = self.tx.push_back(f);
+    }
+
     fn step(&mut self, sample: Option<&SensorSample>) -> CommandSample {
+        if LIVE_PARAMS && let (Some(s), true) = (sample, self.staged.is_some()) {
+            self.apply_staged(s.tick);
+        }
         let cmd = match sample {
             Some(s) => self.controller.step(s),
             None => self.controller.step_missing(),
@@ -244,6 +370,11 @@ impl<C: Can> CanNode<C> {
     /// The controller.
     pub fn controller(&self) -> &Controller {
         &self.controller
+    }
+
+    /// The driver, read-only.
+    pub fn can(&self) -> &C {
+        &self.can
     }
 
     /// The driver (e.g. to read its error counters).
@@ -388,6 +519,55 @@ mod tests {
             assert_eq!(node.stats().steps_complete, 200);
             assert_eq!(node.stats().steps_deadline, 0);
         }
+    }
+
+    #[test]
+    fn a_staged_change_applies_whole_at_its_tick_and_is_acknowledged() {
+        use maglev_shared::can::param_change::{ParamMessage, decode};
+        let p = params();
+        let k = p.magnet_count;
+        let mut q = p;
+        q.kp *= 1.5;
+        q.gap_k_gap *= 0.8;
+        q.voltage_max_v = 30.0;
+        let proto = ProtocolConfig::new(BusMode::Classic, k, true, false).unwrap();
+        let mut node = CanNode::with_live_params(MockCan::default(), Controller::new(p), proto);
+        let mut reference = Controller::new(p);
+        let mut ref_asm = SensorAssembler::new(proto);
+        node.stage_params(StagedParams {
+            tick16: 50,
+            params: q,
+        });
+        for tick in 0..100u32 {
+            if tick == 50 {
+                reference.apply_params(q);
+            }
+            for f in frames_of(&proto, &sample(k, tick)).iter() {
+                node.can_mut().rx.push_back(Ok(*f));
+                ref_asm.push(f);
+            }
+            let cmd = node.poll().expect("a command");
+            assert_eq!(
+                cmd,
+                reference.step(&ref_asm.pop_ready().unwrap()),
+                "tick {tick}"
+            );
+            assert_eq!(node.staged_params().is_some(), tick < 50, "tick {tick}");
+        }
+        assert_eq!(node.controller().params(), &q);
+        assert_eq!(node.stats().params_applied, 1);
+        let acks: StdVec<_> = node
+            .can_mut()
+            .sent
+            .iter()
+            .filter_map(|f| match decode(f) {
+                Some(ParamMessage::Ack(a)) => Some(a),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(acks.len(), 1);
+        assert_eq!((acks[0].status, acks[0].tick16), (ACK_APPLIED, 50));
+        assert_eq!(acks[0].digest, ConfigSet::new(&q, &proto).digest());
     }
 
     #[test]

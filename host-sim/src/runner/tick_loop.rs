@@ -218,21 +218,24 @@ fn apply_param_changes(
     inbox: &ParamInbox,
     tick: u64,
 ) -> Result<(), TickError> {
-    let Some(changes) = inbox.take() else {
+    let Some(changes) = inbox.take(tick) else {
         return Ok(());
     };
     let Some(link) = tl.link.as_deref_mut() else {
         return Err(TickError::ParamsWithoutController);
     };
     for c in &changes {
-        link.apply_params(c, tick)
+        // The tick the controller runs it from (later than `tick` on CAN: several ticks on
+        // the wire, applied at the tick the link announced).
+        let at = link
+            .apply_params(c, tick)
             .map_err(|source| TickError::Param {
                 tick,
                 name: c.name.clone(),
                 source,
             })?;
         tl.sink
-            .parameter_change(tick, c)
+            .parameter_change(at, c)
             .map_err(|source| TickError::Sink { tick, source })?;
     }
     Ok(())
