@@ -123,7 +123,7 @@ section! {
         /// Bandwidth of the heave force observer (accelerometer vs the measured forces; it learns
         /// a weight or κ0 error, or a steady lift, within ~1/(2π f) s) [Hz] (0 = off).
         force_observer_hz: f64 = 20.0, unit "Hz", closed(0.0, 100.0);
-        /// Rail preview of the magnets behind the leading one, in units of the modal loop's lag k_vel/k_gap; 0 = off, the default until it fits the K = 4 step budget (1 181 > 1 000 instructions) [-].
+        /// Rail preview of the magnets behind the leading one, in units of the modal loop's lag k_vel/k_gap; 0 = off, the default: on, it fits the K = 4 step budget (986 ≤ 1 000 instructions) but a 1 mm offset on the second gap sensor takes the smallest gap from 5.1 to 0.3 mm) [-].
         preview_scale: f64 = 0.0, unit "-", closed(0.0, 10.0);
         /// Gains (k_int, k_gap, k_vel, k_acc, k_prev) given directly instead of designed.
         gains: Option<[f64; 5]> = None, unit "-", closed(-1e9, 1e9);
