@@ -47,15 +47,7 @@ fn curves(runs: &[(f64, &PointResult)]) -> (Vec<Series>, Vec<Series>, Vec<f64>) 
             ));
             peaks.push(peak(y));
         }
-        let recorded: Vec<History> = History::gaps()
-            .filter(|h| history::of(p, *h).is_some())
-            .collect();
-        let ends = match (recorded.first(), recorded.last()) {
-            (Some(a), Some(b)) if a != b => vec![*a, *b],
-            (Some(a), _) => vec![*a],
-            _ => Vec::new(),
-        };
-        for h in ends {
+        for h in History::end_gaps(p) {
             if let Some((t, g)) = history::of(p, h) {
                 let pts = t.iter().copied().zip(g.iter().map(|g| g * 1e3)).collect();
                 gaps.push(Series::line(format!("{label}, {}", h.column()), pts));

@@ -37,6 +37,16 @@ impl History {
         (1..=MAX_MAGNETS).map(History::Force)
     }
 
+    /// The gaps of the first and the last magnet a run recorded (one if it recorded one).
+    pub fn end_gaps(p: &PointResult) -> Vec<History> {
+        let recorded: Vec<History> = History::gaps().filter(|h| of(p, *h).is_some()).collect();
+        match (recorded.first(), recorded.last()) {
+            (Some(a), Some(b)) if a != b => vec![*a, *b],
+            (Some(a), _) => vec![*a],
+            _ => Vec::new(),
+        }
+    }
+
     /// The recording column holding it.
     pub fn column(self) -> String {
         match self {

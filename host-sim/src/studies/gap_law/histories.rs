@@ -26,15 +26,8 @@ pub const SPEEDS_KMH: [f64; 2] = [PAPER_HISTORY_KMH, BOUND_SPEED_KMH];
 
 /// The gaps of the first and last magnet of a run [mm] against t [s], labelled `law`.
 fn end_gaps(law: &str, p: &PointResult) -> Vec<Series> {
-    let recorded: Vec<History> = History::gaps()
-        .filter(|h| history::of(p, *h).is_some())
-        .collect();
-    let ends = match (recorded.first(), recorded.last()) {
-        (Some(a), Some(b)) if a != b => vec![*a, *b],
-        (Some(a), _) => vec![*a],
-        _ => Vec::new(),
-    };
-    ends.into_iter()
+    History::end_gaps(p)
+        .into_iter()
         .filter_map(|h| history::of(p, h).map(|(t, g)| (h, t, g)))
         .map(|(h, t, g)| {
             let pts = t.iter().copied().zip(g.iter().map(|g| g * 1e3)).collect();
