@@ -127,222 +127,32 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .position(|a| a == name)
             .and_then(|i| args.get(i + 1).cloned())
     };
-    let mut rng = Rng(0x5EED_CAFE_F00D_1234);
     let mut out = Out {
         json: Vec::new(),
         candump: String::new(),
         n: 0,
     };
-    let gaps = values(&scaling::GAP, &mut rng);
-    let curs = values(&scaling::CURRENT, &mut rng);
-    let accs = values(&scaling::ACCEL, &mut rng);
-    let volts = values(&scaling::VOLTAGE, &mut rng);
-    let forces = values(&scaling::LQR_FORCE, &mut rng);
-    let disps = values(&scaling::TRUTH_DISP, &mut rng);
-    let vels = values(&scaling::TRUTH_VEL, &mut rng);
-    let n = gaps.len();
-    let mut tick: u32 = 250; // crosses the 8-bit counter wrap
-    for i in 0..n {
-        // Classic sensor frames.
-        for k in 0..MAX_MAGNETS {
-            let (g, c) = (gaps[(i + k) % n], curs[(i + 2 * k) % n]);
-            let m = MagnetSensor::new(k, g, c).ok_or("magnet")?;
-            let e = m.encode::<RawFrame>(tick)?;
-            let flags =
-                u64::from(sat(&scaling::GAP, g)) | u64::from(sat(&scaling::CURRENT, c)) << 1;
-            out.add(
-                &e.frame,
-                tick,
-                vec![
-                    ("Gap".into(), &scaling::GAP, g),
-                    ("Current".into(), &scaling::CURRENT, c),
-                ],
-                vec![
-                    ("GapSat".into(), flags & 1),
-                    ("CurrentSat".into(), flags >> 1),
-                ],
-            );
-        }
-        let a = accs[i];
-        let valid = i % 3 != 1;
-        let e = Accel::new(a, valid).encode::<RawFrame>(tick)?;
-        out.add(
-            &e.frame,
-            tick,
-            vec![("Accel".into(), &scaling::ACCEL, a)],
-            vec![
-                ("AccelSat".into(), u64::from(sat(&scaling::ACCEL, a))),
-                ("AccelValid".into(), u64::from(valid)),
-            ],
-        );
-        let t = SimTruth {
-            disp_m: disps[i],
-            vel_mps: vels[(i + 5) % n],
-        };
-        let e = t.encode::<RawFrame>(tick)?;
-        out.add(
-            &e.frame,
-            tick,
-            vec![
-                ("TruthDisp".into(), &scaling::TRUTH_DISP, t.disp_m),
-                ("TruthVel".into(), &scaling::TRUTH_VEL, t.vel_mps),
-            ],
-            vec![],
-        );
-        // Classic command frames, K = 8 (all three voltage groups; group 2 has 2 voltages).
-        let mut v = [0.0f32; MAX_MAGNETS];
-        for (k, x) in v.iter_mut().enumerate() {
-            *x = volts[(i + 3 * k) % n];
-        }
-        let f = forces[i];
-        let status = (i as u16 * 0x0123) & 0x7FFF;
-        let mut any_v_sat = false;
-        for j in 0..3 {
-            let g = CommandVoltages::new(j, MAX_MAGNETS, &v).ok_or("group")?;
-            let e = g.encode::<RawFrame>(tick)?;
-            let mut sig = Vec::new();
-            for q in 0..g.count as usize {
-                let idx = 3 * j + q;
-                any_v_sat |= sat(&scaling::VOLTAGE, v[idx]);
-                sig.push((format!("Voltage{idx}"), &scaling::VOLTAGE, v[idx]));
-            }
-            out.add(&e.frame, tick, sig, vec![]);
-        }
-        let e = CommandStatus {
-            lqr_force_n: f,
-            status,
-        }
-        .encode::<RawFrame>(tick, any_v_sat)?;
-        let s_sat = any_v_sat || sat(&scaling::LQR_FORCE, f);
-        out.add(
-            &e.frame,
-            tick,
-            vec![("LqrForce".into(), &scaling::LQR_FORCE, f)],
-            vec![
-                ("Status".into(), u64::from(status)),
-                ("EncodeSat".into(), u64::from(s_sat)),
-            ],
-        );
-        // FD frames for K = 1 … 8.
-        let k = i % MAX_MAGNETS + 1;
-        let mut g = [0.0f32; MAX_MAGNETS];
-        let mut c = [0.0f32; MAX_MAGNETS];
-        for q in 0..MAX_MAGNETS {
-            g[q] = gaps[(i + q) % n];
-            c[q] = curs[(i + 5 * q) % n];
-        }
-        let e = FdSensor::new(k, g, c, a, valid)
-            .ok_or("fd sensor")?
-            .encode::<RawFrame>(tick)?;
-        let mut sig = vec![("Accel".to_string(), &scaling::ACCEL, a)];
-        let mut mask = 0u64;
-        for q in 0..k {
-            sig.push((format!("Gap{q}"), &scaling::GAP, g[q]));
-            sig.push((format!("Current{q}"), &scaling::CURRENT, c[q]));
-            if sat(&scaling::GAP, g[q]) || sat(&scaling::CURRENT, c[q]) {
-                mask |= 1 << q;
-            }
-        }
-        out.add(
-            &e.frame,
-            tick,
-            sig,
-            vec![
-                ("MagnetCount".into(), k as u64),
-                ("AccelSat".into(), u64::from(sat(&scaling::ACCEL, a))),
-                ("AccelValid".into(), u64::from(valid)),
-                ("SatMask".into(), mask),
-            ],
-        );
-        let e = FdCommand::new(k, v, f, status)
-            .ok_or("fd command")?
-            .encode::<RawFrame>(tick)?;
-        let mut sig = vec![("LqrForce".to_string(), &scaling::LQR_FORCE, f)];
-        let mut fsat = sat(&scaling::LQR_FORCE, f);
-        for q in 0..k {
-            sig.push((format!("Voltage{q}"), &scaling::VOLTAGE, v[q]));
-            fsat |= sat(&scaling::VOLTAGE, v[q]);
-        }
-        out.add(
-            &e.frame,
-            tick,
-            sig,
-            vec![
-                ("MagnetCount".into(), k as u64),
-                ("Status".into(), u64::from(status)),
-                ("EncodeSat".into(), u64::from(fsat)),
-            ],
-        );
-        // Controller status (board images): cycle counts incl. 0, odd values, saturation.
-        let cyc = |x: u32| x.wrapping_mul(2_654_435_761) % 300_000;
-        let st = ControllerStatus {
-            cycles_min: if i == 0 { 0 } else { cyc(i as u32) / 3 },
-            cycles_mean: cyc(i as u32 + 7),
-            cycles_max: if i == 1 {
-                1_000_000
-            } else {
-                cyc(i as u32 + 13)
-            },
-        };
-        let e = st.encode::<RawFrame>(tick)?;
-        // On the wire: rounded up to whole counts of 4 cycles, saturated at 0xFFFF counts.
-        let wire = |c: u32| u64::from(c.div_ceil(CYCLES_PER_COUNT).min(0xFFFF) * CYCLES_PER_COUNT);
-        out.add(
-            &e.frame,
-            tick,
-            vec![],
-            vec![
-                ("CyclesMin".into(), wire(st.cycles_min)),
-                ("CyclesMean".into(), wire(st.cycles_mean)),
-                ("CyclesMax".into(), wire(st.cycles_max)),
-            ],
-        );
-        tick = tick.wrapping_add(1);
+    tick_frames(&mut out)?;
+    let (set, sum) = handshake_frames(&mut out)?;
+    param_change_frames(&mut out, &set, &sum)?;
+    let json = out.json.join("\n") + "\n";
+    match arg("--json") {
+        Some(p) => std::fs::write(p, json)?,
+        None => std::io::stdout().write_all(json.as_bytes())?,
     }
-    // The configuration handshake: both summaries and every item of both sides.
-    let mut set = ConfigSet {
-        version: u32::from(handshake::HANDSHAKE_VERSION),
-        words: [0; handshake::ITEM_COUNT],
-    };
-    for (i, w) in set.words.iter_mut().enumerate() {
-        *w = 0x3F80_0000u32.wrapping_add(0x0101_0101u32.wrapping_mul(i as u32));
+    if let Some(p) = arg("--candump") {
+        std::fs::write(p, &out.candump)?;
     }
-    set.words[1] = 4;
-    let sum = set.summary();
-    for id in [handshake::ID_CFG_REQUEST, handshake::ID_CFG_RESPONSE] {
-        let f: RawFrame = handshake::encode_summary(id, &sum).ok_or("summary frame")?;
-        out.add(
-            &f,
-            0,
-            vec![],
-            vec![
-                ("Version".into(), u64::from(sum.version)),
-                ("MagnetCount".into(), u64::from(sum.magnet_count)),
-                ("ItemCount".into(), u64::from(sum.item_count)),
-                ("Digest".into(), u64::from(sum.digest)),
-            ],
-        );
-    }
-    for id in [
-        handshake::ID_CFG_ITEM_PLANT,
-        handshake::ID_CFG_ITEM_CONTROLLER,
-    ] {
-        for i in 0..handshake::ITEM_COUNT {
-            let f: RawFrame = handshake::encode_item(id, &set, i).ok_or("item frame")?;
-            out.add(
-                &f,
-                0,
-                vec![],
-                vec![
-                    ("Index".into(), i as u64),
-                    ("ItemCount".into(), handshake::ITEM_COUNT as u64),
-                    ("Reserved".into(), 0),
-                    ("Value".into(), u64::from(set.words[i])),
-                ],
-            );
-        }
-    }
-    // The live parameter change: items of several transfers, commits and both acks.
+    eprintln!("dump_frames: {} frames", out.n);
+    Ok(())
+}
+
+/// The live parameter change (issue 13): items of several transfers, commits and both acks.
+fn param_change_frames(
+    out: &mut Out,
+    set: &ConfigSet,
+    sum: &handshake::Summary,
+) -> Result<(), Box<dyn std::error::Error>> {
     for (n, i) in [0usize, 17, 37, handshake::ITEM_COUNT - 1]
         .into_iter()
         .enumerate()
@@ -394,14 +204,290 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ],
         );
     }
-    let json = out.json.join("\n") + "\n";
-    match arg("--json") {
-        Some(p) => std::fs::write(p, json)?,
-        None => std::io::stdout().write_all(json.as_bytes())?,
-    }
-    if let Some(p) = arg("--candump") {
-        std::fs::write(p, &out.candump)?;
-    }
-    eprintln!("dump_frames: {} frames", out.n);
     Ok(())
+}
+
+/// The frames of every tick: sensors, accelerometer, truth, commands and controller status,
+/// over values that cross each scaling's range and the 8-bit counter's wrap.
+/// The values each scaling's frames are built from (crossing their ranges).
+struct Values {
+    gaps: Vec<f32>,
+    curs: Vec<f32>,
+    accs: Vec<f32>,
+    volts: Vec<f32>,
+    forces: Vec<f32>,
+    disps: Vec<f32>,
+    vels: Vec<f32>,
+}
+
+/// The frames of every tick: sensors, accelerometer, truth, commands and controller status,
+/// over values that cross each scaling's range and the 8-bit counter's wrap.
+fn tick_frames(out: &mut Out) -> Result<(), Box<dyn std::error::Error>> {
+    let mut rng = Rng(0x5EED_CAFE_F00D_1234);
+    let vals = Values {
+        gaps: values(&scaling::GAP, &mut rng),
+        curs: values(&scaling::CURRENT, &mut rng),
+        accs: values(&scaling::ACCEL, &mut rng),
+        volts: values(&scaling::VOLTAGE, &mut rng),
+        forces: values(&scaling::LQR_FORCE, &mut rng),
+        disps: values(&scaling::TRUTH_DISP, &mut rng),
+        vels: values(&scaling::TRUTH_VEL, &mut rng),
+    };
+    let mut tick: u32 = 250; // crosses the 8-bit counter wrap
+    for i in 0..vals.gaps.len() {
+        sensor_frames(out, &vals, i, tick)?;
+        command_frames(out, &vals, i, tick)?;
+        status_frame(out, i, tick)?;
+        tick = tick.wrapping_add(1);
+    }
+    Ok(())
+}
+
+/// Tick `tick`'s classic sensor frames, accelerometer and plant truth.
+fn sensor_frames(
+    out: &mut Out,
+    vals: &Values,
+    i: usize,
+    tick: u32,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let Values {
+        gaps,
+        curs,
+        accs,
+        disps,
+        vels,
+        ..
+    } = vals;
+    let n = gaps.len();
+
+    // Classic sensor frames.
+    for k in 0..MAX_MAGNETS {
+        let (g, c) = (gaps[(i + k) % n], curs[(i + 2 * k) % n]);
+        let m = MagnetSensor::new(k, g, c).ok_or("magnet")?;
+        let e = m.encode::<RawFrame>(tick)?;
+        let flags = u64::from(sat(&scaling::GAP, g)) | u64::from(sat(&scaling::CURRENT, c)) << 1;
+        out.add(
+            &e.frame,
+            tick,
+            vec![
+                ("Gap".into(), &scaling::GAP, g),
+                ("Current".into(), &scaling::CURRENT, c),
+            ],
+            vec![
+                ("GapSat".into(), flags & 1),
+                ("CurrentSat".into(), flags >> 1),
+            ],
+        );
+    }
+    let a = accs[i];
+    let valid = i % 3 != 1;
+    let e = Accel::new(a, valid).encode::<RawFrame>(tick)?;
+    out.add(
+        &e.frame,
+        tick,
+        vec![("Accel".into(), &scaling::ACCEL, a)],
+        vec![
+            ("AccelSat".into(), u64::from(sat(&scaling::ACCEL, a))),
+            ("AccelValid".into(), u64::from(valid)),
+        ],
+    );
+    let t = SimTruth {
+        disp_m: disps[i],
+        vel_mps: vels[(i + 5) % n],
+    };
+    let e = t.encode::<RawFrame>(tick)?;
+    out.add(
+        &e.frame,
+        tick,
+        vec![
+            ("TruthDisp".into(), &scaling::TRUTH_DISP, t.disp_m),
+            ("TruthVel".into(), &scaling::TRUTH_VEL, t.vel_mps),
+        ],
+        vec![],
+    );
+    Ok(())
+}
+
+/// Tick `tick`'s command frames: classic (K = 8) and FD (K = 1 … 8).
+fn command_frames(
+    out: &mut Out,
+    vals: &Values,
+    i: usize,
+    tick: u32,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let Values {
+        gaps,
+        curs,
+        accs,
+        volts,
+        forces,
+        ..
+    } = vals;
+    let n = volts.len();
+    // The FD sensor frames carry the accelerometer reading of the classic frames.
+    let (a, valid) = (accs[i], i % 3 != 1);
+
+    // Classic command frames, K = 8 (all three voltage groups; group 2 has 2 voltages).
+    let mut v = [0.0f32; MAX_MAGNETS];
+    for (k, x) in v.iter_mut().enumerate() {
+        *x = volts[(i + 3 * k) % n];
+    }
+    let f = forces[i];
+    let status = (i as u16 * 0x0123) & 0x7FFF;
+    let mut any_v_sat = false;
+    for j in 0..3 {
+        let g = CommandVoltages::new(j, MAX_MAGNETS, &v).ok_or("group")?;
+        let e = g.encode::<RawFrame>(tick)?;
+        let mut sig = Vec::new();
+        for q in 0..g.count as usize {
+            let idx = 3 * j + q;
+            any_v_sat |= sat(&scaling::VOLTAGE, v[idx]);
+            sig.push((format!("Voltage{idx}"), &scaling::VOLTAGE, v[idx]));
+        }
+        out.add(&e.frame, tick, sig, vec![]);
+    }
+    let e = CommandStatus {
+        lqr_force_n: f,
+        status,
+    }
+    .encode::<RawFrame>(tick, any_v_sat)?;
+    let s_sat = any_v_sat || sat(&scaling::LQR_FORCE, f);
+    out.add(
+        &e.frame,
+        tick,
+        vec![("LqrForce".into(), &scaling::LQR_FORCE, f)],
+        vec![
+            ("Status".into(), u64::from(status)),
+            ("EncodeSat".into(), u64::from(s_sat)),
+        ],
+    );
+    // FD frames for K = 1 … 8.
+    let k = i % MAX_MAGNETS + 1;
+    let mut g = [0.0f32; MAX_MAGNETS];
+    let mut c = [0.0f32; MAX_MAGNETS];
+    for q in 0..MAX_MAGNETS {
+        g[q] = gaps[(i + q) % n];
+        c[q] = curs[(i + 5 * q) % n];
+    }
+    let e = FdSensor::new(k, g, c, a, valid)
+        .ok_or("fd sensor")?
+        .encode::<RawFrame>(tick)?;
+    let mut sig = vec![("Accel".to_string(), &scaling::ACCEL, a)];
+    let mut mask = 0u64;
+    for q in 0..k {
+        sig.push((format!("Gap{q}"), &scaling::GAP, g[q]));
+        sig.push((format!("Current{q}"), &scaling::CURRENT, c[q]));
+        if sat(&scaling::GAP, g[q]) || sat(&scaling::CURRENT, c[q]) {
+            mask |= 1 << q;
+        }
+    }
+    out.add(
+        &e.frame,
+        tick,
+        sig,
+        vec![
+            ("MagnetCount".into(), k as u64),
+            ("AccelSat".into(), u64::from(sat(&scaling::ACCEL, a))),
+            ("AccelValid".into(), u64::from(valid)),
+            ("SatMask".into(), mask),
+        ],
+    );
+    let e = FdCommand::new(k, v, f, status)
+        .ok_or("fd command")?
+        .encode::<RawFrame>(tick)?;
+    let mut sig = vec![("LqrForce".to_string(), &scaling::LQR_FORCE, f)];
+    let mut fsat = sat(&scaling::LQR_FORCE, f);
+    for q in 0..k {
+        sig.push((format!("Voltage{q}"), &scaling::VOLTAGE, v[q]));
+        fsat |= sat(&scaling::VOLTAGE, v[q]);
+    }
+    out.add(
+        &e.frame,
+        tick,
+        sig,
+        vec![
+            ("MagnetCount".into(), k as u64),
+            ("Status".into(), u64::from(status)),
+            ("EncodeSat".into(), u64::from(fsat)),
+        ],
+    );
+    Ok(())
+}
+
+/// Tick `tick`'s controller status frame.
+fn status_frame(out: &mut Out, i: usize, tick: u32) -> Result<(), Box<dyn std::error::Error>> {
+    // Controller status (board images): cycle counts incl. 0, odd values, saturation.
+    let cyc = |x: u32| x.wrapping_mul(2_654_435_761) % 300_000;
+    let st = ControllerStatus {
+        cycles_min: if i == 0 { 0 } else { cyc(i as u32) / 3 },
+        cycles_mean: cyc(i as u32 + 7),
+        cycles_max: if i == 1 {
+            1_000_000
+        } else {
+            cyc(i as u32 + 13)
+        },
+    };
+    let e = st.encode::<RawFrame>(tick)?;
+    // On the wire: rounded up to whole counts of 4 cycles, saturated at 0xFFFF counts.
+    let wire = |c: u32| u64::from(c.div_ceil(CYCLES_PER_COUNT).min(0xFFFF) * CYCLES_PER_COUNT);
+    out.add(
+        &e.frame,
+        tick,
+        vec![],
+        vec![
+            ("CyclesMin".into(), wire(st.cycles_min)),
+            ("CyclesMean".into(), wire(st.cycles_mean)),
+            ("CyclesMax".into(), wire(st.cycles_max)),
+        ],
+    );
+    Ok(())
+}
+
+/// The configuration handshake: both summaries and every item of both sides.
+fn handshake_frames(
+    out: &mut Out,
+) -> Result<(ConfigSet, handshake::Summary), Box<dyn std::error::Error>> {
+    let mut set = ConfigSet {
+        version: u32::from(handshake::HANDSHAKE_VERSION),
+        words: [0; handshake::ITEM_COUNT],
+    };
+    for (i, w) in set.words.iter_mut().enumerate() {
+        *w = 0x3F80_0000u32.wrapping_add(0x0101_0101u32.wrapping_mul(i as u32));
+    }
+    set.words[1] = 4;
+    let sum = set.summary();
+    for id in [handshake::ID_CFG_REQUEST, handshake::ID_CFG_RESPONSE] {
+        let f: RawFrame = handshake::encode_summary(id, &sum).ok_or("summary frame")?;
+        out.add(
+            &f,
+            0,
+            vec![],
+            vec![
+                ("Version".into(), u64::from(sum.version)),
+                ("MagnetCount".into(), u64::from(sum.magnet_count)),
+                ("ItemCount".into(), u64::from(sum.item_count)),
+                ("Digest".into(), u64::from(sum.digest)),
+            ],
+        );
+    }
+    for id in [
+        handshake::ID_CFG_ITEM_PLANT,
+        handshake::ID_CFG_ITEM_CONTROLLER,
+    ] {
+        for i in 0..handshake::ITEM_COUNT {
+            let f: RawFrame = handshake::encode_item(id, &set, i).ok_or("item frame")?;
+            out.add(
+                &f,
+                0,
+                vec![],
+                vec![
+                    ("Index".into(), i as u64),
+                    ("ItemCount".into(), handshake::ITEM_COUNT as u64),
+                    ("Reserved".into(), 0),
+                    ("Value".into(), u64::from(set.words[i])),
+                ],
+            );
+        }
+    }
+    Ok((set, sum))
 }

@@ -140,6 +140,51 @@ fn controller_handshake(
     }
 }
 
+/// Between samples: give up when the runner has been silent for longer than the connect
+/// timeout (before the first sample: the plant side may still be setting up its run) or the
+/// peer timeout (after it); otherwise wait in the way `opts.wakeup` says and report whether a
+/// termination request (SIGTERM / SIGINT) arrived. `(idle, samples)`: time since the last
+/// sample and samples served.
+fn wait_idle(
+    node: &Node<ipc::Service>,
+    listener: &iceoryx2::port::listener::Listener<ipc::Service>,
+    opts: &CtlOptions,
+    (idle, samples): (Duration, u64),
+    polls: &mut u32,
+    ev_sensor: &str,
+) -> Result<bool, LinkError> {
+    let limit = if samples == 0 {
+        opts.connect_timeout
+    } else {
+        opts.peer_timeout
+    };
+    if idle > limit {
+        return Err(silent(format!(
+            "runner silent for {idle:?} (> {limit:?}) after {samples} samples on service `{}`; it \
+             died or stalled",
+            opts.service
+        )));
+    }
+    Ok(
+        if opts.wakeup == WakeUp::Event && idle > EVENT_SPIN.min(opts.spin_window) {
+            // SIGTERM / SIGINT interrupt the wait: no wake-up, the stop check below decides.
+            let woken = match listener.timed_wait(|_| {}, Duration::from_millis(1)) {
+                Ok(n) => n,
+                Err(ListenerWaitError::InterruptSignal) => 0,
+                Err(e) => return Err(transport(iox(format!("listener on `{ev_sensor}`"))(e))),
+            };
+            woken == 0 && node.wait(Duration::ZERO).is_err()
+        } else if idle > opts.spin_window {
+            node.wait(opts.nap).is_err()
+        } else {
+            let check = *polls & 0xFFF == 0xFFF && node.wait(Duration::ZERO).is_err();
+            backoff(*polls);
+            *polls = polls.wrapping_add(1);
+            check
+        },
+    )
+}
+
 /// Serve one run; returns when the runner sends its stop message or a termination signal
 /// arrives. `config`: what the plant side must agree on (see [`crate::ctl::process`]).
 pub fn run(
@@ -226,38 +271,14 @@ pub fn run(
             polls = 0;
             continue;
         }
-        // Before the first sample the plant side may still be setting up its run (bounded by
-        // the connect timeout); after it, the peer timeout applies.
-        let idle = last_sample.elapsed();
-        let limit = if report.samples == 0 {
-            opts.connect_timeout
-        } else {
-            opts.peer_timeout
-        };
-        if idle > limit {
-            return Err(silent(format!(
-                "runner silent for {idle:?} (> {limit:?}) after {} samples on service `{}`; it \
-                 died or stalled",
-                report.samples, opts.service
-            )));
-        }
-        // A termination request (SIGTERM / SIGINT) ends the run cleanly.
-        let stopped = if opts.wakeup == WakeUp::Event && idle > EVENT_SPIN.min(opts.spin_window) {
-            // SIGTERM / SIGINT interrupt the wait: no wake-up, the stop check below decides.
-            let woken = match listener.timed_wait(|_| {}, Duration::from_millis(1)) {
-                Ok(n) => n,
-                Err(ListenerWaitError::InterruptSignal) => 0,
-                Err(e) => return Err(transport(iox(format!("listener on `{ev_sensor}`"))(e))),
-            };
-            woken == 0 && node.wait(Duration::ZERO).is_err()
-        } else if idle > opts.spin_window {
-            node.wait(opts.nap).is_err()
-        } else {
-            let check = polls & 0xFFF == 0xFFF && node.wait(Duration::ZERO).is_err();
-            backoff(polls);
-            polls = polls.wrapping_add(1);
-            check
-        };
+        let stopped = wait_idle(
+            &node,
+            &listener,
+            opts,
+            (last_sample.elapsed(), report.samples),
+            &mut polls,
+            &ev_sensor,
+        )?;
         if stopped {
             eprintln!("maglev-ctl: stopped by a termination request");
             return Ok(report);

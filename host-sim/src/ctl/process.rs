@@ -22,7 +22,7 @@ use std::time::{Duration, Instant};
 
 use maglev_scenario::ValidScenario;
 
-use crate::link::iceoryx::WakeUp;
+use crate::link::iceoryx::service::WakeUp;
 
 /// What `maglev-ctl` prints on stderr (as part of one line) once its transport is open.
 pub const READY_LINE: &str = "ready, waiting for the plant";

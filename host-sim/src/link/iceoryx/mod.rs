@@ -36,7 +36,7 @@ use maglev_shared::{CommandSample, SensorSample};
 use super::{ControllerLink, LinkError, LinkStats};
 use crate::ctl::process::{CtlProcess, CtlSpawn};
 
-mod service;
+pub mod service;
 pub use service::*;
 
 const LINK: &str = "iceoryx2";
