@@ -4,7 +4,6 @@
 
 use crate::error::{ConfigError, Path, Problem};
 use crate::guideway::IrregularityConfig;
-use crate::scenario::Scenario;
 use crate::wind::WindConfig;
 
 /// Largest number of time samples in one period of the turbulence field.
@@ -43,30 +42,7 @@ pub fn irregularity_grid_points(cfg: &IrregularityConfig) -> usize {
     m_needed.max(n).next_power_of_two()
 }
 
-/// The generated inputs of a run fit their bounds (only those the run generates: turbulence
-/// with `wind.enabled` and `wind.turbulence`, the profile with `irregularity.enabled`).
-pub fn check(s: &Scenario, at: &Path) -> Result<(), ConfigError> {
-    if s.wind.enabled && s.wind.turbulence {
-        wind_fits(&s.wind, s.duration_s(), &at.field(Scenario::NAMES.wind))?;
-    }
-    if s.irregularity.enabled {
-        let m = irregularity_grid_points(&s.irregularity);
-        if m > MAX_IRREGULARITY_POINTS {
-            return Err(ConfigError::new(
-                at.field(Scenario::NAMES.irregularity)
-                    .field(IrregularityConfig::NAMES.frequencies),
-                Problem::TooLarge {
-                    what: "irregularity FFT grid points (frequencies and the Ω range)",
-                    size: m as f64,
-                    max: MAX_IRREGULARITY_POINTS,
-                },
-            ));
-        }
-    }
-    Ok(())
-}
-
-fn wind_fits(cfg: &WindConfig, duration_s: f64, at: &Path) -> Result<(), ConfigError> {
+pub fn wind_fits(cfg: &WindConfig, duration_s: f64, at: &Path) -> Result<(), ConfigError> {
     let too_large = |field: &str, what, size: f64, max| {
         ConfigError::new(at.field(field), Problem::TooLarge { what, size, max })
     };

@@ -2,7 +2,7 @@
 
 use std::fmt;
 
-use crate::section::Limits;
+use crate::limits::Limits;
 
 /// A TOML path, e.g. `controller.gap.bandwidth_hz` or `vehicle.magnet_positions_m[2]`; built
 /// from the section declarations while walking the scenario.

@@ -29,6 +29,7 @@ pub mod controller;
 pub mod derived;
 pub mod error;
 pub mod guideway;
+pub mod limits;
 pub mod load;
 pub mod robustness;
 pub mod scenario;

@@ -63,11 +63,35 @@ impl Rules for Scenario {
         self.safe_voltage_rule(at)?;
         self.fault_magnet_rule(at)?;
         self.tick_count_rule(at)?;
-        crate::bounds::check(self, at)
+        self.generated_inputs_rule(at)
     }
 }
 
 impl Scenario {
+    /// The generated inputs of a run fit their bounds (only those the run generates: turbulence
+    /// with `wind.enabled` and `wind.turbulence`, the profile with `irregularity.enabled`).
+    fn generated_inputs_rule(&self, at: &Path) -> Result<(), ConfigError> {
+        let s = self;
+        if s.wind.enabled && s.wind.turbulence {
+            crate::bounds::wind_fits(&s.wind, s.duration_s(), &at.field(Scenario::NAMES.wind))?;
+        }
+        if s.irregularity.enabled {
+            let m = crate::bounds::irregularity_grid_points(&s.irregularity);
+            if m > crate::bounds::MAX_IRREGULARITY_POINTS {
+                return Err(ConfigError::new(
+                    at.field(Scenario::NAMES.irregularity)
+                        .field(IrregularityConfig::NAMES.frequencies),
+                    Problem::TooLarge {
+                        what: "irregularity FFT grid points (frequencies and the Ω range)",
+                        size: m as f64,
+                        max: crate::bounds::MAX_IRREGULARITY_POINTS,
+                    },
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Number of magnets K.
     pub fn magnet_count(&self) -> usize {
         self.vehicle.magnet_positions_m.len()
