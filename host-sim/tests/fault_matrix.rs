@@ -239,3 +239,24 @@ fn bus_off_is_counted_held_and_recovered() {
     let r = fault_matrix::run_case(&s, &forever, &LinkSpec::CanLoopback, &opts);
     assert!(!r.passed(), "{r:#?}");
 }
+
+/// A known weakness of the gap law (issue 10, `docs/gap-law-measurements.md`, fourth session):
+/// the standard `gap_offset` case acts on the second magnet and passes; the same +1 mm offset
+/// on an end magnet's gap sensor reaches contact (the pitch skyhook runs on a velocity estimated
+/// from the measured forces, which the offset biases). Ignored until the law is fixed; run it
+/// with `cargo test -p maglev-host-sim --test fault_matrix -- --ignored`.
+#[test]
+#[ignore = "issue 10: a gap offset on an end magnet reaches contact (docs/gap-law-measurements.md)"]
+fn gap_offset_on_an_end_magnet_keeps_the_car_off_the_guideway() {
+    let s = maglev_host_sim::scenario::load(&ems(), &["sim.duration_s=2.5".into()]).unwrap();
+    let opts = MatrixOptions {
+        links: vec![LinkSpec::Inproc],
+        controller_exe: None,
+    };
+    for magnet in [0u32, 3] {
+        let mut case = standard_case("gap_offset");
+        case.fault.magnet = Some(magnet);
+        let r = fault_matrix::run_case(&s, &case, &LinkSpec::Inproc, &opts);
+        assert!(r.passed(), "magnet {magnet}: {r:#?}");
+    }
+}
