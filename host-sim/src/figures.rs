@@ -45,9 +45,9 @@ pub struct Reference {
     pub y: f64,
 }
 
-/// Draw `series` into a PNG at `path`, written under a temporary name
-/// ([`crate::output::outdir::PARTIAL_PREFIX`]) and renamed into place when complete, so an
-/// interrupted report never leaves half a figure.
+/// Draw `series` into a PNG at `path`, written under a temporary name and renamed into place
+/// when complete ([`crate::output::outdir::write_via_partial`]), so an interrupted report never
+/// leaves half a figure.
 pub fn line_chart(
     path: &Path,
     title: &str,
@@ -63,27 +63,7 @@ pub fn line_chart(
         series,
         reference,
     };
-    let name = path
-        .file_name()
-        .ok_or_else(|| anyhow!("{}: not a file name", path.display()))?;
-    // Unique per call (two writers of one figure never share a temporary file); the name
-    // keeps the extension, which picks the image format.
-    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-    let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let partial = path.with_file_name(format!(
-        "{}{}-{n}.{}",
-        crate::output::outdir::PARTIAL_PREFIX,
-        std::process::id(),
-        name.to_string_lossy()
-    ));
-    draw(&partial, &chart)?;
-    std::fs::rename(&partial, path).map_err(|e| {
-        anyhow!(
-            "cannot rename `{}` to `{}`: {e}",
-            partial.display(),
-            path.display()
-        )
-    })
+    crate::output::outdir::write_via_partial(path, |partial| draw(partial, &chart))
 }
 
 /// What [`line_chart`] draws.

@@ -15,6 +15,31 @@ use anyhow::{Context, Result, bail};
 /// Prefix of the temporary name a file is written under until it is complete.
 pub const PARTIAL_PREFIX: &str = ".partial.";
 
+/// Write the file `path` through `write` into a temporary name beside it, unique per call (two
+/// writers of one file never share it) and ending in the file's own name (so its extension,
+/// which picks an image format, stays), then rename it into place: an interrupt never leaves
+/// half a file, and a symlink at `path` is replaced, not followed.
+pub fn write_via_partial(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let Some(name) = path.file_name() else {
+        bail!("`{}` is not a file name", path.display());
+    };
+    let partial = path.with_file_name(format!(
+        "{PARTIAL_PREFIX}{}-{n}.{}",
+        std::process::id(),
+        name.to_string_lossy()
+    ));
+    write(&partial)?;
+    std::fs::rename(&partial, path).with_context(|| {
+        format!(
+            "cannot rename `{}` to `{}`",
+            partial.display(),
+            path.display()
+        )
+    })
+}
+
 /// An output directory checked by [`OutDir::prepare`].
 #[derive(Clone, Debug)]
 pub struct OutDir {

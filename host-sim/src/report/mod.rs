@@ -194,25 +194,11 @@ pub fn write(report: &Report, dir: &Path, md_name: &str) -> Result<Written> {
     Ok(Written { markdown, html })
 }
 
-/// Write `bytes` to `path` through a temporary name in the same directory renamed into place
-/// (an interrupt never leaves half a report; a symlink at `path` is replaced, not followed).
+/// Write `bytes` to `path` through a temporary name renamed into place
+/// ([`crate::output::outdir::write_via_partial`]).
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-    let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
-    let partial = path.with_file_name(format!(
-        "{}{}-{n}.{}",
-        crate::output::outdir::PARTIAL_PREFIX,
-        std::process::id(),
-        name.unwrap_or_default()
-    ));
-    std::fs::write(&partial, bytes)
-        .with_context(|| format!("cannot write `{}`", partial.display()))?;
-    std::fs::rename(&partial, path).with_context(|| {
-        format!(
-            "cannot rename `{}` to `{}`",
-            partial.display(),
-            path.display()
-        )
+    crate::output::outdir::write_via_partial(path, |partial| {
+        std::fs::write(partial, bytes)
+            .with_context(|| format!("cannot write `{}`", partial.display()))
     })
 }
