@@ -19,6 +19,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
+use maglev_host_sim::campaign::cpu::thread_cpu_s;
 use maglev_host_sim::link::inproc;
 use maglev_host_sim::runner::{
     LinkSpec, RunOptions, SinkError, TickRecord, TickSink, run_scenario, run_scenario_into,
@@ -45,21 +46,6 @@ fn median(mut v: Vec<f64>) -> f64 {
     } else {
         0.5 * (v[n / 2 - 1] + v[n / 2])
     }
-}
-
-/// CPU time of the calling thread [s] (unlike the wall clock, not inflated when the shared
-/// machine's other jobs take the core).
-fn thread_cpu_s() -> f64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: a valid clock id and a valid pointer to a timespec.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    if rc != 0 {
-        return f64::NAN;
-    }
-    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
 }
 
 /// Minor page faults of the calling thread so far (first touches of fresh memory: the kernel
