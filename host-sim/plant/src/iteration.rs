@@ -12,7 +12,7 @@ use core::ops::Range;
 
 use maglev_wind::AeroForces;
 
-use crate::Plant;
+use crate::{LOW_MODE_LIMIT_HZ, Plant};
 use crate::car::force_and_moment;
 use crate::coils::CoilStart;
 use crate::geometry::active_range;
@@ -133,7 +133,9 @@ impl Plant {
             if !self.state.span_touched[j] {
                 self.state.span_touched[j] = true;
             } else if self.state.even_lag_steps[j] > 0 {
-                // a span the car left and comes back to: its even modes take part again
+                // a span the car left and comes back to: its odd modes back from the free
+                // bank, its even modes take part again
+                self.free.release(j, &mut self.state.spans[j]);
                 let lag = core::mem::take(&mut self.state.even_lag_steps[j]);
                 self.span.catch_up_even(&mut self.state.spans[j], lag);
             }
@@ -141,11 +143,18 @@ impl Plant {
         active
     }
 
-    /// Spans not under the car evolve freely (exactly): odd modes now, even modes lag.
+    /// Spans not under the car evolve freely (exactly): odd modes now, even modes lag. A span
+    /// the car has just left takes its first free step (the one with its last load) on its own
+    /// and joins the free bank, which steps all the others together.
     fn step_free_spans(&mut self, active: &Range<usize>) {
+        self.free.step(&self.span);
         for j in 0..self.p.geo.spans {
             if self.state.span_touched[j] && !active.contains(&j) {
-                self.span.step_free_odd(&mut self.state.spans[j]);
+                if !self.free.is_held(j) {
+                    self.span.step_free_odd(&mut self.state.spans[j]);
+                    self.free
+                        .hold(&self.span, j, &self.state.spans[j], LOW_MODE_LIMIT_HZ);
+                }
                 self.state.even_lag_steps[j] += 1;
             }
         }

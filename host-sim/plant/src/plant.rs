@@ -13,10 +13,10 @@ use crate::iteration::Workspace;
 use crate::loop_closure::LoopClosure;
 use crate::params::Params;
 use crate::recording::{Event, EventKind, Metrics, Recording};
-use crate::span::{ModalScheme, SpanModel, SpanState};
+use crate::span::{FreeBank, ModalScheme, SpanModel, SpanState};
 use crate::state::{PlantState, StepReport};
 use crate::wind_path::WindPath;
-use crate::{Irregularity, PlantError, PlantOptions};
+use crate::{Irregularity, LOW_MODE_LIMIT_HZ, PlantError, PlantOptions};
 
 /// The whole plant: state, constants, models, workspace and the recording.
 pub struct Plant {
@@ -27,6 +27,8 @@ pub struct Plant {
     pub(crate) span: SpanModel,
     pub(crate) irregularity: Irregularity,
     pub(crate) wind: Option<WindPath>,
+    /// The odd modes of the spans the car has left (see [`FreeBank`]).
+    pub(crate) free: FreeBank,
     pub(crate) ws: Workspace,
     pub(crate) recording: Recording,
     total_ticks: u32,
@@ -111,6 +113,7 @@ impl Plant {
         recording.plant_step_s = p.h;
         recording.weight_n = p.car.f0;
         let ws = Workspace::sized(p.k, span.modes(), p.geo.max_active_spans(), &recording);
+        let free = FreeBank::new(&span, p.geo.spans, LOW_MODE_LIMIT_HZ);
         let mut plant = Self {
             state: PlantState::default(),
             p,
@@ -118,6 +121,7 @@ impl Plant {
             span,
             irregularity,
             wind,
+            free,
             ws,
             recording,
             total_ticks,
@@ -224,9 +228,13 @@ impl Plant {
         self.recording.metrics()
     }
 
-    /// Bring the lagging even modes of the spans the car has left up to the current time
-    /// (see [`PlantState::spans`]); done by [`Plant::advance`] when the run ends.
+    /// Bring the spans the car has left up to the current time in [`PlantState::spans`]: their
+    /// odd modes back from the free bank, their lagging even modes stepped; done by
+    /// [`Plant::advance`] when the run ends.
     pub fn catch_up_spans(&mut self) {
+        for (j, st) in self.state.spans.iter_mut().enumerate() {
+            self.free.release(j, st);
+        }
         for (st, lag) in self
             .state
             .spans

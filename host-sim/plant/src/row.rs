@@ -32,7 +32,9 @@ impl Plant {
         row[c.iter[0]] = st.last_iterations as f64;
         row[c.iter[1]] = st.last_residual;
         for j in 0..self.p.geo.spans {
-            let (d, a, a_low) = if st.span_touched[j] {
+            let (d, a, a_low) = if let Some(m) = self.free.midspan(j) {
+                m
+            } else if st.span_touched[j] {
                 self.span.midspan(&st.spans[j], LOW_MODE_LIMIT_HZ)
             } else {
                 (0.0, 0.0, 0.0)

@@ -49,9 +49,10 @@ pub struct PlantState {
     pub lqr_force_n: f64,
     /// F_y, M_z now (Eq. 26).
     pub aero: AeroForces,
-    /// Modal state of every span (Eq. 20). The even modes of a span the car has left (they
+    /// Modal state of every span (Eq. 20). Of a span the car has left, the odd modes advance in
+    /// the plant's free bank (`span::FreeBank`, stale here meanwhile) and the even modes (they
     /// vanish at mid-span, so no recorded figure needs them) lag `even_lag_steps[j]` free steps
-    /// behind; [`crate::Plant::catch_up_spans`] (called when the run ends) brings them level.
+    /// behind; [`crate::Plant::catch_up_spans`] (called when the run ends) brings both level.
     pub spans: Vec<SpanState>,
     /// Free steps the even modes of each span have not taken yet (see `spans`).
     pub even_lag_steps: Vec<u32>,
