@@ -3,7 +3,7 @@
 //! `host-sim run` does it. A `--bench`-style binary (`harness = false`):
 //!
 //! ```text
-//! cargo bench -p maglev-host-sim --bench run_path -- [--reps N] [--only ems-mg]
+//! cargo bench -p maglev-host-sim --bench run_path -- [--reps N] [--only ems-mg] [--streamed-only]
 //! ```
 //!
 //! Prints per scenario the median over N runs of the tick loop's wall time (the figure the
@@ -11,7 +11,8 @@
 //! tick from a replica of the runner's loop timed phase by phase (sense, link + controller,
 //! apply, plant advance, bookkeeping), plus the wind and irregularity lookups on the car's path
 //! timed alone (the plant now samples them once per plant step, inside `advance`).
-//! Medians, not means: the machine is shared. Also prints the plant's corrector iteration
+//! `--streamed-only` runs only the streamed run (a profile or an instruction count of the path
+//! `host-sim run` takes). Medians, not means: the machine is shared. Also prints the plant's corrector iteration
 //! counts, and a digest of every recorded value's bits and of every command, so an
 //! optimisation that claims to keep the numbers bit for bit can be checked against a run of
 //! the code before it.
@@ -203,10 +204,15 @@ fn iterations(r: &maglev_host_sim::runner::RunResult) -> String {
     format!("mean {mean:.3}, max {max}, histogram 1..8+ {hist:?}")
 }
 
-fn bench(name: &str, reps: usize) -> anyhow::Result<()> {
+fn bench(name: &str, reps: usize, streamed_only: bool) -> anyhow::Result<()> {
     let sets = ["wind.enabled=true", "irregularity.enabled=true"].map(String::from);
     let s = maglev_host_sim::scenario::load(&config(name), &sets)?;
     let opts = RunOptions::new(LinkSpec::Inproc);
+    if streamed_only {
+        println!("{name}");
+        let sim_s = s.tick_count() as f64 * s.sim.control_period_s;
+        return streamed(&s, &opts, reps, sim_s);
+    }
     let mut walls = Vec::with_capacity(reps);
     let mut cpus = Vec::with_capacity(reps);
     let mut ticks = 0;
@@ -243,6 +249,18 @@ fn bench(name: &str, reps: usize) -> anyhow::Result<()> {
         median(cpus) * 1e3,
         median(faults)
     );
+    streamed(&s, &opts, reps, sim_s)?;
+    println!(
+        "        corrector iterations per step: {}; digest of the recording and commands {:016x}",
+        check.1, check.0
+    );
+    phases(&s, reps)
+}
+
+/// The streamed run (`Retention::LastRow`, rows to a sink that keeps nothing): wall, CPU of
+/// the call and the tick loop's thread CPU per tick, medians over `reps` runs.
+fn streamed(s: &ValidScenario, opts: &RunOptions, reps: usize, sim_s: f64) -> anyhow::Result<()> {
+    let mut ticks = 0;
     let (mut walls, mut cpus, mut faults, mut loops) = (vec![], vec![], vec![], vec![]);
     for _ in 0..reps {
         let mut sink = Discard {
@@ -251,7 +269,8 @@ fn bench(name: &str, reps: usize) -> anyhow::Result<()> {
         };
         let cpu0 = thread_cpu_s();
         let f0 = thread_minor_faults();
-        let r = run_scenario_into(&s, &opts, Retention::LastRow, &mut sink)?;
+        let r = run_scenario_into(s, opts, Retention::LastRow, &mut sink)?;
+        ticks = r.ticks;
         let cpu1 = thread_cpu_s();
         cpus.push(cpu1 - cpu0);
         loops.push((cpu1 - sink.cpu_start_s) / r.ticks.max(1) as f64);
@@ -273,10 +292,11 @@ fn bench(name: &str, reps: usize) -> anyhow::Result<()> {
         loop_s * 1e9,
         s.sim.control_period_s / loop_s
     );
-    println!(
-        "        corrector iterations per step: {}; digest of the recording and commands {:016x}",
-        check.1, check.0
-    );
+    Ok(())
+}
+
+/// The replica's per-phase times and the lookups timed alone.
+fn phases(s: &ValidScenario, reps: usize) -> anyhow::Result<()> {
     let mut phases: Vec<[f64; 6]> = Vec::new();
     for _ in 0..reps.clamp(1, 7) {
         phases.push(replica(&s)?);
@@ -309,6 +329,7 @@ fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     let mut reps = 15;
     let mut only: Option<String> = None;
+    let mut streamed_only = false;
     let mut i = 1;
     while i < args.len() {
         match args[i].as_str() {
@@ -316,6 +337,7 @@ fn main() -> anyhow::Result<()> {
                 reps = args.get(i + 1).and_then(|v| v.parse().ok()).unwrap_or(reps);
                 i += 1;
             }
+            "--streamed-only" => streamed_only = true,
             "--only" => {
                 only = args.get(i + 1).cloned();
                 i += 1;
@@ -327,7 +349,7 @@ fn main() -> anyhow::Result<()> {
     println!("run path (lockstep, inproc, wind + irregularity + recording on), {reps} runs each");
     for name in ["ems-mg", "eds-mg", "tr06"] {
         if only.as_deref().is_none_or(|o| o == name) {
-            bench(name, reps)?;
+            bench(name, reps, streamed_only)?;
         }
     }
     Ok(())

@@ -39,6 +39,8 @@ pub struct SpanModel {
     /// The scheme the maps were built for.
     pub scheme: ModalScheme,
     maps: Vec<ModeMap>,
+    /// The same maps' entries one array per entry (the corrector's loops vectorise over modes).
+    soa: MapColumns,
     /// sin(nπ/2): the mode shapes at mid-span.
     mid_shape: Vec<f64>,
 }
@@ -89,7 +91,7 @@ mod stepping;
 mod tests;
 
 pub use free_bank::FreeBank;
-use mode_map::ModeMap;
+use mode_map::{MapColumns, ModeMap};
 
 impl SpanModel {
     /// Build the modal model of a span with `modes` sine modes, advanced by steps of `step_s`.
@@ -130,7 +132,7 @@ impl SpanModel {
                 k * k * root
             })
             .collect();
-        let maps = omega
+        let maps: Vec<ModeMap> = omega
             .iter()
             .map(|&w| match scheme {
                 ModalScheme::Exact => ModeMap::exact(w, cm, step_s),
@@ -153,6 +155,7 @@ impl SpanModel {
             damping_per_mass_ps: cm,
             step_s,
             scheme,
+            soa: MapColumns::of(&maps),
             maps,
             mid_shape,
         })

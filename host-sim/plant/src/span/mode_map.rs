@@ -9,6 +9,36 @@ pub(super) struct ModeMap {
     pub(super) b1: [f64; 2],
 }
 
+/// The entries of the modes' maps one array per entry, mode by mode: A (`a00` … `a11`), b₀ and
+/// b₁ (`b0q`, `b0v`, `b1q`, `b1v`) of x₁ = A x₀ + b₀ f₀ + b₁ f₁.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(super) struct MapColumns {
+    pub a00: Vec<f64>,
+    pub a01: Vec<f64>,
+    pub a10: Vec<f64>,
+    pub a11: Vec<f64>,
+    pub b0q: Vec<f64>,
+    pub b0v: Vec<f64>,
+    pub b1q: Vec<f64>,
+    pub b1v: Vec<f64>,
+}
+
+impl MapColumns {
+    pub(super) fn of(maps: &[ModeMap]) -> Self {
+        let col = |f: fn(&ModeMap) -> f64| maps.iter().map(f).collect();
+        Self {
+            a00: col(|m| m.a[0][0]),
+            a01: col(|m| m.a[0][1]),
+            a10: col(|m| m.a[1][0]),
+            a11: col(|m| m.a[1][1]),
+            b0q: col(|m| m.b0[0]),
+            b0v: col(|m| m.b0[1]),
+            b1q: col(|m| m.b1[0]),
+            b1v: col(|m| m.b1[1]),
+        }
+    }
+}
+
 /// exp(M h) of a 2×2 matrix by scaling and squaring with a Taylor series.
 fn expm2(m: [[f64; 2]; 2], h: f64) -> [[f64; 2]; 2] {
     let mut x = [[m[0][0] * h, m[0][1] * h], [m[1][0] * h, m[1][1] * h]];

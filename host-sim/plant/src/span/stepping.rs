@@ -30,9 +30,12 @@ impl SpanModel {
         let n = self.maps.len();
         let (q0, v0, f0) = (&state.q_m[..n], &state.qd_mps[..n], &state.load_mps2[..n]);
         let (q1, v1) = (&mut unforced.q_m[..n], &mut unforced.qd_mps[..n]);
-        for (i, m) in self.maps.iter().enumerate() {
-            q1[i] = m.a[0][0] * q0[i] + m.a[0][1] * v0[i] + m.b0[0] * f0[i];
-            v1[i] = m.a[1][0] * q0[i] + m.a[1][1] * v0[i] + m.b0[1] * f0[i];
+        let m = &self.soa;
+        let (a00, a01, b0q) = (&m.a00[..n], &m.a01[..n], &m.b0q[..n]);
+        let (a10, a11, b0v) = (&m.a10[..n], &m.a11[..n], &m.b0v[..n]);
+        for i in 0..n {
+            q1[i] = a00[i] * q0[i] + a01[i] * v0[i] + b0q[i] * f0[i];
+            v1[i] = a10[i] * q0[i] + a11[i] * v0[i] + b0v[i] * f0[i];
         }
     }
 
@@ -47,11 +50,12 @@ impl SpanModel {
             &mut out.qd_mps[..n],
             &mut out.load_mps2[..n],
         );
-        for (i, m) in self.maps.iter().enumerate() {
-            q1[i] = u[i] + m.b1[0] * f1[i];
-            v1[i] = w[i] + m.b1[1] * f1[i];
-            l1[i] = f1[i];
+        let (b1q, b1v) = (&self.soa.b1q[..n], &self.soa.b1v[..n]);
+        for i in 0..n {
+            q1[i] = u[i] + b1q[i] * f1[i];
+            v1[i] = w[i] + b1v[i] * f1[i];
         }
+        l1.copy_from_slice(f1);
     }
 
     /// Advance an unloaded span in place (load zero at both ends of the step).
