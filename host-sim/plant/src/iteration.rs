@@ -80,7 +80,7 @@ impl Plant {
         let mut converged = false;
         while iterations < self.p.max_iter {
             iterations += 1;
-            self.girder_trial(&active, &aero1);
+            self.girder_trial(&active, &aero1, false);
             self.trial_gaps(&active, &car1);
             self.coils();
             let aero_new = self.aero_at_step_end(sub, t1, car1.theta_rad);
@@ -96,7 +96,7 @@ impl Plant {
             }
         }
         // the girder with the final forces, then commit
-        self.girder_trial(&active, &aero1);
+        self.girder_trial(&active, &aero1, true);
         for j in active.clone() {
             core::mem::swap(
                 &mut self.state.spans[j],
@@ -179,8 +179,10 @@ impl Plant {
     }
 
     /// Trial end state of the active spans for the current force guesses `ws.g1` (Eq. 22),
-    /// from their unforced parts `ws.unforced` (the same numbers as a full `step_into`).
-    fn girder_trial(&mut self, active: &Range<usize>, aero: &AeroForces) {
+    /// from their unforced parts `ws.unforced` (the same numbers as a full `step_into`): the
+    /// whole state when `whole` (the committed step), else the displacements the trial gaps
+    /// need.
+    fn girder_trial(&mut self, active: &Range<usize>, aero: &AeroForces, whole: bool) {
         let k = self.p.k;
         let modes = self.span.modes();
         for j in active.clone() {
@@ -206,11 +208,14 @@ impl Plant {
         }
         for j in active.clone() {
             let slot = j - active.start;
-            self.span.forced_step(
-                &self.ws.unforced[slot],
-                &self.ws.load[slot],
-                &mut self.ws.trial[slot],
-            );
+            let (unforced, load) = (&self.ws.unforced[slot], &self.ws.load[slot]);
+            if whole {
+                self.span
+                    .forced_step(unforced, load, &mut self.ws.trial[slot]);
+            } else {
+                self.span
+                    .forced_displacement(unforced, load, &mut self.ws.trial[slot]);
+            }
         }
     }
 

@@ -58,6 +58,18 @@ impl SpanModel {
         l1.copy_from_slice(f1);
     }
 
+    /// The displacement part of [`SpanModel::forced_step`] only (q₁; q̇₁ and the load are left
+    /// as they are): what a corrector trial needs for the gaps, the same numbers.
+    #[inline]
+    pub fn forced_displacement(&self, unforced: &SpanState, load_end: &[f64], out: &mut SpanState) {
+        let n = self.maps.len();
+        let (u, f1, q1) = (&unforced.q_m[..n], &load_end[..n], &mut out.q_m[..n]);
+        let b1q = &self.soa.b1q[..n];
+        for i in 0..n {
+            q1[i] = u[i] + b1q[i] * f1[i];
+        }
+    }
+
     /// Advance an unloaded span in place (load zero at both ends of the step).
     #[inline]
     pub fn step_free(&self, state: &mut SpanState) {
