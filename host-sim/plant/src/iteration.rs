@@ -12,12 +12,12 @@ use core::ops::Range;
 
 use maglev_wind::AeroForces;
 
-use crate::{LOW_MODE_LIMIT_HZ, Plant};
 use crate::car::force_and_moment;
 use crate::coils::CoilStart;
 use crate::geometry::active_range;
 use crate::span::SpanState;
 use crate::state::CarState;
+use crate::{LOW_MODE_LIMIT_HZ, Plant};
 
 /// Scratch buffers of the integrator (no state lives here), sized once in `Plant::new`.
 #[derive(Clone, Debug, Default)]

@@ -519,11 +519,13 @@ impl Default for Peaks {
 
 impl Peaks {
     fn update(&mut self, c: &Columns, row: &[f64]) {
+        // m.max(|v|) as a compare (m is never NaN and |v| never −0, so the same value; a NaN
+        // |v| leaves m, as max does), without max's serial dependency through m
         let max_abs = |m: f64, first: usize, n: usize| -> f64 {
             row.get(first..first + n)
                 .unwrap_or(&[])
                 .iter()
-                .fold(m, |m, v| m.max(v.abs()))
+                .fold(m, |m, v| if v.abs() > m { v.abs() } else { m })
         };
         self.a_v = max_abs(self.a_v, c.accel_magnet, c.magnets);
         self.a_mid = max_abs(self.a_mid, c.mid_acc, c.spans);

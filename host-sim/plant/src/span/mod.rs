@@ -20,7 +20,6 @@ pub enum ModalScheme {
     Newmark,
 }
 
-
 /// The modal model of one span: frequencies, damping and the per-mode step maps (Eqs. 20–22).
 #[derive(Clone, Debug)]
 pub struct SpanModel {
@@ -193,7 +192,6 @@ impl SpanModel {
             })
             .collect()
     }
-
 
     /// Mechanical energy of the span (per the modal masses m L/2): Σ (mL/4)(q̇_n² + ω_n² q_n²) [J].
     pub fn energy_j(&self, state: &SpanState) -> f64 {

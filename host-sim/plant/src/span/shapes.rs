@@ -28,7 +28,6 @@ impl SpanModel {
         }
     }
 
-
     /// The mode shapes sin(nπξ/L), n = 1..=modes, at local position `x_local_m` into `shape`
     /// (Chebyshev recurrence, one `sin_cos` in all); false (and `shape` untouched) off the span.
     /// With it, [`SpanModel::add_shaped_load`] and [`SpanModel::deflection_from_shape`] give

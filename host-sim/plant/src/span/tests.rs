@@ -29,8 +29,7 @@ fn exact_map_matches_free_oscillator() {
 
 #[test]
 fn shaped_helpers_equal_the_point_forms_and_even_catch_up_matches_stepping() {
-    let sp =
-        SpanModel::new(25.0, 2.5e10, 3760.0, 15400.0, 20, 1e-3, ModalScheme::Exact).unwrap();
+    let sp = SpanModel::new(25.0, 2.5e10, 3760.0, 15400.0, 20, 1e-3, ModalScheme::Exact).unwrap();
     let mut scratch = vec![0.0; 20];
     let mut shape = vec![0.0; 20];
     assert!(sp.shape_at(7.3, &mut shape));
