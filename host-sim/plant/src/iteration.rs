@@ -16,6 +16,7 @@ use crate::car::force_and_moment;
 use crate::coils::CoilStart;
 use crate::geometry::active_range;
 use crate::span::SpanState;
+use crate::span::lanes::{self, LANES};
 use crate::state::CarState;
 use crate::{LOW_MODE_LIMIT_HZ, Plant};
 
@@ -117,16 +118,23 @@ impl Plant {
     /// returns the active spans (marked touched).
     fn locate_magnets(&mut self, t0: f64, t1: f64) -> Range<usize> {
         let modes = self.span.modes();
+        let (mut theta, mut rows, mut count) = ([0.0; LANES], [0usize; LANES], 0);
         for i in 0..self.p.k {
             self.ws.span0[i] = self.p.geo.locate(self.p.geo.magnet_x(i, t0));
             let x1 = self.p.geo.magnet_x(i, t1);
             self.ws.span1[i] = self.p.geo.locate(x1);
             self.ws.irr1[i] = self.irregularity.at(x1);
-            let shape = &mut self.ws.shape1[i * modes..(i + 1) * modes];
-            self.ws.on_span1[i] = match self.ws.span1[i] {
-                Some((_, xi)) => self.span.shape_at(xi, shape),
-                None => false,
-            };
+            // the shapes of `SpanModel::shape_at`, LANES magnets at a time
+            let angle = self.ws.span1[i].and_then(|(_, xi)| self.span.shape_angle(xi));
+            self.ws.on_span1[i] = angle.is_some();
+            if let Some(th) = angle {
+                (theta[count], rows[count]) = (th, i);
+                count += 1;
+            }
+            if count == LANES || (i + 1 == self.p.k && count > 0) {
+                lanes::sines_rows(&theta, &rows, count, modes, &mut self.ws.shape1);
+                count = 0;
+            }
         }
         let active = active_range(&self.ws.span0, &self.ws.span1, self.ws.trial.len());
         for j in active.clone() {

@@ -83,6 +83,7 @@ pub fn sines(theta: f64, out: &mut [f64]) {
 }
 
 mod free_bank;
+pub mod lanes;
 mod mode_map;
 mod shapes;
 mod stepping;

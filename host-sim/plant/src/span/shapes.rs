@@ -45,6 +45,15 @@ impl SpanModel {
         true
     }
 
+    /// The angle πξ/L of the shapes at local position `x_local_m` ([`SpanModel::shape_at`]
+    /// takes sin(nπξ/L) from it), None off the span.
+    #[inline]
+    pub fn shape_angle(&self, x_local_m: f64) -> Option<f64> {
+        (0.0..=self.length_m)
+            .contains(&x_local_m)
+            .then(|| core::f64::consts::PI * x_local_m / self.length_m)
+    }
+
     /// [`SpanModel::add_point_load`] with the shapes from [`SpanModel::shape_at`].
     #[inline]
     pub fn add_shaped_load(&self, shape: &[f64], force_n: f64, load: &mut [f64]) {
