@@ -116,3 +116,79 @@ fn static_midspan_deflection_is_pl3_48ei() {
     let exact = -1.0e5 * l * l * l / (48.0 * ei);
     assert!((d - exact).abs() < 1e-5 * exact.abs(), "{d} vs {exact}");
 }
+
+#[test]
+fn free_bank_is_step_free_odd_and_midspan_bit_for_bit() {
+    let sp = SpanModel::new(25.0, 2.5e10, 3760.0, 15400.0, 20, 1e-3, ModalScheme::Exact).unwrap();
+    let f_lim = 100.0;
+    let mut states = Vec::new();
+    for (x, p) in [(3.1, 2.0e5), (12.5, 1.0e5), (20.0, 3.0e5)] {
+        let (mut scratch, mut load) = (vec![0.0; 20], vec![0.0; 20]);
+        sp.add_point_load(x, p, &mut load, &mut scratch);
+        let mut st = SpanState::at_rest(20);
+        let mut next = st.clone();
+        for _ in 0..5 {
+            sp.step_into(&st, &load, &mut next);
+            core::mem::swap(&mut st, &mut next);
+        }
+        states.push(st);
+    }
+    // spans 0, 2 and 4 of 5 held; lanes 1 and 3 lie between them (stepped, never read)
+    let lanes = [0, 2, 4];
+    let mut bank = FreeBank::new(&sp, 5, f_lim);
+    let mut reference = states.clone();
+    for (st, &j) in reference.iter_mut().zip(&lanes) {
+        sp.step_free_odd(st);
+        bank.hold(&sp, j, st, f_lim);
+    }
+    let bits = |m: (f64, f64, f64)| (m.0.to_bits(), m.1.to_bits(), m.2.to_bits());
+    for _ in 0..300 {
+        bank.step(&sp);
+        for (st, &j) in reference.iter_mut().zip(&lanes) {
+            sp.step_free_odd(st);
+            assert_eq!(bits(bank.midspan(j).unwrap()), bits(sp.midspan(st, f_lim)));
+        }
+    }
+    assert!(bank.midspan(1).is_none() && bank.midspan(3).is_none());
+    assert_ne!(bank.midspan(0).unwrap().0, 0.0);
+    for ((st, &j), before) in reference.iter().zip(&lanes).zip(&states) {
+        let mut out = before.clone();
+        bank.release(j, &mut out);
+        assert!(!bank.is_held(j));
+        for n in (0..20).step_by(2) {
+            assert_eq!(out.q_m[n].to_bits(), st.q_m[n].to_bits(), "q{n}");
+            assert_eq!(out.qd_mps[n].to_bits(), st.qd_mps[n].to_bits(), "v{n}");
+            assert_eq!(out.load_mps2[n], 0.0);
+        }
+    }
+}
+
+#[test]
+fn shapes_four_at_a_time_are_sines_bit_for_bit() {
+    use super::lanes::{LANES, sines_rows};
+    let modes = 20;
+    let theta = [0.37, 1.91, 2.6, 0.05];
+    for count in 1..=LANES {
+        // rows 1, 2, 4, 5 of 6 (ascending, with gaps that must stay untouched)
+        let rows = [1, 2, 4, 5];
+        let mut out = vec![7.0; 6 * modes];
+        sines_rows(&theta, &rows, count, modes, &mut out);
+        for l in 0..LANES {
+            let mut one = vec![0.0; modes];
+            sines(theta[l], &mut one);
+            let row = &out[rows[l] * modes..(rows[l] + 1) * modes];
+            if l < count {
+                let b = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(b(row), b(&one), "lane {l} of {count}");
+            } else {
+                assert!(row.iter().all(|v| *v == 7.0), "lane {l} of {count} written");
+            }
+        }
+        assert!(
+            out[..modes]
+                .iter()
+                .chain(&out[3 * modes..4 * modes])
+                .all(|v| *v == 7.0)
+        );
+    }
+}
