@@ -11,7 +11,7 @@
 //! | `geometry` | where the magnets are: approach, spans, entry (NOTES #21) |
 //! | `car` | the car (Eq. 1): predictor and Newmark step |
 //! | `coils` | magnets and coils (Eqs. 2–4), trapezoidal, zero-order-hold voltage |
-//! | [`span`] | one span in sine modes (Eqs. 18–22), exact or Newmark modal maps |
+//! | [`span`] | one span in sine modes (Eqs. 18–22), exact or Newmark modal maps; the free bank of the spans the car has left |
 //! | [`irregularity`] | the track irregularity r(x) (Eq. 30) |
 //! | `wind_path` | the wind's relative speed sampled ahead along the car's path (Eqs. 23–29) |
 //! | `iteration` | one plant step: predictor → corrector → equilibrium check (Section 4) |
