@@ -20,11 +20,11 @@
 
 use heapless::Deque;
 
-use super::frames::{self, Direction, FrameKind, Message, STATUS_ENCODE_SATURATED};
+use super::frames::{self, Direction, FdSensorHeader, FrameKind, Message, STATUS_ENCODE_SATURATED};
 use super::{BusMode, DecodeError, ProtocolConfig, decode};
 use crate::status::sensor;
 use crate::{CommandSample, MAX_MAGNETS, SensorSample};
-use embedded_can::Frame;
+use embedded_can::{Frame, Id};
 
 /// Link statistics of one assembler (all counts since creation, wrapping).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -293,6 +293,14 @@ impl SensorAssembler {
 
     /// Feed one received frame (any frame on the bus).
     pub fn push<F: Frame>(&mut self, frame: &F) {
+        // On an FD bus the one frame of every tick is checked and read straight into `last`
+        // (no decoded copy of it); the same checks, counters and order as the general path.
+        if self.cfg.mode == BusMode::Fd
+            && matches!(frame.id(), Id::Standard(s) if s.as_raw() == frames::ID_FD_SENSOR)
+            && !frame.is_remote_frame()
+        {
+            return self.push_fd_sensor(frame.data());
+        }
         // Borrowed, not moved out of the `Result`: one copy of the decoded message less.
         let decoded = decode(frame);
         let d = match &decoded {
@@ -310,22 +318,66 @@ impl SensorAssembler {
         let slot = match (self.cfg.mode, d.kind) {
             (BusMode::Classic, FrameKind::MagnetSensor(m)) if (m as usize) < k => m as usize,
             (BusMode::Classic, FrameKind::Accel) if self.cfg.accel_node => SLOT_ACCEL,
-            (BusMode::Fd, FrameKind::FdSensor) => SLOT_FD_SENSOR,
             (_, FrameKind::SimTruth) if self.cfg.sim_truth => SLOT_TRUTH,
+            // (BusMode::Fd, FrameKind::FdSensor) took the path above.
             _ => {
                 inc(&mut self.counters.unknown_id);
                 return;
             }
         };
-        if let Message::FdSensor(f) = &d.message
-            && f.magnet_count as usize != k
-        {
-            inc(&mut self.counters.bad_content);
+        if self.admit(slot, d.counter) {
+            self.apply(&d.message);
+            self.close_if_complete();
+        }
+    }
+
+    /// The FD sensor frame's payload `p` (FD bus): checked ([`frames::check_fd_sensor`]), placed
+    /// in its tick, and its header and magnets read into `last`.
+    #[inline(always)]
+    fn push_fd_sensor(&mut self, p: &[u8]) {
+        let (counter, k) = match frames::check_fd_sensor(p) {
+            Ok(v) => v,
+            Err(e) => return self.counters.count_error(e),
+        };
+        if k != self.cfg.k() {
+            return inc(&mut self.counters.bad_content);
+        }
+        if !self.admit(SLOT_FD_SENSOR, counter) {
             return;
         }
-        match self.tracker.classify(slot, d.counter) {
-            Verdict::Repeated => return inc(&mut self.counters.repeated),
-            Verdict::Stale => return inc(&mut self.counters.stale),
+        self.spill();
+        let s = &mut self.last;
+        let h = FdSensorHeader::read(p);
+        let dst = s.gap_m.iter_mut().zip(s.current_a.iter_mut());
+        for ((g, c), (fg, fc)) in dst.zip(frames::fd_sensor_magnets(p, k)) {
+            *g = fg;
+            *c = fc;
+        }
+        // k ≤ MAX_MAGNETS (checked): bits MAGNET_VALID_SHIFT .. + k.
+        self.fresh |= ((1u32 << k) - 1) << sensor::MAGNET_VALID_SHIFT;
+        if h.accel_flags & frames::FLAG_ACCEL_VALID != 0 {
+            s.accel_mps2 = h.accel_mps2;
+            self.fresh |= sensor::ACCEL_VALID;
+        }
+        if h.saturated_mask != 0 || h.accel_flags & frames::FLAG_ACCEL_SATURATED != 0 {
+            inc(&mut self.counters.saturated);
+        }
+        self.close_if_complete();
+    }
+
+    /// Place a frame of `slot` with rolling counter `counter` in its tick (module doc): false if
+    /// it is repeated or stale (counted), else accepted (a tick ahead closes the open one first).
+    #[inline(always)]
+    fn admit(&mut self, slot: usize, counter: u8) -> bool {
+        match self.tracker.classify(slot, counter) {
+            Verdict::Repeated => {
+                inc(&mut self.counters.repeated);
+                return false;
+            }
+            Verdict::Stale => {
+                inc(&mut self.counters.stale);
+                return false;
+            }
             Verdict::Ahead(n) => {
                 if self.tracker.count_skip(&mut self.counters, n) {
                     self.emit();
@@ -337,7 +389,12 @@ impl SensorAssembler {
         }
         self.tracker.accept(slot);
         inc(&mut self.counters.accepted);
-        self.apply(&d.message);
+        true
+    }
+
+    /// Emit the open tick if all its frames are in, and move on.
+    #[inline(always)]
+    fn close_if_complete(&mut self) {
         if self.tracker.complete() {
             self.emit();
             self.tracker.advance(1);
@@ -384,23 +441,7 @@ impl SensorAssembler {
                 s.truth_vel_mps = t.vel_mps;
                 self.fresh |= sensor::TRUTH_VALID;
             }
-            Message::FdSensor(f) => {
-                let k = (f.magnet_count as usize).min(MAX_MAGNETS);
-                let dst = s.gap_m.iter_mut().zip(s.current_a.iter_mut());
-                let src = f.gap_m.iter().zip(f.current_a.iter());
-                for (i, ((g, c), (fg, fc))) in dst.zip(src).enumerate().take(k) {
-                    *g = *fg;
-                    *c = *fc;
-                    self.fresh |= 1 << (sensor::MAGNET_VALID_SHIFT + i as u32);
-                }
-                if f.accel_valid {
-                    s.accel_mps2 = f.accel_mps2;
-                    self.fresh |= sensor::ACCEL_VALID;
-                }
-                if f.saturated_mask != 0 || f.accel_flags & frames::FLAG_ACCEL_SATURATED != 0 {
-                    inc(&mut self.counters.saturated);
-                }
-            }
+            // An FD sensor frame is read in place (`push_fd_sensor`).
             _ => {}
         }
     }

@@ -785,8 +785,10 @@ impl FdSensor {
         finish(ID_FD_SENSOR, payload, tick, t)
     }
 
+    /// The magnet count K of a payload whose CRC was checked, if its length is K's layout
+    /// length (the content checks of [`decode`] after the CRC, in its order).
     #[inline(always)]
-    fn decode(p: &[u8]) -> Result<Self, DecodeError> {
+    fn checked_k(p: &[u8]) -> Result<usize, DecodeError> {
         let bad = DecodeError::BadContent { id: ID_FD_SENSOR };
         let k = *p.get(BYTE_FD_SENSOR_K).ok_or(bad)? as usize;
         if !(1..=MAX_MAGNETS).contains(&k) {
@@ -800,34 +802,123 @@ impl FdSensor {
                 expected,
             });
         }
-        let flags = p.get(BYTE_FD_ACCEL_FLAGS).copied().unwrap_or(0);
+        Ok(k)
+    }
+
+    #[inline(always)]
+    fn decode(p: &[u8]) -> Result<Self, DecodeError> {
+        let k = Self::checked_k(p)?;
+        let h = FdSensorHeader::read(p);
         let mut s = Self {
             magnet_count: k as u8,
             gap_m: [0.0; MAX_MAGNETS],
             current_a: [0.0; MAX_MAGNETS],
-            accel_mps2: get(p, BIT_FD_ACCEL, &scaling::ACCEL),
-            accel_valid: flags & FLAG_ACCEL_VALID != 0,
-            accel_flags: flags,
-            saturated_mask: p.get(BYTE_FD_SAT_MASK).copied().unwrap_or(0),
+            accel_mps2: h.accel_mps2,
+            accel_valid: h.accel_flags & FLAG_ACCEL_VALID != 0,
+            accel_flags: h.accel_flags,
+            saturated_mask: h.saturated_mask,
         };
-        // The 5-byte magnet blocks, unpacked directly (the length check above guarantees all k
-        // of them): gap u20 = bits 0..20 of the block, current i20 = bits 20..40 — the same bits
-        // `Scale::get` reads at 8·(8 + 5k) and 8·(8 + 5k) + 20.
-        let blocks = p
-            .get(FD_HEADER_LEN..)
-            .unwrap_or(&[])
-            .chunks_exact(FD_SENSOR_BLOCK);
         let magnets = s.gap_m.iter_mut().zip(s.current_a.iter_mut());
-        for ((gap, cur), b) in magnets.zip(blocks).take(k) {
-            if let [b0, b1, b2, b3, b4] = *b {
-                let g = u32::from(b0) | u32::from(b1) << 8 | (u32::from(b2) & 0x0F) << 16;
-                let c = u32::from(b2) >> 4 | u32::from(b3) << 4 | u32::from(b4) << 12;
-                *gap = scaling::GAP.physical(g as i32);
-                *cur = scaling::CURRENT.physical(((c << 12) as i32) >> 12);
-            }
+        for ((gap, cur), (g, c)) in magnets.zip(fd_sensor_magnets(p, k)) {
+            *gap = g;
+            *cur = c;
         }
         Ok(s)
     }
+}
+
+/// The header fields of the FD sensor frame (bytes 2 … [`FD_HEADER_LEN`] − 1), as received.
+/// One line per signal: a signal added to the header is one field and one line here.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FdSensorHeader {
+    /// Car-body vertical acceleration \[m/s²\] (NaN for the invalid marker).
+    pub accel_mps2: f32,
+    /// Accelerometer flags byte ([`FLAG_ACCEL_VALID`], [`FLAG_ACCEL_SATURATED`]).
+    pub accel_flags: u8,
+    /// Bit k: magnet k had a saturated value on encode.
+    pub saturated_mask: u8,
+}
+
+impl FdSensorHeader {
+    /// Read the header of an FD sensor payload (missing bytes read as zero; the caller checked
+    /// the length).
+    #[inline(always)]
+    pub fn read(p: &[u8]) -> Self {
+        Self {
+            accel_mps2: scaling::ACCEL.physical(i24_at(p, BIT_FD_ACCEL / 8)),
+            accel_flags: byte_at(p, BYTE_FD_ACCEL_FLAGS),
+            saturated_mask: byte_at(p, BYTE_FD_SAT_MASK),
+        }
+    }
+}
+
+/// Byte `i` of `p`, 0 if absent.
+#[inline(always)]
+fn byte_at(p: &[u8], i: usize) -> u8 {
+    p.get(i).copied().unwrap_or(0)
+}
+
+/// The signed 24-bit little-endian value at byte `i` (bits 8·i … 8·i + 23), sign-extended.
+#[inline(always)]
+fn i24_at(p: &[u8], i: usize) -> i32 {
+    let w = u32::from_le_bytes([byte_at(p, i), byte_at(p, i + 1), byte_at(p, i + 2), 0]);
+    ((w << 8) as i32) >> 8
+}
+
+/// The K magnet blocks of an FD sensor payload whose length was checked ([`fd_sensor_len`]):
+/// `(gap [m], current [A])` per magnet. A 5-byte block at byte `FD_HEADER_LEN + 5k` holds the
+/// gap u20 in its bits 0..20 and the current i20 in bits 20..40 — the bits [`Scale::get`]
+/// reads at 8·(FD_HEADER_LEN + 5k) and 8·(FD_HEADER_LEN + 5k) + [`FD_CURRENT_OFFSET`]. Read as
+/// two little-endian words inside the block: bytes 0..4 (gap = low 20 bits) and bytes 1..5
+/// (current = the word's bits 12..32, an arithmetic shift), so no load leaves the block.
+///
+/// [`Scale::get`]: scaling::Scale::get
+#[inline(always)]
+pub fn fd_sensor_magnets(p: &[u8], k: usize) -> impl Iterator<Item = (f32, f32)> + '_ {
+    let blocks = p.get(FD_HEADER_LEN..).unwrap_or(&[]);
+    blocks.chunks_exact(FD_SENSOR_BLOCK).take(k).map(|b| {
+        let (g, c) = match *b {
+            [b0, b1, b2, b3, b4] => (
+                u32::from_le_bytes([b0, b1, b2, b3]) & 0xF_FFFF,
+                (u32::from_le_bytes([b1, b2, b3, b4]) as i32) >> (FD_CURRENT_OFFSET - 8),
+            ),
+            _ => (0, 0),
+        };
+        (
+            scaling::GAP.physical(g as i32),
+            scaling::CURRENT.physical(c),
+        )
+    })
+}
+
+/// A received FD sensor payload checked as [`decode`] checks it — the minimum length, the CRC
+/// over identifier [`ID_FD_SENSOR`] and payload, then K and the length K implies, in that
+/// order, giving the same errors — without decoding its values: `(rolling counter, K)`. For a
+/// receiver that then reads the header ([`FdSensorHeader::read`]) and the magnets
+/// ([`fd_sensor_magnets`]) straight into its own storage.
+#[inline(always)]
+pub fn check_fd_sensor(p: &[u8]) -> Result<(u8, usize), DecodeError> {
+    const MIN: usize = FD_HEADER_LEN + FD_SENSOR_BLOCK;
+    let bad_len = |expected| DecodeError::BadLength {
+        id: ID_FD_SENSOR,
+        len: p.len(),
+        expected,
+    };
+    if p.len() < MIN {
+        return Err(bad_len(MIN));
+    }
+    let (Some(&received), Some(&counter)) = (p.first(), p.get(1)) else {
+        return Err(bad_len(2));
+    };
+    let computed = frame_crc(ID_FD_SENSOR, p);
+    if computed != received {
+        return Err(DecodeError::BadCrc {
+            id: ID_FD_SENSOR,
+            received,
+            computed,
+        });
+    }
+    Ok((counter, FdSensor::checked_k(p)?))
 }
 
 /// CAN FD command frame (`0x0F0`, 8 + 2K bytes padded: K=2 → 12, 4 → 16, 8 → 24):
@@ -1049,6 +1140,89 @@ impl std::error::Error for DecodeError {}
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A small deterministic generator for payload bytes (xorshift32).
+    fn bytes(seed: &mut u32, out: &mut [u8]) {
+        for b in out.iter_mut() {
+            *seed ^= *seed << 13;
+            *seed ^= *seed >> 17;
+            *seed ^= *seed << 5;
+            *b = *seed as u8;
+        }
+    }
+
+    #[test]
+    fn word_reads_of_the_fd_sensor_frame_equal_the_generic_bit_extraction() {
+        // Independent reference: `Scale::get` at the layout's bit positions (its own windowed
+        // bit extraction), on arbitrary bytes — every raw value, the invalid markers included.
+        let mut seed = 0x1234_5678;
+        for k in 1..=MAX_MAGNETS {
+            let len = fd_sensor_len(k).unwrap();
+            for round in 0..2000 {
+                let mut p = [0u8; 64];
+                bytes(&mut seed, &mut p[..len]);
+                if round % 7 == 0 {
+                    // All-ones / minimum fields: the invalid markers.
+                    p[..len].fill(if round % 2 == 0 { 0xFF } else { 0x00 });
+                    p[6] = 0x80;
+                }
+                let p = &p[..len];
+                let h = FdSensorHeader::read(p);
+                let accel = scaling::ACCEL.decode_from(p, BIT_FD_ACCEL).unwrap();
+                assert_eq!(h.accel_mps2.to_bits(), accel.to_bits(), "k {k} round {round}");
+                assert_eq!(h.accel_flags, p[BYTE_FD_ACCEL_FLAGS]);
+                assert_eq!(h.saturated_mask, p[BYTE_FD_SAT_MASK]);
+                let mut n = 0;
+                for (i, (g, c)) in fd_sensor_magnets(p, k).enumerate() {
+                    let off = 8 * (FD_HEADER_LEN + FD_SENSOR_BLOCK * i);
+                    let want_g = scaling::GAP.decode_from(p, off).unwrap();
+                    let want_c = scaling::CURRENT
+                        .decode_from(p, off + FD_CURRENT_OFFSET)
+                        .unwrap();
+                    assert_eq!(g.to_bits(), want_g.to_bits(), "k {k} magnet {i}");
+                    assert_eq!(c.to_bits(), want_c.to_bits(), "k {k} magnet {i}");
+                    n += 1;
+                }
+                assert_eq!(n, k);
+            }
+        }
+    }
+
+    #[test]
+    fn the_fd_sensor_check_gives_the_errors_of_decode() {
+        // Frames of every length 0..=64 with a right or wrong CRC, right or wrong K: the
+        // check without decoding and `decode` agree on the verdict.
+        let mut seed = 0x9E37_79B9;
+        for len in 0..=64usize {
+            for round in 0..64 {
+                let mut p = [0u8; 64];
+                bytes(&mut seed, &mut p[..len]);
+                if len > BYTE_FD_SENSOR_K && round % 2 == 0 {
+                    p[BYTE_FD_SENSOR_K] = (round as u8 / 2) % 10;
+                }
+                if len > 0 && round % 4 != 3 {
+                    p[0] = frame_crc(ID_FD_SENSOR, &p[..len]);
+                }
+                let Some(f) = crate::can::RawFrame::new(StandardId::new(ID_FD_SENSOR).unwrap(), &p[..len])
+                else {
+                    continue;
+                };
+                let full = decode(&f);
+                let checked = check_fd_sensor(f.data());
+                match (full, checked) {
+                    (Ok(d), Ok((counter, k))) => {
+                        assert_eq!(d.counter, counter);
+                        let Message::FdSensor(s) = d.message else {
+                            panic!("not an FD sensor message")
+                        };
+                        assert_eq!(s.magnet_count as usize, k);
+                    }
+                    (Err(a), Err(b)) => assert_eq!(a, b, "len {len}"),
+                    (a, b) => panic!("len {len}: decode {a:?}, check {b:?}"),
+                }
+            }
+        }
+    }
 
     #[test]
     fn closed_form_padding_equals_the_dlc_table() {
