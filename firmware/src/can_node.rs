@@ -66,6 +66,23 @@ pub struct NodeStats {
     pub last_error: Option<ErrorKind>,
 }
 
+/// A CAN driver that lends each received frame by reference ([`CanNode::poll_in_place`]): the
+/// `embedded_can` receive returns the frame by value, which on an MCU is a 76-byte move per
+/// frame ([`maglev_shared::can::RawFrame`]) on the control tick.
+pub trait CanInPlace: Can {
+    /// Hand the oldest received frame to `f` where the driver holds it, then drop it from the
+    /// driver; `WouldBlock` when there is none, driver errors as [`Can::receive`]'s. Must
+    /// behave as `self.receive().map(|frame| f(&frame))` (the default, for drivers that build
+    /// the frame anyway).
+    #[inline]
+    fn receive_with<R>(
+        &mut self,
+        f: impl FnOnce(&Self::Frame) -> R,
+    ) -> nb::Result<R, Self::Error> {
+        self.receive().map(|frame| f(&frame))
+    }
+}
+
 /// A live parameter change waiting for its tick ([`CanNode::stage_params`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StagedParams {
@@ -145,13 +162,29 @@ impl<C: Can, const LIVE_PARAMS: bool> CanNode<C, LIVE_PARAMS> {
     /// Service the bus: receive, step the controller on each completed tick, transmit.
     /// Returns the last command produced by this call.
     pub fn poll(&mut self) -> Option<CommandSample> {
+        self.poll_via(|can, assembler| can.receive().map(|frame| assembler.push(&frame)))
+    }
+
+    /// [`CanNode::poll`] on a driver that lends its received frames ([`CanInPlace`]): each
+    /// frame is read where the driver holds it instead of being moved out of a `Result`
+    /// (the MCU image and the board; the same counters, order and commands).
+    pub fn poll_in_place(&mut self) -> Option<CommandSample>
+    where
+        C: CanInPlace,
+    {
+        self.poll_via(|can, assembler| can.receive_with(|frame| assembler.push(frame)))
+    }
+
+    /// The body of [`CanNode::poll`], receiving each frame into the assembler through `rx`.
+    #[inline(always)]
+    fn poll_via(
+        &mut self,
+        mut rx: impl FnMut(&mut C, &mut SensorAssembler) -> nb::Result<(), C::Error>,
+    ) -> Option<CommandSample> {
         self.flush_tx();
         for _ in 0..RX_BUDGET {
-            match self.can.receive() {
-                Ok(frame) => {
-                    inc(&mut self.stats.rx_frames);
-                    self.assembler.push(&frame);
-                }
+            match rx(&mut self.can, &mut self.assembler) {
+                Ok(()) => inc(&mut self.stats.rx_frames),
                 Err(nb::Error::WouldBlock) => break,
                 Err(nb::Error::Other(e)) => {
                     inc(&mut self.stats.rx_errors);

@@ -27,6 +27,8 @@ use maglev_shared::can::param_change::{
     self, ACK_REJECTED, Ack, ID_PARAM_ACK, ID_PARAM_ITEM, Staged, Stager,
 };
 
+use crate::can_node::CanInPlace;
+
 /// Capacity of the adapter's own transmit queue: a summary and every item.
 pub const REPLY_QUEUE: usize = ITEM_COUNT + 1;
 
@@ -265,6 +267,49 @@ impl<C: Can> Can for HandshakeCan<C> {
                 return Ok(frame);
             } else {
                 inc(&mut self.stats.gated_frames);
+            }
+        }
+        Err(nb::Error::WouldBlock)
+    }
+}
+
+/// What one lent frame was for [`HandshakeCan`]'s in-place receive.
+enum Lent<R, F> {
+    /// A tick-stream frame, handed on.
+    Passed(R),
+    /// A configuration frame, copied out to be answered.
+    Config(F),
+    /// Dropped: the ends have not agreed.
+    Gated,
+}
+
+impl<C: CanInPlace> CanInPlace for HandshakeCan<C>
+where
+    C::Frame: Clone,
+{
+    /// As [`Can::receive`] above, with the tick-stream frame lent from the driver (a
+    /// configuration frame is copied out to be answered).
+    fn receive_with<R>(
+        &mut self,
+        f: impl FnOnce(&C::Frame) -> R,
+    ) -> nb::Result<R, C::Error> {
+        self.service();
+        let mut f = Some(f);
+        for _ in 0..RECEIVE_BUDGET {
+            let agreed = self.agreed();
+            let lent = self.can.receive_with(|frame| {
+                if is_config_frame(frame) {
+                    Lent::Config(frame.clone())
+                } else if let (true, Some(f)) = (agreed, f.take()) {
+                    Lent::Passed(f(frame))
+                } else {
+                    Lent::Gated
+                }
+            })?;
+            match lent {
+                Lent::Passed(r) => return Ok(r),
+                Lent::Config(frame) => self.on_handshake(&frame),
+                Lent::Gated => inc(&mut self.stats.gated_frames),
             }
         }
         Err(nb::Error::WouldBlock)

@@ -92,6 +92,16 @@ impl<F: Frame + Clone, const N: usize> embedded_can::nb::Can for SoftCan<F, N> {
     }
 }
 
+/// The received frame is read in its FIFO slot (no 76-byte move out of a `Result`).
+impl<F: Frame + Clone, const N: usize> maglev_firmware::can_node::CanInPlace for SoftCan<F, N> {
+    #[inline]
+    fn receive_with<R>(&mut self, f: impl FnOnce(&F) -> R) -> nb::Result<R, SoftCanError> {
+        let r = f(self.to_controller.front().ok_or(nb::Error::WouldBlock)?);
+        let _ = self.to_controller.pop_front();
+        Ok(r)
+    }
+}
+
 impl<F: Frame + Clone, const N: usize> embedded_can::blocking::Can for SoftCan<F, N> {
     type Frame = F;
     type Error = SoftCanError;

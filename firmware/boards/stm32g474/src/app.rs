@@ -2,7 +2,7 @@
 //! the two interrupts of the control tick. Both binaries — the image (`src/main.rs`) and the
 //! link-time proof (`src/bin/tick_proof.rs`) — call exactly these, so the proof covers the
 //! image's tick path.
-//! * [`on_can_rx`] (FDCAN1_IT0, a frame arrived): `CanNode::poll` — FDCAN receive →
+//! * [`on_can_rx`] (FDCAN1_IT0, a frame arrived): `CanNode::poll_in_place` — FDCAN receive →
 //!   `HandshakeCan` (answers the configuration handshake, passes sensor frames once the plant
 //!   side agreed) → `SensorAssembler` → `Controller::step` → command frame → FDCAN transmit —
 //!   answering the tick as soon as it is complete; then TIM2 is re-phased to fire 1.5 periods
@@ -115,7 +115,7 @@ pub fn on_can_rx() {
     let start = DWT::cycle_count();
     let Some(app) = app() else { return };
     app.node.can_mut().inner_mut().ack_rx_interrupt();
-    if app.node.poll().is_some() {
+    if app.node.poll_in_place().is_some() {
         app.node.close_period();
         board::rephase_control_timer();
         after_command(app, start);

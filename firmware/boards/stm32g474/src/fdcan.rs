@@ -200,6 +200,10 @@ impl Fdcan1 {
     }
 }
 
+/// The frame is assembled from message RAM either way: the default (`receive` by value) is
+/// all there is to lend; through `HandshakeCan` the node then reads it in place.
+impl maglev_firmware::can_node::CanInPlace for Fdcan1 {}
+
 impl embedded_can::nb::Can for Fdcan1 {
     type Frame = RawFrame;
     type Error = FdcanError;
