@@ -7,6 +7,11 @@
 //! unsigned signals, the most negative number for signed ones), which decodes to `f32::NAN`, so
 //! the controller's non-finite safety reaction works across the bus.
 
+/// 0.5 − ε/4 (`0x3EFF_FFFF`, the largest f32 below 0.5): `libm::roundf`'s offset.
+const HALF_BELOW: f32 = 0.5 - 0.25 * f32::EPSILON;
+/// The sign bit of an f32.
+const SIGN_BIT: u32 = 0x8000_0000;
+
 /// Scaling of one signal.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Scale {
@@ -67,14 +72,22 @@ impl Scale {
                 non_finite: true,
             };
         }
-        let r = libm::roundf(value / self.factor);
-        if r > self.raw_max as f32 {
+        // `libm::roundf(q)` is `trunc(q + copysign(0.5 − ε/4, q))`: the same sum here, with
+        // the truncation done by the FPU's conversion to an integer (VCVT, toward zero,
+        // saturating) instead of a software `truncf`, and the range compared as integers — a
+        // truncation beyond i32 saturates to a value beyond the range, as the float did. Equal to
+        // the `roundf` form for every f32 (`rounding_equals_roundf_for_every_f32`, all 2³²
+        // inputs, every scale).
+        let q = value / self.factor;
+        let half = f32::from_bits(HALF_BELOW.to_bits() | (q.to_bits() & SIGN_BIT));
+        let r = (q + half) as i32;
+        if r > self.raw_max {
             Quantised {
                 raw: self.raw_max,
                 saturated: true,
                 non_finite: false,
             }
-        } else if r < self.raw_min as f32 {
+        } else if r < self.raw_min {
             Quantised {
                 raw: self.raw_min,
                 saturated: true,
@@ -82,7 +95,7 @@ impl Scale {
             }
         } else {
             Quantised {
-                raw: r as i32,
+                raw: r,
                 saturated: false,
                 non_finite: false,
             }
@@ -237,6 +250,75 @@ pub const TRUTH_VEL: Scale = Scale {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The quantisation as it was before the integer rounding: `libm::roundf` of the quotient,
+    /// compared in f32 with the range limits.
+    fn quantise_by_roundf(s: &Scale, value: f32) -> Quantised {
+        if !value.is_finite() {
+            return Quantised {
+                raw: s.invalid_raw(),
+                saturated: false,
+                non_finite: true,
+            };
+        }
+        let r = libm::roundf(value / s.factor);
+        let (raw, saturated) = if r > s.raw_max as f32 {
+            (s.raw_max, true)
+        } else if r < s.raw_min as f32 {
+            (s.raw_min, true)
+        } else {
+            (r as i32, false)
+        };
+        Quantised {
+            raw,
+            saturated,
+            non_finite: false,
+        }
+    }
+
+    const ALL: [Scale; 7] = [GAP, CURRENT, ACCEL, VOLTAGE, LQR_FORCE, TRUTH_DISP, TRUTH_VEL];
+
+    #[test]
+    fn rounding_equals_roundf_near_every_half_step_and_on_a_lattice_of_all_f32() {
+        for s in &ALL {
+            // Every f32 within 64 ulps of each half step and each step of the whole raw range
+            // (where the two roundings could part), and of the range limits.
+            let mut check = |v: f32| {
+                assert_eq!(s.quantise(v), quantise_by_roundf(s, v), "{s:?} at {v:e}");
+            };
+            let step = (s.raw_max - s.raw_min) as usize / 4096 + 1;
+            let limits = [s.raw_min - 2, s.raw_min, s.raw_max, s.raw_max + 2];
+            let grid = (s.raw_min..=s.raw_max).step_by(step).chain(limits);
+            for n in grid.chain(-40..40) {
+                for half in [0.0f32, 0.5] {
+                    let q = n as f32 + half;
+                    let v = q * s.factor;
+                    for d in -64i32..=64 {
+                        let b = (v.to_bits() as i32).wrapping_add(d) as u32;
+                        check(f32::from_bits(b));
+                        check(f32::from_bits(b) / s.factor * s.factor);
+                    }
+                }
+            }
+            // A lattice over all 2³² bit patterns (NaN, ±∞, subnormals, huge values included).
+            for i in 0..(1u32 << 22) {
+                check(f32::from_bits(i.wrapping_mul(1031) ^ (i << 10)));
+            }
+        }
+    }
+
+    /// Every f32, every scale (~40 s in release): `cargo test -p maglev-shared --release --lib
+    /// rounding_equals_roundf_for_every_f32 -- --ignored`.
+    #[test]
+    #[ignore = "exhaustive, 2^32 inputs per scale: run in release"]
+    fn rounding_equals_roundf_for_every_f32() {
+        for s in &ALL {
+            for b in 0..=u32::MAX {
+                let v = f32::from_bits(b);
+                assert_eq!(s.quantise(v), quantise_by_roundf(s, v), "{s:?} at {b:#010x}");
+            }
+        }
+    }
 
     #[test]
     fn bit_packing_is_intel_order_and_leaves_neighbours_alone() {
