@@ -28,6 +28,8 @@ pub mod scaling;
 pub use assembler::{AssembledCommand, CommandAssembler, LinkCounters, SensorAssembler};
 pub use frames::{DecodeError, Decoded, EncodeError, Encoded, FrameKind, Message, decode};
 
+use core::mem::MaybeUninit;
+
 use embedded_can::{ExtendedId, Frame, Id, StandardId};
 use heapless::Vec;
 
@@ -291,18 +293,25 @@ pub fn encode_command_with<F: Frame>(
 /// `embedded_can` receive path moves a frame by value inside a `Result`, which with a niche in
 /// the frame (the `Id` tag, a `bool`) would keep its error in the frame's first bytes and turn
 /// the move into a misaligned byte-wise copy; without one it is one aligned block copy.
-#[derive(Clone, Copy, PartialEq, Eq)]
+///
+/// Only the first `len` bytes of the buffer are ever written or read: building a frame does not
+/// clear the other 64 − len (a 64-byte clear per frame had been ~75 instructions of the MCU's
+/// control tick). Equality is over identifier, flags and [`Frame::data`].
+#[derive(Clone, Copy)]
 #[repr(C, align(4))]
 pub struct RawFrame {
-    data: [u8; 64],
+    /// The payload in its first `len` bytes (the rest is never read).
+    data: [MaybeUninit<u8>; 64],
     /// Raw identifier (11 or 29 bits, by `extended`).
     id_raw: u32,
     /// 1: extended (29-bit) identifier.
     extended: u8,
     /// 1: remote frame.
     remote: u8,
-    /// Payload length \[bytes\].
+    /// Payload length \[bytes\] (≤ 64; 0 for a remote frame, which carries no data).
     len: u8,
+    /// The DLC a remote frame requests (0 for a data frame).
+    remote_dlc: u8,
 }
 
 impl core::fmt::Debug for RawFrame {
@@ -311,10 +320,21 @@ impl core::fmt::Debug for RawFrame {
             .field("id", &self.id())
             .field("len", &self.len)
             .field("remote", &(self.remote != 0))
-            .field("data", &self.data)
+            .field("remote_dlc", &self.remote_dlc)
+            .field("data", &self.data())
             .finish()
     }
 }
+
+impl PartialEq for RawFrame {
+    fn eq(&self, other: &Self) -> bool {
+        (self.id_raw, self.extended, self.remote, self.remote_dlc)
+            == (other.id_raw, other.extended, other.remote, other.remote_dlc)
+            && self.data() == other.data()
+    }
+}
+
+impl Eq for RawFrame {}
 
 /// `(raw, extended)` of an identifier.
 #[inline]
@@ -339,14 +359,17 @@ impl Frame for RawFrame {
         if !frames::FD_LENGTHS.contains(&data.len()) {
             return None;
         }
-        let mut d = [0u8; 64];
-        d.get_mut(..data.len())?.copy_from_slice(data);
+        let mut d = [MaybeUninit::uninit(); 64];
+        for (slot, b) in d.iter_mut().zip(data) {
+            slot.write(*b);
+        }
         let (id_raw, extended) = id_parts(id.into());
         Some(Self {
             id_raw,
             extended,
             remote: 0,
             len: data.len() as u8,
+            remote_dlc: 0,
             data: d,
         })
     }
@@ -358,8 +381,9 @@ impl Frame for RawFrame {
             id_raw,
             extended,
             remote: 1,
-            len: dlc as u8,
-            data: [0; 64],
+            len: 0,
+            remote_dlc: dlc as u8,
+            data: [MaybeUninit::uninit(); 64],
         })
     }
 
@@ -386,18 +410,24 @@ impl Frame for RawFrame {
 
     /// The DLC code (0–15; for FD lengths > 8 the code, not the length).
     fn dlc(&self) -> usize {
+        if self.remote != 0 {
+            return usize::from(self.remote_dlc);
+        }
         frames::FD_LENGTHS
             .iter()
             .position(|&l| l == self.len as usize)
             .unwrap_or(0)
     }
 
+    /// The payload (empty for a remote frame: its `len` is 0). One slice of the frame's own
+    /// buffer whatever the frame, so a reader's loads need no choice of base pointer.
     #[inline]
     fn data(&self) -> &[u8] {
-        if self.remote != 0 {
-            &[]
-        } else {
-            self.data.get(..self.len as usize).unwrap_or(&[])
-        }
+        let n = usize::from(self.len).min(self.data.len());
+        let written = self.data.get(..n).unwrap_or(&[]);
+        // SAFETY: the first `len` bytes are initialised: `new` writes all `len` of them (`len`
+        // is `data.len()`, ≤ 64 by the DLC check), `new_remote` has `len` 0, and no method
+        // changes `len` or the buffer afterwards. `MaybeUninit<u8>` has the layout of `u8`.
+        unsafe { &*(core::ptr::from_ref(written) as *const [u8]) }
     }
 }

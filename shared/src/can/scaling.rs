@@ -283,7 +283,7 @@ mod tests {
         for s in &ALL {
             // Every f32 within 64 ulps of each half step and each step of the whole raw range
             // (where the two roundings could part), and of the range limits.
-            let mut check = |v: f32| {
+            let check = |v: f32| {
                 assert_eq!(s.quantise(v), quantise_by_roundf(s, v), "{s:?} at {v:e}");
             };
             let step = (s.raw_max - s.raw_min) as usize / 4096 + 1;
@@ -307,7 +307,7 @@ mod tests {
         }
     }
 
-    /// Every f32, every scale (~40 s in release): `cargo test -p maglev-shared --release --lib
+    /// Every f32, every scale (~5 min in the test profile, 2 cores loaded): `cargo test -p maglev-shared --lib
     /// rounding_equals_roundf_for_every_f32 -- --ignored`.
     #[test]
     #[ignore = "exhaustive, 2^32 inputs per scale: run in release"]
