@@ -877,13 +877,14 @@ fn i24_at(p: &[u8], i: usize) -> i32 {
 pub fn fd_sensor_magnets(p: &[u8], k: usize) -> impl Iterator<Item = (f32, f32)> + '_ {
     let blocks = p.get(FD_HEADER_LEN..).unwrap_or(&[]);
     blocks.chunks_exact(FD_SENSOR_BLOCK).take(k).map(|b| {
-        let (g, c) = match *b {
-            [b0, b1, b2, b3, b4] => (
-                u32::from_le_bytes([b0, b1, b2, b3]) & 0xF_FFFF,
-                (u32::from_le_bytes([b1, b2, b3, b4]) as i32) >> (FD_CURRENT_OFFSET - 8),
-            ),
-            _ => (0, 0),
+        let word = |i: usize| {
+            let w = b.get(i..).and_then(|r| r.first_chunk::<4>());
+            w.map_or(0, |w| u32::from_le_bytes(*w))
         };
+        let (g, c) = (
+            word(0) & 0xF_FFFF,
+            (word(1) as i32) >> (FD_CURRENT_OFFSET - 8),
+        );
         (
             scaling::GAP.physical(g as i32),
             scaling::CURRENT.physical(c),
