@@ -162,25 +162,29 @@ impl<C: Can, const LIVE_PARAMS: bool> CanNode<C, LIVE_PARAMS> {
     /// Service the bus: receive, step the controller on each completed tick, transmit.
     /// Returns the last command produced by this call.
     pub fn poll(&mut self) -> Option<CommandSample> {
-        self.poll_via(|can, assembler| can.receive().map(|frame| assembler.push(&frame)))
+        let sent = self.poll_via(|can, assembler| can.receive().map(|frame| assembler.push(&frame)));
+        if sent { self.last_command } else { None }
     }
 
     /// [`CanNode::poll`] on a driver that lends its received frames ([`CanInPlace`]): each
     /// frame is read where the driver holds it instead of being moved out of a `Result`
-    /// (the MCU image and the board; the same counters, order and commands).
-    pub fn poll_in_place(&mut self) -> Option<CommandSample>
+    /// (the MCU image and the board; the same counters, order and commands). Returns the last
+    /// command produced by this call, in place ([`CanNode::last_command`]).
+    pub fn poll_in_place(&mut self) -> Option<&CommandSample>
     where
         C: CanInPlace,
     {
-        self.poll_via(|can, assembler| can.receive_with(|frame| assembler.push(frame)))
+        let sent = self.poll_via(|can, assembler| can.receive_with(|frame| assembler.push(frame)));
+        if sent { self.last_command.as_ref() } else { None }
     }
 
-    /// The body of [`CanNode::poll`], receiving each frame into the assembler through `rx`.
+    /// The body of [`CanNode::poll`], receiving each frame into the assembler through `rx`;
+    /// whether a command was sent (it is `last_command`).
     #[inline(always)]
     fn poll_via(
         &mut self,
         mut rx: impl FnMut(&mut C, &mut SensorAssembler) -> nb::Result<(), C::Error>,
-    ) -> Option<CommandSample> {
+    ) -> bool {
         self.flush_tx();
         for _ in 0..RX_BUDGET {
             match rx(&mut self.can, &mut self.assembler) {
@@ -192,7 +196,7 @@ impl<C: Can, const LIVE_PARAMS: bool> CanNode<C, LIVE_PARAMS> {
                 }
             }
         }
-        let mut out = None;
+        let mut sent = false;
         // The sample is read in place from the assembler's queue (not copied out).
         while let Some(sample) = self.assembler.peek_ready() {
             inc(&mut self.stats.steps_complete);
@@ -204,10 +208,11 @@ impl<C: Can, const LIVE_PARAMS: bool> CanNode<C, LIVE_PARAMS> {
                 self.controller.step(sample)
             };
             self.assembler.drop_ready();
-            out = Some(self.send(cmd));
+            self.send(cmd);
+            sent = true;
         }
         self.flush_tx();
-        out
+        sent
     }
 
     /// The period's deadline: if no command was produced since the previous deadline, close
@@ -220,9 +225,9 @@ impl<C: Can, const LIVE_PARAMS: bool> CanNode<C, LIVE_PARAMS> {
             let sample = self.assembler.expire();
             inc(&mut self.stats.steps_deadline);
             let nothing_fresh = sample.status == sensor::LINK_DEGRADED;
-            let cmd = self.step(if nothing_fresh { None } else { Some(&sample) });
+            self.step(if nothing_fresh { None } else { Some(&sample) });
             self.flush_tx();
-            Some(cmd)
+            self.last_command
         };
         self.stepped_since_deadline = false;
         out
@@ -303,7 +308,7 @@ impl<C: Can, const LIVE_PARAMS: bool> CanNode<C, LIVE_PARAMS> {
         let _ = self.tx.push_back(f);
     }
 
-    fn step(&mut self, sample: Option<&SensorSample>) -> CommandSample {
+    fn step(&mut self, sample: Option<&SensorSample>) {
         if LIVE_PARAMS && let (Some(s), true) = (sample, self.staged.is_some()) {
             self.apply_staged(s.tick);
         }
@@ -311,19 +316,19 @@ impl<C: Can, const LIVE_PARAMS: bool> CanNode<C, LIVE_PARAMS> {
             Some(s) => self.controller.step(s),
             None => self.controller.step_missing(),
         };
-        self.send(cmd)
+        self.send(cmd);
     }
 
     /// Encode `cmd` and hand its frames to the driver: straight to `transmit` while nothing is
     /// queued before them (bus order is kept), else to the back of the transmit queue (oldest
-    /// dropped and counted when full).
-    fn send(&mut self, cmd: CommandSample) -> CommandSample {
+    /// dropped and counted when full). `cmd` becomes `last_command` and is encoded from there.
+    fn send(&mut self, cmd: CommandSample) {
         self.stepped_since_deadline = true;
-        self.last_command = Some(cmd);
+        let cmd = self.last_command.insert(cmd);
         let can = &mut self.can;
         let tx = &mut self.tx;
         let stats = &mut self.stats;
-        let sent = encode_command_with(&self.proto, &cmd, |f: C::Frame| {
+        let sent = encode_command_with(&self.proto, cmd, |f: C::Frame| {
             if tx.is_empty() {
                 match can.transmit(&f) {
                     Ok(replaced) => {
@@ -351,7 +356,6 @@ impl<C: Can, const LIVE_PARAMS: bool> CanNode<C, LIVE_PARAMS> {
         if let Err(EncodeError::FrameRejected { .. } | EncodeError::BadMagnet { .. }) = sent {
             inc(&mut self.stats.encode_errors);
         }
-        cmd
     }
 
     fn flush_tx(&mut self) {
