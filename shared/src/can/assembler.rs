@@ -20,7 +20,9 @@
 
 use heapless::Deque;
 
-use super::frames::{self, Direction, FdSensorHeader, FrameKind, Message, STATUS_ENCODE_SATURATED};
+use super::frames::{
+    self, Direction, FdSensorHeader, FrameKind, Message, STATUS_ENCODE_SATURATED, SimTruth,
+};
 use super::{BusMode, DecodeError, ProtocolConfig, decode};
 use crate::status::sensor;
 use crate::{CommandSample, MAX_MAGNETS, SensorSample};
@@ -295,12 +297,24 @@ impl SensorAssembler {
     pub fn push<F: Frame>(&mut self, frame: &F) {
         // On an FD bus the one frame of every tick is checked and read straight into `last`
         // (no decoded copy of it); the same checks, counters and order as the general path.
-        if self.cfg.mode == BusMode::Fd
-            && matches!(frame.id(), Id::Standard(s) if s.as_raw() == frames::ID_FD_SENSOR)
-            && !frame.is_remote_frame()
-        {
-            return self.push_fd_sensor(frame.data());
+        // So is the simulation truth frame where it is expected.
+        if let (Id::Standard(id), false) = (frame.id(), frame.is_remote_frame()) {
+            match id.as_raw() {
+                frames::ID_FD_SENSOR if self.cfg.mode == BusMode::Fd => {
+                    return self.push_fd_sensor(frame.data());
+                }
+                frames::ID_SIM_TRUTH if self.cfg.sim_truth => {
+                    return self.push_sim_truth(frame.data());
+                }
+                _ => {}
+            }
         }
+        self.push_decoded(frame);
+    }
+
+    /// Any frame but those [`SensorAssembler::push`] reads in place: decoded, then placed.
+    #[inline(never)]
+    fn push_decoded<F: Frame>(&mut self, frame: &F) {
         // Borrowed, not moved out of the `Result`: one copy of the decoded message less.
         let decoded = decode(frame);
         let d = match &decoded {
@@ -363,6 +377,28 @@ impl SensorAssembler {
             inc(&mut self.counters.saturated);
         }
         self.close_if_complete();
+    }
+
+    /// The simulation truth frame's payload `p` (expected on this bus): checked
+    /// ([`frames::check_fixed`]), placed in its tick and applied as [`Message::SimTruth`].
+    #[inline(always)]
+    fn push_sim_truth(&mut self, p: &[u8]) {
+        let id = frames::ID_SIM_TRUTH;
+        let counter = match frames::check_fixed(id, frames::LEN_SIM_TRUTH, p) {
+            Ok(c) => c,
+            Err(e) => return self.counters.count_error(e),
+        };
+        if self.admit(SLOT_TRUTH, counter) {
+            self.spill();
+            let t = SimTruth::decode(p);
+            // The Invalid marker (NaN) means "no truth this tick".
+            if t.disp_m.is_finite() && t.vel_mps.is_finite() {
+                self.last.truth_disp_m = t.disp_m;
+                self.last.truth_vel_mps = t.vel_mps;
+                self.fresh |= sensor::TRUTH_VALID;
+            }
+            self.close_if_complete();
+        }
     }
 
     /// Place a frame of `slot` with rolling counter `counter` in its tick (module doc): false if

@@ -567,7 +567,9 @@ impl SimTruth {
         finish(ID_SIM_TRUTH, &mut p, tick, t)
     }
 
-    fn decode(p: &[u8]) -> Self {
+    /// The values of a checked payload ([`check_fixed`]).
+    #[inline(always)]
+    pub fn decode(p: &[u8]) -> Self {
         Self {
             disp_m: get(p, BIT_TRUTH_DISP, &scaling::TRUTH_DISP),
             vel_mps: get(p, BIT_TRUTH_VEL, &scaling::TRUTH_VEL),
@@ -890,6 +892,33 @@ pub fn fd_sensor_magnets(p: &[u8], k: usize) -> impl Iterator<Item = (f32, f32)>
             scaling::CURRENT.physical(c),
         )
     })
+}
+
+/// A received payload of the fixed-length frame `id` (`len` bytes, e.g. [`ID_SIM_TRUTH`] /
+/// [`LEN_SIM_TRUTH`]) checked as [`decode`] checks it — the length, then the CRC, giving the
+/// same errors — without decoding it: its rolling counter.
+#[inline(always)]
+pub fn check_fixed(id: u16, len: usize, p: &[u8]) -> Result<u8, DecodeError> {
+    let bad_len = |expected| DecodeError::BadLength {
+        id,
+        len: p.len(),
+        expected,
+    };
+    if p.len() != len {
+        return Err(bad_len(len));
+    }
+    let (Some(&received), Some(&counter)) = (p.first(), p.get(1)) else {
+        return Err(bad_len(2));
+    };
+    let computed = frame_crc(id, p);
+    if computed != received {
+        return Err(DecodeError::BadCrc {
+            id,
+            received,
+            computed,
+        });
+    }
+    Ok(counter)
 }
 
 /// A received FD sensor payload checked as [`decode`] checks it — the minimum length, the CRC
