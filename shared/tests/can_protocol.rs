@@ -714,6 +714,82 @@ fn garbage_never_panics_and_every_frame_is_counted() {
     }
 }
 
+/// The FD bus's in-place paths (FD sensor and truth frames read without `decode`) count every
+/// frame as `decode` judges it: a frame `decode` rejects raises exactly its error's counter, a
+/// frame it accepts is placed (accepted, repeated or stale) or counted foreign / bad content.
+#[test]
+fn in_place_paths_count_each_frame_as_decode_judges_it() {
+    use maglev_shared::can::LinkCounters;
+    let mut seen = [0u32; 6];
+    let mut rng = Rng(0x5EED_F00D);
+    let cfg = ProtocolConfig::new(BusMode::Fd, 4, true, true).unwrap();
+    let mut sa = SensorAssembler::new(cfg);
+    let good = encode_s(&cfg, &sensor_sample(4, 3, &mut rng));
+    let tally = |c: &LinkCounters| {
+        [
+            c.bad_crc,
+            c.bad_length,
+            c.unknown_id,
+            c.bad_content,
+            c.foreign,
+            c.accepted + c.repeated + c.stale,
+        ]
+    };
+    for i in 0..60_000u32 {
+        let g = &good[(rng.next() % good.len() as u64) as usize];
+        // Mostly the bus's own identifiers; every fifth frame any id near the protocol's.
+        let id = if i % 5 == 4 {
+            0x0E0 + (rng.next() % 0x140) as u16
+        } else {
+            g.id_raw()
+        };
+        let mut d = [0u8; 64];
+        let len = match i % 4 {
+            0 => frames::FD_LENGTHS[(rng.next() % 16) as usize],
+            _ => g.data().len(),
+        };
+        for b in d.iter_mut().take(len) {
+            *b = rng.next() as u8;
+        }
+        if i % 4 == 1 {
+            d[..len].copy_from_slice(g.data());
+            d[1] = rng.next() as u8 % 8;
+            d[(rng.next() % len as u64) as usize] ^= (rng.next() % 2) as u8;
+        }
+        if i % 4 == 2 && len > frames::BYTE_FD_SENSOR_K {
+            d[frames::BYTE_FD_SENSOR_K] = (rng.next() % 10) as u8;
+        }
+        if i % 8 != 7 {
+            d[0] = maglev_shared::can::crc::frame_crc(id, &d[..len]);
+        }
+        let f = frame(id, &d[..len]);
+        let before = tally(sa.counters());
+        sa.push(&f);
+        let _ = sa.pop_ready();
+        let after = tally(sa.counters());
+        let slot = match decode(&f) {
+            Err(DecodeError::BadCrc { .. }) => 0,
+            Err(DecodeError::BadLength { .. }) => 1,
+            Err(DecodeError::UnknownId { .. }) => 2,
+            Err(DecodeError::BadContent { .. }) => 3,
+            Ok(m) if m.kind.direction() == frames::Direction::Command => 4,
+            Ok(m) => match m.message {
+                Message::FdSensor(s) if s.magnet_count != 4 => 3,
+                _ if matches!(m.kind, FrameKind::FdSensor | FrameKind::SimTruth) => 5,
+                _ => 2,
+            },
+        };
+        for (j, (b, a)) in before.iter().zip(after).enumerate() {
+            assert_eq!(a - b, u32::from(j == slot), "frame {i} ({f:?}): counter {j}");
+        }
+        seen[slot] += 1;
+    }
+    // Every verdict occurred.
+    for (j, n) in seen.iter().enumerate() {
+        assert!(*n > 30, "verdict {j} seen {n} times: {seen:?}");
+    }
+}
+
 trait IdRaw {
     fn id_raw(&self) -> u16;
 }
