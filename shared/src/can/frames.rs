@@ -357,6 +357,14 @@ fn get(buf: &[u8], bit: usize, s: &Scale) -> f32 {
     s.decode_from(buf, bit).unwrap_or(f32::NAN)
 }
 
+/// Physical value of the signed 24-bit signal `s` at the byte-aligned bit `bit` (the value
+/// [`get`] reads, by three byte reads instead of the general bit window).
+#[inline(always)]
+fn get_i24(buf: &[u8], bit: usize, s: &Scale) -> f32 {
+    debug_assert!(bit.is_multiple_of(8) && s.bits == 24 && s.signed);
+    s.physical(i24_at(buf, bit / 8))
+}
+
 #[inline]
 fn finish<F: Frame>(
     id: u16,
@@ -480,7 +488,7 @@ impl Accel {
     fn decode(p: &[u8]) -> Self {
         let flags = p.get(BYTE_ACCEL_FLAGS).copied().unwrap_or(0);
         Self {
-            accel_mps2: get(p, BIT_ACCEL, &scaling::ACCEL),
+            accel_mps2: get_i24(p, BIT_ACCEL, &scaling::ACCEL),
             valid: flags & FLAG_ACCEL_VALID != 0,
             flags,
         }
@@ -571,8 +579,8 @@ impl SimTruth {
     #[inline(always)]
     pub fn decode(p: &[u8]) -> Self {
         Self {
-            disp_m: get(p, BIT_TRUTH_DISP, &scaling::TRUTH_DISP),
-            vel_mps: get(p, BIT_TRUTH_VEL, &scaling::TRUTH_VEL),
+            disp_m: get_i24(p, BIT_TRUTH_DISP, &scaling::TRUTH_DISP),
+            vel_mps: get_i24(p, BIT_TRUTH_VEL, &scaling::TRUTH_VEL),
         }
     }
 }
@@ -615,7 +623,7 @@ impl CommandStatus {
 
     fn decode(p: &[u8]) -> Self {
         Self {
-            lqr_force_n: get(p, BIT_STATUS_FORCE, &scaling::LQR_FORCE),
+            lqr_force_n: get_i24(p, BIT_STATUS_FORCE, &scaling::LQR_FORCE),
             status: u16::from_le_bytes([
                 p.get(BYTE_STATUS_WORD).copied().unwrap_or(0),
                 p.get(BYTE_STATUS_WORD + 1).copied().unwrap_or(0),
@@ -847,7 +855,7 @@ impl FdSensorHeader {
     #[inline(always)]
     pub fn read(p: &[u8]) -> Self {
         Self {
-            accel_mps2: scaling::ACCEL.physical(i24_at(p, BIT_FD_ACCEL / 8)),
+            accel_mps2: get_i24(p, BIT_FD_ACCEL, &scaling::ACCEL),
             accel_flags: byte_at(p, BYTE_FD_ACCEL_FLAGS),
             saturated_mask: byte_at(p, BYTE_FD_SAT_MASK),
         }
@@ -1040,7 +1048,7 @@ impl FdCommand {
         let mut c = Self {
             magnet_count: k as u8,
             voltage_v: [0.0; MAX_MAGNETS],
-            lqr_force_n: get(p, BIT_FD_FORCE, &scaling::LQR_FORCE),
+            lqr_force_n: get_i24(p, BIT_FD_FORCE, &scaling::LQR_FORCE),
             status: u16::from_le_bytes([
                 p.get(BYTE_FD_STATUS).copied().unwrap_or(0),
                 p.get(BYTE_FD_STATUS + 1).copied().unwrap_or(0),
@@ -1214,6 +1222,32 @@ mod tests {
                     n += 1;
                 }
                 assert_eq!(n, k);
+            }
+        }
+    }
+
+    #[test]
+    fn byte_aligned_24_bit_reads_equal_the_generic_bit_extraction() {
+        // Every byte offset of the 24-bit signals read by `get_i24` (accelerations, truth, the
+        // LQR force), arbitrary bytes: the value `Scale::get` reads there, bit for bit.
+        let mut seed = 0x0BAD_5EED;
+        let scales = [
+            scaling::ACCEL,
+            scaling::TRUTH_DISP,
+            scaling::TRUTH_VEL,
+            scaling::LQR_FORCE,
+        ];
+        for round in 0..4000 {
+            let mut p = [0u8; 12];
+            bytes(&mut seed, &mut p);
+            if round % 5 == 0 {
+                p = [0, 0, 0, 0x80, 0, 0, 0x80, 0, 0, 0x80, 0, 0];
+            }
+            for byte in 0..=p.len() - 3 {
+                for s in &scales {
+                    let want = s.decode_from(&p, 8 * byte).unwrap();
+                    assert_eq!(get_i24(&p, 8 * byte, s).to_bits(), want.to_bits());
+                }
             }
         }
     }
