@@ -490,17 +490,19 @@ impl SensorAssembler {
             status |= sensor::LINK_DEGRADED;
             inc(&mut self.counters.ticks_degraded);
         }
-        if self.ready.len() + usize::from(self.last_ready) >= READY {
-            if self.ready.pop_front().is_none() {
-                self.last_ready = false;
+        // Nothing pending (the normal tick: the previous sample was taken) needs no queue work.
+        if self.last_ready || !self.ready.is_empty() {
+            if self.ready.len() + usize::from(self.last_ready) >= READY {
+                if self.ready.pop_front().is_none() {
+                    self.last_ready = false;
+                }
+                inc(&mut self.counters.overrun);
             }
-            inc(&mut self.counters.overrun);
+            self.spill();
         }
-        self.spill();
-        // `last` becomes the emitted sample (its tick, count and status fields are not
-        // otherwise used); nothing is copied until it has to be (`spill`).
+        // `last` becomes the emitted sample (its tick and status fields are not otherwise used;
+        // its magnet count is K from `new` on); nothing is copied until it has to be (`spill`).
         self.last.tick = self.tracker.tick;
-        self.last.magnet_count = self.cfg.k() as u32;
         self.last.status = status;
         self.last_ready = true;
     }
