@@ -75,10 +75,7 @@ pub trait CanInPlace: Can {
     /// behave as `self.receive().map(|frame| f(&frame))` (the default, for drivers that build
     /// the frame anyway).
     #[inline]
-    fn receive_with<R>(
-        &mut self,
-        f: impl FnOnce(&Self::Frame) -> R,
-    ) -> nb::Result<R, Self::Error> {
+    fn receive_with<R>(&mut self, f: impl FnOnce(&Self::Frame) -> R) -> nb::Result<R, Self::Error> {
         self.receive().map(|frame| f(&frame))
     }
 }
@@ -162,7 +159,8 @@ impl<C: Can, const LIVE_PARAMS: bool> CanNode<C, LIVE_PARAMS> {
     /// Service the bus: receive, step the controller on each completed tick, transmit.
     /// Returns the last command produced by this call.
     pub fn poll(&mut self) -> Option<CommandSample> {
-        let sent = self.poll_via(|can, assembler| can.receive().map(|frame| assembler.push(&frame)));
+        let sent =
+            self.poll_via(|can, assembler| can.receive().map(|frame| assembler.push(&frame)));
         if sent { self.last_command } else { None }
     }
 
@@ -175,7 +173,11 @@ impl<C: Can, const LIVE_PARAMS: bool> CanNode<C, LIVE_PARAMS> {
         C: CanInPlace,
     {
         let sent = self.poll_via(|can, assembler| can.receive_with(|frame| assembler.push(frame)));
-        if sent { self.last_command.as_ref() } else { None }
+        if sent {
+            self.last_command.as_ref()
+        } else {
+            None
+        }
     }
 
     /// The body of [`CanNode::poll`], receiving each frame into the assembler through `rx`;

@@ -289,10 +289,7 @@ where
 {
     /// As [`Can::receive`] above, with the tick-stream frame lent from the driver (a
     /// configuration frame is copied out to be answered).
-    fn receive_with<R>(
-        &mut self,
-        f: impl FnOnce(&C::Frame) -> R,
-    ) -> nb::Result<R, C::Error> {
+    fn receive_with<R>(&mut self, f: impl FnOnce(&C::Frame) -> R) -> nb::Result<R, C::Error> {
         self.service();
         let mut f = Some(f);
         for _ in 0..RECEIVE_BUDGET {

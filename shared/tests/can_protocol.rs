@@ -780,7 +780,11 @@ fn in_place_paths_count_each_frame_as_decode_judges_it() {
             },
         };
         for (j, (b, a)) in before.iter().zip(after).enumerate() {
-            assert_eq!(a - b, u32::from(j == slot), "frame {i} ({f:?}): counter {j}");
+            assert_eq!(
+                a - b,
+                u32::from(j == slot),
+                "frame {i} ({f:?}): counter {j}"
+            );
         }
         seen[slot] += 1;
     }

@@ -1207,7 +1207,11 @@ mod tests {
                 let p = &p[..len];
                 let h = FdSensorHeader::read(p);
                 let accel = scaling::ACCEL.decode_from(p, BIT_FD_ACCEL).unwrap();
-                assert_eq!(h.accel_mps2.to_bits(), accel.to_bits(), "k {k} round {round}");
+                assert_eq!(
+                    h.accel_mps2.to_bits(),
+                    accel.to_bits(),
+                    "k {k} round {round}"
+                );
                 assert_eq!(h.accel_flags, p[BYTE_FD_ACCEL_FLAGS]);
                 assert_eq!(h.saturated_mask, p[BYTE_FD_SAT_MASK]);
                 let mut n = 0;
@@ -1267,7 +1271,8 @@ mod tests {
                 if len > 0 && round % 4 != 3 {
                     p[0] = frame_crc(ID_FD_SENSOR, &p[..len]);
                 }
-                let Some(f) = crate::can::RawFrame::new(StandardId::new(ID_FD_SENSOR).unwrap(), &p[..len])
+                let Some(f) =
+                    crate::can::RawFrame::new(StandardId::new(ID_FD_SENSOR).unwrap(), &p[..len])
                 else {
                     continue;
                 };

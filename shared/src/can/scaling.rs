@@ -276,7 +276,9 @@ mod tests {
         }
     }
 
-    const ALL: [Scale; 7] = [GAP, CURRENT, ACCEL, VOLTAGE, LQR_FORCE, TRUTH_DISP, TRUTH_VEL];
+    const ALL: [Scale; 7] = [
+        GAP, CURRENT, ACCEL, VOLTAGE, LQR_FORCE, TRUTH_DISP, TRUTH_VEL,
+    ];
 
     #[test]
     fn rounding_equals_roundf_near_every_half_step_and_on_a_lattice_of_all_f32() {
@@ -307,15 +309,19 @@ mod tests {
         }
     }
 
-    /// Every f32, every scale (~5 min in the test profile, 2 cores loaded): `cargo test -p maglev-shared --lib
-    /// rounding_equals_roundf_for_every_f32 -- --ignored`.
+    /// Every f32, every scale (≈ 5 min in the test profile on 2 loaded cores):
+    /// `cargo test -p maglev-shared --lib rounding_equals_roundf_for_every_f32 -- --ignored`.
     #[test]
     #[ignore = "exhaustive, 2^32 inputs per scale: run in release"]
     fn rounding_equals_roundf_for_every_f32() {
         for s in &ALL {
             for b in 0..=u32::MAX {
                 let v = f32::from_bits(b);
-                assert_eq!(s.quantise(v), quantise_by_roundf(s, v), "{s:?} at {b:#010x}");
+                assert_eq!(
+                    s.quantise(v),
+                    quantise_by_roundf(s, v),
+                    "{s:?} at {b:#010x}"
+                );
             }
         }
     }
