@@ -34,9 +34,9 @@ source "$(dirname "$0")/env.sh"
 # 2319 / 2778 / 3651 — within these budgets too (the shipped default stays off).
 # Codec work of issue 10 item 5 (FD frames read in place, frames lent by the endpoint, no
 # software truncf, no 64-byte frame clear, byte-aligned signal reads; README.md "What was cut"):
-# tick 2253 / 2673 / 3467 -> 1620 / 1981 / 2666, step unchanged (688 / 882 / 1262). Tick budgets:
+# tick 2253 / 2673 / 3467 -> 1590 / 1951 / 2636, step unchanged (688 / 882 / 1262). Tick budgets:
 # measured + ~15 % for K = 2 and 8; K = 4 is the issue's goal, 2000 instructions.
-declare -A BUDGET=([2]=1860 [4]=2000 [8]=3070)
+declare -A BUDGET=([2]=1830 [4]=2000 [8]=3030)
 declare -A STEP_BUDGET=([2]=780 [4]=1000 [8]=1750)
 check=0; build=1
 for a in "$@"; do

@@ -139,6 +139,7 @@ impl TickTracker {
         }
     }
 
+    #[inline(always)]
     fn classify(&mut self, slot: usize, counter: u8) -> Verdict {
         let bit = 1u16 << (slot & 15);
         if !self.synced {
@@ -482,6 +483,7 @@ impl SensorAssembler {
         }
     }
 
+    #[inline]
     fn emit(&mut self) {
         let mut status = self.fresh;
         if self.tracker.complete() {
