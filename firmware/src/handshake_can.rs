@@ -372,6 +372,8 @@ mod tests {
         }
     }
 
+    impl CanInPlace for Mailboxes {}
+
     fn set_of(s: &Scenario) -> ConfigSet {
         let p = maglev_scenario::controller_params(&s.clone().validate().expect("valid scenario"));
         let proto = ProtocolConfig::new(BusMode::Fd, p.magnet_count, true, false).expect("K");
@@ -396,6 +398,59 @@ mod tests {
             }
         }
         init.outcome()
+    }
+
+    /// [`exchange`] with the adapter's frames read through `CanInPlace::receive_with` (the
+    /// board's path) instead of `receive`.
+    fn exchange_lent(plant: ConfigSet, adapter: &mut HandshakeCan<Mailboxes>) -> Outcome {
+        let mut init = Initiator::new(plant);
+        let req: RawFrame = init.request().expect("request");
+        adapter.inner_mut().rx.push_back(req);
+        for _ in 0..200 {
+            assert!(matches!(
+                adapter.receive_with(|f| *f),
+                Err(nb::Error::WouldBlock)
+            ));
+            for f in adapter.inner_mut().drain() {
+                for reply in init.on_frame(&f) {
+                    adapter.inner_mut().rx.push_back(reply);
+                }
+            }
+            if init.outcome() != Outcome::Pending {
+                return init.outcome();
+            }
+        }
+        init.outcome()
+    }
+
+    #[test]
+    fn frames_lent_in_place_pass_and_gate_as_received_ones() {
+        // The same plant sides (agreeing, then a mismatch, then agreeing again) against two
+        // adapters: one read by `receive`, one by `receive_with`; same outcomes, counters and
+        // frames passed.
+        let own = set_of(&Scenario::default());
+        let mut other = Scenario::default();
+        other.controller.kp += 1.0;
+        let mut by_value = HandshakeCan::new(Mailboxes::new(3), own);
+        let mut lent = HandshakeCan::new(Mailboxes::new(3), own);
+        for (i, plant) in [own, set_of(&other), own].into_iter().enumerate() {
+            for a in [&mut by_value, &mut lent] {
+                a.inner_mut().rx.push_back(sensor_frame());
+            }
+            // Only round 1 starts agreed (round 0's exchange agreed, round 1's does not).
+            let passed = by_value.receive().ok();
+            assert_eq!(lent.receive_with(|f| *f).ok(), passed, "round {i}");
+            assert_eq!(passed, (i == 1).then(sensor_frame), "round {i}");
+            assert_eq!(
+                exchange(plant, &mut by_value),
+                exchange_lent(plant, &mut lent)
+            );
+            assert_eq!(by_value.agreed(), lent.agreed(), "round {i}");
+            assert_eq!(by_value.stats(), lent.stats(), "round {i}");
+        }
+        assert!(lent.agreed());
+        lent.inner_mut().rx.push_back(sensor_frame());
+        assert_eq!(lent.receive_with(|f| *f).ok(), Some(sensor_frame()));
     }
 
     fn sensor_frame() -> RawFrame {
