@@ -20,11 +20,13 @@
 
 use heapless::Deque;
 
-use super::frames::{self, Direction, FrameKind, Message, STATUS_ENCODE_SATURATED};
+use super::frames::{
+    self, Direction, FdSensorHeader, FrameKind, Message, STATUS_ENCODE_SATURATED, SimTruth,
+};
 use super::{BusMode, DecodeError, ProtocolConfig, decode};
 use crate::status::sensor;
 use crate::{CommandSample, MAX_MAGNETS, SensorSample};
-use embedded_can::Frame;
+use embedded_can::{Frame, Id};
 
 /// Link statistics of one assembler (all counts since creation, wrapping).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -137,6 +139,7 @@ impl TickTracker {
         }
     }
 
+    #[inline(always)]
     fn classify(&mut self, slot: usize, counter: u8) -> Verdict {
         let bit = 1u16 << (slot & 15);
         if !self.synced {
@@ -293,6 +296,26 @@ impl SensorAssembler {
 
     /// Feed one received frame (any frame on the bus).
     pub fn push<F: Frame>(&mut self, frame: &F) {
+        // On an FD bus the one frame of every tick is checked and read straight into `last`
+        // (no decoded copy of it); the same checks, counters and order as the general path.
+        // So is the simulation truth frame where it is expected.
+        if let (Id::Standard(id), false) = (frame.id(), frame.is_remote_frame()) {
+            match id.as_raw() {
+                frames::ID_FD_SENSOR if self.cfg.mode == BusMode::Fd => {
+                    return self.push_fd_sensor(frame.data());
+                }
+                frames::ID_SIM_TRUTH if self.cfg.sim_truth => {
+                    return self.push_sim_truth(frame.data());
+                }
+                _ => {}
+            }
+        }
+        self.push_decoded(frame);
+    }
+
+    /// Any frame but those [`SensorAssembler::push`] reads in place: decoded, then placed.
+    #[inline(never)]
+    fn push_decoded<F: Frame>(&mut self, frame: &F) {
         // Borrowed, not moved out of the `Result`: one copy of the decoded message less.
         let decoded = decode(frame);
         let d = match &decoded {
@@ -310,22 +333,88 @@ impl SensorAssembler {
         let slot = match (self.cfg.mode, d.kind) {
             (BusMode::Classic, FrameKind::MagnetSensor(m)) if (m as usize) < k => m as usize,
             (BusMode::Classic, FrameKind::Accel) if self.cfg.accel_node => SLOT_ACCEL,
-            (BusMode::Fd, FrameKind::FdSensor) => SLOT_FD_SENSOR,
             (_, FrameKind::SimTruth) if self.cfg.sim_truth => SLOT_TRUTH,
+            // (BusMode::Fd, FrameKind::FdSensor) took the path above.
             _ => {
                 inc(&mut self.counters.unknown_id);
                 return;
             }
         };
-        if let Message::FdSensor(f) = &d.message
-            && f.magnet_count as usize != k
-        {
-            inc(&mut self.counters.bad_content);
+        if self.admit(slot, d.counter) {
+            self.apply(&d.message);
+            self.close_if_complete();
+        }
+    }
+
+    /// The FD sensor frame's payload `p` (FD bus): checked ([`frames::check_fd_sensor`]), placed
+    /// in its tick, and its header and magnets read into `last`.
+    #[inline(always)]
+    fn push_fd_sensor(&mut self, p: &[u8]) {
+        let (counter, k) = match frames::check_fd_sensor(p) {
+            Ok(v) => v,
+            Err(e) => return self.counters.count_error(e),
+        };
+        if k != self.cfg.k() {
+            return inc(&mut self.counters.bad_content);
+        }
+        if !self.admit(SLOT_FD_SENSOR, counter) {
             return;
         }
-        match self.tracker.classify(slot, d.counter) {
-            Verdict::Repeated => return inc(&mut self.counters.repeated),
-            Verdict::Stale => return inc(&mut self.counters.stale),
+        self.spill();
+        let s = &mut self.last;
+        let h = FdSensorHeader::read(p);
+        let dst = s.gap_m.iter_mut().zip(s.current_a.iter_mut());
+        for ((g, c), (fg, fc)) in dst.zip(frames::fd_sensor_magnets(p, k)) {
+            *g = fg;
+            *c = fc;
+        }
+        // k ≤ MAX_MAGNETS (checked): bits MAGNET_VALID_SHIFT .. + k.
+        self.fresh |= ((1u32 << k) - 1) << sensor::MAGNET_VALID_SHIFT;
+        if h.accel_flags & frames::FLAG_ACCEL_VALID != 0 {
+            s.accel_mps2 = h.accel_mps2;
+            self.fresh |= sensor::ACCEL_VALID;
+        }
+        if h.saturated_mask != 0 || h.accel_flags & frames::FLAG_ACCEL_SATURATED != 0 {
+            inc(&mut self.counters.saturated);
+        }
+        self.close_if_complete();
+    }
+
+    /// The simulation truth frame's payload `p` (expected on this bus): checked
+    /// ([`frames::check_fixed`]), placed in its tick and applied as [`Message::SimTruth`].
+    #[inline(always)]
+    fn push_sim_truth(&mut self, p: &[u8]) {
+        let id = frames::ID_SIM_TRUTH;
+        let counter = match frames::check_fixed(id, frames::LEN_SIM_TRUTH, p) {
+            Ok(c) => c,
+            Err(e) => return self.counters.count_error(e),
+        };
+        if self.admit(SLOT_TRUTH, counter) {
+            self.spill();
+            let t = SimTruth::decode(p);
+            // The Invalid marker (NaN) means "no truth this tick".
+            if t.disp_m.is_finite() && t.vel_mps.is_finite() {
+                self.last.truth_disp_m = t.disp_m;
+                self.last.truth_vel_mps = t.vel_mps;
+                self.fresh |= sensor::TRUTH_VALID;
+            }
+            self.close_if_complete();
+        }
+    }
+
+    /// Place a frame of `slot` with rolling counter `counter` in its tick (module doc): false if
+    /// it is repeated or stale (counted), else accepted (a tick ahead closes the open one first).
+    #[inline(always)]
+    fn admit(&mut self, slot: usize, counter: u8) -> bool {
+        match self.tracker.classify(slot, counter) {
+            Verdict::Repeated => {
+                inc(&mut self.counters.repeated);
+                return false;
+            }
+            Verdict::Stale => {
+                inc(&mut self.counters.stale);
+                return false;
+            }
             Verdict::Ahead(n) => {
                 if self.tracker.count_skip(&mut self.counters, n) {
                     self.emit();
@@ -337,7 +426,12 @@ impl SensorAssembler {
         }
         self.tracker.accept(slot);
         inc(&mut self.counters.accepted);
-        self.apply(&d.message);
+        true
+    }
+
+    /// Emit the open tick if all its frames are in, and move on.
+    #[inline(always)]
+    fn close_if_complete(&mut self) {
         if self.tracker.complete() {
             self.emit();
             self.tracker.advance(1);
@@ -384,27 +478,12 @@ impl SensorAssembler {
                 s.truth_vel_mps = t.vel_mps;
                 self.fresh |= sensor::TRUTH_VALID;
             }
-            Message::FdSensor(f) => {
-                let k = (f.magnet_count as usize).min(MAX_MAGNETS);
-                let dst = s.gap_m.iter_mut().zip(s.current_a.iter_mut());
-                let src = f.gap_m.iter().zip(f.current_a.iter());
-                for (i, ((g, c), (fg, fc))) in dst.zip(src).enumerate().take(k) {
-                    *g = *fg;
-                    *c = *fc;
-                    self.fresh |= 1 << (sensor::MAGNET_VALID_SHIFT + i as u32);
-                }
-                if f.accel_valid {
-                    s.accel_mps2 = f.accel_mps2;
-                    self.fresh |= sensor::ACCEL_VALID;
-                }
-                if f.saturated_mask != 0 || f.accel_flags & frames::FLAG_ACCEL_SATURATED != 0 {
-                    inc(&mut self.counters.saturated);
-                }
-            }
+            // An FD sensor frame is read in place (`push_fd_sensor`).
             _ => {}
         }
     }
 
+    #[inline]
     fn emit(&mut self) {
         let mut status = self.fresh;
         if self.tracker.complete() {
@@ -413,17 +492,19 @@ impl SensorAssembler {
             status |= sensor::LINK_DEGRADED;
             inc(&mut self.counters.ticks_degraded);
         }
-        if self.ready.len() + usize::from(self.last_ready) >= READY {
-            if self.ready.pop_front().is_none() {
-                self.last_ready = false;
+        // Nothing pending (the normal tick: the previous sample was taken) needs no queue work.
+        if self.last_ready || !self.ready.is_empty() {
+            if self.ready.len() + usize::from(self.last_ready) >= READY {
+                if self.ready.pop_front().is_none() {
+                    self.last_ready = false;
+                }
+                inc(&mut self.counters.overrun);
             }
-            inc(&mut self.counters.overrun);
+            self.spill();
         }
-        self.spill();
-        // `last` becomes the emitted sample (its tick, count and status fields are not
-        // otherwise used); nothing is copied until it has to be (`spill`).
+        // `last` becomes the emitted sample (its tick and status fields are not otherwise used;
+        // its magnet count is K from `new` on); nothing is copied until it has to be (`spill`).
         self.last.tick = self.tracker.tick;
-        self.last.magnet_count = self.cfg.k() as u32;
         self.last.status = status;
         self.last_ready = true;
     }
