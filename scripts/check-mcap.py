@@ -117,7 +117,8 @@ def main():
             k = len(s["gap_m"])
             ok = w[1] == tick and w[2] == k and w[3] == s["status"] and \
                 all(same_f32(s["gap_m"][i], w[4 + i]) and same_f32(s["current_a"][i], w[4 + K_MAX + i])
-                    for i in range(k)) and same_f32(s["accel_mps2"], w[4 + 2 * K_MAX])
+                    for i in range(k)) and same_f32(s["accel_mps2"], w[4 + 2 * K_MAX]) and \
+                same_f32(s["accel_front_mps2"], w[4 + 2 * K_MAX + 3])
             t.check(ok, f"/sensor_raw tick {tick} is not the bits of /sensor")
         c, w = d.get("c"), d.get("/command_raw")
         if c and w:

@@ -118,6 +118,9 @@ pub struct Diagnostics {
     pub truth_missing: u32,
     /// Ticks whose accelerometer reading was missing or implausible.
     pub accel_missing: u32,
+    /// Gap-law ticks without a usable front accelerometer reading: the pitch mode ran on the
+    /// force model (`command::PITCH_FORCE_MODEL`).
+    pub accel_front_missing: u32,
     /// Entries into the safe ramp.
     pub ramps: u32,
     /// Recoveries from the safe ramp.
@@ -400,6 +403,9 @@ impl Controller {
         if s.status & sensor::ACCEL_VALID != 0 && !s.accel_mps2.is_finite() {
             faults |= command::FAULT_NON_FINITE;
         }
+        if s.status & sensor::ACCEL_FRONT_VALID != 0 && !s.accel_front_mps2.is_finite() {
+            faults |= command::FAULT_NON_FINITE;
+        }
         if self.ideal_state
             && s.status & sensor::TRUTH_VALID != 0
             && !(s.truth_disp_m.is_finite() && s.truth_vel_mps.is_finite())
@@ -495,6 +501,7 @@ impl Controller {
             (est.disp_m, est.vel_mps)
         };
         let mut limited = false;
+        let mut pitch_status = 0u32;
         if self.gap_law {
             // After a bridged hold u⁻ is still the command the held output came from.
             if !started {
@@ -506,6 +513,11 @@ impl Controller {
             } else {
                 None
             };
+            let pitch = self.pitch_accel(s, accel_ok);
+            if pitch.is_none() {
+                pitch_status = command::PITCH_FORCE_MODEL;
+                self.diag.accel_front_missing = self.diag.accel_front_missing.saturating_add(1);
+            }
             limited = self
                 .gap
                 .step(
@@ -513,6 +525,7 @@ impl Controller {
                     &s.current_a,
                     [disp, vel],
                     accel,
+                    pitch,
                     &mut out.voltage_v,
                 )
                 .limited;
@@ -537,7 +550,7 @@ impl Controller {
         }
         let (force, force_lim) = self.lqr.force(disp, vel);
         out.lqr_force_n = force;
-        out.status = command::ACTIVE | self.accel.status();
+        out.status = command::ACTIVE | self.accel.status() | pitch_status;
         if limited {
             out.status |= command::VOLTAGE_LIMITED;
             self.diag.voltage_limited = self.diag.voltage_limited.saturating_add(1);
@@ -572,6 +585,19 @@ impl Controller {
             *hold = clampf(r * *i, self.pid.voltage_min_v, self.pid.voltage_max_v);
         }
         self.join_left = JOIN_BLEND_TICKS;
+    }
+
+    /// The measured pitch acceleration a_p,m = (a_front − a_mid)/d_1 [rad/s²] (`gap_law` module
+    /// docs, item 5b), if both readings are usable: the front one valid and in range, the
+    /// midpoint one admitted this tick (`accel_ok`), and the layout has a lever arm.
+    #[inline]
+    fn pitch_accel(&self, s: &SensorSample, accel_ok: bool) -> Option<f32> {
+        let inv_d = self.gap.inv_front_lever_m();
+        let ok = accel_ok
+            && inv_d != 0.0
+            && s.status & sensor::ACCEL_FRONT_VALID != 0
+            && s.accel_front_mps2.abs() <= crate::estimator::ACCEL_PLAUSIBLE_MPS2;
+        ok.then(|| (s.accel_front_mps2 - s.accel_mps2) * inv_d)
     }
 
     /// While the accelerometer is rejected: what a sound one would read if the frozen force

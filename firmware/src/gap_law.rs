@@ -40,6 +40,23 @@
 //!    deflection, and the integral (f_i ≈ 0.3 Hz) is too slow: contact in ~0.15 s. The ∫e still
 //!    removes what δ̂ leaves (an accelerometer bias b̂ has not learnt yet).
 //!
+//! 5b. **Pitch force observer** (the same on Eq. 1's pitch row, I_vT θ̈_v = Σ d_k G_k + external
+//!    moments), from the **front accelerometer** at the leading magnet's position d_1 (the first
+//!    entry of `magnet_positions_m`, reading ü_v + d_1 θ̈_v): the measured pitch acceleration
+//!    a_p,m = (a_front − a_mid)/d_1, less the pitch estimator's bias b̂_p, minus the one the
+//!    measured forces give, δ_p = (a_p,m − b̂_p) − Σ d_k G_k / I_vT, low-passed at the same
+//!    `gap_force_observer_hz`. The pitch modal acceleration state becomes Σ d_k G_k / I_vT + δ̂_p
+//!    and the moment feed-forward M = I_vT (u_p − δ̂_p). A gap sensor offset on an end magnet
+//!    makes that magnet's force larger than the measured forces say (the flux loop regulates
+//!    i/h with the offset h): an unseen moment, which δ̂_p learns (issue 10, fourth session of
+//!    `docs/gap-law-measurements.md`).
+//!
+//!    Without a front reading (`ACCEL_FRONT_VALID` clear, out of range, the midpoint reading
+//!    missing or rejected by [`crate::accel_guard`], K = 1 or d_1 = 0) the pitch mode runs as
+//!    it did before the front accelerometer: its estimator takes the force model Σ d_k G_k / I_vT
+//!    + δ̂_p with δ̂_p held (0 if there never was a front reading: then bit for bit the law
+//!    without it); the fallback is counted in `Diagnostics::accel_front_missing`.
+//!
 //! 6. **Rail preview** ([`crate::preview`]): the leading magnet records the rail height under it
 //!    (ẑ = û_v + d_1 θ̂ − (h_1 − h0)); every magnet behind it regulates its gap against the rail
 //!    it will meet τ_p later, z(x_k + v τ_p), τ_p ≈ k_vel/k_gap (the modal loop's rail-tracking
@@ -51,9 +68,13 @@
 //! ([`crate::controller`]).
 //!
 //! The absolute velocities come from estimators, not the plant: heave from the accelerometer and
-//! e_h ([`crate::estimator`]); pitch from the same filter with y = e_p and the "accelerometer"
-//! Σ d_k G_k / I_vT computed from the measured currents and gaps (its bias state absorbs the
-//! unknown steady aerodynamic moment; below the estimator bandwidth the gap slope wins).
+//! e_h ([`crate::estimator`]); pitch from the same filter with y = e_p and the measured pitch
+//! acceleration a_p,m of the two accelerometers (item 5b; its bias state absorbs their
+//! differential bias; below the estimator bandwidth the gap slope wins). Without the front
+//! accelerometer the pitch filter's "accelerometer" is Σ d_k G_k / I_vT from the measured
+//! currents and gaps, which a force-model error (an offset gap sensor) biases: the skyhook
+//! k_vel v̂_p then pushed the car the way the disturbance did (the end-magnet offset reached
+//! contact).
 
 use maglev_shared::MAX_MAGNETS;
 use maglev_shared::params::ControllerParams;
@@ -117,6 +138,10 @@ pub struct GapLaw {
     observer_gain: f32,
     /// Force observer state δ̂ [m/s²].
     deficit_mps2: f32,
+    /// Pitch force observer state δ̂_p [rad/s²] (module docs, item 5b).
+    pitch_deficit_radps2: f32,
+    /// 1/d_1, the front accelerometer's lever arm (0: no pitch measurement, item 5b) [1/m].
+    inv_front_m: f32,
     /// a_F of the last tick (`force_accel_mps2`).
     accel_forces_mps2: f32,
     /// The leading magnet's rail record (module docs, item 6).
@@ -131,6 +156,7 @@ impl GapLaw {
         self.modes = old.modes;
         self.pitch.carry_state_from(&old.pitch);
         self.deficit_mps2 = old.deficit_mps2;
+        self.pitch_deficit_radps2 = old.pitch_deficit_radps2;
         self.preview.carry_state_from(&old.preview);
     }
 
@@ -195,6 +221,12 @@ impl GapLaw {
             modes: [ModeState::default(); 2],
             observer_gain: observer_gain(p.gap_force_observer_hz, period_s),
             deficit_mps2: 0.0,
+            pitch_deficit_radps2: 0.0,
+            inv_front_m: if k >= 2 && positions[0].abs() > 1.0e-3 {
+                1.0 / positions[0]
+            } else {
+                0.0
+            },
             accel_forces_mps2: 0.0,
             preview: RailPreview::new(
                 &positions,
@@ -210,6 +242,18 @@ impl GapLaw {
     /// acceleration minus the one the measured forces give for the design mass M0.
     pub fn force_deficit_mps2(&self) -> f32 {
         self.deficit_mps2
+    }
+
+    /// The pitch force observer's estimate δ̂_p [rad/s²] (module docs, item 5b): the car's
+    /// pitch acceleration from the two accelerometers minus the one the measured forces give.
+    pub fn pitch_deficit_radps2(&self) -> f32 {
+        self.pitch_deficit_radps2
+    }
+
+    /// 1/d_1 [1/m], the front accelerometer's lever arm; 0 when the layout gives no pitch
+    /// measurement (K = 1 or d_1 = 0; module docs, item 5b).
+    pub fn inv_front_lever_m(&self) -> f32 {
+        self.inv_front_m
     }
 
     /// Set the force observer's δ̂ [m/s²] (kept within ± the heave command limit; a non-finite
@@ -253,7 +297,9 @@ impl GapLaw {
     /// One tick: gaps `gap_m` and currents `current_a` (first K finite and plausible, checked
     /// by the caller), estimated heave `heave_disp_m` and absolute heave velocity
     /// `heave_vel_mps`, the accelerometer reading less its estimated bias `accel_mps2` (None:
-    /// missing, the force observer holds); writes the voltages.
+    /// missing, the force observer holds), the measured pitch acceleration of the two
+    /// accelerometers a_p,m = (a_front − a_mid)/d_1 `pitch_accel_radps2` (None: no front reading,
+    /// the pitch mode falls back to the force model, module docs item 5b); writes the voltages.
     #[inline]
     pub fn step(
         &mut self,
@@ -261,6 +307,7 @@ impl GapLaw {
         current_a: &[f32; MAX_MAGNETS],
         [heave_disp_m, heave_vel_mps]: [f32; 2],
         accel_mps2: Option<f32>,
+        pitch_accel_radps2: Option<f32>,
         voltage_v: &mut [f32; MAX_MAGNETS],
     ) -> GapLawOutput {
         let mut gamma = [0.0f32; MAX_MAGNETS];
@@ -282,8 +329,8 @@ impl GapLaw {
             force += f;
             moment += d * f;
         }
-        let acc_p = moment * self.inv_inertia;
-        self.pitch.update_measured(e_p, Some(acc_p));
+        let acc_p_forces = moment * self.inv_inertia;
+        let acc_p = self.observe_pitch(e_p, acc_p_forces, pitch_accel_radps2);
         let [e_h, e_p] = if self.preview.active() {
             self.previewed_errors(gap_m, [e_h, e_p], heave_disp_m)
         } else {
@@ -298,7 +345,7 @@ impl GapLaw {
         let vel_p = self.pitch.estimate().vel_mps;
         let (u_p, lim_p) = self.mode_command(&pitch, e_p, vel_p, acc_p, self.limit[1]);
         let f_total = self.total_mass_kg * (GRAVITY_MPS2 + u_h - deficit);
-        let m_total = self.pitch_inertia * u_p;
+        let m_total = self.pitch_inertia * (u_p - self.pitch_deficit_radps2);
         let mut saturated = 0usize;
         for (((v, g), i), (af, bm)) in voltage_v
             .iter_mut()
@@ -384,6 +431,35 @@ impl GapLaw {
             }
         }
         self.deficit_mps2
+    }
+
+    /// The pitch estimator's tick and the pitch force observer δ̂_p (module docs, item 5b) on the
+    /// pitch gap error `e_p`, the force model's pitch acceleration `acc_forces_radps2` and the
+    /// measured one (None: fall back to the force model, δ̂_p held); returns the pitch modal
+    /// acceleration state a_p = Σ d_k G_k / I_vT + δ̂_p.
+    #[inline]
+    fn observe_pitch(
+        &mut self,
+        e_p: f32,
+        acc_forces_radps2: f32,
+        measured_radps2: Option<f32>,
+    ) -> f32 {
+        match measured_radps2 {
+            Some(a) => {
+                self.pitch.update_measured(e_p, Some(a));
+                let a = a - self.pitch.estimate().accel_bias_mps2;
+                let d = self.pitch_deficit_radps2;
+                let next = d + self.observer_gain * (a - acc_forces_radps2 - d);
+                if next.is_finite() {
+                    self.pitch_deficit_radps2 = clampf(next, -self.limit[1], self.limit[1]);
+                }
+            }
+            None => {
+                let a = acc_forces_radps2 + self.pitch_deficit_radps2;
+                self.pitch.update_measured(e_p, Some(a));
+            }
+        }
+        acc_forces_radps2 + self.pitch_deficit_radps2
     }
 
     /// u = −(k_int ∫e + k_gap e + k_vel v + k_acc a + k_prev u⁻) clamped to ±`limit`; returns

@@ -59,7 +59,7 @@ fn header(out: &mut String, k: usize) {
     let amps: Vec<String> = (0..k).map(|i| format!("Amp{i}")).collect();
     let _ = writeln!(
         out,
-        "BU_: Controller {} AccelNode MagnetUnit LqrActuator PlantSim\n",
+        "BU_: Controller {} AccelNode AccelFrontNode MagnetUnit LqrActuator PlantSim\n",
         amps.join(" ")
     );
 }
@@ -84,6 +84,7 @@ fn node(n: Node) -> String {
         Node::Controller => "Controller".into(),
         Node::Amp(k) => format!("Amp{k}"),
         Node::AccelNode => "AccelNode".into(),
+        Node::AccelFrontNode => "AccelFrontNode".into(),
         Node::MagnetUnit => "MagnetUnit".into(),
         Node::LqrActuator => "LqrActuator".into(),
         Node::PlantSim => "PlantSim".into(),

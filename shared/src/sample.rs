@@ -8,7 +8,7 @@
 pub const MAX_MAGNETS: usize = 8;
 
 /// Layout version of [`SensorSample`] and [`CommandSample`]; bump on any change.
-pub const SAMPLE_VERSION: u32 = 1;
+pub const SAMPLE_VERSION: u32 = 2;
 
 /// What the plant (or the magnet amplifiers and the accelerometer node) measured at one tick.
 #[repr(C)]
@@ -34,8 +34,10 @@ pub struct SensorSample {
     pub truth_disp_m: f32,
     /// Plant truth: car midpoint vertical velocity du_v/dt [m/s]; see `truth_disp_m`.
     pub truth_vel_mps: f32,
-    /// Reserved, zero.
-    pub reserved: f32,
+    /// Car-body vertical acceleration at the leading magnet's position d_1 (the first entry of
+    /// the magnet positions) from the front accelerometer [m/s²]: ü_v + d_1 θ̈_v (positive up,
+    /// gravity removed); valid only when [`crate::status::sensor::ACCEL_FRONT_VALID`] is set.
+    pub accel_front_mps2: f32,
 }
 
 /// What the controller commands for one tick: held by the amplifiers until the next command.
@@ -71,7 +73,7 @@ impl SensorSample {
             accel_mps2: 0.0,
             truth_disp_m: 0.0,
             truth_vel_mps: 0.0,
-            reserved: 0.0,
+            accel_front_mps2: 0.0,
         }
     }
 }

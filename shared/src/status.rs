@@ -10,6 +10,9 @@ pub mod sensor {
     /// Set by a CAN receiver when at least one frame of this tick was missing or rejected
     /// (the affected values are the last good ones).
     pub const LINK_DEGRADED: u32 = 1 << 2;
+    /// `accel_front_mps2` holds a fresh reading of the front accelerometer (at the leading
+    /// magnet, d_1); without it the gap law's pitch mode falls back to the force model.
+    pub const ACCEL_FRONT_VALID: u32 = 1 << 3;
     /// Bit `MAGNET_VALID_SHIFT + k` set: magnet k's gap and current are fresh this tick.
     pub const MAGNET_VALID_SHIFT: u32 = 8;
     /// Mask of all per-magnet valid bits.
@@ -49,6 +52,13 @@ pub mod command {
     /// again. A degraded sensor, not a fault of the tick: the law keeps running on gaps and
     /// currents, so it is neither in [`ANY_FAULT`] nor a [`TRIP`]. Carried on the wire (bit 12).
     pub const ACCEL_REJECTED: u32 = 1 << 12;
+    /// The gap law's pitch mode ran on the force model this tick: no usable front accelerometer
+    /// reading (`sensor::ACCEL_FRONT_VALID` clear, out of range, or the midpoint reading missing
+    /// or rejected), so the pitch estimator took Σ d_k G_k / I_vT + δ̂_p and the pitch force
+    /// observer δ̂_p held (`maglev_firmware::gap_law`, module docs item 5b). A degraded sensor,
+    /// like [`ACCEL_REJECTED`]: neither in [`ANY_FAULT`] nor a [`TRIP`]. Never set by the paper
+    /// law. Carried on the wire (bit 13).
+    pub const PITCH_FORCE_MODEL: u32 = 1 << 13;
     /// Any fault bit.
     pub const ANY_FAULT: u32 = FAULT_GAP_IMPLAUSIBLE
         | FAULT_CURRENT_IMPLAUSIBLE

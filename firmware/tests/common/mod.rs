@@ -122,9 +122,14 @@ impl Plant {
             s.current_a[k] = (self.gamma[k] * h) as f32;
         }
         s.accel_mps2 = self.accel(self.u, &self.gamma) as f32;
+        // Heave only (θ̈ = 0): the front accelerometer reads what the midpoint one does.
+        s.accel_front_mps2 = s.accel_mps2;
         s.truth_disp_m = self.u as f32;
         s.truth_vel_mps = self.v as f32;
-        s.status = sensor::TRUTH_VALID | sensor::ACCEL_VALID | sensor::MAGNET_VALID_MASK;
+        s.status = sensor::TRUTH_VALID
+            | sensor::ACCEL_VALID
+            | sensor::ACCEL_FRONT_VALID
+            | sensor::MAGNET_VALID_MASK;
         s
     }
 

@@ -238,7 +238,8 @@ impl Plant {
     }
 
     /// What the sensors read now: gaps, currents i_k = γ_k h_k, the midpoint accelerometer
-    /// (ü_v, gravity removed) and the truth state (`TRUTH_VALID`).
+    /// (ü_v, gravity removed), the front one at the leading magnet d_1 (ü_v + d_1 θ̈_v, Eq. 1's
+    /// rigid body) and the truth state (`TRUTH_VALID`).
     pub fn sense(&self) -> SensorSample {
         let k = self.p.k;
         let mut s = SensorSample::zeroed(k as u32);
@@ -247,11 +248,17 @@ impl Plant {
             s.gap_m[i] = self.state.gap_m[i] as f32;
             s.current_a[i] = (self.state.gamma_apm[i] * self.state.gap_m[i]) as f32;
         }
-        s.accel_mps2 = self.state.car.ddu_mps2 as f32;
+        let car = &self.state.car;
+        s.accel_mps2 = car.ddu_mps2 as f32;
+        let d_front = self.p.geo.d.first().copied().unwrap_or(0.0);
+        s.accel_front_mps2 = (car.ddu_mps2 + d_front * car.ddtheta_radps2) as f32;
         s.truth_disp_m = self.state.car.u_m as f32;
         s.truth_vel_mps = self.state.car.du_mps as f32;
         let valid = ((1u32 << k) - 1) << sensor::MAGNET_VALID_SHIFT;
-        s.status = sensor::TRUTH_VALID | sensor::ACCEL_VALID | (valid & sensor::MAGNET_VALID_MASK);
+        s.status = sensor::TRUTH_VALID
+            | sensor::ACCEL_VALID
+            | sensor::ACCEL_FRONT_VALID
+            | (valid & sensor::MAGNET_VALID_MASK);
         self.sensor_noise.corrupt(&mut s);
         s
     }

@@ -14,25 +14,25 @@ use rand_chacha::ChaCha8Rng;
 
 /// Mixed into the scenario seed so the noise is independent of the irregularity and wind.
 const SEED_SALT: u64 = 0x5e_450a_7e_d00d;
+/// The front accelerometer's own salt: its noise comes from a separate key, so adding it left
+/// every other channel's noise of a seeded run as it was.
+const FRONT_SEED_SALT: u64 = 0xf4_0a7e_acce_1e00;
 
 /// The noise model of one run.
 #[derive(Clone, Debug)]
 pub struct SensorNoise {
     cfg: SensorsConfig,
     key: [u8; 32],
+    front_key: [u8; 32],
 }
 
 impl SensorNoise {
     /// The noise of `cfg`, seeded by `seed`.
     pub fn new(cfg: &SensorsConfig, seed: u64) -> Self {
-        let mut key = [0u8; 32];
-        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ SEED_SALT);
-        for b in key.iter_mut() {
-            *b = rng.random::<u8>();
-        }
         Self {
             cfg: cfg.clone(),
-            key,
+            key: derive_key(seed ^ SEED_SALT),
+            front_key: derive_key(seed ^ FRONT_SEED_SALT),
         }
     }
 
@@ -43,10 +43,11 @@ impl SensorNoise {
             && c.current_noise_a == 0.0
             && c.accel_noise_mps2 == 0.0
             && c.accel_bias_mps2 == 0.0
+            && c.accel_front_bias_mps2 == 0.0
     }
 
     /// Add this tick's noise (and the bias) to the measured channels of `s` (gaps, currents,
-    /// accelerometer); the truth fields are left alone.
+    /// both accelerometers); the truth fields are left alone.
     pub fn corrupt(&self, s: &mut SensorSample) {
         if self.is_ideal() {
             return;
@@ -60,7 +61,21 @@ impl SensorNoise {
             s.current_a[i] += (c.current_noise_a * gaussian(&mut rng)) as f32;
         }
         s.accel_mps2 += (c.accel_bias_mps2 + c.accel_noise_mps2 * gaussian(&mut rng)) as f32;
+        let mut front = ChaCha8Rng::from_seed(self.front_key);
+        front.set_stream(u64::from(s.tick));
+        s.accel_front_mps2 +=
+            (c.accel_front_bias_mps2 + c.accel_noise_mps2 * gaussian(&mut front)) as f32;
     }
+}
+
+/// A ChaCha8 key drawn from `seed`.
+fn derive_key(seed: u64) -> [u8; 32] {
+    let mut key = [0u8; 32];
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    for b in key.iter_mut() {
+        *b = rng.random::<u8>();
+    }
+    key
 }
 
 /// A standard normal draw (Box–Muller).

@@ -38,8 +38,11 @@ section! {
         current_noise_a: f64 = 0.0, unit "A RMS", closed(0.0, 10.0);
         /// RMS of white noise on the accelerometer [m/s²] (e.g. 0.05).
         accel_noise_mps2: f64 = 0.0, unit "m/s² RMS", closed(0.0, 10.0);
-        /// Constant accelerometer bias [m/s²].
+        /// Constant accelerometer bias [m/s²] (the midpoint accelerometer).
         accel_bias_mps2: f64 = 0.0, unit "m/s²", closed(-10.0, 10.0);
+        /// Constant bias of the front accelerometer (at the leading magnet) [m/s²]; its noise
+        /// has the RMS `accel_noise_mps2`, drawn from its own stream.
+        accel_front_bias_mps2: f64 = 0.0, unit "m/s²", closed(-10.0, 10.0);
     }
 }
 

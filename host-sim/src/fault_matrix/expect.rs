@@ -165,6 +165,7 @@ pub fn bit_names(mask: u32) -> String {
         (command::VOLTAGE_LIMITED, "VOLTAGE_LIMITED"),
         (command::FORCE_LIMITED, "FORCE_LIMITED"),
         (command::ACCEL_REJECTED, "ACCEL_REJECTED"),
+        (command::PITCH_FORCE_MODEL, "PITCH_FORCE_MODEL"),
     ];
     let names: Vec<&str> = NAMES
         .iter()

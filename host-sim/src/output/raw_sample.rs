@@ -36,7 +36,7 @@ pub fn sensor_words(s: &SensorSample) -> [u32; SENSOR_WORDS] {
         s.accel_mps2.to_bits(),
         s.truth_disp_m.to_bits(),
         s.truth_vel_mps.to_bits(),
-        s.reserved.to_bits(),
+        s.accel_front_mps2.to_bits(),
     ]);
     w
 }
@@ -60,7 +60,7 @@ pub fn sensor_from_words(w: &[u32]) -> Result<SensorSample, WordCount> {
     s.accel_mps2 = f32::from_bits(w[tail]);
     s.truth_disp_m = f32::from_bits(w[tail + 1]);
     s.truth_vel_mps = f32::from_bits(w[tail + 2]);
-    s.reserved = f32::from_bits(w[tail + 3]);
+    s.accel_front_mps2 = f32::from_bits(w[tail + 3]);
     Ok(s)
 }
 

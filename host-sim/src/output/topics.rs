@@ -25,8 +25,8 @@ pub struct Topic {
 /// `/sensor`: the plant's [`maglev_shared::SensorSample`] of each tick.
 pub const SENSOR: Topic = Topic {
     topic: "/sensor",
-    schema_name: "maglev.SensorSample.v1",
-    schema: r#"{"type":"object","title":"maglev SensorSample v1","properties":{"tick":{"type":"integer"},"status":{"type":"integer"},"gap_m":{"type":"array","items":{"type":"number"}},"current_a":{"type":"array","items":{"type":"number"}},"accel_mps2":{"type":"number"},"truth_disp_m":{"type":"number"},"truth_vel_mps":{"type":"number"}}}"#,
+    schema_name: "maglev.SensorSample.v2",
+    schema: r#"{"type":"object","title":"maglev SensorSample v2","properties":{"tick":{"type":"integer"},"status":{"type":"integer"},"gap_m":{"type":"array","items":{"type":"number"}},"current_a":{"type":"array","items":{"type":"number"}},"accel_mps2":{"type":"number"},"accel_front_mps2":{"type":"number"},"truth_disp_m":{"type":"number"},"truth_vel_mps":{"type":"number"}}}"#,
 };
 
 /// `/command`: the controller's [`maglev_shared::CommandSample`] applied at each tick.
@@ -39,8 +39,8 @@ pub const COMMAND: Topic = Topic {
 /// `/sensor_raw`: the sensor sample's exact bits (what `host-sim replay` reads).
 pub const SENSOR_RAW: Topic = Topic {
     topic: "/sensor_raw",
-    schema_name: "maglev.SensorSampleRaw.v1",
-    schema: r#"{"type":"object","title":"maglev SensorSample v1, raw words","properties":{"tick":{"type":"integer"},"words":{"type":"array","items":{"type":"integer"},"description":"the #[repr(C)] fields in order as u32 (f32 as bits)"}}}"#,
+    schema_name: "maglev.SensorSampleRaw.v2",
+    schema: r#"{"type":"object","title":"maglev SensorSample v2, raw words","properties":{"tick":{"type":"integer"},"words":{"type":"array","items":{"type":"integer"},"description":"the #[repr(C)] fields in order as u32 (f32 as bits)"}}}"#,
 };
 
 /// `/command_raw`: the command sample's exact bits.
@@ -122,6 +122,7 @@ pub fn tick_messages(r: &TickRecord) -> [serde_json::Value; 4] {
             "gap_m": &r.sample.gap_m[..k],
             "current_a": &r.sample.current_a[..k],
             "accel_mps2": r.sample.accel_mps2,
+            "accel_front_mps2": r.sample.accel_front_mps2,
             "truth_disp_m": r.sample.truth_disp_m,
             "truth_vel_mps": r.sample.truth_vel_mps,
         }),

@@ -225,10 +225,12 @@ impl TickTracker {
 const SLOT_ACCEL: usize = MAX_MAGNETS;
 const SLOT_TRUTH: usize = MAX_MAGNETS + 1;
 const SLOT_FD_SENSOR: usize = MAX_MAGNETS + 2;
+const SLOT_ACCEL_FRONT: usize = MAX_MAGNETS + 3;
 
 /// Controller side: collects magnet, accelerometer and truth frames (or the FD sensor frame)
 /// into one [`SensorSample`] per tick, setting [`sensor::MAGNET_VALID_SHIFT`]` + k`,
-/// [`sensor::ACCEL_VALID`], [`sensor::TRUTH_VALID`] for what arrived fresh and
+/// [`sensor::ACCEL_VALID`], [`sensor::ACCEL_FRONT_VALID`], [`sensor::TRUTH_VALID`] for what
+/// arrived fresh and
 /// [`sensor::LINK_DEGRADED`] when an expected frame of the tick is missing.
 #[derive(Clone, Debug)]
 pub struct SensorAssembler {
@@ -256,7 +258,7 @@ impl SensorAssembler {
             BusMode::Classic => {
                 let mut m = (1u16 << k) - 1;
                 if cfg.accel_node {
-                    m |= 1 << SLOT_ACCEL;
+                    m |= 1 << SLOT_ACCEL | 1 << SLOT_ACCEL_FRONT;
                 }
                 m
             }
@@ -310,6 +312,7 @@ impl SensorAssembler {
         let slot = match (self.cfg.mode, d.kind) {
             (BusMode::Classic, FrameKind::MagnetSensor(m)) if (m as usize) < k => m as usize,
             (BusMode::Classic, FrameKind::Accel) if self.cfg.accel_node => SLOT_ACCEL,
+            (BusMode::Classic, FrameKind::AccelFront) if self.cfg.accel_node => SLOT_ACCEL_FRONT,
             (BusMode::Fd, FrameKind::FdSensor) => SLOT_FD_SENSOR,
             (_, FrameKind::SimTruth) if self.cfg.sim_truth => SLOT_TRUTH,
             _ => {
@@ -378,6 +381,15 @@ impl SensorAssembler {
                     inc(&mut self.counters.saturated);
                 }
             }
+            Message::AccelFront(a) => {
+                if a.valid {
+                    s.accel_front_mps2 = a.accel_mps2;
+                    self.fresh |= sensor::ACCEL_FRONT_VALID;
+                }
+                if a.flags & frames::FLAG_ACCEL_SATURATED != 0 {
+                    inc(&mut self.counters.saturated);
+                }
+            }
             // The Invalid marker (NaN) means "no truth this tick".
             Message::SimTruth(t) if t.disp_m.is_finite() && t.vel_mps.is_finite() => {
                 s.truth_disp_m = t.disp_m;
@@ -397,7 +409,13 @@ impl SensorAssembler {
                     s.accel_mps2 = f.accel_mps2;
                     self.fresh |= sensor::ACCEL_VALID;
                 }
-                if f.saturated_mask != 0 || f.accel_flags & frames::FLAG_ACCEL_SATURATED != 0 {
+                if f.accel_front_valid {
+                    s.accel_front_mps2 = f.accel_front_mps2;
+                    self.fresh |= sensor::ACCEL_FRONT_VALID;
+                }
+                if f.saturated_mask != 0
+                    || (f.accel_flags | f.accel_front_flags) & frames::FLAG_ACCEL_SATURATED != 0
+                {
                     inc(&mut self.counters.saturated);
                 }
             }

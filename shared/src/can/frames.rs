@@ -23,6 +23,9 @@ pub const ID_FD_SENSOR: u16 = 0x170;
 pub const ID_MAGNET_SENSOR_BASE: u16 = 0x180;
 /// Classic accelerometer frame, accelerometer node → controller.
 pub const ID_ACCEL: u16 = 0x190;
+/// Classic front accelerometer frame (the reading at the leading magnet, d_1), second
+/// accelerometer node → controller; the same layout as [`ID_ACCEL`].
+pub const ID_ACCEL_FRONT: u16 = 0x191;
 /// **Simulation only**: plant truth (u_v, du_v/dt) for the ideal-state estimator option.
 pub const ID_SIM_TRUTH: u16 = 0x1F0;
 /// Controller status frame, controller → host (diagnostics): control-tick cycle statistics.
@@ -60,6 +63,10 @@ pub const BYTE_FD_SENSOR_K: usize = 2;
 pub const BYTE_FD_ACCEL_FLAGS: usize = 3;
 /// Start bit of the acceleration in the FD sensor frame (i24).
 pub const BIT_FD_ACCEL: usize = 32;
+/// Start bit of the front acceleration in the FD sensor frame (i24, bytes 8–10).
+pub const BIT_FD_ACCEL_FRONT: usize = 64;
+/// Byte of the front accelerometer's flags in the FD sensor frame.
+pub const BYTE_FD_ACCEL_FRONT_FLAGS: usize = 11;
 /// Byte of the saturated-magnet mask in the FD sensor frame.
 pub const BYTE_FD_SAT_MASK: usize = 7;
 /// Offset of the current inside an FD sensor magnet block \[bits\] (the gap is at 0).
@@ -85,8 +92,12 @@ pub const LEN_CONTROLLER_STATUS: usize = 8;
 /// Cycles per count of the [`ControllerStatus`] cycle fields (u16 × 4 covers 262 140 cycles,
 /// more than the 170 000 of one 1 ms period at 170 MHz).
 pub const CYCLES_PER_COUNT: u32 = 4;
-/// Bytes before the per-magnet blocks of the FD frames.
+/// Bytes before the per-magnet blocks of the FD command frame (and the first 8 of the FD
+/// sensor frame's header).
 pub const FD_HEADER_LEN: usize = 8;
+/// Bytes before the per-magnet blocks of the FD sensor frame: [`FD_HEADER_LEN`] + the front
+/// accelerometer (i24 + its flags byte).
+pub const FD_SENSOR_HEADER_LEN: usize = 12;
 /// Bytes per magnet in the FD sensor frame (gap u20 + current i20).
 pub const FD_SENSOR_BLOCK: usize = 5;
 /// Bytes per magnet in the FD command frame (voltage i16).
@@ -128,9 +139,9 @@ pub fn is_fd_len(n: usize) -> bool {
     fd_padded_len(n) == Some(n)
 }
 
-/// FD sensor payload length for `k` magnets (8 + 5k, padded to a DLC length).
+/// FD sensor payload length for `k` magnets (12 + 5k, padded to a DLC length).
 pub fn fd_sensor_len(k: usize) -> Option<usize> {
-    fd_padded_len(FD_HEADER_LEN + FD_SENSOR_BLOCK * k)
+    fd_padded_len(FD_SENSOR_HEADER_LEN + FD_SENSOR_BLOCK * k)
 }
 
 /// FD command payload length for `k` magnets (8 + 2k, padded to a DLC length).
@@ -161,6 +172,8 @@ pub enum FrameKind {
     MagnetSensor(u8),
     /// [`ID_ACCEL`].
     Accel,
+    /// [`ID_ACCEL_FRONT`].
+    AccelFront,
     /// [`ID_SIM_TRUTH`] (simulation only).
     SimTruth,
     /// [`ID_CONTROLLER_STATUS`] (diagnostics, controller → host).
@@ -184,6 +197,7 @@ impl FrameKind {
             ID_COMMAND_STATUS => Some(Self::CommandStatus),
             ID_FD_SENSOR => Some(Self::FdSensor),
             ID_ACCEL => Some(Self::Accel),
+            ID_ACCEL_FRONT => Some(Self::AccelFront),
             ID_SIM_TRUTH => Some(Self::SimTruth),
             ID_CONTROLLER_STATUS => Some(Self::ControllerStatus),
             _ if (ID_COMMAND_VOLTAGE_BASE..ID_COMMAND_VOLTAGE_BASE + MAX_VOLTAGE_FRAMES as u16)
@@ -209,6 +223,7 @@ impl FrameKind {
             Self::FdSensor => ID_FD_SENSOR,
             Self::MagnetSensor(k) => ID_MAGNET_SENSOR_BASE + k as u16,
             Self::Accel => ID_ACCEL,
+            Self::AccelFront => ID_ACCEL_FRONT,
             Self::SimTruth => ID_SIM_TRUTH,
             Self::ControllerStatus => ID_CONTROLLER_STATUS,
         }
@@ -467,6 +482,15 @@ impl Accel {
 
     /// Encode for `tick`.
     pub fn encode<F: Frame>(&self, tick: u32) -> Result<Encoded<F>, EncodeError> {
+        self.encode_as(ID_ACCEL, tick)
+    }
+
+    /// Encode for `tick` as the front accelerometer's frame ([`ID_ACCEL_FRONT`]).
+    pub fn encode_front<F: Frame>(&self, tick: u32) -> Result<Encoded<F>, EncodeError> {
+        self.encode_as(ID_ACCEL_FRONT, tick)
+    }
+
+    fn encode_as<F: Frame>(&self, id: u16, tick: u32) -> Result<Encoded<F>, EncodeError> {
         let mut p = [0u8; LEN_ACCEL];
         let mut t = Tally::default();
         let mut flags = if self.valid { FLAG_ACCEL_VALID } else { 0 };
@@ -474,7 +498,7 @@ impl Accel {
             flags |= FLAG_ACCEL_SATURATED;
         }
         p[BYTE_ACCEL_FLAGS] = flags;
-        finish(ID_ACCEL, &mut p, tick, t)
+        finish(id, &mut p, tick, t)
     }
 
     fn decode(p: &[u8]) -> Self {
@@ -695,10 +719,11 @@ impl CommandVoltages {
     }
 }
 
-/// CAN FD sensor frame (`0x170`, 8 + 5K bytes padded to a DLC length: K=2 → 20, 4 → 32, 8 → 48):
+/// CAN FD sensor frame (`0x170`, 12 + 5K bytes padded to a DLC length: K=2 → 24, 4 → 32, 8 → 64):
 /// `[0] CRC, [1] counter, [2] K, [3] accel flags, [4..7] accel i24 (ACCEL),
-/// [7] saturated-magnet mask (bit k), then per magnet k at byte 8+5k: gap u20 (GAP) in its
-/// first 20 bits, current i20 (CURRENT) in the next 20`; padding bytes are zero.
+/// [7] saturated-magnet mask (bit k), [8..11] front accel i24 (ACCEL), [11] front accel flags,
+/// then per magnet k at byte 12+5k: gap u20 (GAP) in its first 20 bits, current i20 (CURRENT)
+/// in the next 20`; padding bytes are zero.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FdSensor {
     /// Number of magnets K.
@@ -713,6 +738,12 @@ pub struct FdSensor {
     pub accel_valid: bool,
     /// Accelerometer flags byte as received.
     pub accel_flags: u8,
+    /// Front accelerometer (at the leading magnet) reading \[m/s²\].
+    pub accel_front_mps2: f32,
+    /// The front accelerometer reading is valid.
+    pub accel_front_valid: bool,
+    /// Front accelerometer flags byte as received.
+    pub accel_front_flags: u8,
     /// Bit k: magnet k had a saturated value on encode.
     pub saturated_mask: u8,
 }
@@ -733,8 +764,18 @@ impl FdSensor {
             accel_mps2,
             accel_valid,
             accel_flags: 0,
+            accel_front_mps2: 0.0,
+            accel_front_valid: false,
+            accel_front_flags: 0,
             saturated_mask: 0,
         })
+    }
+
+    /// With the front accelerometer's reading.
+    pub fn with_front(mut self, accel_front_mps2: f32, valid: bool) -> Self {
+        self.accel_front_mps2 = accel_front_mps2;
+        self.accel_front_valid = valid;
+        self
     }
 
     /// Encode for `tick`.
@@ -743,7 +784,7 @@ impl FdSensor {
         let len = fd_sensor_len(k)
             .filter(|_| (1..=MAX_MAGNETS).contains(&k))
             .ok_or(EncodeError::BadMagnet { value: k })?;
-        let mut buf = [0u8; FD_HEADER_LEN + FD_SENSOR_BLOCK * MAX_MAGNETS];
+        let mut buf = [0u8; 64];
         let mut t = Tally::default();
         buf[BYTE_FD_SENSOR_K] = k as u8;
         let mut flags = if self.accel_valid {
@@ -761,10 +802,25 @@ impl FdSensor {
             flags |= FLAG_ACCEL_SATURATED;
         }
         buf[BYTE_FD_ACCEL_FLAGS] = flags;
+        let mut front = if self.accel_front_valid {
+            FLAG_ACCEL_VALID
+        } else {
+            0
+        };
+        if put(
+            &mut buf,
+            BIT_FD_ACCEL_FRONT,
+            &scaling::ACCEL,
+            self.accel_front_mps2,
+            &mut t,
+        ) {
+            front |= FLAG_ACCEL_SATURATED;
+        }
+        buf[BYTE_FD_ACCEL_FRONT_FLAGS] = front;
         let mut mask = 0u8;
         let magnets = self.gap_m.iter().zip(self.current_a.iter());
         for (i, (gap, cur)) in magnets.enumerate().take(k) {
-            let off = 8 * (FD_HEADER_LEN + FD_SENSOR_BLOCK * i);
+            let off = 8 * (FD_SENSOR_HEADER_LEN + FD_SENSOR_BLOCK * i);
             let g = put(&mut buf, off, &scaling::GAP, *gap, &mut t);
             let c = put(
                 &mut buf,
@@ -801,6 +857,7 @@ impl FdSensor {
             });
         }
         let flags = p.get(BYTE_FD_ACCEL_FLAGS).copied().unwrap_or(0);
+        let front = p.get(BYTE_FD_ACCEL_FRONT_FLAGS).copied().unwrap_or(0);
         let mut s = Self {
             magnet_count: k as u8,
             gap_m: [0.0; MAX_MAGNETS],
@@ -808,13 +865,16 @@ impl FdSensor {
             accel_mps2: get(p, BIT_FD_ACCEL, &scaling::ACCEL),
             accel_valid: flags & FLAG_ACCEL_VALID != 0,
             accel_flags: flags,
+            accel_front_mps2: get(p, BIT_FD_ACCEL_FRONT, &scaling::ACCEL),
+            accel_front_valid: front & FLAG_ACCEL_VALID != 0,
+            accel_front_flags: front,
             saturated_mask: p.get(BYTE_FD_SAT_MASK).copied().unwrap_or(0),
         };
         // The 5-byte magnet blocks, unpacked directly (the length check above guarantees all k
         // of them): gap u20 = bits 0..20 of the block, current i20 = bits 20..40 — the same bits
-        // `Scale::get` reads at 8·(8 + 5k) and 8·(8 + 5k) + 20.
+        // `Scale::get` reads at 8·(12 + 5k) and 8·(12 + 5k) + 20.
         let blocks = p
-            .get(FD_HEADER_LEN..)
+            .get(FD_SENSOR_HEADER_LEN..)
             .unwrap_or(&[])
             .chunks_exact(FD_SENSOR_BLOCK);
         let magnets = s.gap_m.iter_mut().zip(s.current_a.iter_mut());
@@ -943,6 +1003,8 @@ pub enum Message {
     MagnetSensor(MagnetSensor),
     /// Classic accelerometer reading.
     Accel(Accel),
+    /// Classic front accelerometer reading (the same layout).
+    AccelFront(Accel),
     /// Simulation-only plant truth.
     SimTruth(SimTruth),
     /// Classic command force + status.
@@ -983,7 +1045,7 @@ pub fn decode<F: Frame>(frame: &F) -> Result<Decoded, DecodeError> {
     let p = frame.data();
     let fixed = match kind {
         FrameKind::MagnetSensor(_) => Some(LEN_MAGNET_SENSOR),
-        FrameKind::Accel => Some(LEN_ACCEL),
+        FrameKind::Accel | FrameKind::AccelFront => Some(LEN_ACCEL),
         FrameKind::SimTruth => Some(LEN_SIM_TRUTH),
         FrameKind::CommandStatus => Some(LEN_COMMAND_STATUS),
         FrameKind::ControllerStatus => Some(LEN_CONTROLLER_STATUS),
@@ -1004,8 +1066,8 @@ pub fn decode<F: Frame>(frame: &F) -> Result<Decoded, DecodeError> {
         {
             return Err(bad_len(2 + 2 * VOLTAGES_PER_FRAME));
         }
-        (FrameKind::FdSensor, _) if p.len() < FD_HEADER_LEN + FD_SENSOR_BLOCK => {
-            return Err(bad_len(FD_HEADER_LEN + FD_SENSOR_BLOCK));
+        (FrameKind::FdSensor, _) if p.len() < FD_SENSOR_HEADER_LEN + FD_SENSOR_BLOCK => {
+            return Err(bad_len(FD_SENSOR_HEADER_LEN + FD_SENSOR_BLOCK));
         }
         (FrameKind::FdCommand, _) if p.len() < FD_HEADER_LEN + FD_COMMAND_BLOCK => {
             return Err(bad_len(FD_HEADER_LEN + FD_COMMAND_BLOCK));
@@ -1026,6 +1088,7 @@ pub fn decode<F: Frame>(frame: &F) -> Result<Decoded, DecodeError> {
     let message = match kind {
         FrameKind::MagnetSensor(k) => Message::MagnetSensor(MagnetSensor::decode(k, p)),
         FrameKind::Accel => Message::Accel(Accel::decode(p)),
+        FrameKind::AccelFront => Message::AccelFront(Accel::decode(p)),
         FrameKind::SimTruth => Message::SimTruth(SimTruth::decode(p)),
         FrameKind::CommandStatus => Message::CommandStatus(CommandStatus::decode(p)),
         FrameKind::CommandVoltages(j) => Message::CommandVoltages(CommandVoltages::decode(j, p)),

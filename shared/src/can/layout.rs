@@ -15,8 +15,8 @@ use super::param_change;
 use super::scaling::{self, Scale};
 use crate::MAX_MAGNETS;
 
-/// Most signals of one message (the FD sensor frame at K = 8: 7 + 2·8).
-pub const MAX_SIGNALS: usize = 24;
+/// Most signals of one message (the FD sensor frame at K = 8: 10 + 2·8).
+pub const MAX_SIGNALS: usize = 26;
 /// Most messages of one description ([`Bus::Reference`] at K = 8).
 pub const MAX_MESSAGES: usize = 28;
 
@@ -39,6 +39,8 @@ pub enum Node {
     Amp(u8),
     /// The accelerometer node (classic).
     AccelNode,
+    /// The front accelerometer node, at the leading magnet (classic).
+    AccelFrontNode,
     /// The magnet control unit (FD sensor frame).
     MagnetUnit,
     /// The LQR actuator.
@@ -266,6 +268,37 @@ fn accel() -> Message {
     ))
 }
 
+fn accel_front() -> Message {
+    Message::new(
+        frames::ID_ACCEL_FRONT,
+        "ACCEL_FRONT",
+        frames::LEN_ACCEL,
+        Node::AccelFrontNode,
+        Receivers::Controller,
+    )
+    .about("Classic: car-body vertical acceleration at the leading magnet d_1 (u_v'' + d_1 theta_v'', positive up, gravity removed)")
+    .header()
+    .with(
+        sig(
+            "AccelFront",
+            frames::BIT_ACCEL,
+            Value::Scaled(scaling::ACCEL),
+            "m/s^2",
+        )
+        .about("Car-body vertical acceleration at the leading magnet"),
+    )
+    .with(flag(
+        "AccelFrontSat",
+        8 * frames::BYTE_ACCEL_FLAGS,
+        "Acceleration saturated on encode",
+    ))
+    .with(flag(
+        "AccelFrontValid",
+        8 * frames::BYTE_ACCEL_FLAGS + 1,
+        "Reading valid",
+    ))
+}
+
 fn sim_truth() -> Message {
     Message::new(
         frames::ID_SIM_TRUTH,
@@ -381,7 +414,7 @@ fn fd_sensor(k: usize) -> Option<Message> {
         Node::MagnetUnit,
         Receivers::Controller,
     )
-    .about("CAN FD: all magnets + accelerometer; length 8+5K padded to a DLC length")
+    .about("CAN FD: all magnets + both accelerometers; length 12+5K padded to a DLC length")
     .header()
     .with(
         sig(
@@ -414,10 +447,29 @@ fn fd_sensor(k: usize) -> Option<Message> {
     .with(
         sig("SatMask", 8 * frames::BYTE_FD_SAT_MASK, raw(8, 255), "")
             .about("Bit k: magnet k had a saturated value"),
-    );
+    )
+    .with(
+        sig(
+            "AccelFront",
+            frames::BIT_FD_ACCEL_FRONT,
+            Value::Scaled(scaling::ACCEL),
+            "m/s^2",
+        )
+        .about("Car-body vertical acceleration at the leading magnet"),
+    )
+    .with(flag(
+        "AccelFrontSat",
+        8 * frames::BYTE_FD_ACCEL_FRONT_FLAGS,
+        "Front acceleration saturated on encode",
+    ))
+    .with(flag(
+        "AccelFrontValid",
+        8 * frames::BYTE_FD_ACCEL_FRONT_FLAGS + 1,
+        "Front reading valid",
+    ));
     m.fd = true;
     for i in 0..k {
-        let off = 8 * (frames::FD_HEADER_LEN + frames::FD_SENSOR_BLOCK * i);
+        let off = 8 * (frames::FD_SENSOR_HEADER_LEN + frames::FD_SENSOR_BLOCK * i);
         let gap = sig("Gap", off, Value::Scaled(scaling::GAP), "m")
             .at(i)
             .about("Gap h_{k}");
@@ -593,6 +645,7 @@ pub fn messages(k: usize, bus: Bus) -> Option<Vec<Message, MAX_MESSAGES>> {
     if classic {
         (0..k).for_each(|i| add(magnet_sensor(i)));
         add(accel());
+        add(accel_front());
     }
     let shared = [sim_truth(), controller_status()];
     let shared_fd = bus != Bus::Mode(BusMode::Classic);

@@ -55,15 +55,15 @@ pub struct ProtocolConfig {
     pub mode: BusMode,
     /// Number of magnets K (1..=[`MAX_MAGNETS`]).
     pub magnet_count: u8,
-    /// An accelerometer frame is expected every tick (classic mode; in FD mode the reading is
-    /// part of the sensor frame).
+    /// An accelerometer frame and a front accelerometer frame are expected every tick (classic
+    /// mode, two accelerometer nodes; in FD mode both readings are part of the sensor frame).
     pub accel_node: bool,
     /// The simulation-only truth frame is expected every tick.
     pub sim_truth: bool,
 }
 
-/// Most frames one tick sends towards the controller (K classic + accelerometer + truth).
-pub const MAX_SENSOR_FRAMES: usize = MAX_MAGNETS + 2;
+/// Most frames one tick sends towards the controller (K classic + two accelerometers + truth).
+pub const MAX_SENSOR_FRAMES: usize = MAX_MAGNETS + 3;
 /// Most frames one tick sends towards the amplifiers (status + voltage groups).
 pub const MAX_COMMAND_FRAMES: usize = 1 + frames::MAX_VOLTAGE_FRAMES;
 
@@ -97,6 +97,7 @@ impl ProtocolConfig {
                     let _ = v.push(frames::LEN_MAGNET_SENSOR);
                 }
                 if self.accel_node {
+                    let _ = v.push(frames::LEN_ACCEL);
                     let _ = v.push(frames::LEN_ACCEL);
                 }
             }
@@ -167,7 +168,8 @@ fn push<F: Frame, const N: usize>(
 /// Encode one tick's sensor-direction frames (the amplifiers' / accelerometer's / simulator's
 /// side) for `sample`, tick `sample.tick`, into `out` (cleared first). The truth frame is sent
 /// whenever `cfg.sim_truth` (NaN values when the sample lacks [`sensor::TRUTH_VALID`]); the
-/// accelerometer's valid flag follows [`sensor::ACCEL_VALID`].
+/// accelerometer's valid flag follows [`sensor::ACCEL_VALID`], the front one's
+/// [`sensor::ACCEL_FRONT_VALID`].
 pub fn encode_sensor_sample<F: Frame>(
     cfg: &ProtocolConfig,
     sample: &SensorSample,
@@ -178,6 +180,7 @@ pub fn encode_sensor_sample<F: Frame>(
     let k = cfg.k();
     let tick = sample.tick;
     let accel_valid = sample.status & sensor::ACCEL_VALID != 0;
+    let front_valid = sample.status & sensor::ACCEL_FRONT_VALID != 0;
     match cfg.mode {
         BusMode::Classic => {
             let magnets = sample.gap_m.iter().zip(sample.current_a.iter());
@@ -191,6 +194,11 @@ pub fn encode_sensor_sample<F: Frame>(
                     &mut rep,
                     Accel::new(sample.accel_mps2, accel_valid).encode(tick)?,
                 )?;
+                push(
+                    out,
+                    &mut rep,
+                    Accel::new(sample.accel_front_mps2, front_valid).encode_front(tick)?,
+                )?;
             }
         }
         BusMode::Fd => {
@@ -201,7 +209,8 @@ pub fn encode_sensor_sample<F: Frame>(
                 sample.accel_mps2,
                 accel_valid,
             )
-            .ok_or(EncodeError::BadMagnet { value: k })?;
+            .ok_or(EncodeError::BadMagnet { value: k })?
+            .with_front(sample.accel_front_mps2, front_valid);
             push(out, &mut rep, f.encode(tick)?)?;
         }
     }

@@ -238,8 +238,9 @@ pub fn robustness_cases(v: Vehicle, base: &Scenario, at: &[f64], quick: bool) ->
     s.sensors.current_noise_a = 0.1;
     s.sensors.accel_noise_mps2 = 0.05;
     s.sensors.accel_bias_mps2 = 0.02;
+    s.sensors.accel_front_bias_mps2 = -0.02;
     variants.push((
-        "sensor noise (20 µm, 0.1 A, 0.05 m/s², bias 0.02)".into(),
+        "sensor noise (20 µm, 0.1 A, 0.05 m/s², bias 0.02, front −0.02)".into(),
         s,
         LinkSpec::Inproc,
     ));

@@ -18,7 +18,7 @@ use maglev_shared::{CommandSample, SAMPLE_VERSION, SensorSample};
 // them fails to compile here, so two binaries of different layouts get `IncompatibleTypes`
 // instead of reading garbage.
 const _: () = assert!(
-    SAMPLE_VERSION == 1,
+    SAMPLE_VERSION == 2,
     "rename the iceoryx2 payload type names"
 );
 
@@ -67,13 +67,13 @@ pub struct ConfigPayload {
 // guarantees the layout is the same.
 unsafe impl ZeroCopySend for SensorPayload {
     unsafe fn type_name() -> &'static str {
-        "maglev-hil::SensorPayload/v1"
+        "maglev-hil::SensorPayload/v2"
     }
 }
 // SAFETY: see `SensorPayload`.
 unsafe impl ZeroCopySend for CommandPayload {
     unsafe fn type_name() -> &'static str {
-        "maglev-hil::CommandPayload/v1"
+        "maglev-hil::CommandPayload/v2"
     }
 }
 // SAFETY: see `SensorPayload`; the handshake version is part of the payload and compared first.
