@@ -65,7 +65,7 @@ use maglev_shared::params::ControllerParams;
 use maglev_shared::status::{command, sensor};
 use maglev_shared::{CommandSample, MAX_MAGNETS, SAMPLE_VERSION, SensorSample};
 
-use crate::accel_guard::AccelGuard;
+use crate::accel_guard::{AccelGuard, FrontGuard};
 use crate::estimator::{VerticalEstimate, VerticalEstimator};
 use crate::gap_law::GapLaw;
 use crate::lqr::LqrGains;
@@ -159,6 +159,8 @@ pub struct Controller {
     diag: Diagnostics,
     /// The accelerometer's plausibility (a stuck reading is rejected).
     accel: AccelGuard,
+    /// The front accelerometer's plausibility (a stuck reading is rejected).
+    front: FrontGuard,
     lqr: LqrGains,
     last_voltage_v: [f32; MAX_MAGNETS],
     estimator: VerticalEstimator,
@@ -258,6 +260,7 @@ impl Controller {
             join_hold_v: [0.0; MAX_MAGNETS],
             diag: Diagnostics::default(),
             accel: AccelGuard::default(),
+            front: FrontGuard::default(),
             params,
         }
     }
@@ -293,6 +296,7 @@ impl Controller {
             next.join_hold_v = self.join_hold_v;
             next.diag = self.diag;
             next.accel = self.accel;
+            next.front = self.front;
         }
         *self = next;
     }
@@ -320,6 +324,11 @@ impl Controller {
     /// The discrete PID coefficients in use (Eq. 5, see [`crate::pid`]).
     pub fn pid_gains(&self) -> &PidGains {
         &self.pid
+    }
+
+    /// The front accelerometer's stuck check.
+    pub fn front_guard(&self) -> &FrontGuard {
+        &self.front
     }
 
     /// The gap-holding law's state (used when `ControllerParams::gap_law`).
@@ -588,15 +597,19 @@ impl Controller {
     }
 
     /// The measured pitch acceleration a_p,m = (a_front − a_mid)/d_1 [rad/s²] (`gap_law` module
-    /// docs, item 5b), if both readings are usable: the front one valid and in range, the
-    /// midpoint one admitted this tick (`accel_ok`), and the layout has a lever arm.
+    /// docs, item 5b), if both readings are usable: the front one valid, in range and not
+    /// rejected as stuck ([`FrontGuard`]), the midpoint one admitted this tick (`accel_ok`),
+    /// and the layout has a lever arm.
     #[inline]
-    fn pitch_accel(&self, s: &SensorSample, accel_ok: bool) -> Option<f32> {
+    fn pitch_accel(&mut self, s: &SensorSample, accel_ok: bool) -> Option<f32> {
         let inv_d = self.gap.inv_front_lever_m();
         let ok = accel_ok
             && inv_d != 0.0
             && s.status & sensor::ACCEL_FRONT_VALID != 0
-            && s.accel_front_mps2.abs() <= crate::estimator::ACCEL_PLAUSIBLE_MPS2;
+            && s.accel_front_mps2.abs() <= crate::estimator::ACCEL_PLAUSIBLE_MPS2
+            && self
+                .front
+                .admit(s.accel_front_mps2, s.accel_mps2, &mut self.gap);
         ok.then(|| (s.accel_front_mps2 - s.accel_mps2) * inv_d)
     }
 

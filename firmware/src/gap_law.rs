@@ -51,8 +51,9 @@
 //!    i/h with the offset h): an unseen moment, which δ̂_p learns (issue 10, fourth session of
 //!    `docs/gap-law-measurements.md`).
 //!
-//!    Without a front reading (`ACCEL_FRONT_VALID` clear, out of range, the midpoint reading
-//!    missing or rejected by [`crate::accel_guard`], K = 1 or d_1 = 0) the pitch mode runs as
+//!    Without a front reading (`ACCEL_FRONT_VALID` clear, out of range, rejected as stuck by
+//!    [`crate::accel_guard::FrontGuard`], the midpoint reading missing or rejected by
+//!    [`crate::accel_guard`], K = 1 or d_1 = 0) the pitch mode runs as
 //!    it did before the front accelerometer: its estimator takes the force model Σ d_k G_k / I_vT
 //!    + δ̂_p with δ̂_p held (0 if there never was a front reading: then bit for bit the law
 //!    without it); the fallback is counted in `Diagnostics::accel_front_missing`.
@@ -248,6 +249,15 @@ impl GapLaw {
     /// pitch acceleration from the two accelerometers minus the one the measured forces give.
     pub fn pitch_deficit_radps2(&self) -> f32 {
         self.pitch_deficit_radps2
+    }
+
+    /// Set the pitch force observer's δ̂_p [rad/s²] (kept within ± the pitch command limit; a
+    /// non-finite value leaves it unchanged): [`crate::accel_guard::FrontGuard`] drops what a
+    /// stuck front accelerometer taught it.
+    pub fn set_pitch_deficit_radps2(&mut self, deficit_radps2: f32) {
+        if deficit_radps2.is_finite() {
+            self.pitch_deficit_radps2 = clampf(deficit_radps2, -self.limit[1], self.limit[1]);
+        }
     }
 
     /// 1/d_1 [1/m], the front accelerometer's lever arm; 0 when the layout gives no pitch

@@ -225,3 +225,93 @@ fn without_the_force_observer_a_heavy_car_sinks_far() {
     assert_eq!(deficit, 0.0);
     assert!(trip || worst < -0.5 * h0, "worst {worst} m");
 }
+
+/// The pitch force observer (`gap_law` module docs, item 5b): a step Δ in the measured pitch
+/// acceleration a_p,m = (a_front − a_mid)/d_1 while the measured forces stay the same is learnt
+/// as δ̂_p with the first-order response Δ (1 − (1 − α)ⁿ), α = 1 − e^{−2π f T} at
+/// `gap_force_observer_hz` (closed form, computed here in f64); without a front reading δ̂_p
+/// holds bit for bit, and the pitch estimator's bias (at 0.2 Hz, far slower) takes < 1 % of Δ
+/// over the three time constants checked.
+#[test]
+fn pitch_observer_learns_a_step_in_the_measured_pitch_acceleration_at_its_time_constant() {
+    use maglev_firmware::gap_law::GapLaw;
+    let s = scenario();
+    let p = maglev_scenario::controller_params(&s);
+    let t = p.period_s;
+    let mut law = GapLaw::new(&p, t, 4);
+    let h0 = p.nominal_gap_m;
+    let mut gap = [0.0f32; MAX_MAGNETS];
+    let mut cur = [0.0f32; MAX_MAGNETS];
+    // Unequal currents: a moment from the measured forces, which the observer must not learn.
+    for k in 0..4 {
+        gap[k] = h0;
+        cur[k] = p.gamma0_apm * h0 * (1.0 + 0.01 * k as f32);
+    }
+    let moment: f64 = (0..4)
+        .map(|k| {
+            let g = f64::from(cur[k]) / f64::from(gap[k]);
+            f64::from(p.magnet_positions_m[k]) * f64::from(p.kappa0) * g * g
+        })
+        .sum();
+    let a_forces = moment / f64::from(p.pitch_inertia_kgm2);
+    let mut v = [0.0f32; MAX_MAGNETS];
+    // Settle with the measured pitch acceleration equal to the forces' (nothing to learn).
+    for _ in 0..200 {
+        law.step(&gap, &cur, [0.0, 0.0], Some(0.0), Some(a_forces as f32), &mut v);
+    }
+    let d0 = f64::from(law.pitch_deficit_radps2());
+    assert!(d0.abs() < 1e-4, "learnt {d0} rad/s² with nothing to learn");
+    let step = 0.05f64;
+    let alpha = 1.0 - (-2.0 * std::f64::consts::PI * f64::from(p.gap_force_observer_hz) * f64::from(t)).exp();
+    let tau_ticks = (1.0 / alpha).round() as u32;
+    assert!(tau_ticks >= 4, "the observer is too fast for the check: {tau_ticks} ticks");
+    for n in 1..=3 * tau_ticks {
+        let meas = (a_forces + step) as f32;
+        law.step(&gap, &cur, [0.0, 0.0], Some(0.0), Some(meas), &mut v);
+        let want = d0 + step * (1.0 - (1.0 - alpha).powi(n as i32));
+        let got = f64::from(law.pitch_deficit_radps2());
+        assert!(
+            (got - want).abs() < 0.01 * step,
+            "tick {n}: δ̂_p = {got}, first order {want}"
+        );
+    }
+    let after = law.pitch_deficit_radps2();
+    assert!(f64::from(after) > 0.9 * step, "{after}");
+    // No front reading: the force model, δ̂_p held.
+    for _ in 0..50 {
+        law.step(&gap, &cur, [0.0, 0.0], Some(0.0), None, &mut v);
+        assert_eq!(law.pitch_deficit_radps2().to_bits(), after.to_bits());
+    }
+}
+
+/// Without a front accelerometer reading the gap law says so on every command
+/// (`PITCH_FORCE_MODEL`, not a fault); with it the bit is clear; the paper law never sets it.
+#[test]
+fn a_missing_front_accelerometer_is_reported_not_a_fault() {
+    let s = scenario();
+    let p = maglev_scenario::controller_params(&s);
+    let mut plant = Plant::at_rest(&s);
+    let mut c = Controller::new(p);
+    let mut paper_p = p;
+    paper_p.gap_law = false;
+    let mut paper = Controller::new(paper_p);
+    for n in 0..400u32 {
+        let mut smp = plant.sense(n);
+        let front = n < 100 || n >= 300;
+        if !front {
+            smp.status &= !sensor::ACCEL_FRONT_VALID;
+        }
+        let out = c.step(&smp);
+        assert_eq!(
+            out.status & command::PITCH_FORCE_MODEL != 0,
+            !front,
+            "tick {n}: {:#x}",
+            out.status
+        );
+        assert_eq!(out.status & command::TRIP, 0, "tick {n}");
+        assert_eq!(paper.step(&smp).status & command::PITCH_FORCE_MODEL, 0);
+        plant.apply(&out);
+        plant.advance();
+    }
+    assert_eq!(c.diagnostics().accel_front_missing, 200);
+}

@@ -145,6 +145,11 @@ pub fn sample(b: &mut Bytes, p: &ControllerParams, tick: u32) -> SensorSample {
     };
     s.truth_disp_m = b.f32();
     s.truth_vel_mps = b.f32();
+    s.accel_front_mps2 = if raw {
+        b.f32()
+    } else {
+        f32::from(b.u16() as i16) / 1000.0
+    };
     s
 }
 

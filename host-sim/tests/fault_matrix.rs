@@ -240,23 +240,35 @@ fn bus_off_is_counted_held_and_recovered() {
     assert!(!r.passed(), "{r:#?}");
 }
 
-/// A known weakness of the gap law (issue 10, `docs/gap-law-measurements.md`, fourth session):
-/// the standard `gap_offset` case acts on the second magnet and passes; the same +1 mm offset
-/// on an end magnet's gap sensor reaches contact (the pitch skyhook runs on a velocity estimated
-/// from the measured forces, which the offset biases). Ignored until the law is fixed; run it
-/// with `cargo test -p maglev-host-sim --test fault_matrix -- --ignored`.
+/// A gap-sensor offset on any magnet, the end ones included, on every host link (issue 10,
+/// `docs/gap-law-measurements.md`, fourth and fifth sessions): the same +1 mm offset on an end
+/// magnet used to reach contact (the pitch skyhook ran on a velocity estimated from the
+/// measured forces, which the offset biases); with the front accelerometer the pitch mode's
+/// velocity and its force observer come from the measured pitch acceleration. The standard
+/// matrix has the case on every magnet; the same offset with the front accelerometer missing
+/// (the force-model fallback, today's pitch path) still reaches contact on an end magnet — the
+/// check can fail, and what keeps the car up is the new sensor.
 #[test]
-#[ignore = "issue 10: a gap offset on an end magnet reaches contact (docs/gap-law-measurements.md)"]
 fn gap_offset_on_an_end_magnet_keeps_the_car_off_the_guideway() {
     let s = maglev_host_sim::scenario::load(&ems(), &["sim.duration_s=2.5".into()]).unwrap();
+    let links = [LinkSpec::Inproc, LinkSpec::Iceoryx2, LinkSpec::CanLoopback];
     let opts = MatrixOptions {
-        links: vec![LinkSpec::Inproc],
-        controller_exe: None,
+        links: links.to_vec(),
+        controller_exe: Some(env!("CARGO_BIN_EXE_maglev-ctl").into()),
     };
-    for magnet in [0u32, 3] {
-        let mut case = standard_case("gap_offset");
-        case.fault.magnet = Some(magnet);
-        let r = fault_matrix::run_case(&s, &case, &LinkSpec::Inproc, &opts);
-        assert!(r.passed(), "magnet {magnet}: {r:#?}");
+    for name in ["gap_offset_m0", "gap_offset", "gap_offset_m2", "gap_offset_m3"] {
+        let case = standard_case(name);
+        for link in &links {
+            let r = fault_matrix::run_case(&s, &case, link, &opts);
+            assert!(r.passed(), "{name} on {link}: {r:#?}");
+        }
     }
+    let mut blind = s.clone();
+    let mut dropout = fault_matrix::cases::fault(maglev_scenario::FaultKind::AccelFrontDropout, 0);
+    dropout.start_tick = 0;
+    dropout.duration_ticks = None;
+    blind.faults.push(dropout);
+    let case = standard_case("gap_offset_m0");
+    let r = fault_matrix::run_case(&blind, &case, &LinkSpec::Inproc, &opts);
+    assert!(!r.passed(), "without the front accelerometer: {r:#?}");
 }

@@ -134,10 +134,12 @@ impl ControllerLink for QuantisedInproc {
             s.current_a[k] = q(&CURRENT, s.current_a[k]);
         }
         s.accel_mps2 = q(&ACCEL, s.accel_mps2);
+        s.accel_front_mps2 = q(&ACCEL, s.accel_front_mps2);
         s.truth_disp_m = q(&TRUTH_DISP, s.truth_disp_m);
         s.truth_vel_mps = q(&TRUTH_VEL, s.truth_vel_mps);
         // What the assembler marks fresh: every magnet, and the accelerometer / truth flags.
-        s.status = (sample.status & (sensor::ACCEL_VALID | sensor::TRUTH_VALID))
+        let accel_bits = sensor::ACCEL_VALID | sensor::ACCEL_FRONT_VALID | sensor::TRUTH_VALID;
+        s.status = (sample.status & accel_bits)
             | ((((1u32 << self.k) - 1) << sensor::MAGNET_VALID_SHIFT) & sensor::MAGNET_VALID_MASK);
         let mut c = self.controller.step(&s);
         for k in 0..self.k {

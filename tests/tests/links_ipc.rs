@@ -116,7 +116,9 @@ fn bytes_of_record(r: &maglev_host_sim::runner::TickRecord) -> Vec<u32> {
     let c = &r.command;
     let mut v = vec![s.version, s.tick, s.magnet_count, s.status];
     v.extend(s.gap_m.iter().chain(&s.current_a).map(|x| x.to_bits()));
-    v.extend([s.accel_mps2, s.truth_disp_m, s.truth_vel_mps].map(f32::to_bits));
+    v.extend(
+        [s.accel_mps2, s.truth_disp_m, s.truth_vel_mps, s.accel_front_mps2].map(f32::to_bits),
+    );
     v.extend([c.version, c.tick, c.magnet_count, c.status]);
     v.extend(c.voltage_v.iter().map(|x| x.to_bits()));
     v.push(c.lqr_force_n.to_bits());
@@ -244,6 +246,7 @@ impl maglev_host_sim::link::ControllerLink for QuantisedInproc {
             s.current_a[i] = q(&CURRENT, s.current_a[i]);
         }
         s.accel_mps2 = q(&ACCEL, s.accel_mps2);
+        s.accel_front_mps2 = q(&ACCEL, s.accel_front_mps2);
         s.truth_disp_m = q(&TRUTH_DISP, s.truth_disp_m);
         s.truth_vel_mps = q(&TRUTH_VEL, s.truth_vel_mps);
         let mut c = self.controller.step(&s);

@@ -69,6 +69,11 @@ pub enum FaultKind {
     GapDropout,
     /// The accelerometer reading stays at its value of the fault's first tick.
     AccelStuck,
+    /// The front accelerometer's reading (at the leading magnet) stays at its value of the
+    /// fault's first tick.
+    AccelFrontStuck,
+    /// The front accelerometer gives no reading (its valid flag clear).
+    AccelFrontDropout,
     /// Every CAN frame (both directions) arrives `delay_ticks` ticks late (`can-loopback`).
     CanDelay,
     /// Each CAN frame has one payload bit flipped with probability `rate` (seeded;
@@ -110,7 +115,12 @@ impl FaultKind {
             Self::GapNoise => NOISE,
             Self::CanFrameLoss | Self::CanBitFlip | Self::CanBabble => RATE,
             Self::CanDelay => DELAY,
-            Self::AccelStuck | Self::PlantStall | Self::CanBusOff | Self::ControllerRestart => NONE,
+            Self::AccelStuck
+            | Self::AccelFrontStuck
+            | Self::AccelFrontDropout
+            | Self::PlantStall
+            | Self::CanBusOff
+            | Self::ControllerRestart => NONE,
         }
     }
 

@@ -76,6 +76,11 @@ pub fn execute(args: Args) -> Result<()> {
     sets.push(format!("sim.duration_s={}", args.duration_s));
     let scenario = crate::scenario::load(&args.input.scenario, &sets)?;
     let mut cases = select(&args.cases)?;
+    if args.cases.is_empty() {
+        // The per-magnet gap cases cover magnets 0..4; a smaller car has fewer.
+        let k = scenario.vehicle.magnet_positions_m.len() as u32;
+        cases.retain(|c| c.fault.magnet.is_none_or(|m| m < k));
+    }
     if args.negative_control {
         cases.push(cases::negative_control());
     }

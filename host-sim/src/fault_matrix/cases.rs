@@ -18,8 +18,14 @@ pub const START_TICK: u32 = 1000;
 pub const WINDOW_TICKS: u32 = 200;
 /// Run length the cases are stated for [s] (the fault's end plus room to recover).
 pub const DURATION_S: f64 = 2.5;
-/// The magnet the per-magnet faults act on (the second, nose first).
+/// The magnet the amplifier faults act on (the second, nose first), and the gap faults' case
+/// without a magnet suffix (`gap_offset` …).
 pub const MAGNET: u32 = 1;
+/// The magnets every gap-sensor fault acts on, one case each (`gap_offset` on [`MAGNET`],
+/// `gap_offset_m0`, `gap_offset_m2`, … on the others): both end magnets and the inner ones of
+/// a K = 4 car (issue 10: an offset on an end magnet reached contact while the second magnet's
+/// case passed). Cases on a magnet the scenario does not have are left out of the matrix.
+pub const GAP_FAULT_MAGNETS: [u32; 4] = [0, 1, 2, 3];
 
 /// A `[[faults]]` entry of `kind` over `duration` ticks from [`START_TICK`], no parameters.
 pub fn fault(kind: FaultKind, duration: u32) -> FaultConfig {
@@ -40,6 +46,53 @@ fn on_magnet(kind: FaultKind, duration: u32) -> FaultConfig {
         magnet: Some(MAGNET),
         ..fault(kind, duration)
     }
+}
+
+/// The gap-sensor cases of one magnet: `suffix` after each name, the magnet's 1-based number in
+/// the descriptions.
+fn gap_cases(magnet: u32) -> Vec<Case> {
+    let on = |kind, duration| FaultConfig {
+        magnet: Some(magnet),
+        ..fault(kind, duration)
+    };
+    let suffix = if magnet == MAGNET {
+        String::new()
+    } else {
+        format!("_m{magnet}")
+    };
+    let n = magnet + 1;
+    vec![
+        case(
+            &format!("gap_stuck{suffix}"),
+            &format!("gap sensor of magnet {n} stuck for 50 ticks"),
+            on(FaultKind::GapStuck, 50),
+            unseen(),
+        ),
+        case(
+            &format!("gap_offset{suffix}"),
+            &format!("gap reading of magnet {n} off by +1 mm for 200 ticks"),
+            FaultConfig {
+                offset_m: Some(1e-3),
+                ..on(FaultKind::GapOffset, WINDOW_TICKS)
+            },
+            unseen(),
+        ),
+        case(
+            &format!("gap_noise{suffix}"),
+            &format!("0.2 mm RMS noise on magnet {n}'s gap for 200 ticks"),
+            FaultConfig {
+                rms_m: Some(2e-4),
+                ..on(FaultKind::GapNoise, WINDOW_TICKS)
+            },
+            unseen(),
+        ),
+        case(
+            &format!("gap_dropout{suffix}"),
+            &format!("gap sensor of magnet {n} gives no reading (NaN) for 20 ticks"),
+            on(FaultKind::GapDropout, 20),
+            seen(bit::FAULT_NON_FINITE | bit::FAULT_GAP_IMPLAUSIBLE, 1, 500),
+        ),
+    ]
 }
 
 fn with_rate(kind: FaultKind, duration: u32, rate: f64) -> FaultConfig {
@@ -92,6 +145,41 @@ fn accel_rejected() -> Expectation {
             within_ticks: 100,
         }),
         ..unseen()
+    }
+}
+
+/// The front accelerometer missing: the gap law's pitch mode falls back to the force model and
+/// says so (`PITCH_FORCE_MODEL`) from the first tick, no hold or trip, the bit gone within a
+/// tick of the reading's return, no contact.
+fn front_fallback() -> Expectation {
+    Expectation {
+        detect: vec![Detect::Status {
+            mask: bit::PITCH_FORCE_MODEL,
+            within_ticks: 1,
+        }],
+        unnoticed: true,
+        cleared: Some(Cleared {
+            mask: bit::PITCH_FORCE_MODEL,
+            within_ticks: 1,
+        }),
+        ..unseen()
+    }
+}
+
+/// A stuck front accelerometer: rejected by the firmware's `FrontGuard` (the pitch mode on the
+/// force model, `PITCH_FORCE_MODEL`) within [`ACCEL_DETECT_TICKS`], no hold or trip, taken back
+/// once its reading moves again, no contact.
+fn front_rejected() -> Expectation {
+    Expectation {
+        detect: vec![Detect::Status {
+            mask: bit::PITCH_FORCE_MODEL,
+            within_ticks: ACCEL_DETECT_TICKS,
+        }],
+        cleared: Some(Cleared {
+            mask: bit::PITCH_FORCE_MODEL,
+            within_ticks: 100,
+        }),
+        ..front_fallback()
     }
 }
 
@@ -158,42 +246,31 @@ fn restarted() -> Expectation {
 
 /// The sensor, amplifier and plant-side cases (every link).
 fn plant_side_cases() -> Vec<Case> {
-    vec![
-        case(
-            "gap_stuck",
-            "gap sensor of magnet 2 stuck for 50 ticks",
-            on_magnet(FaultKind::GapStuck, 50),
-            unseen(),
-        ),
-        case(
-            "gap_offset",
-            "gap reading of magnet 2 off by +1 mm for 200 ticks",
-            FaultConfig {
-                offset_m: Some(1e-3),
-                ..on_magnet(FaultKind::GapOffset, WINDOW_TICKS)
-            },
-            unseen(),
-        ),
-        case(
-            "gap_noise",
-            "0.2 mm RMS noise on magnet 2's gap for 200 ticks",
-            FaultConfig {
-                rms_m: Some(2e-4),
-                ..on_magnet(FaultKind::GapNoise, WINDOW_TICKS)
-            },
-            unseen(),
-        ),
-        case(
-            "gap_dropout",
-            "gap sensor of magnet 2 gives no reading (NaN) for 20 ticks",
-            on_magnet(FaultKind::GapDropout, 20),
-            seen(bit::FAULT_NON_FINITE | bit::FAULT_GAP_IMPLAUSIBLE, 1, 500),
-        ),
+    let mut v = gap_cases(MAGNET);
+    v.extend(
+        GAP_FAULT_MAGNETS
+            .iter()
+            .filter(|m| **m != MAGNET)
+            .flat_map(|m| gap_cases(*m)),
+    );
+    v.extend([
         case(
             "accel_stuck",
             "accelerometer stuck for 200 ticks",
             fault(FaultKind::AccelStuck, WINDOW_TICKS),
             accel_rejected(),
+        ),
+        case(
+            "accel_front_dropout",
+            "front accelerometer gives no reading for 200 ticks",
+            fault(FaultKind::AccelFrontDropout, WINDOW_TICKS),
+            front_fallback(),
+        ),
+        case(
+            "accel_front_stuck",
+            "front accelerometer stuck for 200 ticks",
+            fault(FaultKind::AccelFrontStuck, WINDOW_TICKS),
+            front_rejected(),
         ),
         case(
             "amplifier_saturated",
@@ -219,7 +296,8 @@ fn plant_side_cases() -> Vec<Case> {
             fault(FaultKind::ControllerRestart, RESTART_DOWN_TICKS),
             restarted(),
         ),
-    ]
+    ]);
+    v
 }
 
 /// The CAN cases (`can-loopback` only).

@@ -149,7 +149,7 @@ pub struct Check {
 
 /// The names of the status bits of `mask`, `|`-joined.
 pub fn bit_names(mask: u32) -> String {
-    const NAMES: [(u32, &str); 12] = [
+    const NAMES: [(u32, &str); 13] = [
         (command::FAULT_GAP_IMPLAUSIBLE, "FAULT_GAP_IMPLAUSIBLE"),
         (
             command::FAULT_CURRENT_IMPLAUSIBLE,

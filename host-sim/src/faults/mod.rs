@@ -86,6 +86,10 @@ pub enum Fault {
     },
     /// The accelerometer reading is held at its value of the first faulty tick.
     AccelStuck,
+    /// The front accelerometer's reading is held at its value of the first faulty tick.
+    AccelFrontStuck,
+    /// The front accelerometer gives no reading (`ACCEL_FRONT_VALID` cleared).
+    AccelFrontDropout,
     /// No sample is sent; the amplifiers hold the last command.
     PlantStall,
     /// The bus is off: no frame crosses.
@@ -120,6 +124,8 @@ impl Fault {
             },
             FaultKind::GapDropout => Self::GapDropout { magnet },
             FaultKind::AccelStuck => Self::AccelStuck,
+            FaultKind::AccelFrontStuck => Self::AccelFrontStuck,
+            FaultKind::AccelFrontDropout => Self::AccelFrontDropout,
             FaultKind::PlantStall => Self::PlantStall,
             FaultKind::CanBusOff => Self::CanBusOff,
             FaultKind::ControllerRestart => Self::ControllerRestart,

@@ -1,5 +1,6 @@
 //! Faults of the sensors: what the controller reads differs from what the plant senses
-//! (stuck, offset, noisy or missing gap readings on one magnet; a stuck accelerometer).
+//! (stuck, offset, noisy or missing gap readings on one magnet; a stuck accelerometer; a stuck
+//! or missing front accelerometer).
 //! Applied in the runner between `Plant::sense` and the link, so every link sees them.
 
 use maglev_shared::SensorSample;
@@ -33,6 +34,8 @@ impl SensorFaults {
                         | Fault::GapNoise { .. }
                         | Fault::GapDropout { .. }
                         | Fault::AccelStuck
+                        | Fault::AccelFrontStuck
+                        | Fault::AccelFrontDropout
                 )
             })
             .map(|f| (*f, None))
@@ -59,6 +62,12 @@ impl SensorFaults {
                 }
                 Fault::AccelStuck => {
                     sample.accel_mps2 = *held.get_or_insert(sample.accel_mps2);
+                }
+                Fault::AccelFrontStuck => {
+                    sample.accel_front_mps2 = *held.get_or_insert(sample.accel_front_mps2);
+                }
+                Fault::AccelFrontDropout => {
+                    sample.status &= !maglev_shared::status::sensor::ACCEL_FRONT_VALID;
                 }
                 Fault::GapOffset { magnet, offset_m } => {
                     if let Some(g) = sample.gap_m.get_mut(magnet) {

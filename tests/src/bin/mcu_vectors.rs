@@ -375,7 +375,7 @@ fn sensor_bytes(s: &SensorSample) -> Vec<u8> {
     w.extend(s.gap_m.iter().map(|x| x.to_bits()));
     w.extend(s.current_a.iter().map(|x| x.to_bits()));
     w.extend(
-        [s.accel_mps2, s.truth_disp_m, s.truth_vel_mps, s.reserved]
+        [s.accel_mps2, s.truth_disp_m, s.truth_vel_mps, s.accel_front_mps2]
             .iter()
             .map(|x| x.to_bits()),
     );
@@ -417,6 +417,8 @@ struct RigidCar {
     pitch_rad: f64,
     pitch_rate_radps: f64,
     accel_mps2: f64,
+    /// θ̈ of the last substep [rad/s²] (the front accelerometer reads ü + d_1 θ̈).
+    pitch_accel_radps2: f64,
     voltage_v: Vec<f64>,
     lqr_force_n: f64,
     tick: u32,
@@ -443,6 +445,7 @@ impl RigidCar {
             pitch_rad: 0.0,
             pitch_rate_radps: 0.0,
             accel_mps2: 0.0,
+            pitch_accel_radps2: 0.0,
             voltage_v: vec![d.bias_voltage_v; k],
             lqr_force_n: 0.0,
             tick: 0,
@@ -462,10 +465,13 @@ impl RigidCar {
             s.current_a[j] = (self.flux_apm[j] * h) as f32;
         }
         s.accel_mps2 = self.accel_mps2 as f32;
+        let d_front = self.positions_m.first().copied().unwrap_or(0.0);
+        s.accel_front_mps2 = (self.accel_mps2 + d_front * self.pitch_accel_radps2) as f32;
         s.truth_disp_m = self.disp_m as f32;
         s.truth_vel_mps = self.vel_mps as f32;
         s.status = sensor::TRUTH_VALID
             | sensor::ACCEL_VALID
+            | sensor::ACCEL_FRONT_VALID
             | (((1u32 << self.k) - 1) << sensor::MAGNET_VALID_SHIFT);
         s
     }
@@ -499,7 +505,8 @@ impl RigidCar {
             self.accel_mps2 = force / self.mass_kg;
             self.vel_mps += dt * self.accel_mps2;
             self.disp_m += dt * self.vel_mps;
-            self.pitch_rate_radps += dt * moment / self.inertia_kgm2;
+            self.pitch_accel_radps2 = moment / self.inertia_kgm2;
+            self.pitch_rate_radps += dt * self.pitch_accel_radps2;
             self.pitch_rad += dt * self.pitch_rate_radps;
         }
         self.tick += 1;

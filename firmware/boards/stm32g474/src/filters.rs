@@ -3,7 +3,9 @@
 //! (global filter: non-matching standard and all extended and remote frames rejected).
 use heapless::Vec;
 use maglev_shared::MAX_MAGNETS;
-use maglev_shared::can::frames::{ID_ACCEL, ID_FD_SENSOR, ID_MAGNET_SENSOR_BASE, ID_SIM_TRUTH};
+use maglev_shared::can::frames::{
+    ID_ACCEL, ID_ACCEL_FRONT, ID_FD_SENSOR, ID_MAGNET_SENSOR_BASE, ID_SIM_TRUTH,
+};
 use maglev_shared::can::handshake::{ID_CFG_ITEM_PLANT, ID_CFG_REQUEST};
 use maglev_shared::can::{BusMode, ProtocolConfig};
 
@@ -23,15 +25,16 @@ pub enum RxFilter {
 }
 
 /// Most filter elements [`rx_filters`] returns (the G474 has 28 per FDCAN).
-pub const MAX_RX_FILTERS: usize = 3;
+pub const MAX_RX_FILTERS: usize = 4;
 
 /// The filters for the frames a controller on a bus with layout `cfg` receives:
 /// * always the plant side's configuration handshake, `0x700` (request) and `0x702` (its items)
 ///   as one dual-ID element (`maglev_firmware::handshake_can` answers them); the controller's
 ///   own `0x701`/`0x703` are not received;
 /// * FD: the sensor frame `0x170`, and the simulation truth frame `0x1F0` if configured;
-/// * classic: the K amplifier frames `0x180..0x180+K` as one range, then the accelerometer
-///   `0x190` and the truth frame `0x1F0` if configured (one dual-ID element).
+/// * classic: the K amplifier frames `0x180..0x180+K` as one range, then the two accelerometers
+///   `0x190` (midpoint) and `0x191` (front) as one range if configured, and the truth frame
+///   `0x1F0` if configured.
 pub fn rx_filters(cfg: &ProtocolConfig) -> Vec<RxFilter, MAX_RX_FILTERS> {
     let mut v = Vec::new();
     let _ = v.push(RxFilter::Dual(ID_CFG_REQUEST, ID_CFG_ITEM_PLANT));
@@ -46,15 +49,14 @@ pub fn rx_filters(cfg: &ProtocolConfig) -> Vec<RxFilter, MAX_RX_FILTERS> {
                 from: ID_MAGNET_SENSOR_BASE,
                 to: ID_MAGNET_SENSOR_BASE + k - 1,
             });
-            let accel = cfg.accel_node.then_some(ID_ACCEL);
-            match (accel, truth) {
-                (Some(a), Some(t)) => {
-                    let _ = v.push(RxFilter::Dual(a, t));
-                }
-                (Some(x), None) | (None, Some(x)) => {
-                    let _ = v.push(RxFilter::Dual(x, x));
-                }
-                (None, None) => {}
+            if cfg.accel_node {
+                let _ = v.push(RxFilter::Range {
+                    from: ID_ACCEL,
+                    to: ID_ACCEL_FRONT,
+                });
+            }
+            if let Some(t) = truth {
+                let _ = v.push(RxFilter::Dual(t, t));
             }
         }
     }

@@ -26,7 +26,7 @@ fn controller_receives(cfg: &ProtocolConfig, id: u16) -> bool {
     }
     match (cfg.mode, kind) {
         (BusMode::Classic, FrameKind::MagnetSensor(m)) => (m as usize) < cfg.k(),
-        (BusMode::Classic, FrameKind::Accel) => cfg.accel_node,
+        (BusMode::Classic, FrameKind::Accel | FrameKind::AccelFront) => cfg.accel_node,
         (BusMode::Fd, FrameKind::FdSensor) => true,
         (_, FrameKind::SimTruth) => cfg.sim_truth,
         _ => false,
