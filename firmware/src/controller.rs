@@ -610,7 +610,7 @@ impl Controller {
             && self
                 .front
                 .admit(s.accel_front_mps2, s.accel_mps2, &mut self.gap);
-        ok.then(|| (s.accel_front_mps2 - s.accel_mps2) * inv_d)
+        ok.then_some((s.accel_front_mps2 - s.accel_mps2) * inv_d)
     }
 
     /// While the accelerometer is rejected: what a sound one would read if the frozen force

@@ -43,20 +43,33 @@
 //! 5b. **Pitch force observer** (the same on Eq. 1's pitch row, I_vT θ̈_v = Σ d_k G_k + external
 //!    moments), from the **front accelerometer** at the leading magnet's position d_1 (the first
 //!    entry of `magnet_positions_m`, reading ü_v + d_1 θ̈_v): the measured pitch acceleration
-//!    a_p,m = (a_front − a_mid)/d_1, less the pitch estimator's bias b̂_p, minus the one the
-//!    measured forces give, δ_p = (a_p,m − b̂_p) − Σ d_k G_k / I_vT, low-passed at the same
-//!    `gap_force_observer_hz`. The pitch modal acceleration state becomes Σ d_k G_k / I_vT + δ̂_p
-//!    and the moment feed-forward M = I_vT (u_p − δ̂_p). A gap sensor offset on an end magnet
-//!    makes that magnet's force larger than the measured forces say (the flux loop regulates
-//!    i/h with the offset h): an unseen moment, which δ̂_p learns (issue 10, fourth session of
-//!    `docs/gap-law-measurements.md`).
+//!    a_p,m = (a_front − a_mid)/d_1 minus the one the measured forces give, a_p(F) = Σ d_k G_k /
+//!    I_vT, low-passed at the same `gap_force_observer_hz`: δ̂_p⁺ = δ̂_p + α (a_p,m − a_p(F) − δ̂_p).
+//!    The pitch estimator ([`crate::estimator`], y = e_p) takes a_p(F) + δ̂_p — the measured
+//!    pitch acceleration below the observer's bandwidth, the force model above it — so its bias
+//!    state b̂_p learns the accelerometers' differential bias; the pitch modal acceleration state
+//!    becomes a_p(F) + δ̂_p − b̂_p and the moment feed-forward M = I_vT (u_p − (δ̂_p − b̂_p)).
+//!    A gap sensor offset on an end magnet makes that magnet's force larger than the measured
+//!    forces say (the flux loop regulates i/h with the offset h): an unseen moment, which δ̂_p
+//!    learns within ~1/(2π f) s instead of the estimator's bias state within ~1/(2π f_e)
+//!    (issue 10, fourth and fifth sessions of `docs/gap-law-measurements.md`).
+//!
+//!    **Start-up calibration:** a differential bias b of the two accelerometers is a pitch
+//!    acceleration b/d_1 the car does not have; learnt by b̂_p alone (0.2 Hz) it drove the
+//!    skyhook for the first second like the offset did (TR06 with the robustness list's 0.02 /
+//!    −0.02 m/s² biases reached contact). So the first [`FRONT_CAL_TICKS`] front readings
+//!    (100 ms, the car at its start) are averaged, and the mean of a_p,m − a_p(F) becomes both
+//!    δ̂_p and b̂_p (the estimator's net input stays the force model's meanwhile). A controller
+//!    that starts while an unseen moment acts takes it for a bias, which b̂_p unlearns at f_e —
+//!    the behaviour without the front accelerometer.
 //!
 //!    Without a front reading (`ACCEL_FRONT_VALID` clear, out of range, rejected as stuck by
 //!    [`crate::accel_guard::FrontGuard`], the midpoint reading missing or rejected by
-//!    [`crate::accel_guard`], K = 1 or d_1 = 0) the pitch mode runs as
-//!    it did before the front accelerometer: its estimator takes the force model Σ d_k G_k / I_vT
-//!    + δ̂_p with δ̂_p held (0 if there never was a front reading: then bit for bit the law
-//!    without it); the fallback is counted in `Diagnostics::accel_front_missing`.
+//!    [`crate::accel_guard`], K = 1 or d_1 = 0) the pitch mode runs as it did before the front
+//!    accelerometer: δ̂_p holds, the estimator takes a_p(F) + δ̂_p and the acceleration state
+//!    and the feed-forward use δ̂_p (not less b̂_p, which then learns the force model's own
+//!    bias); with no front reading ever δ̂_p = 0: bit for bit the law without it. Each such tick
+//!    sets `command::PITCH_FORCE_MODEL` and counts `Diagnostics::accel_front_missing`.
 //!
 //! 6. **Rail preview** ([`crate::preview`]): the leading magnet records the rail height under it
 //!    (ẑ = û_v + d_1 θ̂ − (h_1 − h0)); every magnet behind it regulates its gap against the rail
@@ -83,6 +96,10 @@ use maglev_shared::params::ControllerParams;
 use crate::estimator::VerticalEstimator;
 use crate::pid::{clampf, finite_or};
 use crate::preview::RailPreview;
+
+/// Front accelerometer readings of the start-up calibration of the two accelerometers'
+/// differential bias (module docs, item 5b): 100 ms.
+pub const FRONT_CAL_TICKS: u32 = 100;
 
 /// Standard gravity [m/s²], as the plant uses (`maglev_shared::GRAVITY_MPS2`).
 const GRAVITY_MPS2: f32 = maglev_shared::GRAVITY_MPS2 as f32;
@@ -141,6 +158,10 @@ pub struct GapLaw {
     deficit_mps2: f32,
     /// Pitch force observer state δ̂_p [rad/s²] (module docs, item 5b).
     pitch_deficit_radps2: f32,
+    /// Front readings taken into the start-up bias calibration so far (item 5b).
+    front_cal_ticks: u32,
+    /// Their sum of a_p,m − a_p(F) [rad/s²].
+    front_cal_sum: f32,
     /// 1/d_1, the front accelerometer's lever arm (0: no pitch measurement, item 5b) [1/m].
     inv_front_m: f32,
     /// a_F of the last tick (`force_accel_mps2`).
@@ -158,6 +179,8 @@ impl GapLaw {
         self.pitch.carry_state_from(&old.pitch);
         self.deficit_mps2 = old.deficit_mps2;
         self.pitch_deficit_radps2 = old.pitch_deficit_radps2;
+        self.front_cal_ticks = old.front_cal_ticks;
+        self.front_cal_sum = old.front_cal_sum;
         self.preview.carry_state_from(&old.preview);
     }
 
@@ -223,6 +246,8 @@ impl GapLaw {
             observer_gain: observer_gain(p.gap_force_observer_hz, period_s),
             deficit_mps2: 0.0,
             pitch_deficit_radps2: 0.0,
+            front_cal_ticks: 0,
+            front_cal_sum: 0.0,
             inv_front_m: if k >= 2 && positions[0].abs() > 1.0e-3 {
                 1.0 / positions[0]
             } else {
@@ -245,8 +270,10 @@ impl GapLaw {
         self.deficit_mps2
     }
 
-    /// The pitch force observer's estimate δ̂_p [rad/s²] (module docs, item 5b): the car's
-    /// pitch acceleration from the two accelerometers minus the one the measured forces give.
+    /// The pitch force observer's state δ̂_p [rad/s²] (module docs, item 5b): the pitch
+    /// acceleration from the two accelerometers minus the one the measured forces give,
+    /// low-passed (the accelerometers' differential bias included; the pitch estimator's bias
+    /// `pitch_estimate().accel_bias_mps2` is that bias).
     pub fn pitch_deficit_radps2(&self) -> f32 {
         self.pitch_deficit_radps2
     }
@@ -340,7 +367,7 @@ impl GapLaw {
             moment += d * f;
         }
         let acc_p_forces = moment * self.inv_inertia;
-        let acc_p = self.observe_pitch(e_p, acc_p_forces, pitch_accel_radps2);
+        let (acc_p, pitch_ff) = self.observe_pitch(e_p, acc_p_forces, pitch_accel_radps2);
         let [e_h, e_p] = if self.preview.active() {
             self.previewed_errors(gap_m, [e_h, e_p], heave_disp_m)
         } else {
@@ -355,7 +382,7 @@ impl GapLaw {
         let vel_p = self.pitch.estimate().vel_mps;
         let (u_p, lim_p) = self.mode_command(&pitch, e_p, vel_p, acc_p, self.limit[1]);
         let f_total = self.total_mass_kg * (GRAVITY_MPS2 + u_h - deficit);
-        let m_total = self.pitch_inertia * (u_p - self.pitch_deficit_radps2);
+        let m_total = self.pitch_inertia * (u_p - pitch_ff);
         let mut saturated = 0usize;
         for (((v, g), i), (af, bm)) in voltage_v
             .iter_mut()
@@ -446,30 +473,55 @@ impl GapLaw {
     /// The pitch estimator's tick and the pitch force observer δ̂_p (module docs, item 5b) on the
     /// pitch gap error `e_p`, the force model's pitch acceleration `acc_forces_radps2` and the
     /// measured one (None: fall back to the force model, δ̂_p held); returns the pitch modal
-    /// acceleration state a_p = Σ d_k G_k / I_vT + δ̂_p.
+    /// acceleration state a_p = Σ d_k G_k / I_vT + δ̂_p − b̂_p (fallback: + δ̂_p) and the
+    /// feed-forward's δ̂_p − b̂_p (fallback: δ̂_p).
     #[inline]
     fn observe_pitch(
         &mut self,
         e_p: f32,
         acc_forces_radps2: f32,
         measured_radps2: Option<f32>,
-    ) -> f32 {
-        match measured_radps2 {
+    ) -> (f32, f32) {
+        let d = self.pitch_deficit_radps2;
+        let used = match measured_radps2 {
             Some(a) => {
-                self.pitch.update_measured(e_p, Some(a));
-                let a = a - self.pitch.estimate().accel_bias_mps2;
-                let d = self.pitch_deficit_radps2;
-                let next = d + self.observer_gain * (a - acc_forces_radps2 - d);
-                if next.is_finite() {
-                    self.pitch_deficit_radps2 = clampf(next, -self.limit[1], self.limit[1]);
+                if self.front_cal_ticks < FRONT_CAL_TICKS {
+                    self.calibrate_front(a - acc_forces_radps2);
+                } else {
+                    let next = d + self.observer_gain * (a - acc_forces_radps2 - d);
+                    if next.is_finite() {
+                        self.pitch_deficit_radps2 = clampf(next, -self.limit[1], self.limit[1]);
+                    }
                 }
+                true
             }
-            None => {
-                let a = acc_forces_radps2 + self.pitch_deficit_radps2;
-                self.pitch.update_measured(e_p, Some(a));
-            }
+            None => false,
+        };
+        let d = self.pitch_deficit_radps2;
+        self.pitch.update_measured(e_p, Some(acc_forces_radps2 + d));
+        let d = if used {
+            d - self.pitch.estimate().accel_bias_mps2
+        } else {
+            d
+        };
+        (acc_forces_radps2 + d, d)
+    }
+
+    /// The start-up calibration of the accelerometers' differential bias (module docs, item
+    /// 5b): the running mean of the first [`FRONT_CAL_TICKS`] discrepancies `x` = a_p,m − a_p(F)
+    /// becomes both δ̂_p and the pitch estimator's bias b̂_p, so the estimator's net input stays
+    /// the force model's while the bias is measured.
+    #[cold]
+    #[inline(never)]
+    fn calibrate_front(&mut self, x: f32) {
+        if !x.is_finite() {
+            return;
         }
-        acc_forces_radps2 + self.pitch_deficit_radps2
+        self.front_cal_sum += x;
+        self.front_cal_ticks += 1;
+        let mean = self.front_cal_sum / self.front_cal_ticks as f32;
+        self.pitch_deficit_radps2 = clampf(mean, -self.limit[1], self.limit[1]);
+        self.pitch.set_accel_bias_mps2(self.pitch_deficit_radps2);
     }
 
     /// u = −(k_int ∫e + k_gap e + k_vel v + k_acc a + k_prev u⁻) clamped to ±`limit`; returns

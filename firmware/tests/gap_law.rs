@@ -257,14 +257,25 @@ fn pitch_observer_learns_a_step_in_the_measured_pitch_acceleration_at_its_time_c
     let mut v = [0.0f32; MAX_MAGNETS];
     // Settle with the measured pitch acceleration equal to the forces' (nothing to learn).
     for _ in 0..200 {
-        law.step(&gap, &cur, [0.0, 0.0], Some(0.0), Some(a_forces as f32), &mut v);
+        law.step(
+            &gap,
+            &cur,
+            [0.0, 0.0],
+            Some(0.0),
+            Some(a_forces as f32),
+            &mut v,
+        );
     }
     let d0 = f64::from(law.pitch_deficit_radps2());
     assert!(d0.abs() < 1e-4, "learnt {d0} rad/s² with nothing to learn");
     let step = 0.05f64;
-    let alpha = 1.0 - (-2.0 * std::f64::consts::PI * f64::from(p.gap_force_observer_hz) * f64::from(t)).exp();
+    let alpha = 1.0
+        - (-2.0 * std::f64::consts::PI * f64::from(p.gap_force_observer_hz) * f64::from(t)).exp();
     let tau_ticks = (1.0 / alpha).round() as u32;
-    assert!(tau_ticks >= 4, "the observer is too fast for the check: {tau_ticks} ticks");
+    assert!(
+        tau_ticks >= 4,
+        "the observer is too fast for the check: {tau_ticks} ticks"
+    );
     for n in 1..=3 * tau_ticks {
         let meas = (a_forces + step) as f32;
         law.step(&gap, &cur, [0.0, 0.0], Some(0.0), Some(meas), &mut v);
@@ -297,7 +308,7 @@ fn a_missing_front_accelerometer_is_reported_not_a_fault() {
     let mut paper = Controller::new(paper_p);
     for n in 0..400u32 {
         let mut smp = plant.sense(n);
-        let front = n < 100 || n >= 300;
+        let front = !(100..300).contains(&n);
         if !front {
             smp.status &= !sensor::ACCEL_FRONT_VALID;
         }

@@ -256,7 +256,12 @@ fn gap_offset_on_an_end_magnet_keeps_the_car_off_the_guideway() {
         links: links.to_vec(),
         controller_exe: Some(env!("CARGO_BIN_EXE_maglev-ctl").into()),
     };
-    for name in ["gap_offset_m0", "gap_offset", "gap_offset_m2", "gap_offset_m3"] {
+    for name in [
+        "gap_offset_m0",
+        "gap_offset",
+        "gap_offset_m2",
+        "gap_offset_m3",
+    ] {
         let case = standard_case(name);
         for link in &links {
             let r = fault_matrix::run_case(&s, &case, link, &opts);

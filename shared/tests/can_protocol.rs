@@ -209,7 +209,7 @@ fn command_frames_round_trip_at_limits() {
 #[test]
 fn fd_sensor_round_trip_every_k_and_lengths() {
     let mut rng = Rng(99);
-    let expected_len = [0, 16, 20, 24, 32, 48, 48, 48, 48];
+    let expected_len = [0, 20, 24, 32, 32, 48, 48, 48, 64];
     for k in 1..=MAX_MAGNETS {
         let mut g = [0.0; MAX_MAGNETS];
         let mut c = [0.0; MAX_MAGNETS];
@@ -220,8 +220,10 @@ fn fd_sensor_round_trip_every_k_and_lengths() {
             c[i] = cv[(i + 3) % 7];
         }
         let a = scaling::ACCEL.min();
+        let front = scaling::ACCEL.max();
         let e = FdSensor::new(k, g, c, a, true)
             .unwrap()
+            .with_front(front, true)
             .encode::<RawFrame>(1000)
             .unwrap();
         assert_eq!(e.frame.data().len(), expected_len[k], "K={k}");
@@ -231,6 +233,8 @@ fn fd_sensor_round_trip_every_k_and_lengths() {
         assert_eq!(r.magnet_count as usize, k);
         assert!(r.accel_valid);
         assert_close("accel", a, r.accel_mps2, &scaling::ACCEL);
+        assert!(r.accel_front_valid);
+        assert_close("front accel", front, r.accel_front_mps2, &scaling::ACCEL);
         for i in 0..k {
             assert_close("gap", g[i], r.gap_m[i], &scaling::GAP);
             assert_close("current", c[i], r.current_a[i], &scaling::CURRENT);
@@ -400,7 +404,8 @@ fn sensor_sample(k: usize, tick: u32, rng: &mut Rng) -> SensorSample {
     s.accel_mps2 = rng.range(-80.0, 80.0);
     s.truth_disp_m = rng.range(-0.8, 0.8);
     s.truth_vel_mps = rng.range(-8.0, 8.0);
-    s.status = sensor::ACCEL_VALID | sensor::TRUTH_VALID;
+    s.accel_front_mps2 = rng.range(-80.0, 80.0);
+    s.status = sensor::ACCEL_VALID | sensor::ACCEL_FRONT_VALID | sensor::TRUTH_VALID;
     s
 }
 
@@ -433,8 +438,10 @@ fn sensor_assembler_round_trip_all_configs() {
                     }
                     let mut want = ((1u32 << k) - 1) << sensor::MAGNET_VALID_SHIFT;
                     if accel || mode == BusMode::Fd {
-                        want |= sensor::ACCEL_VALID;
+                        want |= sensor::ACCEL_VALID | sensor::ACCEL_FRONT_VALID;
                         assert_close("accel", s.accel_mps2, r.accel_mps2, &scaling::ACCEL);
+                        let (a, b) = (s.accel_front_mps2, r.accel_front_mps2);
+                        assert_close("front accel", a, b, &scaling::ACCEL);
                     }
                     if truth {
                         want |= sensor::TRUTH_VALID;
@@ -497,7 +504,7 @@ fn sensor_assembler_counts_lost_repeated_stale() {
         asm.push(f);
     }
     assert_eq!(asm.pop_ready().unwrap().tick, 2);
-    // Ticks 3 and 4 lost entirely; tick 5 arrives → 2 lost ticks × 5 frames.
+    // Ticks 3 and 4 lost entirely; tick 5 arrives → 2 lost ticks × 6 frames.
     for f in ticks[5].iter() {
         asm.push(f);
     }
@@ -505,7 +512,7 @@ fn sensor_assembler_counts_lost_repeated_stale() {
     assert_eq!(r5.tick, 5);
     assert_eq!(r5.status & sensor::LINK_DEGRADED, 0);
     let c = *asm.counters();
-    assert_eq!((c.lost, c.lost_ticks), (1 + 10, 2));
+    assert_eq!((c.lost, c.lost_ticks), (1 + 12, 2));
     // A deadline with only 2 frames of tick 6: expire emits tick 6 degraded.
     asm.push(&ticks[6][0]);
     asm.push(&ticks[6][4]);
@@ -513,7 +520,7 @@ fn sensor_assembler_counts_lost_repeated_stale() {
     assert_eq!(r6.tick, 6);
     assert_ne!(r6.status & sensor::LINK_DEGRADED, 0);
     assert_ne!(r6.status & sensor::ACCEL_VALID, 0);
-    assert_eq!(asm.counters().lost, 11 + 3);
+    assert_eq!(asm.counters().lost, 13 + 4);
     // A deadline with nothing: tick 7 emitted degraded with no fresh bits.
     let r7 = asm.expire();
     assert_eq!(r7.tick, 7);
@@ -739,16 +746,17 @@ fn bus_load_matches_hand_counted_frames() {
         let cfg = ProtocolConfig::new(mode, k, true, truth).unwrap();
         bus_load(&cfg, 1_000_000, d, 1e-3).load
     };
-    // Classic K=2: 2·135 + 115 (accel, 6 B) + 125 (status, 7 B) + 115 (voltages, 6 B) = 625 µs.
-    assert!((load(BusMode::Classic, 2, false, 0) - 0.625).abs() < 1e-9);
+    // Classic K=2: 2·135 + 2·115 (accel and front accel, 6 B) + 125 (status, 7 B) + 115
+    // (voltages, 6 B) = 740 µs.
+    assert!((load(BusMode::Classic, 2, false, 0) - 0.740).abs() < 1e-9);
     // Classic 1 Mbit/s cannot carry K = 4 or 8 at 1 kHz.
     assert!(load(BusMode::Classic, 4, false, 0) > 1.0);
     assert!(load(BusMode::Classic, 8, false, 0) > 1.5);
     // FD 1M/5M, K = 8 with the sim truth frame: comfortably below 50 %.
     let fd8 = load(BusMode::Fd, 8, true, 5_000_000);
     assert!(fd8 < 0.35, "{fd8}");
-    // 2 Mbit/s data still fits K = 8 below 60 %.
-    assert!(load(BusMode::Fd, 8, true, 2_000_000) < 0.6);
+    // 2 Mbit/s data still fits K = 8 below 65 % (63.6 %: the 64-byte sensor frame of 12 + 5·8).
+    assert!(load(BusMode::Fd, 8, true, 2_000_000) < 0.65);
     // The default bus (FD 1M/5M, the scenario's `[can]` defaults) with the default K = 4.
     let cfg = ProtocolConfig::new(BusMode::Fd, 4, true, true).unwrap();
     assert!(bus_load(&cfg, 1_000_000, 5_000_000, 1e-3).load < 0.3);
@@ -775,7 +783,7 @@ fn works_with_socketcan_frames() {
     let fd = ProtocolConfig::new(BusMode::Fd, 8, true, true).unwrap();
     assert!(matches!(
         encode_sensor_sample(&fd, &s, &mut out),
-        Err(maglev_shared::can::EncodeError::FrameRejected { id: 0x170, len: 48 })
+        Err(maglev_shared::can::EncodeError::FrameRejected { id: 0x170, len: 64 })
     ));
     // FD over CanFdFrame and CanAnyFrame.
     let mut fdo: Vec<CanFdFrame, MAX_SENSOR_FRAMES> = Vec::new();

@@ -117,7 +117,13 @@ fn bytes_of_record(r: &maglev_host_sim::runner::TickRecord) -> Vec<u32> {
     let mut v = vec![s.version, s.tick, s.magnet_count, s.status];
     v.extend(s.gap_m.iter().chain(&s.current_a).map(|x| x.to_bits()));
     v.extend(
-        [s.accel_mps2, s.truth_disp_m, s.truth_vel_mps, s.accel_front_mps2].map(f32::to_bits),
+        [
+            s.accel_mps2,
+            s.truth_disp_m,
+            s.truth_vel_mps,
+            s.accel_front_mps2,
+        ]
+        .map(f32::to_bits),
     );
     v.extend([c.version, c.tick, c.magnet_count, c.status]);
     v.extend(c.voltage_v.iter().map(|x| x.to_bits()));

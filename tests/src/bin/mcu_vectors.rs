@@ -375,9 +375,14 @@ fn sensor_bytes(s: &SensorSample) -> Vec<u8> {
     w.extend(s.gap_m.iter().map(|x| x.to_bits()));
     w.extend(s.current_a.iter().map(|x| x.to_bits()));
     w.extend(
-        [s.accel_mps2, s.truth_disp_m, s.truth_vel_mps, s.accel_front_mps2]
-            .iter()
-            .map(|x| x.to_bits()),
+        [
+            s.accel_mps2,
+            s.truth_disp_m,
+            s.truth_vel_mps,
+            s.accel_front_mps2,
+        ]
+        .iter()
+        .map(|x| x.to_bits()),
     );
     debug_assert_eq!(w.len() * 4, size_of::<SensorSample>());
     w.iter().flat_map(|x| x.to_le_bytes()).collect()
