@@ -9,7 +9,8 @@ the values against the same run's timeseries.csv.
 2. Each frame again through the cantools API, strict (no truncated, no excess data): its length
    is the DBC's exactly, and its format (classic `#` / FD `##`) is the one the DBC declares.
 3. Values against the CSV of the run (can-loopback time stamps are tick x 1 ms): the sensor
-   frame of tick n carries the state at t = n dt (gaps, currents, car acceleration), the command
+   frame of tick n carries the state at t = n dt (gaps, currents, car acceleration, the front
+   accelerometer's = the car's acceleration at the leading magnet, a_magnet1), the command
    frame of tick n the voltages and LQR force held over step n (CSV row t = (n+1) dt); each must
    match within one quantisation step of its signal.
 The last line is `N passed, M failed`; exit status non-zero on any failure.
@@ -25,7 +26,7 @@ import cantools
 
 from checklib import Tally, parse_candump
 
-SENSOR_IDS = {0x170} | set(range(0x180, 0x188)) | {0x190}
+SENSOR_IDS = {0x170} | set(range(0x180, 0x188)) | {0x190, 0x191}
 COMMAND_IDS = {0x0F0, 0x100, 0x101, 0x102, 0x103}
 
 
@@ -73,6 +74,9 @@ def expected(dec, msg, row_now, row_next):
                 pairs.append((s.name, float(row[col.format(int(m[2]) + 1)])))
         elif s.name == "Accel" and row_now is not None:
             pairs.append((s.name, float(row_now["ddu_v_mps2"])))
+        elif s.name == "AccelFront" and row_now is not None:
+            # The front accelerometer sits at the leading magnet: the car's acceleration there.
+            pairs.append((s.name, float(row_now["a_magnet1_mps2"])))
         elif s.name == "LqrForce" and row_next is not None:
             pairs.append((s.name, float(row_next["lqr_force_n"])))
     return pairs

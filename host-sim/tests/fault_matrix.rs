@@ -268,11 +268,12 @@ fn gap_offset_on_an_end_magnet_keeps_the_car_off_the_guideway() {
             assert!(r.passed(), "{name} on {link}: {r:#?}");
         }
     }
-    let mut blind = s.clone();
+    let mut blind = s.clone().into_inner();
     let mut dropout = fault_matrix::cases::fault(maglev_scenario::FaultKind::AccelFrontDropout, 0);
     dropout.start_tick = 0;
     dropout.duration_ticks = None;
     blind.faults.push(dropout);
+    let blind = blind.validate().unwrap();
     let case = standard_case("gap_offset_m0");
     let r = fault_matrix::run_case(&blind, &case, &LinkSpec::Inproc, &opts);
     assert!(!r.passed(), "without the front accelerometer: {r:#?}");

@@ -291,6 +291,19 @@ fn sensor_frames(
             ("AccelValid".into(), u64::from(valid)),
         ],
     );
+    // The front accelerometer: another reading of the same table, its own valid pattern.
+    let af = accs[(i + 3) % n];
+    let front_valid = i % 4 != 2;
+    let e = Accel::new(af, front_valid).encode_front::<RawFrame>(tick)?;
+    out.add(
+        &e.frame,
+        tick,
+        vec![("AccelFront".into(), &scaling::ACCEL, af)],
+        vec![
+            ("AccelFrontSat".into(), u64::from(sat(&scaling::ACCEL, af))),
+            ("AccelFrontValid".into(), u64::from(front_valid)),
+        ],
+    );
     let t = SimTruth {
         disp_m: disps[i],
         vel_mps: vels[(i + 5) % n],
@@ -371,8 +384,12 @@ fn command_frames(
     }
     let e = FdSensor::new(k, g, c, a, valid)
         .ok_or("fd sensor")?
+        .with_front(af, front_valid)
         .encode::<RawFrame>(tick)?;
-    let mut sig = vec![("Accel".to_string(), &scaling::ACCEL, a)];
+    let mut sig = vec![
+        ("Accel".to_string(), &scaling::ACCEL, a),
+        ("AccelFront".to_string(), &scaling::ACCEL, af),
+    ];
     let mut mask = 0u64;
     for q in 0..k {
         sig.push((format!("Gap{q}"), &scaling::GAP, g[q]));
@@ -389,6 +406,8 @@ fn command_frames(
             ("MagnetCount".into(), k as u64),
             ("AccelSat".into(), u64::from(sat(&scaling::ACCEL, a))),
             ("AccelValid".into(), u64::from(valid)),
+            ("AccelFrontSat".into(), u64::from(sat(&scaling::ACCEL, af))),
+            ("AccelFrontValid".into(), u64::from(front_valid)),
             ("SatMask".into(), mask),
         ],
     );
