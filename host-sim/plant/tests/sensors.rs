@@ -11,13 +11,15 @@ fn cfg() -> SensorsConfig {
         current_noise_a: 0.1,
         accel_noise_mps2: 0.05,
         accel_bias_mps2: 0.03,
+        accel_front_bias_mps2: -0.04,
     }
 }
 
 /// Mean and RMS deviation of the noise each channel got over `n` ticks.
-fn stats(noise: &SensorNoise, n: u32) -> [(f64, f64); 3] {
-    let mut sum = [0.0f64; 3];
-    let mut sq = [0.0f64; 3];
+fn stats(noise: &SensorNoise, n: u32) -> [(f64, f64); 4] {
+    let mut sum = [0.0f64; 4];
+    let mut sq = [0.0f64; 4];
+    let mut cross = 0.0f64;
     for tick in 0..n {
         let mut s = SensorSample::zeroed(4);
         s.tick = tick;
@@ -28,13 +30,19 @@ fn stats(noise: &SensorNoise, n: u32) -> [(f64, f64); 3] {
             s.gap_m[1] as f64 - 0.02f32 as f64,
             s.current_a[3] as f64 - 25.0,
             s.accel_mps2 as f64,
+            s.accel_front_mps2 as f64,
         ];
-        for i in 0..3 {
+        for i in 0..4 {
             sum[i] += d[i];
             sq[i] += d[i] * d[i];
         }
+        cross += (d[2] - 0.03) * (d[3] + 0.04);
     }
     let n = n as f64;
+    // The two accelerometers' noise is independent (own streams): correlation ≈ 0 within a few
+    // 1/√N.
+    let corr = cross / n / (0.05 * 0.05);
+    assert!(corr.abs() < 5.0 / n.sqrt(), "accelerometer noise correlation {corr}");
     std::array::from_fn(|i| {
         let mean = sum[i] / n;
         (mean, (sq[i] / n - mean * mean).sqrt())
@@ -44,12 +52,18 @@ fn stats(noise: &SensorNoise, n: u32) -> [(f64, f64); 3] {
 #[test]
 fn noise_has_the_configured_rms_and_bias() {
     let n = 40_000;
-    let [gap, cur, acc] = stats(&SensorNoise::new(&cfg(), 7), n);
+    let [gap, cur, acc, front] = stats(&SensorNoise::new(&cfg(), 7), n);
     // RMS of N draws is within a few 1/√(2N) ≈ 0.35 % of σ; f32 rounding of a 20 mm gap is
     // ~2 nm, small beside 20 µm.
     assert!((gap.1 - 20e-6).abs() < 0.03 * 20e-6, "gap rms {}", gap.1);
     assert!((cur.1 - 0.1).abs() < 0.03 * 0.1, "current rms {}", cur.1);
     assert!((acc.1 - 0.05).abs() < 0.03 * 0.05, "accel rms {}", acc.1);
+    assert!((front.1 - 0.05).abs() < 0.03 * 0.05, "front accel rms {}", front.1);
+    assert!(
+        (front.0 + 0.04).abs() < 5.0 * 0.05 / (n as f64).sqrt(),
+        "front accel mean {}",
+        front.0
+    );
     assert!(
         gap.0.abs() < 5.0 * 20e-6 / (n as f64).sqrt(),
         "gap mean {}",
@@ -76,6 +90,15 @@ fn noise_is_seeded_and_independent_between_ticks_and_seeds() {
     assert_eq!(read(&a, 5), read(&b, 5));
     assert_ne!(read(&a, 5), read(&c, 5));
     assert_ne!(read(&a, 5).gap_m, read(&a, 6).gap_m);
+    // The front accelerometer has its own stream: with it ideal (no bias; the noise RMS is
+    // shared) every other channel reads bit for bit what it read before it existed, i.e. what
+    // a key without the front channel gives.
+    let mut no_front = cfg();
+    no_front.accel_front_bias_mps2 = 0.0;
+    let (x, y) = (read(&a, 9), read(&SensorNoise::new(&no_front, 1), 9));
+    assert_eq!((x.gap_m, x.current_a, x.accel_mps2), (y.gap_m, y.current_a, y.accel_mps2));
+    let bias = f64::from(x.accel_front_mps2) - f64::from(y.accel_front_mps2);
+    assert!((bias + 0.04).abs() < 1e-7, "front bias {bias}");
     // ideal sensors leave the sample bit for bit
     let ideal = SensorNoise::new(&SensorsConfig::default(), 1);
     assert!(ideal.is_ideal());
