@@ -58,8 +58,10 @@
 //!    acceleration b/d_1 the car does not have; learnt by b̂_p alone (0.2 Hz) it drove the
 //!    skyhook for the first second like the offset did (TR06 with the robustness list's 0.02 /
 //!    −0.02 m/s² biases reached contact). So the first [`FRONT_CAL_TICKS`] front readings
-//!    (100 ms, the car at its start) are averaged, and the mean of a_p,m − a_p(F) becomes both
-//!    δ̂_p and b̂_p (the estimator's net input stays the force model's meanwhile). A controller
+//!    (100 ms, the car at its start) are averaged while the pitch mode still runs on the force
+//!    model (as without the front accelerometer, δ̂_p = 0; not reported as a fallback), and the
+//!    mean of a_p,m − a_p(F) then becomes both δ̂_p and b̂_p, so the estimator's net input is
+//!    the force model's at the hand-over (one division, out of line, once). A controller
 //!    that starts while an unseen moment acts takes it for a bias, which b̂_p unlearns at f_e —
 //!    the behaviour without the front accelerometer.
 //!
@@ -484,16 +486,23 @@ impl GapLaw {
     ) -> (f32, f32) {
         let d = self.pitch_deficit_radps2;
         let used = match measured_radps2 {
-            Some(a) => {
-                if self.front_cal_ticks < FRONT_CAL_TICKS {
-                    self.calibrate_front(a - acc_forces_radps2);
-                } else {
-                    let next = d + self.observer_gain * (a - acc_forces_radps2 - d);
-                    if next.is_finite() {
-                        self.pitch_deficit_radps2 = clampf(next, -self.limit[1], self.limit[1]);
-                    }
+            Some(a) if self.front_cal_ticks >= FRONT_CAL_TICKS => {
+                let next = d + self.observer_gain * (a - acc_forces_radps2 - d);
+                if next.is_finite() {
+                    self.pitch_deficit_radps2 = clampf(next, -self.limit[1], self.limit[1]);
                 }
                 true
+            }
+            Some(a) => {
+                let x = a - acc_forces_radps2;
+                if x.is_finite() {
+                    self.front_cal_sum += x;
+                    self.front_cal_ticks += 1;
+                    if self.front_cal_ticks == FRONT_CAL_TICKS {
+                        self.finish_front_calibration();
+                    }
+                }
+                false
             }
             None => false,
         };
@@ -507,19 +516,14 @@ impl GapLaw {
         (acc_forces_radps2 + d, d)
     }
 
-    /// The start-up calibration of the accelerometers' differential bias (module docs, item
-    /// 5b): the running mean of the first [`FRONT_CAL_TICKS`] discrepancies `x` = a_p,m − a_p(F)
-    /// becomes both δ̂_p and the pitch estimator's bias b̂_p, so the estimator's net input stays
-    /// the force model's while the bias is measured.
+    /// The end of the start-up calibration of the accelerometers' differential bias (module
+    /// docs, item 5b): the mean of the first [`FRONT_CAL_TICKS`] discrepancies a_p,m − a_p(F)
+    /// becomes both δ̂_p and the pitch estimator's bias b̂_p, so the estimator's net input is
+    /// still the force model's when the measured path takes over.
     #[cold]
     #[inline(never)]
-    fn calibrate_front(&mut self, x: f32) {
-        if !x.is_finite() {
-            return;
-        }
-        self.front_cal_sum += x;
-        self.front_cal_ticks += 1;
-        let mean = self.front_cal_sum / self.front_cal_ticks as f32;
+    fn finish_front_calibration(&mut self) {
+        let mean = self.front_cal_sum / FRONT_CAL_TICKS as f32;
         self.pitch_deficit_radps2 = clampf(mean, -self.limit[1], self.limit[1]);
         self.pitch.set_accel_bias_mps2(self.pitch_deficit_radps2);
     }
