@@ -183,33 +183,38 @@ impl AccelGuard {
 }
 
 /// The front accelerometer's stuck check (the gap law's pitch mode, `gap_law` module docs item
-/// 5b): the same test as [`AccelGuard`]'s, against the midpoint reading instead of the
-/// measured forces — the front reading is *rejected* once it has stayed bit-identical for
-/// [`ACCEL_STUCK_TICKS`] ticks while the (admitted) midpoint reading moved by at least
-/// [`ACCEL_STUCK_MOVE_MPS2`] from its value at the first repeat: the car body moved and the
-/// front sensor did not see it. On rejection the pitch force observer's δ̂_p goes back to its
-/// value before the repeats began and the pitch mode runs on the force model
-/// (`command::PITCH_FORCE_MODEL`, as for a missing reading) until the reading has changed on
-/// [`ACCEL_RELEASE_TICKS`] consecutive ticks. A hot-path cost of one bit comparison and a flag
-/// test, like [`AccelGuard::admit`].
+/// 5b), against the midpoint reading instead of the measured forces: a tick on which the
+/// (admitted) midpoint reading changed while the front one stayed bit for bit the same is a
+/// *miss*; the front reading is *rejected* once [`ACCEL_STUCK_TICKS`] misses in a row (no front
+/// change in between; ticks on which neither reading changed do not count either way) have
+/// seen the midpoint move by at least [`ACCEL_STUCK_MOVE_MPS2`] from its value before the first
+/// miss: the car body moved and the front sensor did not see it. On rejection the pitch force
+/// observer's δ̂_p goes back to its value before the misses began and the pitch mode runs on the
+/// force model (`command::PITCH_FORCE_MODEL`, as for a missing reading) until the front reading
+/// has changed on [`ACCEL_RELEASE_TICKS`] consecutive ticks.
+///
+/// Cost on the tick: two bit comparisons and two stores; the bookkeeping runs out of line, only
+/// on a miss or while rejected — never on a tick where the midpoint reading repeats, the one
+/// on which [`AccelGuard`]'s own check runs out of line (the two do not add up on the worst
+/// tick; a car at rest repeats both readings and runs neither).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C)]
 pub struct FrontGuard {
     /// Bits of the last front reading seen.
     prev_bits: u32,
-    /// A repeat run or a rejection is under way.
-    watching: bool,
+    /// Bits of the midpoint reading of the same tick.
+    prev_mid_bits: u32,
     /// The reading is rejected.
     rejected: bool,
-    /// Bit-identical readings so far in this run.
-    repeats: u32,
+    /// Misses in a row so far.
+    misses: u32,
     /// Consecutive changed readings while rejected.
     changes: u32,
-    /// The midpoint reading at the run's first repeat [m/s²].
+    /// The midpoint reading before the first miss [m/s²].
     anchor_mps2: f32,
-    /// Largest |midpoint − anchor| over the run [m/s²].
+    /// Largest |midpoint − anchor| over the misses [m/s²].
     moved_mps2: f32,
-    /// The pitch force observer's δ̂_p before the run began [rad/s²].
+    /// The pitch force observer's δ̂_p before the first miss [rad/s²].
     deficit_radps2: f32,
     /// Ticks on which the front reading was rejected (saturating).
     rejected_ticks: u32,
@@ -219,9 +224,9 @@ impl Default for FrontGuard {
     fn default() -> Self {
         Self {
             prev_bits: NO_READING,
-            watching: false,
+            prev_mid_bits: NO_READING,
             rejected: false,
-            repeats: 0,
+            misses: 0,
             changes: 0,
             anchor_mps2: 0.0,
             moved_mps2: 0.0,
@@ -241,49 +246,52 @@ impl FrontGuard {
     /// tick's admitted midpoint reading `mid_mps2`; `law` holds the pitch force observer.
     #[inline]
     pub fn admit(&mut self, front_mps2: f32, mid_mps2: f32, law: &mut GapLaw) -> bool {
-        let bits = front_mps2.to_bits();
-        if bits != self.prev_bits && !self.watching {
-            self.prev_bits = bits;
+        let (bits, mid_bits) = (front_mps2.to_bits(), mid_mps2.to_bits());
+        let same = bits == self.prev_bits;
+        let mid_moved = mid_bits != self.prev_mid_bits;
+        let prev_mid = f32::from_bits(self.prev_mid_bits);
+        self.prev_bits = bits;
+        self.prev_mid_bits = mid_bits;
+        if !self.rejected && !(same && mid_moved) {
+            if !same {
+                self.misses = 0;
+            }
             return true;
         }
-        self.judge(bits, mid_mps2, law)
+        self.judge(same, prev_mid, mid_mps2, law)
     }
 
+    /// A miss, or any reading while rejected (type docs).
     #[cold]
     #[inline(never)]
-    fn judge(&mut self, bits: u32, mid_mps2: f32, law: &mut GapLaw) -> bool {
-        if bits == self.prev_bits {
-            if self.repeats == 0 {
-                self.anchor_mps2 = mid_mps2;
-                self.moved_mps2 = 0.0;
-                self.deficit_radps2 = law.pitch_deficit_radps2();
-            }
-            self.repeats = self.repeats.saturating_add(1);
-            let moved = (mid_mps2 - self.anchor_mps2).abs();
-            // Written so that a NaN move does not count.
-            if moved > self.moved_mps2 {
-                self.moved_mps2 = moved;
-            }
-            self.changes = 0;
-            if !self.rejected
-                && self.repeats >= ACCEL_STUCK_TICKS
-                && self.moved_mps2 >= ACCEL_STUCK_MOVE_MPS2
-            {
-                self.rejected = true;
-                law.set_pitch_deficit_radps2(self.deficit_radps2);
-            }
-        } else {
-            self.prev_bits = bits;
-            self.repeats = 0;
-            if self.rejected {
-                self.changes = self.changes.saturating_add(1);
-                if self.changes >= ACCEL_RELEASE_TICKS {
-                    self.rejected = false;
-                    self.changes = 0;
+    fn judge(&mut self, same: bool, prev_mid: f32, mid_mps2: f32, law: &mut GapLaw) -> bool {
+        if same {
+            if !self.rejected {
+                if self.misses == 0 {
+                    self.anchor_mps2 = prev_mid;
+                    self.moved_mps2 = 0.0;
+                    self.deficit_radps2 = law.pitch_deficit_radps2();
+                }
+                self.misses = self.misses.saturating_add(1);
+                let moved = (mid_mps2 - self.anchor_mps2).abs();
+                // Written so that a NaN move does not count.
+                if moved > self.moved_mps2 {
+                    self.moved_mps2 = moved;
+                }
+                if self.misses >= ACCEL_STUCK_TICKS && self.moved_mps2 >= ACCEL_STUCK_MOVE_MPS2 {
+                    self.rejected = true;
+                    law.set_pitch_deficit_radps2(self.deficit_radps2);
                 }
             }
+            self.changes = 0;
+        } else {
+            self.misses = 0;
+            self.changes = self.changes.saturating_add(1);
+            if self.changes >= ACCEL_RELEASE_TICKS {
+                self.rejected = false;
+                self.changes = 0;
+            }
         }
-        self.watching = self.rejected || self.repeats != 0;
         if self.rejected {
             self.rejected_ticks = self.rejected_ticks.saturating_add(1);
         }

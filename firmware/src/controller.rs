@@ -18,6 +18,9 @@
 //! | \|current\| > current_max | `FAULT_CURRENT_IMPLAUSIBLE` | no | data |
 //! | NaN/inf in a gap or current (also sets the matching bit above), in the accelerometer reading when `ACCEL_VALID`, or in the truth fields when `ideal_state` and `TRUTH_VALID` | `FAULT_NON_FINITE` | no | data |
 //!
+//! A non-finite or out-of-range *front* accelerometer reading is not a fault of the tick: the
+//! gap law's pitch mode treats it as missing (`PITCH_FORCE_MODEL`, [`crate::gap_law`] item 5b).
+//!
 //! The per-magnet `MAGNET_VALID` bits are not required (a plant may leave them clear); a CAN
 //! receiver reports a missing or rejected frame through `LINK_DEGRADED`, which is enough.
 //!
@@ -410,9 +413,6 @@ impl Controller {
             *e = self.gamma0_apm - i / h;
         }
         if s.status & sensor::ACCEL_VALID != 0 && !s.accel_mps2.is_finite() {
-            faults |= command::FAULT_NON_FINITE;
-        }
-        if s.status & sensor::ACCEL_FRONT_VALID != 0 && !s.accel_front_mps2.is_finite() {
             faults |= command::FAULT_NON_FINITE;
         }
         if self.ideal_state

@@ -295,8 +295,9 @@ fn pitch_observer_learns_a_step_in_the_measured_pitch_acceleration_at_its_time_c
     }
 }
 
-/// Without a front accelerometer reading the gap law says so on every command
-/// (`PITCH_FORCE_MODEL`, not a fault); with it the bit is clear; the paper law never sets it.
+/// Without a front accelerometer reading (flag clear, or flagged valid but NaN) the gap law says
+/// so on every command (`PITCH_FORCE_MODEL`, not a fault); with it the bit is clear; the paper
+/// law never sets it.
 #[test]
 fn a_missing_front_accelerometer_is_reported_not_a_fault() {
     let s = scenario();
@@ -309,8 +310,11 @@ fn a_missing_front_accelerometer_is_reported_not_a_fault() {
     for n in 0..400u32 {
         let mut smp = plant.sense(n);
         let front = !(100..300).contains(&n);
-        if !front {
+        if (100..200).contains(&n) {
             smp.status &= !sensor::ACCEL_FRONT_VALID;
+        } else if !front {
+            // Flagged valid but not a number: missing too, not a fault of the tick.
+            smp.accel_front_mps2 = f32::NAN;
         }
         let out = c.step(&smp);
         assert_eq!(
