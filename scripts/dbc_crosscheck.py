@@ -10,7 +10,7 @@ Modes:
                                          verify its CRC, length and counter continuity
 
 Frame checks (dump mode): the identifier is a DBC message; the payload length is the DBC's for
-classic messages and 8+5K / 8+2K padded to a CAN FD length for the FD messages; the CRC signal
+classic messages and 12+5K / 8+2K padded to a CAN FD length for the FD messages; the CRC signal
 equals CRC-8 SAE J1850 computed here over [id_lo, id_hi, data[1:]]; every signal the encoder
 reports decodes (cantools) to the physical value it encoded within one quantisation step
 (`null` = NaN must decode to the "Invalid" value); every DBC message and signal is exercised.
@@ -61,7 +61,7 @@ def fd_len(n):
 def expected_len(msg, data):
     """Payload length the layout requires for this frame (FD: from its magnet count)."""
     if msg.frame_id == ID_FD_SENSOR and len(data) > 2:
-        return fd_len(8 + 5 * data[2])
+        return fd_len(12 + 5 * data[2])
     if msg.frame_id == ID_FD_COMMAND and len(data) > 7:
         return fd_len(8 + 2 * data[7])
     if msg.name.startswith("CMD_VOLTAGE_"):

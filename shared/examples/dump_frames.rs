@@ -243,6 +243,12 @@ fn tick_frames(out: &mut Out) -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
+/// The front accelerometer's reading of tick `i`: another value of the same table, its own
+/// valid pattern.
+fn front_accel(accs: &[f32], i: usize) -> (f32, bool) {
+    (accs[(i + 3) % accs.len()], i % 4 != 2)
+}
+
 /// Tick `tick`'s classic sensor frames, accelerometer and plant truth.
 fn sensor_frames(
     out: &mut Out,
@@ -291,9 +297,7 @@ fn sensor_frames(
             ("AccelValid".into(), u64::from(valid)),
         ],
     );
-    // The front accelerometer: another reading of the same table, its own valid pattern.
-    let af = accs[(i + 3) % n];
-    let front_valid = i % 4 != 2;
+    let (af, front_valid) = front_accel(accs, i);
     let e = Accel::new(af, front_valid).encode_front::<RawFrame>(tick)?;
     out.add(
         &e.frame,
@@ -337,8 +341,9 @@ fn command_frames(
         ..
     } = vals;
     let n = volts.len();
-    // The FD sensor frames carry the accelerometer reading of the classic frames.
+    // The FD sensor frames carry the accelerometer readings of the classic frames.
     let (a, valid) = (accs[i], i % 3 != 1);
+    let (af, front_valid) = front_accel(accs, i);
 
     // Classic command frames, K = 8 (all three voltage groups; group 2 has 2 voltages).
     let mut v = [0.0f32; MAX_MAGNETS];
