@@ -166,14 +166,20 @@ fn front_fallback() -> Expectation {
     }
 }
 
+/// Ticks from a stuck front accelerometer's first repeated reading until `PITCH_FORCE_MODEL`
+/// must be on a command: the firmware's `ACCEL_STUCK_TICKS` misses plus room for the midpoint
+/// reading to move by `ACCEL_STUCK_MOVE_MPS2` (measured on ems-mg without sensor noise: +61
+/// ticks; docs/fault-matrix.md).
+pub const FRONT_DETECT_TICKS: u32 = 100;
+
 /// A stuck front accelerometer: rejected by the firmware's `FrontGuard` (the pitch mode on the
-/// force model, `PITCH_FORCE_MODEL`) within [`ACCEL_DETECT_TICKS`], no hold or trip, taken back
+/// force model, `PITCH_FORCE_MODEL`) within [`FRONT_DETECT_TICKS`], no hold or trip, taken back
 /// once its reading moves again, no contact.
 fn front_rejected() -> Expectation {
     Expectation {
         detect: vec![Detect::Status {
             mask: bit::PITCH_FORCE_MODEL,
-            within_ticks: ACCEL_DETECT_TICKS,
+            within_ticks: FRONT_DETECT_TICKS,
         }],
         cleared: Some(Cleared {
             mask: bit::PITCH_FORCE_MODEL,
