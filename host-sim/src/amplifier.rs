@@ -1,9 +1,9 @@
 //! The frame type of host-sim's CAN buses, and the emulated bus nodes of the plant side: the K
-//! magnet amplifiers and the accelerometer node.
+//! magnet amplifiers and the two accelerometer nodes.
 //!
 //! On the real car each amplifier reports its magnet's gap h_k and coil current i_k (Eq. 2, Eq. 4)
-//! and applies the coil voltage V_k commanded by the controller; the accelerometer node reports
-//! the car body's vertical acceleration; the LQR actuator takes the force g (Eq. 14). Here the
+//! and applies the coil voltage V_k commanded by the controller; the accelerometer nodes report
+//! the car body's vertical acceleration at its midpoint and at the leading magnet; the LQR actuator takes the force g (Eq. 14). Here the
 //! plant's [`SensorSample`] is turned into exactly those frames through the shared codec
 //! (`maglev_shared::can`), and the controller's command frames are assembled back into a
 //! [`CommandSample`]. The codec is not duplicated: every byte on the bus is the codec's.
