@@ -42,7 +42,10 @@ fn stats(noise: &SensorNoise, n: u32) -> [(f64, f64); 4] {
     // The two accelerometers' noise is independent (own streams): correlation ≈ 0 within a few
     // 1/√N.
     let corr = cross / n / (0.05 * 0.05);
-    assert!(corr.abs() < 5.0 / n.sqrt(), "accelerometer noise correlation {corr}");
+    assert!(
+        corr.abs() < 5.0 / n.sqrt(),
+        "accelerometer noise correlation {corr}"
+    );
     std::array::from_fn(|i| {
         let mean = sum[i] / n;
         (mean, (sq[i] / n - mean * mean).sqrt())
@@ -58,7 +61,11 @@ fn noise_has_the_configured_rms_and_bias() {
     assert!((gap.1 - 20e-6).abs() < 0.03 * 20e-6, "gap rms {}", gap.1);
     assert!((cur.1 - 0.1).abs() < 0.03 * 0.1, "current rms {}", cur.1);
     assert!((acc.1 - 0.05).abs() < 0.03 * 0.05, "accel rms {}", acc.1);
-    assert!((front.1 - 0.05).abs() < 0.03 * 0.05, "front accel rms {}", front.1);
+    assert!(
+        (front.1 - 0.05).abs() < 0.03 * 0.05,
+        "front accel rms {}",
+        front.1
+    );
     assert!(
         (front.0 + 0.04).abs() < 5.0 * 0.05 / (n as f64).sqrt(),
         "front accel mean {}",
@@ -96,7 +103,10 @@ fn noise_is_seeded_and_independent_between_ticks_and_seeds() {
     let mut no_front = cfg();
     no_front.accel_front_bias_mps2 = 0.0;
     let (x, y) = (read(&a, 9), read(&SensorNoise::new(&no_front, 1), 9));
-    assert_eq!((x.gap_m, x.current_a, x.accel_mps2), (y.gap_m, y.current_a, y.accel_mps2));
+    assert_eq!(
+        (x.gap_m, x.current_a, x.accel_mps2),
+        (y.gap_m, y.current_a, y.accel_mps2)
+    );
     let bias = f64::from(x.accel_front_mps2) - f64::from(y.accel_front_mps2);
     assert!((bias + 0.04).abs() < 1e-7, "front bias {bias}");
     // ideal sensors leave the sample bit for bit
