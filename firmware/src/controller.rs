@@ -18,6 +18,9 @@
 //! | \|current\| > current_max | `FAULT_CURRENT_IMPLAUSIBLE` | no | data |
 //! | NaN/inf in a gap or current (also sets the matching bit above), in the accelerometer reading when `ACCEL_VALID`, or in the truth fields when `ideal_state` and `TRUTH_VALID` | `FAULT_NON_FINITE` | no | data |
 //!
+//! A non-finite or out-of-range *front* accelerometer reading is not a fault of the tick: the
+//! gap law's pitch mode treats it as missing (`PITCH_FORCE_MODEL`, [`crate::gap_law`] item 5b).
+//!
 //! The per-magnet `MAGNET_VALID` bits are not required (a plant may leave them clear); a CAN
 //! receiver reports a missing or rejected frame through `LINK_DEGRADED`, which is enough.
 //!
@@ -65,7 +68,7 @@ use maglev_shared::params::ControllerParams;
 use maglev_shared::status::{command, sensor};
 use maglev_shared::{CommandSample, MAX_MAGNETS, SAMPLE_VERSION, SensorSample};
 
-use crate::accel_guard::AccelGuard;
+use crate::accel_guard::{AccelGuard, FrontGuard};
 use crate::estimator::{VerticalEstimate, VerticalEstimator};
 use crate::gap_law::GapLaw;
 use crate::lqr::LqrGains;
@@ -118,6 +121,9 @@ pub struct Diagnostics {
     pub truth_missing: u32,
     /// Ticks whose accelerometer reading was missing or implausible.
     pub accel_missing: u32,
+    /// Gap-law ticks without a usable front accelerometer reading: the pitch mode ran on the
+    /// force model (`command::PITCH_FORCE_MODEL`).
+    pub accel_front_missing: u32,
     /// Entries into the safe ramp.
     pub ramps: u32,
     /// Recoveries from the safe ramp.
@@ -156,6 +162,8 @@ pub struct Controller {
     diag: Diagnostics,
     /// The accelerometer's plausibility (a stuck reading is rejected).
     accel: AccelGuard,
+    /// The front accelerometer's plausibility (a stuck reading is rejected).
+    front: FrontGuard,
     lqr: LqrGains,
     last_voltage_v: [f32; MAX_MAGNETS],
     estimator: VerticalEstimator,
@@ -255,6 +263,7 @@ impl Controller {
             join_hold_v: [0.0; MAX_MAGNETS],
             diag: Diagnostics::default(),
             accel: AccelGuard::default(),
+            front: FrontGuard::default(),
             params,
         }
     }
@@ -290,6 +299,7 @@ impl Controller {
             next.join_hold_v = self.join_hold_v;
             next.diag = self.diag;
             next.accel = self.accel;
+            next.front = self.front;
         }
         *self = next;
     }
@@ -317,6 +327,11 @@ impl Controller {
     /// The discrete PID coefficients in use (Eq. 5, see [`crate::pid`]).
     pub fn pid_gains(&self) -> &PidGains {
         &self.pid
+    }
+
+    /// The front accelerometer's stuck check.
+    pub fn front_guard(&self) -> &FrontGuard {
+        &self.front
     }
 
     /// The gap-holding law's state (used when `ControllerParams::gap_law`).
@@ -495,6 +510,7 @@ impl Controller {
             (est.disp_m, est.vel_mps)
         };
         let mut limited = false;
+        let mut pitch_status = 0u32;
         if self.gap_law {
             // After a bridged hold u⁻ is still the command the held output came from.
             if !started {
@@ -506,6 +522,11 @@ impl Controller {
             } else {
                 None
             };
+            let pitch = self.pitch_accel(s, accel_ok);
+            if pitch.is_none() {
+                pitch_status = command::PITCH_FORCE_MODEL;
+                self.diag.accel_front_missing = self.diag.accel_front_missing.saturating_add(1);
+            }
             limited = self
                 .gap
                 .step(
@@ -513,6 +534,7 @@ impl Controller {
                     &s.current_a,
                     [disp, vel],
                     accel,
+                    pitch,
                     &mut out.voltage_v,
                 )
                 .limited;
@@ -537,7 +559,7 @@ impl Controller {
         }
         let (force, force_lim) = self.lqr.force(disp, vel);
         out.lqr_force_n = force;
-        out.status = command::ACTIVE | self.accel.status();
+        out.status = command::ACTIVE | self.accel.status() | pitch_status;
         if limited {
             out.status |= command::VOLTAGE_LIMITED;
             self.diag.voltage_limited = self.diag.voltage_limited.saturating_add(1);
@@ -572,6 +594,23 @@ impl Controller {
             *hold = clampf(r * *i, self.pid.voltage_min_v, self.pid.voltage_max_v);
         }
         self.join_left = JOIN_BLEND_TICKS;
+    }
+
+    /// The measured pitch acceleration a_p,m = (a_front − a_mid)/d_1 [rad/s²] (`gap_law` module
+    /// docs, item 5b), if both readings are usable: the front one valid, in range and not
+    /// rejected as stuck ([`FrontGuard`]), the midpoint one admitted this tick (`accel_ok`),
+    /// and the layout has a lever arm.
+    #[inline]
+    fn pitch_accel(&mut self, s: &SensorSample, accel_ok: bool) -> Option<f32> {
+        let inv_d = self.gap.inv_front_lever_m();
+        let ok = accel_ok
+            && inv_d != 0.0
+            && s.status & sensor::ACCEL_FRONT_VALID != 0
+            && s.accel_front_mps2.abs() <= crate::estimator::ACCEL_PLAUSIBLE_MPS2
+            && self
+                .front
+                .admit(s.accel_front_mps2, s.accel_mps2, &mut self.gap);
+        ok.then_some((s.accel_front_mps2 - s.accel_mps2) * inv_d)
     }
 
     /// While the accelerometer is rejected: what a sound one would read if the frozen force

@@ -40,6 +40,39 @@
 //!    deflection, and the integral (f_i ≈ 0.3 Hz) is too slow: contact in ~0.15 s. The ∫e still
 //!    removes what δ̂ leaves (an accelerometer bias b̂ has not learnt yet).
 //!
+//! 5b. **Pitch force observer** (the same on Eq. 1's pitch row, I_vT θ̈_v = Σ d_k G_k + external
+//!    moments), from the **front accelerometer** at the leading magnet's position d_1 (the first
+//!    entry of `magnet_positions_m`, reading ü_v + d_1 θ̈_v): the measured pitch acceleration
+//!    a_p,m = (a_front − a_mid)/d_1 minus the one the measured forces give, a_p(F) = Σ d_k G_k /
+//!    I_vT, low-passed at the same `gap_force_observer_hz`: δ̂_p⁺ = δ̂_p + α (a_p,m − a_p(F) − δ̂_p).
+//!    The pitch estimator ([`crate::estimator`], y = e_p) takes a_p(F) + δ̂_p — the measured
+//!    pitch acceleration below the observer's bandwidth, the force model above it — so its bias
+//!    state b̂_p learns the accelerometers' differential bias; the pitch modal acceleration state
+//!    becomes a_p(F) + δ̂_p − b̂_p and the moment feed-forward M = I_vT (u_p − (δ̂_p − b̂_p)).
+//!    A gap sensor offset on an end magnet makes that magnet's force larger than the measured
+//!    forces say (the flux loop regulates i/h with the offset h): an unseen moment, which δ̂_p
+//!    learns within ~1/(2π f) s instead of the estimator's bias state within ~1/(2π f_e)
+//!    (issue 10, fourth and fifth sessions of `docs/gap-law-measurements.md`).
+//!
+//!    **Start-up calibration:** a differential bias b of the two accelerometers is a pitch
+//!    acceleration b/d_1 the car does not have; learnt by b̂_p alone (0.2 Hz) it drove the
+//!    skyhook for the first second like the offset did (TR06 with the robustness list's 0.02 /
+//!    −0.02 m/s² biases reached contact). So the first [`FRONT_CAL_TICKS`] front readings
+//!    (100 ms, the car at its start) are averaged while the pitch mode still runs on the force
+//!    model (as without the front accelerometer, δ̂_p = 0; not reported as a fallback), and the
+//!    mean of a_p,m − a_p(F) then becomes both δ̂_p and b̂_p, so the estimator's net input is
+//!    the force model's at the hand-over (one division, out of line, once). A controller
+//!    that starts while an unseen moment acts takes it for a bias, which b̂_p unlearns at f_e —
+//!    the behaviour without the front accelerometer.
+//!
+//!    Without a front reading (`ACCEL_FRONT_VALID` clear, out of range, rejected as stuck by
+//!    [`crate::accel_guard::FrontGuard`], the midpoint reading missing or rejected by
+//!    [`crate::accel_guard`], K = 1 or d_1 = 0) the pitch mode runs as it did before the front
+//!    accelerometer: δ̂_p holds, the estimator takes a_p(F) + δ̂_p and the acceleration state
+//!    and the feed-forward use δ̂_p (not less b̂_p, which then learns the force model's own
+//!    bias); with no front reading ever δ̂_p = 0: bit for bit the law without it. Each such tick
+//!    sets `command::PITCH_FORCE_MODEL` and counts `Diagnostics::accel_front_missing`.
+//!
 //! 6. **Rail preview** ([`crate::preview`]): the leading magnet records the rail height under it
 //!    (ẑ = û_v + d_1 θ̂ − (h_1 − h0)); every magnet behind it regulates its gap against the rail
 //!    it will meet τ_p later, z(x_k + v τ_p), τ_p ≈ k_vel/k_gap (the modal loop's rail-tracking
@@ -51,9 +84,13 @@
 //! ([`crate::controller`]).
 //!
 //! The absolute velocities come from estimators, not the plant: heave from the accelerometer and
-//! e_h ([`crate::estimator`]); pitch from the same filter with y = e_p and the "accelerometer"
-//! Σ d_k G_k / I_vT computed from the measured currents and gaps (its bias state absorbs the
-//! unknown steady aerodynamic moment; below the estimator bandwidth the gap slope wins).
+//! e_h ([`crate::estimator`]); pitch from the same filter with y = e_p and the measured pitch
+//! acceleration a_p,m of the two accelerometers (item 5b; its bias state absorbs their
+//! differential bias; below the estimator bandwidth the gap slope wins). Without the front
+//! accelerometer the pitch filter's "accelerometer" is Σ d_k G_k / I_vT from the measured
+//! currents and gaps, which a force-model error (an offset gap sensor) biases: the skyhook
+//! k_vel v̂_p then pushed the car the way the disturbance did (the end-magnet offset reached
+//! contact).
 
 use maglev_shared::MAX_MAGNETS;
 use maglev_shared::params::ControllerParams;
@@ -61,6 +98,10 @@ use maglev_shared::params::ControllerParams;
 use crate::estimator::VerticalEstimator;
 use crate::pid::{clampf, finite_or};
 use crate::preview::RailPreview;
+
+/// Front accelerometer readings of the start-up calibration of the two accelerometers'
+/// differential bias (module docs, item 5b): 100 ms.
+pub const FRONT_CAL_TICKS: u32 = 100;
 
 /// Standard gravity [m/s²], as the plant uses (`maglev_shared::GRAVITY_MPS2`).
 const GRAVITY_MPS2: f32 = maglev_shared::GRAVITY_MPS2 as f32;
@@ -117,6 +158,14 @@ pub struct GapLaw {
     observer_gain: f32,
     /// Force observer state δ̂ [m/s²].
     deficit_mps2: f32,
+    /// Pitch force observer state δ̂_p [rad/s²] (module docs, item 5b).
+    pitch_deficit_radps2: f32,
+    /// Front readings taken into the start-up bias calibration so far (item 5b).
+    front_cal_ticks: u32,
+    /// Their sum of a_p,m − a_p(F) [rad/s²].
+    front_cal_sum: f32,
+    /// 1/d_1, the front accelerometer's lever arm (0: no pitch measurement, item 5b) [1/m].
+    inv_front_m: f32,
     /// a_F of the last tick (`force_accel_mps2`).
     accel_forces_mps2: f32,
     /// The leading magnet's rail record (module docs, item 6).
@@ -131,6 +180,9 @@ impl GapLaw {
         self.modes = old.modes;
         self.pitch.carry_state_from(&old.pitch);
         self.deficit_mps2 = old.deficit_mps2;
+        self.pitch_deficit_radps2 = old.pitch_deficit_radps2;
+        self.front_cal_ticks = old.front_cal_ticks;
+        self.front_cal_sum = old.front_cal_sum;
         self.preview.carry_state_from(&old.preview);
     }
 
@@ -195,6 +247,14 @@ impl GapLaw {
             modes: [ModeState::default(); 2],
             observer_gain: observer_gain(p.gap_force_observer_hz, period_s),
             deficit_mps2: 0.0,
+            pitch_deficit_radps2: 0.0,
+            front_cal_ticks: 0,
+            front_cal_sum: 0.0,
+            inv_front_m: if k >= 2 && positions[0].abs() > 1.0e-3 {
+                1.0 / positions[0]
+            } else {
+                0.0
+            },
             accel_forces_mps2: 0.0,
             preview: RailPreview::new(
                 &positions,
@@ -210,6 +270,29 @@ impl GapLaw {
     /// acceleration minus the one the measured forces give for the design mass M0.
     pub fn force_deficit_mps2(&self) -> f32 {
         self.deficit_mps2
+    }
+
+    /// The pitch force observer's state δ̂_p [rad/s²] (module docs, item 5b): the pitch
+    /// acceleration from the two accelerometers minus the one the measured forces give,
+    /// low-passed (the accelerometers' differential bias included; the pitch estimator's bias
+    /// `pitch_estimate().accel_bias_mps2` is that bias).
+    pub fn pitch_deficit_radps2(&self) -> f32 {
+        self.pitch_deficit_radps2
+    }
+
+    /// Set the pitch force observer's δ̂_p [rad/s²] (kept within ± the pitch command limit; a
+    /// non-finite value leaves it unchanged): [`crate::accel_guard::FrontGuard`] drops what a
+    /// stuck front accelerometer taught it.
+    pub fn set_pitch_deficit_radps2(&mut self, deficit_radps2: f32) {
+        if deficit_radps2.is_finite() {
+            self.pitch_deficit_radps2 = clampf(deficit_radps2, -self.limit[1], self.limit[1]);
+        }
+    }
+
+    /// 1/d_1 [1/m], the front accelerometer's lever arm; 0 when the layout gives no pitch
+    /// measurement (K = 1 or d_1 = 0; module docs, item 5b).
+    pub fn inv_front_lever_m(&self) -> f32 {
+        self.inv_front_m
     }
 
     /// Set the force observer's δ̂ [m/s²] (kept within ± the heave command limit; a non-finite
@@ -253,7 +336,9 @@ impl GapLaw {
     /// One tick: gaps `gap_m` and currents `current_a` (first K finite and plausible, checked
     /// by the caller), estimated heave `heave_disp_m` and absolute heave velocity
     /// `heave_vel_mps`, the accelerometer reading less its estimated bias `accel_mps2` (None:
-    /// missing, the force observer holds); writes the voltages.
+    /// missing, the force observer holds), the measured pitch acceleration of the two
+    /// accelerometers a_p,m = (a_front − a_mid)/d_1 `pitch_accel_radps2` (None: no front reading,
+    /// the pitch mode falls back to the force model, module docs item 5b); writes the voltages.
     #[inline]
     pub fn step(
         &mut self,
@@ -261,6 +346,7 @@ impl GapLaw {
         current_a: &[f32; MAX_MAGNETS],
         [heave_disp_m, heave_vel_mps]: [f32; 2],
         accel_mps2: Option<f32>,
+        pitch_accel_radps2: Option<f32>,
         voltage_v: &mut [f32; MAX_MAGNETS],
     ) -> GapLawOutput {
         let mut gamma = [0.0f32; MAX_MAGNETS];
@@ -282,8 +368,8 @@ impl GapLaw {
             force += f;
             moment += d * f;
         }
-        let acc_p = moment * self.inv_inertia;
-        self.pitch.update_measured(e_p, Some(acc_p));
+        let acc_p_forces = moment * self.inv_inertia;
+        let (acc_p, pitch_ff) = self.observe_pitch(e_p, acc_p_forces, pitch_accel_radps2);
         let [e_h, e_p] = if self.preview.active() {
             self.previewed_errors(gap_m, [e_h, e_p], heave_disp_m)
         } else {
@@ -298,7 +384,7 @@ impl GapLaw {
         let vel_p = self.pitch.estimate().vel_mps;
         let (u_p, lim_p) = self.mode_command(&pitch, e_p, vel_p, acc_p, self.limit[1]);
         let f_total = self.total_mass_kg * (GRAVITY_MPS2 + u_h - deficit);
-        let m_total = self.pitch_inertia * u_p;
+        let m_total = self.pitch_inertia * (u_p - pitch_ff);
         let mut saturated = 0usize;
         for (((v, g), i), (af, bm)) in voltage_v
             .iter_mut()
@@ -384,6 +470,62 @@ impl GapLaw {
             }
         }
         self.deficit_mps2
+    }
+
+    /// The pitch estimator's tick and the pitch force observer δ̂_p (module docs, item 5b) on the
+    /// pitch gap error `e_p`, the force model's pitch acceleration `acc_forces_radps2` and the
+    /// measured one (None: fall back to the force model, δ̂_p held); returns the pitch modal
+    /// acceleration state a_p = Σ d_k G_k / I_vT + δ̂_p − b̂_p (fallback: + δ̂_p) and the
+    /// feed-forward's δ̂_p − b̂_p (fallback: δ̂_p).
+    #[inline]
+    fn observe_pitch(
+        &mut self,
+        e_p: f32,
+        acc_forces_radps2: f32,
+        measured_radps2: Option<f32>,
+    ) -> (f32, f32) {
+        let d = self.pitch_deficit_radps2;
+        let used = match measured_radps2 {
+            Some(a) if self.front_cal_ticks >= FRONT_CAL_TICKS => {
+                let next = d + self.observer_gain * (a - acc_forces_radps2 - d);
+                if next.is_finite() {
+                    self.pitch_deficit_radps2 = clampf(next, -self.limit[1], self.limit[1]);
+                }
+                true
+            }
+            Some(a) => {
+                let x = a - acc_forces_radps2;
+                if x.is_finite() {
+                    self.front_cal_sum += x;
+                    self.front_cal_ticks += 1;
+                    if self.front_cal_ticks == FRONT_CAL_TICKS {
+                        self.finish_front_calibration();
+                    }
+                }
+                false
+            }
+            None => false,
+        };
+        let d = self.pitch_deficit_radps2;
+        self.pitch.update_measured(e_p, Some(acc_forces_radps2 + d));
+        let d = if used {
+            d - self.pitch.estimate().accel_bias_mps2
+        } else {
+            d
+        };
+        (acc_forces_radps2 + d, d)
+    }
+
+    /// The end of the start-up calibration of the accelerometers' differential bias (module
+    /// docs, item 5b): the mean of the first [`FRONT_CAL_TICKS`] discrepancies a_p,m − a_p(F)
+    /// becomes both δ̂_p and the pitch estimator's bias b̂_p, so the estimator's net input is
+    /// still the force model's when the measured path takes over.
+    #[cold]
+    #[inline(never)]
+    fn finish_front_calibration(&mut self) {
+        let mean = self.front_cal_sum / FRONT_CAL_TICKS as f32;
+        self.pitch_deficit_radps2 = clampf(mean, -self.limit[1], self.limit[1]);
+        self.pitch.set_accel_bias_mps2(self.pitch_deficit_radps2);
     }
 
     /// u = −(k_int ∫e + k_gap e + k_vel v + k_acc a + k_prev u⁻) clamped to ±`limit`; returns

@@ -243,6 +243,12 @@ fn tick_frames(out: &mut Out) -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
+/// The front accelerometer's reading of tick `i`: another value of the same table, its own
+/// valid pattern.
+fn front_accel(accs: &[f32], i: usize) -> (f32, bool) {
+    (accs[(i + 3) % accs.len()], i % 4 != 2)
+}
+
 /// Tick `tick`'s classic sensor frames, accelerometer and plant truth.
 fn sensor_frames(
     out: &mut Out,
@@ -291,6 +297,17 @@ fn sensor_frames(
             ("AccelValid".into(), u64::from(valid)),
         ],
     );
+    let (af, front_valid) = front_accel(accs, i);
+    let e = Accel::new(af, front_valid).encode_front::<RawFrame>(tick)?;
+    out.add(
+        &e.frame,
+        tick,
+        vec![("AccelFront".into(), &scaling::ACCEL, af)],
+        vec![
+            ("AccelFrontSat".into(), u64::from(sat(&scaling::ACCEL, af))),
+            ("AccelFrontValid".into(), u64::from(front_valid)),
+        ],
+    );
     let t = SimTruth {
         disp_m: disps[i],
         vel_mps: vels[(i + 5) % n],
@@ -324,8 +341,9 @@ fn command_frames(
         ..
     } = vals;
     let n = volts.len();
-    // The FD sensor frames carry the accelerometer reading of the classic frames.
+    // The FD sensor frames carry the accelerometer readings of the classic frames.
     let (a, valid) = (accs[i], i % 3 != 1);
+    let (af, front_valid) = front_accel(accs, i);
 
     // Classic command frames, K = 8 (all three voltage groups; group 2 has 2 voltages).
     let mut v = [0.0f32; MAX_MAGNETS];
@@ -371,8 +389,12 @@ fn command_frames(
     }
     let e = FdSensor::new(k, g, c, a, valid)
         .ok_or("fd sensor")?
+        .with_front(af, front_valid)
         .encode::<RawFrame>(tick)?;
-    let mut sig = vec![("Accel".to_string(), &scaling::ACCEL, a)];
+    let mut sig = vec![
+        ("Accel".to_string(), &scaling::ACCEL, a),
+        ("AccelFront".to_string(), &scaling::ACCEL, af),
+    ];
     let mut mask = 0u64;
     for q in 0..k {
         sig.push((format!("Gap{q}"), &scaling::GAP, g[q]));
@@ -389,6 +411,8 @@ fn command_frames(
             ("MagnetCount".into(), k as u64),
             ("AccelSat".into(), u64::from(sat(&scaling::ACCEL, a))),
             ("AccelValid".into(), u64::from(valid)),
+            ("AccelFrontSat".into(), u64::from(sat(&scaling::ACCEL, af))),
+            ("AccelFrontValid".into(), u64::from(front_valid)),
             ("SatMask".into(), mask),
         ],
     );

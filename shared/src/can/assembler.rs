@@ -228,10 +228,12 @@ impl TickTracker {
 const SLOT_ACCEL: usize = MAX_MAGNETS;
 const SLOT_TRUTH: usize = MAX_MAGNETS + 1;
 const SLOT_FD_SENSOR: usize = MAX_MAGNETS + 2;
+const SLOT_ACCEL_FRONT: usize = MAX_MAGNETS + 3;
 
 /// Controller side: collects magnet, accelerometer and truth frames (or the FD sensor frame)
 /// into one [`SensorSample`] per tick, setting [`sensor::MAGNET_VALID_SHIFT`]` + k`,
-/// [`sensor::ACCEL_VALID`], [`sensor::TRUTH_VALID`] for what arrived fresh and
+/// [`sensor::ACCEL_VALID`], [`sensor::ACCEL_FRONT_VALID`], [`sensor::TRUTH_VALID`] for what
+/// arrived fresh and
 /// [`sensor::LINK_DEGRADED`] when an expected frame of the tick is missing.
 #[derive(Clone, Debug)]
 pub struct SensorAssembler {
@@ -259,7 +261,7 @@ impl SensorAssembler {
             BusMode::Classic => {
                 let mut m = (1u16 << k) - 1;
                 if cfg.accel_node {
-                    m |= 1 << SLOT_ACCEL;
+                    m |= 1 << SLOT_ACCEL | 1 << SLOT_ACCEL_FRONT;
                 }
                 m
             }
@@ -333,6 +335,7 @@ impl SensorAssembler {
         let slot = match (self.cfg.mode, d.kind) {
             (BusMode::Classic, FrameKind::MagnetSensor(m)) if (m as usize) < k => m as usize,
             (BusMode::Classic, FrameKind::Accel) if self.cfg.accel_node => SLOT_ACCEL,
+            (BusMode::Classic, FrameKind::AccelFront) if self.cfg.accel_node => SLOT_ACCEL_FRONT,
             (_, FrameKind::SimTruth) if self.cfg.sim_truth => SLOT_TRUTH,
             // (BusMode::Fd, FrameKind::FdSensor) took the path above.
             _ => {
@@ -374,7 +377,13 @@ impl SensorAssembler {
             s.accel_mps2 = h.accel_mps2;
             self.fresh |= sensor::ACCEL_VALID;
         }
-        if h.saturated_mask != 0 || h.accel_flags & frames::FLAG_ACCEL_SATURATED != 0 {
+        if h.accel_front_flags & frames::FLAG_ACCEL_VALID != 0 {
+            s.accel_front_mps2 = h.accel_front_mps2;
+            self.fresh |= sensor::ACCEL_FRONT_VALID;
+        }
+        if h.saturated_mask != 0
+            || (h.accel_flags | h.accel_front_flags) & frames::FLAG_ACCEL_SATURATED != 0
+        {
             inc(&mut self.counters.saturated);
         }
         self.close_if_complete();
@@ -467,6 +476,15 @@ impl SensorAssembler {
                 if a.valid {
                     s.accel_mps2 = a.accel_mps2;
                     self.fresh |= sensor::ACCEL_VALID;
+                }
+                if a.flags & frames::FLAG_ACCEL_SATURATED != 0 {
+                    inc(&mut self.counters.saturated);
+                }
+            }
+            Message::AccelFront(a) => {
+                if a.valid {
+                    s.accel_front_mps2 = a.accel_mps2;
+                    self.fresh |= sensor::ACCEL_FRONT_VALID;
                 }
                 if a.flags & frames::FLAG_ACCEL_SATURATED != 0 {
                     inc(&mut self.counters.saturated);
