@@ -13,7 +13,7 @@ use maglev_plant::{Channel, Metrics, Retention};
 use maglev_scenario::{Scenario, ValidScenario};
 
 use crate::progress::Progress;
-use crate::runner::{DiscardSink, LinkSpec, RunOptions, run_scenario_into};
+use crate::runner::{DiscardSink, LinkSpec, RunError, RunOptions, run_scenario_into};
 
 /// What one batch run keeps.
 #[derive(Clone, Debug)]
@@ -27,7 +27,7 @@ pub struct PointResult {
     /// The run stopped early on a stopping event (contact, non-finite state).
     pub stopped_by_event: bool,
     /// Set when the run failed (the metrics cover what was recorded).
-    pub error: Option<String>,
+    pub error: Option<RunError>,
     /// Time of the first tick whose command was a safety trip (`status::command::TRIP`: a
     /// data fault or the safe ramp, not a bridged hold), if any [s].
     pub safety_trip_s: Option<f64>,

@@ -31,7 +31,7 @@ use maglev_scenario::{LoopForm, Scenario, ValidScenario};
 use maglev_shared::{CommandSample, SensorSample};
 
 use crate::link::iceoryx;
-use crate::link::{ControllerLink, LinkStats};
+use crate::link::{ControllerLink, LinkError, LinkStats};
 use crate::live::params::ParamChange;
 pub use open::open_link;
 pub use options::{LinkSpec, Mode, RealtimeOptions, RunOptions};
@@ -100,7 +100,7 @@ pub struct RunResult {
     /// The iceoryx2 service name, when that link was used.
     pub service: Option<String>,
     /// Set when the run failed mid-way; the records up to the failure are kept.
-    pub error: Option<String>,
+    pub error: Option<RunError>,
     /// The run stopped early because the plant reported a stopping event.
     pub stopped_by_event: bool,
     /// The run was stopped by [`RunOptions::stop`] (an interrupt) before its end.
@@ -117,6 +117,27 @@ pub fn planned_ticks(s: &Scenario) -> u64 {
         (n - 1e-9).ceil() as u64
     } else {
         0
+    }
+}
+
+/// Why a run that started failed ([`RunResult::error`]; `summary.json`'s `error` is its
+/// text). Cheap to clone (the sources are shared), so every result that reports the failure
+/// (a batch point, a summary) keeps the typed error.
+#[derive(Clone, Debug, thiserror::Error)]
+pub enum RunError {
+    /// The tick loop stopped on an error.
+    #[error(transparent)]
+    Tick(Arc<TickError>),
+    /// The link failed while it was shut down after the last tick.
+    #[error(transparent)]
+    Shutdown(Arc<LinkError>),
+}
+
+/// Two run errors are the same when they say the same (their causes — I/O, links, sinks —
+/// have no equality of their own).
+impl PartialEq for RunError {
+    fn eq(&self, other: &Self) -> bool {
+        self.to_string() == other.to_string()
     }
 }
 
@@ -337,9 +358,8 @@ fn run_inner(
     let restart = tl.restart;
     drop(progress);
 
-    // The run's error as the message summary.json carries: the tick loop's, else the link's
-    // at shutdown.
-    let mut error = end.error.take().map(|e| e.to_string());
+    // The run's error: the tick loop's, else the link's at shutdown.
+    let mut error = end.error.take().map(|e| RunError::Tick(Arc::new(e)));
     let mut link_stats = LinkStats::default();
     if let Some(mut l) = link.take() {
         link_stats = l.stats();
@@ -348,7 +368,7 @@ fn run_inner(
         if let Err(e) = l.shutdown()
             && error.is_none()
         {
-            error = Some(e.to_string());
+            error = Some(RunError::Shutdown(Arc::new(e)));
         }
     }
     Ok(RunResult {

@@ -735,7 +735,11 @@ fn a_corrupt_live_change_over_can_changes_nothing_and_is_counted() {
         },
         |_| None,
     );
-    let err = b.error.clone().expect("the rejection ends the run");
+    let err = b
+        .error
+        .clone()
+        .expect("the rejection ends the run")
+        .to_string();
     assert!(err.contains("rejected"), "{err}");
     let h = can.node().handshake_stats();
     assert_eq!(

@@ -68,7 +68,12 @@ pub fn row(campaign: &Campaign, case: &Case, result: &Result<PointResult>) -> St
                 m.contact().to_string(),
                 p.safety_trip_s.is_some().to_string(),
                 p.stopped_by_event.to_string(),
-                one_line(p.error.as_deref().unwrap_or("")),
+                one_line(
+                    &p.error
+                        .as_ref()
+                        .map(ToString::to_string)
+                        .unwrap_or_default(),
+                ),
             ]);
         }
         Err(e) => {

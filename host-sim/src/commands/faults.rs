@@ -112,12 +112,8 @@ pub fn execute(args: Args) -> Result<()> {
         bail!("the negative control passed: the matrix cannot tell a failing expectation");
     }
     if !failed.is_empty() {
-        return Err(RunExit::FailOn {
-            reason: format!(
-                "{} fault case(s) failed: {}",
-                failed.len(),
-                failed.join(", ")
-            ),
+        return Err(RunExit::CasesFailed {
+            cases: failed,
             dir: args.out.display().to_string(),
         }
         .into());

@@ -90,14 +90,13 @@ fn plan(args: &Args) -> Result<Plan> {
     let load_as_shipped =
         |v: Vehicle| crate::scenario::load(&args.configs.join(v.config_file()), &args.sets);
     // The paper's studies run the paper's law (Eq. 5), whatever the shipped default is.
-    let load = |v: Vehicle| load_as_shipped(v).map(|s| s.with_paper_law().into_inner());
+    let load = |v: Vehicle| load_as_shipped(v).map(ValidScenario::with_paper_law);
     // The gap-law section runs the gap law with the scenario's estimator and designed gains.
-    let load_gap = |v: Vehicle| {
-        load_as_shipped(v).map(|s| {
-            let mut s = s.into_inner();
-            s.controller.law = LawForm::Gap;
-            s
-        })
+    let load_gap = |v: Vehicle| -> Result<ValidScenario> {
+        let mut s = load_as_shipped(v)?.into_inner();
+        s.controller.law = LawForm::Gap;
+        s.validate()
+            .map_err(|e| anyhow!("{} on the gap law: {e}", v.config_file()))
     };
     let speeds = if args.quick {
         "150:600:50"

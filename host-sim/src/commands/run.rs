@@ -16,7 +16,7 @@ use maglev_plant::Retention;
 
 use crate::output::outdir::{OutDir, check_output_file};
 use crate::output::stream::Streamer;
-use crate::output::{Outcome, RUN_FILES, RunExit, Status, Summary};
+use crate::output::{Failure, Outcome, RUN_FILES, RunExit, Status, Summary};
 use crate::runner::interrupt::Interrupt;
 use crate::runner::{self, LinkSpec, Mode, RealtimeOptions, RunOptions, RunResult};
 
@@ -243,7 +243,9 @@ fn run_options(args: &Args) -> Result<RunOptions> {
         "auto" => None,
         w => Some(
             w.parse()
-                .map_err(|e: String| anyhow::anyhow!("--wakeup: {e}"))?,
+                .map_err(|e: crate::link::iceoryx::UnknownWakeUp| {
+                    anyhow::anyhow!("--wakeup: {e}")
+                })?,
         ),
     };
     if let Some(p) = args.rt_priority
@@ -337,7 +339,10 @@ fn exit_status(summary: &Summary, result: &RunResult, dir: String) -> Result<()>
         .into()),
         Status::Failed if !summary.failed_on.is_empty() && result.error.is_none() => {
             Err(RunExit::FailOn {
-                reason: summary.error.clone().unwrap_or_default(),
+                reason: summary
+                    .error
+                    .clone()
+                    .unwrap_or_else(|| Failure::FailOn(summary.failed_on.clone())),
                 dir,
             }
             .into())
@@ -346,7 +351,10 @@ fn exit_status(summary: &Summary, result: &RunResult, dir: String) -> Result<()>
             "run failed after {} of {} ticks: {} (everything recorded so far is in {dir})",
             result.ticks,
             result.ticks_planned,
-            summary.error.as_deref().unwrap_or("unknown error"),
+            summary
+                .error
+                .as_ref()
+                .map_or_else(|| "unknown error".to_string(), ToString::to_string),
         ),
     }
 }

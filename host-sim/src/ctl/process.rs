@@ -42,13 +42,32 @@ pub enum CtlLink {
     Can(String),
 }
 
+/// A command-line value of `maglev-ctl` that does not parse.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum CtlArgError {
+    /// `--link` is neither `iceoryx2` nor `can:<iface>`.
+    #[error("`{0}`: expected `iceoryx2` or `can:<iface>`")]
+    Link(String),
+    /// `--connect-timeout` is not a number.
+    #[error("`{given}`: {source}")]
+    NotANumber {
+        /// What was given.
+        given: String,
+        /// Why it is not a number.
+        source: std::num::ParseFloatError,
+    },
+    /// `--connect-timeout` is outside (0, [`MAX_CONNECT_TIMEOUT_S`]].
+    #[error("`{0}`: expected a number of seconds in (0, {MAX_CONNECT_TIMEOUT_S}]")]
+    Timeout(String),
+}
+
 impl std::str::FromStr for CtlLink {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = CtlArgError;
+    fn from_str(s: &str) -> Result<Self, CtlArgError> {
         match s.strip_prefix("can:") {
             _ if s == "iceoryx2" => Ok(CtlLink::Iceoryx2),
             Some(iface) if !iface.is_empty() => Ok(CtlLink::Can(iface.to_string())),
-            _ => Err(format!("`{s}`: expected `iceoryx2` or `can:<iface>`")),
+            _ => Err(CtlArgError::Link(s.to_string())),
         }
     }
 }
@@ -62,14 +81,15 @@ impl std::fmt::Display for CtlLink {
     }
 }
 
-fn parse_connect_timeout(s: &str) -> Result<f64, String> {
-    let v: f64 = s.parse().map_err(|e| format!("`{s}`: {e}"))?;
+fn parse_connect_timeout(s: &str) -> Result<f64, CtlArgError> {
+    let v: f64 = s.parse().map_err(|source| CtlArgError::NotANumber {
+        given: s.to_string(),
+        source,
+    })?;
     if v.is_finite() && v > 0.0 && v <= MAX_CONNECT_TIMEOUT_S {
         Ok(v)
     } else {
-        Err(format!(
-            "`{s}`: expected a number of seconds in (0, {MAX_CONNECT_TIMEOUT_S}]"
-        ))
+        Err(CtlArgError::Timeout(s.to_string()))
     }
 }
 

@@ -10,6 +10,7 @@ pub mod observe;
 pub mod report;
 
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::Instant;
 
 use maglev_plant::Retention;
@@ -19,7 +20,7 @@ pub use expect::{Check, Counter, Detect, Expectation, Observed};
 use observe::StatusTrace;
 
 use crate::output::Summary;
-use crate::runner::{LinkSpec, RunOptions, run_scenario_into};
+use crate::runner::{LinkSpec, RunError, RunOptions, run_scenario_into};
 
 /// One fault case: a fault, where it can act, and what it must do.
 #[derive(Clone, Debug, PartialEq)]
@@ -45,8 +46,30 @@ pub struct MatrixOptions {
     pub controller_exe: Option<PathBuf>,
 }
 
+/// Why a case could not be checked (the report's `ERROR`).
+#[derive(Clone, Debug, thiserror::Error)]
+pub enum CaseError {
+    /// No room left in `[[faults]]` for the case's fault.
+    #[error("the scenario already has the most [[faults]] entries")]
+    TooManyFaults,
+    /// The scenario with the case's fault failed validation.
+    #[error("the case's fault: {0}")]
+    Fault(maglev_scenario::ConfigError),
+    /// The run could not start (the error with its causes).
+    #[error("{0:#}")]
+    Start(Arc<anyhow::Error>),
+    /// The run failed mid-way.
+    #[error("run failed at tick {ticks}: {error}")]
+    Run {
+        /// Ticks completed.
+        ticks: u64,
+        /// The failure.
+        error: RunError,
+    },
+}
+
 /// The verdict of one case on one link.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct CaseResult {
     /// The case's name.
     pub case: String,
@@ -57,7 +80,7 @@ pub struct CaseResult {
     /// Each statement of the expectation, checked (empty when the run failed).
     pub checks: Vec<Check>,
     /// The run could not start or failed mid-way.
-    pub error: Option<String>,
+    pub error: Option<CaseError>,
     /// Wall time of the case [s].
     pub wall_s: f64,
 }
@@ -98,24 +121,25 @@ fn run_and_check(
     case: &Case,
     link: &LinkSpec,
     opts: &MatrixOptions,
-) -> Result<Vec<Check>, String> {
+) -> Result<Vec<Check>, CaseError> {
     let mut scenario = base.clone();
     if scenario.faults.len() >= maglev_scenario::MAX_FAULTS {
-        return Err("the scenario already has the most [[faults]] entries".to_string());
+        return Err(CaseError::TooManyFaults);
     }
     scenario.faults.push(case.fault.clone());
     // The checks read every tick's status.
     scenario.sim.record_every = 1;
-    let scenario = scenario
-        .validate()
-        .map_err(|e| format!("the case's fault: {e}"))?;
+    let scenario = scenario.validate().map_err(CaseError::Fault)?;
     let mut run_opts = RunOptions::new(link.clone());
     run_opts.controller_exe = opts.controller_exe.clone();
     let mut trace = StatusTrace::default();
     let r = run_scenario_into(&scenario, &run_opts, Retention::LastRow, &mut trace)
-        .map_err(|e| format!("{e:#}"))?;
-    if let Some(e) = &r.error {
-        return Err(format!("run failed at tick {}: {e}", r.ticks));
+        .map_err(|e| CaseError::Start(Arc::new(e)))?;
+    if let Some(error) = &r.error {
+        return Err(CaseError::Run {
+            ticks: r.ticks,
+            error: error.clone(),
+        });
     }
     let summary = Summary::new(&scenario, &r);
     let start_tick = case.fault.start_tick;

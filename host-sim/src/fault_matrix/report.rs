@@ -91,7 +91,7 @@ pub fn report(scenario: &str, results: &[CaseResult]) -> Report {
         let mut items: Vec<String> = r
             .error
             .iter()
-            .map(|e| format!("error: {}", md_cell(e)))
+            .map(|e| format!("error: {}", md_cell(&e.to_string())))
             .collect();
         for c in &r.checks {
             let mark = if c.passed { "pass" } else { "FAIL" };
@@ -169,7 +169,11 @@ fn testcase(s: &mut String, r: &CaseResult) {
         })
         .collect();
     if let Some(e) = &r.error {
-        let _ = write!(s, "\n      <error message=\"{}\"/>\n    ", xml_escape(e));
+        let _ = write!(
+            s,
+            "\n      <error message=\"{}\"/>\n    ",
+            xml_escape(&e.to_string())
+        );
     } else if !r.passed() {
         let first = r.checks.iter().find(|c| !c.passed);
         let msg = first.map_or(String::new(), |c| {

@@ -21,7 +21,7 @@ use maglev_plant::{EventKind, Metrics};
 use maglev_scenario::{EstimatorForm, GuidewayLoadForm, LoopForm, ModalIntegration, Scenario};
 
 use crate::link::LinkStats;
-use crate::runner::{Lateness, Mode, RunResult};
+use crate::runner::{Lateness, Mode, RunError, RunResult};
 use outdir::OutDir;
 use stream::{PlotHistories, Streamed, Streamer};
 
@@ -44,7 +44,15 @@ pub enum RunExit {
     #[error("{reason} (outputs complete in {dir})")]
     FailOn {
         /// Which outcomes.
-        reason: String,
+        reason: Failure,
+        /// The output directory.
+        dir: String,
+    },
+    /// Fault-matrix cases failed (exit code 3).
+    #[error("{} fault case(s) failed: {} (outputs complete in {dir})", cases.len(), cases.join(", "))]
+    CasesFailed {
+        /// `case on link` of each.
+        cases: Vec<String>,
         /// The output directory.
         dir: String,
     },
@@ -55,7 +63,7 @@ impl RunExit {
     pub fn exit_code(&self) -> u8 {
         match self {
             RunExit::Interrupted { .. } => 130,
-            RunExit::FailOn { .. } => 3,
+            RunExit::FailOn { .. } | RunExit::CasesFailed { .. } => 3,
         }
     }
 }
@@ -98,6 +106,35 @@ pub enum Outcome {
     MissedTicks,
 }
 
+/// Why a run's `status` is `failed`: `summary.json`'s `error` is its text.
+#[derive(Clone, Debug, thiserror::Error)]
+pub enum Failure {
+    /// The run itself failed (the link, the plant, the sink).
+    #[error(transparent)]
+    Run(#[from] RunError),
+    /// It ended with outcomes `--fail-on` names.
+    #[error("--fail-on: the run ended with {}", outcome_names(.0))]
+    FailOn(Vec<Outcome>),
+}
+
+/// `o1, o2, …` by their command-line names.
+fn outcome_names(outcomes: &[Outcome]) -> String {
+    let names: Vec<String> = outcomes.iter().map(|o| outcome_name(*o)).collect();
+    names.join(", ")
+}
+
+/// Serialise an optional value as its [`Display`](std::fmt::Display) text (`null` when absent):
+/// how typed errors are written into JSON.
+pub fn serialize_display<T: std::fmt::Display, S: serde::Serializer>(
+    value: &Option<T>,
+    serializer: S,
+) -> Result<S::Ok, S::Error> {
+    match value {
+        Some(v) => serializer.collect_str(v),
+        None => serializer.serialize_none(),
+    }
+}
+
 /// The content of `summary.json`.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Summary {
@@ -105,7 +142,8 @@ pub struct Summary {
     pub status: Status,
     /// The failure, when `status` is `failed` (also set for an interrupted run whose link
     /// failed while it stopped).
-    pub error: Option<String>,
+    #[serde(serialize_with = "serialize_display")]
+    pub error: Option<Failure>,
     /// Scenario name.
     pub scenario: String,
     /// Running speed v [km/h].
@@ -195,7 +233,7 @@ impl Summary {
         };
         Self {
             status,
-            error: r.error.clone(),
+            error: r.error.clone().map(Failure::Run),
             scenario: scenario.name.as_str().to_string(),
             speed_kmh: scenario.speed_kmh,
             seed: scenario.seed,
@@ -240,13 +278,11 @@ impl Summary {
         if self.failed_on.is_empty() {
             return;
         }
-        let names: Vec<String> = self.failed_on.iter().map(|o| outcome_name(*o)).collect();
-        let reason = format!("--fail-on: the run ended with {}", names.join(", "));
         if self.status == Status::Ok {
             self.status = Status::Failed;
         }
         if self.error.is_none() {
-            self.error = Some(reason);
+            self.error = Some(Failure::FailOn(self.failed_on.clone()));
         }
     }
 

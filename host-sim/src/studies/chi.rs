@@ -9,9 +9,8 @@ use maglev_scenario::VehicleDerived;
 use super::wind_lqr::{PAPER_CHI, WIND_MPS};
 use super::{
     COMFORT_MPS2, Finding, Job, Outcome, Plan, ResultSet, RunKind, Section, Study, Vehicle,
-    Verdict, comfort_line,
+    Verdict, compared_a_v_figure,
 };
-use crate::figures::{Series, figure};
 
 /// LQR weights χ run [N/m].
 pub const CHIS: [f64; 7] = [0.0, 1.0e2, 1.0e3, 1.0e4, 1.0e5, 1.0e6, 1.0e7];
@@ -70,20 +69,7 @@ impl Study for Chi {
                 .collect::<Vec<_>>()
         });
         let title = "a_v,max against the LQR weight χ, 600 km/h, U = 15 m/s (not in the paper)";
-        let series = [
-            Series::new("EMS-MG", curves[0].clone()),
-            Series::new("EDS-MG", curves[1].clone()),
-        ];
-        let comfort = comfort_line();
-        let fig = figure(
-            out,
-            FIG,
-            title,
-            "log10 χ [N/m]",
-            "a_v,max [m/s²]",
-            &series,
-            Some(&comfort),
-        )?;
+        let fig = compared_a_v_figure(out, FIG, title, "log10 χ [N/m]", &curves, true)?;
         let mut section =
             Section::new("Extra: the LQR weight χ that keeps 0.05 g (600 km/h, U = 15 m/s)");
         section.figures(vec![fig]);

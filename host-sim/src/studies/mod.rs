@@ -35,11 +35,12 @@ pub(crate) mod testing;
 use std::path::Path;
 
 use anyhow::Result;
-use maglev_scenario::Scenario;
+use maglev_scenario::{Scenario, ValidScenario};
 use maglev_shared::GRAVITY_MPS2;
 
 use crate::batch::PointResult;
-use crate::figures::Reference;
+use crate::figures::{Reference, Series, figure};
+use crate::report::Figure;
 pub use crate::report::{Finding, Section, Verdict};
 pub use history::History;
 
@@ -52,6 +53,32 @@ pub fn comfort_line() -> Reference {
         label: "0.05 g".into(),
         y: COMFORT_MPS2,
     }
+}
+
+/// The figure of a_v,max of the compared vehicles ([`Vehicle::COMPARED`], one curve each, in
+/// that order) against `x_label`, with the 0.05 g line when `comfort`.
+pub fn compared_a_v_figure(
+    out: &Path,
+    file: &str,
+    title: &str,
+    x_label: &str,
+    curves: &[Vec<(f64, f64)>; 2],
+    comfort: bool,
+) -> Result<Figure> {
+    let series: Vec<Series> = (Vehicle::COMPARED.iter().zip(curves))
+        .map(|(v, c)| Series::new(v.name(), c.clone()))
+        .collect();
+    let line = comfort_line();
+    let reference = comfort.then_some(&line);
+    figure(
+        out,
+        file,
+        title,
+        x_label,
+        "a_v,max [m/s²]",
+        &series,
+        reference,
+    )
 }
 
 /// The vehicles of the studies.
@@ -156,19 +183,20 @@ pub struct Job {
     pub scenario: Scenario,
 }
 
-/// What the studies run on: the vehicles' scenarios and the grids.
+/// What the studies run on: the vehicles' scenarios (validated once, when loaded; a job's edit
+/// of one is validated when it is run) and the grids.
 #[derive(Clone, Debug)]
 pub struct Plan {
     /// EMS-MG scenario (with `--set` applied), on the paper's law.
-    pub ems: Scenario,
+    pub ems: ValidScenario,
     /// EDS-MG scenario, on the paper's law.
-    pub eds: Scenario,
+    pub eds: ValidScenario,
     /// TR06 scenario, on the paper's law.
-    pub tr06: Scenario,
+    pub tr06: ValidScenario,
     /// EMS-MG scenario on the gap-holding law (the shipped estimator and designed gains).
-    pub ems_gap: Scenario,
+    pub ems_gap: ValidScenario,
     /// EDS-MG scenario on the gap-holding law.
-    pub eds_gap: Scenario,
+    pub eds_gap: ValidScenario,
     /// Speed grid of the speed studies [km/h].
     pub speeds_kmh: Vec<f64>,
     /// Mean wind speeds of the wind-speed study [m/s].
@@ -181,7 +209,7 @@ pub struct Plan {
 
 impl Plan {
     /// The scenario of `vehicle`.
-    pub fn scenario(&self, vehicle: Vehicle) -> &Scenario {
+    pub fn scenario(&self, vehicle: Vehicle) -> &ValidScenario {
         match vehicle {
             Vehicle::EmsMg => &self.ems,
             Vehicle::EdsMg => &self.eds,
@@ -190,7 +218,7 @@ impl Plan {
     }
 
     /// The gap-law scenario of `vehicle` (TR06: its paper-law scenario; no study asks).
-    pub fn gap_scenario(&self, vehicle: Vehicle) -> &Scenario {
+    pub fn gap_scenario(&self, vehicle: Vehicle) -> &ValidScenario {
         match vehicle {
             Vehicle::EmsMg => &self.ems_gap,
             Vehicle::EdsMg => &self.eds_gap,
@@ -224,10 +252,10 @@ impl Plan {
         kind: RunKind,
         vehicle: Vehicle,
         x: f64,
-        base: &Scenario,
+        base: &ValidScenario,
         edit: impl FnOnce(&mut Scenario),
     ) -> Job {
-        let mut scenario = base.clone();
+        let mut scenario = base.scenario().clone();
         edit(&mut scenario);
         Job {
             kind,

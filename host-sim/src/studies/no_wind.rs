@@ -7,7 +7,8 @@ use anyhow::Result;
 
 use super::stats::{MIN_TREND_CORRELATION, contacts, correlation, max_y, min_y};
 use super::{
-    Finding, Job, Outcome, Plan, ResultSet, RunKind, Section, Study, Vehicle, Verdict, comfort_line,
+    Finding, Job, Outcome, Plan, ResultSet, RunKind, Section, Study, Vehicle, Verdict,
+    compared_a_v_figure,
 };
 use crate::batch::PointResult;
 use crate::commands::sweep::write_csv;
@@ -41,20 +42,7 @@ impl Curves {
 
     fn figures(&self, out: &Path) -> Result<Vec<Figure>> {
         let t11 = "a_v,max against speed, no wind (cf. Fig. 11)";
-        let s11 = [
-            Series::new("EMS-MG", self.a_v[0].clone()),
-            Series::new("EDS-MG", self.a_v[1].clone()),
-        ];
-        let comfort = comfort_line();
-        let f11 = figure(
-            out,
-            FIG11,
-            t11,
-            "v [km/h]",
-            "a_v,max [m/s²]",
-            &s11,
-            Some(&comfort),
-        )?;
+        let f11 = compared_a_v_figure(out, FIG11, t11, "v [km/h]", &self.a_v, true)?;
         let t12 = "largest mid-span acceleration, no wind (cf. Fig. 12)";
         let s12 = [
             Series::new("EMS-MG", self.a_mid[0].clone()),

@@ -121,11 +121,9 @@ mod tests {
                 .contains("1 EDS-MG runs reached contact")
         );
         // relay-tuned gains (tests/tests/studies.rs): stable
-        (
-            plan.eds.controller.kp,
-            plan.eds.controller.ki,
-            plan.eds.controller.kd,
-        ) = (1384.0, 53307.0, 14.98);
+        let mut eds = plan.eds.clone().into_inner();
+        (eds.controller.kp, eds.controller.ki, eds.controller.kd) = (1384.0, 53307.0, 14.98);
+        plan.eds = eds.validate().unwrap();
         let o = Stability.evaluate(&plan, &runs, &out).unwrap();
         assert_eq!(verdicts(&o), vec![Verdict::Agrees]);
         assert!(Stability.opens_report());

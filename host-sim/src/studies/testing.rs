@@ -13,13 +13,13 @@ use crate::report::Verdict;
 pub fn plan() -> Plan {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../hil-configs");
     let load_gap = |v: Vehicle| crate::scenario::load(&dir.join(v.config_file()), &[]).unwrap();
-    let load = |v: Vehicle| load_gap(v).with_paper_law().into_inner();
+    let load = |v: Vehicle| load_gap(v).with_paper_law();
     Plan {
         ems: load(Vehicle::EmsMg),
         eds: load(Vehicle::EdsMg),
         tr06: load(Vehicle::Tr06),
-        ems_gap: load_gap(Vehicle::EmsMg).into_inner(),
-        eds_gap: load_gap(Vehicle::EdsMg).into_inner(),
+        ems_gap: load_gap(Vehicle::EmsMg),
+        eds_gap: load_gap(Vehicle::EdsMg),
         speeds_kmh: vec![150.0, 300.0, 450.0, 600.0],
         winds_mps: vec![0.0, 10.0, 20.0, 30.0, 40.0],
         quick: true,

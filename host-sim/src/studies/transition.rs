@@ -6,8 +6,10 @@ use std::path::Path;
 use anyhow::Result;
 
 use super::stats::y_at;
-use super::{Finding, Job, Outcome, Plan, ResultSet, RunKind, Section, Study, Vehicle, Verdict};
-use crate::figures::{Series, figure};
+use super::{
+    Finding, Job, Outcome, Plan, ResultSet, RunKind, Section, Study, Vehicle, Verdict,
+    compared_a_v_figure,
+};
 
 /// Transition lengths L_w/L run.
 pub const TRANSITIONS: [f64; 8] = [0.0, 1.0, 3.0, 5.0, 7.0, 10.0, 11.0, 12.0];
@@ -59,19 +61,7 @@ impl Study for Transition {
         let curves = Vehicle::COMPARED
             .map(|v| runs.curve(RunKind::Transition, v, |p| p.metrics.a_v_max_mps2));
         let title = "a_v,max against L_w/L, 600 km/h, calm air (cf. Fig. 14)";
-        let series = [
-            Series::new("EMS-MG", curves[0].clone()),
-            Series::new("EDS-MG", curves[1].clone()),
-        ];
-        let fig = figure(
-            out,
-            FIG14,
-            title,
-            "L_w / L",
-            "a_v,max [m/s²]",
-            &series,
-            None,
-        )?;
+        let fig = compared_a_v_figure(out, FIG14, title, "L_w / L", &curves, false)?;
         let mut section = Section::new("Transition length (Section 6.3, Fig. 14)");
         section.figures(vec![fig]);
         let mut findings = Vec::new();

@@ -7,9 +7,9 @@ use anyhow::Result;
 
 use super::stats::{MIN_TREND_CORRELATION, correlation, y_at};
 use super::{
-    Finding, Job, Outcome, Plan, ResultSet, RunKind, Section, Study, Vehicle, Verdict, comfort_line,
+    Finding, Job, Outcome, Plan, ResultSet, RunKind, Section, Study, Vehicle, Verdict,
+    compared_a_v_figure,
 };
-use crate::figures::{Series, figure};
 
 /// The strongest mean wind compared with calm air [m/s].
 pub const STRONGEST_WIND_MPS: f64 = 40.0;
@@ -39,20 +39,7 @@ impl Study for WindSpeed {
         let curves = Vehicle::COMPARED
             .map(|v| runs.curve(RunKind::WindSpeed, v, |p| p.metrics.a_v_max_mps2));
         let title = "a_v,max against mean wind speed U, 600 km/h (cf. Fig. 16)";
-        let series = [
-            Series::new("EMS-MG", curves[0].clone()),
-            Series::new("EDS-MG", curves[1].clone()),
-        ];
-        let comfort = comfort_line();
-        let fig = figure(
-            out,
-            FIG16,
-            title,
-            "U [m/s]",
-            "a_v,max [m/s²]",
-            &series,
-            Some(&comfort),
-        )?;
+        let fig = compared_a_v_figure(out, FIG16, title, "U [m/s]", &curves, true)?;
         let mut section = Section::new("Mean wind speed (Section 6.4, Fig. 16)");
         section.figures(vec![fig]);
         let mut findings = Vec::new();

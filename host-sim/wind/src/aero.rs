@@ -30,26 +30,26 @@ impl CoefficientCurve {
     pub fn from_table(field: &str, t: &CoefficientTable) -> Result<Self, WindError> {
         let (a, v) = (t.alpha_deg.as_slice(), t.value.as_slice());
         if a.len() < 2 || a.len() != v.len() {
-            return Err(WindError::Invalid(format!(
-                "`{field}`: {} breakpoints (alpha_deg) and {} values; need at least 2 and as many \
-                 values as breakpoints",
-                a.len(),
-                v.len()
-            )));
+            return Err(WindError::TableShape {
+                field: field.to_string(),
+                breakpoints: a.len(),
+                values: v.len(),
+            });
         }
         for i in 0..a.len() {
             if !a[i].is_finite() || (i > 0 && a[i] <= a[i - 1]) {
-                return Err(WindError::Invalid(format!(
-                    "`{field}.alpha_deg[{i}]` = {} is invalid: breakpoints must be finite and \
-                     strictly increasing",
-                    a[i]
-                )));
+                return Err(WindError::Breakpoint {
+                    field: field.to_string(),
+                    index: i,
+                    value: a[i],
+                });
             }
             if !v[i].is_finite() {
-                return Err(WindError::Invalid(format!(
-                    "`{field}.value[{i}]` = {} is invalid: must be finite",
-                    v[i]
-                )));
+                return Err(WindError::TableValue {
+                    field: field.to_string(),
+                    index: i,
+                    value: v[i],
+                });
             }
         }
         Ok(Self {
@@ -116,13 +116,15 @@ pub struct Aerodynamics {
     moment: CoefficientCurve,
 }
 
-fn check(field: &str, v: f64, ok: bool, allowed: &str) -> Result<(), WindError> {
+fn check(field: &str, v: f64, ok: bool, allowed: &'static str) -> Result<(), WindError> {
     if ok {
         Ok(())
     } else {
-        Err(WindError::Invalid(format!(
-            "`{field}` = {v} is invalid: allowed {allowed}"
-        )))
+        Err(WindError::Value {
+            field: field.to_string(),
+            value: v,
+            allowed,
+        })
     }
 }
 

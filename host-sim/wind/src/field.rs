@@ -58,18 +58,22 @@ pub fn grid(cfg: &WindConfig) -> Result<(usize, f64), WindError> {
     check_config(cfg)?;
     let m = wind_period_samples(cfg);
     if m > MAX_PERIOD_SAMPLES as f64 {
-        return Err(WindError::Invalid(format!(
-            "wind.frequency_step_hz × wind.time_step_s = {:e} gives {m:e} samples per period \
-             (limit {MAX_PERIOD_SAMPLES}); increase one of them",
-            cfg.frequency_step_hz * cfg.time_step_s
-        )));
+        return Err(WindError::PeriodTooLong {
+            product: cfg.frequency_step_hz * cfg.time_step_s,
+            samples: m,
+            limit: MAX_PERIOD_SAMPLES,
+        });
     }
     let m = m as usize;
     Ok((m, 1.0 / (m as f64 * cfg.frequency_step_hz)))
 }
 
-fn bad(field: &str, value: f64, allowed: &str) -> WindError {
-    WindError::Invalid(format!("`{field}` = {value} is invalid: allowed {allowed}"))
+fn bad(field: &str, value: f64, allowed: &'static str) -> WindError {
+    WindError::Value {
+        field: field.to_string(),
+        value,
+        allowed,
+    }
 }
 
 /// The checks generation needs (a subset of `Scenario::validate`, repeated so that a config
@@ -205,10 +209,12 @@ impl WindField {
         let nf = cfg.frequencies as usize;
         let n_t = stored_samples(m, dt, duration_s);
         if ns.saturating_mul(n_t) > MAX_FIELD_VALUES || ns.saturating_mul(nf) > MAX_FIELD_VALUES {
-            return Err(WindError::Invalid(format!(
-                "wind field too large: {ns} points × {n_t} samples, {nf} frequencies \
-                 (limit {MAX_FIELD_VALUES} values); reduce wind.points, wind.frequencies or the duration"
-            )));
+            return Err(WindError::FieldTooLarge {
+                points: ns,
+                samples: n_t,
+                frequencies: nf,
+                limit: MAX_FIELD_VALUES,
+            });
         }
         let series = if ns.saturating_mul(m) <= MAX_FIELD_VALUES {
             let full = FULL_PERIODS.get_or_try(format!("{cfg:?} seed {seed}"), || {

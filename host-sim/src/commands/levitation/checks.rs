@@ -1,5 +1,9 @@
 //! The issue 10 "Done when" bands, as a pure evaluation of one run's figures.
 
+use std::sync::Arc;
+
+use crate::runner::RunError;
+
 /// Ride-comfort limit 0.05 g [m/s²] (for U ≤ 15 m/s).
 pub const RIDE_LIMIT_MPS2: f64 = 0.49;
 /// EDS-MG: a_v,max limit at every speed, U ≤ 40 m/s [m/s²].
@@ -33,6 +37,28 @@ impl Vehicle {
     }
 }
 
+/// Why a run of the grid has no complete figures.
+#[derive(Clone, Debug, thiserror::Error)]
+pub enum RunFailure {
+    /// It never finished (its worker did not report it).
+    #[error("run did not complete")]
+    NotRun,
+    /// It could not start (the error with its causes).
+    #[error("{0:#}")]
+    Start(Arc<anyhow::Error>),
+    /// It failed mid-way.
+    #[error(transparent)]
+    Run(RunError),
+}
+
+/// Two failures are the same when they say the same (their causes — I/O, links — have no
+/// equality of their own).
+impl PartialEq for RunFailure {
+    fn eq(&self, other: &Self) -> bool {
+        self.to_string() == other.to_string()
+    }
+}
+
 /// The figures of one run that the bands are about.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Figures {
@@ -54,7 +80,8 @@ pub struct Figures {
     /// ramp; a bridged hold over a lost frame is not a trip).
     pub trip: bool,
     /// The run failed (link, plant); the figures cover what was recorded.
-    pub error: Option<String>,
+    #[serde(serialize_with = "crate::output::serialize_display")]
+    pub error: Option<RunFailure>,
     /// EMS-MG, where computed: the bound's smallest half-band at the run's a_v,max [m].
     pub bound_half_band_m: Option<f64>,
 }
@@ -63,7 +90,7 @@ pub struct Figures {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Failure {
     /// The run did not complete.
-    RunFailed(String),
+    RunFailed(RunFailure),
     /// A magnet touched the guideway.
     Contact,
     /// The safety logic acted.

@@ -25,7 +25,7 @@ use maglev_scenario::{FaultConfig, FaultKind, Scenario, ValidScenario};
 use crate::batch::default_jobs;
 use crate::bound::{self, BoundOptions, Track};
 use crate::runner::{LinkSpec, RunOptions, RunResult, run_scenario};
-use checks::{Figures, Vehicle};
+use checks::{Figures, RunFailure, Vehicle};
 
 /// Arguments of `host-sim levitation`.
 #[derive(clap::Args, Debug)]
@@ -346,7 +346,7 @@ fn run_all(cases: &[Case], jobs: usize, opts: BoundOptions) -> Vec<Outcome> {
         .map(|o| {
             o.unwrap_or_else(|| Outcome {
                 fig: Figures {
-                    error: Some("run did not complete".into()),
+                    error: Some(RunFailure::NotRun),
                     ..Figures::default()
                 },
                 bound_at_ride_m: None,
@@ -372,7 +372,7 @@ pub fn run_case(c: &Case, opts: BoundOptions) -> Outcome {
     };
     let mut bound_at_ride_m = None;
     match run_scenario(s, &RunOptions::new(c.link.clone())) {
-        Err(e) => fig.error = Some(format!("{e:#}")),
+        Err(e) => fig.error = Some(RunFailure::Start(std::sync::Arc::new(e))),
         Ok(r) => {
             fill_figures(&mut fig, s, &r);
             if c.with_bound && fig.error.is_none() {
@@ -413,7 +413,7 @@ fn fill_figures(fig: &mut Figures, s: &Scenario, r: &RunResult) {
     fig.a_v_max_mps2 = m.a_v_max_mps2;
     fig.half_band_m = (m.gap_max_m - h0).abs().max((m.gap_min_m - h0).abs());
     fig.contact = m.contact();
-    fig.error = r.error.clone();
+    fig.error = r.error.clone().map(RunFailure::Run);
     let trip = maglev_shared::status::command::TRIP;
     fig.trip = r.records.iter().any(|t| t.command.status & trip != 0);
     let c = &rec.cols;

@@ -260,7 +260,11 @@ fn robustness_table(dir: &Path, cases: &[Case], out: &[Outcome]) -> Result<Strin
             f.contact,
             f.trip,
             pass,
-            f.error.clone().unwrap_or_default().replace('"', "'")
+            f.error
+                .as_ref()
+                .map(ToString::to_string)
+                .unwrap_or_default()
+                .replace('"', "'")
         );
     }
     write_file(dir, "robustness.csv", &csv)?;

@@ -31,7 +31,10 @@ pub fn row(speed_kmh: f64, r: &Result<PointResult>) -> Vec<String> {
                 format!("{}", m.contact()),
                 format!("{}", m.ticks),
                 format!("{:.3}", p.wall_s),
-                p.error.clone().unwrap_or_default(),
+                p.error
+                    .as_ref()
+                    .map(ToString::to_string)
+                    .unwrap_or_default(),
             ]);
         }
         Err(e) => {

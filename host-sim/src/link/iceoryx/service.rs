@@ -132,13 +132,18 @@ impl WakeUp {
     }
 }
 
+/// A wake-up name that is neither `poll` nor `event`.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("wake-up `{0}`: expected `poll` or `event`")]
+pub struct UnknownWakeUp(pub String);
+
 impl std::str::FromStr for WakeUp {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = UnknownWakeUp;
+    fn from_str(s: &str) -> Result<Self, UnknownWakeUp> {
         match s {
             "poll" => Ok(WakeUp::BusyPoll),
             "event" => Ok(WakeUp::Event),
-            _ => Err(format!("wake-up `{s}`: expected `poll` or `event`")),
+            _ => Err(UnknownWakeUp(s.to_string())),
         }
     }
 }

@@ -6,12 +6,13 @@
 //! [`QUICK_SPEEDS_KMH`] only under `--quick`; their CPU time is reported.
 
 use std::path::Path;
+use std::sync::Arc;
 
 use anyhow::Result;
 
 use super::{BOUND_FACTOR, BOUND_SPEED_KMH, WINDS_MPS};
 use crate::batch::PointResult;
-use crate::bound::{BoundOptions, Track, min_half_band};
+use crate::bound::{BoundError, BoundOptions, Track, min_half_band};
 use crate::campaign::cpu::thread_cpu_s;
 use crate::figures::{Series, figure};
 use crate::report::Table;
@@ -29,8 +30,25 @@ pub const QUICK_SPEEDS_KMH: [f64; 4] = [150.0, 300.0, 450.0, 600.0];
 
 const FIGURE: &str = "gaplaw-bound-ems-mg.png";
 
+/// Why a speed has no bound beside the law.
+#[derive(Clone, Debug, thiserror::Error)]
+pub enum NoBound {
+    /// The run did not keep a magnet's gap or displacement history.
+    #[error("magnet {magnet}: gap or displacement history not kept")]
+    HistoryMissing {
+        /// The magnet, from 1.
+        magnet: usize,
+    },
+    /// The run's a_v,max is not a positive number.
+    #[error("a_v,max {0}")]
+    NoAcceleration(f64),
+    /// The LP failed.
+    #[error(transparent)]
+    Lp(Arc<BoundError>),
+}
+
 /// One speed: the law's figures and the bound's half-band at the law's a_v,max.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct Point {
     /// Speed [km/h].
     pub speed_kmh: f64,
@@ -39,7 +57,7 @@ pub struct Point {
     /// The run's half-band [m].
     pub law_m: f64,
     /// The bound's half-band at a_v,max ≤ the run's [m], or why there is none.
-    pub bound_m: Result<f64, String>,
+    pub bound_m: Result<f64, NoBound>,
     /// CPU time of the LP [s].
     pub cpu_s: f64,
 }
@@ -56,7 +74,7 @@ impl Point {
 
 /// The track under each magnet of a run from its gap and magnet-displacement histories:
 /// z_k = (u_v + d_k θ_v) + h0 − h_k (Eq. 2, as [`Track::from_recording`]).
-pub fn track(p: &PointResult) -> Result<Track, String> {
+pub fn track(p: &PointResult) -> Result<Track, NoBound> {
     let s = &p.scenario;
     let h0 = s.magnets.nominal_gap_m;
     let k = s.vehicle.magnet_positions_m.len();
@@ -66,10 +84,10 @@ pub fn track(p: &PointResult) -> Result<Track, String> {
             let gap = history::of(p, History::Gap(i)).map(|h| h.1);
             match (disp, gap) {
                 (Some(d), Some(g)) => Ok(d.iter().zip(g).map(|(d, g)| d + h0 - g).collect()),
-                _ => Err(format!("magnet {i}: gap or displacement history not kept")),
+                _ => Err(NoBound::HistoryMissing { magnet: i }),
             }
         })
-        .collect::<Result<Vec<Vec<f64>>, String>>()?;
+        .collect::<Result<Vec<Vec<f64>>, NoBound>>()?;
     Ok(Track {
         step_s: s.sim.control_period_s,
         positions_m: s.vehicle.magnet_positions_m.to_vec(),
@@ -97,10 +115,10 @@ fn point(speed_kmh: f64, p: &PointResult) -> Point {
         track(p).and_then(|t| {
             min_half_band(&t, a, opts)
                 .map(|b| b.half_band_m)
-                .map_err(|e| e.to_string())
+                .map_err(|e| NoBound::Lp(Arc::new(e)))
         })
     } else {
-        Err(format!("a_v,max {a}"))
+        Err(NoBound::NoAcceleration(a))
     };
     Point {
         speed_kmh,
@@ -170,7 +188,7 @@ fn finding(points: &[Point]) -> Finding {
                 p.bound_m
                     .as_ref()
                     .map(|b| format!("{:.2} mm", b * 1e3))
-                    .unwrap_or_else(|e| e.clone()),
+                    .unwrap_or_else(|e| e.to_string()),
                 p.a_v_max_mps2,
                 p.ratio()
             ),
@@ -257,7 +275,7 @@ mod tests {
             m.gap_min_m = h0 - amp_m;
             m.gap_max_m = h0 + amp_m;
         });
-        p.scenario = s;
+        p.scenario = s.into_inner();
         let t: Vec<f64> = (0..2000).map(|i| i as f64 * 1e-3).collect();
         let rail: Vec<f64> = t
             .iter()

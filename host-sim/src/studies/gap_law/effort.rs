@@ -125,7 +125,7 @@ mod tests {
     /// A run whose magnets carry `f0·(1 + dev·t)` between them over t = 0..1.
     fn run(dev: f64) -> PointResult {
         let mut p = point(|_| {});
-        p.scenario = plan().ems_gap;
+        p.scenario = plan().ems_gap.into_inner();
         let f0 = VehicleDerived::from_scenario(&p.scenario).weight_n;
         let t: Vec<f64> = (0..11).map(|i| i as f64 / 10.0).collect();
         for k in 1..=4 {
