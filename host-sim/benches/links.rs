@@ -148,6 +148,32 @@ fn controller_exe() -> Result<PathBuf> {
     Ok(p)
 }
 
+/// Round-trip times of `n` ticks through `link` [µs], after 1000 ticks of warm-up; `missing`
+/// names a tick that got no reply.
+fn timed_ticks(
+    link: &mut IceoryxLink,
+    base: &maglev_shared::SensorSample,
+    n: usize,
+    missing: impl Fn(usize) -> String,
+) -> Result<Vec<f64>> {
+    let mut v = Vec::with_capacity(n);
+    for i in 0..(n + 1000) {
+        let mut s = *base;
+        s.tick = i as u32;
+        let t = Instant::now();
+        link.send(&s)?;
+        let c = link.receive(s.tick, t + Duration::from_secs(2))?;
+        let dt = t.elapsed().as_secs_f64() * 1e6;
+        if c.is_none() {
+            bail!("{}", missing(i));
+        }
+        if i >= 1000 {
+            v.push(dt);
+        }
+    }
+    Ok(v)
+}
+
 fn round_trips(n: usize) -> Result<()> {
     println!("== round trip of one tick (same run, {n} each)");
     let scenario = maglev_host_sim::scenario::load(&scenario_path(), &[])?;
@@ -166,21 +192,9 @@ fn round_trips(n: usize) -> Result<()> {
         o.config = Some(maglev_host_sim::amplifier::config_set(&scenario)?);
         o.peer_timeout = Duration::from_secs(2);
         let mut link = IceoryxLink::open(&o)?;
-        let mut v = Vec::with_capacity(n);
-        for i in 0..(n + 1000) {
-            let mut s = base;
-            s.tick = i as u32;
-            let t = Instant::now();
-            link.send(&s)?;
-            let c = link.receive(s.tick, t + Duration::from_secs(2))?;
-            let dt = t.elapsed().as_secs_f64() * 1e6;
-            if c.is_none() {
-                bail!("iceoryx2 tick {i}: no command");
-            }
-            if i >= 1000 {
-                v.push(dt);
-            }
-        }
+        let v = timed_ticks(&mut link, &base, n, |i| {
+            format!("iceoryx2 tick {i}: no command")
+        })?;
         link.shutdown()?;
         print_rt(
             &format!("iceoryx2 tick to maglev-ctl, wake-up {}", wakeup.as_str()),
@@ -196,21 +210,9 @@ fn round_trips(n: usize) -> Result<()> {
         let mut o = IceoryxOptions::new(Some(service));
         o.peer_timeout = Duration::from_secs(2);
         let mut link = IceoryxLink::open(&o)?;
-        let mut v = Vec::with_capacity(n);
-        for i in 0..(n + 1000) {
-            let mut s = base;
-            s.tick = i as u32;
-            let t = Instant::now();
-            link.send(&s)?;
-            let c = link.receive(s.tick, t + Duration::from_secs(2))?;
-            let dt = t.elapsed().as_secs_f64() * 1e6;
-            if c.is_none() {
-                bail!("raw iceoryx2 {i}: no echo");
-            }
-            if i >= 1000 {
-                v.push(dt);
-            }
-        }
+        let v = timed_ticks(&mut link, &base, n, |i| {
+            format!("raw iceoryx2 {i}: no echo")
+        })?;
         link.shutdown()?;
         drop(link);
         let _ = child.wait();

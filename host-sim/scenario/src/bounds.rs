@@ -58,22 +58,23 @@ pub fn wind_fits(cfg: &WindConfig, duration_s: f64, at: &Path) -> Result<(), Con
     let dt = 1.0 / (m * cfg.frequency_step_hz);
     let ns = cfg.points as usize;
     let n_t = wind_stored_samples(m as usize, dt, duration_s);
-    if ns.saturating_mul(n_t) > MAX_FIELD_VALUES {
-        return Err(too_large(
+    let nf = cfg.frequencies as usize;
+    let stored = [
+        (
             WindConfig::NAMES.points,
             "stored turbulence values (points × time samples of the run)",
-            ns.saturating_mul(n_t) as f64,
-            MAX_FIELD_VALUES,
-        ));
-    }
-    let nf = cfg.frequencies as usize;
-    if ns.saturating_mul(nf) > MAX_FIELD_VALUES {
-        return Err(too_large(
+            ns.saturating_mul(n_t),
+        ),
+        (
             WindConfig::NAMES.frequencies,
             "turbulence harmonics (points × frequencies)",
-            ns.saturating_mul(nf) as f64,
-            MAX_FIELD_VALUES,
-        ));
+            ns.saturating_mul(nf),
+        ),
+    ];
+    for (field, what, values) in stored {
+        if values > MAX_FIELD_VALUES {
+            return Err(too_large(field, what, values as f64, MAX_FIELD_VALUES));
+        }
     }
     Ok(())
 }

@@ -21,7 +21,6 @@ use maglev_firmware::can_node::{CanNode, NodeStats};
 use maglev_firmware::handshake_can::HandshakeCan;
 use maglev_scenario::ValidScenario;
 use maglev_shared::CommandSample;
-use maglev_shared::can::handshake::Outcome;
 use maglev_shared::can::{LinkCounters, ProtocolConfig};
 
 use crate::amplifier::{self, BusFrame, UnsupportedMagnetCount};
@@ -259,15 +258,8 @@ fn serve_handshake(
             Some(t) if t.elapsed() > crate::link::can_handshake::ITEMS_TIMEOUT => hs.give_up(),
             _ => hs.outcome(),
         };
-        match outcome {
-            Outcome::Agreed => return Ok(()),
-            Outcome::Mismatch(mismatch) => {
-                return Err(LinkError::ConfigMismatch {
-                    link: link.to_string(),
-                    mismatch,
-                });
-            }
-            Outcome::Pending => {}
+        if crate::link::can_handshake::settled(outcome, link)? {
+            return Ok(());
         }
         if STOP.load(Ordering::SeqCst) {
             return Err(LinkError::PeerDead {

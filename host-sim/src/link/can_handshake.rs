@@ -16,6 +16,19 @@ pub const REQUEST_RESEND: Duration = Duration::from_millis(200);
 /// After a digest mismatch, how long the controller's items may take to arrive.
 pub const ITEMS_TIMEOUT: Duration = Duration::from_secs(1);
 
+/// Where a handshake stands, for either side's wait loop: `Ok(true)` agreed, `Ok(false)` still
+/// pending, `Err` ([`LinkError::ConfigMismatch`]) the ends differ.
+pub fn settled(outcome: Outcome, link: &str) -> Result<bool, LinkError> {
+    match outcome {
+        Outcome::Agreed => Ok(true),
+        Outcome::Mismatch(mismatch) => Err(LinkError::ConfigMismatch {
+            link: link.to_string(),
+            mismatch,
+        }),
+        Outcome::Pending => Ok(false),
+    }
+}
+
 /// A frame port the plant side talks through.
 pub trait HandshakePort {
     /// Send one frame.
@@ -55,15 +68,8 @@ pub fn plant_side(
             Some(t) if now >= t + ITEMS_TIMEOUT => init.give_up(),
             _ => init.outcome(),
         };
-        match outcome {
-            Outcome::Agreed => return Ok(()),
-            Outcome::Mismatch(mismatch) => {
-                return Err(LinkError::ConfigMismatch {
-                    link: link.to_string(),
-                    mismatch,
-                });
-            }
-            Outcome::Pending => {}
+        if settled(outcome, link)? {
+            return Ok(());
         }
         if answered_at.is_none() && now >= start + timeout {
             return Err(LinkError::PeerDead {
