@@ -23,12 +23,12 @@ pub enum MergeError {
     #[error("no shard under `{0}` (expected shards/shard-IIII-of-NNNN/manifest.json)")]
     NoShards(PathBuf),
     /// A manifest that does not parse.
-    #[error("`{path}` is not a shard manifest: {message}")]
+    #[error("`{path}` is not a shard manifest: {error}")]
     BadManifest {
         /// The file.
         path: PathBuf,
-        /// The parser's message.
-        message: String,
+        /// The parser's error.
+        error: serde_json::Error,
     },
     /// A shard made from another spec or program.
     #[error(
@@ -47,12 +47,12 @@ pub enum MergeError {
         ours: String,
     },
     /// A results file with another header or an unreadable row.
-    #[error("`{path}`: {message}")]
+    #[error("`{path}`: {problem}")]
     BadResults {
         /// The file.
         path: PathBuf,
         /// What is wrong.
-        message: String,
+        problem: ResultsProblem,
     },
     /// A case found in two shards (or twice in one).
     #[error("case {case} appears twice: in `{a}` and in `{b}`")]
@@ -76,6 +76,20 @@ pub enum MergeError {
         /// The first few missing ids.
         first: Vec<u64>,
     },
+}
+
+/// What is wrong with a shard's `results.csv` ([`MergeError::BadResults`]).
+#[derive(Clone, Debug, PartialEq, Eq, Error)]
+pub enum ResultsProblem {
+    /// Its header is not the other shards'.
+    #[error("its columns differ from the other shards'")]
+    OtherColumns,
+    /// A row without a case id.
+    #[error("unreadable row `{0}`")]
+    Unreadable(String),
+    /// A case another shard owns (or past the campaign's end).
+    #[error("case {0} does not belong to this shard")]
+    NotThisShard(u64),
 }
 
 /// The merged table: header and one row per case in case order, as the shards wrote them.
@@ -134,7 +148,7 @@ pub fn collect(dir: &Path) -> Result<Merged, MergeError> {
             Some((_, h)) if *h != head => {
                 return Err(MergeError::BadResults {
                     path,
-                    message: "its columns differ from the other shards'".into(),
+                    problem: ResultsProblem::OtherColumns,
                 });
             }
             Some(_) => {}
@@ -143,12 +157,12 @@ pub fn collect(dir: &Path) -> Result<Merged, MergeError> {
         for line in lines.filter(|l| l.ends_with('\n')) {
             let id = parse_case_id(line, cols).ok_or_else(|| MergeError::BadResults {
                 path: path.clone(),
-                message: format!("unreadable row `{}`", line.trim_end()),
+                problem: ResultsProblem::Unreadable(line.trim_end().to_string()),
             })?;
             if !manifests[si].shard.owns(id) || id >= first.case_count {
                 return Err(MergeError::BadResults {
                     path: path.clone(),
-                    message: format!("case {id} does not belong to this shard"),
+                    problem: ResultsProblem::NotThisShard(id),
                 });
             }
             if let Some((other, _, _)) = by_case.get(&id) {
@@ -186,9 +200,9 @@ pub fn collect(dir: &Path) -> Result<Merged, MergeError> {
 
 fn read_manifest(path: &Path) -> Result<Manifest, MergeError> {
     let text = std::fs::read_to_string(path).map_err(io(path))?;
-    serde_json::from_str(&text).map_err(|e| MergeError::BadManifest {
+    serde_json::from_str(&text).map_err(|error| MergeError::BadManifest {
         path: path.to_path_buf(),
-        message: e.to_string(),
+        error,
     })
 }
 

@@ -11,6 +11,6 @@ pub mod shard;
 pub mod spec;
 pub mod stats;
 
-pub use merge::{MergeError, Merged};
+pub use merge::{MergeError, Merged, ResultsProblem};
 pub use shard::{Manifest, Shard, ShardReport, run_shard};
-pub use spec::{Campaign, Case, SpecError};
+pub use spec::{Campaign, Case, SpecError, SpecProblem};

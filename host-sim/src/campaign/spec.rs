@@ -48,14 +48,14 @@ pub enum SpecError {
         message: String,
     },
     /// A field has a value the spec cannot use.
-    #[error("campaign spec `{path}`: field `{field}`: {message}")]
+    #[error("campaign spec `{path}`: field `{field}`: {problem}")]
     Invalid {
         /// The file.
         path: PathBuf,
         /// The spec field, e.g. `axes[1].range.step`.
         field: String,
         /// What is wrong.
-        message: String,
+        problem: SpecProblem,
     },
     /// A base scenario file could not be read.
     #[error("campaign spec `{spec}`: cannot read scenario `{path}`: {source}")]
@@ -67,6 +67,47 @@ pub enum SpecError {
         /// Why.
         source: std::io::Error,
     },
+}
+
+/// What is wrong with a field of a spec ([`SpecError::Invalid`]).
+#[derive(Clone, Debug, PartialEq, Error)]
+pub enum SpecProblem {
+    /// `scenarios` is empty.
+    #[error("needs at least one scenario file")]
+    NoScenario,
+    /// A `set` entry is not `key=value`.
+    #[error("`{0}`: expected key=value")]
+    NotASet(String),
+    /// An axis key is empty or holds `=`.
+    #[error("`{0}` is not a scenario field path")]
+    NotAFieldPath(String),
+    /// An axis's `values` is empty.
+    #[error("is empty")]
+    NoValues,
+    /// A value is a table, an array or a date.
+    #[error("`{0}`: only numbers, strings and booleans")]
+    NotAScalar(String),
+    /// An axis has both or neither of `values` and `range`.
+    #[error("give exactly one of `values` or `range`")]
+    ValuesOrRange,
+    /// A range's ends are not finite or in order.
+    #[error("needs finite start <= stop")]
+    RangeBounds,
+    /// A range's step is not a positive number.
+    #[error("{0} must be > 0")]
+    RangeStep(f64),
+    /// A range has more than [`MAX_CASES`] values.
+    #[error("{0} values, at most {MAX_CASES}")]
+    RangeTooLong(f64),
+    /// Two axes have the same key.
+    #[error("`{0}` appears twice")]
+    RepeatedKey(String),
+    /// The axes make more than [`MAX_CASES`] cases.
+    #[error("more than {MAX_CASES} cases")]
+    TooManyCases,
+    /// An axis has no values (no cases).
+    #[error("an axis has no values")]
+    EmptyAxis,
 }
 
 /// An inclusive numeric range of an axis.
@@ -175,16 +216,13 @@ impl Campaign {
                 path: path.to_path_buf(),
                 message: format!("field `{}`: {}", e.path(), e.inner().message()),
             })?;
-        let invalid = |field: String, message: String| SpecError::Invalid {
+        let invalid = |field: String, problem: SpecProblem| SpecError::Invalid {
             path: path.to_path_buf(),
             field,
-            message,
+            problem,
         };
         if file.scenarios.is_empty() {
-            return Err(invalid(
-                "scenarios".into(),
-                "needs at least one scenario file".into(),
-            ));
+            return Err(invalid("scenarios".into(), SpecProblem::NoScenario));
         }
         let mut scenarios = Vec::with_capacity(file.scenarios.len());
         for s in &file.scenarios {
@@ -208,7 +246,7 @@ impl Campaign {
             if !s.contains('=') {
                 return Err(invalid(
                     format!("set[{i}]"),
-                    format!("`{s}`: expected key=value"),
+                    SpecProblem::NotASet(s.clone()),
                 ));
             }
         }
@@ -222,7 +260,7 @@ impl Campaign {
             if axes[..i].iter().any(|b| b.key == a.key) {
                 return Err(invalid(
                     format!("axes[{i}].key"),
-                    format!("`{}` appears twice", a.key),
+                    SpecProblem::RepeatedKey(a.key.clone()),
                 ));
             }
         }
@@ -235,9 +273,9 @@ impl Campaign {
         };
         let n = c
             .count_checked()
-            .ok_or_else(|| invalid("axes".into(), format!("more than {MAX_CASES} cases")))?;
+            .ok_or_else(|| invalid("axes".into(), SpecProblem::TooManyCases))?;
         if n == 0 {
-            return Err(invalid("axes".into(), "an axis has no values".into()));
+            return Err(invalid("axes".into(), SpecProblem::EmptyAxis));
         }
         c.digest = c.compute_digest();
         Ok(c)
@@ -311,27 +349,19 @@ impl Campaign {
 }
 
 /// Expand one axis into TOML literals; errors name the sub-field.
-fn expand_axis(a: &AxisSpec) -> Result<Axis, (String, String)> {
+fn expand_axis(a: &AxisSpec) -> Result<Axis, (&'static str, SpecProblem)> {
     if a.key.trim().is_empty() || a.key.contains('=') {
-        return Err((
-            "key".into(),
-            format!("`{}` is not a scenario field path", a.key),
-        ));
+        return Err(("key", SpecProblem::NotAFieldPath(a.key.clone())));
     }
     let values = match (&a.values, &a.range) {
         (Some(v), None) => {
             if v.is_empty() {
-                return Err(("values".into(), "is empty".into()));
+                return Err(("values", SpecProblem::NoValues));
             }
             v.iter().map(render_value).collect::<Result<Vec<_>, _>>()?
         }
         (None, Some(r)) => expand_range(r)?,
-        _ => {
-            return Err((
-                "values".into(),
-                "give exactly one of `values` or `range`".into(),
-            ));
-        }
+        _ => return Err(("values", SpecProblem::ValuesOrRange)),
     };
     Ok(Axis {
         key: a.key.trim().to_string(),
@@ -339,26 +369,25 @@ fn expand_axis(a: &AxisSpec) -> Result<Axis, (String, String)> {
     })
 }
 
-fn render_value(v: &Value) -> Result<String, (String, String)> {
+fn render_value(v: &Value) -> Result<String, (&'static str, SpecProblem)> {
     match v {
-        Value::Table(_) | Value::Array(_) | Value::Datetime(_) => Err((
-            "values".into(),
-            format!("`{v}`: only numbers, strings and booleans"),
-        )),
+        Value::Table(_) | Value::Array(_) | Value::Datetime(_) => {
+            Err(("values", SpecProblem::NotAScalar(v.to_string())))
+        }
         other => Ok(other.to_string()),
     }
 }
 
-fn expand_range(r: &RangeSpec) -> Result<Vec<String>, (String, String)> {
+fn expand_range(r: &RangeSpec) -> Result<Vec<String>, (&'static str, SpecProblem)> {
     if !(r.start.is_finite() && r.stop.is_finite()) || r.stop < r.start {
-        return Err(("range".into(), "needs finite start <= stop".into()));
+        return Err(("range", SpecProblem::RangeBounds));
     }
     if !(r.step.is_finite() && r.step > 0.0) {
-        return Err(("range.step".into(), format!("{} must be > 0", r.step)));
+        return Err(("range.step", SpecProblem::RangeStep(r.step)));
     }
     let n = ((r.stop - r.start) / r.step + 1e-9).floor() + 1.0;
     if n > MAX_CASES as f64 {
-        return Err(("range".into(), format!("{n} values, at most {MAX_CASES}")));
+        return Err(("range", SpecProblem::RangeTooLong(n)));
     }
     let integral = [r.start, r.stop, r.step].iter().all(|x| x.fract() == 0.0);
     Ok((0..n as u64)
