@@ -33,15 +33,63 @@ const MM: f64 = 1e3;
 pub enum BoundError {
     /// The track has too few ticks, magnets, or non-finite values.
     #[error("bound: {0}")]
-    BadTrack(String),
+    BadTrack(TrackProblem),
     /// The solver did not reach a solution.
-    #[error("bound: the LP solver stopped with {status} ({what})")]
+    #[error("bound: the LP solver stopped with {stop} ({goal})")]
     Solver {
-        /// Clarabel's status.
-        status: String,
+        /// Where and how it stopped.
+        stop: SolverStop,
         /// Which LP.
-        what: String,
+        goal: Goal,
     },
+}
+
+/// What makes a track unusable for the bound.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum TrackProblem {
+    /// Not one position per recorded magnet.
+    #[error("{positions} magnet positions for a recording of {magnets} magnets")]
+    Positions {
+        /// Positions given.
+        positions: usize,
+        /// Magnets recorded.
+        magnets: usize,
+    },
+    /// No magnet, or fewer than 3 ticks.
+    #[error("{magnets} magnets and {ticks} ticks (need ≥ 1 and ≥ 3)")]
+    TooSmall {
+        /// Magnets.
+        magnets: usize,
+        /// Ticks.
+        ticks: usize,
+    },
+    /// The time step is not a positive number [s].
+    #[error("step {0} s")]
+    Step(f64),
+    /// A magnet's rail has the wrong length or a non-finite value.
+    #[error("magnet {magnet}: {samples} samples (expected {expected}) or a non-finite value")]
+    Rail {
+        /// The magnet, from 1.
+        magnet: usize,
+        /// Its samples.
+        samples: usize,
+        /// The track's ticks.
+        expected: usize,
+    },
+}
+
+/// How the LP solver stopped short of a solution.
+#[derive(Debug, thiserror::Error)]
+pub enum SolverStop {
+    /// Its settings were refused.
+    #[error("settings: {0}")]
+    Settings(clarabel::solver::DefaultSettingsBuilderError),
+    /// It could not be set up on the LP.
+    #[error("setup: {0}")]
+    Setup(clarabel::solver::SolverError),
+    /// It ended without a solution.
+    #[error("{0:?}")]
+    Status(SolverStatus),
 }
 
 /// The track under each magnet, one value per tick.
@@ -66,11 +114,10 @@ impl Track {
     ) -> Result<Self, BoundError> {
         let c = &rec.cols;
         if positions_m.len() != c.magnets {
-            return Err(BoundError::BadTrack(format!(
-                "{} magnet positions for a recording of {} magnets",
-                positions_m.len(),
-                c.magnets
-            )));
+            return Err(BoundError::BadTrack(TrackProblem::Positions {
+                positions: positions_m.len(),
+                magnets: c.magnets,
+            }));
         }
         let rail_m = (0..c.magnets)
             .map(|k| {
@@ -118,21 +165,21 @@ impl Track {
     fn check(&self) -> Result<(), BoundError> {
         let n = self.len();
         if self.positions_m.is_empty() || n < 3 {
-            return Err(BoundError::BadTrack(format!(
-                "{} magnets and {n} ticks (need ≥ 1 and ≥ 3)",
-                self.positions_m.len()
-            )));
+            return Err(BoundError::BadTrack(TrackProblem::TooSmall {
+                magnets: self.positions_m.len(),
+                ticks: n,
+            }));
         }
         if !(self.step_s.is_finite() && self.step_s > 0.0) {
-            return Err(BoundError::BadTrack(format!("step {} s", self.step_s)));
+            return Err(BoundError::BadTrack(TrackProblem::Step(self.step_s)));
         }
         for (k, r) in self.rail_m.iter().enumerate() {
             if r.len() != n || r.iter().any(|v| !v.is_finite()) {
-                return Err(BoundError::BadTrack(format!(
-                    "magnet {}: {} samples (expected {n}) or a non-finite value",
-                    k + 1,
-                    r.len()
-                )));
+                return Err(BoundError::BadTrack(TrackProblem::Rail {
+                    magnet: k + 1,
+                    samples: r.len(),
+                    expected: n,
+                }));
             }
         }
         Ok(())
@@ -169,9 +216,26 @@ pub struct BoundPoint {
 
 /// What the LP minimises; the other figure is held at or below the given value.
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum Goal {
-    Band { a_max_mps2: f64 },
-    Accel { half_band_m: f64 },
+pub enum Goal {
+    /// The half-band, at a_v,max ≤ `a_max_mps2` [m/s²].
+    Band {
+        /// The acceleration held [m/s²].
+        a_max_mps2: f64,
+    },
+    /// a_v,max, at a half-band ≤ `half_band_m` [m].
+    Accel {
+        /// The half-band held [m].
+        half_band_m: f64,
+    },
+}
+
+impl std::fmt::Display for Goal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Goal::Band { a_max_mps2 } => write!(f, "min half-band at a_v,max ≤ {a_max_mps2} m/s²"),
+            Goal::Accel { half_band_m } => write!(f, "min a_v,max at half-band ≤ {half_band_m} m"),
+        }
+    }
 }
 
 /// The smallest gap half-band any rigid-car trajectory reaches with a_v,max ≤ `a_max_mps2`.
@@ -366,34 +430,21 @@ fn solve_lp(lp: Lp, zero_rows: usize, at: &Layout, goal: Goal) -> Result<Vec<f64
         cones.push(ZeroConeT(zero_rows));
     }
     cones.push(NonnegativeConeT(lp.rows - zero_rows));
-    let what = match goal {
-        Goal::Band { a_max_mps2 } => format!("min half-band at a_v,max ≤ {a_max_mps2} m/s²"),
-        Goal::Accel { half_band_m } => format!("min a_v,max at half-band ≤ {half_band_m} m"),
-    };
+    let stopped = |stop| BoundError::Solver { stop, goal };
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
         .max_iter(200)
         .build()
-        .map_err(|e| BoundError::Solver {
-            status: format!("settings: {e}"),
-            what: what.clone(),
-        })?;
-    let mut solver = DefaultSolver::new(&p, &q, &a, &lp.b, &cones, settings).map_err(|e| {
-        BoundError::Solver {
-            status: format!("setup: {e}"),
-            what: what.clone(),
-        }
-    })?;
+        .map_err(|e| stopped(SolverStop::Settings(e)))?;
+    let mut solver = DefaultSolver::new(&p, &q, &a, &lp.b, &cones, settings)
+        .map_err(|e| stopped(SolverStop::Setup(e)))?;
     solver.solve();
     let sol = &solver.solution;
     if !matches!(
         sol.status,
         SolverStatus::Solved | SolverStatus::AlmostSolved
     ) {
-        return Err(BoundError::Solver {
-            status: format!("{:?}", sol.status),
-            what,
-        });
+        return Err(stopped(SolverStop::Status(sol.status)));
     }
     Ok(sol.x.clone())
 }
