@@ -53,9 +53,21 @@ impl PointResult {
 #[error("run did not complete (stopped before it started)")]
 pub struct NotRun;
 
+/// Why a batch point has no [`PointResult`] (a run that started and failed has one, with its
+/// [`PointResult::error`]).
+#[derive(Debug, thiserror::Error)]
+pub enum PointError {
+    /// The stop flag kept it from starting.
+    #[error(transparent)]
+    NotRun(#[from] NotRun),
+    /// It could not start: its scenario, plant or link (the error with its causes).
+    #[error("{0:#}")]
+    Start(anyhow::Error),
+}
+
 /// Run one scenario in process; `keep` names recording columns (CSV names, e.g. `gap1_m`) to
 /// keep as time histories.
-pub fn run_point(s: &ValidScenario, keep: &[&str]) -> Result<PointResult> {
+pub fn run_point(s: &ValidScenario, keep: &[&str]) -> Result<PointResult, PointError> {
     run_point_keeping(s, &kept_channels(s, keep), None)
 }
 
@@ -64,7 +76,7 @@ pub fn run_point_keeping(
     s: &ValidScenario,
     keep: &[Channel],
     stop: Option<&Arc<AtomicBool>>,
-) -> Result<PointResult> {
+) -> Result<PointResult, PointError> {
     let start = Instant::now();
     let mut opts = RunOptions::new(LinkSpec::Inproc);
     opts.stop = stop.cloned();
@@ -72,7 +84,8 @@ pub fn run_point_keeping(
     if !keep.is_empty() {
         retained.push(Channel::Time);
     }
-    let r = run_scenario_into(s, &opts, Retention::Channels(retained), &mut DiscardSink)?;
+    let r = run_scenario_into(s, &opts, Retention::Channels(retained), &mut DiscardSink)
+        .map_err(PointError::Start)?;
     let rec = r.plant.recording();
     let t = rec
         .channel(Channel::Time)
@@ -106,7 +119,7 @@ pub fn run_many(
     keep: &[&str],
     jobs: usize,
     label: &str,
-) -> Vec<Result<PointResult>> {
+) -> Vec<Result<PointResult, PointError>> {
     run_queue(
         scenarios,
         jobs,
@@ -125,7 +138,7 @@ pub fn run_many_until(
     jobs: usize,
     label: &str,
     stop: &Arc<AtomicBool>,
-) -> Vec<Result<PointResult>> {
+) -> Vec<Result<PointResult, PointError>> {
     let run = |s: &ValidScenario| {
         let channels = kept_channels(s, keep);
         run_point_keeping(s, &channels, Some(stop))
@@ -149,8 +162,8 @@ pub fn run_many_with(
     jobs: usize,
     label: &str,
     stop: &Arc<AtomicBool>,
-    done: &mut (dyn FnMut(usize, &Result<PointResult>) + Send),
-) -> Vec<Result<PointResult>> {
+    done: &mut (dyn FnMut(usize, &Result<PointResult, PointError>) + Send),
+) -> Vec<Result<PointResult, PointError>> {
     let run = |s: &ValidScenario| run_point_keeping(s, &[], Some(stop));
     run_queue(scenarios, jobs, label, Some(stop), &run, done)
 }
@@ -160,13 +173,13 @@ fn run_queue(
     jobs: usize,
     label: &str,
     stop: Option<&Arc<AtomicBool>>,
-    run: &(dyn Fn(&ValidScenario) -> Result<PointResult> + Sync),
-    done: &mut (dyn FnMut(usize, &Result<PointResult>) + Send),
-) -> Vec<Result<PointResult>> {
+    run: &(dyn Fn(&ValidScenario) -> Result<PointResult, PointError> + Sync),
+    done: &mut (dyn FnMut(usize, &Result<PointResult, PointError>) + Send),
+) -> Vec<Result<PointResult, PointError>> {
     let n = scenarios.len();
     let jobs = jobs.clamp(1, n.max(1));
     let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<PointResult>>>> =
+    let results: Mutex<Vec<Option<Result<PointResult, PointError>>>> =
         Mutex::new((0..n).map(|_| None).collect());
     let done = Mutex::new(done);
     let progress = Progress::new(label, "runs", n);
@@ -195,7 +208,7 @@ fn run_queue(
         .into_inner()
         .unwrap_or_default()
         .into_iter()
-        .map(|r| r.unwrap_or_else(|| Err(NotRun.into())))
+        .map(|r| r.unwrap_or(Err(PointError::NotRun(NotRun))))
         .collect()
 }
 

@@ -6,7 +6,7 @@
 use anyhow::Result;
 
 use super::spec::{Campaign, Case};
-use crate::batch::PointResult;
+use crate::batch::{PointError, PointResult};
 
 /// The figure columns after the case identity, in order.
 pub const FIGURES: &[&str] = &[
@@ -42,7 +42,7 @@ pub fn header(campaign: &Campaign) -> Vec<String> {
 }
 
 /// The CSV line (with its newline) of one finished case.
-pub fn row(campaign: &Campaign, case: &Case, result: &Result<PointResult>) -> String {
+pub fn row(campaign: &Campaign, case: &Case, result: &Result<PointResult, PointError>) -> String {
     let mut fields = vec![
         case.id.to_string(),
         campaign

@@ -14,7 +14,7 @@ use std::time::Instant;
 use anyhow::{Result, anyhow};
 use maglev_scenario::{GuidewayLoadForm, LawForm, ValidScenario};
 
-use crate::batch::{NotRun, default_jobs, run_many_until};
+use crate::batch::{PointError, default_jobs, run_many_until};
 use crate::campaign::cpu::process_cpu_s;
 use crate::commands::sweep::parse_speeds;
 use crate::output::outdir::OutDir;
@@ -206,7 +206,11 @@ pub fn execute(args: Args) -> Result<()> {
         runs_failed: runs
             .runs
             .iter()
-            .filter(|r| r.result.as_ref().is_err_and(|e| !e.is::<NotRun>()))
+            .filter(|r| {
+                r.result
+                    .as_ref()
+                    .is_err_and(|e| !matches!(e, PointError::NotRun(_)))
+            })
             .count() as u64,
         report_written: false,
         wall_s: sim_wall_s,
@@ -258,7 +262,7 @@ fn validated(j: &studies::Job) -> Result<ValidScenario> {
 
 /// A run that reached its end (an error included), not one stopped by the interrupt or never
 /// started.
-fn finished(r: &Result<crate::batch::PointResult>) -> bool {
+fn finished(r: &Result<crate::batch::PointResult, crate::batch::PointError>) -> bool {
     r.as_ref().is_ok_and(|p| !p.interrupted)
 }
 

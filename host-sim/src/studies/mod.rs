@@ -38,7 +38,7 @@ use anyhow::Result;
 use maglev_scenario::{Scenario, ValidScenario};
 use maglev_shared::GRAVITY_MPS2;
 
-use crate::batch::PointResult;
+use crate::batch::{PointError, PointResult};
 use crate::figures::{Reference, Series, figure};
 use crate::report::Figure;
 pub use crate::report::{Finding, Section, Verdict};
@@ -272,7 +272,7 @@ pub struct Run {
     /// What was asked.
     pub job: Job,
     /// What came back.
-    pub result: Result<PointResult>,
+    pub result: Result<PointResult, PointError>,
 }
 
 /// Every finished job of a reproduction.
@@ -284,7 +284,7 @@ pub struct ResultSet {
 
 impl ResultSet {
     /// Pair `jobs` with their `results` (same order).
-    pub fn new(jobs: Vec<Job>, results: Vec<Result<PointResult>>) -> Self {
+    pub fn new(jobs: Vec<Job>, results: Vec<Result<PointResult, PointError>>) -> Self {
         let runs = jobs
             .into_iter()
             .zip(results)

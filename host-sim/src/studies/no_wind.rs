@@ -10,7 +10,7 @@ use super::{
     Finding, Job, Outcome, Plan, ResultSet, RunKind, Section, Study, Vehicle, Verdict,
     compared_a_v_figure,
 };
-use crate::batch::PointResult;
+use crate::batch::{PointError, PointResult};
 use crate::commands::sweep::write_csv;
 use crate::figures::{Series, figure};
 use crate::report::Figure;
@@ -93,7 +93,8 @@ fn write_csvs(runs: &ResultSet, out: &Path) -> Result<()> {
     for v in Vehicle::COMPARED {
         let pts = runs.points(RunKind::NoWind, v);
         let xs: Vec<f64> = pts.iter().map(|(x, _)| *x).collect();
-        let res: Vec<Result<PointResult>> = pts.iter().map(|(_, p)| Ok((*p).clone())).collect();
+        let res: Vec<Result<PointResult, PointError>> =
+            pts.iter().map(|(_, p)| Ok((*p).clone())).collect();
         write_csv(
             &out.join(format!("sweep-nowind-{}.csv", v.stem())),
             &xs,

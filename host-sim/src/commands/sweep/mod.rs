@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, anyhow, bail};
 use maglev_scenario::{Scenario, ValidScenario};
 
-use crate::batch::{PointResult, default_jobs, run_many_with};
+use crate::batch::{PointError, PointResult, default_jobs, run_many_with};
 use crate::figures::{Reference, Series, line_chart};
 use crate::output::outdir::OutDir;
 use crate::output::{RunExit, Status};
@@ -139,7 +139,7 @@ pub fn execute(args: Args) -> Result<()> {
         .with_context(|| format!("cannot append to `{}`", csv_path.display()))?;
     let mut new_rows: Vec<Vec<String>> = Vec::new();
     let mut append_error: Option<anyhow::Error> = None;
-    let mut done = |i: usize, r: &Result<PointResult>| {
+    let mut done = |i: usize, r: &Result<PointResult, PointError>| {
         if r.as_ref().is_ok_and(|p| p.interrupted) {
             return;
         }

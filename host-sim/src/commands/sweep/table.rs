@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, anyhow, bail};
 use maglev_plant::Metrics;
 
-use crate::batch::PointResult;
+use crate::batch::{PointError, PointResult};
 use crate::output::outdir::OutDir;
 
 /// The CSV header of a sweep: the speed, every figure of [`Metrics`] (in its declaration
@@ -20,7 +20,7 @@ pub fn columns() -> Vec<&'static str> {
 }
 
 /// One CSV row for a run.
-pub fn row(speed_kmh: f64, r: &Result<PointResult>) -> Vec<String> {
+pub fn row(speed_kmh: f64, r: &Result<PointResult, PointError>) -> Vec<String> {
     let mut v = vec![format!("{speed_kmh}")];
     match r {
         Ok(p) => {
@@ -68,7 +68,11 @@ pub fn read_rows(path: &Path) -> Result<Vec<Vec<String>>> {
 }
 
 /// Write a sweep CSV of in-memory results (the reproduction's tables).
-pub fn write_csv(path: &Path, speeds: &[f64], results: &[Result<PointResult>]) -> Result<()> {
+pub fn write_csv(
+    path: &Path,
+    speeds: &[f64],
+    results: &[Result<PointResult, PointError>],
+) -> Result<()> {
     let mut w = csv::Writer::from_path(path)
         .with_context(|| format!("cannot write `{}`", path.display()))?;
     w.write_record(columns())?;

@@ -13,7 +13,7 @@ use super::{
     WINDS_MPS, band_m, gap_job,
 };
 use crate::analysis::{Gains, linear_stability};
-use crate::batch::PointResult;
+use crate::batch::{PointError, PointResult};
 use crate::commands::sweep::write_csv;
 use crate::figures::{Series, figure};
 use crate::report::Figure;
@@ -77,7 +77,8 @@ fn write_csvs(runs: &ResultSet, out: &Path) -> Result<()> {
         for (kind, stem) in GRID.into_iter().zip(CSV_STEMS) {
             let pts = runs.points(kind, v);
             let xs: Vec<f64> = pts.iter().map(|(x, _)| *x).collect();
-            let res: Vec<Result<PointResult>> = pts.iter().map(|(_, p)| Ok((*p).clone())).collect();
+            let res: Vec<Result<PointResult, PointError>> =
+                pts.iter().map(|(_, p)| Ok((*p).clone())).collect();
             let path = out.join(format!("sweep-gaplaw-{stem}-{}.csv", v.stem()));
             write_csv(&path, &xs, &res)?;
         }
