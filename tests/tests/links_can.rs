@@ -25,13 +25,14 @@
 //! * **SocketCAN errors.** A missing interface is a clear error naming the link and the fix.
 
 use std::path::Path;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use maglev_host_sim::link::can_loopback::{CanLoopback, Fault, LOOP_IFACE};
 use maglev_host_sim::link::inproc::InprocLink;
-use maglev_host_sim::link::{ControllerLink, LinkStats};
+use maglev_host_sim::link::{ControllerLink, LinkError, LinkStats};
 use maglev_host_sim::output::Summary;
-use maglev_host_sim::runner::{Mode, RunResult, TickRecord};
+use maglev_host_sim::runner::{Mode, RunError, RunResult, TickError, TickRecord};
 use maglev_plant::Plant;
 use maglev_scenario::ValidScenario;
 use maglev_shared::can::frames::FD_LENGTHS;
@@ -64,10 +65,20 @@ fn run_link<L: ControllerLink>(
         let sample = plant.sense();
         hook(sample.tick, link);
         link.send(&sample).expect("send");
+        // No command ends the run with the error the runner's lockstep loop gives.
+        let tick = u64::from(sample.tick);
         let cmd = match link.receive(sample.tick, Instant::now() + Duration::from_millis(100)) {
             Ok(Some(c)) => c,
-            other => {
-                error = Some(format!("tick {}: no command: {other:?}", sample.tick));
+            Ok(None) => {
+                let source = LinkError::PeerDead {
+                    link: link.name().to_string(),
+                    detail: format!("no command for tick {tick} in time"),
+                };
+                error = Some(RunError::Tick(Arc::new(TickError::NoCommand(source))));
+                break;
+            }
+            Err(source) => {
+                error = Some(RunError::Tick(Arc::new(TickError::Link { tick, source })));
                 break;
             }
         };

@@ -9,7 +9,7 @@ use anyhow::{Context, Result};
 use base64::Engine as _;
 
 use super::merge::Merged;
-use super::stats::{GroupStats, PERCENTILES, to_csv};
+use super::stats::{Cells, GroupStats, PERCENTILES, cells, header, to_csv};
 use crate::figures::{Reference, Series, line_chart};
 
 /// The files a merge writes, relative to the campaign directory.
@@ -101,39 +101,8 @@ fn plot_bands(path: &Path, name: &str, groups: &[GroupStats]) -> Result<bool> {
 }
 
 fn table_rows(groups: &[GroupStats]) -> (Vec<String>, Vec<Vec<String>>) {
-    let mut head: Vec<String> = groups
-        .first()
-        .map(|g| g.key.iter().map(|(k, _)| k.clone()).collect())
-        .unwrap_or_default();
-    head.push("cases".into());
-    head.extend(PERCENTILES.iter().map(|p| format!("a_v,max p{p} [m/s²]")));
-    head.extend(
-        [
-            "a_v,max max [m/s²]",
-            "gap min [mm]",
-            "gap max [mm]",
-            "contacts",
-            "trips",
-            "errors",
-        ]
-        .map(String::from),
-    );
-    let rows = groups
-        .iter()
-        .map(|g| {
-            let mut r: Vec<String> = g.key.iter().map(|(_, v)| v.clone()).collect();
-            r.push(g.cases.to_string());
-            r.extend(g.a_v_max_mps2.iter().map(|x| format!("{x:.4}")));
-            r.extend([
-                format!("{:.2}", g.gap_min_m * 1e3),
-                format!("{:.2}", g.gap_max_m * 1e3),
-                g.contacts.to_string(),
-                g.trips.to_string(),
-                g.errors.to_string(),
-            ]);
-            r
-        })
-        .collect();
+    let head = header(groups, Cells::Report);
+    let rows = groups.iter().map(|g| cells(g, Cells::Report)).collect();
     (head, rows)
 }
 

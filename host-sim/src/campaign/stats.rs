@@ -119,38 +119,65 @@ pub fn groups(m: &Merged) -> Vec<GroupStats> {
         .collect()
 }
 
+/// How a group's figures are written: `percentiles.csv`'s exact SI values (`{:e}`) or the
+/// report table's rounded ones (a_v,max to 4 decimals, gaps in mm).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Cells {
+    /// `percentiles.csv`.
+    Csv,
+    /// The report's table.
+    Report,
+}
+
+/// The columns of a group row, one declaration for the CSV and the report: the key's, `cases`,
+/// a_v,max at [`PERCENTILES`] and its maximum, the gap extremes, then the counts.
+pub fn header(groups: &[GroupStats], cells: Cells) -> Vec<String> {
+    let mut h: Vec<String> = groups
+        .first()
+        .map(|g| g.key.iter().map(|(k, _)| k.clone()).collect())
+        .unwrap_or_default();
+    h.push("cases".into());
+    let figures = match cells {
+        Cells::Csv => {
+            h.extend(PERCENTILES.iter().map(|p| format!("a_v_max_p{p}_mps2")));
+            ["a_v_max_max_mps2", "gap_min_m", "gap_max_m"]
+        }
+        Cells::Report => {
+            h.extend(PERCENTILES.iter().map(|p| format!("a_v,max p{p} [m/s²]")));
+            ["a_v,max max [m/s²]", "gap min [mm]", "gap max [mm]"]
+        }
+    };
+    h.extend(figures.map(String::from));
+    h.extend(["contacts", "trips", "errors"].map(String::from));
+    h
+}
+
+/// One group's row in the columns of [`header`].
+pub fn cells(g: &GroupStats, cells: Cells) -> Vec<String> {
+    let mut r: Vec<String> = g.key.iter().map(|(_, v)| v.clone()).collect();
+    r.push(g.cases.to_string());
+    match cells {
+        Cells::Csv => {
+            r.extend(g.a_v_max_mps2.iter().map(|x| format!("{x:e}")));
+            r.extend([format!("{:e}", g.gap_min_m), format!("{:e}", g.gap_max_m)]);
+        }
+        Cells::Report => {
+            r.extend(g.a_v_max_mps2.iter().map(|x| format!("{x:.4}")));
+            r.extend([g.gap_min_m, g.gap_max_m].map(|m| format!("{:.2}", m * 1e3)));
+        }
+    }
+    r.extend([g.contacts, g.trips, g.errors].map(|n| n.to_string()));
+    r
+}
+
 /// The percentile table as CSV text.
 pub fn to_csv(groups: &[GroupStats]) -> String {
     let mut w = csv::Writer::from_writer(Vec::new());
-    if let Some(g) = groups.first() {
-        let mut h: Vec<String> = g.key.iter().map(|(k, _)| k.clone()).collect();
-        h.push("cases".into());
-        h.extend(PERCENTILES.iter().map(|p| format!("a_v_max_p{p}_mps2")));
-        h.extend(
-            [
-                "a_v_max_max_mps2",
-                "gap_min_m",
-                "gap_max_m",
-                "contacts",
-                "trips",
-                "errors",
-            ]
-            .map(String::from),
-        );
-        let _ = w.write_record(&h);
+    if !groups.is_empty() {
+        let _ = w.write_record(header(groups, Cells::Csv));
     }
     for g in groups {
-        let mut r: Vec<String> = g.key.iter().map(|(_, v)| v.clone()).collect();
-        r.push(g.cases.to_string());
-        r.extend(g.a_v_max_mps2.iter().map(|x| format!("{x:e}")));
-        r.extend([
-            format!("{:e}", g.gap_min_m),
-            format!("{:e}", g.gap_max_m),
-            g.contacts.to_string(),
-            g.trips.to_string(),
-            g.errors.to_string(),
-        ]);
-        let _ = w.write_record(&r);
+        let _ = w.write_record(cells(g, Cells::Csv));
     }
     String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
 }

@@ -22,9 +22,8 @@ use maglev_shared::can::handshake::{self, ConfigSet};
 use crate::ctl::process::READY_LINE;
 use crate::link::LinkError;
 use crate::link::iceoryx::{
-    CONTROL_PARAMS, CONTROL_STOP, CommandPayload, ConfigPorts, EVENT_SPIN, IoxError, SensorPayload,
-    WakeUp, backoff, cleanup_dead_nodes, event_names, iox, open_doorbell, open_pubsub,
-    service_names,
+    CONTROL_PARAMS, CONTROL_STOP, CommandPayload, ConfigPorts, EVENT_SPIN, IoxError, RunServices,
+    WakeUp, backoff, cleanup_dead_nodes, event_names, iox, open_doorbell, open_run_services,
 };
 
 const LINK: &str = "iceoryx2";
@@ -197,18 +196,18 @@ pub fn run(
         dead_nodes_cleaned: cleanup_dead_nodes(),
         ..CtlReport::default()
     };
-    let node_name: NodeName = "maglev-ctl"
-        .try_into()
-        .map_err(|e| transport(iox("node name")(e)))?;
-    let node = NodeBuilder::new()
-        .name(&node_name)
-        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
-        .create::<ipc::Service>()
-        .map_err(|e| transport(iox("creating the iceoryx2 node (is /dev/shm writable?)")(e)))?;
-    node.try_cleanup_dead_nodes();
-    let (sensor_name, command_name) = service_names(&opts.service);
-    let sensor_service = open_pubsub::<SensorPayload>(&node, &sensor_name).map_err(transport)?;
-    let command_service = open_pubsub::<CommandPayload>(&node, &command_name).map_err(transport)?;
+    let RunServices {
+        node,
+        sensor_name,
+        command_name,
+        sensor: sensor_service,
+        command: command_service,
+    } = open_run_services(
+        "maglev-ctl",
+        SignalHandlingMode::HandleTerminationRequests,
+        &opts.service,
+    )
+    .map_err(transport)?;
     let subscriber = sensor_service
         .subscriber_builder()
         .create()

@@ -234,25 +234,16 @@ impl Plan {
         x: f64,
         edit: impl FnOnce(&mut Scenario),
     ) -> Job {
-        Self::make(kind, vehicle, x, self.scenario(vehicle), edit)
+        Self::job_on(self.scenario(vehicle), kind, vehicle, x, edit)
     }
 
-    /// [`Plan::job`] on the vehicle's gap-law scenario.
-    pub fn gap_job(
-        &self,
-        kind: RunKind,
-        vehicle: Vehicle,
-        x: f64,
-        edit: impl FnOnce(&mut Scenario),
-    ) -> Job {
-        Self::make(kind, vehicle, x, self.gap_scenario(vehicle), edit)
-    }
-
-    fn make(
-        kind: RunKind,
-        vehicle: Vehicle,
-        x: f64,
+    /// A job of `kind` for `vehicle` at abscissa `x`: `base` (one of the plan's scenarios, e.g.
+    /// [`Plan::gap_scenario`]) changed by `edit`.
+    pub fn job_on(
         base: &ValidScenario,
+        kind: RunKind,
+        vehicle: Vehicle,
+        x: f64,
         edit: impl FnOnce(&mut Scenario),
     ) -> Job {
         let mut scenario = base.scenario().clone();

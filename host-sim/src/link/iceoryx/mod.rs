@@ -135,22 +135,16 @@ impl IceoryxLink {
     pub fn open(opts: &IceoryxOptions) -> Result<Self, LinkError> {
         quiet_iceoryx_logs();
         cleanup_dead_nodes();
-        let node_name: NodeName = "host-sim"
-            .try_into()
-            .map_err(|e| transport(iox("node name")(e)))?;
-        let node = NodeBuilder::new()
-            .name(&node_name)
-            // Ctrl-C keeps its default meaning for the runner; stale resources are cleaned up by
-            // the next start.
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<ipc::Service>()
-            .map_err(|e| transport(iox("creating the iceoryx2 node (is /dev/shm writable?)")(e)))?;
-        node.try_cleanup_dead_nodes();
-        let (sensor_name, command_name) = service_names(&opts.service);
-        let sensor_service =
-            open_pubsub::<SensorPayload>(&node, &sensor_name).map_err(transport)?;
-        let command_service =
-            open_pubsub::<CommandPayload>(&node, &command_name).map_err(transport)?;
+        // Ctrl-C keeps its default meaning for the runner; stale resources are cleaned up by the
+        // next start.
+        let RunServices {
+            node,
+            sensor_name,
+            command_name,
+            sensor: sensor_service,
+            command: command_service,
+        } = open_run_services("host-sim", SignalHandlingMode::Disabled, &opts.service)
+            .map_err(transport)?;
         let publisher = sensor_service
             .publisher_builder()
             .create()

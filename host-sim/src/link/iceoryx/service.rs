@@ -206,6 +206,47 @@ pub fn open_doorbell(
 pub type PubSub<T> =
     iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>;
 
+/// What each end of a run opens first: its node and the run's two sample services.
+pub struct RunServices {
+    /// The node (`host-sim` or `maglev-ctl`).
+    pub node: Node<ipc::Service>,
+    /// Name of the sensor service.
+    pub sensor_name: String,
+    /// Name of the command service.
+    pub command_name: String,
+    /// The sensor service (the runner publishes, the controller subscribes).
+    pub sensor: PubSub<SensorPayload>,
+    /// The command service (the controller publishes, the runner subscribes).
+    pub command: PubSub<CommandPayload>,
+}
+
+/// Create the node `node_name` (`signals`: whether iceoryx2 handles SIGINT/SIGTERM in this
+/// process), clean up dead nodes, and open (or create) the sensor and command services of
+/// `service`, as both ends do.
+pub fn open_run_services(
+    node_name: &str,
+    signals: SignalHandlingMode,
+    service: &str,
+) -> Result<RunServices, IoxError> {
+    let name: NodeName = node_name.try_into().map_err(iox("node name"))?;
+    let node = NodeBuilder::new()
+        .name(&name)
+        .signal_handling_mode(signals)
+        .create::<ipc::Service>()
+        .map_err(iox("creating the iceoryx2 node (is /dev/shm writable?)"))?;
+    node.try_cleanup_dead_nodes();
+    let (sensor_name, command_name) = service_names(service);
+    let sensor = open_pubsub::<SensorPayload>(&node, &sensor_name)?;
+    let command = open_pubsub::<CommandPayload>(&node, &command_name)?;
+    Ok(RunServices {
+        node,
+        sensor_name,
+        command_name,
+        sensor,
+        command,
+    })
+}
+
 /// Open (or create) one publish–subscribe service of a run with the settings both ends must
 /// agree on: one publisher, at most two subscribers, no history, a `BUFFER_DEPTH` buffer that
 /// overwrites the oldest sample. The runner and `maglev-ctl` both call this.

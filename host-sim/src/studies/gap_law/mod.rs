@@ -77,7 +77,9 @@ pub fn gap_job(plan: &Plan, kind: RunKind, v: Vehicle, speed_kmh: f64) -> Job {
         RunKind::GapWind40 => Some(WINDS_MPS[1]),
         _ => None,
     };
-    plan.gap_job(kind, v, speed_kmh, |s| set_conditions(s, speed_kmh, wind))
+    Plan::job_on(plan.gap_scenario(v), kind, v, speed_kmh, |s| {
+        set_conditions(s, speed_kmh, wind)
+    })
 }
 
 /// The band of the targets [m]: h0 (1 ∓ [`BAND_FRACTION`]).
