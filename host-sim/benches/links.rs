@@ -24,8 +24,7 @@ use iceoryx2::prelude::*;
 use maglev_host_sim::ctl::process::{CtlArgs, CtlLink, CtlSpawn};
 use maglev_host_sim::link::ControllerLink;
 use maglev_host_sim::link::iceoryx::{
-    self, CONTROL_STOP, CommandPayload, IceoryxLink, IceoryxOptions, SensorPayload, WakeUp,
-    backoff, service_names,
+    self, CONTROL_STOP, CommandPayload, IceoryxLink, IceoryxOptions, WakeUp, backoff,
 };
 use maglev_host_sim::runner::{LinkSpec, Mode, RunOptions, run_scenario};
 use maglev_plant::Plant;
@@ -54,38 +53,14 @@ fn print_rt(label: &str, v: Vec<f64>) {
 
 /// Echo server: answers each SensorPayload with a CommandPayload carrying its tick.
 fn echo_iox(service: &str) -> Result<()> {
-    let node = NodeBuilder::new()
-        .create::<ipc::Service>()
-        .map_err(|e| anyhow!("{e:?}"))?;
-    let (s_name, c_name) = service_names(service);
-    let s = node
-        .service_builder(&s_name.as_str().try_into().map_err(|e| anyhow!("{e:?}"))?)
-        .publish_subscribe::<SensorPayload>()
-        .max_publishers(1)
-        .max_subscribers(2)
-        .history_size(0)
-        .subscriber_max_buffer_size(iceoryx::BUFFER_DEPTH)
-        .enable_safe_overflow(true)
-        .open_or_create()
-        .map_err(|e| anyhow!("{e:?}"))?;
-    let c = node
-        .service_builder(&c_name.as_str().try_into().map_err(|e| anyhow!("{e:?}"))?)
-        .publish_subscribe::<CommandPayload>()
-        .max_publishers(1)
-        .max_subscribers(2)
-        .history_size(0)
-        .subscriber_max_buffer_size(iceoryx::BUFFER_DEPTH)
-        .enable_safe_overflow(true)
-        .open_or_create()
-        .map_err(|e| anyhow!("{e:?}"))?;
-    let sub = s
-        .subscriber_builder()
-        .create()
-        .map_err(|e| anyhow!("{e:?}"))?;
-    let publ = c
-        .publisher_builder()
-        .create()
-        .map_err(|e| anyhow!("{e:?}"))?;
+    // The services as both ends of the link open them (same settings, same names).
+    let run = iceoryx::open_run_services(
+        "echo-iox",
+        SignalHandlingMode::HandleTerminationRequests,
+        service,
+    )?;
+    let sub = iceoryx::subscriber_on(&run.sensor, &run.sensor_name)?;
+    let publ = iceoryx::publisher_on(&run.command, &run.command_name)?;
     let start = Instant::now();
     let mut last = Instant::now();
     let mut polls = 0u32;

@@ -24,6 +24,7 @@ use crate::link::LinkError;
 use crate::link::iceoryx::{
     CONTROL_PARAMS, CONTROL_STOP, CommandPayload, ConfigPorts, EVENT_SPIN, IoxError, RunServices,
     WakeUp, backoff, cleanup_dead_nodes, event_names, iox, open_doorbell, open_run_services,
+    publisher_on, subscriber_on,
 };
 
 const LINK: &str = "iceoryx2";
@@ -208,14 +209,8 @@ pub fn run(
         &opts.service,
     )
     .map_err(transport)?;
-    let subscriber = sensor_service
-        .subscriber_builder()
-        .create()
-        .map_err(|e| transport(iox(format!("subscriber on `{sensor_name}`"))(e)))?;
-    let publisher = command_service
-        .publisher_builder()
-        .create()
-        .map_err(|e| transport(iox(format!("publisher on `{command_name}`"))(e)))?;
+    let subscriber = subscriber_on(&sensor_service, &sensor_name).map_err(transport)?;
+    let publisher = publisher_on(&command_service, &command_name).map_err(transport)?;
     let (ev_sensor, ev_command) = event_names(&opts.service);
     let (notifier, listener) = open_doorbell(&node, &ev_command, &ev_sensor).map_err(transport)?;
     let config_ports = ConfigPorts::open(&node, &opts.service, false).map_err(transport)?;

@@ -145,14 +145,8 @@ impl IceoryxLink {
             command: command_service,
         } = open_run_services("host-sim", SignalHandlingMode::Disabled, &opts.service)
             .map_err(transport)?;
-        let publisher = sensor_service
-            .publisher_builder()
-            .create()
-            .map_err(|e| transport(iox(format!("publisher on `{sensor_name}`"))(e)))?;
-        let subscriber = command_service
-            .subscriber_builder()
-            .create()
-            .map_err(|e| transport(iox(format!("subscriber on `{command_name}`"))(e)))?;
+        let publisher = publisher_on(&sensor_service, &sensor_name).map_err(transport)?;
+        let subscriber = subscriber_on(&command_service, &command_name).map_err(transport)?;
         let (ev_sensor, ev_command) = event_names(&opts.service);
         let (notifier, listener) =
             open_doorbell(&node, &ev_sensor, &ev_command).map_err(transport)?;

@@ -220,6 +220,28 @@ pub struct RunServices {
     pub command: PubSub<CommandPayload>,
 }
 
+/// The publisher of `service` (named `name` in errors).
+pub fn publisher_on<T: core::fmt::Debug + ZeroCopySend>(
+    service: &PubSub<T>,
+    name: &str,
+) -> Result<iceoryx2::port::publisher::Publisher<ipc::Service, T, ()>, IoxError> {
+    service
+        .publisher_builder()
+        .create()
+        .map_err(iox(format!("publisher on `{name}`")))
+}
+
+/// A subscriber of `service` (named `name` in errors).
+pub fn subscriber_on<T: core::fmt::Debug + ZeroCopySend>(
+    service: &PubSub<T>,
+    name: &str,
+) -> Result<iceoryx2::port::subscriber::Subscriber<ipc::Service, T, ()>, IoxError> {
+    service
+        .subscriber_builder()
+        .create()
+        .map_err(iox(format!("subscriber on `{name}`")))
+}
+
 /// Create the node `node_name` (`signals`: whether iceoryx2 handles SIGINT/SIGTERM in this
 /// process), clean up dead nodes, and open (or create) the sensor and command services of
 /// `service`, as both ends do.
