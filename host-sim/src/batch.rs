@@ -13,7 +13,7 @@ use maglev_plant::{Channel, Metrics, Retention};
 use maglev_scenario::{Scenario, ValidScenario};
 
 use crate::progress::Progress;
-use crate::runner::{DiscardSink, LinkSpec, RunError, RunOptions, run_scenario_into};
+use crate::runner::{DiscardSink, LinkSpec, RunError, RunOptions, StartError, run_scenario_into};
 
 /// What one batch run keeps.
 #[derive(Clone, Debug)]
@@ -60,9 +60,13 @@ pub enum PointError {
     /// The stop flag kept it from starting.
     #[error(transparent)]
     NotRun(#[from] NotRun),
-    /// It could not start: its scenario, plant or link (the error with its causes).
+    /// Its scenario could not be built (campaign cases are built from text as they run; the
+    /// error with its causes).
     #[error("{0:#}")]
-    Start(anyhow::Error),
+    Scenario(anyhow::Error),
+    /// It could not start: its plant or link.
+    #[error(transparent)]
+    Start(#[from] StartError),
 }
 
 /// Run one scenario in process; `keep` names recording columns (CSV names, e.g. `gap1_m`) to
@@ -84,8 +88,7 @@ pub fn run_point_keeping(
     if !keep.is_empty() {
         retained.push(Channel::Time);
     }
-    let r = run_scenario_into(s, &opts, Retention::Channels(retained), &mut DiscardSink)
-        .map_err(PointError::Start)?;
+    let r = run_scenario_into(s, &opts, Retention::Channels(retained), &mut DiscardSink)?;
     let rec = r.plant.recording();
     let t = rec
         .channel(Channel::Time)

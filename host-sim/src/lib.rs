@@ -28,3 +28,16 @@ pub mod report;
 pub mod runner;
 pub mod scenario;
 pub mod studies;
+
+/// `e` and its causes on one line, `outer: cause: …` (as `anyhow`'s `{:#}`): how a typed
+/// error with sources is written into a report cell or a CSV row.
+pub fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut s = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        s.push_str(": ");
+        s.push_str(&c.to_string());
+        cause = c.source();
+    }
+    s
+}

@@ -42,8 +42,8 @@ pub enum ReplayError {
         path: PathBuf,
     },
     /// The recorded scenario (with `--set`) does not load.
-    #[error("the recorded scenario: {0}")]
-    Scenario(String),
+    #[error("the recorded scenario: {0:#}")]
+    Scenario(anyhow::Error),
     /// A raw message that does not decode.
     #[error("{topic} message {index}: {detail}")]
     BadMessage {
@@ -110,8 +110,8 @@ pub fn replay(path: &Path, sets: &[String]) -> Result<Replayed, ReplayError> {
         source,
     })?;
     let rec = read_recording(path, &bytes)?;
-    let scenario = crate::scenario::from_toml_str(&rec.scenario_toml, sets)
-        .map_err(|e| ReplayError::Scenario(format!("{e:#}")))?;
+    let scenario =
+        crate::scenario::from_toml_str(&rec.scenario_toml, sets).map_err(ReplayError::Scenario)?;
     if rec.sensors.is_empty() {
         return Err(ReplayError::Empty {
             path: path.to_path_buf(),

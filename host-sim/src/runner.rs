@@ -25,8 +25,7 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicU64;
 use std::time::Instant;
 
-use anyhow::{Result, anyhow, bail};
-use maglev_plant::{Plant, Recording, Retention};
+use maglev_plant::{Plant, PlantError, Recording, Retention};
 use maglev_scenario::{LoopForm, Scenario, ValidScenario};
 use maglev_shared::{CommandSample, SensorSample};
 
@@ -118,6 +117,29 @@ pub fn planned_ticks(s: &Scenario) -> u64 {
     } else {
         0
     }
+}
+
+/// Why a run could not start (nothing ran; [`run_scenario`] and friends return it).
+#[derive(Debug, thiserror::Error)]
+pub enum StartError {
+    /// The paper's loop form takes no link but `inproc`.
+    #[error(
+        "controller.loop = paper closes the loop inside the plant (Eqs. 6, 16–17): no \
+         controller and no link take part; use --link inproc (got `{0}`)"
+    )]
+    PaperLoopLink(LinkSpec),
+    /// The plant cannot be built from the scenario.
+    #[error("{0}")]
+    Plant(PlantError),
+    /// The scenario's duration gives no tick.
+    #[error("the scenario has no ticks to run (duration {0} s)")]
+    NoTicks(f64),
+    /// `--pin-cpus` named a CPU the tick loop cannot be pinned to.
+    #[error("--pin-cpus: cannot pin the tick loop to CPU {0}")]
+    Pin(usize),
+    /// The link could not be opened.
+    #[error(transparent)]
+    Link(#[from] LinkError),
 }
 
 /// Why a run that started failed ([`RunResult::error`]; `summary.json`'s `error` is its
@@ -214,7 +236,7 @@ impl TickSink for InMemory {
 /// after the first tick is reported in [`RunResult::error`] with the records so far. Safe to
 /// call from several threads at once (each call owns its plant, controller and link; iceoryx2
 /// runs get unique service names unless `opts.service` is set).
-pub fn run_scenario(scenario: &ValidScenario, opts: &RunOptions) -> Result<RunResult> {
+pub fn run_scenario(scenario: &ValidScenario, opts: &RunOptions) -> Result<RunResult, StartError> {
     run_in_memory(scenario, opts, None)
 }
 
@@ -224,7 +246,7 @@ pub fn run_scenario_with_link(
     scenario: &ValidScenario,
     opts: &RunOptions,
     link: Box<dyn ControllerLink>,
-) -> Result<RunResult> {
+) -> Result<RunResult, StartError> {
     run_in_memory(scenario, opts, Some(link))
 }
 
@@ -232,7 +254,7 @@ fn run_in_memory(
     scenario: &ValidScenario,
     opts: &RunOptions,
     link: Option<Box<dyn ControllerLink>>,
-) -> Result<RunResult> {
+) -> Result<RunResult, StartError> {
     let mut sink = InMemory::default();
     let mut r = run_inner(scenario, opts, Retention::All, link, &mut sink)?;
     r.records = sink.0;
@@ -247,7 +269,7 @@ pub fn run_scenario_into(
     opts: &RunOptions,
     retention: Retention,
     sink: &mut dyn TickSink,
-) -> Result<RunResult> {
+) -> Result<RunResult, StartError> {
     run_inner(scenario, opts, retention, None, sink)
 }
 
@@ -255,21 +277,14 @@ pub fn run_scenario_into(
 pub use maglev_scenario::MAX_TICKS;
 
 /// The plant of a run and its tick count, after checking the options fit the scenario.
-fn build_plant(scenario: &ValidScenario, opts: &RunOptions) -> Result<(Plant, u64)> {
+fn build_plant(scenario: &ValidScenario, opts: &RunOptions) -> Result<(Plant, u64), StartError> {
     if scenario.controller.loop_form == LoopForm::Paper && opts.link != LinkSpec::Inproc {
-        bail!(
-            "controller.loop = paper closes the loop inside the plant (Eqs. 6, 16–17): no \
-             controller and no link take part; use --link inproc (got `{}`)",
-            opts.link
-        );
+        return Err(StartError::PaperLoopLink(opts.link.clone()));
     }
-    let plant = Plant::new(scenario).map_err(|e| anyhow!("{e}"))?;
+    let plant = Plant::new(scenario).map_err(StartError::Plant)?;
     let ticks_planned = u64::from(plant.total_ticks());
     if ticks_planned == 0 {
-        bail!(
-            "the scenario has no ticks to run (duration {} s)",
-            scenario.duration_s()
-        );
+        return Err(StartError::NoTicks(scenario.duration_s()));
     }
     Ok((plant, ticks_planned))
 }
@@ -280,15 +295,12 @@ fn run_inner(
     retention: Retention,
     given_link: Option<Box<dyn ControllerLink>>,
     sink: &mut dyn TickSink,
-) -> Result<RunResult> {
+) -> Result<RunResult, StartError> {
     let paper = scenario.controller.loop_form == LoopForm::Paper;
     let (mut plant, ticks_planned) = build_plant(scenario, opts)?;
     plant.set_retention(retention);
     let _affinity = AffinityGuard(match opts.pin_cpus {
-        Some((cpu, _)) => Some(
-            pin_thread_to_cpu(cpu)
-                .ok_or_else(|| anyhow!("--pin-cpus: cannot pin the tick loop to CPU {cpu}"))?,
-        ),
+        Some((cpu, _)) => Some(pin_thread_to_cpu(cpu).ok_or(StartError::Pin(cpu))?),
         None => None,
     });
     // Fix the iceoryx2 service name here so the summary can name it.

@@ -78,7 +78,7 @@ pub fn row(campaign: &Campaign, case: &Case, result: &Result<PointResult, PointE
         }
         Err(e) => {
             fields.extend(std::iter::repeat_n(String::new(), FIGURES.len() - 1));
-            fields.push(one_line(&format!("{e:#}")));
+            fields.push(one_line(&crate::error_chain(e)));
         }
     }
     let mut w = csv::WriterBuilder::new()

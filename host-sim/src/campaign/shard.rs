@@ -389,7 +389,7 @@ pub fn run_case(campaign: &Campaign, case: &Case) -> (String, CaseTime) {
     let cpu_start = super::cpu::thread_cpu_s();
     let base = &campaign.scenarios[case.scenario.min(campaign.scenarios.len() - 1)];
     let result = crate::scenario::from_toml_str(&base.text, &campaign.case_sets(case))
-        .map_err(PointError::Start)
+        .map_err(PointError::Scenario)
         .and_then(|s| run_point(&s, &[]));
     let time = CaseTime {
         wall_s: start.elapsed().as_secs_f64(),

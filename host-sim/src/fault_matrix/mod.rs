@@ -20,7 +20,7 @@ pub use expect::{Check, Counter, Detect, Expectation, Observed};
 use observe::StatusTrace;
 
 use crate::output::Summary;
-use crate::runner::{LinkSpec, RunError, RunOptions, run_scenario_into};
+use crate::runner::{LinkSpec, RunError, RunOptions, StartError, run_scenario_into};
 
 /// One fault case: a fault, where it can act, and what it must do.
 #[derive(Clone, Debug, PartialEq)]
@@ -56,8 +56,8 @@ pub enum CaseError {
     #[error("the case's fault: {0}")]
     Fault(maglev_scenario::ConfigError),
     /// The run could not start (the error with its causes).
-    #[error("{0:#}")]
-    Start(Arc<anyhow::Error>),
+    #[error("{}", crate::error_chain(.0.as_ref()))]
+    Start(Arc<StartError>),
     /// The run failed mid-way.
     #[error("run failed at tick {ticks}: {error}")]
     Run {

@@ -342,10 +342,10 @@ impl ResultSet {
             .iter()
             .filter_map(|r| {
                 let j = &r.job;
-                r.result
-                    .as_ref()
-                    .err()
-                    .map(|e| format!("{} {:?} x={}: {e:#}", j.scenario.name, j.kind, j.x))
+                r.result.as_ref().err().map(|e| {
+                    let e = crate::error_chain(e);
+                    format!("{} {:?} x={}: {e}", j.scenario.name, j.kind, j.x)
+                })
             })
             .collect()
     }

@@ -2,7 +2,7 @@
 
 use std::sync::Arc;
 
-use crate::runner::RunError;
+use crate::runner::{RunError, StartError};
 
 /// Ride-comfort limit 0.05 g [m/s²] (for U ≤ 15 m/s).
 pub const RIDE_LIMIT_MPS2: f64 = 0.49;
@@ -44,8 +44,8 @@ pub enum RunFailure {
     #[error("run did not complete")]
     NotRun,
     /// It could not start (the error with its causes).
-    #[error("{0:#}")]
-    Start(Arc<anyhow::Error>),
+    #[error("{}", crate::error_chain(.0.as_ref()))]
+    Start(Arc<StartError>),
     /// It failed mid-way.
     #[error(transparent)]
     Run(RunError),

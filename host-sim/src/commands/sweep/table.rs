@@ -39,7 +39,7 @@ pub fn row(speed_kmh: f64, r: &Result<PointResult, PointError>) -> Vec<String> {
         }
         Err(e) => {
             v.extend(std::iter::repeat_n(String::new(), columns().len() - 2));
-            v.push(format!("{e:#}"));
+            v.push(crate::error_chain(e));
         }
     }
     v
