@@ -151,7 +151,7 @@ fn lookups(s: &Scenario, plant: &Plant) -> anyhow::Result<(f64, f64)> {
         0.0
     };
     let irr = plant.irregularity();
-    let d: Vec<f64> = s.vehicle.magnet_positions_m.iter().copied().collect();
+    let d: Vec<f64> = s.vehicle.magnet_positions_m.to_vec();
     let t = Instant::now();
     let mut acc = 0.0;
     for k in 0..n {

@@ -74,10 +74,13 @@ fn run_link<L: ControllerLink>(
                     link: link.name().to_string(),
                     detail: format!("no command for tick {tick} in time"),
                 };
-                error = Some(RunError::Tick(Arc::new(TickError::NoCommand(source))));
+                error = Some(RunError::Tick(Arc::new(TickError::NoCommand(Box::new(
+                    source,
+                )))));
                 break;
             }
             Err(source) => {
+                let source = Box::new(source);
                 error = Some(RunError::Tick(Arc::new(TickError::Link { tick, source })));
                 break;
             }

@@ -44,7 +44,9 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 /// a_v,max percentiles against `speed_kmh`, one set of curves per remaining identity; false
 /// (and no file) when the campaign has no speed axis.
 fn plot_bands(path: &Path, name: &str, groups: &[GroupStats]) -> Result<bool> {
-    let mut curves: Vec<(String, Vec<Vec<(f64, f64)>>)> = Vec::new();
+    // (identity, one (speed, a_v,max) curve per percentile)
+    type Curves = (String, Vec<Vec<(f64, f64)>>);
+    let mut curves: Vec<Curves> = Vec::new();
     for g in groups {
         let Some(v) = g
             .key

@@ -66,12 +66,7 @@ pub fn execute(args: Args) -> Result<()> {
     }
     let rec = r.plant.recording();
     let h0 = scenario.magnets.nominal_gap_m;
-    let d: Vec<f64> = scenario
-        .vehicle
-        .magnet_positions_m
-        .iter()
-        .copied()
-        .collect();
+    let d: Vec<f64> = scenario.vehicle.magnet_positions_m.to_vec();
     let period = scenario.sim.control_period_s;
     eprintln!(
         "host-sim bound: solving {} LPs on {} ticks …",

@@ -169,7 +169,7 @@ impl TickSink for LiveSink<'_> {
 
     fn tick(&mut self, row: &[f64], record: &TickRecord) -> Result<(), SinkError> {
         self.inner.tick(row, record)?;
-        if record.sample.tick % self.decimation == 0 {
+        if record.sample.tick.is_multiple_of(self.decimation) {
             self.offer_tick(row, record);
         }
         Ok(())

@@ -68,12 +68,12 @@ pub enum TickError {
     Link {
         /// The tick.
         tick: u64,
-        /// What the link said.
-        source: LinkError,
+        /// What the link said (boxed: the tick path returns this error by value).
+        source: Box<LinkError>,
     },
     /// No command in time where the pacing does not reuse one (lockstep: the peer is dead).
     #[error(transparent)]
-    NoCommand(LinkError),
+    NoCommand(Box<LinkError>),
     /// The link refused a live parameter change.
     #[error("tick {tick}: live parameter {name}: {source}")]
     Param {
@@ -82,7 +82,7 @@ pub enum TickError {
         /// The parameter's path.
         name: String,
         /// What the link said.
-        source: LinkError,
+        source: Box<LinkError>,
     },
     /// Live parameters in the paper loop form (no controller takes part).
     #[error("live parameters: the paper loop form has no controller to tune")]
@@ -232,7 +232,7 @@ fn apply_param_changes(
             .map_err(|source| TickError::Param {
                 tick,
                 name: c.name.clone(),
-                source,
+                source: Box::new(source),
             })?;
         tl.sink
             .parameter_change(at, c)
@@ -259,13 +259,18 @@ fn link_command<P: Pacing>(
     let mut tick_start = tick_start;
     match faults.restart(sample.tick) {
         Some(RestartStep::Kill) if !r.killed => {
-            link.kill_controller()
-                .map_err(|source| TickError::Link { tick, source })?;
+            link.kill_controller().map_err(|source| TickError::Link {
+                tick,
+                source: Box::new(source),
+            })?;
             r.killed = true;
         }
         Some(RestartStep::Start) if r.killed => {
             link.restart_controller()
-                .map_err(|source| TickError::Link { tick, source })?;
+                .map_err(|source| TickError::Link {
+                    tick,
+                    source: Box::new(source),
+                })?;
             // The tick's command is due a period after the new controller agreed (lockstep
             // time stands still meanwhile; in realtime this tick is late, and counted).
             tick_start = Instant::now();
@@ -294,7 +299,10 @@ fn link_command<P: Pacing>(
             r.deaths += 1;
             Ok(None)
         }
-        Err(source) => Err(TickError::Link { tick, source }),
+        Err(source) => Err(TickError::Link {
+            tick,
+            source: Box::new(source),
+        }),
     }
 }
 
@@ -314,10 +322,13 @@ fn exchange<P: Pacing>(
     match got {
         Ok(Some(c)) => Ok(Some(c)),
         Ok(None) if pacing.reuses_late_command(tick) => Ok(None),
-        Ok(None) => Err(TickError::NoCommand(LinkError::PeerDead {
+        Ok(None) => Err(TickError::NoCommand(Box::new(LinkError::PeerDead {
             link: link_name.to_string(),
             detail: format!("no command for tick {} in time", sample.tick),
-        })),
-        Err(source) => Err(TickError::Link { tick, source }),
+        }))),
+        Err(source) => Err(TickError::Link {
+            tick,
+            source: Box::new(source),
+        }),
     }
 }

@@ -194,7 +194,7 @@ mod tests {
 
     #[test]
     fn gap_figure_shows_the_first_and_last_magnet() {
-        let runs = vec![(0.0, run(1.0))];
+        let runs = [(0.0, run(1.0))];
         let refs: Vec<(f64, &PointResult)> = runs.iter().map(|(x, p)| (*x, p)).collect();
         let (_, gaps, peaks) = curves(&refs);
         let labels: Vec<&str> = gaps.iter().map(|s| s.label.as_str()).collect();

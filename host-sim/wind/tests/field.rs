@@ -49,10 +49,10 @@ fn fft_equals_direct_double_sum() {
         let direct = direct_sum(cfg, 42, &times).unwrap();
         let mut worst: f64 = 0.0;
         let mut rms: f64 = 0.0;
-        for j in 0..cfg.points as usize {
+        for (j, direct_j) in direct.iter().enumerate().take(cfg.points as usize) {
             for (k, &p) in idx.iter().enumerate() {
-                worst = worst.max((field.series[j][p] - direct[j][k]).abs());
-                rms = rms.max(direct[j][k].abs());
+                worst = worst.max((field.series[j][p] - direct_j[k]).abs());
+                rms = rms.max(direct_j[k].abs());
             }
         }
         println!("FFT vs direct: max |Δw| = {worst:e} m/s (max |w| = {rms:.3})");

@@ -428,7 +428,7 @@ impl RigidCar {
         let k = d.magnet_count.min(MAX_MAGNETS);
         Self {
             k,
-            positions_m: s.vehicle.magnet_positions_m.iter().copied().collect(),
+            positions_m: s.vehicle.magnet_positions_m.to_vec(),
             h0_m: s.magnets.nominal_gap_m,
             r0_ohm: s.magnets.resistance_ohm,
             kappa0: d.kappa0,

@@ -137,6 +137,9 @@ impl std::fmt::Display for Failure {
 
 /// Every band of the issue that applies to `vehicle` at `speed_kmh` and wind `wind_mps`,
 /// checked on `fig`; empty = pass. `robustness` runs are held to "no contact, no trip" only.
+/// The bands are written `!(figure <= limit)` on purpose: a NaN figure (a run that recorded
+/// nothing) misses the band.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 pub fn check(
     vehicle: Vehicle,
     speed_kmh: f64,

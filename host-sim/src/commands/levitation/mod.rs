@@ -376,7 +376,7 @@ pub fn run_case(c: &Case, opts: BoundOptions) -> Outcome {
         Ok(r) => {
             fill_figures(&mut fig, s, &r);
             if c.with_bound && fig.error.is_none() {
-                let d: Vec<f64> = s.vehicle.magnet_positions_m.iter().copied().collect();
+                let d: Vec<f64> = s.vehicle.magnet_positions_m.to_vec();
                 let rec = r.plant.recording();
                 match Track::from_recording(rec, h0, &d, s.sim.control_period_s) {
                     Ok(track) => {

@@ -269,11 +269,11 @@ fn critical_point(p_only: &[PRun], control_period_s: f64) -> Option<(f64, f64)> 
     })
 }
 
+/// A time series: (t [s], value).
+pub type TimeSeries = (Vec<f64>, Vec<f64>);
+
 /// The relay test: (K_u, T_u) if a limit cycle was found, and its (t, ē).
-fn relay_test(
-    s0: &ValidScenario,
-    o: &TuneOptions,
-) -> Result<(Option<(f64, f64)>, (Vec<f64>, Vec<f64>))> {
+fn relay_test(s0: &ValidScenario, o: &TuneOptions) -> Result<(Option<(f64, f64)>, TimeSeries)> {
     let d = VehicleDerived::from_scenario(s0);
     let law = Law::Relay {
         amplitude_v: o.relay_v,
@@ -301,7 +301,7 @@ pub fn tune(base: &Scenario, o: &TuneOptions) -> Result<(TuneReport, Vec<Trace>)
 pub fn tune_with_relay_trace(
     base: &Scenario,
     o: &TuneOptions,
-) -> Result<(TuneReport, Vec<Trace>, (Vec<f64>, Vec<f64>))> {
+) -> Result<(TuneReport, Vec<Trace>, TimeSeries)> {
     let s0 = tuning_scenario(base, o.speed_kmh).validate()?;
     let (p_only, traces) = p_only_runs(&s0, o)?;
     let zn_critical = critical_point(&p_only, s0.sim.control_period_s);
