@@ -22,9 +22,9 @@ use maglev_shared::can::handshake::{self, ConfigSet};
 use crate::ctl::process::READY_LINE;
 use crate::link::LinkError;
 use crate::link::iceoryx::{
-    CONTROL_PARAMS, CONTROL_STOP, CommandPayload, ConfigPorts, EVENT_SPIN, IoxError, RunServices,
-    WakeUp, backoff, cleanup_dead_nodes, event_names, iox, open_doorbell, open_run_services,
-    publisher_on, subscriber_on,
+    CONTROL_PARAMS, CONTROL_STOP, CommandPayload, ConfigPorts, EVENT_SPIN, IoxError, WakeUp,
+    backoff, cleanup_dead_nodes, event_names, iox, open_doorbell, open_run_services, publisher_on,
+    subscriber_on,
 };
 
 const LINK: &str = "iceoryx2";
@@ -197,20 +197,16 @@ pub fn run(
         dead_nodes_cleaned: cleanup_dead_nodes(),
         ..CtlReport::default()
     };
-    let RunServices {
-        node,
-        sensor_name,
-        command_name,
-        sensor: sensor_service,
-        command: command_service,
-    } = open_run_services(
+    // `run` keeps both services alive while the ports are in use.
+    let run = open_run_services(
         "maglev-ctl",
         SignalHandlingMode::HandleTerminationRequests,
         &opts.service,
     )
     .map_err(transport)?;
-    let subscriber = subscriber_on(&sensor_service, &sensor_name).map_err(transport)?;
-    let publisher = publisher_on(&command_service, &command_name).map_err(transport)?;
+    let (node, sensor_name, command_name) = (run.node, run.sensor_name, run.command_name);
+    let subscriber = subscriber_on(&run.sensor, &sensor_name).map_err(transport)?;
+    let publisher = publisher_on(&run.command, &command_name).map_err(transport)?;
     let (ev_sensor, ev_command) = event_names(&opts.service);
     let (notifier, listener) = open_doorbell(&node, &ev_command, &ev_sensor).map_err(transport)?;
     let config_ports = ConfigPorts::open(&node, &opts.service, false).map_err(transport)?;
