@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::OnceLock;
+use std::sync::{Arc, OnceLock};
 
 /// The workspace root (the directory holding `hil-configs/`).
 pub fn workspace_root() -> PathBuf {
@@ -60,11 +60,31 @@ fn newest_source() -> Option<std::time::SystemTime> {
     newest
 }
 
+/// Why the test harness cannot give a test what it asked for.
+#[derive(Clone, Debug, thiserror::Error)]
+pub enum HarnessError {
+    /// cargo could not be started.
+    #[error("cannot run cargo to build the binaries: {0}")]
+    Cargo(Arc<std::io::Error>),
+    /// cargo failed to build the binaries.
+    #[error("building host-sim/maglev-ctl failed: {0}")]
+    Build(std::process::ExitStatus),
+    /// The binaries are not where they were built.
+    #[error("host-sim / maglev-ctl not found in {} after building", .0.display())]
+    Missing(PathBuf),
+    /// summary.json does not parse.
+    #[error("summary.json is not JSON: {0}")]
+    NotJson(Arc<serde_json::Error>),
+    /// summary.json is not a JSON object.
+    #[error("summary.json is not an object")]
+    NotAnObject,
+}
+
 /// Paths of the `host-sim` and `maglev-ctl` binaries, building them (test profile) first when
 /// they are missing or older than the sources (`cargo test --workspace` builds them itself;
-/// `cargo test -p maglev-tests` does not). Returns an error message when they cannot be built.
-pub fn host_sim_bins() -> Result<(PathBuf, PathBuf), String> {
-    static BINS: OnceLock<Result<(PathBuf, PathBuf), String>> = OnceLock::new();
+/// `cargo test -p maglev-tests` does not). An error when they cannot be built.
+pub fn host_sim_bins() -> Result<(PathBuf, PathBuf), HarnessError> {
+    static BINS: OnceLock<Result<(PathBuf, PathBuf), HarnessError>> = OnceLock::new();
     BINS.get_or_init(|| {
         let dir = profile_dir();
         let host_sim = dir.join("host-sim");
@@ -88,18 +108,15 @@ pub fn host_sim_bins() -> Result<(PathBuf, PathBuf), String> {
                 ])
                 .current_dir(workspace_root())
                 .status()
-                .map_err(|e| format!("cannot run cargo to build the binaries: {e}"))?;
+                .map_err(|e| HarnessError::Cargo(Arc::new(e)))?;
             if !status.success() {
-                return Err(format!("building host-sim/maglev-ctl failed: {status}"));
+                return Err(HarnessError::Build(status));
             }
         }
         if host_sim.is_file() && ctl.is_file() {
             Ok((host_sim, ctl))
         } else {
-            Err(format!(
-                "host-sim / maglev-ctl not found in {} after building",
-                dir.display()
-            ))
+            Err(HarnessError::Missing(dir))
         }
     })
     .clone()
@@ -120,12 +137,10 @@ pub fn temp_dir(tag: &str) -> PathBuf {
 
 /// A summary.json as a JSON object without the keys that legitimately differ between links and
 /// runs (wall time and what derives from it, the link's name, the service name).
-pub fn comparable_summary(json: &str) -> Result<serde_json::Value, String> {
+pub fn comparable_summary(json: &str) -> Result<serde_json::Value, HarnessError> {
     let mut v: serde_json::Value =
-        serde_json::from_str(json).map_err(|e| format!("summary.json is not JSON: {e}"))?;
-    let obj = v
-        .as_object_mut()
-        .ok_or_else(|| "summary.json is not an object".to_string())?;
+        serde_json::from_str(json).map_err(|e| HarnessError::NotJson(Arc::new(e)))?;
+    let obj = v.as_object_mut().ok_or(HarnessError::NotAnObject)?;
     for key in ["wall_s", "realtime_factor", "link", "service"] {
         obj.remove(key);
     }
