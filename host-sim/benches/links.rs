@@ -24,8 +24,7 @@ use iceoryx2::prelude::*;
 use maglev_host_sim::ctl::process::{CtlArgs, CtlLink, CtlSpawn};
 use maglev_host_sim::link::ControllerLink;
 use maglev_host_sim::link::iceoryx::{
-    self, CONTROL_STOP, CommandPayload, IceoryxLink, IceoryxOptions, SensorPayload, WakeUp,
-    backoff, service_names,
+    self, CONTROL_STOP, CommandPayload, IceoryxLink, IceoryxOptions, WakeUp, backoff,
 };
 use maglev_host_sim::runner::{LinkSpec, Mode, RunOptions, run_scenario};
 use maglev_plant::Plant;
@@ -54,38 +53,14 @@ fn print_rt(label: &str, v: Vec<f64>) {
 
 /// Echo server: answers each SensorPayload with a CommandPayload carrying its tick.
 fn echo_iox(service: &str) -> Result<()> {
-    let node = NodeBuilder::new()
-        .create::<ipc::Service>()
-        .map_err(|e| anyhow!("{e:?}"))?;
-    let (s_name, c_name) = service_names(service);
-    let s = node
-        .service_builder(&s_name.as_str().try_into().map_err(|e| anyhow!("{e:?}"))?)
-        .publish_subscribe::<SensorPayload>()
-        .max_publishers(1)
-        .max_subscribers(2)
-        .history_size(0)
-        .subscriber_max_buffer_size(iceoryx::BUFFER_DEPTH)
-        .enable_safe_overflow(true)
-        .open_or_create()
-        .map_err(|e| anyhow!("{e:?}"))?;
-    let c = node
-        .service_builder(&c_name.as_str().try_into().map_err(|e| anyhow!("{e:?}"))?)
-        .publish_subscribe::<CommandPayload>()
-        .max_publishers(1)
-        .max_subscribers(2)
-        .history_size(0)
-        .subscriber_max_buffer_size(iceoryx::BUFFER_DEPTH)
-        .enable_safe_overflow(true)
-        .open_or_create()
-        .map_err(|e| anyhow!("{e:?}"))?;
-    let sub = s
-        .subscriber_builder()
-        .create()
-        .map_err(|e| anyhow!("{e:?}"))?;
-    let publ = c
-        .publisher_builder()
-        .create()
-        .map_err(|e| anyhow!("{e:?}"))?;
+    // The services as both ends of the link open them (same settings, same names).
+    let run = iceoryx::open_run_services(
+        "echo-iox",
+        SignalHandlingMode::HandleTerminationRequests,
+        service,
+    )?;
+    let sub = iceoryx::subscriber_on(&run.sensor, &run.sensor_name)?;
+    let publ = iceoryx::publisher_on(&run.command, &run.command_name)?;
     let start = Instant::now();
     let mut last = Instant::now();
     let mut polls = 0u32;
@@ -148,6 +123,32 @@ fn controller_exe() -> Result<PathBuf> {
     Ok(p)
 }
 
+/// Round-trip times of `n` ticks through `link` [µs], after 1000 ticks of warm-up; `missing`
+/// names a tick that got no reply.
+fn timed_ticks(
+    link: &mut IceoryxLink,
+    base: &maglev_shared::SensorSample,
+    n: usize,
+    missing: impl Fn(usize) -> String,
+) -> Result<Vec<f64>> {
+    let mut v = Vec::with_capacity(n);
+    for i in 0..(n + 1000) {
+        let mut s = *base;
+        s.tick = i as u32;
+        let t = Instant::now();
+        link.send(&s)?;
+        let c = link.receive(s.tick, t + Duration::from_secs(2))?;
+        let dt = t.elapsed().as_secs_f64() * 1e6;
+        if c.is_none() {
+            bail!("{}", missing(i));
+        }
+        if i >= 1000 {
+            v.push(dt);
+        }
+    }
+    Ok(v)
+}
+
 fn round_trips(n: usize) -> Result<()> {
     println!("== round trip of one tick (same run, {n} each)");
     let scenario = maglev_host_sim::scenario::load(&scenario_path(), &[])?;
@@ -166,21 +167,9 @@ fn round_trips(n: usize) -> Result<()> {
         o.config = Some(maglev_host_sim::amplifier::config_set(&scenario)?);
         o.peer_timeout = Duration::from_secs(2);
         let mut link = IceoryxLink::open(&o)?;
-        let mut v = Vec::with_capacity(n);
-        for i in 0..(n + 1000) {
-            let mut s = base;
-            s.tick = i as u32;
-            let t = Instant::now();
-            link.send(&s)?;
-            let c = link.receive(s.tick, t + Duration::from_secs(2))?;
-            let dt = t.elapsed().as_secs_f64() * 1e6;
-            if c.is_none() {
-                bail!("iceoryx2 tick {i}: no command");
-            }
-            if i >= 1000 {
-                v.push(dt);
-            }
-        }
+        let v = timed_ticks(&mut link, &base, n, |i| {
+            format!("iceoryx2 tick {i}: no command")
+        })?;
         link.shutdown()?;
         print_rt(
             &format!("iceoryx2 tick to maglev-ctl, wake-up {}", wakeup.as_str()),
@@ -196,21 +185,9 @@ fn round_trips(n: usize) -> Result<()> {
         let mut o = IceoryxOptions::new(Some(service));
         o.peer_timeout = Duration::from_secs(2);
         let mut link = IceoryxLink::open(&o)?;
-        let mut v = Vec::with_capacity(n);
-        for i in 0..(n + 1000) {
-            let mut s = base;
-            s.tick = i as u32;
-            let t = Instant::now();
-            link.send(&s)?;
-            let c = link.receive(s.tick, t + Duration::from_secs(2))?;
-            let dt = t.elapsed().as_secs_f64() * 1e6;
-            if c.is_none() {
-                bail!("raw iceoryx2 {i}: no echo");
-            }
-            if i >= 1000 {
-                v.push(dt);
-            }
-        }
+        let v = timed_ticks(&mut link, &base, n, |i| {
+            format!("raw iceoryx2 {i}: no echo")
+        })?;
         link.shutdown()?;
         drop(link);
         let _ = child.wait();

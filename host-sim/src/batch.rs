@@ -13,7 +13,7 @@ use maglev_plant::{Channel, Metrics, Retention};
 use maglev_scenario::{Scenario, ValidScenario};
 
 use crate::progress::Progress;
-use crate::runner::{DiscardSink, LinkSpec, RunOptions, run_scenario_into};
+use crate::runner::{DiscardSink, LinkSpec, RunError, RunOptions, StartError, run_scenario_into};
 
 /// What one batch run keeps.
 #[derive(Clone, Debug)]
@@ -27,7 +27,7 @@ pub struct PointResult {
     /// The run stopped early on a stopping event (contact, non-finite state).
     pub stopped_by_event: bool,
     /// Set when the run failed (the metrics cover what was recorded).
-    pub error: Option<String>,
+    pub error: Option<RunError>,
     /// Time of the first tick whose command was a safety trip (`status::command::TRIP`: a
     /// data fault or the safe ramp, not a bridged hold), if any [s].
     pub safety_trip_s: Option<f64>,
@@ -53,9 +53,25 @@ impl PointResult {
 #[error("run did not complete (stopped before it started)")]
 pub struct NotRun;
 
+/// Why a batch point has no [`PointResult`] (a run that started and failed has one, with its
+/// [`PointResult::error`]).
+#[derive(Debug, thiserror::Error)]
+pub enum PointError {
+    /// The stop flag kept it from starting.
+    #[error(transparent)]
+    NotRun(#[from] NotRun),
+    /// Its scenario could not be built (campaign cases are built from text as they run; the
+    /// error with its causes).
+    #[error("{0:#}")]
+    Scenario(anyhow::Error),
+    /// It could not start: its plant or link.
+    #[error(transparent)]
+    Start(#[from] StartError),
+}
+
 /// Run one scenario in process; `keep` names recording columns (CSV names, e.g. `gap1_m`) to
 /// keep as time histories.
-pub fn run_point(s: &ValidScenario, keep: &[&str]) -> Result<PointResult> {
+pub fn run_point(s: &ValidScenario, keep: &[&str]) -> Result<PointResult, PointError> {
     run_point_keeping(s, &kept_channels(s, keep), None)
 }
 
@@ -64,7 +80,7 @@ pub fn run_point_keeping(
     s: &ValidScenario,
     keep: &[Channel],
     stop: Option<&Arc<AtomicBool>>,
-) -> Result<PointResult> {
+) -> Result<PointResult, PointError> {
     let start = Instant::now();
     let mut opts = RunOptions::new(LinkSpec::Inproc);
     opts.stop = stop.cloned();
@@ -106,7 +122,7 @@ pub fn run_many(
     keep: &[&str],
     jobs: usize,
     label: &str,
-) -> Vec<Result<PointResult>> {
+) -> Vec<Result<PointResult, PointError>> {
     run_queue(
         scenarios,
         jobs,
@@ -125,7 +141,7 @@ pub fn run_many_until(
     jobs: usize,
     label: &str,
     stop: &Arc<AtomicBool>,
-) -> Vec<Result<PointResult>> {
+) -> Vec<Result<PointResult, PointError>> {
     let run = |s: &ValidScenario| {
         let channels = kept_channels(s, keep);
         run_point_keeping(s, &channels, Some(stop))
@@ -149,8 +165,8 @@ pub fn run_many_with(
     jobs: usize,
     label: &str,
     stop: &Arc<AtomicBool>,
-    done: &mut (dyn FnMut(usize, &Result<PointResult>) + Send),
-) -> Vec<Result<PointResult>> {
+    done: &mut (dyn FnMut(usize, &Result<PointResult, PointError>) + Send),
+) -> Vec<Result<PointResult, PointError>> {
     let run = |s: &ValidScenario| run_point_keeping(s, &[], Some(stop));
     run_queue(scenarios, jobs, label, Some(stop), &run, done)
 }
@@ -160,13 +176,13 @@ fn run_queue(
     jobs: usize,
     label: &str,
     stop: Option<&Arc<AtomicBool>>,
-    run: &(dyn Fn(&ValidScenario) -> Result<PointResult> + Sync),
-    done: &mut (dyn FnMut(usize, &Result<PointResult>) + Send),
-) -> Vec<Result<PointResult>> {
+    run: &(dyn Fn(&ValidScenario) -> Result<PointResult, PointError> + Sync),
+    done: &mut (dyn FnMut(usize, &Result<PointResult, PointError>) + Send),
+) -> Vec<Result<PointResult, PointError>> {
     let n = scenarios.len();
     let jobs = jobs.clamp(1, n.max(1));
     let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<PointResult>>>> =
+    let results: Mutex<Vec<Option<Result<PointResult, PointError>>>> =
         Mutex::new((0..n).map(|_| None).collect());
     let done = Mutex::new(done);
     let progress = Progress::new(label, "runs", n);
@@ -195,7 +211,7 @@ fn run_queue(
         .into_inner()
         .unwrap_or_default()
         .into_iter()
-        .map(|r| r.unwrap_or_else(|| Err(NotRun.into())))
+        .map(|r| r.unwrap_or(Err(PointError::NotRun(NotRun))))
         .collect()
 }
 

@@ -6,7 +6,7 @@
 use anyhow::Result;
 
 use super::spec::{Campaign, Case};
-use crate::batch::PointResult;
+use crate::batch::{PointError, PointResult};
 
 /// The figure columns after the case identity, in order.
 pub const FIGURES: &[&str] = &[
@@ -42,7 +42,7 @@ pub fn header(campaign: &Campaign) -> Vec<String> {
 }
 
 /// The CSV line (with its newline) of one finished case.
-pub fn row(campaign: &Campaign, case: &Case, result: &Result<PointResult>) -> String {
+pub fn row(campaign: &Campaign, case: &Case, result: &Result<PointResult, PointError>) -> String {
     let mut fields = vec![
         case.id.to_string(),
         campaign
@@ -68,12 +68,17 @@ pub fn row(campaign: &Campaign, case: &Case, result: &Result<PointResult>) -> St
                 m.contact().to_string(),
                 p.safety_trip_s.is_some().to_string(),
                 p.stopped_by_event.to_string(),
-                one_line(p.error.as_deref().unwrap_or("")),
+                one_line(
+                    &p.error
+                        .as_ref()
+                        .map(ToString::to_string)
+                        .unwrap_or_default(),
+                ),
             ]);
         }
         Err(e) => {
             fields.extend(std::iter::repeat_n(String::new(), FIGURES.len() - 1));
-            fields.push(one_line(&format!("{e:#}")));
+            fields.push(one_line(&crate::error_chain(e)));
         }
     }
     let mut w = csv::WriterBuilder::new()

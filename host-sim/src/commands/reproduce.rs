@@ -14,7 +14,7 @@ use std::time::Instant;
 use anyhow::{Result, anyhow};
 use maglev_scenario::{GuidewayLoadForm, LawForm, ValidScenario};
 
-use crate::batch::{NotRun, default_jobs, run_many_until};
+use crate::batch::{PointError, default_jobs, run_many_until};
 use crate::campaign::cpu::process_cpu_s;
 use crate::commands::sweep::parse_speeds;
 use crate::output::outdir::OutDir;
@@ -90,14 +90,13 @@ fn plan(args: &Args) -> Result<Plan> {
     let load_as_shipped =
         |v: Vehicle| crate::scenario::load(&args.configs.join(v.config_file()), &args.sets);
     // The paper's studies run the paper's law (Eq. 5), whatever the shipped default is.
-    let load = |v: Vehicle| load_as_shipped(v).map(|s| s.with_paper_law().into_inner());
+    let load = |v: Vehicle| load_as_shipped(v).map(ValidScenario::with_paper_law);
     // The gap-law section runs the gap law with the scenario's estimator and designed gains.
-    let load_gap = |v: Vehicle| {
-        load_as_shipped(v).map(|s| {
-            let mut s = s.into_inner();
-            s.controller.law = LawForm::Gap;
-            s
-        })
+    let load_gap = |v: Vehicle| -> Result<ValidScenario> {
+        let mut s = load_as_shipped(v)?.into_inner();
+        s.controller.law = LawForm::Gap;
+        s.validate()
+            .map_err(|e| anyhow!("{} on the gap law: {e}", v.config_file()))
     };
     let speeds = if args.quick {
         "150:600:50"
@@ -207,7 +206,11 @@ pub fn execute(args: Args) -> Result<()> {
         runs_failed: runs
             .runs
             .iter()
-            .filter(|r| r.result.as_ref().is_err_and(|e| !e.is::<NotRun>()))
+            .filter(|r| {
+                r.result
+                    .as_ref()
+                    .is_err_and(|e| !matches!(e, PointError::NotRun(_)))
+            })
             .count() as u64,
         report_written: false,
         wall_s: sim_wall_s,
@@ -259,7 +262,7 @@ fn validated(j: &studies::Job) -> Result<ValidScenario> {
 
 /// A run that reached its end (an error included), not one stopped by the interrupt or never
 /// started.
-fn finished(r: &Result<crate::batch::PointResult>) -> bool {
+fn finished(r: &Result<crate::batch::PointResult, crate::batch::PointError>) -> bool {
     r.as_ref().is_ok_and(|p| !p.interrupted)
 }
 

@@ -22,9 +22,9 @@ use maglev_shared::can::handshake::{self, ConfigSet};
 use crate::ctl::process::READY_LINE;
 use crate::link::LinkError;
 use crate::link::iceoryx::{
-    CONTROL_PARAMS, CONTROL_STOP, CommandPayload, ConfigPorts, EVENT_SPIN, IoxError, SensorPayload,
-    WakeUp, backoff, cleanup_dead_nodes, event_names, iox, open_doorbell, open_pubsub,
-    service_names,
+    CONTROL_PARAMS, CONTROL_STOP, CommandPayload, ConfigPorts, EVENT_SPIN, IoxError, WakeUp,
+    backoff, cleanup_dead_nodes, event_names, iox, open_doorbell, open_run_services, publisher_on,
+    subscriber_on,
 };
 
 const LINK: &str = "iceoryx2";
@@ -197,26 +197,16 @@ pub fn run(
         dead_nodes_cleaned: cleanup_dead_nodes(),
         ..CtlReport::default()
     };
-    let node_name: NodeName = "maglev-ctl"
-        .try_into()
-        .map_err(|e| transport(iox("node name")(e)))?;
-    let node = NodeBuilder::new()
-        .name(&node_name)
-        .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
-        .create::<ipc::Service>()
-        .map_err(|e| transport(iox("creating the iceoryx2 node (is /dev/shm writable?)")(e)))?;
-    node.try_cleanup_dead_nodes();
-    let (sensor_name, command_name) = service_names(&opts.service);
-    let sensor_service = open_pubsub::<SensorPayload>(&node, &sensor_name).map_err(transport)?;
-    let command_service = open_pubsub::<CommandPayload>(&node, &command_name).map_err(transport)?;
-    let subscriber = sensor_service
-        .subscriber_builder()
-        .create()
-        .map_err(|e| transport(iox(format!("subscriber on `{sensor_name}`"))(e)))?;
-    let publisher = command_service
-        .publisher_builder()
-        .create()
-        .map_err(|e| transport(iox(format!("publisher on `{command_name}`"))(e)))?;
+    // `run` keeps both services alive while the ports are in use.
+    let run = open_run_services(
+        "maglev-ctl",
+        SignalHandlingMode::HandleTerminationRequests,
+        &opts.service,
+    )
+    .map_err(transport)?;
+    let (node, sensor_name, command_name) = (run.node, run.sensor_name, run.command_name);
+    let subscriber = subscriber_on(&run.sensor, &sensor_name).map_err(transport)?;
+    let publisher = publisher_on(&run.command, &command_name).map_err(transport)?;
     let (ev_sensor, ev_command) = event_names(&opts.service);
     let (notifier, listener) = open_doorbell(&node, &ev_command, &ev_sensor).map_err(transport)?;
     let config_ports = ConfigPorts::open(&node, &opts.service, false).map_err(transport)?;

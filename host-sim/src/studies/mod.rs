@@ -35,11 +35,12 @@ pub(crate) mod testing;
 use std::path::Path;
 
 use anyhow::Result;
-use maglev_scenario::Scenario;
+use maglev_scenario::{Scenario, ValidScenario};
 use maglev_shared::GRAVITY_MPS2;
 
-use crate::batch::PointResult;
-use crate::figures::Reference;
+use crate::batch::{PointError, PointResult};
+use crate::figures::{Reference, Series, figure};
+use crate::report::Figure;
 pub use crate::report::{Finding, Section, Verdict};
 pub use history::History;
 
@@ -52,6 +53,32 @@ pub fn comfort_line() -> Reference {
         label: "0.05 g".into(),
         y: COMFORT_MPS2,
     }
+}
+
+/// The figure of a_v,max of the compared vehicles ([`Vehicle::COMPARED`], one curve each, in
+/// that order) against `x_label`, with the 0.05 g line when `comfort`.
+pub fn compared_a_v_figure(
+    out: &Path,
+    file: &str,
+    title: &str,
+    x_label: &str,
+    curves: &[Vec<(f64, f64)>; 2],
+    comfort: bool,
+) -> Result<Figure> {
+    let series: Vec<Series> = (Vehicle::COMPARED.iter().zip(curves))
+        .map(|(v, c)| Series::new(v.name(), c.clone()))
+        .collect();
+    let line = comfort_line();
+    let reference = comfort.then_some(&line);
+    figure(
+        out,
+        file,
+        title,
+        x_label,
+        "a_v,max [m/s²]",
+        &series,
+        reference,
+    )
 }
 
 /// The vehicles of the studies.
@@ -156,19 +183,20 @@ pub struct Job {
     pub scenario: Scenario,
 }
 
-/// What the studies run on: the vehicles' scenarios and the grids.
+/// What the studies run on: the vehicles' scenarios (validated once, when loaded; a job's edit
+/// of one is validated when it is run) and the grids.
 #[derive(Clone, Debug)]
 pub struct Plan {
     /// EMS-MG scenario (with `--set` applied), on the paper's law.
-    pub ems: Scenario,
+    pub ems: ValidScenario,
     /// EDS-MG scenario, on the paper's law.
-    pub eds: Scenario,
+    pub eds: ValidScenario,
     /// TR06 scenario, on the paper's law.
-    pub tr06: Scenario,
+    pub tr06: ValidScenario,
     /// EMS-MG scenario on the gap-holding law (the shipped estimator and designed gains).
-    pub ems_gap: Scenario,
+    pub ems_gap: ValidScenario,
     /// EDS-MG scenario on the gap-holding law.
-    pub eds_gap: Scenario,
+    pub eds_gap: ValidScenario,
     /// Speed grid of the speed studies [km/h].
     pub speeds_kmh: Vec<f64>,
     /// Mean wind speeds of the wind-speed study [m/s].
@@ -181,7 +209,7 @@ pub struct Plan {
 
 impl Plan {
     /// The scenario of `vehicle`.
-    pub fn scenario(&self, vehicle: Vehicle) -> &Scenario {
+    pub fn scenario(&self, vehicle: Vehicle) -> &ValidScenario {
         match vehicle {
             Vehicle::EmsMg => &self.ems,
             Vehicle::EdsMg => &self.eds,
@@ -190,7 +218,7 @@ impl Plan {
     }
 
     /// The gap-law scenario of `vehicle` (TR06: its paper-law scenario; no study asks).
-    pub fn gap_scenario(&self, vehicle: Vehicle) -> &Scenario {
+    pub fn gap_scenario(&self, vehicle: Vehicle) -> &ValidScenario {
         match vehicle {
             Vehicle::EmsMg => &self.ems_gap,
             Vehicle::EdsMg => &self.eds_gap,
@@ -206,28 +234,19 @@ impl Plan {
         x: f64,
         edit: impl FnOnce(&mut Scenario),
     ) -> Job {
-        Self::make(kind, vehicle, x, self.scenario(vehicle), edit)
+        Self::job_on(self.scenario(vehicle), kind, vehicle, x, edit)
     }
 
-    /// [`Plan::job`] on the vehicle's gap-law scenario.
-    pub fn gap_job(
-        &self,
+    /// A job of `kind` for `vehicle` at abscissa `x`: `base` (one of the plan's scenarios, e.g.
+    /// [`Plan::gap_scenario`]) changed by `edit`.
+    pub fn job_on(
+        base: &ValidScenario,
         kind: RunKind,
         vehicle: Vehicle,
         x: f64,
         edit: impl FnOnce(&mut Scenario),
     ) -> Job {
-        Self::make(kind, vehicle, x, self.gap_scenario(vehicle), edit)
-    }
-
-    fn make(
-        kind: RunKind,
-        vehicle: Vehicle,
-        x: f64,
-        base: &Scenario,
-        edit: impl FnOnce(&mut Scenario),
-    ) -> Job {
-        let mut scenario = base.clone();
+        let mut scenario = base.scenario().clone();
         edit(&mut scenario);
         Job {
             kind,
@@ -244,7 +263,7 @@ pub struct Run {
     /// What was asked.
     pub job: Job,
     /// What came back.
-    pub result: Result<PointResult>,
+    pub result: Result<PointResult, PointError>,
 }
 
 /// Every finished job of a reproduction.
@@ -256,7 +275,7 @@ pub struct ResultSet {
 
 impl ResultSet {
     /// Pair `jobs` with their `results` (same order).
-    pub fn new(jobs: Vec<Job>, results: Vec<Result<PointResult>>) -> Self {
+    pub fn new(jobs: Vec<Job>, results: Vec<Result<PointResult, PointError>>) -> Self {
         let runs = jobs
             .into_iter()
             .zip(results)
@@ -323,10 +342,10 @@ impl ResultSet {
             .iter()
             .filter_map(|r| {
                 let j = &r.job;
-                r.result
-                    .as_ref()
-                    .err()
-                    .map(|e| format!("{} {:?} x={}: {e:#}", j.scenario.name, j.kind, j.x))
+                r.result.as_ref().err().map(|e| {
+                    let e = crate::error_chain(e);
+                    format!("{} {:?} x={}: {e}", j.scenario.name, j.kind, j.x)
+                })
             })
             .collect()
     }

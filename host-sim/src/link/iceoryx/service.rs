@@ -132,13 +132,18 @@ impl WakeUp {
     }
 }
 
+/// A wake-up name that is neither `poll` nor `event`.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("wake-up `{0}`: expected `poll` or `event`")]
+pub struct UnknownWakeUp(pub String);
+
 impl std::str::FromStr for WakeUp {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = UnknownWakeUp;
+    fn from_str(s: &str) -> Result<Self, UnknownWakeUp> {
         match s {
             "poll" => Ok(WakeUp::BusyPoll),
             "event" => Ok(WakeUp::Event),
-            _ => Err(format!("wake-up `{s}`: expected `poll` or `event`")),
+            _ => Err(UnknownWakeUp(s.to_string())),
         }
     }
 }
@@ -200,6 +205,69 @@ pub fn open_doorbell(
 /// A publish–subscribe service of a run.
 pub type PubSub<T> =
     iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>;
+
+/// What each end of a run opens first: its node and the run's two sample services.
+pub struct RunServices {
+    /// The node (`host-sim` or `maglev-ctl`).
+    pub node: Node<ipc::Service>,
+    /// Name of the sensor service.
+    pub sensor_name: String,
+    /// Name of the command service.
+    pub command_name: String,
+    /// The sensor service (the runner publishes, the controller subscribes).
+    pub sensor: PubSub<SensorPayload>,
+    /// The command service (the controller publishes, the runner subscribes).
+    pub command: PubSub<CommandPayload>,
+}
+
+/// The publisher of `service` (named `name` in errors).
+pub fn publisher_on<T: core::fmt::Debug + ZeroCopySend>(
+    service: &PubSub<T>,
+    name: &str,
+) -> Result<iceoryx2::port::publisher::Publisher<ipc::Service, T, ()>, IoxError> {
+    service
+        .publisher_builder()
+        .create()
+        .map_err(iox(format!("publisher on `{name}`")))
+}
+
+/// A subscriber of `service` (named `name` in errors).
+pub fn subscriber_on<T: core::fmt::Debug + ZeroCopySend>(
+    service: &PubSub<T>,
+    name: &str,
+) -> Result<iceoryx2::port::subscriber::Subscriber<ipc::Service, T, ()>, IoxError> {
+    service
+        .subscriber_builder()
+        .create()
+        .map_err(iox(format!("subscriber on `{name}`")))
+}
+
+/// Create the node `node_name` (`signals`: whether iceoryx2 handles SIGINT/SIGTERM in this
+/// process), clean up dead nodes, and open (or create) the sensor and command services of
+/// `service`, as both ends do.
+pub fn open_run_services(
+    node_name: &str,
+    signals: SignalHandlingMode,
+    service: &str,
+) -> Result<RunServices, IoxError> {
+    let name: NodeName = node_name.try_into().map_err(iox("node name"))?;
+    let node = NodeBuilder::new()
+        .name(&name)
+        .signal_handling_mode(signals)
+        .create::<ipc::Service>()
+        .map_err(iox("creating the iceoryx2 node (is /dev/shm writable?)"))?;
+    node.try_cleanup_dead_nodes();
+    let (sensor_name, command_name) = service_names(service);
+    let sensor = open_pubsub::<SensorPayload>(&node, &sensor_name)?;
+    let command = open_pubsub::<CommandPayload>(&node, &command_name)?;
+    Ok(RunServices {
+        node,
+        sensor_name,
+        command_name,
+        sensor,
+        command,
+    })
+}
 
 /// Open (or create) one publish–subscribe service of a run with the settings both ends must
 /// agree on: one publisher, at most two subscribers, no history, a `BUFFER_DEPTH` buffer that
