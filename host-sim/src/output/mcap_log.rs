@@ -46,7 +46,7 @@ impl<W: Write + Seek> McapLog<W> {
     /// Start the file: header, and the channels of [`topics::TICK_TOPICS`], `/link` and
     /// `/parameter_changes` with their schemas.
     pub fn new(out: W, control_period_s: f64) -> Result<Self> {
-        let mut w = mcap::Writer::new(out).map_err(mcap_err)?;
+        let mut w = write_options().create(out).map_err(mcap_err)?;
         let mut tick_channels = [0u16; 4];
         for (id, t) in tick_channels.iter_mut().zip(topics::TICK_TOPICS) {
             *id = add_topic(&mut w, &t)?;
@@ -153,6 +153,20 @@ impl<W: Write + Seek> McapLog<W> {
         self.w.finish().map_err(mcap_err)?;
         Ok(self.w.into_inner())
     }
+}
+
+/// zstd level of the chunks: 1 (the fastest level; the text compresses ~4× either way, and
+/// the default level 3 made compression the largest cost of `host-sim run`).
+pub const ZSTD_LEVEL: u32 = 1;
+
+/// The writer's options: zstd chunks at [`ZSTD_LEVEL`], compressed on the writing thread (no
+/// zstd worker pool: on a loaded 2-core machine the pool competes with the tick loop and costs
+/// more in synchronisation than it saves). Any MCAP reader with zstd reads the file.
+fn write_options() -> mcap::WriteOptions {
+    mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .compression_level(ZSTD_LEVEL)
+        .compression_threads(0)
 }
 
 /// Add `t`'s schema and channel (JSON).

@@ -7,6 +7,7 @@
 //! (decimated) histories, and writes `summary.json` last: it is the commit point, and it says
 //! what happened (`ok`, `failed` with the error, or `interrupted` with the ticks done).
 
+pub mod float_text;
 pub mod mcap_log;
 pub mod outdir;
 pub mod plots;

@@ -14,6 +14,7 @@ use std::thread::JoinHandle;
 use anyhow::{Context, Result, anyhow};
 use maglev_plant::{Columns, Recording};
 
+use super::float_text;
 use super::mcap_log::McapLog;
 use super::outdir::OutDir;
 use super::plots::MinMax;
@@ -356,13 +357,12 @@ impl Writer {
 /// A float in Rust's shortest round-trip form (exponent form for tiny and huge values), so
 /// equal files mean bit-identical runs.
 fn push_f64(s: &mut String, v: f64) {
-    use std::fmt::Write as _;
     if v.is_finite() {
         let a = v.abs();
         if a == 0.0 || (1e-4..1e15).contains(&a) {
-            let _ = write!(s, "{v}");
+            float_text::push_display(s, v);
         } else {
-            let _ = write!(s, "{v:e}");
+            float_text::push_exp(s, v);
         }
     } else {
         s.push_str("nan");

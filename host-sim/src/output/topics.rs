@@ -3,8 +3,6 @@
 //! stream ([`crate::live`]) both take their channels and payloads from here, so a file and a
 //! live view of one run carry the same channels, schemas and bytes.
 
-use std::fmt::Write as _;
-
 use maglev_shared::status::command as cmd;
 use serde_json::json;
 
@@ -101,9 +99,11 @@ pub fn plant_json(names: &[String], row: &[f64], out: &mut String) {
         if i > 0 {
             out.push(',');
         }
-        let _ = write!(out, "\"{n}\":");
+        out.push('"');
+        out.push_str(n);
+        out.push_str("\":");
         if v.is_finite() {
-            let _ = write!(out, "{v:e}");
+            super::float_text::push_exp(out, *v);
         } else {
             out.push_str("null");
         }
