@@ -5,6 +5,7 @@
 //! `-0` for negative zero). The tests compare both against `format!` on millions of values.
 
 /// Digits of `|v|` (finite, non-zero): `v = ±0.d₁d₂…dₙ × 10^exp`, no leading or trailing zeros.
+#[derive(Clone, Copy)]
 struct Decimal {
     digits: [u8; 32],
     n: usize,
@@ -111,64 +112,114 @@ fn push_ascii(out: &mut String, b: &[u8]) {
     out.push_str(std::str::from_utf8(b).unwrap_or_default());
 }
 
+/// One value's shortest round-trip form, computed once and printable both ways (the CSV and
+/// `/plant` print every row's values once each).
+#[derive(Clone, Copy)]
+pub struct Shortest {
+    v: f64,
+    d: Decimal,
+    /// Non-finite, zero or a possible tie: printed by `core::fmt` itself.
+    by_core_fmt: bool,
+}
+
+impl Shortest {
+    /// The digits of `v`.
+    pub fn of(v: f64) -> Self {
+        if !v.is_finite() || v == 0.0 {
+            return Self {
+                v,
+                d: Decimal {
+                    digits: [0; 32],
+                    n: 0,
+                    exp: 0,
+                },
+                by_core_fmt: true,
+            };
+        }
+        let d = decimal(v);
+        Self {
+            v,
+            by_core_fmt: tie_possible(v, d.n),
+            d,
+        }
+    }
+
+    /// The value.
+    pub fn value(&self) -> f64 {
+        self.v
+    }
+
+    /// Append it as `format!("{v}")` prints it (non-finite: `NaN`, `inf`, `-inf`).
+    pub fn push_display(&self, out: &mut String) {
+        let v = self.v;
+        if self.by_core_fmt {
+            use std::fmt::Write as _;
+            let _ = write!(out, "{v}");
+            return;
+        }
+        if v.is_sign_negative() {
+            out.push('-');
+        }
+        let d = &self.d;
+        let digits = &d.digits[..d.n];
+        let n = d.n as i32;
+        if d.exp <= 0 {
+            out.push_str("0.");
+            push_zeros(out, -d.exp);
+            push_ascii(out, digits);
+        } else if d.exp < n {
+            let (a, b) = digits.split_at(d.exp as usize);
+            push_ascii(out, a);
+            out.push('.');
+            push_ascii(out, b);
+        } else {
+            push_ascii(out, digits);
+            push_zeros(out, d.exp - n);
+        }
+    }
+
+    /// Append it as `format!("{v:e}")` prints it (non-finite: `NaN`, `inf`, `-inf`).
+    pub fn push_exp(&self, out: &mut String) {
+        let v = self.v;
+        if self.by_core_fmt {
+            use std::fmt::Write as _;
+            let _ = write!(out, "{v:e}");
+            return;
+        }
+        if v.is_sign_negative() {
+            out.push('-');
+        }
+        let d = &self.d;
+        push_ascii(out, &d.digits[..1]);
+        if d.n > 1 {
+            out.push('.');
+            push_ascii(out, &d.digits[1..d.n]);
+        }
+        out.push('e');
+        let e = d.exp - 1;
+        if e < 0 {
+            out.push('-');
+        }
+        // |e| ≤ 324: at most three digits.
+        let a = e.unsigned_abs();
+        if a >= 100 {
+            out.push(char::from(b'0' + (a / 100) as u8));
+        }
+        if a >= 10 {
+            out.push(char::from(b'0' + (a / 10 % 10) as u8));
+        }
+        out.push(char::from(b'0' + (a % 10) as u8));
+    }
+}
+
 /// Append `v` as `format!("{v}")` prints it (non-finite: `NaN`, `inf`, `-inf`).
 pub fn push_display(out: &mut String, v: f64) {
-    let d = decimal(v);
-    if !v.is_finite() || v == 0.0 || tie_possible(v, d.n) {
-        use std::fmt::Write as _;
-        let _ = write!(out, "{v}");
-        return;
-    }
-    if v.is_sign_negative() {
-        out.push('-');
-    }
-    let digits = &d.digits[..d.n];
-    let n = d.n as i32;
-    if d.exp <= 0 {
-        out.push_str("0.");
-        push_zeros(out, -d.exp);
-        push_ascii(out, digits);
-    } else if d.exp < n {
-        let (a, b) = digits.split_at(d.exp as usize);
-        push_ascii(out, a);
-        out.push('.');
-        push_ascii(out, b);
-    } else {
-        push_ascii(out, digits);
-        push_zeros(out, d.exp - n);
-    }
+    Shortest::of(v).push_display(out);
 }
 
 /// Append `v` as `format!("{v:e}")` prints it (non-finite: `NaN`, `inf`, `-inf`).
 pub fn push_exp(out: &mut String, v: f64) {
-    let d = decimal(v);
-    if !v.is_finite() || v == 0.0 || tie_possible(v, d.n) {
-        use std::fmt::Write as _;
-        let _ = write!(out, "{v:e}");
-        return;
-    }
-    if v.is_sign_negative() {
-        out.push('-');
-    }
-    push_ascii(out, &d.digits[..1]);
-    if d.n > 1 {
-        out.push('.');
-        push_ascii(out, &d.digits[1..d.n]);
-    }
-    out.push('e');
-    let e = d.exp - 1;
-    if e < 0 {
-        out.push('-');
-    }
-    // |e| ≤ 324: at most three digits.
-    let a = e.unsigned_abs();
-    if a >= 100 {
-        out.push(char::from(b'0' + (a / 100) as u8));
-    }
-    if a >= 10 {
-        out.push(char::from(b'0' + (a / 10 % 10) as u8));
-    }
-    out.push(char::from(b'0' + (a % 10) as u8));
+    Shortest::of(v).push_exp(out);
 }
 
 #[cfg(test)]

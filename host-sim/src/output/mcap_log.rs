@@ -11,6 +11,7 @@ use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
 use std::path::Path;
 
+use super::float_text::Shortest;
 use super::topics::{self, Topic};
 use crate::link::LinkStats;
 use crate::runner::TickRecord;
@@ -97,10 +98,19 @@ impl<W: Write + Seek> McapLog<W> {
 
     /// Append one recorded row at time `t_s` to `/plant` (no-op before [`Self::add_plant`]).
     pub fn push_plant(&mut self, t_s: f64, row: &[f64]) -> Result<()> {
+        self.push_plant_digits(t_s, row.iter().map(|v| Shortest::of(*v)))
+    }
+
+    /// [`Self::push_plant`] of a row whose digits are already computed.
+    pub fn push_plant_digits(
+        &mut self,
+        t_s: f64,
+        row: impl IntoIterator<Item = Shortest>,
+    ) -> Result<()> {
         let Some((chan, names)) = &self.plant else {
             return Ok(());
         };
-        topics::plant_json(names, row, &mut self.json);
+        topics::plant_json_from(names, row, &mut self.json);
         let t_ns = (t_s * 1e9).round().max(0.0) as u64;
         write_message(
             &mut self.w,
@@ -155,13 +165,13 @@ impl<W: Write + Seek> McapLog<W> {
     }
 }
 
-/// zstd level of the chunks: 1 (the fastest level; the text compresses ~4× either way, and
-/// the default level 3 made compression the largest cost of `host-sim run`).
+/// zstd level of the chunks: 1, the fastest (the default, 3, made compression the largest cost
+/// of `host-sim run`; lz4 was tried: no less CPU here and a file twice the size).
 pub const ZSTD_LEVEL: u32 = 1;
 
 /// The writer's options: zstd chunks at [`ZSTD_LEVEL`], compressed on the writing thread (no
-/// zstd worker pool: on a loaded 2-core machine the pool competes with the tick loop and costs
-/// more in synchronisation than it saves). Any MCAP reader with zstd reads the file.
+/// zstd worker pool: on a loaded 2-core machine the pool competes with the tick loop). Any
+/// MCAP reader with zstd reads the file; only the compressed bytes differ from the defaults.
 fn write_options() -> mcap::WriteOptions {
     mcap::WriteOptions::new()
         .compression(Some(mcap::Compression::Zstd))

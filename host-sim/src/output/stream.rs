@@ -14,7 +14,7 @@ use std::thread::JoinHandle;
 use anyhow::{Context, Result, anyhow};
 use maglev_plant::{Columns, Recording};
 
-use super::float_text;
+use super::float_text::Shortest;
 use super::mcap_log::McapLog;
 use super::outdir::OutDir;
 use super::plots::MinMax;
@@ -136,6 +136,8 @@ struct Writer {
     plots: PlotHistories,
     period_s: f64,
     line: String,
+    /// The current row's values with their digits (printed into the CSV and `/plant`).
+    digits: Vec<Shortest>,
 }
 
 impl Streamer {
@@ -183,6 +185,7 @@ impl Streamer {
             plots: PlotHistories::new(cols, self.realtime),
             period_s: self.period_s,
             line: String::with_capacity(32 * width),
+            digits: Vec::with_capacity(width),
         };
         let (tx, rx) = sync_channel::<Chunk>(CHUNKS_IN_FLIGHT);
         let (free_tx, free) = sync_channel::<Chunk>(CHUNKS_IN_FLIGHT + 2);
@@ -285,14 +288,17 @@ impl Writer {
     fn write_chunk(&mut self, chunk: &Chunk) -> Result<()> {
         let width = self.cols.count;
         for (row, rec) in chunk.values.chunks_exact(width).zip(&chunk.records) {
-            self.csv_line(row, rec.as_ref());
+            self.digits.clear();
+            self.digits.extend(row.iter().map(|v| Shortest::of(*v)));
+            self.csv_line(rec.as_ref());
             self.csv
                 .write_all(self.line.as_bytes())
                 .context("cannot write timeseries.csv")?;
             if let Some(r) = rec {
                 self.mcap.push(r)?;
             }
-            self.mcap.push_plant(row[self.cols.t], row)?;
+            self.mcap
+                .push_plant_digits(row[self.cols.t], self.digits.iter().copied())?;
             self.plots
                 .push(&self.cols, row, rec.as_ref(), self.period_s);
         }
@@ -307,14 +313,14 @@ impl Writer {
 
     /// One CSV line: every recording column (Rust's shortest round-trip form), then the
     /// command of the step that ended at this row (empty cells for row 0).
-    fn csv_line(&mut self, row: &[f64], rec: Option<&TickRecord>) {
+    fn csv_line(&mut self, rec: Option<&TickRecord>) {
         use std::fmt::Write as _;
         self.line.clear();
-        for (j, v) in row.iter().enumerate() {
+        for (j, v) in self.digits.iter().enumerate() {
             if j > 0 {
                 self.line.push(',');
             }
-            push_f64(&mut self.line, *v);
+            push_f64(&mut self.line, v);
         }
         match rec {
             Some(t) => {
@@ -356,13 +362,14 @@ impl Writer {
 
 /// A float in Rust's shortest round-trip form (exponent form for tiny and huge values), so
 /// equal files mean bit-identical runs.
-fn push_f64(s: &mut String, v: f64) {
+fn push_f64(s: &mut String, d: &Shortest) {
+    let v = d.value();
     if v.is_finite() {
         let a = v.abs();
         if a == 0.0 || (1e-4..1e15).contains(&a) {
-            float_text::push_display(s, v);
+            d.push_display(s);
         } else {
-            float_text::push_exp(s, v);
+            d.push_exp(s);
         }
     } else {
         s.push_str("nan");

@@ -6,6 +6,8 @@
 use maglev_shared::status::command as cmd;
 use serde_json::json;
 
+use super::float_text::Shortest;
+
 use crate::link::LinkStats;
 use crate::runner::TickRecord;
 
@@ -93,6 +95,16 @@ pub fn plant_schema(names: &[String]) -> String {
 
 /// One `/plant` message into `out` (cleared first): `{"name": value, …}`, non-finite as null.
 pub fn plant_json(names: &[String], row: &[f64], out: &mut String) {
+    plant_json_from(names, row.iter().map(|v| Shortest::of(*v)), out);
+}
+
+/// [`plant_json`] of values whose digits are already computed (the writer prints each row's
+/// values into the CSV too).
+pub fn plant_json_from(
+    names: &[String],
+    row: impl IntoIterator<Item = Shortest>,
+    out: &mut String,
+) {
     out.clear();
     out.push('{');
     for (i, (n, v)) in names.iter().zip(row).enumerate() {
@@ -102,8 +114,8 @@ pub fn plant_json(names: &[String], row: &[f64], out: &mut String) {
         out.push('"');
         out.push_str(n);
         out.push_str("\":");
-        if v.is_finite() {
-            super::float_text::push_exp(out, *v);
+        if v.value().is_finite() {
+            v.push_exp(out);
         } else {
             out.push_str("null");
         }
