@@ -4,7 +4,17 @@
 //!
 //! ```text
 //! cargo bench -p maglev-host-sim --bench run_path -- [--reps N] [--only ems-mg] [--streamed-only]
+//!     [--end-to-end]
 //! ```
+//!
+//! `--end-to-end` runs what `host-sim run` runs, files included: the streamed run into the
+//! [`Streamer`] (writer thread: `timeseries.csv`, `samples.mcap`, fsyncs), then
+//! `output::commit_run` (renames, the PNG plots, `summary.json`), into a scratch directory under
+//! the system's temporary directory, and prints the medians of: the wall from the run's start to
+//! complete data files (ticks per second and × real time, without plots), the same with plots
+//! and summary, and the breakdown: tick loop thread CPU, writer thread CPU (of which the final
+//! flushes and syncs), the fsyncs' wall, the wait for the writer after the last tick, and the
+//! plots + summary (wall and CPU).
 //!
 //! Prints per scenario the median over N runs of the tick loop's wall time (the figure the
 //! summary reports), as ticks per second and as a multiple of real time, and a breakdown of one
@@ -22,6 +32,8 @@ use std::time::Instant;
 
 use maglev_host_sim::campaign::cpu::thread_cpu_s;
 use maglev_host_sim::link::inproc;
+use maglev_host_sim::output::outdir::OutDir;
+use maglev_host_sim::output::stream::Streamer;
 use maglev_host_sim::runner::{
     LinkSpec, RunOptions, SinkError, TickRecord, TickSink, run_scenario, run_scenario_into,
 };
@@ -295,6 +307,132 @@ fn streamed(s: &ValidScenario, opts: &RunOptions, reps: usize, sim_s: f64) -> an
     Ok(())
 }
 
+/// One `host-sim run`, files included (see the module doc): [wall to complete data files,
+/// wall with plots and summary, tick loop thread CPU, writer CPU, writer finish CPU, fsync
+/// wall, wait for the writer, plots + summary wall, plots + summary CPU] in seconds, and ticks.
+fn one_with_files(s: &ValidScenario, dir: &std::path::Path) -> anyhow::Result<([f64; 9], u64)> {
+    let _ = std::fs::remove_dir_all(dir);
+    std::fs::create_dir_all(dir)?;
+    let out = OutDir::existing(dir)?;
+    let opts = RunOptions::new(LinkSpec::Inproc);
+    let t0 = Instant::now();
+    let mut streamer = Streamer::new(&out, s.sim.control_period_s, false)
+        .with_scenario(maglev_host_sim::scenario::to_toml(s)?);
+    let mut mark = Discard {
+        acc: 0,
+        cpu_start_s: f64::NAN,
+    };
+    let r = {
+        let mut both = Tee {
+            a: &mut mark,
+            b: &mut streamer,
+        };
+        run_scenario_into(s, &opts, Retention::LastRow, &mut both)?
+    };
+    let loop_cpu_s = thread_cpu_s() - mark.cpu_start_s;
+    if let Some(e) = &r.error {
+        anyhow::bail!("{e}");
+    }
+    let t1 = Instant::now();
+    let streamed = streamer.finish()?;
+    let t2 = Instant::now();
+    let times = streamed.times;
+    let cpu2 = thread_cpu_s();
+    maglev_host_sim::output::commit_run(&out, s, &r, streamed, &[], None)?;
+    let t3 = Instant::now();
+    let plots_cpu_s = thread_cpu_s() - cpu2;
+    let _ = std::fs::remove_dir_all(dir);
+    Ok((
+        [
+            (t2 - t0).as_secs_f64(),
+            (t3 - t0).as_secs_f64(),
+            loop_cpu_s,
+            times.cpu_s,
+            times.finish_cpu_s,
+            times.fsync_wall_s,
+            (t2 - t1).as_secs_f64(),
+            (t3 - t2).as_secs_f64(),
+            plots_cpu_s,
+        ],
+        r.ticks,
+    ))
+}
+
+/// Two sinks in one: the first only notes when the tick loop starts.
+struct Tee<'a> {
+    a: &'a mut Discard,
+    b: &'a mut Streamer,
+}
+
+impl TickSink for Tee<'_> {
+    fn start(&mut self, recording: &Recording) -> Result<(), SinkError> {
+        self.b.start(recording)?;
+        self.a.start(recording)
+    }
+    fn tick(&mut self, row: &[f64], record: &TickRecord) -> Result<(), SinkError> {
+        self.b.tick(row, record)
+    }
+    fn link_stats_every(&self) -> u64 {
+        self.b.link_stats_every()
+    }
+    fn link_stats(
+        &mut self,
+        record: &TickRecord,
+        stats: &maglev_host_sim::link::LinkStats,
+    ) -> Result<(), SinkError> {
+        self.b.link_stats(record, stats)
+    }
+    fn parameter_change(
+        &mut self,
+        tick: u64,
+        c: &maglev_host_sim::live::params::ParamChange,
+    ) -> Result<(), SinkError> {
+        self.b.parameter_change(tick, c)
+    }
+}
+
+/// `--end-to-end`: medians of [`one_with_files`] over `reps` runs.
+fn with_files(name: &str, reps: usize) -> anyhow::Result<()> {
+    let sets = ["wind.enabled=true", "irregularity.enabled=true"].map(String::from);
+    let s = maglev_host_sim::scenario::load(&config(name), &sets)?;
+    let dir = std::env::temp_dir().join(format!("run_path-{}-{name}", std::process::id()));
+    let mut all: Vec<[f64; 9]> = Vec::new();
+    let mut ticks = 0;
+    for _ in 0..reps.max(1) {
+        let (v, n) = one_with_files(&s, &dir)?;
+        all.push(v);
+        ticks = n;
+    }
+    let m: Vec<f64> = (0..9)
+        .map(|i| median(all.iter().map(|p| p[i]).collect()))
+        .collect();
+    let sim_s = ticks as f64 * s.sim.control_period_s;
+    println!(
+        "{name:<7} {ticks:>6} ticks, files included ({} runs): to complete data files median {:.2} ms, \
+         {:.0} ticks/s, {:.0}x real time; with plots + summary {:.2} ms, {:.0}x real time",
+        all.len(),
+        m[0] * 1e3,
+        ticks as f64 / m[0],
+        sim_s / m[0],
+        m[1] * 1e3,
+        sim_s / m[1]
+    );
+    println!(
+        "        breakdown (medians): tick loop thread CPU {:.2} ms ({:.0} ns/tick) | writer thread CPU \
+         {:.2} ms (final flushes + syncs {:.2} ms; fsync wall {:.2} ms) | wait for the writer after \
+         the last tick {:.2} ms | plots + summary {:.2} ms wall, {:.2} ms CPU",
+        m[2] * 1e3,
+        m[2] / ticks.max(1) as f64 * 1e9,
+        m[3] * 1e3,
+        m[4] * 1e3,
+        m[5] * 1e3,
+        m[6] * 1e3,
+        m[7] * 1e3,
+        m[8] * 1e3
+    );
+    Ok(())
+}
+
 /// The replica's per-phase times and the lookups timed alone.
 fn phases(s: &ValidScenario, reps: usize) -> anyhow::Result<()> {
     let mut phases: Vec<[f64; 6]> = Vec::new();
@@ -330,6 +468,7 @@ fn main() -> anyhow::Result<()> {
     let mut reps = 15;
     let mut only: Option<String> = None;
     let mut streamed_only = false;
+    let mut end_to_end = false;
     let mut i = 1;
     while i < args.len() {
         match args[i].as_str() {
@@ -338,6 +477,7 @@ fn main() -> anyhow::Result<()> {
                 i += 1;
             }
             "--streamed-only" => streamed_only = true,
+            "--end-to-end" => end_to_end = true,
             "--only" => {
                 only = args.get(i + 1).cloned();
                 i += 1;
@@ -349,7 +489,11 @@ fn main() -> anyhow::Result<()> {
     println!("run path (lockstep, inproc, wind + irregularity + recording on), {reps} runs each");
     for name in ["ems-mg", "eds-mg", "tr06"] {
         if only.as_deref().is_none_or(|o| o == name) {
-            bench(name, reps, streamed_only)?;
+            if end_to_end {
+                with_files(name, reps)?;
+            } else {
+                bench(name, reps, streamed_only)?;
+            }
         }
     }
     Ok(())

@@ -10,6 +10,7 @@ use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::thread::JoinHandle;
+use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow};
 use maglev_plant::{Columns, Recording};
@@ -19,6 +20,7 @@ use super::mcap_log::McapLog;
 use super::outdir::OutDir;
 use super::plots::MinMax;
 use super::topics;
+use crate::campaign::cpu::thread_cpu_s;
 use crate::link::LinkStats;
 use crate::live::params::ParamChange;
 use crate::runner::{SinkError, TickRecord, TickSink};
@@ -112,6 +114,19 @@ pub struct Streamed {
     pub mcap_partial: PathBuf,
     /// For the plots.
     pub plots: PlotHistories,
+    /// Where the writer thread's time went (what `run_path --end-to-end` reports).
+    pub times: WriterTimes,
+}
+
+/// The writer thread's own accounting of a run.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct WriterTimes {
+    /// Thread CPU time of the writer [s]: formatting, compression, writes and syncs.
+    pub cpu_s: f64,
+    /// Wall time of the two `fsync`s (`timeseries.csv`, `samples.mcap`) [s].
+    pub fsync_wall_s: f64,
+    /// Thread CPU time spent in the final flushes and syncs (included in `cpu_s`) [s].
+    pub finish_cpu_s: f64,
 }
 
 /// The [`TickSink`] that streams a run to disk (see the module doc).
@@ -192,6 +207,7 @@ impl Streamer {
         let handle = std::thread::Builder::new()
             .name("output-writer".into())
             .spawn(move || -> Result<Streamed> {
+                let cpu0 = thread_cpu_s();
                 for mut chunk in rx {
                     w.write_chunk(&chunk)?;
                     chunk.values.clear();
@@ -200,7 +216,9 @@ impl Streamer {
                     chunk.changes.clear();
                     let _ = free_tx.try_send(chunk);
                 }
-                w.finish(csv_partial, mcap_partial)
+                let mut done = w.finish(csv_partial, mcap_partial)?;
+                done.times.cpu_s = thread_cpu_s() - cpu0;
+                Ok(done)
             })
             .context("cannot start the output writer thread")?;
         self.tx = Some(tx);
@@ -340,22 +358,32 @@ impl Writer {
     }
 
     fn finish(self, csv_partial: PathBuf, mcap_partial: PathBuf) -> Result<Streamed> {
+        let cpu0 = thread_cpu_s();
         let csv = self
             .csv
             .into_inner()
             .map_err(|e| anyhow!("cannot write timeseries.csv: {}", e.error()))?;
+        let t0 = Instant::now();
         csv.sync_all().context("cannot sync timeseries.csv")?;
+        let mut fsync_wall_s = t0.elapsed().as_secs_f64();
         let mut mcap = self.mcap.finish()?;
         mcap.flush().context("cannot write samples.mcap")?;
         let mcap = mcap
             .into_inner()
             .map_err(|e| anyhow!("cannot write samples.mcap: {}", e.error()))?;
+        let t1 = Instant::now();
         mcap.sync_all().context("cannot sync samples.mcap")?;
+        fsync_wall_s += t1.elapsed().as_secs_f64();
         Ok(Streamed {
             rows: self.plots.rows,
             timeseries_partial: csv_partial,
             mcap_partial,
             plots: self.plots,
+            times: WriterTimes {
+                cpu_s: f64::NAN,
+                fsync_wall_s,
+                finish_cpu_s: thread_cpu_s() - cpu0,
+            },
         })
     }
 }
