@@ -108,8 +108,8 @@ fn push_zeros(out: &mut String, k: i32) {
 }
 
 fn push_ascii(out: &mut String, b: &[u8]) {
-    // The digits are ASCII by construction.
-    out.push_str(std::str::from_utf8(b).unwrap_or_default());
+    // The digits are ASCII by construction: one byte per char.
+    out.extend(b.iter().map(|&c| char::from(c)));
 }
 
 /// One value's shortest round-trip form, computed once and printable both ways (the CSV and
