@@ -94,7 +94,7 @@ fn tie_possible(v: f64, n: usize) -> bool {
     } else {
         return false;
     };
-    while big % 10 == 0 {
+    while big.is_multiple_of(10) {
         big /= 10;
     }
     let lo = 10u128.pow(n as u32);
