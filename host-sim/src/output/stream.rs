@@ -10,14 +10,17 @@ use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::thread::JoinHandle;
+use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow};
 use maglev_plant::{Columns, Recording};
 
+use super::float_text::Shortest;
 use super::mcap_log::McapLog;
 use super::outdir::OutDir;
 use super::plots::MinMax;
 use super::topics;
+use crate::campaign::cpu::thread_cpu_s;
 use crate::link::LinkStats;
 use crate::live::params::ParamChange;
 use crate::runner::{SinkError, TickRecord, TickSink};
@@ -111,6 +114,19 @@ pub struct Streamed {
     pub mcap_partial: PathBuf,
     /// For the plots.
     pub plots: PlotHistories,
+    /// Where the writer thread's time went (what `run_path --end-to-end` reports).
+    pub times: WriterTimes,
+}
+
+/// The writer thread's own accounting of a run.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct WriterTimes {
+    /// Thread CPU time of the writer [s]: formatting, compression, writes and syncs.
+    pub cpu_s: f64,
+    /// Wall time of the two `fsync`s (`timeseries.csv`, `samples.mcap`) [s].
+    pub fsync_wall_s: f64,
+    /// Thread CPU time spent in the final flushes and syncs (included in `cpu_s`) [s].
+    pub finish_cpu_s: f64,
 }
 
 /// The [`TickSink`] that streams a run to disk (see the module doc).
@@ -135,6 +151,8 @@ struct Writer {
     plots: PlotHistories,
     period_s: f64,
     line: String,
+    /// The current row's values with their digits (printed into the CSV and `/plant`).
+    digits: Vec<Shortest>,
 }
 
 impl Streamer {
@@ -182,12 +200,14 @@ impl Streamer {
             plots: PlotHistories::new(cols, self.realtime),
             period_s: self.period_s,
             line: String::with_capacity(32 * width),
+            digits: Vec::with_capacity(width),
         };
         let (tx, rx) = sync_channel::<Chunk>(CHUNKS_IN_FLIGHT);
         let (free_tx, free) = sync_channel::<Chunk>(CHUNKS_IN_FLIGHT + 2);
         let handle = std::thread::Builder::new()
             .name("output-writer".into())
             .spawn(move || -> Result<Streamed> {
+                let cpu0 = thread_cpu_s();
                 for mut chunk in rx {
                     w.write_chunk(&chunk)?;
                     chunk.values.clear();
@@ -196,7 +216,9 @@ impl Streamer {
                     chunk.changes.clear();
                     let _ = free_tx.try_send(chunk);
                 }
-                w.finish(csv_partial, mcap_partial)
+                let mut done = w.finish(csv_partial, mcap_partial)?;
+                done.times.cpu_s = thread_cpu_s() - cpu0;
+                Ok(done)
             })
             .context("cannot start the output writer thread")?;
         self.tx = Some(tx);
@@ -284,14 +306,17 @@ impl Writer {
     fn write_chunk(&mut self, chunk: &Chunk) -> Result<()> {
         let width = self.cols.count;
         for (row, rec) in chunk.values.chunks_exact(width).zip(&chunk.records) {
-            self.csv_line(row, rec.as_ref());
+            self.digits.clear();
+            self.digits.extend(row.iter().map(|v| Shortest::of(*v)));
+            self.csv_line(rec.as_ref());
             self.csv
                 .write_all(self.line.as_bytes())
                 .context("cannot write timeseries.csv")?;
             if let Some(r) = rec {
                 self.mcap.push(r)?;
             }
-            self.mcap.push_plant(row[self.cols.t], row)?;
+            self.mcap
+                .push_plant_digits(row[self.cols.t], self.digits.iter().copied())?;
             self.plots
                 .push(&self.cols, row, rec.as_ref(), self.period_s);
         }
@@ -306,14 +331,14 @@ impl Writer {
 
     /// One CSV line: every recording column (Rust's shortest round-trip form), then the
     /// command of the step that ended at this row (empty cells for row 0).
-    fn csv_line(&mut self, row: &[f64], rec: Option<&TickRecord>) {
+    fn csv_line(&mut self, rec: Option<&TickRecord>) {
         use std::fmt::Write as _;
         self.line.clear();
-        for (j, v) in row.iter().enumerate() {
+        for (j, v) in self.digits.iter().enumerate() {
             if j > 0 {
                 self.line.push(',');
             }
-            push_f64(&mut self.line, *v);
+            push_f64(&mut self.line, v);
         }
         match rec {
             Some(t) => {
@@ -333,36 +358,46 @@ impl Writer {
     }
 
     fn finish(self, csv_partial: PathBuf, mcap_partial: PathBuf) -> Result<Streamed> {
+        let cpu0 = thread_cpu_s();
         let csv = self
             .csv
             .into_inner()
             .map_err(|e| anyhow!("cannot write timeseries.csv: {}", e.error()))?;
+        let t0 = Instant::now();
         csv.sync_all().context("cannot sync timeseries.csv")?;
+        let mut fsync_wall_s = t0.elapsed().as_secs_f64();
         let mut mcap = self.mcap.finish()?;
         mcap.flush().context("cannot write samples.mcap")?;
         let mcap = mcap
             .into_inner()
             .map_err(|e| anyhow!("cannot write samples.mcap: {}", e.error()))?;
+        let t1 = Instant::now();
         mcap.sync_all().context("cannot sync samples.mcap")?;
+        fsync_wall_s += t1.elapsed().as_secs_f64();
         Ok(Streamed {
             rows: self.plots.rows,
             timeseries_partial: csv_partial,
             mcap_partial,
             plots: self.plots,
+            times: WriterTimes {
+                cpu_s: f64::NAN,
+                fsync_wall_s,
+                finish_cpu_s: thread_cpu_s() - cpu0,
+            },
         })
     }
 }
 
 /// A float in Rust's shortest round-trip form (exponent form for tiny and huge values), so
 /// equal files mean bit-identical runs.
-fn push_f64(s: &mut String, v: f64) {
-    use std::fmt::Write as _;
+fn push_f64(s: &mut String, d: &Shortest) {
+    let v = d.value();
     if v.is_finite() {
         let a = v.abs();
         if a == 0.0 || (1e-4..1e15).contains(&a) {
-            let _ = write!(s, "{v}");
+            d.push_display(s);
         } else {
-            let _ = write!(s, "{v:e}");
+            d.push_exp(s);
         }
     } else {
         s.push_str("nan");

@@ -3,10 +3,10 @@
 //! stream ([`crate::live`]) both take their channels and payloads from here, so a file and a
 //! live view of one run carry the same channels, schemas and bytes.
 
-use std::fmt::Write as _;
-
 use maglev_shared::status::command as cmd;
 use serde_json::json;
+
+use super::float_text::Shortest;
 
 use crate::link::LinkStats;
 use crate::runner::TickRecord;
@@ -95,15 +95,27 @@ pub fn plant_schema(names: &[String]) -> String {
 
 /// One `/plant` message into `out` (cleared first): `{"name": value, …}`, non-finite as null.
 pub fn plant_json(names: &[String], row: &[f64], out: &mut String) {
+    plant_json_from(names, row.iter().map(|v| Shortest::of(*v)), out);
+}
+
+/// [`plant_json`] of values whose digits are already computed (the writer prints each row's
+/// values into the CSV too).
+pub fn plant_json_from(
+    names: &[String],
+    row: impl IntoIterator<Item = Shortest>,
+    out: &mut String,
+) {
     out.clear();
     out.push('{');
     for (i, (n, v)) in names.iter().zip(row).enumerate() {
         if i > 0 {
             out.push(',');
         }
-        let _ = write!(out, "\"{n}\":");
-        if v.is_finite() {
-            let _ = write!(out, "{v:e}");
+        out.push('"');
+        out.push_str(n);
+        out.push_str("\":");
+        if v.value().is_finite() {
+            v.push_exp(out);
         } else {
             out.push_str("null");
         }
