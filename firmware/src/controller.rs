@@ -384,19 +384,48 @@ impl Controller {
         self.faulty_tick(tick, command::FAULT_STALE)
     }
 
-    /// Plausibility and finiteness of the data; fills the errors e_k = γ0 − i_k/h_k.
+    /// Plausibility and finiteness of the data; fills the errors e_k = γ0 − i_k/h_k. The tick
+    /// tests each magnet once (a gap within [gap_lo, gap_hi] and a current within ±current_max
+    /// are finite: the limits are, `new`); any failed test reruns the full check out of line
+    /// ([`Self::data_faults`]), which names every fault.
     #[inline]
     fn check_data(&self, s: &SensorSample, errors: &mut [f32; MAX_MAGNETS]) -> u32 {
-        let mut faults = 0u32;
-        if s.status & sensor::LINK_DEGRADED != 0 {
-            faults |= command::FAULT_STALE;
-        }
+        let mut sound = s.status & sensor::LINK_DEGRADED == 0;
         for ((e, h), i) in errors
             .iter_mut()
             .zip(s.gap_m.iter())
             .zip(s.current_a.iter())
             .take(self.k)
         {
+            let (h, i) = (*h, *i);
+            // Written so that NaN fails the test.
+            if h >= self.gap_lo_m && h <= self.gap_hi_m && i.abs() <= self.current_max_a {
+                *e = self.gamma0_apm - i / h;
+            } else {
+                sound = false;
+            }
+        }
+        if s.status & sensor::ACCEL_VALID != 0 && !s.accel_mps2.is_finite() {
+            sound = false;
+        }
+        if self.ideal_state
+            && s.status & sensor::TRUTH_VALID != 0
+            && !(s.truth_disp_m.is_finite() && s.truth_vel_mps.is_finite())
+        {
+            sound = false;
+        }
+        if sound { 0 } else { self.data_faults(s) }
+    }
+
+    /// The faults of a sample that failed [`Self::check_data`]'s tests, each named (module docs).
+    #[cold]
+    #[inline(never)]
+    fn data_faults(&self, s: &SensorSample) -> u32 {
+        let mut faults = 0u32;
+        if s.status & sensor::LINK_DEGRADED != 0 {
+            faults |= command::FAULT_STALE;
+        }
+        for (h, i) in s.gap_m.iter().zip(s.current_a.iter()).take(self.k) {
             let (h, i) = (*h, *i);
             if !(h.is_finite() && i.is_finite()) {
                 faults |= command::FAULT_NON_FINITE;
@@ -408,9 +437,7 @@ impl Controller {
             }
             if i.is_nan() || i.abs() > self.current_max_a {
                 faults |= command::FAULT_CURRENT_IMPLAUSIBLE;
-                continue;
             }
-            *e = self.gamma0_apm - i / h;
         }
         if s.status & sensor::ACCEL_VALID != 0 && !s.accel_mps2.is_finite() {
             faults |= command::FAULT_NON_FINITE;
