@@ -348,7 +348,6 @@ impl Controller {
     pub fn step(&mut self, sample: &SensorSample) -> CommandSample {
         self.diag.ticks = self.diag.ticks.saturating_add(1);
         let mut faults = 0u32;
-        let mut errors = [0.0f32; MAX_MAGNETS];
         if sample.version != SAMPLE_VERSION || sample.magnet_count as usize != self.k || self.k == 0
         {
             faults |= command::FAULT_BAD_SAMPLE;
@@ -363,11 +362,11 @@ impl Controller {
                 }
                 self.last_tick = sample.tick;
                 self.have_tick = true;
-                faults |= self.check_data(sample, &mut errors);
+                faults |= self.check_data(sample);
             }
         }
         if faults == 0 {
-            self.good_tick(sample, &errors)
+            self.good_tick(sample)
         } else {
             self.faulty_tick(sample.tick, faults)
         }
@@ -384,24 +383,16 @@ impl Controller {
         self.faulty_tick(tick, command::FAULT_STALE)
     }
 
-    /// Plausibility and finiteness of the data; fills the errors e_k = γ0 − i_k/h_k. The tick
-    /// tests each magnet once (a gap within [gap_lo, gap_hi] and a current within ±current_max
+    /// Plausibility and finiteness of the data. The tick tests each magnet once (a gap within [gap_lo, gap_hi] and a current within ±current_max
     /// are finite: the limits are, `new`); any failed test reruns the full check out of line
     /// ([`Self::data_faults`]), which names every fault.
     #[inline]
-    fn check_data(&self, s: &SensorSample, errors: &mut [f32; MAX_MAGNETS]) -> u32 {
+    fn check_data(&self, s: &SensorSample) -> u32 {
         let mut sound = s.status & sensor::LINK_DEGRADED == 0;
-        for ((e, h), i) in errors
-            .iter_mut()
-            .zip(s.gap_m.iter())
-            .zip(s.current_a.iter())
-            .take(self.k)
-        {
+        for (h, i) in s.gap_m.iter().zip(s.current_a.iter()).take(self.k) {
             let (h, i) = (*h, *i);
             // Written so that NaN fails the test.
-            if h >= self.gap_lo_m && h <= self.gap_hi_m && i.abs() <= self.current_max_a {
-                *e = self.gamma0_apm - i / h;
-            } else {
+            if !(h >= self.gap_lo_m && h <= self.gap_hi_m && i.abs() <= self.current_max_a) {
                 sound = false;
             }
         }
@@ -475,13 +466,31 @@ impl Controller {
         accel_ok
     }
 
-    fn good_tick(&mut self, s: &SensorSample, errors: &[f32; MAX_MAGNETS]) -> CommandSample {
+    /// The PID law's errors e_k = γ0 − i_k/h_k of a sample that passed [`Self::check_data`]
+    /// (only the PID law and the safe ramp's recovery read them; the gap law forms i_k/h_k
+    /// itself).
+    #[inline]
+    fn gap_errors(&self, s: &SensorSample) -> [f32; MAX_MAGNETS] {
+        let mut errors = [0.0f32; MAX_MAGNETS];
+        for ((e, h), i) in errors
+            .iter_mut()
+            .zip(s.gap_m.iter())
+            .zip(s.current_a.iter())
+            .take(self.k)
+        {
+            *e = self.gamma0_apm - *i / *h;
+        }
+        errors
+    }
+
+    fn good_tick(&mut self, s: &SensorSample) -> CommandSample {
         let accel_ok = self.update_estimator(s);
         self.fault_run = 0;
         let mut out = CommandSample::zeroed(self.k as u32);
         out.tick = s.tick;
 
         if self.mode == Mode::Ramp {
+            let errors = self.gap_errors(s);
             self.good_run = self.good_run.saturating_add(1);
             if self.good_run < self.recover_ticks {
                 // Still ramping; keep the derivative memory current for a clean restart.
@@ -566,6 +575,7 @@ impl Controller {
                 )
                 .limited;
         } else {
+            let errors = self.gap_errors(s);
             for ((p, e), v) in self
                 .pids
                 .iter_mut()
