@@ -439,3 +439,81 @@ fn lost_samples_are_bridged_up_to_hold_ticks_then_trip() {
         "an implausible gap is a trip"
     );
 }
+
+/// The per-magnet data check at its edges (every limit exactly, one ulp either side, ±0,
+/// subnormals, ±∞, NaN of either sign): the fault bits equal the module docs' table, formed
+/// here independently of the controller's fast test and its out-of-line naming of the faults.
+#[test]
+fn data_check_matches_the_fault_table_at_the_edges() {
+    let mut p = params();
+    p.gap_min_m = 0.004;
+    let (lo, hi, i_max) = (p.gap_min_m, p.gap_max_m, p.current_max_a);
+    assert!(lo < 0.02 && 0.02 < hi && 25.0 < i_max, "{lo} {hi} {i_max}");
+    let ulp = |x: f32, d: i32| f32::from_bits(x.to_bits().wrapping_add_signed(d));
+    let nan_neg = f32::from_bits(f32::NAN.to_bits() | 0x8000_0000);
+    let specials = [
+        0.0,
+        -0.0,
+        f32::MIN_POSITIVE / 4.0,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+    ];
+    let mut gaps = vec![
+        lo,
+        ulp(lo, -1),
+        ulp(lo, 1),
+        hi,
+        ulp(hi, -1),
+        ulp(hi, 1),
+        0.02,
+        -0.02,
+    ];
+    gaps.extend(specials.iter().chain([f32::NAN, nan_neg].iter()));
+    let mut currents = vec![
+        25.0,
+        i_max,
+        ulp(i_max, -1),
+        ulp(i_max, 1),
+        -i_max,
+        ulp(-i_max, 1),
+    ];
+    currents.extend(specials.iter().chain([f32::NAN, nan_neg].iter()));
+    let mask = command::FAULT_NON_FINITE
+        | command::FAULT_GAP_IMPLAUSIBLE
+        | command::FAULT_CURRENT_IMPLAUSIBLE;
+    for &h in &gaps {
+        for &i in &currents {
+            let mut expected = 0;
+            if !(h.is_finite() && i.is_finite()) {
+                expected |= command::FAULT_NON_FINITE;
+            }
+            if !(lo <= h && h <= hi) {
+                expected |= command::FAULT_GAP_IMPLAUSIBLE;
+            } else if i.is_nan() || i.abs() > i_max {
+                expected |= command::FAULT_CURRENT_IMPLAUSIBLE;
+            }
+            let mut c = Controller::new(p.clone());
+            for t in 0..20 {
+                assert_eq!(c.step(&good(t)).status, command::ACTIVE);
+            }
+            let mut s = good(20);
+            s.gap_m[2] = h;
+            s.current_a[2] = i;
+            let cmd = c.step(&s);
+            assert_eq!(
+                cmd.status & mask,
+                expected,
+                "h {h:e} ({:#x}), i {i:e}",
+                h.to_bits()
+            );
+            let holding = cmd.status & command::HOLDING != 0;
+            assert_eq!(
+                holding,
+                expected != 0,
+                "h {h:e}, i {i:e}: status {:#x}",
+                cmd.status
+            );
+            assert_sane(&cmd);
+        }
+    }
+}

@@ -36,6 +36,10 @@ source "$(dirname "$0")/env.sh"
 # software truncf, no 64-byte frame clear, byte-aligned signal reads; README.md "What was cut"):
 # tick 2253 / 2673 / 3467 -> 1590 / 1951 / 2636, step unchanged (688 / 882 / 1262). Tick budgets:
 # measured + ~15 % for K = 2 and 8; K = 4 is the issue's goal, 2000 instructions.
+# The front accelerometer + pitch force observer took them to tick 1692 / 2039 / 2775, step
+# 763 / 956 / 1329 (K = 4 over the goal); check_data's one test a magnet and the PID errors
+# formed only where read: tick 1646 / 1963 / 2647, step 717 / 880 / 1201 (budgets unchanged:
+# K = 2 has no 15 % margin to lower them by; K = 8's step budget also covers the preview on).
 declare -A BUDGET=([2]=1830 [4]=2000 [8]=3030)
 declare -A STEP_BUDGET=([2]=780 [4]=1000 [8]=1750)
 check=0; build=1
