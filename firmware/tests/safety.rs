@@ -492,7 +492,7 @@ fn data_check_matches_the_fault_table_at_the_edges() {
             } else if i.is_nan() || i.abs() > i_max {
                 expected |= command::FAULT_CURRENT_IMPLAUSIBLE;
             }
-            let mut c = Controller::new(p.clone());
+            let mut c = Controller::new(p);
             for t in 0..20 {
                 assert_eq!(c.step(&good(t)).status, command::ACTIVE);
             }
