@@ -383,9 +383,10 @@ impl Controller {
         self.faulty_tick(tick, command::FAULT_STALE)
     }
 
-    /// Plausibility and finiteness of the data. The tick tests each magnet once (a gap within [gap_lo, gap_hi] and a current within ±current_max
-    /// are finite: the limits are, `new`); any failed test reruns the full check out of line
-    /// ([`Self::data_faults`]), which names every fault.
+    /// Plausibility and finiteness of the data. The tick tests each magnet once (a gap within
+    /// [gap_lo, gap_hi] and a current within ±current_max are finite: the limits are, `new`);
+    /// any failed test reruns the full check out of line ([`Self::data_faults`]), which names
+    /// every fault.
     #[inline]
     fn check_data(&self, s: &SensorSample) -> u32 {
         let mut sound = s.status & sensor::LINK_DEGRADED == 0;
@@ -470,7 +471,7 @@ impl Controller {
     /// (only the PID law and the safe ramp's recovery read them; the gap law forms i_k/h_k
     /// itself).
     #[inline]
-    fn gap_errors(&self, s: &SensorSample) -> [f32; MAX_MAGNETS] {
+    fn pid_errors(&self, s: &SensorSample) -> [f32; MAX_MAGNETS] {
         let mut errors = [0.0f32; MAX_MAGNETS];
         for ((e, h), i) in errors
             .iter_mut()
@@ -490,7 +491,7 @@ impl Controller {
         out.tick = s.tick;
 
         if self.mode == Mode::Ramp {
-            let errors = self.gap_errors(s);
+            let errors = self.pid_errors(s);
             self.good_run = self.good_run.saturating_add(1);
             if self.good_run < self.recover_ticks {
                 // Still ramping; keep the derivative memory current for a clean restart.
@@ -575,7 +576,7 @@ impl Controller {
                 )
                 .limited;
         } else {
-            let errors = self.gap_errors(s);
+            let errors = self.pid_errors(s);
             for ((p, e), v) in self
                 .pids
                 .iter_mut()
