@@ -62,8 +62,8 @@ pub enum PointError {
     NotRun(#[from] NotRun),
     /// Its scenario could not be built (campaign cases are built from text as they run; the
     /// error with its causes).
-    #[error("{0:#}")]
-    Scenario(anyhow::Error),
+    #[error("{}", crate::error_chain(.0))]
+    Scenario(crate::scenario::LoadError),
     /// It could not start: its plant or link.
     #[error(transparent)]
     Start(#[from] StartError),

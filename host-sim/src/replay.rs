@@ -42,8 +42,8 @@ pub enum ReplayError {
         path: PathBuf,
     },
     /// The recorded scenario (with `--set`) does not load.
-    #[error("the recorded scenario: {0:#}")]
-    Scenario(anyhow::Error),
+    #[error("the recorded scenario: {}", crate::error_chain(.0))]
+    Scenario(crate::scenario::LoadError),
     /// A raw message that does not decode.
     #[error("{topic} message {index}: {detail}")]
     BadMessage {

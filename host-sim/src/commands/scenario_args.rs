@@ -19,6 +19,6 @@ pub struct ScenarioArgs {
 impl ScenarioArgs {
     /// Load, override and validate the scenario (errors name the field).
     pub fn load(&self) -> Result<ValidScenario> {
-        crate::scenario::load(&self.scenario, &self.sets)
+        Ok(crate::scenario::load(&self.scenario, &self.sets)?)
     }
 }

@@ -252,7 +252,7 @@ impl Tuner {
             value,
             source,
         };
-        let s = crate::scenario::load(&self.path, &sets).map_err(invalid)?;
+        let s = crate::scenario::load(&self.path, &sets).map_err(|e| invalid(e.into()))?;
         let values = table_of(&s).map_err(invalid)?;
         let old = number_at(&st.values, name).unwrap_or(f64::NAN);
         let new = number_at(&values, name).unwrap_or(value);
