@@ -88,19 +88,33 @@ mod tests {
     #[test]
     fn unknown_key_is_named() {
         let e = from_toml_str("", &["controller.lqr.chii=3".into()]).unwrap_err();
-        assert!(crate::error_chain(&e).contains("controller.lqr.chii"), "{}", crate::error_chain(&e));
+        assert!(
+            crate::error_chain(&e).contains("controller.lqr.chii"),
+            "{}",
+            crate::error_chain(&e)
+        );
     }
 
     #[test]
     fn out_of_range_is_named() {
         let e = from_toml_str("", &["guideway.spans=0".into()]).unwrap_err();
-        assert!(crate::error_chain(&e).contains("guideway.spans"), "{}", crate::error_chain(&e));
+        assert!(
+            crate::error_chain(&e).contains("guideway.spans"),
+            "{}",
+            crate::error_chain(&e)
+        );
         let e = from_toml_str("[guideway]\nspanz = 3\n", &[]).unwrap_err();
-        assert!(crate::error_chain(&e).contains("spanz"), "{}", crate::error_chain(&e));
+        assert!(
+            crate::error_chain(&e).contains("spanz"),
+            "{}",
+            crate::error_chain(&e)
+        );
         let e = from_toml_str("speed_kmh = \"fast\"", &[]).unwrap_err();
         assert!(
-            crate::error_chain(&e).contains("speed_kmh") || crate::error_chain(&e).contains("invalid type"),
-            "{}", crate::error_chain(&e)
+            crate::error_chain(&e).contains("speed_kmh")
+                || crate::error_chain(&e).contains("invalid type"),
+            "{}",
+            crate::error_chain(&e)
         );
     }
 }

@@ -13,7 +13,9 @@ fn shipped_scenarios_validate() {
     for entry in std::fs::read_dir(configs_dir()).unwrap() {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "toml") {
-            scenario::load(&path, &[]).unwrap_or_else(|e| panic!("{}: {e:#}", path.display()));
+            scenario::load(&path, &[]).unwrap_or_else(|e| {
+                panic!("{}: {}", path.display(), maglev_host_sim::error_chain(&e))
+            });
             n += 1;
         }
     }
@@ -56,18 +58,18 @@ fn paper_numbers_in_shipped_scenarios() {
 #[test]
 fn missing_and_malformed_files_are_clear_errors() {
     let e = scenario::load(&configs_dir().join("no-such.toml"), &[]).unwrap_err();
-    assert!(format!("{e:#}").contains("no-such.toml"));
+    assert!(maglev_host_sim::error_chain(&e).contains("no-such.toml"));
     let dir = std::env::temp_dir().join(format!("maglev-cfg-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let bad = dir.join("bad.toml");
     std::fs::write(&bad, "[vehicle]\nmagnet_positions_m = [30.0]\n").unwrap();
-    let e = format!("{:#}", scenario::load(&bad, &[]).unwrap_err());
+    let e = maglev_host_sim::error_chain(&scenario::load(&bad, &[]).unwrap_err());
     assert!(
         e.contains("vehicle.magnet_positions_m[0]") && e.contains("30"),
         "{e}"
     );
     std::fs::write(&bad, "speed_kmh = = 3").unwrap();
-    let e = format!("{:#}", scenario::load(&bad, &[]).unwrap_err());
+    let e = maglev_host_sim::error_chain(&scenario::load(&bad, &[]).unwrap_err());
     assert!(e.contains("malformed TOML"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }

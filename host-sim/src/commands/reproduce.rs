@@ -174,11 +174,11 @@ pub fn execute(args: Args) -> Result<()> {
     let plan = plan(&args)?;
     let jobs_n = plan.jobs;
     let studies = studies::all();
-    let batches = studies::batches(&studies, &plan);
+    let batches = studies::batches(&studies, &plan)?;
     let scenarios: Vec<Vec<ValidScenario>> = batches
         .iter()
-        .map(|b| b.jobs.iter().map(validated).collect::<Result<_>>())
-        .collect::<Result<_>>()?;
+        .map(|b| b.jobs.iter().map(|j| j.scenario.clone()).collect())
+        .collect();
     let n: usize = scenarios.iter().map(Vec::len).sum();
     let interrupt = Interrupt::install()?;
     eprintln!(
@@ -250,14 +250,6 @@ pub fn execute(args: Args) -> Result<()> {
         ));
     }
     Ok(())
-}
-
-/// A job's scenario, validated (the error names the scenario).
-fn validated(j: &studies::Job) -> Result<ValidScenario> {
-    j.scenario
-        .clone()
-        .validate()
-        .map_err(|e| anyhow!("{}: {e}", j.scenario.name))
 }
 
 /// A run that reached its end (an error included), not one stopped by the interrupt or never

@@ -331,11 +331,19 @@ mod tests {
             ("[sensors]\ngap_noise_m = -1e-6\n", "sensors.gap_noise_m"),
         ] {
             let e = crate::scenario::from_toml_str(toml, &[]).unwrap_err();
-            assert!(crate::error_chain(&e).contains(field), "{toml}: {}", crate::error_chain(&e));
+            assert!(
+                crate::error_chain(&e).contains(field),
+                "{toml}: {}",
+                crate::error_chain(&e)
+            );
         }
         let e =
             crate::scenario::from_toml_str("[[faults]]\nkind = \"gremlin\"\n", &[]).unwrap_err();
-        assert!(crate::error_chain(&e).contains("gremlin"), "{}", crate::error_chain(&e));
+        assert!(
+            crate::error_chain(&e).contains("gremlin"),
+            "{}",
+            crate::error_chain(&e)
+        );
     }
 
     #[test]
@@ -456,7 +464,11 @@ mod tests {
             ),
         ] {
             let e = crate::scenario::from_toml_str(toml, &[]).unwrap_err();
-            assert!(crate::error_chain(&e).contains(field), "{toml}: {}", crate::error_chain(&e));
+            assert!(
+                crate::error_chain(&e).contains(field),
+                "{toml}: {}",
+                crate::error_chain(&e)
+            );
         }
     }
 }

@@ -1,6 +1,7 @@
 //! Extra study (not in the paper): which LQR weight χ keeps a_v,max within 0.05 g at 600 km/h in
 //! the U = 15 m/s wind. With R = k_w/χ² the LQR is a spring χ and a damper √(2 M0 χ) (Eq. 15).
 
+use crate::studies::JobError;
 use std::path::Path;
 
 use anyhow::Result;
@@ -45,7 +46,7 @@ fn row(runs: &ResultSet, v: Vehicle) -> String {
 }
 
 impl Study for Chi {
-    fn jobs(&self, plan: &Plan) -> Vec<Job> {
+    fn jobs(&self, plan: &Plan) -> Result<Vec<Job>, JobError> {
         let mut jobs = Vec::new();
         for v in Vehicle::COMPARED {
             for chi in CHIS {
@@ -54,10 +55,10 @@ impl Study for Chi {
                     s.wind.enabled = true;
                     s.wind.mean_speed_mps = WIND_MPS;
                     s.controller.lqr.chi = chi;
-                }));
+                })?);
             }
         }
-        jobs
+        Ok(jobs)
     }
 
     fn evaluate(&self, plan: &Plan, runs: &ResultSet, out: &Path) -> Result<Outcome> {

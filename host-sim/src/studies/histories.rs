@@ -1,6 +1,7 @@
 //! Time histories at 350 km/h, U = 15 m/s, with and without the LQR (Figs. 20–21), the gaps of
 //! the first and last magnet (not in the paper, NOTES #8), and the drift summary over every run.
 
+use crate::studies::JobError;
 use std::path::Path;
 
 use anyhow::Result;
@@ -120,7 +121,7 @@ fn drift(plan: &Plan, runs: &ResultSet) -> String {
 }
 
 impl Study for Histories {
-    fn jobs(&self, plan: &Plan) -> Vec<Job> {
+    fn jobs(&self, plan: &Plan) -> Result<Vec<Job>, JobError> {
         let mut jobs = Vec::new();
         for v in Vehicle::COMPARED {
             for chi in [0.0, PAPER_CHI] {
@@ -129,10 +130,10 @@ impl Study for Histories {
                     s.wind.enabled = true;
                     s.wind.mean_speed_mps = WIND_MPS;
                     s.controller.lqr.chi = chi;
-                }));
+                })?);
             }
         }
-        jobs
+        Ok(jobs)
     }
 
     fn histories(&self) -> Vec<History> {

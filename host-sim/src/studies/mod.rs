@@ -179,8 +179,24 @@ pub struct Job {
     pub vehicle: Vehicle,
     /// The study's abscissa (speed, L_w/L, U, χ).
     pub x: f64,
-    /// The scenario to run.
-    pub scenario: Scenario,
+    /// The scenario to run: the study's edit of one of the plan's validated scenarios,
+    /// validated when the job is made ([`Plan::job_on`]).
+    pub scenario: ValidScenario,
+}
+
+/// A study's edit of a plan scenario that does not validate (a bug in the study; the error
+/// names the scenario, the run and the field).
+#[derive(Debug, thiserror::Error)]
+#[error("{name}: {error}")]
+pub struct JobError {
+    /// The scenario's name.
+    pub name: String,
+    /// The run's group.
+    pub kind: RunKind,
+    /// The run's abscissa.
+    pub x: f64,
+    /// The field and what is wrong with it.
+    pub error: maglev_scenario::ConfigError,
 }
 
 /// What the studies run on: the vehicles' scenarios (validated once, when loaded; a job's edit
@@ -233,27 +249,34 @@ impl Plan {
         vehicle: Vehicle,
         x: f64,
         edit: impl FnOnce(&mut Scenario),
-    ) -> Job {
+    ) -> Result<Job, JobError> {
         Self::job_on(self.scenario(vehicle), kind, vehicle, x, edit)
     }
 
     /// A job of `kind` for `vehicle` at abscissa `x`: `base` (one of the plan's scenarios, e.g.
-    /// [`Plan::gap_scenario`]) changed by `edit`.
+    /// [`Plan::gap_scenario`]) changed by `edit` and validated: the one validation of a job.
     pub fn job_on(
         base: &ValidScenario,
         kind: RunKind,
         vehicle: Vehicle,
         x: f64,
         edit: impl FnOnce(&mut Scenario),
-    ) -> Job {
+    ) -> Result<Job, JobError> {
         let mut scenario = base.scenario().clone();
         edit(&mut scenario);
-        Job {
+        let name = scenario.name.to_string();
+        let scenario = scenario.validate().map_err(|error| JobError {
+            name,
+            kind,
+            x,
+            error,
+        })?;
+        Ok(Job {
             kind,
             vehicle,
             x,
             scenario,
-        }
+        })
     }
 }
 
@@ -363,8 +386,8 @@ pub struct Outcome {
 /// A study of the paper: the runs it needs and how it judges them.
 pub trait Study {
     /// The runs it needs (none when it runs its own procedure, like the tuning).
-    fn jobs(&self, _plan: &Plan) -> Vec<Job> {
-        Vec::new()
+    fn jobs(&self, _plan: &Plan) -> Result<Vec<Job>, JobError> {
+        Ok(Vec::new())
     }
 
     /// The time histories its runs must keep.
@@ -422,7 +445,7 @@ pub struct Batch {
 
 /// The batches of `studies`: the shared one (every study without [`Study::own_batch`], the
 /// union of their histories), then one per study with its own; empty batches are left out.
-pub fn batches(studies: &[Box<dyn Study>], plan: &Plan) -> Vec<Batch> {
+pub fn batches(studies: &[Box<dyn Study>], plan: &Plan) -> Result<Vec<Batch>, JobError> {
     let (own, shared): (Vec<&dyn Study>, Vec<&dyn Study>) = studies
         .iter()
         .map(|s| s.as_ref())
@@ -434,20 +457,33 @@ pub fn batches(studies: &[Box<dyn Study>], plan: &Plan) -> Vec<Batch> {
                 hs.push(h);
             }
         }
-        Batch {
-            jobs: group.iter().flat_map(|s| s.jobs(plan)).collect(),
-            keep: history::columns(&hs),
+        let mut jobs = Vec::new();
+        for s in group {
+            jobs.extend(s.jobs(plan)?);
         }
+        Ok(Batch {
+            jobs,
+            keep: history::columns(&hs),
+        })
     };
-    std::iter::once(batch(&shared))
-        .chain(own.iter().map(|s| batch(&[*s])))
-        .filter(|b| !b.jobs.is_empty())
-        .collect()
+    let all = std::iter::once(batch(&shared)).chain(own.iter().map(|s| batch(&[*s])));
+    let mut batches = Vec::new();
+    for b in all {
+        let b = b?;
+        if !b.jobs.is_empty() {
+            batches.push(b);
+        }
+    }
+    Ok(batches)
 }
 
 /// Every study's jobs, in study order.
-pub fn jobs(studies: &[Box<dyn Study>], plan: &Plan) -> Vec<Job> {
-    studies.iter().flat_map(|s| s.jobs(plan)).collect()
+pub fn jobs(studies: &[Box<dyn Study>], plan: &Plan) -> Result<Vec<Job>, JobError> {
+    let mut jobs = Vec::new();
+    for s in studies {
+        jobs.extend(s.jobs(plan)?);
+    }
+    Ok(jobs)
 }
 
 /// The union of the studies' histories, in first-asked order.

@@ -1,6 +1,7 @@
 //! No wind, 150–600 km/h (Figs. 11–12): a_v,max and the mid-span acceleration against speed,
 //! PID only. Also writes each vehicle's sweep as `sweep-nowind-<vehicle>.csv`.
 
+use crate::studies::JobError;
 use std::path::Path;
 
 use anyhow::Result;
@@ -105,7 +106,7 @@ fn write_csvs(runs: &ResultSet, out: &Path) -> Result<()> {
 }
 
 impl Study for NoWind {
-    fn jobs(&self, plan: &Plan) -> Vec<Job> {
+    fn jobs(&self, plan: &Plan) -> Result<Vec<Job>, JobError> {
         let mut jobs = Vec::new();
         for v in Vehicle::COMPARED {
             for &speed in &plan.speeds_kmh {
@@ -113,10 +114,10 @@ impl Study for NoWind {
                     s.speed_kmh = speed;
                     s.wind.enabled = false;
                     s.controller.lqr.chi = 0.0;
-                }));
+                })?);
             }
         }
-        jobs
+        Ok(jobs)
     }
 
     fn evaluate(&self, _plan: &Plan, runs: &ResultSet, out: &Path) -> Result<Outcome> {

@@ -77,7 +77,11 @@ pub fn set(runs: Vec<(RunKind, Vehicle, f64, PointResult)>) -> ResultSet {
                     kind,
                     vehicle,
                     x,
-                    scenario: p.scenario.clone(),
+                    scenario: p
+                        .scenario
+                        .clone()
+                        .validate()
+                        .expect("a test run's scenario is valid"),
                 },
                 result: Ok(p),
             })

@@ -1,6 +1,7 @@
 //! TR06 verification (Section 5, Figs. 7–8): one crossing at 400 km/h; the mid-span deflection
 //! against the car's weight as a static uniform load over its length.
 
+use crate::studies::JobError;
 use std::ops::Range;
 use std::path::Path;
 
@@ -36,8 +37,13 @@ pub fn static_deflection_m(s: &Scenario) -> f64 {
 }
 
 impl Study for Tr06 {
-    fn jobs(&self, plan: &Plan) -> Vec<Job> {
-        vec![plan.job(RunKind::Tr06, Vehicle::Tr06, plan.tr06.speed_kmh, |_| {})]
+    fn jobs(&self, plan: &Plan) -> Result<Vec<Job>, JobError> {
+        Ok(vec![plan.job(
+            RunKind::Tr06,
+            Vehicle::Tr06,
+            plan.tr06.speed_kmh,
+            |_| {},
+        )?])
     }
 
     fn histories(&self) -> Vec<History> {

@@ -1,6 +1,7 @@
 //! Transition length (Section 6.3, Fig. 14): a_v,max at 600 km/h in calm air (U + w = 0, the
 //! car's own speed only) against the length L_w of the wind's ramp, in spans.
 
+use crate::studies::JobError;
 use std::path::Path;
 
 use anyhow::Result;
@@ -40,7 +41,7 @@ fn finding(v: Vehicle, a0: f64, a11: f64, a12: f64) -> Finding {
 }
 
 impl Study for Transition {
-    fn jobs(&self, plan: &Plan) -> Vec<Job> {
+    fn jobs(&self, plan: &Plan) -> Result<Vec<Job>, JobError> {
         let mut jobs = Vec::new();
         for v in Vehicle::COMPARED {
             for lw in TRANSITIONS {
@@ -51,10 +52,10 @@ impl Study for Transition {
                     s.wind.turbulence = false;
                     s.wind.transition_length_spans = lw;
                     s.controller.lqr.chi = 0.0;
-                }));
+                })?);
             }
         }
-        jobs
+        Ok(jobs)
     }
 
     fn evaluate(&self, _plan: &Plan, runs: &ResultSet, out: &Path) -> Result<Outcome> {

@@ -2,6 +2,7 @@
 //! mid-span acceleration against speed, compared with the no-wind runs (of [`super::no_wind`]),
 //! and the LQR effort g_max/f0.
 
+use crate::studies::JobError;
 use std::path::Path;
 
 use anyhow::Result;
@@ -156,7 +157,7 @@ impl Curves {
 }
 
 impl Study for WindLqr {
-    fn jobs(&self, plan: &Plan) -> Vec<Job> {
+    fn jobs(&self, plan: &Plan) -> Result<Vec<Job>, JobError> {
         let mut jobs = Vec::new();
         for v in Vehicle::COMPARED {
             for &speed in &plan.speeds_kmh {
@@ -166,11 +167,11 @@ impl Study for WindLqr {
                         s.wind.enabled = true;
                         s.wind.mean_speed_mps = WIND_MPS;
                         s.controller.lqr.chi = chi;
-                    }));
+                    })?);
                 }
             }
         }
-        jobs
+        Ok(jobs)
     }
 
     fn evaluate(&self, _plan: &Plan, runs: &ResultSet, out: &Path) -> Result<Outcome> {

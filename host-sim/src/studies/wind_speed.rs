@@ -1,6 +1,7 @@
 //! Mean wind speed (Section 6.4, Fig. 16): a_v,max at 600 km/h against the mean wind speed U,
 //! PID only.
 
+use crate::studies::JobError;
 use std::path::Path;
 
 use anyhow::Result;
@@ -20,7 +21,7 @@ const FIG16: &str = "fig16-wind-speed.png";
 pub struct WindSpeed;
 
 impl Study for WindSpeed {
-    fn jobs(&self, plan: &Plan) -> Vec<Job> {
+    fn jobs(&self, plan: &Plan) -> Result<Vec<Job>, JobError> {
         let mut jobs = Vec::new();
         for v in Vehicle::COMPARED {
             for &u in &plan.winds_mps {
@@ -29,10 +30,10 @@ impl Study for WindSpeed {
                     s.wind.enabled = true;
                     s.wind.mean_speed_mps = u;
                     s.controller.lqr.chi = 0.0;
-                }));
+                })?);
             }
         }
-        jobs
+        Ok(jobs)
     }
 
     fn evaluate(&self, _plan: &Plan, runs: &ResultSet, out: &Path) -> Result<Outcome> {

@@ -3,6 +3,7 @@
 //! the car's weight, max_t |Σ_k G_k − f0| / f0, the analogue of the LQR actuator's g_max/f0
 //! (Fig. 19), which the gap law does without (its LQR actuator is off).
 
+use crate::studies::JobError;
 use std::path::Path;
 
 use anyhow::Result;
@@ -37,7 +38,7 @@ pub fn force_over_weight(p: &PointResult) -> Option<f64> {
 }
 
 impl Study for Effort {
-    fn jobs(&self, plan: &Plan) -> Vec<Job> {
+    fn jobs(&self, plan: &Plan) -> Result<Vec<Job>, JobError> {
         Vehicle::COMPARED
             .iter()
             .flat_map(|&v| {
@@ -152,6 +153,9 @@ mod tests {
             "{}",
             o.findings[0].observed
         );
-        assert_eq!(Effort.jobs(&plan()).len(), 2 * plan().speeds_kmh.len());
+        assert_eq!(
+            Effort.jobs(&plan()).unwrap().len(),
+            2 * plan().speeds_kmh.len()
+        );
     }
 }

@@ -4,6 +4,7 @@
 //! law with and without the LQR actuator (χ = 100 N/m, from the paper study's run when the grid
 //! holds 600 km/h).
 
+use crate::studies::JobError;
 use std::path::Path;
 
 use anyhow::Result;
@@ -141,17 +142,17 @@ fn drift_finding(plan: &Plan, runs: &ResultSet) -> Finding {
 }
 
 impl Study for Histories {
-    fn jobs(&self, plan: &Plan) -> Vec<Job> {
+    fn jobs(&self, plan: &Plan) -> Result<Vec<Job>, JobError> {
         let mut jobs = Vec::new();
         for v in Vehicle::COMPARED {
             for speed in SPEEDS_KMH {
                 jobs.push(plan.job(RunKind::PaperHistory, v, speed, |s| {
                     set_conditions(s, speed, Some(WINDS_MPS[0]))
-                }));
-                jobs.push(gap_job(plan, RunKind::GapHistory, v, speed));
+                })?);
+                jobs.push(gap_job(plan, RunKind::GapHistory, v, speed)?);
             }
         }
-        jobs
+        Ok(jobs)
     }
 
     fn histories(&self) -> Vec<History> {

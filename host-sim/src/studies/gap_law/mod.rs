@@ -18,6 +18,7 @@ pub mod effort;
 pub mod histories;
 pub mod ride;
 
+use crate::studies::JobError;
 use maglev_scenario::Scenario;
 
 use super::{Job, Plan, ResultSet, RunKind, Study, Vehicle};
@@ -71,7 +72,7 @@ pub fn set_conditions(s: &mut Scenario, speed_kmh: f64, wind_mps: Option<f64>) {
 }
 
 /// A gap-law job of `kind` on the speed grid at `speed_kmh`.
-pub fn gap_job(plan: &Plan, kind: RunKind, v: Vehicle, speed_kmh: f64) -> Job {
+pub fn gap_job(plan: &Plan, kind: RunKind, v: Vehicle, speed_kmh: f64) -> Result<Job, JobError> {
     let wind = match kind {
         RunKind::GapWind15 | RunKind::GapHistory => Some(WINDS_MPS[0]),
         RunKind::GapWind40 => Some(WINDS_MPS[1]),

@@ -4,6 +4,7 @@
 //! for U ≤ 15 m/s, the EDS-MG and EMS-MG gap bands, the EDS-MG held where the Table 3 PID is
 //! unstable (NOTES #19).
 
+use crate::studies::JobError;
 use std::path::Path;
 
 use anyhow::Result;
@@ -183,18 +184,18 @@ fn stabilised(plan: &Plan, runs: &ResultSet) -> Finding {
 }
 
 impl Study for Ride {
-    fn jobs(&self, plan: &Plan) -> Vec<Job> {
+    fn jobs(&self, plan: &Plan) -> Result<Vec<Job>, JobError> {
         let mut jobs = Vec::new();
         for v in Vehicle::COMPARED {
             for &speed in &plan.speeds_kmh {
-                jobs.push(gap_job(plan, RunKind::GapNoWind, v, speed));
-                jobs.push(gap_job(plan, RunKind::GapWind40, v, speed));
+                jobs.push(gap_job(plan, RunKind::GapNoWind, v, speed)?);
+                jobs.push(gap_job(plan, RunKind::GapWind40, v, speed)?);
                 jobs.push(plan.job(RunKind::PaperWind40, v, speed, |s| {
                     super::set_conditions(s, speed, Some(WINDS_MPS[1]))
-                }));
+                })?);
             }
         }
-        jobs
+        Ok(jobs)
     }
 
     fn own_batch(&self) -> bool {
@@ -332,7 +333,7 @@ mod tests {
     #[test]
     fn jobs_run_the_gap_law_on_the_grid() {
         let p = plan();
-        let jobs = Ride.jobs(&p);
+        let jobs = Ride.jobs(&p).unwrap();
         assert_eq!(jobs.len(), 2 * 3 * p.speeds_kmh.len());
         for j in &jobs {
             let law = j.scenario.controller.law;
