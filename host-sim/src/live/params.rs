@@ -34,15 +34,29 @@ pub enum ParamError {
     #[error("{0}: expected a number")]
     NotANumber(String),
     /// The scenario with this value does not validate (the error names the field).
-    #[error("{name} = {value}: {source:#}")]
+    #[error("{name} = {value}: {}", crate::error_chain(source))]
     Invalid {
         /// The path.
         name: String,
         /// The value refused.
         value: f64,
         /// The loader's error.
-        source: anyhow::Error,
+        source: ReloadError,
     },
+}
+
+/// Why the scenario with a change does not load, or does not read back as a TOML table.
+#[derive(Debug, thiserror::Error)]
+pub enum ReloadError {
+    /// Loading, validating or designing (the error names the file and field).
+    #[error(transparent)]
+    Load(#[from] crate::scenario::LoadError),
+    /// The scenario cannot be written as TOML.
+    #[error(transparent)]
+    Write(#[from] crate::scenario::ToTomlError),
+    /// The written TOML does not parse back into a table.
+    #[error(transparent)]
+    Read(#[from] toml::de::Error),
 }
 
 /// One accepted change, waiting for (or taken at) a tick boundary.
@@ -162,7 +176,7 @@ fn number_at(doc: &toml::Table, path: &str) -> Option<f64> {
 }
 
 /// The effective scenario as a TOML table (the values a client sees).
-fn table_of(s: &ValidScenario) -> anyhow::Result<toml::Table> {
+fn table_of(s: &ValidScenario) -> Result<toml::Table, ReloadError> {
     let text = crate::scenario::to_toml(s)?;
     Ok(text.parse::<toml::Table>()?)
 }
@@ -188,7 +202,7 @@ impl Tuner {
         sets: Vec<String>,
         scenario: &ValidScenario,
         inbox: Arc<ParamInbox>,
-    ) -> anyhow::Result<Self> {
+    ) -> Result<Self, ReloadError> {
         let values = table_of(scenario)?;
         let names = tunable_paths()
             .into_iter()
@@ -247,7 +261,7 @@ impl Tuner {
         let set = format!("{name}={value:?}");
         let mut sets = st.sets.clone();
         sets.push(set.clone());
-        let invalid = |source: anyhow::Error| ParamError::Invalid {
+        let invalid = |source: ReloadError| ParamError::Invalid {
             name: name.to_string(),
             value,
             source,
