@@ -8,7 +8,6 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
-use anyhow::Result;
 use maglev_plant::{Channel, Metrics, Retention};
 use maglev_scenario::{Scenario, ValidScenario};
 
