@@ -41,7 +41,7 @@ pub enum ParamError {
         /// The value refused.
         value: f64,
         /// The loader's error.
-        source: ReloadError,
+        source: Box<ReloadError>,
     },
 }
 
@@ -264,7 +264,7 @@ impl Tuner {
         let invalid = |source: ReloadError| ParamError::Invalid {
             name: name.to_string(),
             value,
-            source,
+            source: Box::new(source),
         };
         let s = crate::scenario::load(&self.path, &sets).map_err(|e| invalid(e.into()))?;
         let values = table_of(&s).map_err(invalid)?;
