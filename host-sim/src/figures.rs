@@ -2,7 +2,9 @@
 
 use std::path::Path;
 
-use anyhow::{Result, anyhow};
+use crate::output::error::WriteError;
+
+type Result<T, E = WriteError> = std::result::Result<T, E>;
 use plotters::prelude::*;
 
 use crate::report::Figure;
@@ -89,7 +91,7 @@ fn draw(path: &Path, chart_spec: &Chart<'_>) -> Result<()> {
         .flat_map(|s| s.points.iter().filter(finite).copied())
         .collect();
     if pts.is_empty() {
-        return Err(anyhow!("{}: nothing to plot", path.display()));
+        return Err(WriteError::NothingToPlot(path.to_path_buf()));
     }
     let (mut x0, mut x1) = pts
         .iter()
@@ -113,27 +115,27 @@ fn draw(path: &Path, chart_spec: &Chart<'_>) -> Result<()> {
     y0 -= pad;
     y1 += pad;
     let root = BitMapBackend::new(path, (1000, 620)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    root.fill(&WHITE).map_err(WriteError::Figure)?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 22))
         .margin(14)
         .x_label_area_size(44)
         .y_label_area_size(90)
         .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(|e| anyhow!("{e}"))?;
+        .map_err(WriteError::Figure)?;
     chart
         .configure_mesh()
         .x_desc(x_label)
         .y_desc(y_label)
         .label_style(("sans-serif", 15))
         .draw()
-        .map_err(|e| anyhow!("{e}"))?;
+        .map_err(WriteError::Figure)?;
     for (i, s) in series.iter().enumerate() {
         let color = Palette99::pick(i).to_rgba();
         let p: Vec<(f64, f64)> = s.points.iter().filter(finite).copied().collect();
         chart
             .draw_series(LineSeries::new(p.clone(), color.stroke_width(2)))
-            .map_err(|e| anyhow!("{e}"))?
+            .map_err(WriteError::Figure)?
             .label(s.label.clone())
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
@@ -141,14 +143,14 @@ fn draw(path: &Path, chart_spec: &Chart<'_>) -> Result<()> {
         if s.markers {
             chart
                 .draw_series(p.iter().map(|q| Circle::new(*q, 3, color.filled())))
-                .map_err(|e| anyhow!("{e}"))?;
+                .map_err(WriteError::Figure)?;
         }
     }
     if let Some(r) = reference {
         let y = r.y;
         chart
             .draw_series(LineSeries::new(vec![(x0, y), (x1, y)], RED.stroke_width(1)))
-            .map_err(|e| anyhow!("{e}"))?
+            .map_err(WriteError::Figure)?
             .label(r.label.clone())
             .legend(move |(x, yy)| PathElement::new(vec![(x, yy), (x + 20, yy)], RED));
     }
@@ -159,8 +161,8 @@ fn draw(path: &Path, chart_spec: &Chart<'_>) -> Result<()> {
         .border_style(BLACK)
         .label_font(("sans-serif", 15))
         .draw()
-        .map_err(|e| anyhow!("{e}"))?;
-    root.present().map_err(|e| anyhow!("{e}"))?;
+        .map_err(WriteError::Figure)?;
+    root.present().map_err(WriteError::Figure)?;
     Ok(())
 }
 

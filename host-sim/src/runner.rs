@@ -167,8 +167,8 @@ impl PartialEq for RunError {
 #[derive(Debug, thiserror::Error)]
 pub enum SinkError {
     /// The sink's outputs could not be opened.
-    #[error("{0:#}")]
-    Open(anyhow::Error),
+    #[error("{}", crate::error_chain(.0))]
+    Open(crate::output::error::WriteError),
     /// The background writer is gone (its own error is reported when the run ends).
     #[error("the output writer stopped (see the error after the run)")]
     WriterStopped,

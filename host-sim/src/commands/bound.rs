@@ -202,12 +202,12 @@ fn plot(path: &Path, s: &Scenario, r: &BoundReport) -> Result<()> {
             run.0, run.1
         ));
     }
-    figures::line_chart(
+    Ok(figures::line_chart(
         path,
         &title,
         "a_v,max [m/s²]",
         "half-band [mm]",
         &series,
         None,
-    )
+    )?)
 }

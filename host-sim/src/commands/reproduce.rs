@@ -294,5 +294,5 @@ fn write_report(
             start.elapsed().as_secs_f64()
         )),
     };
-    crate::report::write(&report, dir, "REPORT.md")
+    Ok(crate::report::write(&report, dir, "REPORT.md")?)
 }

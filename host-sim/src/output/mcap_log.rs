@@ -15,7 +15,9 @@ use super::float_text::Shortest;
 use super::topics::{self, Topic};
 use crate::link::LinkStats;
 use crate::runner::TickRecord;
-use anyhow::{Result, anyhow};
+use super::error::WriteError;
+
+type Result<T, E = WriteError> = std::result::Result<T, E>;
 
 /// Name of the metadata record holding the run's effective scenario (key `toml`).
 pub const SCENARIO_METADATA: &str = "maglev.scenario";
@@ -39,8 +41,8 @@ pub struct McapLog<W: Write + Seek> {
     seq: u32,
 }
 
-fn mcap_err(e: mcap::McapError) -> anyhow::Error {
-    anyhow!("samples.mcap: {e}")
+fn mcap_err(e: mcap::McapError) -> WriteError {
+    WriteError::Mcap(e)
 }
 
 impl<W: Write + Seek> McapLog<W> {
@@ -216,8 +218,7 @@ pub fn write(
     control_period_s: f64,
     scenario_toml: Option<&str>,
 ) -> Result<()> {
-    let file =
-        File::create(path).map_err(|e| anyhow!("cannot create `{}`: {e}", path.display()))?;
+    let file = File::create(path).map_err(|e| WriteError::io("cannot create", path, e))?;
     let mut log = McapLog::new(BufWriter::new(file), control_period_s)?;
     if let Some(t) = scenario_toml {
         log.add_scenario(t)?;
@@ -225,7 +226,7 @@ pub fn write(
     for r in records {
         log.push(r)?;
     }
-    log.finish()?.flush()?;
+    log.finish()?.flush().map_err(WriteError::Flush)?;
     Ok(())
 }
 

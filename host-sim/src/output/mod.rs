@@ -7,6 +7,7 @@
 //! (decimated) histories, and writes `summary.json` last: it is the commit point, and it says
 //! what happened (`ok`, `failed` with the error, or `interrupted` with the ticks done).
 
+pub mod error;
 pub mod float_text;
 pub mod mcap_log;
 pub mod outdir;
@@ -17,7 +18,9 @@ pub mod topics;
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use error::WriteError;
+
+type Result<T, E = WriteError> = std::result::Result<T, E>;
 use maglev_plant::{EventKind, Metrics};
 use maglev_scenario::{EstimatorForm, GuidewayLoadForm, LoopForm, ModalIntegration, Scenario};
 
@@ -390,7 +393,10 @@ pub fn commit_run(
     let mut summary = Summary::new(scenario, r);
     summary.live = live;
     summary.apply_fail_on(fail_on);
-    let json = serde_json::to_string_pretty(&summary).context("serialising summary.json")?;
+    let json = serde_json::to_string_pretty(&summary).map_err(|source| WriteError::Json {
+        what: "summary.json",
+        source,
+    })?;
     let summary_path = dir.write_atomic("summary.json", (json + "\n").as_bytes())?;
     let plots = plots?;
     Ok((

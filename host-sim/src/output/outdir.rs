@@ -10,7 +10,9 @@ use std::fs::{File, OpenOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use super::error::WriteError;
+
+type Result<T, E = WriteError> = std::result::Result<T, E>;
 
 /// Prefix of the temporary name a file is written under until it is complete.
 pub const PARTIAL_PREFIX: &str = ".partial.";
@@ -23,7 +25,7 @@ pub fn write_via_partial(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -
     static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
     let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let Some(name) = path.file_name() else {
-        bail!("`{}` is not a file name", path.display());
+        return Err(WriteError::NotAFileName(path.to_path_buf()));
     };
     let partial = path.with_file_name(format!(
         "{PARTIAL_PREFIX}{}-{n}.{}",
@@ -31,12 +33,10 @@ pub fn write_via_partial(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -
         name.to_string_lossy()
     ));
     write(&partial)?;
-    std::fs::rename(&partial, path).with_context(|| {
-        format!(
-            "cannot rename `{}` to `{}`",
-            partial.display(),
-            path.display()
-        )
+    std::fs::rename(&partial, path).map_err(|source| WriteError::Rename {
+        from: partial,
+        to: path.to_path_buf(),
+        source,
     })
 }
 
@@ -56,21 +56,21 @@ fn same_file(a: &Path, b: &Path) -> bool {
 }
 
 /// Refuse an output file path that is a symlink or names one of `inputs`.
-pub fn check_output_file(what: &str, path: &Path, inputs: &[&Path]) -> Result<()> {
+pub fn check_output_file(what: &'static str, path: &Path, inputs: &[&Path]) -> Result<()> {
     if let Ok(m) = std::fs::symlink_metadata(path)
         && m.file_type().is_symlink()
     {
-        bail!(
-            "{what} `{}` is a symlink: outputs never follow one",
-            path.display()
-        );
+        return Err(WriteError::Symlink {
+            what,
+            path: path.to_path_buf(),
+        });
     }
     if let Some(i) = inputs.iter().find(|i| same_file(path, i)) {
-        bail!(
-            "{what} `{}` is the input file `{}`: refusing to overwrite an input",
-            path.display(),
-            i.display()
-        );
+        return Err(WriteError::IsInput {
+            what,
+            path: path.to_path_buf(),
+            input: i.to_path_buf(),
+        });
     }
     Ok(())
 }
@@ -82,23 +82,26 @@ impl OutDir {
     pub fn prepare(path: &Path, own: &[&str], force: bool, inputs: &[&Path]) -> Result<Self> {
         if let Ok(m) = std::fs::symlink_metadata(path) {
             if m.file_type().is_symlink() {
-                bail!(
-                    "--out `{}` is a symlink: outputs never follow one",
-                    path.display()
-                );
+                return Err(WriteError::Symlink {
+                    what: "--out",
+                    path: path.to_path_buf(),
+                });
             }
             if !m.is_dir() {
-                bail!("--out `{}` exists and is not a directory", path.display());
+                return Err(WriteError::NotADirectory(path.to_path_buf()));
             }
         }
         std::fs::create_dir_all(path)
-            .with_context(|| format!("cannot create output directory `{}`", path.display()))?;
+            .map_err(|e| WriteError::io("cannot create output directory", path, e))?;
         for name in own {
             let p = path.join(name);
             if force {
                 // --force removes a symlink of ours (never its target) unless it leads to an input.
                 if let Some(i) = inputs.iter().find(|i| same_file(&p, i)) {
-                    bail!("output `{}` is the input `{}`", p.display(), i.display());
+                    return Err(WriteError::ForceIsInput {
+                        path: p,
+                        input: i.to_path_buf(),
+                    });
                 }
             } else {
                 check_output_file("output", &p, inputs)?;
@@ -110,18 +113,10 @@ impl OutDir {
         let entries = dir.entries()?;
         if !entries.is_empty() {
             if !force {
-                bail!(
-                    "--out `{}` is not empty ({}{}): give a new or empty directory, or --force \
-                     to remove the files host-sim writes there",
-                    path.display(),
-                    entries
-                        .iter()
-                        .take(5)
-                        .cloned()
-                        .collect::<Vec<_>>()
-                        .join(", "),
-                    if entries.len() > 5 { ", …" } else { "" }
-                );
+                return Err(WriteError::NotEmpty {
+                    path: path.to_path_buf(),
+                    entries,
+                });
             }
             for e in entries
                 .iter()
@@ -129,7 +124,7 @@ impl OutDir {
             {
                 let p = path.join(e);
                 std::fs::remove_file(&p)
-                    .with_context(|| format!("--force: cannot remove `{}`", p.display()))?;
+                    .map_err(|e| WriteError::io("--force: cannot remove", p, e))?;
             }
         }
         dir.probe()?;
@@ -142,13 +137,13 @@ impl OutDir {
         if let Ok(m) = std::fs::symlink_metadata(path)
             && m.file_type().is_symlink()
         {
-            bail!(
-                "--out `{}` is a symlink: outputs never follow one",
-                path.display()
-            );
+            return Err(WriteError::Symlink {
+                what: "--out",
+                path: path.to_path_buf(),
+            });
         }
         std::fs::create_dir_all(path)
-            .with_context(|| format!("cannot create output directory `{}`", path.display()))?;
+            .map_err(|e| WriteError::io("cannot create output directory", path, e))?;
         for name in own {
             check_output_file("output", &path.join(name), inputs)?;
         }
@@ -162,7 +157,7 @@ impl OutDir {
     /// An existing directory used as it is (the in-memory [`super::write_run`] of tests).
     pub fn existing(path: &Path) -> Result<Self> {
         std::fs::create_dir_all(path)
-            .with_context(|| format!("cannot create output directory `{}`", path.display()))?;
+            .map_err(|e| WriteError::io("cannot create output directory", path, e))?;
         Ok(Self {
             path: path.to_path_buf(),
         })
@@ -176,9 +171,9 @@ impl OutDir {
     fn entries(&self) -> Result<Vec<String>> {
         let mut v = Vec::new();
         for e in std::fs::read_dir(&self.path)
-            .with_context(|| format!("cannot list `{}`", self.path.display()))?
+            .map_err(|e| WriteError::io("cannot list", &self.path, e))?
         {
-            let e = e.with_context(|| format!("cannot list `{}`", self.path.display()))?;
+            let e = e.map_err(|e| WriteError::io("cannot list", &self.path, e))?;
             v.push(e.file_name().to_string_lossy().into_owned());
         }
         v.sort();
@@ -195,7 +190,7 @@ impl OutDir {
             .open(&p)
             .and_then(|mut f| f.write_all(b"ok"));
         let _ = std::fs::remove_file(&p);
-        r.with_context(|| format!("cannot write into --out `{}`", self.path.display()))
+        r.map_err(|e| WriteError::io("cannot write into --out", &self.path, e))
     }
 
     /// The temporary path `name` is written under.
@@ -211,7 +206,7 @@ impl OutDir {
             .write(true)
             .create_new(true)
             .open(&p)
-            .with_context(|| format!("cannot create `{}`", p.display()))?;
+            .map_err(|e| WriteError::io("cannot create", &p, e))?;
         Ok((f, p))
     }
 
@@ -219,12 +214,10 @@ impl OutDir {
     /// symlink of that name rather than following it).
     pub fn commit(&self, partial: &Path, name: &str) -> Result<PathBuf> {
         let to = self.path.join(name);
-        std::fs::rename(partial, &to).with_context(|| {
-            format!(
-                "cannot rename `{}` to `{}`",
-                partial.display(),
-                to.display()
-            )
+        std::fs::rename(partial, &to).map_err(|source| WriteError::Rename {
+            from: partial.to_path_buf(),
+            to: to.clone(),
+            source,
         })?;
         Ok(to)
     }
@@ -234,7 +227,7 @@ impl OutDir {
         let (mut f, p) = self.create_partial(name)?;
         f.write_all(bytes)
             .and_then(|()| f.sync_all())
-            .with_context(|| format!("cannot write `{}`", p.display()))?;
+            .map_err(|e| WriteError::io("cannot write", &p, e))?;
         drop(f);
         let to = self.commit(&p, name)?;
         if let Ok(d) = File::open(&self.path) {

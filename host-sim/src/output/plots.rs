@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use anyhow::{Result, anyhow};
+use super::error::{PlotError, WriteError};
 use plotters::prelude::*;
 
 /// One line of a plot: its legend and its points `(t, y)` in time order.
@@ -119,7 +119,7 @@ pub fn time_history(
     y_label: &str,
     t_span_s: (f64, f64),
     series: &[Series],
-) -> Result<()> {
+) -> Result<(), WriteError> {
     let lines: Vec<(&str, &[(f64, f64)])> = series
         .iter()
         .map(|s| (s.name.as_str(), s.points.as_slice()))
@@ -145,17 +145,20 @@ pub fn time_history(
     if x1 <= x0 {
         x1 = x0 + 1e-3;
     }
-    let err = |e: &dyn std::fmt::Debug| anyhow!("plot `{}`: {e:?}", path.display());
+    let err = |error: PlotError| WriteError::Plot {
+        path: path.to_path_buf(),
+        error,
+    };
 
     let root = BitMapBackend::new(path, (1100, 480)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(&e))?;
+    root.fill(&WHITE).map_err(err)?;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 22))
         .margin(12)
         .x_label_area_size(45)
         .y_label_area_size(90)
         .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(|e| err(&e))?;
+        .map_err(err)?;
     chart
         .configure_mesh()
         .x_desc("t [s]")
@@ -163,12 +166,12 @@ pub fn time_history(
         .y_label_formatter(&|v| label(*v, y1 - y0, y0.abs().max(y1.abs())))
         .label_style(("sans-serif", 15))
         .draw()
-        .map_err(|e| err(&e))?;
+        .map_err(err)?;
     for (i, (name, pts)) in lines.into_iter().enumerate() {
         let color = Palette99::pick(i).to_rgba();
         chart
             .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(1)))
-            .map_err(|e| err(&e))?
+            .map_err(err)?
             .label(name)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
     }
@@ -180,9 +183,9 @@ pub fn time_history(
             .border_style(BLACK)
             .label_font(("sans-serif", 14))
             .draw()
-            .map_err(|e| err(&e))?;
+            .map_err(err)?;
     }
-    root.present().map_err(|e| err(&e))?;
+    root.present().map_err(err)?;
     Ok(())
 }
 

@@ -12,9 +12,10 @@ use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::thread::JoinHandle;
 use std::time::Instant;
 
-use anyhow::{Context, Result, anyhow};
+type Result<T, E = WriteError> = std::result::Result<T, E>;
 use maglev_plant::{Columns, Recording};
 
+use super::error::WriteError;
 use super::float_text::Shortest;
 use super::mcap_log::McapLog;
 use super::outdir::OutDir;
@@ -186,7 +187,7 @@ impl Streamer {
         let mut csv = BufWriter::with_capacity(1 << 20, csv_file);
         let header = format!("{},{LINK_COLUMNS}\n", names.join(","));
         csv.write_all(header.as_bytes())
-            .with_context(|| format!("cannot write `{}`", csv_partial.display()))?;
+            .map_err(|e| WriteError::io("cannot write", &csv_partial, e))?;
         let mut mcap = McapLog::new(BufWriter::with_capacity(1 << 20, mcap_file), self.period_s)?;
         mcap.add_plant(names)?;
         if let Some(t) = &self.scenario_toml {
@@ -220,7 +221,10 @@ impl Streamer {
                 done.times.cpu_s = thread_cpu_s() - cpu0;
                 Ok(done)
             })
-            .context("cannot start the output writer thread")?;
+            .map_err(|source| WriteError::Named {
+                action: "cannot start the output writer thread",
+                source,
+            })?;
         self.tx = Some(tx);
         self.free = Some(free);
         self.cur = Chunk::new(width);
@@ -270,11 +274,9 @@ impl Streamer {
         let handle = self
             .handle
             .take()
-            .ok_or_else(|| anyhow!("the output files were never opened"))?;
-        let done = handle
-            .join()
-            .map_err(|_| anyhow!("the output writer thread panicked"))??;
-        sent?;
+            .ok_or(WriteError::NeverOpened)?;
+        let done = handle.join().map_err(|_| WriteError::WriterPanicked)??;
+        sent.map_err(|_| WriteError::WriterStopped)?;
         Ok(done)
     }
 }
@@ -311,7 +313,10 @@ impl Writer {
             self.csv_line(rec.as_ref());
             self.csv
                 .write_all(self.line.as_bytes())
-                .context("cannot write timeseries.csv")?;
+                .map_err(|source| WriteError::Named {
+                    action: "cannot write timeseries.csv",
+                    source,
+                })?;
             if let Some(r) = rec {
                 self.mcap.push(r)?;
             }
@@ -362,17 +367,20 @@ impl Writer {
         let csv = self
             .csv
             .into_inner()
-            .map_err(|e| anyhow!("cannot write timeseries.csv: {}", e.error()))?;
+            .map_err(|e| named("cannot write timeseries.csv", e.into_error()))?;
         let t0 = Instant::now();
-        csv.sync_all().context("cannot sync timeseries.csv")?;
+        csv.sync_all()
+            .map_err(|e| named("cannot sync timeseries.csv", e))?;
         let mut fsync_wall_s = t0.elapsed().as_secs_f64();
         let mut mcap = self.mcap.finish()?;
-        mcap.flush().context("cannot write samples.mcap")?;
+        mcap.flush()
+            .map_err(|e| named("cannot write samples.mcap", e))?;
         let mcap = mcap
             .into_inner()
-            .map_err(|e| anyhow!("cannot write samples.mcap: {}", e.error()))?;
+            .map_err(|e| named("cannot write samples.mcap", e.into_error()))?;
         let t1 = Instant::now();
-        mcap.sync_all().context("cannot sync samples.mcap")?;
+        mcap.sync_all()
+            .map_err(|e| named("cannot sync samples.mcap", e))?;
         fsync_wall_s += t1.elapsed().as_secs_f64();
         Ok(Streamed {
             rows: self.plots.rows,
@@ -386,6 +394,11 @@ impl Writer {
             },
         })
     }
+}
+
+/// The error of `action` on an output named in it.
+fn named(action: &'static str, source: std::io::Error) -> WriteError {
+    WriteError::Named { action, source }
 }
 
 /// A float in Rust's shortest round-trip form (exponent form for tiny and huge values), so

@@ -12,7 +12,9 @@ pub mod markdown;
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use crate::output::error::WriteError;
+
+type Result<T, E = WriteError> = std::result::Result<T, E>;
 
 /// A whole report.
 #[derive(Clone, Debug, Default)]
@@ -199,6 +201,6 @@ pub fn write(report: &Report, dir: &Path, md_name: &str) -> Result<Written> {
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     crate::output::outdir::write_via_partial(path, |partial| {
         std::fs::write(partial, bytes)
-            .with_context(|| format!("cannot write `{}`", partial.display()))
+            .map_err(|e| WriteError::io("cannot write", partial, e))
     })
 }

@@ -70,7 +70,7 @@ pub fn compared_a_v_figure(
         .collect();
     let line = comfort_line();
     let reference = comfort.then_some(&line);
-    figure(
+    Ok(figure(
         out,
         file,
         title,
@@ -78,7 +78,7 @@ pub fn compared_a_v_figure(
         "a_v,max [m/s²]",
         &series,
         reference,
-    )
+    )?)
 }
 
 /// The vehicles of the studies.

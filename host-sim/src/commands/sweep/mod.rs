@@ -240,17 +240,17 @@ fn sweep_plots(out: &OutDir, base: &Scenario, rows: &[Vec<String>]) -> Result<()
         Ok(())
     };
     draw("a_v_max-v.png", &|p| {
-        line_chart(
+        Ok(line_chart(
             p,
             &format!("{}: a_v,max against speed (Eq. 31, cf. Fig. 11)", base.name),
             "v [km/h]",
             "a_v,max [m/s²]",
             &[Series::new(base.name.as_str(), curve(rows, "a_v_max_mps2"))],
             Some(&comfort),
-        )
+        )?)
     })?;
     draw("a_max-v.png", &|p| {
-        line_chart(
+        Ok(line_chart(
             p,
             &format!(
                 "{}: largest mid-span acceleration against speed (cf. Fig. 12)",
@@ -263,7 +263,7 @@ fn sweep_plots(out: &OutDir, base: &Scenario, rows: &[Vec<String>]) -> Result<()
                 Series::new("modes <= 100 Hz", curve(rows, "a_mid_max_le100hz_mps2")),
             ],
             None,
-        )
+        )?)
     })
 }
 

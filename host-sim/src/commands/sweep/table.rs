@@ -91,7 +91,7 @@ pub fn write_rows(dir: &OutDir, rows: &[Vec<String>]) -> Result<PathBuf> {
         w.write_record(r)?;
     }
     let bytes = w.into_inner().map_err(|e| anyhow!("sweep.csv: {e}"))?;
-    dir.write_atomic("sweep.csv", &bytes)
+    Ok(dir.write_atomic("sweep.csv", &bytes)?)
 }
 
 /// Points (speed, figure) of the successful rows.
