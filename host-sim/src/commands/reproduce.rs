@@ -277,7 +277,7 @@ fn write_report(
     let outcomes = studies
         .iter()
         .map(|s| s.evaluate(plan, runs, dir))
-        .collect::<Result<Vec<_>>>()?;
+        .collect::<Result<Vec<_>, _>>()?;
     let (sections, findings) = studies::assemble(studies, outcomes);
     let findings = Findings {
         title: "The paper's claims and this run's findings (rows \"Gap law\": the gap-holding law against issue 10's targets)".into(),

@@ -50,6 +50,18 @@ pub enum WriteError {
     /// The MCAP writer failed (`samples.mcap`).
     #[error("samples.mcap")]
     Mcap(#[source] mcap::McapError),
+    /// A CSV file could not be created.
+    #[error("cannot write `{}`", path.display())]
+    CsvCreate {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: csv::Error,
+    },
+    /// A CSV record could not be written.
+    #[error(transparent)]
+    Csv(#[from] csv::Error),
     /// A message of `samples.mcap` could not be encoded as JSON.
     #[error(transparent)]
     Encode(#[from] serde_json::Error),

@@ -34,7 +34,7 @@ pub(crate) mod testing;
 
 use std::path::Path;
 
-use anyhow::Result;
+type Result<T, E = StudyError> = std::result::Result<T, E>;
 use maglev_scenario::{Scenario, ValidScenario};
 use maglev_shared::GRAVITY_MPS2;
 
@@ -79,6 +79,15 @@ pub fn compared_a_v_figure(
         &series,
         reference,
     )?)
+}
+
+/// Why a study could not evaluate its runs: its figures or CSV files could not be written (a
+/// missing run or result is not an error: it becomes a finding's verdict).
+#[derive(Debug, thiserror::Error)]
+pub enum StudyError {
+    /// A figure or CSV file of the study.
+    #[error(transparent)]
+    Write(#[from] crate::output::error::WriteError),
 }
 
 /// The vehicles of the studies.

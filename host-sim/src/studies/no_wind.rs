@@ -4,7 +4,9 @@
 use crate::studies::JobError;
 use std::path::Path;
 
-use anyhow::Result;
+use crate::studies::StudyError;
+
+type Result<T, E = StudyError> = std::result::Result<T, E>;
 
 use super::stats::{MIN_TREND_CORRELATION, contacts, correlation, max_y, min_y};
 use super::{

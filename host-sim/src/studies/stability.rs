@@ -4,7 +4,9 @@
 
 use std::path::Path;
 
-use anyhow::Result;
+use crate::studies::StudyError;
+
+type Result<T, E = StudyError> = std::result::Result<T, E>;
 
 use super::stats::contacts;
 use super::{Finding, Outcome, Plan, ResultSet, Section, Study, Vehicle, Verdict};

@@ -5,7 +5,9 @@ use crate::studies::JobError;
 use std::ops::Range;
 use std::path::Path;
 
-use anyhow::Result;
+use crate::studies::StudyError;
+
+type Result<T, E = StudyError> = std::result::Result<T, E>;
 use maglev_scenario::Scenario;
 use maglev_scenario::VehicleDerived;
 

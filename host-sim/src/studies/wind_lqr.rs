@@ -5,7 +5,9 @@
 use crate::studies::JobError;
 use std::path::Path;
 
-use anyhow::Result;
+use crate::studies::StudyError;
+
+type Result<T, E = StudyError> = std::result::Result<T, E>;
 
 use super::stats::{max_y, mean, ratios, y_at};
 use super::{

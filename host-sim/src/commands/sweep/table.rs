@@ -8,6 +8,7 @@ use anyhow::{Context, Result, anyhow, bail};
 use maglev_plant::Metrics;
 
 use crate::batch::{PointError, PointResult};
+use crate::output::error::WriteError;
 use crate::output::outdir::OutDir;
 
 /// The CSV header of a sweep: the speed, every figure of [`Metrics`] (in its declaration
@@ -72,14 +73,16 @@ pub fn write_csv(
     path: &Path,
     speeds: &[f64],
     results: &[Result<PointResult, PointError>],
-) -> Result<()> {
-    let mut w = csv::Writer::from_path(path)
-        .with_context(|| format!("cannot write `{}`", path.display()))?;
+) -> Result<(), WriteError> {
+    let mut w = csv::Writer::from_path(path).map_err(|source| WriteError::CsvCreate {
+        path: path.to_path_buf(),
+        source,
+    })?;
     w.write_record(columns())?;
     for (v, r) in speeds.iter().zip(results) {
         w.write_record(row(*v, r))?;
     }
-    w.flush()?;
+    w.flush().map_err(WriteError::Flush)?;
     Ok(())
 }
 

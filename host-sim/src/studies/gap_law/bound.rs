@@ -8,7 +8,9 @@
 use std::path::Path;
 use std::sync::Arc;
 
-use anyhow::Result;
+use crate::studies::StudyError;
+
+type Result<T, E = StudyError> = std::result::Result<T, E>;
 
 use super::{BOUND_FACTOR, BOUND_SPEED_KMH, WINDS_MPS};
 use crate::batch::PointResult;

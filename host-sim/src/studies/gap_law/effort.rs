@@ -6,7 +6,9 @@
 use crate::studies::JobError;
 use std::path::Path;
 
-use anyhow::Result;
+use crate::studies::StudyError;
+
+type Result<T, E = StudyError> = std::result::Result<T, E>;
 use maglev_scenario::VehicleDerived;
 
 use super::{WINDS_MPS, gap_job};

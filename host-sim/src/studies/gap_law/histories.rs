@@ -7,7 +7,9 @@
 use crate::studies::JobError;
 use std::path::Path;
 
-use anyhow::Result;
+use crate::studies::StudyError;
+
+type Result<T, E = StudyError> = std::result::Result<T, E>;
 
 use super::{BOUND_SPEED_KMH, WINDS_MPS, gap_job, set_conditions};
 use crate::batch::PointResult;

@@ -7,7 +7,9 @@
 use crate::studies::JobError;
 use std::path::Path;
 
-use anyhow::Result;
+use crate::studies::StudyError;
+
+type Result<T, E = StudyError> = std::result::Result<T, E>;
 
 use super::{
     ALL, EDS_ACCEL_MPS2, EMS_BAND_MAX_KMH, Extremes, GRID, RIDE_LIMIT_MPS2, RIDE_MAX_WIND_MPS,
