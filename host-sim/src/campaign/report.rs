@@ -5,7 +5,9 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use anyhow::{Context, Result};
+use crate::output::error::WriteError;
+
+type Result<T, E = WriteError> = std::result::Result<T, E>;
 use base64::Engine as _;
 
 use super::merge::Merged;
@@ -37,8 +39,8 @@ pub fn write_all(dir: &Path, merged: &Merged, groups: &[GroupStats]) -> Result<(
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp = path.with_extension("partial");
-    std::fs::write(&tmp, bytes).with_context(|| format!("cannot write `{}`", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot write `{}`", path.display()))
+    std::fs::write(&tmp, bytes).map_err(|e| WriteError::io("cannot write", &tmp, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| WriteError::io("cannot write", path, e))
 }
 
 /// a_v,max percentiles against `speed_kmh`, one set of curves per remaining identity; false
@@ -174,7 +176,7 @@ fn html(m: &Merged, groups: &[GroupStats], png: Option<&Path>) -> Result<String>
     }
     s.push_str("</table>");
     if let Some(p) = png {
-        let bytes = std::fs::read(p).with_context(|| format!("cannot read `{}`", p.display()))?;
+        let bytes = std::fs::read(p).map_err(|e| WriteError::io("cannot read", p, e))?;
         let b64 = base64::engine::general_purpose::STANDARD.encode(bytes);
         let _ = write!(
             s,

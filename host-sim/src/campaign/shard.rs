@@ -15,12 +15,128 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::Instant;
 
-use anyhow::{Context, Result, anyhow, bail};
 use serde::{Deserialize, Serialize};
 
 use super::row::{header, row};
 use super::spec::{Campaign, Case};
 use crate::batch::{PointError, run_point};
+use crate::output::error::WriteError;
+
+type Result<T, E = ShardError> = std::result::Result<T, E>;
+
+/// Why `--shard` was refused or a shard could not run (its files, with their paths).
+#[derive(Debug, thiserror::Error)]
+pub enum ShardError {
+    /// `--shard I/N` malformed or out of range.
+    #[error("--shard `{0}`: expected I/N with 0 <= I < N, or `auto`")]
+    Syntax(String),
+    /// `--shard auto`: an environment variable is not a number.
+    #[error("--shard auto: {key}=`{value}` is not a non-negative integer")]
+    NotInteger {
+        /// The variable.
+        key: &'static str,
+        /// Its value.
+        value: String,
+    },
+    /// `--shard auto`: a Slurm array without its size.
+    #[error("--shard auto: SLURM_ARRAY_TASK_ID without SLURM_ARRAY_TASK_COUNT")]
+    SlurmCountMissing,
+    /// `--shard auto`: a Slurm task id below the array's first.
+    #[error("--shard auto: SLURM_ARRAY_TASK_ID < SLURM_ARRAY_TASK_MIN")]
+    SlurmBelowMin,
+    /// `--shard auto`: a Kubernetes Indexed Job without the count.
+    #[error("--shard auto: JOB_COMPLETION_INDEX needs MAGLEV_SHARD_COUNT (the job's completions)")]
+    JobCountMissing,
+    /// `--shard auto` outside a Slurm array or Indexed Job.
+    #[error("--shard auto: neither SLURM_ARRAY_TASK_ID nor JOB_COMPLETION_INDEX is set")]
+    NoEnvironment,
+    /// `--shard auto`: the index is not below the count.
+    #[error("--shard auto: shard {index} of {count} is out of range")]
+    OutOfRange {
+        /// The shard index.
+        index: u64,
+        /// The shard count.
+        count: u64,
+    },
+    /// A shard file could not be created, read or written.
+    #[error(transparent)]
+    File(#[from] WriteError),
+    /// An I/O error on a shard file already opened.
+    #[error(transparent)]
+    Io(#[from] std::io::Error),
+    /// The manifest could not be serialised.
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+    /// `manifest.json` does not parse.
+    #[error("`{}` is not a shard manifest", path.display())]
+    NotManifest {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// The directory holds a shard of another spec.
+    #[error(
+        "`{}` belongs to another campaign spec (digest {there} there, {now} now): use another --out",
+        path.display()
+    )]
+    OtherSpec {
+        /// The manifest.
+        path: PathBuf,
+        /// Its digest.
+        there: String,
+        /// This spec's digest.
+        now: String,
+    },
+    /// The directory holds another program's or shard's results.
+    #[error(
+        "`{}` was written by {} as shard {}/{}; this is {} as shard {}/{}",
+        path.display(),
+        old.program,
+        old.shard.index,
+        old.shard.count,
+        new.program,
+        new.shard.index,
+        new.shard.count
+    )]
+    OtherWriter {
+        /// The manifest.
+        path: PathBuf,
+        /// What it says.
+        old: Box<Manifest>,
+        /// This run's.
+        new: Box<Manifest>,
+    },
+    /// `results.csv`'s header is not this campaign's.
+    #[error("`{}` has another column layout than this campaign", .0.display())]
+    Layout(PathBuf),
+    /// A complete row of `results.csv` without a case id.
+    #[error("`{}`: unreadable row `{row}`", path.display())]
+    UnreadableRow {
+        /// The file.
+        path: PathBuf,
+        /// The row.
+        row: String,
+    },
+    /// A case of another shard, or twice.
+    #[error("`{}`: case {id} does not belong here or appears twice", path.display())]
+    ForeignCase {
+        /// The file.
+        path: PathBuf,
+        /// The case.
+        id: u64,
+    },
+    /// A finished case could not be appended.
+    #[error("cannot record case {id}")]
+    Record {
+        /// The case.
+        id: u64,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+}
 
 /// Manifest format version.
 pub const MANIFEST_FORMAT: u32 = 1;
@@ -42,7 +158,7 @@ impl Shard {
         if s == "auto" {
             return Self::from_env(|k| std::env::var(k).ok());
         }
-        let bad = || anyhow!("--shard `{s}`: expected I/N with 0 <= I < N, or `auto`");
+        let bad = || ShardError::Syntax(s.to_string());
         let (i, n) = s.split_once('/').ok_or_else(bad)?;
         let index: u64 = i.trim().parse().map_err(|_| bad())?;
         let count: u64 = n.trim().parse().map_err(|_| bad())?;
@@ -55,35 +171,30 @@ impl Shard {
     /// `auto` from an environment lookup (a function so tests need not touch the process env).
     pub fn from_env(get: impl Fn(&str) -> Option<String>) -> Result<Self> {
         let num =
-            |k: &str| -> Result<Option<u64>> {
+            |k: &'static str| -> Result<Option<u64>> {
                 match get(k) {
                     None => Ok(None),
-                    Some(v) => v.trim().parse().map(Some).map_err(|_| {
-                        anyhow!("--shard auto: {k}=`{v}` is not a non-negative integer")
+                    Some(v) => v.trim().parse().map(Some).map_err(|_| ShardError::NotInteger {
+                        key: k,
+                        value: v.clone(),
                     }),
                 }
             };
         let (index, count) = if let Some(id) = num("SLURM_ARRAY_TASK_ID")? {
-            let count = num("SLURM_ARRAY_TASK_COUNT")?.ok_or_else(|| {
-                anyhow!("--shard auto: SLURM_ARRAY_TASK_ID without SLURM_ARRAY_TASK_COUNT")
-            })?;
+            let count = num("SLURM_ARRAY_TASK_COUNT")?.ok_or(ShardError::SlurmCountMissing)?;
             let min = num("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
             (
-                id.checked_sub(min).ok_or_else(|| {
-                    anyhow!("--shard auto: SLURM_ARRAY_TASK_ID < SLURM_ARRAY_TASK_MIN")
-                })?,
+                id.checked_sub(min).ok_or(ShardError::SlurmBelowMin)?,
                 count,
             )
         } else if let Some(id) = num("JOB_COMPLETION_INDEX")? {
-            let count = num("MAGLEV_SHARD_COUNT")?.ok_or_else(|| {
-                anyhow!("--shard auto: JOB_COMPLETION_INDEX needs MAGLEV_SHARD_COUNT (the job's completions)")
-            })?;
+            let count = num("MAGLEV_SHARD_COUNT")?.ok_or(ShardError::JobCountMissing)?;
             (id, count)
         } else {
-            bail!("--shard auto: neither SLURM_ARRAY_TASK_ID nor JOB_COMPLETION_INDEX is set");
+            return Err(ShardError::NoEnvironment);
         };
         if count == 0 || index >= count {
-            bail!("--shard auto: shard {index} of {count} is out of range");
+            return Err(ShardError::OutOfRange { index, count });
         }
         Ok(Self { index, count })
     }
@@ -169,7 +280,7 @@ pub fn run_shard(
     let start = Instant::now();
     let cpu_start = super::cpu::process_cpu_s();
     let dir = out.join("shards").join(shard.dir_name());
-    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create `{}`", dir.display()))?;
+    std::fs::create_dir_all(&dir).map_err(|e| WriteError::io("cannot create", &dir, e))?;
     let owned: Vec<u64> = (0..campaign.case_count())
         .filter(|k| shard.owns(*k))
         .collect();
@@ -194,7 +305,7 @@ pub fn run_shard(
     let mut results = OpenOptions::new()
         .append(true)
         .open(&results_path)
-        .with_context(|| format!("cannot append to `{}`", results_path.display()))?;
+        .map_err(|e| WriteError::io("cannot append to", &results_path, e))?;
     let mut timing = open_timing(&dir.join("timing.csv"))?;
     let label = format!("{} {}", campaign.name, shard.dir_name());
     let case_cpu_s = run_cases(campaign, &todo, jobs, &label, |line, id, time| {
@@ -219,35 +330,32 @@ pub fn run_shard(
 fn check_or_write_manifest(path: &Path, m: &Manifest) -> Result<()> {
     if path.exists() {
         let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read `{}`", path.display()))?;
-        let old: Manifest = serde_json::from_str(&text)
-            .with_context(|| format!("`{}` is not a shard manifest", path.display()))?;
+            .map_err(|e| WriteError::io("cannot read", path, e))?;
+        let old: Manifest =
+            serde_json::from_str(&text).map_err(|source| ShardError::NotManifest {
+                path: path.to_path_buf(),
+                source,
+            })?;
         if old.digest != m.digest {
-            bail!(
-                "`{}` belongs to another campaign spec (digest {} there, {} now): use another --out",
-                path.display(),
-                old.digest,
-                m.digest
-            );
+            return Err(ShardError::OtherSpec {
+                path: path.to_path_buf(),
+                there: old.digest,
+                now: m.digest.clone(),
+            });
         }
         if old.program != m.program || old.shard != m.shard || old.format != m.format {
-            bail!(
-                "`{}` was written by {} as shard {}/{}; this is {} as shard {}/{}",
-                path.display(),
-                old.program,
-                old.shard.index,
-                old.shard.count,
-                m.program,
-                m.shard.index,
-                m.shard.count
-            );
+            return Err(ShardError::OtherWriter {
+                path: path.to_path_buf(),
+                old: Box::new(old),
+                new: Box::new(m.clone()),
+            });
         }
         return Ok(());
     }
     let tmp = path.with_extension("json.tmp");
     std::fs::write(&tmp, serde_json::to_vec_pretty(m)?)
-        .with_context(|| format!("cannot write `{}`", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot write `{}`", path.display()))?;
+        .map_err(|e| WriteError::io("cannot write", &tmp, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| WriteError::io("cannot write", path, e))?;
     Ok(())
 }
 
@@ -257,10 +365,10 @@ fn recover_results(path: &Path, hdr: &[String], shard: &Shard) -> Result<BTreeSe
     let header_line = format!("{}\n", hdr.join(","));
     if !path.exists() {
         std::fs::write(path, &header_line)
-            .with_context(|| format!("cannot write `{}`", path.display()))?;
+            .map_err(|e| WriteError::io("cannot write", path, e))?;
         return Ok(BTreeSet::new());
     }
-    let f = File::open(path).with_context(|| format!("cannot read `{}`", path.display()))?;
+    let f = File::open(path).map_err(|e| WriteError::io("cannot read", path, e))?;
     let mut reader = BufReader::new(f);
     let mut done = BTreeSet::new();
     let mut good_len = 0u64;
@@ -274,21 +382,19 @@ fn recover_results(path: &Path, hdr: &[String], shard: &Shard) -> Result<BTreeSe
         }
         if first {
             if line != header_line {
-                bail!(
-                    "`{}` has another column layout than this campaign",
-                    path.display()
-                );
+                return Err(ShardError::Layout(path.to_path_buf()));
             }
             first = false;
         } else {
-            let id = parse_case_id(&line, hdr.len()).ok_or_else(|| {
-                anyhow!("`{}`: unreadable row `{}`", path.display(), line.trim_end())
+            let id = parse_case_id(&line, hdr.len()).ok_or_else(|| ShardError::UnreadableRow {
+                path: path.to_path_buf(),
+                row: line.trim_end().to_string(),
             })?;
             if !shard.owns(id) || !done.insert(id) {
-                bail!(
-                    "`{}`: case {id} does not belong here or appears twice",
-                    path.display()
-                );
+                return Err(ShardError::ForeignCase {
+                    path: path.to_path_buf(),
+                    id,
+                });
             }
         }
         good_len += n as u64;
@@ -320,7 +426,7 @@ fn open_timing(path: &Path) -> Result<File> {
         .create(true)
         .append(true)
         .open(path)
-        .with_context(|| format!("cannot write `{}`", path.display()))?;
+        .map_err(|e| WriteError::io("cannot write", path, e))?;
     if fresh {
         writeln!(f, "case,wall_s,cpu_s")?;
     } else {
@@ -364,7 +470,7 @@ fn run_cases(
             case_cpu_s += time.cpu_s;
             if let Err(e) = sink(&line, id, time) {
                 next.store(usize::MAX / 2, Ordering::Relaxed); // stop the workers
-                return Err(anyhow!("cannot record case {id}: {e}"));
+                return Err(ShardError::Record { id, source: e });
             }
             progress.inc();
         }
