@@ -5,8 +5,12 @@
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use anyhow::{Context, Result};
 use signal_hook::consts::{SIGINT, SIGTERM};
+
+/// The signal handlers could not be installed.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot install the signal handlers")]
+pub struct InstallError(#[source] std::io::Error);
 
 /// A stop flag raised by SIGINT or SIGTERM.
 #[derive(Clone, Debug)]
@@ -14,14 +18,14 @@ pub struct Interrupt(Arc<AtomicBool>);
 
 impl Interrupt {
     /// Install the handlers for this process.
-    pub fn install() -> Result<Self> {
+    pub fn install() -> Result<Self, InstallError> {
         let flag = Arc::new(AtomicBool::new(false));
         for sig in [SIGINT, SIGTERM] {
             // Order matters: the conditional exit sees the flag of an earlier signal.
             signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, Arc::clone(&flag))
-                .context("cannot install the signal handlers")?;
+                .map_err(InstallError)?;
             signal_hook::flag::register(sig, Arc::clone(&flag))
-                .context("cannot install the signal handlers")?;
+                .map_err(InstallError)?;
         }
         Ok(Self(flag))
     }

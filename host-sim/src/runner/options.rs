@@ -6,9 +6,18 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
-use anyhow::{Result, bail};
-
 use crate::link::iceoryx::{self, WakeUp};
+
+/// A `--mode` or `--link` value that names no mode or link (the value as given).
+#[derive(Debug, thiserror::Error)]
+pub enum OptionError {
+    /// Not `lockstep` or `realtime`.
+    #[error("--mode `{0}`: expected `lockstep` or `realtime`")]
+    Mode(String),
+    /// Not a link of [`LinkSpec`].
+    #[error("--link `{0}`: expected `inproc`, `iceoryx2`, `can:<iface>` or `can-loopback`")]
+    Link(String),
+}
 
 /// How the tick loop is paced.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -21,12 +30,12 @@ pub enum Mode {
 }
 
 impl FromStr for Mode {
-    type Err = anyhow::Error;
-    fn from_str(s: &str) -> Result<Self> {
+    type Err = OptionError;
+    fn from_str(s: &str) -> Result<Self, OptionError> {
         match s {
             "lockstep" => Ok(Mode::Lockstep),
             "realtime" => Ok(Mode::Realtime),
-            _ => bail!("--mode `{s}`: expected `lockstep` or `realtime`"),
+            _ => Err(OptionError::Mode(s.to_string())),
         }
     }
 }
@@ -55,17 +64,15 @@ pub enum LinkSpec {
 }
 
 impl FromStr for LinkSpec {
-    type Err = anyhow::Error;
-    fn from_str(s: &str) -> Result<Self> {
+    type Err = OptionError;
+    fn from_str(s: &str) -> Result<Self, OptionError> {
         match s {
             "inproc" => Ok(LinkSpec::Inproc),
             "iceoryx2" => Ok(LinkSpec::Iceoryx2),
             "can-loopback" => Ok(LinkSpec::CanLoopback),
             _ => match s.strip_prefix("can:") {
                 Some(iface) if !iface.is_empty() => Ok(LinkSpec::Can(iface.to_string())),
-                _ => bail!(
-                    "--link `{s}`: expected `inproc`, `iceoryx2`, `can:<iface>` or `can-loopback`"
-                ),
+                _ => Err(OptionError::Link(s.to_string())),
             },
         }
     }
