@@ -265,6 +265,22 @@ mod tests {
     }
 
     #[test]
+    fn write_errors_print_the_path_and_the_io_cause_like_anyhow() {
+        let d = tmp("gone");
+        let dir = OutDir { path: d.clone() };
+        let e = dir.create_partial("summary.json").unwrap_err();
+        assert!(matches!(e, WriteError::Io { .. }), "{e:?}");
+        assert_eq!(
+            crate::error_chain(&e),
+            format!(
+                "cannot create `{}`: {}",
+                d.join(".partial.summary.json").display(),
+                std::io::Error::from_raw_os_error(2)
+            )
+        );
+    }
+
+    #[test]
     fn commit_replaces_a_symlink_without_following_it() {
         let d = tmp("link");
         let dir = OutDir::prepare(&d, &[], false, &[]).unwrap();
