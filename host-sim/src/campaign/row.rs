@@ -3,7 +3,6 @@
 //! Every figure is written with Rust's shortest round-trip formatting (`{:e}`), so a row is a
 //! pure function of the case: two shardings of the same spec give byte-identical tables.
 
-
 use super::spec::{Campaign, Case};
 use crate::batch::{PointError, PointResult};
 

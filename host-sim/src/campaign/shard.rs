@@ -170,23 +170,23 @@ impl Shard {
 
     /// `auto` from an environment lookup (a function so tests need not touch the process env).
     pub fn from_env(get: impl Fn(&str) -> Option<String>) -> Result<Self> {
-        let num =
-            |k: &'static str| -> Result<Option<u64>> {
-                match get(k) {
-                    None => Ok(None),
-                    Some(v) => v.trim().parse().map(Some).map_err(|_| ShardError::NotInteger {
+        let num = |k: &'static str| -> Result<Option<u64>> {
+            match get(k) {
+                None => Ok(None),
+                Some(v) => v
+                    .trim()
+                    .parse()
+                    .map(Some)
+                    .map_err(|_| ShardError::NotInteger {
                         key: k,
                         value: v.clone(),
                     }),
-                }
-            };
+            }
+        };
         let (index, count) = if let Some(id) = num("SLURM_ARRAY_TASK_ID")? {
             let count = num("SLURM_ARRAY_TASK_COUNT")?.ok_or(ShardError::SlurmCountMissing)?;
             let min = num("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
-            (
-                id.checked_sub(min).ok_or(ShardError::SlurmBelowMin)?,
-                count,
-            )
+            (id.checked_sub(min).ok_or(ShardError::SlurmBelowMin)?, count)
         } else if let Some(id) = num("JOB_COMPLETION_INDEX")? {
             let count = num("MAGLEV_SHARD_COUNT")?.ok_or(ShardError::JobCountMissing)?;
             (id, count)
@@ -329,8 +329,8 @@ pub fn run_shard(
 /// A fresh manifest is written; an existing one must be this shard of this spec.
 fn check_or_write_manifest(path: &Path, m: &Manifest) -> Result<()> {
     if path.exists() {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| WriteError::io("cannot read", path, e))?;
+        let text =
+            std::fs::read_to_string(path).map_err(|e| WriteError::io("cannot read", path, e))?;
         let old: Manifest =
             serde_json::from_str(&text).map_err(|source| ShardError::NotManifest {
                 path: path.to_path_buf(),
@@ -364,8 +364,7 @@ fn check_or_write_manifest(path: &Path, m: &Manifest) -> Result<()> {
 fn recover_results(path: &Path, hdr: &[String], shard: &Shard) -> Result<BTreeSet<u64>> {
     let header_line = format!("{}\n", hdr.join(","));
     if !path.exists() {
-        std::fs::write(path, &header_line)
-            .map_err(|e| WriteError::io("cannot write", path, e))?;
+        std::fs::write(path, &header_line).map_err(|e| WriteError::io("cannot write", path, e))?;
         return Ok(BTreeSet::new());
     }
     let f = File::open(path).map_err(|e| WriteError::io("cannot read", path, e))?;

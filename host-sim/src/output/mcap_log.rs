@@ -11,11 +11,11 @@ use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
 use std::path::Path;
 
+use super::error::WriteError;
 use super::float_text::Shortest;
 use super::topics::{self, Topic};
 use crate::link::LinkStats;
 use crate::runner::TickRecord;
-use super::error::WriteError;
 
 type Result<T, E = WriteError> = std::result::Result<T, E>;
 

@@ -271,10 +271,7 @@ impl Streamer {
             self.send()
         };
         drop(self.tx.take());
-        let handle = self
-            .handle
-            .take()
-            .ok_or(WriteError::NeverOpened)?;
+        let handle = self.handle.take().ok_or(WriteError::NeverOpened)?;
         let done = handle.join().map_err(|_| WriteError::WriterPanicked)??;
         sent.map_err(|_| WriteError::WriterStopped)?;
         Ok(done)

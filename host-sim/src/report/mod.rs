@@ -200,7 +200,6 @@ pub fn write(report: &Report, dir: &Path, md_name: &str) -> Result<Written> {
 /// ([`crate::output::outdir::write_via_partial`]).
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     crate::output::outdir::write_via_partial(path, |partial| {
-        std::fs::write(partial, bytes)
-            .map_err(|e| WriteError::io("cannot write", partial, e))
+        std::fs::write(partial, bytes).map_err(|e| WriteError::io("cannot write", partial, e))
     })
 }

@@ -24,8 +24,7 @@ impl Interrupt {
             // Order matters: the conditional exit sees the flag of an earlier signal.
             signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, Arc::clone(&flag))
                 .map_err(InstallError)?;
-            signal_hook::flag::register(sig, Arc::clone(&flag))
-                .map_err(InstallError)?;
+            signal_hook::flag::register(sig, Arc::clone(&flag)).map_err(InstallError)?;
         }
         Ok(Self(flag))
     }

@@ -102,7 +102,15 @@ fn fig10(out: &Path, v: Vehicle, traces: &[Trace]) -> Result<Figure> {
         .collect();
     let file = format!("fig10-{}-zn.png", v.stem());
     let title = format!("{}: P-only, Σe_k/(Kγ0) at 600 km/h (cf. Fig. 10)", v.name());
-    Ok(figure(out, &file, &title, "t [s]", "Σe_k/(Kγ0)", &series, None)?)
+    Ok(figure(
+        out,
+        &file,
+        &title,
+        "t [s]",
+        "Σe_k/(Kγ0)",
+        &series,
+        None,
+    )?)
 }
 
 impl Study for Tuning {

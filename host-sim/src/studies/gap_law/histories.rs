@@ -64,7 +64,9 @@ fn figure_of(v: Vehicle, speed_kmh: f64, runs: &ResultSet, out: &Path) -> Result
         v.name(),
         WINDS_MPS[0]
     );
-    Ok(figure(out, &file, &title, "t [s]", "h [mm]", &series, None)?)
+    Ok(figure(
+        out, &file, &title, "t [s]", "h [mm]", &series, None,
+    )?)
 }
 
 /// The 600 km/h table: per vehicle, the paper law (PID), the paper law + LQR χ = 100 (when
