@@ -484,6 +484,77 @@ impl Controller {
         errors
     }
 
+    /// A good tick while ramping down after a fault: keep ramping (the PIDs' memories kept
+    /// current) until `recover_ticks` good ticks in a row, then hand over bumplessly from the
+    /// ramp's present output and return to normal operation.
+    #[inline(always)]
+    fn ramp_tick(&mut self, s: &SensorSample, mut out: CommandSample) -> CommandSample {
+        let errors = self.pid_errors(s);
+        self.good_run = self.good_run.saturating_add(1);
+        if self.good_run < self.recover_ticks {
+            // Still ramping; keep the derivative memory current for a clean restart.
+            for (p, e) in self.pids.iter_mut().zip(errors.iter()).take(self.k) {
+                self.pid.reseed(p, *e);
+            }
+            return self.ramp_output(out, 0);
+        }
+        // Recover: bumpless transfer from the ramp's present output.
+        self.advance_ramp();
+        let frac = self.ramp_frac;
+        for ((p, e), v_last) in self
+            .pids
+            .iter_mut()
+            .zip(errors.iter())
+            .zip(self.last_voltage_v.iter_mut())
+            .take(self.k)
+        {
+            let v = *v_last + (self.safe_voltage_v - *v_last) * frac;
+            self.pid.bumpless(p, *e, v);
+            *v_last = v;
+        }
+        self.last_force_n *= 1.0 - frac;
+        self.gap.reseed();
+        self.mode = Mode::Normal;
+        self.ramp_n = 0;
+        self.ramp_frac = 0.0;
+        self.good_run = 0;
+        self.law_started = true;
+        self.diag.recoveries = self.diag.recoveries.saturating_add(1);
+        self.diag.good_ticks = self.diag.good_ticks.saturating_add(1);
+        out.voltage_v = self.last_voltage_v;
+        out.lqr_force_n = self.last_force_n;
+        out.status = command::ACTIVE | self.accel.status();
+        out
+    }
+
+    /// The paper law's voltages (Eq. 5 per magnet) into `voltage_v`, the PIDs reseeded first
+    /// when `reseed`; whether any was limited.
+    #[inline(always)]
+    fn paper_voltages(
+        &mut self,
+        s: &SensorSample,
+        reseed: bool,
+        voltage_v: &mut [f32; MAX_MAGNETS],
+    ) -> bool {
+        let errors = self.pid_errors(s);
+        let mut limited = false;
+        for ((p, e), v) in self
+            .pids
+            .iter_mut()
+            .zip(errors.iter())
+            .zip(voltage_v.iter_mut())
+            .take(self.k)
+        {
+            if reseed {
+                self.pid.reseed(p, *e);
+            }
+            let (volt, lim) = self.pid.update(p, *e);
+            *v = volt;
+            limited |= lim;
+        }
+        limited
+    }
+
     fn good_tick(&mut self, s: &SensorSample) -> CommandSample {
         let accel_ok = self.update_estimator(s);
         self.fault_run = 0;
@@ -491,42 +562,7 @@ impl Controller {
         out.tick = s.tick;
 
         if self.mode == Mode::Ramp {
-            let errors = self.pid_errors(s);
-            self.good_run = self.good_run.saturating_add(1);
-            if self.good_run < self.recover_ticks {
-                // Still ramping; keep the derivative memory current for a clean restart.
-                for (p, e) in self.pids.iter_mut().zip(errors.iter()).take(self.k) {
-                    self.pid.reseed(p, *e);
-                }
-                return self.ramp_output(out, 0);
-            }
-            // Recover: bumpless transfer from the ramp's present output.
-            self.advance_ramp();
-            let frac = self.ramp_frac;
-            for ((p, e), v_last) in self
-                .pids
-                .iter_mut()
-                .zip(errors.iter())
-                .zip(self.last_voltage_v.iter_mut())
-                .take(self.k)
-            {
-                let v = *v_last + (self.safe_voltage_v - *v_last) * frac;
-                self.pid.bumpless(p, *e, v);
-                *v_last = v;
-            }
-            self.last_force_n *= 1.0 - frac;
-            self.gap.reseed();
-            self.mode = Mode::Normal;
-            self.ramp_n = 0;
-            self.ramp_frac = 0.0;
-            self.good_run = 0;
-            self.law_started = true;
-            self.diag.recoveries = self.diag.recoveries.saturating_add(1);
-            self.diag.good_ticks = self.diag.good_ticks.saturating_add(1);
-            out.voltage_v = self.last_voltage_v;
-            out.lqr_force_n = self.last_force_n;
-            out.status = command::ACTIVE | self.accel.status();
-            return out;
+            return self.ramp_tick(s, out);
         }
 
         let started = self.law_started;
@@ -546,7 +582,7 @@ impl Controller {
             let est = self.estimator.estimate();
             (est.disp_m, est.vel_mps)
         };
-        let mut limited = false;
+        let limited;
         let mut pitch_status = 0u32;
         if self.gap_law {
             // After a bridged hold u⁻ is still the command the held output came from.
@@ -576,21 +612,7 @@ impl Controller {
                 )
                 .limited;
         } else {
-            let errors = self.pid_errors(s);
-            for ((p, e), v) in self
-                .pids
-                .iter_mut()
-                .zip(errors.iter())
-                .zip(out.voltage_v.iter_mut())
-                .take(self.k)
-            {
-                if reseed {
-                    self.pid.reseed(p, *e);
-                }
-                let (volt, lim) = self.pid.update(p, *e);
-                *v = volt;
-                limited |= lim;
-            }
+            limited = self.paper_voltages(s, reseed, &mut out.voltage_v);
         }
         if self.join_left != 0 {
             self.join_blend(&mut out.voltage_v);

@@ -7,23 +7,11 @@ mod common;
 use common::Plant;
 use maglev_firmware::Controller;
 use maglev_firmware::accel_guard::{ACCEL_RELEASE_TICKS, ACCEL_STUCK_TICKS};
-use maglev_scenario::{LawForm, ValidScenario};
+use maglev_scenario::ValidScenario;
 use maglev_shared::status::command;
 
-/// EMS-MG's designed gains (as `tests/gap_law.rs`: `host-sim design hil-configs/ems-mg.toml`).
-const EMS_GAINS: [f64; 5] = [
-    469.2347926258875,
-    370.40850807475897,
-    79.98035368244446,
-    4.990926618799686,
-    0.5501108998337789,
-];
-
 fn scenario() -> ValidScenario {
-    let mut s = common::scenario(0.0, false);
-    s.controller.law = LawForm::Gap;
-    s.controller.gap.gains = Some(EMS_GAINS);
-    s.validate().expect("valid scenario")
+    common::gap_law_scenario()
 }
 
 /// What a run showed.

@@ -10,21 +10,8 @@ use maglev_scenario::{LawForm, ValidScenario};
 use maglev_shared::status::{command, sensor};
 use maglev_shared::{MAX_MAGNETS, SensorSample};
 
-/// EMS-MG's designed gains (`host-sim design hil-configs/ems-mg.toml`, f_g = 1 Hz,
-/// f_i = 0.3 Hz, one tick of delay), as plain numbers.
-pub const EMS_GAINS: [f64; 5] = [
-    469.2347926258875,
-    370.40850807475897,
-    79.98035368244446,
-    4.990926618799686,
-    0.5501108998337789,
-];
-
 fn scenario() -> ValidScenario {
-    let mut s = common::scenario(0.0, false);
-    s.controller.law = LawForm::Gap;
-    s.controller.gap.gains = Some(EMS_GAINS);
-    s.validate().expect("valid scenario")
+    common::gap_law_scenario()
 }
 
 #[test]

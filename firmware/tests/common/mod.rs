@@ -4,8 +4,8 @@
 #![allow(dead_code)]
 
 use maglev_firmware::Controller;
-use maglev_scenario::Scenario;
 use maglev_scenario::VehicleDerived;
+use maglev_scenario::{LawForm, Scenario, ValidScenario};
 use maglev_shared::status::sensor;
 use maglev_shared::{CommandSample, MAX_MAGNETS, SensorSample};
 
@@ -173,4 +173,22 @@ pub fn run(
         plant.advance();
     }
     plant
+}
+
+/// EMS-MG's designed gains (`host-sim design hil-configs/ems-mg.toml`, f_g = 1 Hz,
+/// f_i = 0.3 Hz, one tick of delay), as plain numbers.
+pub const EMS_GAINS: [f64; 5] = [
+    469.2347926258875,
+    370.40850807475897,
+    79.98035368244446,
+    4.990926618799686,
+    0.5501108998337789,
+];
+
+/// The test plant's scenario under the gap law with [`EMS_GAINS`] (no LQR, measured state).
+pub fn gap_law_scenario() -> ValidScenario {
+    let mut s = scenario(0.0, false);
+    s.controller.law = LawForm::Gap;
+    s.controller.gap.gains = Some(EMS_GAINS);
+    s.validate().expect("valid scenario")
 }
