@@ -72,6 +72,7 @@ pub fn execute(args: Args) -> anyhow::Result<()> {
         m.delay_s * 1e3,
         m.delay_s / t
     );
+    print_tracking(&s, &d);
     let (mass, inertia) = design::modal_masses(&s);
     println!(
         "modal masses: heave M0 = {mass:.0} kg, pitch I_vT = {inertia:.4e} kg m^2 (force = M0 (g + u_h), moment = I_vT u_p)"
@@ -104,4 +105,29 @@ pub fn execute(args: Args) -> anyhow::Result<()> {
         d.gains[0], d.gains[1], d.gains[2], d.gains[3], d.gains[4]
     );
     Ok(())
+}
+
+/// The rail → car tracking transfer |T| (`design::tracking`): its peak, and at the track's long
+/// waves, with the scenario's estimator and with the ideal velocity.
+fn print_tracking(s: &maglev_scenario::Scenario, d: &design::Design) {
+    let g = &s.controller.gap;
+    let with = design::tracking_loop(s, d);
+    let ideal = design::TrackingLoop::new(d, g.flux_tau_s, g.delay_ticks, None);
+    for (name, l) in [("scenario estimator", &with), ("ideal velocity", &ideal)] {
+        let pk = l.peak();
+        let at: Vec<String> = [0.05, 0.1, 0.15, 0.2, 0.3, 0.5, 1.0, 2.0, 5.0]
+            .iter()
+            .map(|&f| {
+                let t = l.response(f);
+                format!("{f}: {:.3} (|1-T| {:.3})", t.norm(), (t - 1.0).norm())
+            })
+            .collect();
+        println!(
+            "rail -> car |T| ({name}): peak {:.3} at {:.3} Hz, spectral radius {:.6}; |T| at [Hz] {}",
+            pk.gain,
+            pk.at_hz,
+            l.spectral_radius(),
+            at.join(", ")
+        );
+    }
 }

@@ -21,6 +21,7 @@
 
 pub mod lqr;
 pub mod margins;
+pub mod tracking;
 
 use maglev_scenario::VehicleDerived;
 use maglev_scenario::{Scenario, ValidScenario};
@@ -28,6 +29,7 @@ use nalgebra::{DMatrix, DVector};
 
 pub use lqr::{Lqr, dare};
 pub use margins::{Margins, margins};
+pub use tracking::{TrackingLoop, TrackingPeak};
 
 /// Typed design failures.
 #[derive(Debug, thiserror::Error)]
@@ -154,6 +156,18 @@ pub fn with_designed_gains(s: ValidScenario) -> Result<ValidScenario, DesignErro
     }
     let gains = design(&s)?.gains;
     Ok(s.with_gap_gains(gains)?)
+}
+
+/// The rail → car tracking loop of design `d` for scenario `s` ([`tracking`]): with the
+/// scenario's estimator (`measured`: the complementary filter at `estimator_bandwidth_hz`;
+/// `ideal`: the true velocity, the design model's assumption).
+pub fn tracking_loop(s: &Scenario, d: &Design) -> TrackingLoop {
+    let c = &s.controller;
+    let est = match c.estimator {
+        maglev_scenario::EstimatorForm::Measured => Some(c.estimator_bandwidth_hz),
+        _ => None,
+    };
+    TrackingLoop::new(d, c.gap.flux_tau_s, c.gap.delay_ticks, est)
 }
 
 /// The modal masses the gains act through: heave M0 [kg], pitch I_vT [kg·m²].
