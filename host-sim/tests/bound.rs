@@ -1,6 +1,8 @@
 //! The rigid-car bound (host-sim/src/bound.rs) against closed forms.
 
-use maglev_host_sim::bound::{BoundOptions, Track, curve, min_accel, min_half_band};
+use maglev_host_sim::bound::{
+    BoundOptions, Track, curve, min_accel, min_half_band, min_last_mean,
+};
 
 const D: [f64; 4] = [9.375, 3.125, -3.125, -9.375];
 const DT: f64 = 0.002;
@@ -130,4 +132,76 @@ fn bad_tracks_are_errors_not_panics() {
     assert!(min_half_band(&t, 0.1, free()).is_err());
     let t = track(2, |_, _| 0.0);
     assert!(min_half_band(&t, 0.1, free()).is_err());
+}
+
+fn at_rest() -> BoundOptions {
+    BoundOptions {
+        step_ticks: 1,
+        start_at_rest: true,
+    }
+}
+
+#[test]
+fn last_mean_floor_of_a_rigid_track_is_zero() {
+    // heave Z (1 − cos ωt) and pitch Θ (1 − cos ωt): starts at rest, peak acceleration Z ω²
+    // (0.4 m/s²) and d_max Θ ω² (0.3 m/s²): reachable with A = 1.
+    let w = 2.0 * std::f64::consts::PI * 0.5;
+    let (z, th) = (0.04, 0.0032);
+    let t = track(1500, |t, d| (z + d * th) * (1.0 - (w * t).cos()));
+    let p = min_last_mean(&t, 1.0, 1.0, None, at_rest()).unwrap();
+    assert!(p.mean_error_m < 1e-7, "floor {}", p.mean_error_m);
+    assert!(p.a_v_max_mps2 <= 1.0 + 1e-6, "a {}", p.a_v_max_mps2);
+}
+
+#[test]
+fn last_mean_floor_is_the_non_rigid_residual_of_the_window() {
+    // A rigid heave wave plus a bending pattern p = (1, −1, −1, 1), orthogonal to 1 and d_k,
+    // of amplitude 3ε before the last second and ε within it: no line ū + d_k θ̄ fits ε p
+    // better than ε in the max norm (the outer pair's and the inner pair's mean residuals are
+    // ε − ū and −ε − ū), so the floor is ε, whatever came before the window.
+    let eps = 0.0004;
+    let n = 1500;
+    let window_start = (n - 500) as f64 * DT; // the last 500 samples = 1 s
+    let w = 2.0 * std::f64::consts::PI * 0.3;
+    let t = track(n, |t, d| {
+        let bend = if d.abs() > 5.0 { 1.0 } else { -1.0 };
+        let amp = if t >= window_start - 1e-12 { eps } else { 3.0 * eps };
+        0.005 * (1.0 - (w * t).cos()) + amp * bend
+    });
+    let p = min_last_mean(&t, 0.5, 1.0, None, at_rest()).unwrap();
+    assert!(
+        (p.mean_error_m - eps).abs() < 1e-6 * eps.max(1e-3),
+        "floor {} vs {eps}",
+        p.mean_error_m
+    );
+    // a loose band changes nothing; one below the bending before the window is infeasible
+    let q = min_last_mean(&t, 0.5, 1.0, Some(0.01), at_rest()).unwrap();
+    assert!((q.mean_error_m - eps).abs() < 1e-6 * eps.max(1e-3), "{q:?}");
+    assert!(q.half_band_m <= 0.01 + 1e-6, "{q:?}");
+    assert!(min_last_mean(&t, 0.5, 1.0, Some(2.0 * eps), at_rest()).is_err());
+}
+
+#[test]
+fn last_mean_floor_of_an_unreachable_step_is_what_full_acceleration_leaves() {
+    // The rail sits H above the car's start from t = 0. From rest with |Δ²u| ≤ A Δt² the
+    // highest trajectory is u_s = A Δt² (s − 1) s / 2 (full acceleration throughout; every
+    // other one lies below it pointwise), so when even its last-second mean is short of H the
+    // floor is H minus that mean (pitch can only lower one end's mean).
+    let (h, a, n, window) = (0.05, 0.01, 1500usize, 500usize);
+    let t = track(n, |_, _| h);
+    let mean_full: f64 = (n - window..n)
+        .map(|s| a * DT * DT * ((s as f64 - 1.0) * s as f64) / 2.0)
+        .sum::<f64>()
+        / window as f64;
+    assert!(mean_full < h);
+    let expect = h - mean_full;
+    let p = min_last_mean(&t, a, 1.0, None, at_rest()).unwrap();
+    assert!(
+        (p.mean_error_m - expect).abs() < 1e-5 * expect,
+        "floor {} vs {expect}",
+        p.mean_error_m
+    );
+    // four times the acceleration: the last-second mean can reach H, the floor is 0
+    let q = min_last_mean(&t, 4.0 * a, 1.0, None, at_rest()).unwrap();
+    assert!(q.mean_error_m < 1e-7, "{q:?}");
 }

@@ -25,6 +25,9 @@ use clarabel::solver::{
 };
 use maglev_plant::Recording;
 
+pub mod mean;
+pub use mean::{MeanPoint, min_last_mean};
+
 /// Positions are solved in mm (the LP's natural scale).
 const MM: f64 = 1e3;
 
@@ -227,6 +230,14 @@ pub enum Goal {
         /// The half-band held [m].
         half_band_m: f64,
     },
+    /// The worst per-magnet mean error over the last `window_s`, at a_v,max ≤ `a_max_mps2`
+    /// ([`mean`]).
+    LastMean {
+        /// The acceleration held [m/s²].
+        a_max_mps2: f64,
+        /// The window [s].
+        window_s: f64,
+    },
 }
 
 impl std::fmt::Display for Goal {
@@ -234,6 +245,13 @@ impl std::fmt::Display for Goal {
         match self {
             Goal::Band { a_max_mps2 } => write!(f, "min half-band at a_v,max ≤ {a_max_mps2} m/s²"),
             Goal::Accel { half_band_m } => write!(f, "min a_v,max at half-band ≤ {half_band_m} m"),
+            Goal::LastMean {
+                a_max_mps2,
+                window_s,
+            } => write!(
+                f,
+                "min last-{window_s}-s mean error at a_v,max ≤ {a_max_mps2} m/s²"
+            ),
         }
     }
 }
@@ -371,7 +389,23 @@ fn solve(track: &Track, goal: Goal, opts: BoundOptions) -> Result<BoundPoint, Bo
 /// The rows of the LP: the rest start (4 equality rows, counted in the second value), the
 /// goal's other figure held, every gap within ±b, the outer magnets' accelerations within ±a.
 fn build_lp(t: &Track, at: &Layout, goal: Goal, opts: BoundOptions) -> (Lp, usize) {
-    let (u, phi, band, acc) = (at.u, at.phi, at.band, at.acc);
+    let (mut lp, zero_rows) = start_rows(at, opts);
+    // the goal's other figure, held
+    match goal {
+        Goal::Band { a_max_mps2 } | Goal::LastMean { a_max_mps2, .. } => {
+            lp.row(&[(at.acc, 1.0)], a_max_mps2.max(0.0))
+        }
+        Goal::Accel { half_band_m } => lp.row(&[(at.band, 1.0)], half_band_m.max(0.0) * MM),
+    }
+    gap_rows(&mut lp, t, at, None);
+    accel_rows(&mut lp, at);
+    (lp, zero_rows)
+}
+
+/// An empty LP over the layout's columns with the rest start's equality rows (when asked;
+/// their count is the second value: they come first, in the zero cone).
+fn start_rows(at: &Layout, opts: BoundOptions) -> (Lp, usize) {
+    let (u, phi) = (at.u, at.phi);
     let mut lp = Lp {
         rows: 0,
         cols: 2 * at.n + 2,
@@ -388,39 +422,51 @@ fn build_lp(t: &Track, at: &Layout, goal: Goal, opts: BoundOptions) -> (Lp, usiz
         lp.row(&[(phi + 1, 1.0), (phi, -1.0)], 0.0);
         zero_rows = 4;
     }
-    // the goal's other figure, held
-    match goal {
-        Goal::Band { a_max_mps2 } => lp.row(&[(acc, 1.0)], a_max_mps2.max(0.0)),
-        Goal::Accel { half_band_m } => lp.row(&[(band, 1.0)], half_band_m.max(0.0) * MM),
-    }
-    // gaps: ±(u + c_k φ − z) ≤ b
+    (lp, zero_rows)
+}
+
+/// Every gap within ±b: ±(u + c_k φ − z) ≤ b, with b the band column (`fixed_mm` None) or
+/// the given half-band [mm].
+fn gap_rows(lp: &mut Lp, t: &Track, at: &Layout, fixed_mm: Option<f64>) {
+    let (u, phi, band) = (at.u, at.phi, at.band);
     for (k, rail) in t.rail_m.iter().enumerate() {
         for (s, &z) in rail.iter().enumerate() {
             let z = z * MM;
-            lp.row(&[(u + s, 1.0), (phi + s, at.c[k]), (band, -1.0)], z);
-            lp.row(&[(u + s, -1.0), (phi + s, -at.c[k]), (band, -1.0)], -z);
+            match fixed_mm {
+                None => {
+                    lp.row(&[(u + s, 1.0), (phi + s, at.c[k]), (band, -1.0)], z);
+                    lp.row(&[(u + s, -1.0), (phi + s, -at.c[k]), (band, -1.0)], -z);
+                }
+                Some(b) => {
+                    lp.row(&[(u + s, 1.0), (phi + s, at.c[k])], z + b);
+                    lp.row(&[(u + s, -1.0), (phi + s, -at.c[k])], b - z);
+                }
+            }
         }
     }
-    // accelerations at the outermost magnets: ±Δ²(u + c φ)/Δt² ≤ a
+}
+
+/// The outermost magnets' accelerations within the acceleration column:
+/// ±Δ²(u + c φ)/Δt² ≤ a.
+fn accel_rows(lp: &mut Lp, at: &Layout) {
     for &ck in &at.outer {
         for s in 1..at.n - 1 {
             let e = at.second_difference(ck, s);
             let mut pos = e.to_vec();
-            pos.push((acc, -1.0));
+            pos.push((at.acc, -1.0));
             let mut neg: Vec<(usize, f64)> = e.iter().map(|&(j, v)| (j, -v)).collect();
-            neg.push((acc, -1.0));
+            neg.push((at.acc, -1.0));
             lp.row(&pos, 0.0);
             lp.row(&neg, 0.0);
         }
     }
-    (lp, zero_rows)
 }
 
 /// Minimise b or a (the goal) over the LP's rows with Clarabel; the solution vector.
 fn solve_lp(lp: Lp, zero_rows: usize, at: &Layout, goal: Goal) -> Result<Vec<f64>, BoundError> {
     let mut q = vec![0.0; lp.cols];
     match goal {
-        Goal::Band { .. } => q[at.band] = 1.0,
+        Goal::Band { .. } | Goal::LastMean { .. } => q[at.band] = 1.0,
         Goal::Accel { .. } => q[at.acc] = 1.0,
     }
     let a = CscMatrix::new_from_triplets(lp.rows, lp.cols, lp.i, lp.j, lp.v);
