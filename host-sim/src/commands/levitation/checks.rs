@@ -82,8 +82,14 @@ pub struct Figures {
     /// The run failed (link, plant); the figures cover what was recorded.
     #[serde(serialize_with = "crate::output::serialize_display")]
     pub error: Option<RunFailure>,
-    /// EMS-MG, where computed: the bound's smallest half-band at the run's a_v,max [m].
+    /// Where computed (U = 15, first seed): the bound's smallest half-band at the run's
+    /// a_v,max [m].
     pub bound_half_band_m: Option<f64>,
+    /// Where computed: the smallest worst last-second mean error |mean(h_k) − h0| any rigid car
+    /// reaches on the run's track at the run's a_v,max ([`crate::bound::min_last_mean`]) [m].
+    pub mean_floor_m: Option<f64>,
+    /// The same, with every gap also held within the run's own half-band [m].
+    pub mean_floor_band_m: Option<f64>,
 }
 
 /// One band a run missed.
@@ -99,6 +105,9 @@ pub enum Failure {
     GapBelowHalf(f64),
     /// Mean gap over the last second off h0 by more than 1 % [m].
     MeanOff(f64),
+    /// The same, where the LP proves that no rigid car reaches 1 % at the run's a_v,max:
+    /// (mean − h0, the floor) [m].
+    MeanOutOfReach(f64, f64),
     /// a_v,max above 0.49 m/s² with U ≤ 15 m/s.
     Ride(f64),
     /// A gap outside h0 ± 25 % (EDS-MG everywhere, EMS-MG up to 300 km/h): (min, max) [m].
@@ -119,6 +128,12 @@ impl std::fmt::Display for Failure {
             Failure::Trip => f.write_str("safety trip"),
             Failure::GapBelowHalf(g) => write!(f, "gap {:.2} mm < 0.5 h0", g * 1e3),
             Failure::MeanOff(m) => write!(f, "last-second mean {:.2} mm off 1 % of h0", m * 1e3),
+            Failure::MeanOutOfReach(m, floor) => write!(
+                f,
+                "last-second mean {:.2} mm off 1 % of h0; out of reach for any rigid car (floor {:.2} mm)",
+                m * 1e3,
+                floor * 1e3
+            ),
             Failure::Ride(a) => write!(f, "a_v,max {a:.3} > 0.49"),
             Failure::Band25(lo, hi) => {
                 write!(
@@ -165,7 +180,11 @@ pub fn check(
         out.push(Failure::GapBelowHalf(fig.gap_min_m));
     }
     if !((fig.mean_last_s_m - h0).abs() <= 0.01 * h0) {
-        out.push(Failure::MeanOff(fig.mean_last_s_m - h0));
+        let off = fig.mean_last_s_m - h0;
+        out.push(match fig.mean_floor_m {
+            Some(floor) if floor > 0.01 * h0 => Failure::MeanOutOfReach(off, floor),
+            _ => Failure::MeanOff(off),
+        });
     }
     if wind_mps <= 15.0 && !(fig.a_v_max_mps2 <= RIDE_LIMIT_MPS2) {
         out.push(Failure::Ride(fig.a_v_max_mps2));
@@ -269,7 +288,21 @@ mod tests {
         // mean off by 1.5 %
         let mut f = good(h0);
         f.mean_last_s_m = 0.985 * h0;
-        assert_eq!(check(Vehicle::Tr06, 200.0, 0.0, &f, false).len(), 1);
+        assert_eq!(
+            check(Vehicle::Tr06, 200.0, 0.0, &f, false),
+            vec![Failure::MeanOff(0.985 * h0 - h0)]
+        );
+        // … out of reach only where the floor says so
+        f.mean_floor_m = Some(0.005 * h0);
+        assert_eq!(
+            check(Vehicle::Tr06, 200.0, 0.0, &f, false),
+            vec![Failure::MeanOff(0.985 * h0 - h0)]
+        );
+        f.mean_floor_m = Some(0.012 * h0);
+        assert_eq!(
+            check(Vehicle::Tr06, 200.0, 0.0, &f, false),
+            vec![Failure::MeanOutOfReach(0.985 * h0 - h0, 0.012 * h0)]
+        );
         // the ride limit applies for U ≤ 15 only
         let mut f = good(h0);
         f.a_v_max_mps2 = 0.6;

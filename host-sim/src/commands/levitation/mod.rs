@@ -5,11 +5,13 @@
 //! air, the car's own speed only), 5 seeds, plus the robustness list (each `plant_error` ±20 %
 //! one at a time and every ±20 % corner; sensor noise; 1 % CAN frame loss on `can-loopback`;
 //! one amplifier dead for the K = 4 vehicle) at 300 and 600 km/h, U = 15, seed 1. Runs go in
-//! parallel over threads; each is reduced to its [`checks::Figures`] in its worker, EMS-MG
-//! runs at U = 15 (first seed) also get the rigid-car bound ([`crate::bound`]) at their own
-//! a_v,max and at 0.49 m/s². Writes `levitation.md` and `levitation.csv` (per vehicle × speed
-//! band × U, pass/fail against the bands), `runs.csv` (every run), `robustness.csv` and
-//! `bound.csv` (the bound beside each EMS-MG speed).
+//! parallel over threads; each is reduced to its [`checks::Figures`] in its worker; the runs
+//! at U = 15 (first seed) of every vehicle also get the rigid-car bound ([`crate::bound`]) at
+//! their own a_v,max and at 0.49 m/s², and the floor of the last-second mean at their a_v,max
+//! ([`crate::bound::min_last_mean`], alone and within the run's half-band). Writes
+//! `levitation.md` and `levitation.csv` (per vehicle × speed band × U, pass/fail against the
+//! bands), `runs.csv` (every run), `robustness.csv` and `bound.csv` (the bound and the floor
+//! beside each vehicle and speed).
 
 pub mod checks;
 mod report;
@@ -188,7 +190,7 @@ pub fn grid_cases(v: Vehicle, base: &Scenario, speeds: &[f64], seeds: u64) -> Re
                         .validate()
                         .with_context(|| format!("{} grid", v.name()))?,
                     link: LinkSpec::Inproc,
-                    with_bound: v == Vehicle::EmsMg && u == 15.0 && s == 0,
+                    with_bound: u == 15.0 && s == 0,
                 });
             }
         }
@@ -377,23 +379,7 @@ pub fn run_case(c: &Case, opts: BoundOptions) -> Outcome {
         Ok(r) => {
             fill_figures(&mut fig, s, &r);
             if c.with_bound && fig.error.is_none() {
-                let d: Vec<f64> = s.vehicle.magnet_positions_m.to_vec();
-                let rec = r.plant.recording();
-                match Track::from_recording(rec, h0, &d, s.sim.control_period_s) {
-                    Ok(track) => {
-                        if fig.a_v_max_mps2.is_finite() && fig.a_v_max_mps2 > 0.0 {
-                            fig.bound_half_band_m =
-                                bound::min_half_band(&track, fig.a_v_max_mps2, opts)
-                                    .ok()
-                                    .map(|p| p.half_band_m);
-                        }
-                        bound_at_ride_m =
-                            bound::min_half_band(&track, checks::RIDE_LIMIT_MPS2, opts)
-                                .ok()
-                                .map(|p| p.half_band_m);
-                    }
-                    Err(e) => eprintln!("levitation: bound: {e}"),
-                }
+                bound_at_ride_m = bound_figures(&mut fig, s, &r, opts);
             }
         }
     }
@@ -403,6 +389,50 @@ pub fn run_case(c: &Case, opts: BoundOptions) -> Outcome {
         wall_s: start.elapsed().as_secs_f64(),
     }
 }
+
+/// The bound beside a finished run (`fig`'s bound and floors); returns the bound's half-band
+/// at 0.49 m/s². A failed LP leaves its figure out (and says so on stderr).
+fn bound_figures(fig: &mut Figures, s: &Scenario, r: &RunResult, opts: BoundOptions) -> Option<f64> {
+    let d: Vec<f64> = s.vehicle.magnet_positions_m.to_vec();
+    let rec = r.plant.recording();
+    let track = match Track::from_recording(rec, fig.h0_m, &d, s.sim.control_period_s) {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("levitation: bound: {e}");
+            return None;
+        }
+    };
+    let ok = |what: &str, x: Result<f64, bound::BoundError>| match x {
+        Ok(v) => Some(v),
+        Err(e) => {
+            eprintln!("levitation: {} {} km/h: {what}: {e}", s.name, s.speed_kmh);
+            None
+        }
+    };
+    let a = fig.a_v_max_mps2;
+    if a.is_finite() && a > 0.0 {
+        fig.bound_half_band_m = ok(
+            "bound",
+            bound::min_half_band(&track, a, opts).map(|p| p.half_band_m),
+        );
+        fig.mean_floor_m = ok(
+            "mean floor",
+            bound::min_last_mean(&track, a, LAST_WINDOW_S, None, opts).map(|p| p.mean_error_m),
+        );
+        fig.mean_floor_band_m = ok(
+            "mean floor within the band",
+            bound::min_last_mean(&track, a, LAST_WINDOW_S, Some(fig.half_band_m), opts)
+                .map(|p| p.mean_error_m),
+        );
+    }
+    ok(
+        "bound at 0.49",
+        bound::min_half_band(&track, checks::RIDE_LIMIT_MPS2, opts).map(|p| p.half_band_m),
+    )
+}
+
+/// The window of the "mean gap over the last second" [s].
+const LAST_WINDOW_S: f64 = 1.0;
 
 /// The figures of a finished run: gap extremes, last-second means, a_v,max, contact, trip.
 fn fill_figures(fig: &mut Figures, s: &Scenario, r: &RunResult) {
@@ -419,7 +449,7 @@ fn fill_figures(fig: &mut Figures, s: &Scenario, r: &RunResult) {
     fig.trip = r.records.iter().any(|t| t.command.status & trip != 0);
     let c = &rec.cols;
     let rows = rec.len();
-    let last = ((1.0 / s.sim.control_period_s).round() as usize).clamp(1, rows.max(1));
+    let last = ((LAST_WINDOW_S / s.sim.control_period_s).round() as usize).clamp(1, rows.max(1));
     fig.mean_last_s_m = (0..c.magnets)
         .map(|k| {
             let g = rec.col(c.gap + k);

@@ -47,6 +47,7 @@ fn reason_kind(f: &Failure) -> String {
         Failure::Trip => "trip",
         Failure::GapBelowHalf(_) => "gap < 0.5 h0",
         Failure::MeanOff(_) => "mean off > 1 %",
+        Failure::MeanOutOfReach(..) => "mean off > 1 %, out of reach for any rigid car",
         Failure::Ride(_) => "a_v,max > 0.49",
         Failure::Band25(..) => "outside h0 ± 25 %",
         Failure::EdsAccel(_) => "a_v,max > 0.15",
@@ -176,32 +177,64 @@ fn grid_table(dir: &Path, cases: &[Case], out: &[Outcome]) -> Result<String> {
 
 fn bound_table(dir: &Path, cases: &[Case], out: &[Outcome]) -> Result<String> {
     let mut md = String::from(
-        "## EMS-MG beside the rigid-car bound (U = 15 m/s, first seed)\n\n\
-         | speed [km/h] | run half-band [mm] | run a_v,max [m/s²] | bound at the run's a_v,max [mm] | run / bound | bound at 0.49 m/s² [mm] |\n\
-         |---|---|---|---|---|---|\n",
+        "## Beside the rigid-car bound (U = 15 m/s, first seed)\n\n\
+         The half-band bound, and the floor of the last-second mean: the smallest worst \
+         per-magnet |mean gap over the last second − h0| any rigid car reaches on the run's own \
+         track at the run's a_v,max (`bound::min_last_mean`), alone and with every gap also \
+         within the run's half-band. \"out of reach\" only where that floor is over 1 % of h0.\n\n\
+         | vehicle | speed [km/h] | run half-band [mm] | run a_v,max [m/s²] | bound at the run's a_v,max [mm] | run / bound | bound at 0.49 m/s² [mm] | run last-second mean − h0 [mm] | floor [mm] | floor within the run's band [mm] | 1 % of h0 [mm] | last-second mean |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let mut csv = String::from(
-        "speed_kmh,run_half_band_m,run_a_v_max_mps2,bound_at_run_accel_m,ratio,bound_at_0p49_m\n",
+        "vehicle,speed_kmh,run_half_band_m,run_a_v_max_mps2,bound_at_run_accel_m,ratio,bound_at_0p49_m,run_mean_off_m,mean_floor_m,mean_floor_in_band_m,one_percent_h0_m\n",
     );
     for (c, o) in cases.iter().zip(out).filter(|(c, _)| c.with_bound) {
         let f = &o.fig;
         let b = f.bound_half_band_m.unwrap_or(f64::NAN);
         let r = f.half_band_m / b;
         let b49 = o.bound_at_ride_m.unwrap_or(f64::NAN);
+        let off = f.mean_last_s_m - f.h0_m;
+        let floor = f.mean_floor_m.unwrap_or(f64::NAN);
+        let floor_band = f.mean_floor_band_m.unwrap_or(f64::NAN);
+        let tol = 0.01 * f.h0_m;
+        let verdict = if off.abs() <= tol {
+            "within 1 %"
+        } else if floor > tol {
+            "out of reach for any rigid car"
+        } else if floor.is_finite() {
+            "missed, reachable"
+        } else {
+            "missed (no floor)"
+        };
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {verdict} |",
+            c.vehicle.name(),
             c.scenario.speed_kmh,
             mm(f.half_band_m),
             num(f.a_v_max_mps2),
             mm(b),
             num(r),
-            mm(b49)
+            mm(b49),
+            mm(off),
+            mm(floor),
+            mm(floor_band),
+            mm(tol),
         );
         let _ = writeln!(
             csv,
-            "{},{:e},{:e},{:e},{:e},{:e}",
-            c.scenario.speed_kmh, f.half_band_m, f.a_v_max_mps2, b, r, b49
+            "{},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
+            c.vehicle.name(),
+            c.scenario.speed_kmh,
+            f.half_band_m,
+            f.a_v_max_mps2,
+            b,
+            r,
+            b49,
+            off,
+            floor,
+            floor_band,
+            tol
         );
     }
     write_file(dir, "bound.csv", &csv)?;
@@ -274,7 +307,7 @@ fn robustness_table(dir: &Path, cases: &[Case], out: &[Outcome]) -> Result<Strin
 
 fn runs_csv(dir: &Path, cases: &[Case], out: &[Outcome]) -> Result<()> {
     let mut csv = String::from(
-        "vehicle,variant,speed_kmh,wind_mps,seed,link,h0_m,gap_min_m,gap_max_m,mean_last_s_m,a_v_max_mps2,half_band_m,contact,trip,bound_half_band_m,bound_at_0p49_m,wall_s,failures\n",
+        "vehicle,variant,speed_kmh,wind_mps,seed,link,h0_m,gap_min_m,gap_max_m,mean_last_s_m,a_v_max_mps2,half_band_m,contact,trip,bound_half_band_m,bound_at_0p49_m,mean_floor_m,mean_floor_in_band_m,wall_s,failures\n",
     );
     for (c, o) in cases.iter().zip(out) {
         let f = &o.fig;
@@ -290,7 +323,7 @@ fn runs_csv(dir: &Path, cases: &[Case], out: &[Outcome]) -> Result<()> {
         .collect();
         let _ = writeln!(
             csv,
-            "{},\"{}\",{},{},{},{},{:e},{:e},{:e},{:e},{:e},{:e},{},{},{:e},{:e},{:.2},\"{}\"",
+            "{},\"{}\",{},{},{},{},{:e},{:e},{:e},{:e},{:e},{:e},{},{},{:e},{:e},{:e},{:e},{:.2},\"{}\"",
             c.vehicle.name(),
             c.variant,
             c.scenario.speed_kmh,
@@ -307,6 +340,8 @@ fn runs_csv(dir: &Path, cases: &[Case], out: &[Outcome]) -> Result<()> {
             f.trip,
             f.bound_half_band_m.unwrap_or(f64::NAN),
             o.bound_at_ride_m.unwrap_or(f64::NAN),
+            f.mean_floor_m.unwrap_or(f64::NAN),
+            f.mean_floor_band_m.unwrap_or(f64::NAN),
             o.wall_s,
             fails.join("; ")
         );
