@@ -96,3 +96,86 @@ fn rail_step_settles_without_steady_error() {
     let peak = y.iter().cloned().fold(f64::MIN, f64::max);
     assert!(peak < 0.5, "overshoot {peak}");
 }
+
+/// The sampled loop of one mode driven by a sinusoidal rail, written tick by tick as the
+/// firmware runs it (the estimator's update of `maglev_firmware::estimator`, the command of
+/// `gap_law::mode_command`, the flux-loop chain of [`ModeModel`]): the car's steady amplitude
+/// over the rail's, by a least-squares fit over whole periods after the transient.
+fn simulated_tracking_gain(d: &Design, tau: f64, f_e: Option<f64>, f_hz: f64) -> f64 {
+    let t = d.model.period_s;
+    let [ki, kg, kv, ka, kp] = d.gains;
+    let l = f_e.map(|f| tracking::estimator_gains(t, f));
+    let c = t / tau;
+    let (mut p, mut v, mut a, mut w, mut q) = (0.0f64, 0.0, 0.0, 0.0, 0.0);
+    let (mut uh, mut vh, mut bh, mut a_prev) = (0.0f64, 0.0, 0.0, 0.0);
+    let period_ticks = (1.0 / (f_hz * t)).round() as usize;
+    let settle = 40_000usize.div_ceil(period_ticks) * period_ticks;
+    let fit = 4 * period_ticks;
+    let (mut sc, mut ss, mut cc, mut css, mut cs) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for n in 0..settle + fit {
+        let ph = 2.0 * std::f64::consts::PI * (n as f64 * t * f_hz);
+        let r = ph.sin();
+        let e = p - r;
+        let vel = match l {
+            Some(l) => {
+                let (net, net_prev) = (a - bh, a_prev - bh);
+                let u_pred = uh + t * vh + t * t / 6.0 * (2.0 * net_prev + net);
+                let v_pred = vh + t / 2.0 * (net_prev + net);
+                let res = e - u_pred;
+                uh = u_pred + l[0] * res;
+                vh = v_pred + l[1] * res;
+                bh += l[2] * res;
+                vh
+            }
+            None => v,
+        };
+        a_prev = a;
+        let u = -(ki * q + kg * e + kv * vel + ka * a + kp * w);
+        q += t * e;
+        let drive = w; // one tick of delay
+        p += t * v + (t * t / 2.0 - t * t * c / 6.0) * a + t * t * c / 6.0 * drive;
+        v += (t - t * c / 2.0) * a + t * c / 2.0 * drive;
+        a = (1.0 - c) * a + c * drive;
+        w = u;
+        if n >= settle {
+            // p sampled before this tick's advance is the T(z) output; re-derive it
+            let p_n = e + r;
+            sc += p_n * ph.cos();
+            ss += p_n * ph.sin();
+            cc += ph.cos() * ph.cos();
+            css += ph.sin() * ph.sin();
+            cs += ph.sin() * ph.cos();
+        }
+    }
+    // p ≈ A sin + B cos: normal equations.
+    let det = css * cc - cs * cs;
+    let a_s = (ss * cc - sc * cs) / det;
+    let b_c = (sc * css - ss * cs) / det;
+    a_s.hypot(b_c)
+}
+
+#[test]
+fn tracking_transfer_matches_a_tick_by_tick_simulation() {
+    let mut s = Scenario::default();
+    s.controller.law = maglev_scenario::LawForm::Gap;
+    s.controller.estimator = maglev_scenario::EstimatorForm::Measured;
+    s.controller.gap.delay_ticks = 1;
+    let d = design(&s).unwrap();
+    let tau = s.controller.gap.flux_tau_s;
+    let f_e = s.controller.estimator_bandwidth_hz;
+    let measured = tracking_loop(&s, &d);
+    let ideal = TrackingLoop::new(&d, tau, 1, None);
+    assert!(measured.spectral_radius() < 1.0);
+    for (l, est) in [(&measured, Some(f_e)), (&ideal, None)] {
+        let pk = l.peak();
+        for f in [0.1, 0.25, pk.at_hz, 1.0, 3.0] {
+            let model = l.response(f).norm();
+            let sim = simulated_tracking_gain(&d, tau, est, f);
+            assert!(
+                (model - sim).abs() < 2e-3 * model.max(0.05),
+                "{est:?} at {f} Hz: |T| {model} vs simulated {sim}"
+            );
+            assert!(sim <= pk.gain * (1.0 + 2e-3), "{sim} above the peak {pk:?}");
+        }
+    }
+}
