@@ -1,8 +1,6 @@
 //! The rigid-car bound (host-sim/src/bound.rs) against closed forms.
 
-use maglev_host_sim::bound::{
-    BoundOptions, Track, curve, min_accel, min_half_band, min_last_mean,
-};
+use maglev_host_sim::bound::{BoundOptions, Track, curve, min_accel, min_half_band, min_last_mean};
 
 const D: [f64; 4] = [9.375, 3.125, -3.125, -9.375];
 const DT: f64 = 0.002;
@@ -165,7 +163,11 @@ fn last_mean_floor_is_the_non_rigid_residual_of_the_window() {
     let w = 2.0 * std::f64::consts::PI * 0.3;
     let t = track(n, |t, d| {
         let bend = if d.abs() > 5.0 { 1.0 } else { -1.0 };
-        let amp = if t >= window_start - 1e-12 { eps } else { 3.0 * eps };
+        let amp = if t >= window_start - 1e-12 {
+            eps
+        } else {
+            3.0 * eps
+        };
         0.005 * (1.0 - (w * t).cos()) + amp * bend
     });
     let p = min_last_mean(&t, 0.5, 1.0, None, at_rest()).unwrap();

@@ -18,8 +18,7 @@
 //! those samples, not of every tick.
 
 use super::{
-    BoundError, BoundOptions, Goal, Layout, MM, Track, accel_rows, gap_rows, solve_lp,
-    start_rows,
+    BoundError, BoundOptions, Goal, Layout, MM, Track, accel_rows, gap_rows, solve_lp, start_rows,
 };
 
 /// One solution of the last-mean LP: the figures of the trajectory it found.

@@ -113,7 +113,25 @@ fn print_tracking(s: &maglev_scenario::Scenario, d: &design::Design) {
     let g = &s.controller.gap;
     let with = design::tracking_loop(s, d);
     let ideal = design::TrackingLoop::new(d, g.flux_tau_s, g.delay_ticks, None);
-    for (name, l) in [("scenario estimator", &with), ("ideal velocity", &ideal)] {
+    let est = match s.controller.estimator {
+        maglev_scenario::EstimatorForm::Measured => Some(s.controller.estimator_bandwidth_hz),
+        _ => None,
+    };
+    let refs: Vec<(String, design::TrackingLoop)> = [0.5, 1.0, 2.0]
+        .iter()
+        .map(|&fc| {
+            (
+                format!("study: rail reference at {fc} Hz, scenario estimator"),
+                design::TrackingLoop::with_reference(d, g.flux_tau_s, g.delay_ticks, est, Some(fc)),
+            )
+        })
+        .collect();
+    let mut loops: Vec<(String, &design::TrackingLoop)> = vec![
+        ("scenario estimator".into(), &with),
+        ("ideal velocity".into(), &ideal),
+    ];
+    loops.extend(refs.iter().map(|(n, l)| (n.clone(), l)));
+    for (name, l) in loops {
         let pk = l.peak();
         let at: Vec<String> = [0.05, 0.1, 0.15, 0.2, 0.3, 0.5, 1.0, 2.0, 5.0]
             .iter()

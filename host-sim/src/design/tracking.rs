@@ -34,8 +34,12 @@ const UH: usize = 5;
 const VH: usize = 6;
 const BH: usize = 7;
 const AP: usize = 8;
+// The rail-reference option's states: the previous gap error and the two low-pass stages.
+const EP: usize = 9;
+const R1: usize = 10;
+const R2: usize = 11;
 /// States.
-const N: usize = 9;
+const N: usize = 12;
 /// The rail's column of an affine row.
 const R: usize = N;
 
@@ -56,7 +60,11 @@ pub struct TrackingLoop {
 pub fn estimator_gains(period_s: f64, bandwidth_hz: f64) -> [f64; 3] {
     let t = period_s;
     let q = -(-2.0 * core::f64::consts::PI * bandwidth_hz * t).exp_m1();
-    let (l1, l2, l3) = (3.0 * q, (3.0 * q * q - 0.5 * q * q * q) / t, -q * q * q / (t * t));
+    let (l1, l2, l3) = (
+        3.0 * q,
+        (3.0 * q * q - 0.5 * q * q * q) / t,
+        -q * q * q / (t * t),
+    );
     [l1 - t * l2 - 0.5 * t * t * l3, l2 + t * l3, l3]
 }
 
@@ -72,6 +80,24 @@ impl TrackingLoop {
     /// The loop of design `d` with the gains `gains` (firmware order), flux time constant
     /// `tau_s`, `delay_ticks` (0 or 1) and the estimator's bandwidth (None: ideal velocity).
     pub fn new(d: &Design, tau_s: f64, delay_ticks: u32, estimator_hz: Option<f64>) -> Self {
+        Self::with_reference(d, tau_s, delay_ticks, estimator_hz, None)
+    }
+
+    /// The same loop with a *rail reference* at `reference_hz` (None: none, the law as it
+    /// is): the rail's velocity estimate ṙ̂ = v̂ − ė (ė a backward difference) through two
+    /// first-order low-passes ρ₁, ρ₂ at f_c (critically damped, F(s) = ω_c²/(s + ω_c)²) gives
+    /// the reference velocity v_ref = ρ₂ = F ṙ̂ and acceleration a_ref = ω_c (ρ₁ − ρ₂) = F s ṙ̂;
+    /// the command becomes u = −(k_int q + k_gap e + k_vel (v̂ − v_ref) + k_acc a + k_prev u⁻)
+    /// + (1 + k_acc + k_prev) a_ref. In continuous time T = 1 − (1 − F)(s³ + k_vel s²)/D with
+    /// D the loop's characteristic polynomial: 1 below f_c to third order, the law's own T
+    /// above it. A design study for the next step (not in the firmware).
+    pub fn with_reference(
+        d: &Design,
+        tau_s: f64,
+        delay_ticks: u32,
+        estimator_hz: Option<f64>,
+        reference_hz: Option<f64>,
+    ) -> Self {
         let t = d.model.period_s;
         let [ki, kg, kv, ka, kp] = d.gains;
         let e = unit(P) - unit(R);
@@ -85,16 +111,40 @@ impl TrackingLoop {
             Some(f) => {
                 let l = estimator_gains(t, f);
                 let vh = &v_pred + &res * l[1];
-                (&u_pred + &res * l[0], vh.clone(), unit(BH) + &res * l[2], vh)
+                (
+                    &u_pred + &res * l[0],
+                    vh.clone(),
+                    unit(BH) + &res * l[2],
+                    vh,
+                )
             }
             None => (unit(UH), unit(VH), unit(BH), unit(V)),
         };
-        // 3. the command
-        let u = -(unit(Q) * ki + &e * kg + vel * kv + unit(A) * ka + unit(W) * kp);
+        // 3. the rail reference and the command
+        let (r1, r2, v_ref, a_ref) = match reference_hz {
+            Some(fc) => {
+                let wc = 2.0 * core::f64::consts::PI * fc;
+                let alpha = -(-wc * t).exp_m1();
+                let e_dot = (&e - unit(EP)) / t;
+                let rail_vel = &vel - e_dot;
+                let r1 = unit(R1) + (rail_vel - unit(R1)) * alpha;
+                let r2 = unit(R2) + (&r1 - unit(R2)) * alpha;
+                let a_ref = (&r1 - &r2) * wc;
+                (r1, r2.clone(), r2, a_ref)
+            }
+            None => {
+                let z = DVector::zeros(N + 1);
+                (z.clone(), z.clone(), z.clone(), z)
+            }
+        };
+        let u = -(unit(Q) * ki + &e * kg + (vel - v_ref) * kv + unit(A) * ka + unit(W) * kp)
+            + a_ref * (1.0 + ka + kp);
         // 4. integral and the flux-loop chain
         let c = t / tau_s;
         let drive = if delay_ticks == 1 { unit(W) } else { u.clone() };
-        let p = unit(P) + unit(V) * t + unit(A) * (t * t / 2.0 - t * t * c / 6.0)
+        let p = unit(P)
+            + unit(V) * t
+            + unit(A) * (t * t / 2.0 - t * t * c / 6.0)
             + &drive * (t * t * c / 6.0);
         let v = unit(V) + unit(A) * (t - t * c / 2.0) + &drive * (t * c / 2.0);
         let a = unit(A) * (1.0 - c) + &drive * c;
@@ -108,6 +158,9 @@ impl TrackingLoop {
             (VH, vh),
             (BH, bh),
             (AP, unit(A)),
+            (EP, e.clone()),
+            (R1, r1),
+            (R2, r2),
         ];
         let mut f = DMatrix::zeros(N, N);
         let mut g = DVector::zeros(N);
@@ -117,11 +170,7 @@ impl TrackingLoop {
             }
             g[i] = row[R];
         }
-        Self {
-            f,
-            g,
-            period_s: t,
-        }
+        Self { f, g, period_s: t }
     }
 
     /// T(e^{jωT}) at `f_hz`: car position over rail position.

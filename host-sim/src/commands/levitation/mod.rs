@@ -392,7 +392,12 @@ pub fn run_case(c: &Case, opts: BoundOptions) -> Outcome {
 
 /// The bound beside a finished run (`fig`'s bound and floors); returns the bound's half-band
 /// at 0.49 m/s². A failed LP leaves its figure out (and says so on stderr).
-fn bound_figures(fig: &mut Figures, s: &Scenario, r: &RunResult, opts: BoundOptions) -> Option<f64> {
+fn bound_figures(
+    fig: &mut Figures,
+    s: &Scenario,
+    r: &RunResult,
+    opts: BoundOptions,
+) -> Option<f64> {
     let d: Vec<f64> = s.vehicle.magnet_positions_m.to_vec();
     let rec = r.plant.recording();
     let track = match Track::from_recording(rec, fig.h0_m, &d, s.sim.control_period_s) {
