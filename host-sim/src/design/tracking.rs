@@ -87,10 +87,11 @@ impl TrackingLoop {
     /// is): the rail's velocity estimate ṙ̂ = v̂ − ė (ė a backward difference) through two
     /// first-order low-passes ρ₁, ρ₂ at f_c (critically damped, F(s) = ω_c²/(s + ω_c)²) gives
     /// the reference velocity v_ref = ρ₂ = F ṙ̂ and acceleration a_ref = ω_c (ρ₁ − ρ₂) = F s ṙ̂;
-    /// the command becomes u = −(k_int q + k_gap e + k_vel (v̂ − v_ref) + k_acc a + k_prev u⁻)
-    /// + (1 + k_acc + k_prev) a_ref. In continuous time T = 1 − (1 − F)(s³ + k_vel s²)/D with
-    /// D the loop's characteristic polynomial: 1 below f_c to third order, the law's own T
-    /// above it. A design study for the next step (not in the firmware).
+    /// the command becomes u = (1 + k_acc + k_prev) a_ref − (k_int q + k_gap e +
+    /// k_vel (v̂ − v_ref) + k_acc a + k_prev u⁻). In continuous time, with the ideal velocity,
+    /// T = 1 − (1 − F)(g s³ + k_vel s²)/D (g = 1 + k_acc + k_prev, D the loop's characteristic
+    /// polynomial): close to 1 only where F is, f ≪ f_c, and the law's own T above f_c. A
+    /// design study (docs/gap-law-measurements.md, sixth session), not in the firmware.
     pub fn with_reference(
         d: &Design,
         tau_s: f64,
