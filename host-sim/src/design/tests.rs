@@ -179,3 +179,27 @@ fn tracking_transfer_matches_a_tick_by_tick_simulation() {
         }
     }
 }
+
+#[test]
+fn integral_with_an_absolute_skyhook_overshoots_the_rail_at_low_frequency() {
+    // T = (k_gap s + k_int)/(… + k_vel s² + k_gap s + k_int) ⇒ |T|² − 1 ≈ 2 k_vel ω²/k_int at
+    // small ω, > 0 for any positive weights (docs/gap-law-measurements.md, sixth session).
+    for (fg, fi, wv) in [(0.5, 0.15, 1.0), (1.0, 0.3, 1.0), (0.5, 0.05, 0.3), (0.7, 0.3, 3.0)] {
+        let mut s = ems();
+        s.controller.gap.bandwidth_hz = fg;
+        s.controller.gap.integral_hz = fi;
+        s.controller.gap.skyhook_weight = wv;
+        let d = design(&s).unwrap();
+        let l = TrackingLoop::new(&d, s.controller.gap.flux_tau_s, 1, None);
+        let [ki, _, kv, _, _] = d.gains;
+        let f = 0.002;
+        let w = 2.0 * std::f64::consts::PI * f;
+        let excess = l.response(f).norm_sqr() - 1.0;
+        let expect = 2.0 * kv * w * w / ki;
+        assert!(
+            (excess - expect).abs() < 0.05 * expect,
+            "f_g {fg} f_i {fi} w_v {wv}: |T|² − 1 = {excess} vs 2 k_vel ω²/k_int = {expect}"
+        );
+        assert!(l.peak().gain > 1.05, "{:?}", l.peak());
+    }
+}
