@@ -184,7 +184,12 @@ fn tracking_transfer_matches_a_tick_by_tick_simulation() {
 fn integral_with_an_absolute_skyhook_overshoots_the_rail_at_low_frequency() {
     // T = (k_gap s + k_int)/(… + k_vel s² + k_gap s + k_int) ⇒ |T|² − 1 ≈ 2 k_vel ω²/k_int at
     // small ω, > 0 for any positive weights (docs/gap-law-measurements.md, sixth session).
-    for (fg, fi, wv) in [(0.5, 0.15, 1.0), (1.0, 0.3, 1.0), (0.5, 0.05, 0.3), (0.7, 0.3, 3.0)] {
+    for (fg, fi, wv) in [
+        (0.5, 0.15, 1.0),
+        (1.0, 0.3, 1.0),
+        (0.5, 0.05, 0.3),
+        (0.7, 0.3, 3.0),
+    ] {
         let mut s = ems();
         s.controller.gap.bandwidth_hz = fg;
         s.controller.gap.integral_hz = fi;
