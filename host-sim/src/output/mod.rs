@@ -173,8 +173,12 @@ pub struct Summary {
     pub mode: Mode,
     /// Wall time of the tick loop [s].
     pub wall_s: f64,
-    /// Simulated time per wall time.
+    /// Simulated time per wall time of the tick loop.
     pub realtime_factor: f64,
+    /// Wall time the streamed files (`timeseries.csv`, `samples.mcap`) took after the tick
+    /// loop ended [s] (absent when nothing was streamed).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub files_after_s: Option<f64>,
     /// The link's counters.
     pub link_stats: LinkStats,
     /// Realtime only: lateness and missed ticks.
@@ -255,6 +259,7 @@ impl Summary {
             } else {
                 0.0
             },
+            files_after_s: None,
             link_stats: r.link_stats,
             lateness: r.lateness,
             service: r.service.clone(),
@@ -319,6 +324,9 @@ impl Summary {
             m.a_mid_max_mps2,
             m.events.len()
         );
+        if let Some(after) = self.files_after_s {
+            line.push_str(&format!("; files done {after:.2} s after the last tick"));
+        }
         if !self.outcomes.is_empty() {
             let names: Vec<String> = self.outcomes.iter().map(|o| outcome_name(*o)).collect();
             line.push_str(&format!(" ({})", names.join(", ")));
@@ -391,6 +399,7 @@ pub fn commit_run(
     let mcap = dir.commit(&streamed.mcap_partial, "samples.mcap")?;
     let plots = write_plots(dir, &streamed.plots);
     let mut summary = Summary::new(scenario, r);
+    summary.files_after_s = Some(streamed.wait_s);
     summary.live = live;
     summary.apply_fail_on(fail_on);
     let json = serde_json::to_string_pretty(&summary).map_err(|source| WriteError::Json {

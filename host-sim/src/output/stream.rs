@@ -3,7 +3,10 @@
 //! writer thread; the thread appends them to `timeseries.csv` and `samples.mcap` (under their
 //! temporary names) and feeds the bounded plot histories ([`PlotHistories`]). Chunks come back
 //! through a second channel for reuse, so in steady state nothing is allocated per tick, and at
-//! most `CHUNKS_IN_FLIGHT` chunks of `CHUNK_ROWS` rows exist: memory does not grow with the run.
+//! most [`QUEUE_BYTES`] of rows are queued: memory does not grow with the run. The queue is
+//! deep enough that the simulation does not wait for the disk unless the writer falls that far
+//! behind: a default 7.5 s run (7 500 rows) is simulated at the tick loop's own rate and its
+//! files are finished after it (what [`Streamed::wait_s`] measures).
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -28,8 +31,17 @@ use crate::runner::{SinkError, TickRecord, TickSink};
 
 /// Rows per chunk handed to the writer thread.
 const CHUNK_ROWS: usize = 256;
-/// Chunks queued to the writer at most (the tick loop waits when the disk falls behind).
-const CHUNKS_IN_FLIGHT: usize = 8;
+/// Bytes of row values queued to the writer at most (the tick loop waits when the writer falls
+/// this far behind): 64 MiB, about 70 000 rows of the default recording.
+pub const QUEUE_BYTES: usize = 64 << 20;
+/// Fewest chunks in flight, however wide a row.
+const MIN_CHUNKS_IN_FLIGHT: usize = 8;
+
+/// Chunks queued to the writer at most for rows of `width` values ([`QUEUE_BYTES`]).
+fn chunks_in_flight(width: usize) -> usize {
+    let chunk_bytes = width.max(1) * CHUNK_ROWS * std::mem::size_of::<f64>();
+    (QUEUE_BYTES / chunk_bytes).max(MIN_CHUNKS_IN_FLIGHT)
+}
 
 /// The link-side columns of `timeseries.csv`, after the recording's channels.
 pub const LINK_COLUMNS: &str = "cmd_tick,cmd_status,cmd_lqr_force_n,lateness_us,command_late";
@@ -117,6 +129,9 @@ pub struct Streamed {
     pub plots: PlotHistories,
     /// Where the writer thread's time went (what `run_path --end-to-end` reports).
     pub times: WriterTimes,
+    /// Wall time [`Streamer::finish`] waited for the writer after the last row [s]: how much
+    /// longer than the simulation the files took.
+    pub wait_s: f64,
 }
 
 /// The writer thread's own accounting of a run.
@@ -203,8 +218,9 @@ impl Streamer {
             line: String::with_capacity(32 * width),
             digits: Vec::with_capacity(width),
         };
-        let (tx, rx) = sync_channel::<Chunk>(CHUNKS_IN_FLIGHT);
-        let (free_tx, free) = sync_channel::<Chunk>(CHUNKS_IN_FLIGHT + 2);
+        let in_flight = chunks_in_flight(width);
+        let (tx, rx) = sync_channel::<Chunk>(in_flight);
+        let (free_tx, free) = sync_channel::<Chunk>(in_flight + 2);
         let handle = std::thread::Builder::new()
             .name("output-writer".into())
             .spawn(move || -> Result<Streamed> {
@@ -265,6 +281,7 @@ impl Streamer {
 
     /// Hand over the last rows, wait for the writer and return the complete temporary files.
     pub fn finish(mut self) -> Result<Streamed> {
+        let waited = Instant::now();
         let sent = if self.cur.records.is_empty() {
             Ok(())
         } else {
@@ -272,8 +289,9 @@ impl Streamer {
         };
         drop(self.tx.take());
         let handle = self.handle.take().ok_or(WriteError::NeverOpened)?;
-        let done = handle.join().map_err(|_| WriteError::WriterPanicked)??;
+        let mut done = handle.join().map_err(|_| WriteError::WriterPanicked)??;
         sent.map_err(|_| WriteError::WriterStopped)?;
+        done.wait_s = waited.elapsed().as_secs_f64();
         Ok(done)
     }
 }
@@ -389,6 +407,7 @@ impl Writer {
                 fsync_wall_s,
                 finish_cpu_s: thread_cpu_s() - cpu0,
             },
+            wait_s: 0.0,
         })
     }
 }
@@ -411,5 +430,26 @@ fn push_f64(s: &mut String, d: &Shortest) {
         }
     } else {
         s.push_str("nan");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_queue_holds_a_default_run_within_its_byte_budget() {
+        // The default recording is 112 plant columns; any width stays within QUEUE_BYTES
+        // (apart from the floor of MIN_CHUNKS_IN_FLIGHT chunks for very wide rows).
+        for width in [1, 112, 118, 500] {
+            let chunks = chunks_in_flight(width);
+            let bytes = chunks * CHUNK_ROWS * width * std::mem::size_of::<f64>();
+            assert!(bytes <= QUEUE_BYTES, "width {width}: {bytes} B queued");
+            assert!(chunks >= MIN_CHUNKS_IN_FLIGHT);
+        }
+        // A 7.5 s run at 1 kHz (7 501 rows) fits, so its simulation never waits for the disk.
+        assert!(chunks_in_flight(118) * CHUNK_ROWS >= 7_501);
+        // Absurdly wide rows still get the floor.
+        assert_eq!(chunks_in_flight(1 << 20), MIN_CHUNKS_IN_FLIGHT);
     }
 }
