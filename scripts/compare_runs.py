@@ -11,7 +11,7 @@ import csv
 import json
 import sys
 
-SKIP = {"wall_s", "realtime_factor", "service"}
+SKIP = {"wall_s", "realtime_factor", "files_after_s", "service"}
 
 
 def flat(prefix, v, out):
