@@ -349,6 +349,7 @@ impl Plant {
         report.finished = self.is_finished();
         if report.finished {
             self.catch_up_spans();
+            self.recording.settle();
         }
         Ok(report)
     }
