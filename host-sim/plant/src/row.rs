@@ -70,6 +70,8 @@ impl Plant {
                 (*od, *oa, *ol) = (d, a, a_low);
             }
         }
-        self.recording.push_row(row);
+        // spans after the last one touched were never loaded: their values are 0
+        let live = st.span_touched.iter().rposition(|t| *t).map_or(0, |j| j + 1);
+        self.recording.push_row(row, live);
     }
 }

@@ -53,7 +53,10 @@ impl Default for Peaks {
 }
 
 impl Peaks {
-    pub(super) fn update(&mut self, c: &Columns, row: &[f64]) {
+    /// Spans from `spans_live` on have all their mid-span values 0 (never loaded): they
+    /// cannot change a max |·| and are skipped.
+    pub(super) fn update(&mut self, c: &Columns, row: &[f64], spans_live: usize) {
+        let live = spans_live.min(c.spans);
         // m.max(|v|) as a compare (m is never NaN and |v| never −0, so the same value; a NaN
         // |v| leaves m, as max does), without max's serial dependency through m
         let max_abs = |m: f64, first: usize, n: usize| -> f64 {
@@ -63,10 +66,10 @@ impl Peaks {
                 .fold(m, |m, v| if v.abs() > m { v.abs() } else { m })
         };
         self.a_v = max_abs(self.a_v, c.accel_magnet, c.magnets);
-        self.a_mid = max_abs(self.a_mid, c.mid_acc, c.spans);
-        self.a_mid_low = max_abs(self.a_mid_low, c.mid_acc_low, c.spans);
+        self.a_mid = max_abs(self.a_mid, c.mid_acc, live);
+        self.a_mid_low = max_abs(self.a_mid_low, c.mid_acc_low, live);
         self.a_car_mid = max_abs(self.a_car_mid, c.u[2], 1);
-        self.mid_disp = max_abs(self.mid_disp, c.mid_disp, c.spans);
+        self.mid_disp = max_abs(self.mid_disp, c.mid_disp, live);
         self.lqr = max_abs(self.lqr, c.lqr, 1);
         for v in row.get(c.gap..c.gap + c.magnets).unwrap_or(&[]) {
             self.gap_min = self.gap_min.min(*v);

@@ -220,9 +220,10 @@ impl Recording {
         self.rows == 0
     }
 
-    /// Append one row; `row` must have `cols.count` entries.
-    pub(crate) fn push_row(&mut self, row: &[f64]) {
-        self.peaks.update(&self.cols, row);
+    /// Append one row; `row` must have `cols.count` entries, and its spans from `spans_live`
+    /// on mid-span values of 0 (spans never loaded).
+    pub(crate) fn push_row(&mut self, row: &[f64], spans_live: usize) {
+        self.peaks.update(&self.cols, row, spans_live);
         self.last.copy_from_slice(row);
         self.rows += 1;
         if self.kept.is_empty() {
@@ -264,7 +265,7 @@ mod tests {
             let mut row = vec![0.0; c.count];
             row[c.gap] = *g;
             row[c.lqr] = -(i as f64);
-            r.push_row(&row);
+            r.push_row(&row, c.spans);
         }
         let m = r.metrics();
         assert_eq!(
@@ -289,7 +290,7 @@ mod tests {
         let mut plain: Vec<Vec<f64>> = vec![Vec::new(); c.count];
         for i in 0..(3 * BLOCK_ROWS + 5) {
             let row: Vec<f64> = (0..c.count).map(|col| value(i, col)).collect();
-            r.push_row(&row);
+            r.push_row(&row, c.spans);
             for (p, v) in plain.iter_mut().zip(&row) {
                 p.push(*v);
             }
@@ -304,7 +305,7 @@ mod tests {
         r.set_retention(Retention::Channels(vec![Channel::Gap(0), Channel::Gap(1)]));
         for i in 0..(BLOCK_ROWS + 3) {
             let row: Vec<f64> = (0..c.count).map(|col| value(1000 + i, col)).collect();
-            r.push_row(&row);
+            r.push_row(&row, c.spans);
             for k in 0..2 {
                 plain[c.gap + k].push(row[c.gap + k]);
             }
@@ -316,7 +317,7 @@ mod tests {
         // everything again: the time column starts empty here
         r.set_retention(Retention::All);
         let row: Vec<f64> = (0..c.count).map(|col| value(5000, col)).collect();
-        r.push_row(&row);
+        r.push_row(&row, c.spans);
         assert_eq!(r.col(c.t), &[row[c.t]][..]);
         assert_eq!(r.col(c.gap).len(), plain[c.gap].len() + 1);
         assert_eq!(r.last_row(), &row[..]);
