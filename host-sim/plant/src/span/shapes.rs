@@ -114,24 +114,15 @@ impl SpanModel {
         let mut a_low = 0.0;
         // odd modes only: sin(nπ/2) = 0 for even n; the acceleration as in `modal_acceleration`;
         // ω_n grows with n, so the modes up to the limit are the first `low`.
-        let low = w.partition_point(|w| *w <= w_lim).min(m);
-        // the odd modes below the limit, then the rest: each sum in ascending n as one loop
-        // with a test per mode would add them
-        let mut n = 0;
-        while n < low {
+        let low = w.partition_point(|w| *w <= w_lim);
+        for n in (0..m).step_by(2) {
             let s = shape[n];
             d += s * q[n];
             let acc = s * (f[n] - self.damping_per_mass_ps * v[n] - w2[n] * q[n]);
             a += acc;
-            a_low += acc;
-            n += 2;
-        }
-        while n < m {
-            let s = shape[n];
-            d += s * q[n];
-            let acc = s * (f[n] - self.damping_per_mass_ps * v[n] - w2[n] * q[n]);
-            a += acc;
-            n += 2;
+            if n < low {
+                a_low += acc;
+            }
         }
         (d, a, a_low)
     }
