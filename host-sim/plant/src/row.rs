@@ -71,7 +71,11 @@ impl Plant {
             }
         }
         // spans after the last one touched were never loaded: their values are 0
-        let live = st.span_touched.iter().rposition(|t| *t).map_or(0, |j| j + 1);
+        let live = st
+            .span_touched
+            .iter()
+            .rposition(|t| *t)
+            .map_or(0, |j| j + 1);
         self.recording.push_row(row, live);
     }
 }

@@ -187,10 +187,7 @@ impl Recording {
 
     /// One column by index.
     pub fn col(&self, i: usize) -> &[f64] {
-        self.history()
-            .get(i)
-            .map(|v| v.as_slice())
-            .unwrap_or(&[])
+        self.history().get(i).map(|v| v.as_slice()).unwrap_or(&[])
     }
 
     /// One channel's history (None when this layout has no such magnet/span or it is not kept).
