@@ -44,6 +44,7 @@ want_case = int(sys.argv[2]) if len(sys.argv) > 2 else 1
 cases = []   # per case: [ticks, instructions]
 inside, caller, n = False, '?', 0
 by_file, by_line, builtins_by_caller = collections.Counter(), collections.Counter(), collections.Counter()
+by_pc = collections.Counter()
 for line in sys.stdin:
     m = pc_re.search(line)
     if not m:
@@ -63,6 +64,7 @@ for line in sys.stdin:
     if len([c for c in cases if c[0]]) - 1 != want_case:
         continue
     n += 1
+    by_pc[pc] += 1
     l = locs.get(pc, '?')
     by_line[l] += 1
     by_file[l.rsplit(':', 1)[0]] += 1
@@ -88,3 +90,39 @@ for k, v in builtins_by_caller.most_common(10):
 print('hottest lines (per tick):')
 for k, v in by_line.most_common(int(__import__("os").environ.get("PROFILE_LINES", "15"))):
     print(f'  {v / ticks:7.0f}  {k}')
+
+# PROFILE_FUNCS=N: also the N functions with the most instructions *inclusive* of what was
+# inlined into them (each instruction counted once for every function of its inline chain,
+# `addr2line -i -f`), e.g. `GapLaw::step` with its preview and observers.
+nf = int(__import__("os").environ.get("PROFILE_FUNCS", "0"))
+dump = __import__("os").environ.get("PROFILE_PCS")
+if dump:
+    with open(dump, 'w') as f:
+        for a, c in sorted(by_pc.items()):
+            f.write(f'{a:08x} {c / ticks:.3f}\n')
+if nf:
+    pcs = sorted(by_pc)
+    out = subprocess.run(['arm-none-eabi-addr2line', '-e', elf, '-i', '-f', '-C', '-a'] + [hex(a) for a in pcs],
+                         capture_output=True, text=True).stdout
+    incl, cur, chain = collections.Counter(), None, set()
+    def flush():
+        for f in chain:
+            incl[f] += by_pc[cur]
+    lines = out.splitlines()
+    i = 0
+    while i < len(lines):
+        if lines[i].startswith('0x'):
+            if cur is not None:
+                flush()
+            cur, chain = int(lines[i], 16), set()
+            i += 1
+            continue
+        f = re.sub(r'::h[0-9a-f]{16}$', '', lines[i])
+        f = re.sub(r'<.*?>', '<>', f) if len(f) > 120 else f
+        chain.add(f)
+        i += 2
+    if cur is not None:
+        flush()
+    print('functions, inclusive of what was inlined into them (per tick):')
+    for k, v in incl.most_common(nf):
+        print(f'  {v / ticks:7.0f}  {k}')

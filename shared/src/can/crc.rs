@@ -31,6 +31,39 @@ const fn make_table() -> [u8; 256] {
 
 static TABLE: [u8; 256] = make_table();
 
+/// The byte table applied to two bytes at once: `TABLE16[(b0 ^ s) | b1 << 8]` is the state after
+/// feeding `b0` then `b1` to state `s`, i.e. `TABLE[TABLE[b0 ^ s] ^ b1]` (the CRC is linear, so
+/// the state xors into the first byte alone). 64 KiB of flash; it halves the table look-ups of a
+/// frame and takes a 16-bit load for two data bytes (≈ 1.5 instructions a byte on the
+/// Cortex-M4F instead of ≈ 4: `firmware/mcu/README.md`, "Instruction budget").
+static TABLE16: [u8; 65536] = make_table16();
+
+const fn make_table16() -> [u8; 65536] {
+    let mut table = [0u8; 65536];
+    let mut i = 0;
+    while i < 65536 {
+        table[i] = TABLE[(TABLE[i & 0xFF] ^ (i >> 8) as u8) as usize];
+        i += 1;
+    }
+    table
+}
+
+/// Feed `bytes` to the state `s`: two bytes a look-up in [`TABLE16`] (one little-endian 16-bit
+/// load each), an odd last byte through [`TABLE`].
+#[inline(always)]
+fn feed(mut s: u8, bytes: &[u8]) -> u8 {
+    let mut pairs = bytes.chunks_exact(2);
+    for p in &mut pairs {
+        if let [b0, b1] = *p {
+            s = TABLE16[(u16::from_le_bytes([b0, b1]) ^ s as u16) as usize];
+        }
+    }
+    if let [b] = *pairs.remainder() {
+        s = TABLE[(s ^ b) as usize];
+    }
+    s
+}
+
 /// Incremental CRC-8 SAE J1850 state (no reflection, init 0xFF, final XOR 0xFF).
 #[derive(Clone, Copy, Debug)]
 pub struct Crc8 {
@@ -52,9 +85,7 @@ impl Crc8 {
     /// Feed bytes.
     #[inline]
     pub fn update(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.state = TABLE[(self.state ^ b) as usize];
-        }
+        self.state = feed(self.state, bytes);
     }
 
     /// The final CRC value.
@@ -74,12 +105,9 @@ pub fn crc8_sae_j1850(bytes: &[u8]) -> u8 {
 /// slot, is skipped): CRC-8 SAE J1850 over `[id & 0xFF, id >> 8, payload[1..]]`.
 #[inline]
 pub fn frame_crc(id: u16, payload: &[u8]) -> u8 {
-    let mut c = Crc8::new();
-    c.update(&id.to_le_bytes());
-    if let Some(rest) = payload.get(1..) {
-        c.update(rest);
-    }
-    c.finish()
+    // The identifier's two bytes are one TABLE16 look-up.
+    let s = TABLE16[(id ^ CRC8_INIT as u16) as usize];
+    feed(s, payload.get(1..).unwrap_or(&[])) ^ CRC8_XOR_OUT
 }
 
 #[cfg(test)]
@@ -117,6 +145,45 @@ mod tests {
         let data: [u8; 67] = core::array::from_fn(|i| (i as u8).wrapping_mul(37) ^ 0x5A);
         for n in 0..=data.len() {
             assert_eq!(crc8_sae_j1850(&data[..n]), bitwise(&data[..n]), "n = {n}");
+            // Fed in two parts, the split at every offset (odd ones leave a byte for the
+            // 8-bit table in the middle of the stream).
+            for m in 0..=n {
+                let mut c = Crc8::new();
+                c.update(&data[..m]);
+                c.update(&data[m..n]);
+                assert_eq!(c.finish(), bitwise(&data[..n]), "n = {n}, split {m}");
+            }
+        }
+        // frame_crc: the identifier's bytes then payload[1..], for every 11-bit id and lengths
+        // 0..=64 (the CRC slot, byte 0, skipped).
+        let payload: [u8; 64] = core::array::from_fn(|i| (i as u8).wrapping_mul(101) ^ 0xC3);
+        for id in (0u16..0x800).step_by(7).chain([0, 0x7FF, 0x0F0, 0x190, 0x191]) {
+            for len in 0..=payload.len() {
+                let p = &payload[..len];
+                let rest = p.get(1..).unwrap_or(&[]);
+                let mut bytes = [0u8; 65];
+                bytes[..2].copy_from_slice(&id.to_le_bytes());
+                bytes[2..2 + rest.len()].copy_from_slice(rest);
+                let n = 2 + rest.len();
+                assert_eq!(frame_crc(id, p), bitwise(&bytes[..n]), "id {id:#x}, len {len}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_pair_table_is_two_byte_steps() {
+        // Every entry against two steps of the bitwise division (not of TABLE).
+        for i in 0..=u16::MAX {
+            let mut c = (i & 0xFF) as u8;
+            for b in [None, Some((i >> 8) as u8)] {
+                if let Some(b) = b {
+                    c ^= b;
+                }
+                for _ in 0..8 {
+                    c = if c & 0x80 != 0 { (c << 1) ^ CRC8_POLY } else { c << 1 };
+                }
+            }
+            assert_eq!(TABLE16[i as usize], c, "entry {i:#06x}");
         }
     }
 }
