@@ -380,6 +380,20 @@ fn get_i24(buf: &[u8], bit: usize, s: &Scale) -> f32 {
     s.physical(i24_at(buf, bit / 8))
 }
 
+/// [`finish`] on the first `N` bytes of `buf`.
+#[inline(always)]
+fn finish_fixed<F: Frame, const N: usize>(
+    id: u16,
+    buf: &mut [u8],
+    tick: u32,
+    t: Tally,
+) -> Result<Encoded<F>, EncodeError> {
+    match buf.first_chunk_mut::<N>() {
+        Some(p) => finish(id, p, tick, t),
+        None => Err(EncodeError::FrameRejected { id, len: N }),
+    }
+}
+
 #[inline]
 fn finish<F: Frame>(
     id: u16,
@@ -1089,11 +1103,21 @@ impl FdCommand {
             status |= STATUS_ENCODE_SATURATED;
         }
         buf[BYTE_FD_STATUS..BYTE_FD_STATUS + 2].copy_from_slice(&status.to_le_bytes());
-        let payload = buf.get_mut(..len).ok_or(EncodeError::FrameRejected {
-            id: ID_FD_COMMAND,
-            len,
-        })?;
-        finish(ID_FD_COMMAND, payload, tick, t)
+        // The command's lengths for K = 1..=8 as fixed-size payloads: the frame copy and the
+        // CRC walk then have a known length (no call into `memcpy`).
+        match len {
+            12 => finish_fixed::<F, 12>(ID_FD_COMMAND, &mut buf, tick, t),
+            16 => finish_fixed::<F, 16>(ID_FD_COMMAND, &mut buf, tick, t),
+            20 => finish_fixed::<F, 20>(ID_FD_COMMAND, &mut buf, tick, t),
+            24 => finish_fixed::<F, 24>(ID_FD_COMMAND, &mut buf, tick, t),
+            _ => {
+                let payload = buf.get_mut(..len).ok_or(EncodeError::FrameRejected {
+                    id: ID_FD_COMMAND,
+                    len,
+                })?;
+                finish(ID_FD_COMMAND, payload, tick, t)
+            }
+        }
     }
 
     fn decode(p: &[u8]) -> Result<Self, DecodeError> {
