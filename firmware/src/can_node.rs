@@ -15,13 +15,13 @@
 //!    tick with nothing received calls [`Controller::step_missing`]. Either way a command goes
 //!    out every period.
 //!
-//! No heap: the transmit queue is a fixed [`heapless::Deque`] of [`TX_QUEUE`] frames (oldest
+//! No heap: the transmit queue is a fixed [`CountedDeque`] of [`TX_QUEUE`] frames (oldest
 //! dropped and counted when the bus cannot keep up). No panics: driver errors are counted in
 //! [`NodeStats`], never propagated as panics.
 
 use embedded_can::nb::Can;
 use embedded_can::{Error as _, ErrorKind};
-use heapless::Deque;
+use maglev_shared::can::queue::CountedDeque;
 use maglev_shared::can::handshake::ConfigSet;
 use maglev_shared::can::param_change::{self, ACK_APPLIED, Ack};
 use maglev_shared::can::{
@@ -94,66 +94,6 @@ fn inc(c: &mut u32) {
     *c = c.wrapping_add(1);
 }
 
-/// The transmit queue: a [`Deque`] with its length kept beside it, so the tick's "anything
-/// queued?" (three or four times a tick, nearly always "no") is one byte load and compare
-/// instead of the deque's index arithmetic.
-struct TxQueue<F> {
-    q: Deque<F, TX_QUEUE>,
-    len: u8,
-}
-
-const _: () = assert!(TX_QUEUE <= u8::MAX as usize);
-
-impl<F> TxQueue<F> {
-    const fn new() -> Self {
-        Self {
-            q: Deque::new(),
-            len: 0,
-        }
-    }
-
-    #[inline(always)]
-    fn is_empty(&self) -> bool {
-        self.len == 0
-    }
-
-    #[inline(always)]
-    fn is_full(&self) -> bool {
-        self.len as usize >= TX_QUEUE
-    }
-
-    #[inline(always)]
-    fn len(&self) -> usize {
-        self.len as usize
-    }
-
-    #[inline(always)]
-    fn front(&self) -> Option<&F> {
-        if self.is_empty() { None } else { self.q.front() }
-    }
-
-    #[inline]
-    fn pop_front(&mut self) -> Option<F> {
-        let f = self.q.pop_front();
-        self.len = self.q.len() as u8;
-        f
-    }
-
-    #[inline]
-    fn push_back(&mut self, f: F) -> Result<(), F> {
-        let r = self.q.push_back(f);
-        self.len = self.q.len() as u8;
-        r
-    }
-
-    #[inline]
-    fn push_front(&mut self, f: F) -> Result<(), F> {
-        let r = self.q.push_front(f);
-        self.len = self.q.len() as u8;
-        r
-    }
-}
-
 /// The controller's CAN node: assembler → [`Controller`] → command frames.
 ///
 /// `LIVE_PARAMS`: whether the node takes live parameter changes ([`CanNode::stage_params`],
@@ -166,7 +106,8 @@ pub struct CanNode<C: Can, const LIVE_PARAMS: bool = false> {
     controller: Controller,
     proto: ProtocolConfig,
     assembler: SensorAssembler,
-    tx: TxQueue<C::Frame>,
+    /// The transmit queue (its length cached: the tick tests it three or four times).
+    tx: CountedDeque<C::Frame, TX_QUEUE>,
     stats: NodeStats,
     stepped_since_deadline: bool,
     last_command: Option<CommandSample>,
@@ -203,7 +144,7 @@ impl<C: Can, const LIVE_PARAMS: bool> CanNode<C, LIVE_PARAMS> {
             controller,
             proto,
             assembler: SensorAssembler::new(proto),
-            tx: TxQueue::new(),
+            tx: CountedDeque::new(),
             stats: NodeStats::default(),
             stepped_since_deadline: false,
             last_command: None,

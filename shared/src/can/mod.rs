@@ -23,6 +23,7 @@ pub mod frames;
 pub mod handshake;
 pub mod layout;
 pub mod param_change;
+pub mod queue;
 pub mod scaling;
 
 pub use assembler::{AssembledCommand, CommandAssembler, LinkCounters, SensorAssembler};
