@@ -40,6 +40,12 @@ source "$(dirname "$0")/env.sh"
 # 763 / 956 / 1329 (K = 4 over the goal); check_data's one test a magnet and the PID errors
 # formed only where read: tick 1646 / 1963 / 2647, step 717 / 880 / 1201 (budgets unchanged:
 # K = 2 has no 15 % margin to lower them by; K = 8's step budget also covers the preview on).
+# Sixth session (issue 10 item 5, room for the rail preview): CRC-8 by byte pairs (a 64 KiB table),
+# the FD command finished on a fixed-size payload (no memcpy), the node's transmit queue with its
+# length cached: preview off tick 1643 / 1961 / 2643 -> 1549 / 1839 / 2450; the preview then went
+# on by default (vectors made with preview_scale = 1): tick 1615 / 1930 / 2638, step 779 / 968 /
+# 1383 (previous main with the preview on: tick 1709 / 2052 / 2830, step 780 / 969 / 1384). The
+# K = 2 step has 1 instruction to spare. Budgets unchanged.
 declare -A BUDGET=([2]=1830 [4]=2000 [8]=3030)
 declare -A STEP_BUDGET=([2]=780 [4]=1000 [8]=1750)
 check=0; build=1
