@@ -21,9 +21,9 @@
 
 use embedded_can::nb::Can;
 use embedded_can::{Error as _, ErrorKind};
-use maglev_shared::can::queue::CountedDeque;
 use maglev_shared::can::handshake::ConfigSet;
 use maglev_shared::can::param_change::{self, ACK_APPLIED, Ack};
+use maglev_shared::can::queue::CountedDeque;
 use maglev_shared::can::{
     EncodeError, LinkCounters, MAX_COMMAND_FRAMES, ProtocolConfig, SensorAssembler,
     encode_command_with,

@@ -157,7 +157,10 @@ mod tests {
         // frame_crc: the identifier's bytes then payload[1..], for every 11-bit id and lengths
         // 0..=64 (the CRC slot, byte 0, skipped).
         let payload: [u8; 64] = core::array::from_fn(|i| (i as u8).wrapping_mul(101) ^ 0xC3);
-        for id in (0u16..0x800).step_by(7).chain([0, 0x7FF, 0x0F0, 0x190, 0x191]) {
+        for id in (0u16..0x800)
+            .step_by(7)
+            .chain([0, 0x7FF, 0x0F0, 0x190, 0x191])
+        {
             for len in 0..=payload.len() {
                 let p = &payload[..len];
                 let rest = p.get(1..).unwrap_or(&[]);
@@ -165,7 +168,11 @@ mod tests {
                 bytes[..2].copy_from_slice(&id.to_le_bytes());
                 bytes[2..2 + rest.len()].copy_from_slice(rest);
                 let n = 2 + rest.len();
-                assert_eq!(frame_crc(id, p), bitwise(&bytes[..n]), "id {id:#x}, len {len}");
+                assert_eq!(
+                    frame_crc(id, p),
+                    bitwise(&bytes[..n]),
+                    "id {id:#x}, len {len}"
+                );
             }
         }
     }
@@ -180,7 +187,11 @@ mod tests {
                     c ^= b;
                 }
                 for _ in 0..8 {
-                    c = if c & 0x80 != 0 { (c << 1) ^ CRC8_POLY } else { c << 1 };
+                    c = if c & 0x80 != 0 {
+                        (c << 1) ^ CRC8_POLY
+                    } else {
+                        c << 1
+                    };
                 }
             }
             assert_eq!(TABLE16[i as usize], c, "entry {i:#06x}");

@@ -19,7 +19,10 @@ impl<T, const N: usize> Default for CountedDeque<T, N> {
 }
 
 impl<T, const N: usize> CountedDeque<T, N> {
-    const FITS: () = assert!(N <= u8::MAX as usize, "CountedDeque holds at most 255 items");
+    const FITS: () = assert!(
+        N <= u8::MAX as usize,
+        "CountedDeque holds at most 255 items"
+    );
 
     /// Empty.
     pub const fn new() -> Self {
@@ -51,7 +54,11 @@ impl<T, const N: usize> CountedDeque<T, N> {
     /// The oldest item.
     #[inline(always)]
     pub fn front(&self) -> Option<&T> {
-        if self.is_empty() { None } else { self.q.front() }
+        if self.is_empty() {
+            None
+        } else {
+            self.q.front()
+        }
     }
 
     /// Take the oldest item.
