@@ -48,18 +48,22 @@ const fn make_table16() -> [u8; 65536] {
     table
 }
 
-/// Feed `bytes` to the state `s`: two bytes a look-up in [`TABLE16`] (one little-endian 16-bit
-/// load each), an odd last byte through [`TABLE`].
+/// Feed `bytes` to the state `s`, in order: an odd first byte through [`TABLE`], then two bytes a
+/// look-up in [`TABLE16`] (one little-endian 16-bit load each).
 #[inline(always)]
-fn feed(mut s: u8, bytes: &[u8]) -> u8 {
-    let mut pairs = bytes.chunks_exact(2);
-    for p in &mut pairs {
+fn feed(mut s: u8, mut bytes: &[u8]) -> u8 {
+    // An odd byte first: the pairs that follow are then even in number (no remainder to test)
+    // and, in a frame's payload[1..], 2-aligned.
+    if bytes.len() % 2 == 1
+        && let [b, rest @ ..] = bytes
+    {
+        s = TABLE[(s ^ b) as usize];
+        bytes = rest;
+    }
+    for p in bytes.chunks_exact(2) {
         if let [b0, b1] = *p {
             s = TABLE16[(u16::from_le_bytes([b0, b1]) ^ s as u16) as usize];
         }
-    }
-    if let [b] = *pairs.remainder() {
-        s = TABLE[(s ^ b) as usize];
     }
     s
 }
