@@ -34,8 +34,8 @@ static TABLE: [u8; 256] = make_table();
 /// The byte table applied to two bytes at once: `TABLE16[(b0 ^ s) | b1 << 8]` is the state after
 /// feeding `b0` then `b1` to state `s`, i.e. `TABLE[TABLE[b0 ^ s] ^ b1]` (the CRC is linear, so
 /// the state xors into the first byte alone). 64 KiB of flash; it halves the table look-ups of a
-/// frame and takes a 16-bit load for two data bytes (≈ 1.5 instructions a byte on the
-/// Cortex-M4F instead of ≈ 4: `firmware/mcu/README.md`, "Instruction budget").
+/// frame (with [`feed`]'s word loads ≈ 1.5 instructions a byte on the Cortex-M4F instead of ≈ 4:
+/// `firmware/mcu/README.md`, "Instruction budget").
 static TABLE16: [u8; 65536] = make_table16();
 
 const fn make_table16() -> [u8; 65536] {
@@ -48,19 +48,26 @@ const fn make_table16() -> [u8; 65536] {
     table
 }
 
-/// Feed `bytes` to the state `s`, in order: an odd first byte through [`TABLE`], then two bytes a
-/// look-up in [`TABLE16`] (one little-endian 16-bit load each).
+/// Feed `bytes` to the state `s`, in order: an odd first byte through [`TABLE`], then 4-byte words
+/// (one little-endian load, two [`TABLE16`] look-ups each), then a last pair if two bytes are
+/// left. In a frame's payload[1..] the words start at payload byte 2: halfword-aligned loads,
+/// which the Cortex-M4F's LDR takes unaligned.
 #[inline(always)]
 fn feed(mut s: u8, mut bytes: &[u8]) -> u8 {
-    // An odd byte first: the pairs that follow are then even in number (no remainder to test)
-    // and, in a frame's payload[1..], 2-aligned.
+    // An odd byte first: what follows is whole pairs (no odd remainder to test).
     if bytes.len() % 2 == 1
         && let [b, rest @ ..] = bytes
     {
         s = TABLE[(s ^ b) as usize];
         bytes = rest;
     }
-    for p in bytes.chunks_exact(2) {
+    let (words, tail) = bytes.as_chunks::<4>();
+    for w in words {
+        let w = u32::from_le_bytes(*w);
+        s = TABLE16[((w & 0xFFFF) ^ s as u32) as usize];
+        s = TABLE16[((w >> 16) ^ s as u32) as usize];
+    }
+    for p in tail.chunks_exact(2) {
         if let [b0, b1] = *p {
             s = TABLE16[(u16::from_le_bytes([b0, b1]) ^ s as u16) as usize];
         }
