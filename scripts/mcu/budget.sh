@@ -42,8 +42,8 @@ source "$(dirname "$0")/env.sh"
 # K = 2 has no 15 % margin to lower them by; K = 8's step budget also covers the preview on).
 # Sixth session (issue 10 item 5, room for the rail preview): CRC-8 by byte pairs (a 64 KiB table),
 # the FD command finished on a fixed-size payload (no memcpy), the node's transmit queue with its
-# length cached: preview off tick 1643 / 1961 / 2643 -> 1549 / 1839 / 2450; the preview then went
-# on by default (vectors made with preview_scale = 1): tick 1615 / 1930 / 2638, step 779 / 968 /
+# length cached, the CRC by words: preview off tick 1643 / 1961 / 2643 -> 1525 / 1810 / 2399; the
+# preview then went on by default (vectors made with preview_scale = 1): tick 1591 / 1901 / 2586, step 779 / 968 /
 # 1383 (previous main with the preview on: tick 1709 / 2052 / 2830, step 780 / 969 / 1384). The
 # K = 2 step has 1 instruction to spare. Budgets unchanged.
 declare -A BUDGET=([2]=1830 [4]=2000 [8]=3030)
