@@ -15,15 +15,15 @@
 //!    tick with nothing received calls [`Controller::step_missing`]. Either way a command goes
 //!    out every period.
 //!
-//! No heap: the transmit queue is a fixed [`heapless::Deque`] of [`TX_QUEUE`] frames (oldest
+//! No heap: the transmit queue is a fixed [`CountedDeque`] of [`TX_QUEUE`] frames (oldest
 //! dropped and counted when the bus cannot keep up). No panics: driver errors are counted in
 //! [`NodeStats`], never propagated as panics.
 
 use embedded_can::nb::Can;
 use embedded_can::{Error as _, ErrorKind};
-use heapless::Deque;
 use maglev_shared::can::handshake::ConfigSet;
 use maglev_shared::can::param_change::{self, ACK_APPLIED, Ack};
+use maglev_shared::can::queue::CountedDeque;
 use maglev_shared::can::{
     EncodeError, LinkCounters, MAX_COMMAND_FRAMES, ProtocolConfig, SensorAssembler,
     encode_command_with,
@@ -106,7 +106,8 @@ pub struct CanNode<C: Can, const LIVE_PARAMS: bool = false> {
     controller: Controller,
     proto: ProtocolConfig,
     assembler: SensorAssembler,
-    tx: Deque<C::Frame, TX_QUEUE>,
+    /// The transmit queue (its length cached: the tick tests it three or four times).
+    tx: CountedDeque<C::Frame, TX_QUEUE>,
     stats: NodeStats,
     stepped_since_deadline: bool,
     last_command: Option<CommandSample>,
@@ -143,7 +144,7 @@ impl<C: Can, const LIVE_PARAMS: bool> CanNode<C, LIVE_PARAMS> {
             controller,
             proto,
             assembler: SensorAssembler::new(proto),
-            tx: Deque::new(),
+            tx: CountedDeque::new(),
             stats: NodeStats::default(),
             stepped_since_deadline: false,
             last_command: None,
