@@ -79,6 +79,14 @@
 //!    lag), capped at what the leading magnet has already seen. `gap_preview_speed_mps = 0`
 //!    switches it off (then every magnet uses h_k − h0).
 //!
+//! 7. **Own-deflection preview** ([`crate::span_bowl`], `gap_bowl_preview_s > 0`, off by
+//!    default): every magnet, the leading one too, regulates against the car's own static
+//!    deflection of the simply supported spans τ_p ahead, e'_k = (h_k − h0) + z_k(now) −
+//!    z_k(now + τ_p), computed from the span length, E I, the speed and the car's position (tick ×
+//!    v T from its known start). It replaces item 6 when on (the record carries the bowl the car
+//!    dragged when it was recorded; both would count it twice). Chosen over a learned
+//!    span-periodic map after measuring (sixth session of `docs/gap-law-measurements.md`).
+//!
 //! Anti-windup: when a modal command is at its limit, or so many voltages are that fewer than
 //! two magnets are free (K = 2: any), an integrator is not moved further from zero. The paper's LQR actuator (χ, Eq. 14) runs beside it unchanged
 //! ([`crate::controller`]).
@@ -98,6 +106,7 @@ use maglev_shared::params::ControllerParams;
 use crate::estimator::VerticalEstimator;
 use crate::pid::{clampf, finite_or};
 use crate::preview::RailPreview;
+use crate::span_bowl::SpanBowl;
 
 /// Front accelerometer readings of the start-up calibration of the two accelerometers'
 /// differential bias (module docs, item 5b): 100 ms.
@@ -168,6 +177,8 @@ pub struct GapLaw {
     inv_front_m: f32,
     /// a_F of the last tick (`force_accel_mps2`).
     accel_forces_mps2: f32,
+    /// The car's own-deflection model (module docs, item 7).
+    bowl: SpanBowl,
     /// The leading magnet's rail record (module docs, item 6).
     preview: RailPreview,
 }
@@ -184,6 +195,7 @@ impl GapLaw {
         self.front_cal_ticks = old.front_cal_ticks;
         self.front_cal_sum = old.front_cal_sum;
         self.preview.carry_state_from(&old.preview);
+        self.bowl.carry_state_from(&old.bowl);
     }
 
     /// Precompute from the parameters (non-finite values → 0; a non-positive τ_c → 10 ms).
@@ -256,6 +268,20 @@ impl GapLaw {
                 0.0
             },
             accel_forces_mps2: 0.0,
+            bowl: SpanBowl::new(
+                &positions,
+                &split_f.map(|f| f * mass * GRAVITY_MPS2),
+                k,
+                [
+                    p.gap_bowl_span_length_m,
+                    p.gap_bowl_spans as f32,
+                    p.gap_bowl_flexural_rigidity_nm2,
+                    p.gap_bowl_start_m,
+                ],
+                p.gap_preview_speed_mps,
+                p.gap_bowl_preview_s,
+                period_s,
+            ),
             preview: RailPreview::new(
                 &positions,
                 k,
@@ -333,6 +359,17 @@ impl GapLaw {
         &self.preview
     }
 
+    /// The own-deflection model (module docs, item 7).
+    pub fn bowl(&self) -> &SpanBowl {
+        &self.bowl
+    }
+
+    /// The sample tick of the coming [`Self::step`] (the own-deflection model's position, item 7).
+    #[inline]
+    pub fn set_tick(&mut self, tick: u32) {
+        self.bowl.set_tick(tick);
+    }
+
     /// One tick: gaps `gap_m` and currents `current_a` (first K finite and plausible, checked
     /// by the caller), estimated heave `heave_disp_m` and absolute heave velocity
     /// `heave_vel_mps`, the accelerometer reading less its estimated bias `accel_mps2` (None:
@@ -370,7 +407,9 @@ impl GapLaw {
         }
         let acc_p_forces = moment * self.inv_inertia;
         let (acc_p, pitch_ff) = self.observe_pitch(e_p, acc_p_forces, pitch_accel_radps2);
-        let [e_h, e_p] = if self.preview.active() {
+        let [e_h, e_p] = if self.bowl.active() {
+            self.bowl_errors([e_h, e_p])
+        } else if self.preview.active() {
             self.previewed_errors(gap_m, [e_h, e_p], heave_disp_m)
         } else {
             [e_h, e_p]
@@ -455,6 +494,25 @@ impl GapLaw {
         } else {
             e
         }
+    }
+
+    /// Shift each magnet's gap error by the change of the car's own deflection bowl under it
+    /// within the preview time (module docs, item 7): e'_k = e_k + z_k(now) − z_k(now + τ_p);
+    /// returns the projected (heave, pitch) errors (the measured ones if that is not finite).
+    #[inline(never)]
+    fn bowl_errors(&self, e: [f32; 2]) -> [f32; 2] {
+        let [mut e_h, mut e_p] = e;
+        for (s, (hw, sw)) in self
+            .bowl
+            .shifts_m()
+            .iter()
+            .zip(self.heave_w.iter().zip(self.slope_w.iter()))
+            .take(self.k)
+        {
+            e_h += hw * s;
+            e_p += sw * s;
+        }
+        if (e_h + e_p).is_finite() { [e_h, e_p] } else { e }
     }
 
     /// Advance the force observer δ̂ (module docs, item 5) with the acceleration the measured

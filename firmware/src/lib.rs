@@ -29,6 +29,7 @@ pub mod gap_law;
 pub mod lqr;
 pub mod pid;
 pub mod preview;
+pub mod span_bowl;
 
 pub use controller::{Controller, Diagnostics, Mode};
 pub use estimator::VerticalEstimate;

@@ -87,6 +87,18 @@ pub struct ControllerParams {
     pub gap_preview_speed_mps: f32,
     /// Preview time τ_p of the magnets behind the leading one [s] (0 = no preview).
     pub gap_preview_s: f32,
+    /// Span length L of the guideway's simply supported spans, for the own-deflection preview
+    /// (`maglev_firmware::span_bowl`) [m] (0 = off).
+    pub gap_bowl_span_length_m: f32,
+    /// Number of spans N (rigid ground outside [0, N L)).
+    pub gap_bowl_spans: u32,
+    /// Flexural rigidity E I of a span [N·m²] (0 = off).
+    pub gap_bowl_flexural_rigidity_nm2: f32,
+    /// The car midpoint's position relative to the first span's start at tick 0 [m].
+    pub gap_bowl_start_m: f32,
+    /// Preview time τ_p of the own-deflection preview, every magnet [s] (0 = off; the speed is
+    /// `gap_preview_speed_mps`).
+    pub gap_bowl_preview_s: f32,
     /// Coil resistance R0 [Ω] (Eq. 4).
     pub resistance_ohm: f32,
     /// Γ0 [H·m] (Eq. 4).

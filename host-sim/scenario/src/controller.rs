@@ -125,6 +125,8 @@ section! {
         force_observer_hz: f64 = 20.0, unit "Hz", closed(0.0, 100.0);
         /// Rail preview of the magnets behind the leading one, in units of the modal loop's lag k_vel/k_gap; 0 = off, the default: on, it fits the K = 4 step budget (986 ≤ 1 000 instructions) but a 1 mm offset on the second gap sensor takes the smallest gap from 5.1 to 0.3 mm) [-].
         preview_scale: f64 = 0.0, unit "-", closed(0.0, 10.0);
+        /// Own-deflection preview for every magnet (maglev_firmware::span_bowl: the car's static weight on the simply supported spans of `[guideway]`, quasi-static), preview time in units of k_vel/k_gap; 0 = off, the default; on, it replaces `preview_scale`'s record preview [-].
+        bowl_preview_scale: f64 = 0.0, unit "-", closed(0.0, 10.0);
         /// Gains (k_int, k_gap, k_vel, k_acc, k_prev) given directly instead of designed.
         gains: Option<[f64; 5]> = None, unit "-", closed(-1e9, 1e9);
     }

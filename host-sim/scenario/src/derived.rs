@@ -76,7 +76,16 @@ pub fn controller_params(s: &ValidScenario) -> ControllerParams {
     // Rail preview (maglev_firmware::preview): τ_p = scale · k_vel/k_gap, the modal loop's lag.
     let lag_s = if gap[1] > 0.0 { gap[2] / gap[1] } else { 0.0 };
     let preview_s = c.gap.preview_scale * lag_s.max(0.0);
-    let preview_speed_mps = if preview_s > 0.0 { s.speed_mps() } else { 0.0 };
+    // Own-deflection preview (maglev_firmware::span_bowl): the same lag, every magnet.
+    let bowl_s = c.gap.bowl_preview_scale * lag_s.max(0.0);
+    let preview_speed_mps = if preview_s > 0.0 || bowl_s > 0.0 {
+        s.speed_mps()
+    } else {
+        0.0
+    };
+    let g = &s.guideway;
+    let bowl_on = bowl_s > 0.0;
+    let on_or_0 = |x: f64| if bowl_on { x as f32 } else { 0.0 };
     let mut pos = [0.0f32; MAX_MAGNETS];
     for (p, d) in pos.iter_mut().zip(s.vehicle.magnet_positions_m.iter()) {
         *p = *d as f32;
@@ -118,6 +127,11 @@ pub fn controller_params(s: &ValidScenario) -> ControllerParams {
         gap_force_observer_hz: c.gap.force_observer_hz as f32,
         gap_preview_speed_mps: preview_speed_mps as f32,
         gap_preview_s: preview_s as f32,
+        gap_bowl_span_length_m: on_or_0(g.span_length_m),
+        gap_bowl_spans: if bowl_on { g.spans } else { 0 },
+        gap_bowl_flexural_rigidity_nm2: on_or_0(g.flexural_rigidity_nm2),
+        gap_bowl_start_m: on_or_0(-(s.vehicle.length_m / 2.0 + g.approach_length_m)),
+        gap_bowl_preview_s: bowl_s as f32,
         resistance_ohm: s.magnets.resistance_ohm as f32,
         inductance_hm: d.inductance_hm as f32,
         kappa0: d.kappa0 as f32,

@@ -95,6 +95,7 @@ pub fn execute(args: Args) -> anyhow::Result<()> {
         "  gap_preview_speed_mps: {:e}  gap_preview_s: {:e}  (rail preview from the leading magnet: tau_p = preview_scale * k_vel/k_gap)",
         p.gap_preview_speed_mps, p.gap_preview_s
     );
+    print_bowl(&p);
     println!(
         "  resistance_ohm: {:e}  inductance_hm: {:e}  kappa0: {:e}  pitch_inertia_kgm2: {:e}  total_mass_kg: {:e}",
         p.resistance_ohm, p.inductance_hm, p.kappa0, p.pitch_inertia_kgm2, p.total_mass_kg
@@ -104,4 +105,37 @@ pub fn execute(args: Args) -> anyhow::Result<()> {
         d.gains[0], d.gains[1], d.gains[2], d.gains[3], d.gains[4]
     );
     Ok(())
+}
+
+/// The own-deflection preview's parameters and what the firmware's model computes from them
+/// (`maglev_firmware::span_bowl`): the deepest rail under each magnet over one span passage.
+fn print_bowl(p: &maglev_shared::params::ControllerParams) {
+    println!(
+        "  gap_bowl_preview_s: {:e}  gap_bowl_span_length_m: {:e}  gap_bowl_spans: {}  gap_bowl_flexural_rigidity_nm2: {:e}  gap_bowl_start_m: {:e}  (own-deflection preview, every magnet: tau_p = bowl_preview_scale * k_vel/k_gap)",
+        p.gap_bowl_preview_s,
+        p.gap_bowl_span_length_m,
+        p.gap_bowl_spans,
+        p.gap_bowl_flexural_rigidity_nm2,
+        p.gap_bowl_start_m
+    );
+    let law = maglev_firmware::gap_law::GapLaw::new(p, p.period_s, p.magnet_count);
+    let bowl = law.bowl();
+    if !bowl.active() {
+        return;
+    }
+    let l = p.gap_bowl_span_length_m;
+    let mut deepest = [0.0f32; maglev_shared::MAX_MAGNETS];
+    // The car's midpoint over the second span (the first with a span on either side).
+    for n in 0..400 {
+        let z = bowl.rail_m(l + l * n as f32 / 400.0);
+        for (d, z) in deepest.iter_mut().zip(z.iter()) {
+            *d = d.min(*z);
+        }
+    }
+    let k = p.magnet_count.min(maglev_shared::MAX_MAGNETS);
+    let mm: Vec<String> = deepest[..k].iter().map(|z| format!("{:.2}", z * 1.0e3)).collect();
+    println!(
+        "  own-weight bowl: deepest rail under each magnet over a span passage [mm]: {}",
+        mm.join(" ")
+    );
 }

@@ -39,7 +39,7 @@ pub const ID_CFG_ITEM_CONTROLLER: u16 = 0x703;
 pub const LEN_CFG: usize = 8;
 
 /// Version of the handshake and its item list; bump when [`Item::ALL`] changes.
-pub const HANDSHAKE_VERSION: u8 = 3;
+pub const HANDSHAKE_VERSION: u8 = 4;
 
 /// How an item's word is read.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -128,12 +128,17 @@ items! {
     Kappa0 = "kappa0 (f0 (h0/i0)^2 / K)", F32;
     PitchInertia = "pitch_inertia_kgm2 (I_vT)", F32;
     GapForceObserver = "controller.gap.force_observer_hz", F32;
-    GapPreviewSpeed = "speed_kmh (controller.gap.preview_scale > 0)", F32;
+    GapPreviewSpeed = "speed_kmh (controller.gap.preview_scale > 0 or bowl_preview_scale > 0)", F32;
     GapPreviewTime = "controller.gap.preview_scale (k_vel/k_gap)", F32;
+    GapBowlSpanLength = "guideway.span_length_m (controller.gap.bowl_preview_scale > 0)", F32;
+    GapBowlSpans = "guideway.spans (controller.gap.bowl_preview_scale > 0)", U32;
+    GapBowlRigidity = "guideway.flexural_rigidity_nm2 (controller.gap.bowl_preview_scale > 0)", F32;
+    GapBowlStart = "-(vehicle.length_m/2 + guideway.approach_length_m) (controller.gap.bowl_preview_scale > 0)", F32;
+    GapBowlPreviewTime = "controller.gap.bowl_preview_scale (k_vel/k_gap)", F32;
 }
 
 /// Number of items of [`HANDSHAKE_VERSION`].
-pub const ITEM_COUNT: usize = 51;
+pub const ITEM_COUNT: usize = 56;
 const _: () = assert!(Item::ALL.len() == ITEM_COUNT);
 const _: () = assert!(ITEM_COUNT < 64, "the item collector is a u64 bit set");
 const _: () = assert!(MAX_MAGNETS == 8, "one position item per magnet slot");
@@ -286,6 +291,11 @@ impl ConfigSet {
             gap_force_observer_hz: f(Item::GapForceObserver),
             gap_preview_speed_mps: f(Item::GapPreviewSpeed),
             gap_preview_s: f(Item::GapPreviewTime),
+            gap_bowl_span_length_m: f(Item::GapBowlSpanLength),
+            gap_bowl_spans: w(Item::GapBowlSpans),
+            gap_bowl_flexural_rigidity_nm2: f(Item::GapBowlRigidity),
+            gap_bowl_start_m: f(Item::GapBowlStart),
+            gap_bowl_preview_s: f(Item::GapBowlPreviewTime),
         })
     }
 
@@ -366,6 +376,11 @@ fn param_word(item: Item, p: &ControllerParams) -> Option<u32> {
         gap_force_observer_hz,
         gap_preview_speed_mps,
         gap_preview_s,
+        gap_bowl_span_length_m,
+        gap_bowl_spans,
+        gap_bowl_flexural_rigidity_nm2,
+        gap_bowl_start_m,
+        gap_bowl_preview_s,
     } = *p;
     let pos = |k: usize| magnet_positions_m.get(k).copied().unwrap_or(0.0).to_bits();
     Some(match item {
@@ -417,6 +432,11 @@ fn param_word(item: Item, p: &ControllerParams) -> Option<u32> {
         Item::GapForceObserver => gap_force_observer_hz.to_bits(),
         Item::GapPreviewSpeed => gap_preview_speed_mps.to_bits(),
         Item::GapPreviewTime => gap_preview_s.to_bits(),
+        Item::GapBowlSpanLength => gap_bowl_span_length_m.to_bits(),
+        Item::GapBowlSpans => gap_bowl_spans,
+        Item::GapBowlRigidity => gap_bowl_flexural_rigidity_nm2.to_bits(),
+        Item::GapBowlStart => gap_bowl_start_m.to_bits(),
+        Item::GapBowlPreviewTime => gap_bowl_preview_s.to_bits(),
     })
 }
 

@@ -1,0 +1,276 @@
+//! Rail preview from the car's own span deflection (issue 10): the "bowl" every magnet, the
+//! leading one too, will meet, computed from design constants instead of recorded.
+//!
+//! # Why this and not a learned span-periodic map
+//! The sixth session of `docs/gap-law-measurements.md` measured the idea of a per-magnet map of
+//! the rail over the phase within a span (learned by iterative-learning control) before building
+//! it: on EMS-MG the span-periodic part of the rail under the car is the smaller part (rms 2.5–3.8
+//! mm against 3.8 mm of the rest, peak 3.4–5.8 against 9.7 mm; of the gap error 1.2–1.8 mm rms
+//! against 2.2–4.3 mm), because the worst gap errors are irregularity at 0.5–2 Hz, below the span
+//! passing frequency v/L; TR06 crosses a single span, so no phase is visited twice. But the
+//! periodic part *is* the deflection under the car's own weight, and that needs no learning: for
+//! simply supported spans (Eqs. 18–22 quasi-statically) it is, on TR06, the whole rail to 0.03–0.14
+//! mm rms (the same session). So this module computes it.
+//!
+//! # The model
+//! Span j covers [j L, (j + 1) L) of the guideway, j = 0 … N − 1; outside them the ground is rigid.
+//! Magnet k is at x_k = s0 + d_k + v T n on tick n (s0: the car midpoint's position relative to
+//! span 0's start at tick 0, from the scenario's geometry; v the configured speed — a real vehicle
+//! has both from its location system). Each magnet carries its static share of the weight,
+//! F_j = (minimum-norm split of M0 g, no moment), and a load deflects only its own span:
+//! the rail height under magnet k is
+//!   z_k = −Σ_{j on k's span} F_j G(p_k, p_j),
+//!   G(x, a) = b x (L² − b² − x²) / (6 E I L), x ≤ a, b = L − a (symmetric in x, a),
+//! the simply supported beam's influence line (p the positions within the span). The bowl moves
+//! with the car, so the rail magnet k meets τ_p later is z_k with every magnet moved by v τ_p.
+//!
+//! # In the law ([`crate::gap_law`], module docs item 7)
+//! Each magnet regulates e'_k = (h_k − h0) + z_k(now) − z_k(now + τ_p): its measured gap error
+//! with the bowl's coming change taken out ahead of time, τ_p ≈ k_vel/k_gap the modal loop's
+//! rail-tracking lag (as [`crate::preview`]). The rest of the rail (irregularity, the dynamic part
+//! of the deflection, a model error) stays in the measured error, so the feedback still sees it:
+//! the model can shift the reference by at most its own |Δz|, it is never fed back through the
+//! estimates (no gap reading enters it: a faulty reading cannot poison it).
+//!
+//! When it is on it replaces the leading magnet's record preview ([`crate::preview`]): that
+//! record carries the bowl the car dragged at the time of recording, which is what the trailing
+//! magnets do *not* meet (TR06, third session); using both would count the bowl twice.
+//!
+//! Cost: 2 K² influence evaluations a tick at most (K = 4: 32), each a few multiplies; off (span
+//! length, rigidity, speed or preview time not finite and > 0) it is one branch.
+
+use maglev_shared::MAX_MAGNETS;
+
+use crate::pid::finite_or;
+
+/// The car's own-weight deflection of the spans under its magnets (module docs). `Copy`, no
+/// heap, 8·K + 8 words.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpanBowl {
+    on: bool,
+    k: usize,
+    span_m: f32,
+    inv_span: f32,
+    spans: f32,
+    /// 1/(6 E I L) [1/(N·m³)].
+    flexibility: f32,
+    /// The car midpoint's guideway position at tick 0 [m].
+    start_m: f32,
+    /// v T: travel per tick [m].
+    step_m: f32,
+    /// v τ_p: preview distance [m].
+    ahead_m: f32,
+    /// The sample tick of this step (set by the controller before the law runs).
+    tick: u32,
+    positions_m: [f32; MAX_MAGNETS],
+    load_n: [f32; MAX_MAGNETS],
+}
+
+impl SpanBowl {
+    /// For `k` magnets at `positions_m` (from the midpoint) carrying `load_n` each [N]: spans of
+    /// `span_m` [m], `spans` of them, flexural rigidity `ei_nm2` [N·m²], the midpoint at
+    /// `start_m` [m] on tick 0, speed `speed_mps`, preview time `preview_s`, period `period_s`.
+    /// Off unless span length, rigidity, span count, speed, preview time and period are finite
+    /// and > 0.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        positions_m: &[f32; MAX_MAGNETS],
+        load_n: &[f32; MAX_MAGNETS],
+        k: usize,
+        [span_m, spans, ei_nm2, start_m]: [f32; 4],
+        speed_mps: f32,
+        preview_s: f32,
+        period_s: f32,
+    ) -> Self {
+        let l = finite_or(span_m, 0.0);
+        let n = finite_or(spans, 0.0);
+        let ei = finite_or(ei_nm2, 0.0);
+        let v = finite_or(speed_mps, 0.0);
+        let tp = finite_or(preview_s, 0.0);
+        let t = finite_or(period_s, 0.0);
+        let on = l > 0.0 && n >= 1.0 && ei > 0.0 && v > 0.0 && tp > 0.0 && t > 0.0;
+        let flexibility = if on { 1.0 / (6.0 * ei * l) } else { 0.0 };
+        Self {
+            on: on && flexibility.is_finite(),
+            k: k.min(MAX_MAGNETS),
+            span_m: l,
+            inv_span: if on { 1.0 / l } else { 0.0 },
+            spans: n,
+            flexibility,
+            start_m: finite_or(start_m, 0.0),
+            step_m: v * t,
+            ahead_m: v * tp,
+            tick: 0,
+            positions_m: *positions_m,
+            load_n: *load_n,
+        }
+    }
+
+    /// Whether the law uses it.
+    #[inline]
+    pub fn active(&self) -> bool {
+        self.on
+    }
+
+    /// Take the sample tick of the coming step (the position is v T · tick: a controller that
+    /// joins a running plant knows where the car is).
+    #[inline]
+    pub fn set_tick(&mut self, tick: u32) {
+        self.tick = tick;
+    }
+
+    /// Keep the tick under new constants (a live parameter change).
+    pub fn carry_state_from(&mut self, old: &SpanBowl) {
+        self.tick = old.tick;
+    }
+
+    /// The car midpoint's guideway position on the current tick [m].
+    #[inline]
+    pub fn midpoint_m(&self) -> f32 {
+        self.start_m + self.step_m * self.tick as f32
+    }
+
+    /// The rail height under each magnet [m] (negative: deflected down) with the car midpoint
+    /// at `mid_m` (module docs).
+    pub fn rail_m(&self, mid_m: f32) -> [f32; MAX_MAGNETS] {
+        // Each magnet's span index (−1: on rigid ground) and position within it.
+        let mut span = [-1.0f32; MAX_MAGNETS];
+        let mut local = [0.0f32; MAX_MAGNETS];
+        for ((s, p), d) in span
+            .iter_mut()
+            .zip(local.iter_mut())
+            .zip(self.positions_m.iter())
+            .take(self.k)
+        {
+            let x = mid_m + d;
+            let j = libm::floorf(x * self.inv_span);
+            if j >= 0.0 && j < self.spans {
+                *s = j;
+                *p = x - j * self.span_m;
+            }
+        }
+        let l = self.span_m;
+        let mut z = [0.0f32; MAX_MAGNETS];
+        for ((zk, sk), pk) in z.iter_mut().zip(span.iter()).zip(local.iter()).take(self.k) {
+            if *sk < 0.0 {
+                continue;
+            }
+            let mut w = 0.0f32;
+            for ((sj, pj), f) in span
+                .iter()
+                .zip(local.iter())
+                .zip(self.load_n.iter())
+                .take(self.k)
+            {
+                if sj == sk {
+                    let (xs, xl) = if pk <= pj { (*pk, *pj) } else { (*pj, *pk) };
+                    let b = l - xl;
+                    w += f * b * xs * (l * l - b * b - xs * xs);
+                }
+            }
+            *zk = -w * self.flexibility;
+        }
+        z
+    }
+
+    /// z_k(now) − z_k(now + τ_p) for each magnet [m]: what the bowl under it will change by
+    /// within the preview time (module docs).
+    #[inline]
+    pub fn shifts_m(&self) -> [f32; MAX_MAGNETS] {
+        let mid = self.midpoint_m();
+        let now = self.rail_m(mid);
+        let ahead = self.rail_m(mid + self.ahead_m);
+        let mut out = [0.0f32; MAX_MAGNETS];
+        for ((o, a), b) in out.iter_mut().zip(now.iter()).zip(ahead.iter()) {
+            *o = a - b;
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bowl(preview_s: f32) -> SpanBowl {
+        let mut d = [0.0f32; MAX_MAGNETS];
+        d[..4].copy_from_slice(&[9.375, 3.125, -3.125, -9.375]);
+        let mut f = [0.0f32; MAX_MAGNETS];
+        f[..4].copy_from_slice(&[1.3e5; 4]);
+        SpanBowl::new(&d, &f, 4, [25.0, 3.0, 2.5e10, -12.5], 83.333, preview_s, 1.0e-3)
+    }
+
+    /// One load P at mid-span: the mid-span deflection is P L³/(48 E I) (closed form).
+    #[test]
+    fn a_load_at_mid_span_deflects_it_by_pl3_over_48ei() {
+        let mut d = [0.0f32; MAX_MAGNETS];
+        d[1] = 0.0;
+        let mut f = [0.0f32; MAX_MAGNETS];
+        f[0] = 1.0e5;
+        let (l, ei) = (25.0f32, 2.5e10f32);
+        let b = SpanBowl::new(&d, &f, 2, [l, 1.0, ei, 0.0], 50.0, 0.2, 1.0e-3);
+        let z = b.rail_m(l / 2.0);
+        let want = -1.0e5 * l * l * l / (48.0 * ei);
+        assert!((z[0] - want).abs() < 1.0e-6 * want.abs(), "{} {want}", z[0]);
+        assert_eq!(z[0], z[1], "the second point sits where the load is");
+    }
+
+    /// Maxwell–Betti: the deflection at a from a load at x equals the one at x from a load at a.
+    #[test]
+    fn the_influence_is_reciprocal_and_zero_at_the_supports_and_off_span() {
+        let mut d = [0.0f32; MAX_MAGNETS];
+        d[1] = 6.0;
+        let (l, ei) = (25.0f32, 2.5e10f32);
+        let mk = |f0: f32, f1: f32| {
+            let mut f = [0.0f32; MAX_MAGNETS];
+            f[0] = f0;
+            f[1] = f1;
+            SpanBowl::new(&d, &f, 2, [l, 2.0, ei, 0.0], 50.0, 0.2, 1.0e-3)
+        };
+        let z01 = mk(0.0, 1.0e5).rail_m(4.0)[0];
+        let z10 = mk(1.0e5, 0.0).rail_m(4.0)[1];
+        assert!((z01 - z10).abs() <= 1.0e-6 * z01.abs() && z01 < 0.0, "{z01} {z10}");
+        // Magnet 0 on the support (x = 0): no deflection there; magnet 1 at 6 m is deflected.
+        let z = mk(1.0e5, 1.0e5).rail_m(0.0);
+        assert!(z[0].abs() < 1.0e-9 && z[1] < 0.0, "{z:?}");
+        // Magnets on different spans do not load each other; past the last span: rigid ground.
+        let z = mk(1.0e5, 0.0).rail_m(22.0); // magnet 0 at 22 m (span 0), magnet 1 at 28 m (span 1)
+        assert!(z[0] < 0.0 && z[1] == 0.0, "{z:?}");
+        let z = mk(1.0e5, 1.0e5).rail_m(50.5);
+        assert_eq!(z[..2], [0.0, 0.0]);
+    }
+
+    /// The shift is the change of the bowl over the preview distance, and the bowl repeats every
+    /// span while all magnets are on spans.
+    #[test]
+    fn shifts_are_the_bowls_change_ahead_and_repeat_every_span() {
+        let mut b = bowl(0.2);
+        assert!(b.active());
+        let ticks_per_span = (25.0f64 / 0.083333).round() as u32; // 300
+        b.set_tick(300 + 40);
+        let s1 = b.shifts_m();
+        let mid = b.midpoint_m();
+        let now = b.rail_m(mid);
+        let ahead = b.rail_m(mid + 83.333 * 0.2);
+        for k in 0..4 {
+            assert_eq!(s1[k], now[k] - ahead[k]);
+        }
+        b.set_tick(300 + 40 + ticks_per_span);
+        let s2 = b.shifts_m();
+        for k in 0..4 {
+            assert!((s1[k] - s2[k]).abs() < 2.0e-6, "{k}: {} {}", s1[k], s2[k]);
+        }
+        assert!(s1.iter().take(4).any(|s| s.abs() > 1.0e-4), "{s1:?}");
+    }
+
+    #[test]
+    fn off_without_rigidity_speed_or_preview() {
+        let d = [0.0f32; MAX_MAGNETS];
+        let f = [1.0e5f32; MAX_MAGNETS];
+        for (ei, v, tp) in [(0.0, 80.0, 0.2), (2.5e10, 0.0, 0.2), (2.5e10, 80.0, f32::NAN)] {
+            let b = SpanBowl::new(&d, &f, 4, [25.0, 1.0, ei, 0.0], v, tp, 1.0e-3);
+            assert!(!b.active());
+        }
+        assert!(!bowl(0.0).active());
+    }
+}
