@@ -82,7 +82,8 @@
 //! 7. **Own-deflection preview** ([`crate::span_bowl`], `gap_bowl_preview_s > 0`, off by
 //!    default): every magnet, the leading one too, regulates against the car's own static
 //!    deflection of the simply supported spans τ_p ahead, e'_k = (h_k − h0) + z_k(now) −
-//!    z_k(now + τ_p), computed from the span length, E I, the speed and the car's position (tick ×
+//!    α z_k(now + τ_p) (α = `gap_bowl_follow`: 1 follows the bowl without lag, 0 rides level
+//!    over it), computed from the span length, E I, the speed and the car's position (tick ×
 //!    v T from its known start). It replaces item 6 when on (the record carries the bowl the car
 //!    dragged when it was recorded; both would count it twice). Chosen over a learned
 //!    span-periodic map after measuring (sixth session of `docs/gap-law-measurements.md`).
@@ -277,6 +278,7 @@ impl GapLaw {
                     p.gap_bowl_spans as f32,
                     p.gap_bowl_flexural_rigidity_nm2,
                     p.gap_bowl_start_m,
+                    p.gap_bowl_follow,
                 ],
                 p.gap_preview_speed_mps,
                 p.gap_bowl_preview_s,

@@ -25,9 +25,14 @@
 //! with the car, so the rail magnet k meets τ_p later is z_k with every magnet moved by v τ_p.
 //!
 //! # In the law ([`crate::gap_law`], module docs item 7)
-//! Each magnet regulates e'_k = (h_k − h0) + z_k(now) − z_k(now + τ_p): its measured gap error
-//! with the bowl's coming change taken out ahead of time, τ_p ≈ k_vel/k_gap the modal loop's
-//! rail-tracking lag (as [`crate::preview`]). The rest of the rail (irregularity, the dynamic part
+//! Each magnet regulates e'_k = (h_k − h0) + z_k(now) − α z_k(now + τ_p). With α = 1 that is
+//! its measured gap error with the bowl's coming change taken out ahead of time, τ_p ≈
+//! k_vel/k_gap the modal loop's rail-tracking lag (as [`crate::preview`]): the car follows the
+//! bowl without lag. With α = 0 the car does not follow it at all and rides level at the
+//! supports' height: the bowl is always a *downward* deflection, so not following it can only
+//! widen the gaps over it (by at most its depth, the design's deepest rail printed by
+//! `host-sim design`), never narrow one — the smallest gap no longer depends on it — at the cost
+//! of a mean gap above h0 by the mean depth. α between blends the two. The rest of the rail (irregularity, the dynamic part
 //! of the deflection, a model error) stays in the measured error, so the feedback still sees it:
 //! the model can shift the reference by at most its own |Δz|, it is never fed back through the
 //! estimates (no gap reading enters it: a faulty reading cannot poison it).
@@ -60,6 +65,8 @@ pub struct SpanBowl {
     step_m: f32,
     /// v τ_p: preview distance [m].
     ahead_m: f32,
+    /// α: how much of the bowl ahead the car follows (1: all, with preview; 0: it rides level).
+    follow: f32,
     /// The sample tick of this step (set by the controller before the law runs).
     tick: u32,
     positions_m: [f32; MAX_MAGNETS],
@@ -69,15 +76,15 @@ pub struct SpanBowl {
 impl SpanBowl {
     /// For `k` magnets at `positions_m` (from the midpoint) carrying `load_n` each [N]: spans of
     /// `span_m` [m], `spans` of them, flexural rigidity `ei_nm2` [N·m²], the midpoint at
-    /// `start_m` [m] on tick 0, speed `speed_mps`, preview time `preview_s`, period `period_s`.
-    /// Off unless span length, rigidity, span count, speed, preview time and period are finite
-    /// and > 0.
+    /// `start_m` [m] on tick 0, speed `speed_mps`, preview time `preview_s`, period `period_s`,
+    /// following the fraction `follow` of the bowl (clamped to [0, 1]; non-finite: 1). Off unless
+    /// span length, rigidity, span count, speed, preview time and period are finite and > 0.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         positions_m: &[f32; MAX_MAGNETS],
         load_n: &[f32; MAX_MAGNETS],
         k: usize,
-        [span_m, spans, ei_nm2, start_m]: [f32; 4],
+        [span_m, spans, ei_nm2, start_m, follow]: [f32; 5],
         speed_mps: f32,
         preview_s: f32,
         period_s: f32,
@@ -100,6 +107,7 @@ impl SpanBowl {
             start_m: finite_or(start_m, 0.0),
             step_m: v * t,
             ahead_m: v * tp,
+            follow: crate::pid::clampf(finite_or(follow, 1.0), 0.0, 1.0),
             tick: 0,
             positions_m: *positions_m,
             load_n: *load_n,
@@ -173,16 +181,18 @@ impl SpanBowl {
         z
     }
 
-    /// z_k(now) − z_k(now + τ_p) for each magnet [m]: what the bowl under it will change by
-    /// within the preview time (module docs).
+    /// z_k(now) − α z_k(now + τ_p) for each magnet [m] (module docs): α = 1, what the bowl
+    /// under it will change by within the preview time; α = 0, the bowl itself (the car rides
+    /// level over it; the ahead term is then not computed).
     #[inline]
     pub fn shifts_m(&self) -> [f32; MAX_MAGNETS] {
         let mid = self.midpoint_m();
-        let now = self.rail_m(mid);
-        let ahead = self.rail_m(mid + self.ahead_m);
-        let mut out = [0.0f32; MAX_MAGNETS];
-        for ((o, a), b) in out.iter_mut().zip(now.iter()).zip(ahead.iter()) {
-            *o = a - b;
+        let mut out = self.rail_m(mid);
+        if self.follow > 0.0 {
+            let ahead = self.rail_m(mid + self.ahead_m);
+            for (o, b) in out.iter_mut().zip(ahead.iter()) {
+                *o -= self.follow * b;
+            }
         }
         out
     }
@@ -197,7 +207,7 @@ mod tests {
         d[..4].copy_from_slice(&[9.375, 3.125, -3.125, -9.375]);
         let mut f = [0.0f32; MAX_MAGNETS];
         f[..4].copy_from_slice(&[1.3e5; 4]);
-        SpanBowl::new(&d, &f, 4, [25.0, 3.0, 2.5e10, -12.5], 83.333, preview_s, 1.0e-3)
+        SpanBowl::new(&d, &f, 4, [25.0, 3.0, 2.5e10, -12.5, 1.0], 83.333, preview_s, 1.0e-3)
     }
 
     /// One load P at mid-span: the mid-span deflection is P L³/(48 E I) (closed form).
@@ -208,7 +218,7 @@ mod tests {
         let mut f = [0.0f32; MAX_MAGNETS];
         f[0] = 1.0e5;
         let (l, ei) = (25.0f32, 2.5e10f32);
-        let b = SpanBowl::new(&d, &f, 2, [l, 1.0, ei, 0.0], 50.0, 0.2, 1.0e-3);
+        let b = SpanBowl::new(&d, &f, 2, [l, 1.0, ei, 0.0, 1.0], 50.0, 0.2, 1.0e-3);
         let z = b.rail_m(l / 2.0);
         let want = -1.0e5 * l * l * l / (48.0 * ei);
         assert!((z[0] - want).abs() < 1.0e-6 * want.abs(), "{} {want}", z[0]);
@@ -225,7 +235,7 @@ mod tests {
             let mut f = [0.0f32; MAX_MAGNETS];
             f[0] = f0;
             f[1] = f1;
-            SpanBowl::new(&d, &f, 2, [l, 2.0, ei, 0.0], 50.0, 0.2, 1.0e-3)
+            SpanBowl::new(&d, &f, 2, [l, 2.0, ei, 0.0, 1.0], 50.0, 0.2, 1.0e-3)
         };
         let z01 = mk(0.0, 1.0e5).rail_m(4.0)[0];
         let z10 = mk(1.0e5, 0.0).rail_m(4.0)[1];
@@ -268,7 +278,7 @@ mod tests {
         let d = [0.0f32; MAX_MAGNETS];
         let f = [1.0e5f32; MAX_MAGNETS];
         for (ei, v, tp) in [(0.0, 80.0, 0.2), (2.5e10, 0.0, 0.2), (2.5e10, 80.0, f32::NAN)] {
-            let b = SpanBowl::new(&d, &f, 4, [25.0, 1.0, ei, 0.0], v, tp, 1.0e-3);
+            let b = SpanBowl::new(&d, &f, 4, [25.0, 1.0, ei, 0.0, 1.0], v, tp, 1.0e-3);
             assert!(!b.active());
         }
         assert!(!bowl(0.0).active());

@@ -99,6 +99,8 @@ pub struct ControllerParams {
     /// Preview time τ_p of the own-deflection preview, every magnet [s] (0 = off; the speed is
     /// `gap_preview_speed_mps`).
     pub gap_bowl_preview_s: f32,
+    /// α ∈ [0, 1]: how much of the bowl the car follows (1: all, τ_p ahead; 0: rides level).
+    pub gap_bowl_follow: f32,
     /// Coil resistance R0 [Ω] (Eq. 4).
     pub resistance_ohm: f32,
     /// Γ0 [H·m] (Eq. 4).

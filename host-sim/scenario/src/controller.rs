@@ -127,6 +127,8 @@ section! {
         preview_scale: f64 = 0.0, unit "-", closed(0.0, 10.0);
         /// Own-deflection preview for every magnet (maglev_firmware::span_bowl: the car's static weight on the simply supported spans of `[guideway]`, quasi-static), preview time in units of k_vel/k_gap; 0 = off, the default; on, it replaces `preview_scale`'s record preview [-].
         bowl_preview_scale: f64 = 0.0, unit "-", closed(0.0, 10.0);
+        /// How much of its own deflection bowl the car follows with the own-deflection preview: 1 = all (τ_p ahead), 0 = none (it rides level at the supports' height: the bowl can only widen the gaps) [-].
+        bowl_follow: f64 = 1.0, unit "-", closed(0.0, 1.0);
         /// Gains (k_int, k_gap, k_vel, k_acc, k_prev) given directly instead of designed.
         gains: Option<[f64; 5]> = None, unit "-", closed(-1e9, 1e9);
     }

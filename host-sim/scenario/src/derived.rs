@@ -132,6 +132,7 @@ pub fn controller_params(s: &ValidScenario) -> ControllerParams {
         gap_bowl_flexural_rigidity_nm2: on_or_0(g.flexural_rigidity_nm2),
         gap_bowl_start_m: on_or_0(-(s.vehicle.length_m / 2.0 + g.approach_length_m)),
         gap_bowl_preview_s: bowl_s as f32,
+        gap_bowl_follow: c.gap.bowl_follow as f32,
         resistance_ohm: s.magnets.resistance_ohm as f32,
         inductance_hm: d.inductance_hm as f32,
         kappa0: d.kappa0 as f32,

@@ -111,8 +111,9 @@ pub fn execute(args: Args) -> anyhow::Result<()> {
 /// (`maglev_firmware::span_bowl`): the deepest rail under each magnet over one span passage.
 fn print_bowl(p: &maglev_shared::params::ControllerParams) {
     println!(
-        "  gap_bowl_preview_s: {:e}  gap_bowl_span_length_m: {:e}  gap_bowl_spans: {}  gap_bowl_flexural_rigidity_nm2: {:e}  gap_bowl_start_m: {:e}  (own-deflection preview, every magnet: tau_p = bowl_preview_scale * k_vel/k_gap)",
+        "  gap_bowl_preview_s: {:e}  gap_bowl_follow: {:e}  gap_bowl_span_length_m: {:e}  gap_bowl_spans: {}  gap_bowl_flexural_rigidity_nm2: {:e}  gap_bowl_start_m: {:e}  (own-deflection preview, every magnet: tau_p = bowl_preview_scale * k_vel/k_gap)",
         p.gap_bowl_preview_s,
+        p.gap_bowl_follow,
         p.gap_bowl_span_length_m,
         p.gap_bowl_spans,
         p.gap_bowl_flexural_rigidity_nm2,
@@ -123,11 +124,12 @@ fn print_bowl(p: &maglev_shared::params::ControllerParams) {
     if !bowl.active() {
         return;
     }
-    let l = p.gap_bowl_span_length_m;
+    // The car's midpoint over the first two spans (or the only one), in 5 cm steps.
+    let reach_m = p.gap_bowl_span_length_m * p.gap_bowl_spans.min(2) as f32;
     let mut deepest = [0.0f32; maglev_shared::MAX_MAGNETS];
-    // The car's midpoint over the second span (the first with a span on either side).
-    for n in 0..400 {
-        let z = bowl.rail_m(l + l * n as f32 / 400.0);
+    let steps = (reach_m / 0.05) as u32;
+    for n in 0..=steps {
+        let z = bowl.rail_m(0.05 * n as f32);
         for (d, z) in deepest.iter_mut().zip(z.iter()) {
             *d = d.min(*z);
         }

@@ -135,10 +135,11 @@ items! {
     GapBowlRigidity = "guideway.flexural_rigidity_nm2 (controller.gap.bowl_preview_scale > 0)", F32;
     GapBowlStart = "-(vehicle.length_m/2 + guideway.approach_length_m) (controller.gap.bowl_preview_scale > 0)", F32;
     GapBowlPreviewTime = "controller.gap.bowl_preview_scale (k_vel/k_gap)", F32;
+    GapBowlFollow = "controller.gap.bowl_follow", F32;
 }
 
 /// Number of items of [`HANDSHAKE_VERSION`].
-pub const ITEM_COUNT: usize = 56;
+pub const ITEM_COUNT: usize = 57;
 const _: () = assert!(Item::ALL.len() == ITEM_COUNT);
 const _: () = assert!(ITEM_COUNT < 64, "the item collector is a u64 bit set");
 const _: () = assert!(MAX_MAGNETS == 8, "one position item per magnet slot");
@@ -296,6 +297,7 @@ impl ConfigSet {
             gap_bowl_flexural_rigidity_nm2: f(Item::GapBowlRigidity),
             gap_bowl_start_m: f(Item::GapBowlStart),
             gap_bowl_preview_s: f(Item::GapBowlPreviewTime),
+            gap_bowl_follow: f(Item::GapBowlFollow),
         })
     }
 
@@ -381,6 +383,7 @@ fn param_word(item: Item, p: &ControllerParams) -> Option<u32> {
         gap_bowl_flexural_rigidity_nm2,
         gap_bowl_start_m,
         gap_bowl_preview_s,
+        gap_bowl_follow,
     } = *p;
     let pos = |k: usize| magnet_positions_m.get(k).copied().unwrap_or(0.0).to_bits();
     Some(match item {
@@ -437,6 +440,7 @@ fn param_word(item: Item, p: &ControllerParams) -> Option<u32> {
         Item::GapBowlRigidity => gap_bowl_flexural_rigidity_nm2.to_bits(),
         Item::GapBowlStart => gap_bowl_start_m.to_bits(),
         Item::GapBowlPreviewTime => gap_bowl_preview_s.to_bits(),
+        Item::GapBowlFollow => gap_bowl_follow.to_bits(),
     })
 }
 
