@@ -178,10 +178,10 @@ pub struct GapLaw {
     inv_front_m: f32,
     /// a_F of the last tick (`force_accel_mps2`).
     accel_forces_mps2: f32,
-    /// The car's own-deflection model (module docs, item 7).
-    bowl: SpanBowl,
     /// The leading magnet's rail record (module docs, item 6).
     preview: RailPreview,
+    /// The car's own-deflection model (module docs, item 7; its 2 kB table last).
+    bowl: SpanBowl,
 }
 
 impl GapLaw {

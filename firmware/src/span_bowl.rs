@@ -41,16 +41,31 @@
 //! record carries the bowl the car dragged at the time of recording, which is what the trailing
 //! magnets do *not* meet (TR06, third session); using both would count the bowl twice.
 //!
-//! Cost: 2 K² influence evaluations a tick at most (K = 4: 32), each a few multiplies; off (span
-//! length, rigidity, speed or preview time not finite and > 0) it is one branch.
+//! # The table
+//! The magnets are rigidly spaced, so which of them share magnet k's span, and where, depends
+//! only on k's own position p within its span: magnet j is on it iff 0 ≤ p + d_j − d_k < L —
+//! also on the first and last span, where the others may be on the ground. So
+//! z_k = T_k(p), T_k(p) = −Σ_{j: 0 ≤ p + d_j − d_k < L} F_j G(p, p + d_j − d_k), on every span,
+//! entry and exit included (z_k = 0 with magnet k itself on the ground): a per-magnet map of the
+//! rail over the phase within a span — what a learned span map would converge to, computed.
+//! [`SpanBowl::new`] tabulates T_k at [`BINS`] + 1 points; a tick interpolates linearly (error ≤
+//! (L/BINS)²/8 · max |z''| ≤ (L/BINS)²/8 · Σ F_j L/(4 E I): 2.5 µm on EMS-MG).
+//!
+//! Cost a tick: per magnet one span index, one table interval and a lerp (twice with α > 0);
+//! off (span length, rigidity, speed or preview time not finite and > 0) it is one branch.
 
 use maglev_shared::MAX_MAGNETS;
 
 use crate::pid::finite_or;
 
+/// Table bins over one span (module docs, "The table"): 64 (0.39 m on a 25 m span).
+pub const BINS: usize = 64;
+
 /// The car's own-weight deflection of the spans under its magnets (module docs). `Copy`, no
-/// heap, 8·K + 8 words.
+/// heap; its table is (BINS + 1) · `MAX_MAGNETS` words (2 080 bytes).
+/// `#[repr(C)]`: the scalars a tick reads first, the table last.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
 pub struct SpanBowl {
     on: bool,
     k: usize,
@@ -69,8 +84,12 @@ pub struct SpanBowl {
     follow: f32,
     /// The sample tick of this step (set by the controller before the law runs).
     tick: u32,
+    /// BINS / L [1/m].
+    bins_per_m: f32,
     positions_m: [f32; MAX_MAGNETS],
     load_n: [f32; MAX_MAGNETS],
+    /// T_k(p) at p = i L / BINS, i = 0 … BINS, per magnet (module docs, "The table") [m].
+    table_m: [[f32; BINS + 1]; MAX_MAGNETS],
 }
 
 impl SpanBowl {
@@ -97,7 +116,7 @@ impl SpanBowl {
         let t = finite_or(period_s, 0.0);
         let on = l > 0.0 && n >= 1.0 && ei > 0.0 && v > 0.0 && tp > 0.0 && t > 0.0;
         let flexibility = if on { 1.0 / (6.0 * ei * l) } else { 0.0 };
-        Self {
+        let mut bowl = Self {
             on: on && flexibility.is_finite(),
             k: k.min(MAX_MAGNETS),
             span_m: l,
@@ -109,9 +128,38 @@ impl SpanBowl {
             ahead_m: v * tp,
             follow: crate::pid::clampf(finite_or(follow, 1.0), 0.0, 1.0),
             tick: 0,
+            bins_per_m: if on { BINS as f32 / l } else { 0.0 },
             positions_m: *positions_m,
             load_n: *load_n,
+            table_m: [[0.0; BINS + 1]; MAX_MAGNETS],
+        };
+        if bowl.on {
+            let mut table = [[0.0f32; BINS + 1]; MAX_MAGNETS];
+            for (kk, row) in table.iter_mut().enumerate().take(bowl.k) {
+                for (i, t) in row.iter_mut().enumerate() {
+                    *t = bowl.own_span_rail_m(kk, l * i as f32 / BINS as f32);
+                }
+            }
+            bowl.table_m = table;
         }
+        bowl
+    }
+
+    /// T_k(p): the rail under magnet `k` at `p_m` within its span, from every magnet on that
+    /// span (module docs, "The table"; evaluated in [`Self::new`] only).
+    pub fn own_span_rail_m(&self, k: usize, p_m: f32) -> f32 {
+        let l = self.span_m;
+        let dk = self.positions_m.get(k).copied().unwrap_or(0.0);
+        let mut w = 0.0f32;
+        for (dj, f) in self.positions_m.iter().zip(self.load_n.iter()).take(self.k) {
+            let pj = p_m + (dj - dk);
+            if (0.0..l).contains(&pj) {
+                let (xs, xl) = if p_m <= pj { (p_m, pj) } else { (pj, p_m) };
+                let b = l - xl;
+                w += f * b * xs * (l * l - b * b - xs * xs);
+            }
+        }
+        -w * self.flexibility
     }
 
     /// Whether the law uses it.
@@ -139,44 +187,30 @@ impl SpanBowl {
     }
 
     /// The rail height under each magnet [m] (negative: deflected down) with the car midpoint
-    /// at `mid_m` (module docs).
+    /// at `mid_m` (module docs): T_k at the magnet's position within its span, linearly
+    /// interpolated in the table; 0 on rigid ground. The span index by a truncating conversion of
+    /// a non-negative position (one VCVT on the Cortex-M4F; libm's `floorf` is software there).
+    #[inline]
     pub fn rail_m(&self, mid_m: f32) -> [f32; MAX_MAGNETS] {
-        // Each magnet's span index (−1: on rigid ground) and position within it.
-        let mut span = [-1.0f32; MAX_MAGNETS];
-        let mut local = [0.0f32; MAX_MAGNETS];
-        for ((s, p), d) in span
+        let mut z = [0.0f32; MAX_MAGNETS];
+        for ((zk, d), row) in z
             .iter_mut()
-            .zip(local.iter_mut())
             .zip(self.positions_m.iter())
+            .zip(self.table_m.iter())
             .take(self.k)
         {
             let x = mid_m + d;
-            let j = libm::floorf(x * self.inv_span);
-            if j >= 0.0 && j < self.spans {
-                *s = j;
-                *p = x - j * self.span_m;
-            }
-        }
-        let l = self.span_m;
-        let mut z = [0.0f32; MAX_MAGNETS];
-        for ((zk, sk), pk) in z.iter_mut().zip(span.iter()).zip(local.iter()).take(self.k) {
-            if *sk < 0.0 {
-                continue;
-            }
-            let mut w = 0.0f32;
-            for ((sj, pj), f) in span
-                .iter()
-                .zip(local.iter())
-                .zip(self.load_n.iter())
-                .take(self.k)
-            {
-                if sj == sk {
-                    let (xs, xl) = if pk <= pj { (*pk, *pj) } else { (*pj, *pk) };
-                    let b = l - xl;
-                    w += f * b * xs * (l * l - b * b - xs * xs);
+            // Written so that NaN and positions before the first span are on the ground.
+            if x >= 0.0 {
+                let j = (x * self.inv_span) as u32; // saturating: +∞ → u32::MAX
+                if (j as f32) < self.spans {
+                    let u = (x - j as f32 * self.span_m) * self.bins_per_m;
+                    let i = (u as usize).min(BINS - 1);
+                    if let (Some(a), Some(b)) = (row.get(i), row.get(i + 1)) {
+                        *zk = a + (u - i as f32) * (b - a);
+                    }
                 }
             }
-            *zk = -w * self.flexibility;
         }
         z
     }
@@ -210,7 +244,8 @@ mod tests {
         SpanBowl::new(&d, &f, 4, [25.0, 3.0, 2.5e10, -12.5, 1.0], 83.333, preview_s, 1.0e-3)
     }
 
-    /// One load P at mid-span: the mid-span deflection is P L³/(48 E I) (closed form).
+    /// One load P at mid-span (a table point): the mid-span deflection is P L³/(48 E I) (closed
+    /// form).
     #[test]
     fn a_load_at_mid_span_deflects_it_by_pl3_over_48ei() {
         let mut d = [0.0f32; MAX_MAGNETS];
@@ -239,7 +274,10 @@ mod tests {
         };
         let z01 = mk(0.0, 1.0e5).rail_m(4.0)[0];
         let z10 = mk(1.0e5, 0.0).rail_m(4.0)[1];
-        assert!((z01 - z10).abs() <= 1.0e-6 * z01.abs() && z01 < 0.0, "{z01} {z10}");
+        // Within twice the table's interpolation bound (module docs): (L/BINS)²/8 · P L/(4 E I).
+        let h = l / BINS as f32;
+        let lerp = h * h / 8.0 * 1.0e5 * l / (4.0 * ei);
+        assert!((z01 - z10).abs() <= 2.0 * lerp && z01 < -1.0e-4, "{z01} {z10} {lerp}");
         // Magnet 0 on the support (x = 0): no deflection there; magnet 1 at 6 m is deflected.
         let z = mk(1.0e5, 1.0e5).rail_m(0.0);
         assert!(z[0].abs() < 1.0e-9 && z[1] < 0.0, "{z:?}");

@@ -53,6 +53,21 @@ fn rail_f64(s: &Scenario, mid_m: f64, weight_n: f64) -> Vec<f64> {
         .collect()
 }
 
+/// (heave, pitch) error tolerances from the table's interpolation bound (L/BINS)²/8 · Σ F L/(4 E I)
+/// per magnet, plus 1e-8 m of f32 round-off on gaps near 20 mm.
+fn tolerances(s: &ValidScenario) -> (f64, f64) {
+    let p = maglev_scenario::controller_params(s);
+    let (l, ei) = (s.guideway.span_length_m, s.guideway.flexural_rigidity_nm2);
+    let h = l / maglev_firmware::span_bowl::BINS as f64;
+    let w = f64::from(p.total_mass_kg) * maglev_shared::GRAVITY_MPS2;
+    let lerp = h * h / 8.0 * w * l / (4.0 * ei) + 1.0e-8;
+    let d = &s.vehicle.magnet_positions_m;
+    let mean = d.iter().sum::<f64>() / d.len() as f64;
+    let var: f64 = d.iter().map(|x| (x - mean).powi(2)).sum();
+    let slope_sum: f64 = d.iter().map(|x| (x - mean).abs()).sum::<f64>() / var;
+    (lerp, lerp * slope_sum)
+}
+
 /// The car midpoint's guideway position at `tick` (the bowl-on scenario's start and speed).
 fn midpoint_m(s: &ValidScenario, tick: u32) -> f64 {
     let p = maglev_scenario::controller_params(&scenario(1.0, 1.0));
@@ -101,9 +116,11 @@ fn a_level_car_over_its_own_bowl_has_no_error_when_riding_level() {
         let tick = ((12.5 + x as f64) / v_t).round() as u32;
         let (e_on, _) = errors_over_the_bowl(&on, tick);
         let (e_off, want) = errors_over_the_bowl(&off, tick);
-        // f32 gaps near 20 mm: ~2e-9 m a reading; the model in f32 to ~1e-6 relative.
-        assert!(e_on[0].abs() < 2.0e-8, "tick {tick}: heave {}", e_on[0]);
-        assert!(e_on[1].abs() < 5.0e-9, "tick {tick}: pitch {}", e_on[1]);
+        // The table's interpolation bound (span_bowl module docs) on each magnet: the heave
+        // weights sum to 1, the pitch weights' magnitudes to Σ|d_k − d̄|/Σ(d_k − d̄)².
+        let (heave_tol, pitch_tol) = tolerances(&on);
+        assert!(f64::from(e_on[0]).abs() < heave_tol, "tick {tick}: heave {}", e_on[0]);
+        assert!(f64::from(e_on[1]).abs() < pitch_tol, "tick {tick}: pitch {}", e_on[1]);
         assert!((f64::from(e_off[0]) - want[0]).abs() < 2.0e-8, "{e_off:?} {want:?}");
         assert!((f64::from(e_off[1]) - want[1]).abs() < 5.0e-9, "{e_off:?} {want:?}");
         largest_off = largest_off.max(want[0].abs());
@@ -132,7 +149,9 @@ fn following_the_bowl_shifts_the_error_by_its_change_ahead() {
         let ek: Vec<f64> = ahead.iter().map(|z| -z).collect();
         let slope = d.iter().zip(&ek).map(|(x, e)| (x - mean_d) * e).sum::<f64>() / var;
         let icpt = ek.iter().sum::<f64>() / 4.0 - slope * mean_d;
-        assert!((f64::from(e[0]) - icpt).abs() < 3.0e-8, "tick {tick}: {e:?} vs {icpt}");
-        assert!((f64::from(e[1]) - slope).abs() < 1.0e-8, "tick {tick}: {e:?} vs {slope}");
+        let (heave_tol, pitch_tol) = tolerances(&s);
+        // Two table look-ups (now and ahead).
+        assert!((f64::from(e[0]) - icpt).abs() < 2.0 * heave_tol, "tick {tick}: {e:?} vs {icpt}");
+        assert!((f64::from(e[1]) - slope).abs() < 2.0 * pitch_tol, "tick {tick}: {e:?} vs {slope}");
     }
 }
