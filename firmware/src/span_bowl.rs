@@ -48,8 +48,12 @@
 //! z_k = T_k(p), T_k(p) = −Σ_{j: 0 ≤ p + d_j − d_k < L} F_j G(p, p + d_j − d_k), on every span,
 //! entry and exit included (z_k = 0 with magnet k itself on the ground): a per-magnet map of the
 //! rail over the phase within a span — what a learned span map would converge to, computed.
-//! [`SpanBowl::new`] tabulates T_k at [`BINS`] + 1 points; a tick interpolates linearly (error ≤
-//! (L/BINS)²/8 · max |z''| ≤ (L/BINS)²/8 · Σ F_j L/(4 E I): 2.5 µm on EMS-MG).
+//! [`SpanBowl::new`] tabulates T_k at [`BINS`] + 1 points; a tick interpolates linearly. T_k is
+//! smooth (|T''| ≤ Σ F_j L/(4 E I)) except for slope jumps where another magnet enters or leaves
+//! the span (each ≤ F_j · max_x (L − x) x (2L − x)/(6 E I L) = 0.0642 F_j L²/(E I)), so with
+//! h = L/BINS the error is ≤ h²/8 · Σ F_j L/(4 E I) + h/4 · 0.0642 Σ F_j L²/(E I) (EMS-MG, 32
+//! bins: 10 µm + 0.16 mm as a bound; a single kink, the usual case, is 40 µm — against a bowl of
+//! 3.4–4.2 mm, and the quasi-static model's own 0.03–0.14 mm rms on TR06).
 //!
 //! Cost a tick: per magnet one span index, one table interval and a lerp (twice with α > 0);
 //! off (span length, rigidity, speed or preview time not finite and > 0) it is one branch.
@@ -58,11 +62,11 @@ use maglev_shared::MAX_MAGNETS;
 
 use crate::pid::finite_or;
 
-/// Table bins over one span (module docs, "The table"): 64 (0.39 m on a 25 m span).
-pub const BINS: usize = 64;
+/// Table bins over one span (module docs, "The table"): 32 (0.78 m on a 25 m span).
+pub const BINS: usize = 32;
 
 /// The car's own-weight deflection of the spans under its magnets (module docs). `Copy`, no
-/// heap; its table is (BINS + 1) · `MAX_MAGNETS` words (2 080 bytes).
+/// heap; its table is (BINS + 1) · `MAX_MAGNETS` words (1 056 bytes).
 /// `#[repr(C)]`: the scalars a tick reads first, the table last.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C)]

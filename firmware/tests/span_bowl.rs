@@ -53,14 +53,15 @@ fn rail_f64(s: &Scenario, mid_m: f64, weight_n: f64) -> Vec<f64> {
         .collect()
 }
 
-/// (heave, pitch) error tolerances from the table's interpolation bound (L/BINS)²/8 · Σ F L/(4 E I)
-/// per magnet, plus 1e-8 m of f32 round-off on gaps near 20 mm.
+/// (heave, pitch) error tolerances from the table's interpolation bound per magnet (span_bowl
+/// module docs: h²/8 · Σ F L/(4 E I) + h/4 · 0.0642 Σ F L²/(E I), h = L/BINS), plus 1e-8 m of
+/// f32 round-off on gaps near 20 mm.
 fn tolerances(s: &ValidScenario) -> (f64, f64) {
     let p = maglev_scenario::controller_params(s);
     let (l, ei) = (s.guideway.span_length_m, s.guideway.flexural_rigidity_nm2);
     let h = l / maglev_firmware::span_bowl::BINS as f64;
     let w = f64::from(p.total_mass_kg) * maglev_shared::GRAVITY_MPS2;
-    let lerp = h * h / 8.0 * w * l / (4.0 * ei) + 1.0e-8;
+    let lerp = h * h / 8.0 * w * l / (4.0 * ei) + h / 4.0 * 0.0642 * w * l * l / ei + 1.0e-8;
     let d = &s.vehicle.magnet_positions_m;
     let mean = d.iter().sum::<f64>() / d.len() as f64;
     let var: f64 = d.iter().map(|x| (x - mean).powi(2)).sum();
