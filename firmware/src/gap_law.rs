@@ -514,7 +514,11 @@ impl GapLaw {
             e_h += hw * s;
             e_p += sw * s;
         }
-        if (e_h + e_p).is_finite() { [e_h, e_p] } else { e }
+        if (e_h + e_p).is_finite() {
+            [e_h, e_p]
+        } else {
+            e
+        }
     }
 
     /// Advance the force observer δ̂ (module docs, item 5) with the acceleration the measured

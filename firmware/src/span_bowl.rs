@@ -245,7 +245,15 @@ mod tests {
         d[..4].copy_from_slice(&[9.375, 3.125, -3.125, -9.375]);
         let mut f = [0.0f32; MAX_MAGNETS];
         f[..4].copy_from_slice(&[1.3e5; 4]);
-        SpanBowl::new(&d, &f, 4, [25.0, 3.0, 2.5e10, -12.5, 1.0], 83.333, preview_s, 1.0e-3)
+        SpanBowl::new(
+            &d,
+            &f,
+            4,
+            [25.0, 3.0, 2.5e10, -12.5, 1.0],
+            83.333,
+            preview_s,
+            1.0e-3,
+        )
     }
 
     /// One load P at mid-span (a table point): the mid-span deflection is P L³/(48 E I) (closed
@@ -281,7 +289,10 @@ mod tests {
         // Within twice the table's interpolation bound (module docs): (L/BINS)²/8 · P L/(4 E I).
         let h = l / BINS as f32;
         let lerp = h * h / 8.0 * 1.0e5 * l / (4.0 * ei);
-        assert!((z01 - z10).abs() <= 2.0 * lerp && z01 < -1.0e-4, "{z01} {z10} {lerp}");
+        assert!(
+            (z01 - z10).abs() <= 2.0 * lerp && z01 < -1.0e-4,
+            "{z01} {z10} {lerp}"
+        );
         // Magnet 0 on the support (x = 0): no deflection there; magnet 1 at 6 m is deflected.
         let z = mk(1.0e5, 1.0e5).rail_m(0.0);
         assert!(z[0].abs() < 1.0e-9 && z[1] < 0.0, "{z:?}");
@@ -319,7 +330,11 @@ mod tests {
     fn off_without_rigidity_speed_or_preview() {
         let d = [0.0f32; MAX_MAGNETS];
         let f = [1.0e5f32; MAX_MAGNETS];
-        for (ei, v, tp) in [(0.0, 80.0, 0.2), (2.5e10, 0.0, 0.2), (2.5e10, 80.0, f32::NAN)] {
+        for (ei, v, tp) in [
+            (0.0, 80.0, 0.2),
+            (2.5e10, 0.0, 0.2),
+            (2.5e10, 80.0, f32::NAN),
+        ] {
             let b = SpanBowl::new(&d, &f, 4, [25.0, 1.0, ei, 0.0, 1.0], v, tp, 1.0e-3);
             assert!(!b.active());
         }

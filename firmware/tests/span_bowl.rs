@@ -83,7 +83,11 @@ fn errors_over_the_bowl(s: &ValidScenario, tick: u32) -> ([f32; 2], [f64; 2]) {
     let p = maglev_scenario::controller_params(s);
     let mut law = GapLaw::new(&p, p.period_s, 4);
     let mid = midpoint_m(s, tick);
-    let z = rail_f64(s, mid, f64::from(p.total_mass_kg) * maglev_shared::GRAVITY_MPS2);
+    let z = rail_f64(
+        s,
+        mid,
+        f64::from(p.total_mass_kg) * maglev_shared::GRAVITY_MPS2,
+    );
     let mut gap = [0.0f32; MAX_MAGNETS];
     let mut cur = [0.0f32; MAX_MAGNETS];
     for k in 0..4 {
@@ -120,13 +124,30 @@ fn a_level_car_over_its_own_bowl_has_no_error_when_riding_level() {
         // The table's interpolation bound (span_bowl module docs) on each magnet: the heave
         // weights sum to 1, the pitch weights' magnitudes to Σ|d_k − d̄|/Σ(d_k − d̄)².
         let (heave_tol, pitch_tol) = tolerances(&on);
-        assert!(f64::from(e_on[0]).abs() < heave_tol, "tick {tick}: heave {}", e_on[0]);
-        assert!(f64::from(e_on[1]).abs() < pitch_tol, "tick {tick}: pitch {}", e_on[1]);
-        assert!((f64::from(e_off[0]) - want[0]).abs() < 2.0e-8, "{e_off:?} {want:?}");
-        assert!((f64::from(e_off[1]) - want[1]).abs() < 5.0e-9, "{e_off:?} {want:?}");
+        assert!(
+            f64::from(e_on[0]).abs() < heave_tol,
+            "tick {tick}: heave {}",
+            e_on[0]
+        );
+        assert!(
+            f64::from(e_on[1]).abs() < pitch_tol,
+            "tick {tick}: pitch {}",
+            e_on[1]
+        );
+        assert!(
+            (f64::from(e_off[0]) - want[0]).abs() < 2.0e-8,
+            "{e_off:?} {want:?}"
+        );
+        assert!(
+            (f64::from(e_off[1]) - want[1]).abs() < 5.0e-9,
+            "{e_off:?} {want:?}"
+        );
         largest_off = largest_off.max(want[0].abs());
     }
-    assert!(largest_off > 2.0e-3, "the bowl is several mm: {largest_off}");
+    assert!(
+        largest_off > 2.0e-3,
+        "the bowl is several mm: {largest_off}"
+    );
 }
 
 /// α = 1 (follow with preview): the error is the measured one plus z(now) − z(now + τ_p), the
@@ -148,11 +169,22 @@ fn following_the_bowl_shifts_the_error_by_its_change_ahead() {
         let ahead = rail_f64(&s, mid + v * tp, w);
         // e'_k = −z_k + z_k − z_k(ahead) = −z_k(ahead).
         let ek: Vec<f64> = ahead.iter().map(|z| -z).collect();
-        let slope = d.iter().zip(&ek).map(|(x, e)| (x - mean_d) * e).sum::<f64>() / var;
+        let slope = d
+            .iter()
+            .zip(&ek)
+            .map(|(x, e)| (x - mean_d) * e)
+            .sum::<f64>()
+            / var;
         let icpt = ek.iter().sum::<f64>() / 4.0 - slope * mean_d;
         let (heave_tol, pitch_tol) = tolerances(&s);
         // Two table look-ups (now and ahead).
-        assert!((f64::from(e[0]) - icpt).abs() < 2.0 * heave_tol, "tick {tick}: {e:?} vs {icpt}");
-        assert!((f64::from(e[1]) - slope).abs() < 2.0 * pitch_tol, "tick {tick}: {e:?} vs {slope}");
+        assert!(
+            (f64::from(e[0]) - icpt).abs() < 2.0 * heave_tol,
+            "tick {tick}: {e:?} vs {icpt}"
+        );
+        assert!(
+            (f64::from(e[1]) - slope).abs() < 2.0 * pitch_tol,
+            "tick {tick}: {e:?} vs {slope}"
+        );
     }
 }

@@ -31,7 +31,11 @@ fn smallest_gaps(points: &[(&str, f64)]) -> Vec<(f64, f64)> {
     let mut gaps = Vec::new();
     for (r, s) in results.into_iter().zip(&scenarios) {
         let p = r.unwrap_or_else(|e| panic!("{}: {e:#}", s.name));
-        assert!(!p.metrics.contact() && !p.stopped_by_event, "{}: contact", s.name);
+        assert!(
+            !p.metrics.contact() && !p.stopped_by_event,
+            "{}: contact",
+            s.name
+        );
         assert!(p.safety_trip_s.is_none(), "{}: safety trip", s.name);
         gaps.push(p.metrics.gap_min_m);
     }
@@ -49,6 +53,12 @@ fn riding_level_over_the_own_bowl_lifts_the_smallest_gap() {
     let rows = smallest_gaps(&[("ems-mg.toml", 300.0), ("tr06.toml", 150.0)]);
     eprintln!("smallest gap (off, on) [m]: {rows:?}");
     let [(ems_off, ems_on), (tr_off, tr_on)] = [rows[0], rows[1]];
-    assert!(ems_off < 11.0e-3 && ems_on >= 11.0e-3, "EMS-MG: {ems_off} -> {ems_on}");
-    assert!(tr_off < 4.0e-3 && tr_on >= 4.0e-3, "TR06: {tr_off} -> {tr_on}");
+    assert!(
+        ems_off < 11.0e-3 && ems_on >= 11.0e-3,
+        "EMS-MG: {ems_off} -> {ems_on}"
+    );
+    assert!(
+        tr_off < 4.0e-3 && tr_on >= 4.0e-3,
+        "TR06: {tr_off} -> {tr_on}"
+    );
 }

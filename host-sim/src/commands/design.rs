@@ -135,7 +135,10 @@ fn print_bowl(p: &maglev_shared::params::ControllerParams) {
         }
     }
     let k = p.magnet_count.min(maglev_shared::MAX_MAGNETS);
-    let mm: Vec<String> = deepest[..k].iter().map(|z| format!("{:.2}", z * 1.0e3)).collect();
+    let mm: Vec<String> = deepest[..k]
+        .iter()
+        .map(|z| format!("{:.2}", z * 1.0e3))
+        .collect();
     println!(
         "  own-weight bowl: deepest rail under each magnet over a span passage [mm]: {}",
         mm.join(" ")
