@@ -178,6 +178,8 @@ pub struct GapLaw {
     inv_front_m: f32,
     /// a_F of the last tick (`force_accel_mps2`).
     accel_forces_mps2: f32,
+    /// The sample tick of the coming step (`set_tick`; the own-deflection model's position).
+    tick: u32,
     /// The leading magnet's rail record (module docs, item 6).
     preview: RailPreview,
     /// The car's own-deflection model (module docs, item 7; its 2 kB table last).
@@ -196,7 +198,7 @@ impl GapLaw {
         self.front_cal_ticks = old.front_cal_ticks;
         self.front_cal_sum = old.front_cal_sum;
         self.preview.carry_state_from(&old.preview);
-        self.bowl.carry_state_from(&old.bowl);
+        self.tick = old.tick;
     }
 
     /// Precompute from the parameters (non-finite values → 0; a non-positive τ_c → 10 ms).
@@ -269,6 +271,7 @@ impl GapLaw {
                 0.0
             },
             accel_forces_mps2: 0.0,
+            tick: 0,
             bowl: SpanBowl::new(
                 &positions,
                 &split_f.map(|f| f * mass * GRAVITY_MPS2),
@@ -369,7 +372,7 @@ impl GapLaw {
     /// The sample tick of the coming [`Self::step`] (the own-deflection model's position, item 7).
     #[inline]
     pub fn set_tick(&mut self, tick: u32) {
-        self.bowl.set_tick(tick);
+        self.tick = tick;
     }
 
     /// One tick: gaps `gap_m` and currents `current_a` (first K finite and plausible, checked
@@ -498,22 +501,15 @@ impl GapLaw {
         }
     }
 
-    /// Shift each magnet's gap error by the change of the car's own deflection bowl under it
-    /// within the preview time (module docs, item 7): e'_k = e_k + z_k(now) − z_k(now + τ_p);
-    /// returns the projected (heave, pitch) errors (the measured ones if that is not finite).
+    /// Shift each magnet's gap error by the car's own deflection bowl under it, less α times
+    /// the bowl it meets after the preview time (module docs, item 7): e'_k = e_k + z_k(now) −
+    /// α z_k(now + τ_p); returns the projected (heave, pitch) errors (the measured ones if that
+    /// is not finite).
     #[inline(never)]
     fn bowl_errors(&self, e: [f32; 2]) -> [f32; 2] {
-        let [mut e_h, mut e_p] = e;
-        for (s, (hw, sw)) in self
+        let [e_h, e_p] = self
             .bowl
-            .shifts_m()
-            .iter()
-            .zip(self.heave_w.iter().zip(self.slope_w.iter()))
-            .take(self.k)
-        {
-            e_h += hw * s;
-            e_p += sw * s;
-        }
+            .project(self.tick, &self.heave_w, &self.slope_w, e);
         if (e_h + e_p).is_finite() {
             [e_h, e_p]
         } else {

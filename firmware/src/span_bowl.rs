@@ -55,45 +55,87 @@
 //! bins: 10 µm + 0.16 mm as a bound; a single kink, the usual case, is 40 µm — against a bowl of
 //! 3.4–4.2 mm, and the quasi-static model's own 0.03–0.14 mm rms on TR06).
 //!
-//! Cost a tick: per magnet one span index, one table interval and a lerp (twice with α > 0);
-//! off (span length, rigidity, speed or preview time not finite and > 0) it is one branch.
+//! # The position: a Q32 phase
+//! Positions are in spans with 32 fraction bits (one span = 2³²), as a `u64`: the high word is
+//! the span index, the low word the phase within it, so the bin is a shift and the fraction a
+//! mask. [`SpanBowl::new`] computes each magnet's position at tick 0 and the travel per tick
+//! v T / L; on tick n magnet k is at n · step + offset_k (wrapping): one 32 × 32 → 64-bit
+//! multiply per tick (UMULL), restart-safe because it is computed from the sample's tick, and
+//! exact in the phase (the f32 position `start + v T · n` lost ~3 cm over 300 km). Its only
+//! error is the rounding of v T / L to 2⁻³² of a span (≤ 3 nm a tick), the same order as v T
+//! itself in f32.
+//!
+//! Cost a tick: per magnet a 64-bit add, one compare against the span count, one table
+//! interval and a lerp (twice with α > 0; α = 0 does not compute the ahead term at all); off
+//! (span length, rigidity, speed or preview time not finite and > 0) it is one branch.
 
 use maglev_shared::MAX_MAGNETS;
 
 use crate::pid::finite_or;
 
-/// Table bins over one span (module docs, "The table"): 32 (0.78 m on a 25 m span).
+/// Table bins over one span (module docs, "The table"): 32 (0.78 m on a 25 m span). A power of
+/// two: the bin is the phase's top `log2 BINS` bits.
 pub const BINS: usize = 32;
+const _: () = assert!(BINS.is_power_of_two() && BINS >= 2);
+/// Fraction bits of the phase below the bin index.
+const FRAC_BITS: u32 = 32 - BINS.trailing_zeros();
+const FRAC_MASK: u32 = (1u32 << FRAC_BITS) - 1;
+/// One bin's fraction as f32: 2^-FRAC_BITS (exact).
+const FRAC_SCALE: f32 = 1.0 / (1u32 << FRAC_BITS) as f32;
+/// One span in Q32 units, as f32 (exact).
+const SPAN_Q: f32 = 4_294_967_296.0;
 
 /// The car's own-weight deflection of the spans under its magnets (module docs). `Copy`, no
 /// heap; its table is (BINS + 1) · `MAX_MAGNETS` words (1 056 bytes).
-/// `#[repr(C)]`: the scalars a tick reads first, the table last.
+/// `#[repr(C)]`: the fields a tick reads first (flags, counts, the Q32 step and offsets), what
+/// only [`Self::new`] and [`Self::rail_m`] read next, the table last.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C)]
 pub struct SpanBowl {
     on: bool,
+    /// α > 0: the ahead term is computed.
+    ahead_on: bool,
     k: usize,
-    span_m: f32,
-    inv_span: f32,
-    spans: f32,
-    /// 1/(6 E I L) [1/(N·m³)].
-    flexibility: f32,
-    /// The car midpoint's guideway position at tick 0 [m].
-    start_m: f32,
-    /// v T: travel per tick [m].
-    step_m: f32,
-    /// v τ_p: preview distance [m].
-    ahead_m: f32,
+    /// Number of spans N (magnets on span index ≥ N, or before span 0, are on rigid ground).
+    spans: u32,
+    /// v T / L: travel per tick [span / 2³²].
+    step_q: u32,
     /// α: how much of the bowl ahead the car follows (1: all, with preview; 0: it rides level).
     follow: f32,
-    /// The sample tick of this step (set by the controller before the law runs).
-    tick: u32,
-    /// BINS / L [1/m].
-    bins_per_m: f32,
+    /// v τ_p / L: preview distance [span / 2³²].
+    ahead_q: u64,
+    /// (start + d_k) / L: magnet k's guideway position on tick 0 [span / 2³², two's complement].
+    offset_q: [u64; MAX_MAGNETS],
+    span_m: f32,
+    inv_span: f32,
+    /// 1/(6 E I L) [1/(N·m³)].
+    flexibility: f32,
     positions_m: [f32; MAX_MAGNETS],
     load_n: [f32; MAX_MAGNETS],
     /// T_k(p) at p = i L / BINS, i = 0 … BINS, per magnet (module docs, "The table") [m].
     table_m: [[f32; BINS + 1]; MAX_MAGNETS],
+}
+
+/// `x_m` [m] as a Q32 span position (module docs, "The position"); non-finite or out of
+/// i64's range saturates (far outside every span).
+fn to_q(x_m: f32, inv_span: f32) -> u64 {
+    // f32 → i64 `as` saturates and maps NaN to 0; NaN is excluded by the callers' finite_or.
+    ((x_m * inv_span) * SPAN_Q) as i64 as u64
+}
+
+/// T at the Q32 position `pos` from one magnet's table `row`: 0 off the `spans` spans, else
+/// the lerp between the bin's ends (module docs, "The table").
+#[inline(always)]
+fn lerp_q(row: &[f32; BINS + 1], spans: u32, pos: u64) -> f32 {
+    if ((pos >> 32) as u32) < spans {
+        let ph = pos as u32;
+        let i = (ph >> FRAC_BITS) as usize; // < BINS
+        let u = (ph & FRAC_MASK) as f32 * FRAC_SCALE;
+        if let (Some(a), Some(b)) = (row.get(i), row.get(i + 1)) {
+            return a + u * (b - a);
+        }
+    }
+    0.0
 }
 
 impl SpanBowl {
@@ -120,19 +162,26 @@ impl SpanBowl {
         let t = finite_or(period_s, 0.0);
         let on = l > 0.0 && n >= 1.0 && ei > 0.0 && v > 0.0 && tp > 0.0 && t > 0.0;
         let flexibility = if on { 1.0 / (6.0 * ei * l) } else { 0.0 };
+        let inv_span = if on { 1.0 / l } else { 0.0 };
+        let follow = crate::pid::clampf(finite_or(follow, 1.0), 0.0, 1.0);
+        let start = finite_or(start_m, 0.0);
+        let mut offset_q = [0u64; MAX_MAGNETS];
+        for (o, d) in offset_q.iter_mut().zip(positions_m.iter()) {
+            *o = to_q(start + finite_or(*d, 0.0), inv_span);
+        }
         let mut bowl = Self {
             on: on && flexibility.is_finite(),
+            ahead_on: follow > 0.0,
             k: k.min(MAX_MAGNETS),
+            // f32 → u32 `as` saturates.
+            spans: n as u32,
+            step_q: ((v * t * inv_span) * SPAN_Q) as u32,
+            follow,
+            ahead_q: to_q(v * tp, inv_span),
+            offset_q,
             span_m: l,
-            inv_span: if on { 1.0 / l } else { 0.0 },
-            spans: n,
+            inv_span,
             flexibility,
-            start_m: finite_or(start_m, 0.0),
-            step_m: v * t,
-            ahead_m: v * tp,
-            follow: crate::pid::clampf(finite_or(follow, 1.0), 0.0, 1.0),
-            tick: 0,
-            bins_per_m: if on { BINS as f32 / l } else { 0.0 },
             positions_m: *positions_m,
             load_n: *load_n,
             table_m: [[0.0; BINS + 1]; MAX_MAGNETS],
@@ -172,29 +221,9 @@ impl SpanBowl {
         self.on
     }
 
-    /// Take the sample tick of the coming step (the position is v T · tick: a controller that
-    /// joins a running plant knows where the car is).
-    #[inline]
-    pub fn set_tick(&mut self, tick: u32) {
-        self.tick = tick;
-    }
-
-    /// Keep the tick under new constants (a live parameter change).
-    pub fn carry_state_from(&mut self, old: &SpanBowl) {
-        self.tick = old.tick;
-    }
-
-    /// The car midpoint's guideway position on the current tick [m].
-    #[inline]
-    pub fn midpoint_m(&self) -> f32 {
-        self.start_m + self.step_m * self.tick as f32
-    }
-
     /// The rail height under each magnet [m] (negative: deflected down) with the car midpoint
     /// at `mid_m` (module docs): T_k at the magnet's position within its span, linearly
-    /// interpolated in the table; 0 on rigid ground. The span index by a truncating conversion of
-    /// a non-negative position (one VCVT on the Cortex-M4F; libm's `floorf` is software there).
-    #[inline]
+    /// interpolated in the table; 0 on rigid ground (inspection: `host-sim design`, tests).
     pub fn rail_m(&self, mid_m: f32) -> [f32; MAX_MAGNETS] {
         let mut z = [0.0f32; MAX_MAGNETS];
         for ((zk, d), row) in z
@@ -203,36 +232,67 @@ impl SpanBowl {
             .zip(self.table_m.iter())
             .take(self.k)
         {
-            let x = mid_m + d;
-            // Written so that NaN and positions before the first span are on the ground.
-            if x >= 0.0 {
-                let j = (x * self.inv_span) as u32; // saturating: +∞ → u32::MAX
-                if (j as f32) < self.spans {
-                    let u = (x - j as f32 * self.span_m) * self.bins_per_m;
-                    let i = (u as usize).min(BINS - 1);
-                    if let (Some(a), Some(b)) = (row.get(i), row.get(i + 1)) {
-                        *zk = a + (u - i as f32) * (b - a);
-                    }
-                }
-            }
+            *zk = lerp_q(row, self.spans, to_q(mid_m + d, self.inv_span));
         }
         z
     }
 
-    /// z_k(now) − α z_k(now + τ_p) for each magnet [m] (module docs): α = 1, what the bowl
-    /// under it will change by within the preview time; α = 0, the bowl itself (the car rides
-    /// level over it; the ahead term is then not computed).
-    #[inline]
-    pub fn shifts_m(&self) -> [f32; MAX_MAGNETS] {
-        let mid = self.midpoint_m();
-        let mut out = self.rail_m(mid);
-        if self.follow > 0.0 {
-            let ahead = self.rail_m(mid + self.ahead_m);
-            for (o, b) in out.iter_mut().zip(ahead.iter()) {
-                *o -= self.follow * b;
-            }
+    /// z_k(n) − α z_k(n + τ_p/T) for each magnet on sample tick `tick` [m] (module docs): what
+    /// [`Self::project`] sums (inspection and tests).
+    pub fn shifts_m(&self, tick: u32) -> [f32; MAX_MAGNETS] {
+        let mut out = [0.0f32; MAX_MAGNETS];
+        let travel = u64::from(tick) * u64::from(self.step_q);
+        for ((o, off), row) in out
+            .iter_mut()
+            .zip(self.offset_q.iter())
+            .zip(self.table_m.iter())
+            .take(self.k)
+        {
+            *o = self.shift_m(row, travel.wrapping_add(*off));
         }
         out
+    }
+
+    /// One magnet's shift at Q32 position `pos` (its table `row`).
+    #[inline(always)]
+    fn shift_m(&self, row: &[f32; BINS + 1], pos: u64) -> f32 {
+        let now = lerp_q(row, self.spans, pos);
+        if self.ahead_on {
+            now - self.follow * lerp_q(row, self.spans, pos.wrapping_add(self.ahead_q))
+        } else {
+            now
+        }
+    }
+
+    /// `e` (heave, pitch) plus the projections Σ w_k s_k of the shifts s_k = z_k − α z_k(ahead)
+    /// on sample tick `tick` with the law's weights `heave_w`, `slope_w` (module docs; gap_law
+    /// item 7). α = 0 (`ahead_on` false) has its own loop without the ahead look-up.
+    #[inline(always)]
+    pub fn project(
+        &self,
+        tick: u32,
+        heave_w: &[f32; MAX_MAGNETS],
+        slope_w: &[f32; MAX_MAGNETS],
+        e: [f32; 2],
+    ) -> [f32; 2] {
+        let travel = u64::from(tick) * u64::from(self.step_q);
+        let [mut e_h, mut e_p] = e;
+        let rows = self.offset_q.iter().zip(self.table_m.iter());
+        let weights = heave_w.iter().zip(slope_w.iter());
+        if self.ahead_on {
+            for ((off, row), (hw, sw)) in rows.zip(weights).take(self.k) {
+                let s = self.shift_m(row, travel.wrapping_add(*off));
+                e_h += hw * s;
+                e_p += sw * s;
+            }
+        } else {
+            for ((off, row), (hw, sw)) in rows.zip(weights).take(self.k) {
+                let s = lerp_q(row, self.spans, travel.wrapping_add(*off));
+                e_h += hw * s;
+                e_p += sw * s;
+            }
+        }
+        [e_h, e_p]
     }
 }
 
@@ -303,27 +363,62 @@ mod tests {
         assert_eq!(z[..2], [0.0, 0.0]);
     }
 
-    /// The shift is the change of the bowl over the preview distance, and the bowl repeats every
-    /// span while all magnets are on spans.
+    /// The shift is the change of the bowl over the preview distance (the Q32 position against
+    /// the f32 one of `rail_m`, to round-off), α = 0 is the bowl itself, and the bowl repeats
+    /// every span while all magnets are on spans.
     #[test]
     fn shifts_are_the_bowls_change_ahead_and_repeat_every_span() {
-        let mut b = bowl(0.2);
+        let b = bowl(0.2);
         assert!(b.active());
         let ticks_per_span = (25.0f64 / 0.083333).round() as u32; // 300
-        b.set_tick(300 + 40);
-        let s1 = b.shifts_m();
-        let mid = b.midpoint_m();
+        let tick = 300 + 40;
+        let s1 = b.shifts_m(tick);
+        let mid = -12.5 + 83.333f32 * 1.0e-3 * tick as f32;
         let now = b.rail_m(mid);
         let ahead = b.rail_m(mid + 83.333 * 0.2);
         for k in 0..4 {
-            assert_eq!(s1[k], now[k] - ahead[k]);
+            assert!((s1[k] - (now[k] - ahead[k])).abs() < 1.0e-7, "{k}");
         }
-        b.set_tick(300 + 40 + ticks_per_span);
-        let s2 = b.shifts_m();
+        let s2 = b.shifts_m(tick + ticks_per_span);
         for k in 0..4 {
             assert!((s1[k] - s2[k]).abs() < 2.0e-6, "{k}: {} {}", s1[k], s2[k]);
         }
         assert!(s1.iter().take(4).any(|s| s.abs() > 1.0e-4), "{s1:?}");
+        // α = 0: the bowl itself, without the ahead term; project sums the same shifts.
+        let mut d = [0.0f32; MAX_MAGNETS];
+        d[..4].copy_from_slice(&[9.375, 3.125, -3.125, -9.375]);
+        let level = SpanBowl::new(
+            &d,
+            &[1.3e5; MAX_MAGNETS],
+            4,
+            [25.0, 3.0, 2.5e10, -12.5, 0.0],
+            83.333,
+            0.2,
+            1.0e-3,
+        );
+        let z = level.shifts_m(tick);
+        for k in 0..4 {
+            assert!((z[k] - now[k]).abs() < 1.0e-7, "{k}: {} {}", z[k], now[k]);
+        }
+        let w = [0.25f32; MAX_MAGNETS];
+        let [h, p] = level.project(tick, &w, &d, [1.0, 2.0]);
+        let (mut hh, mut pp) = (1.0f32, 2.0f32);
+        for k in 0..4 {
+            hh += 0.25 * z[k];
+            pp += d[k] * z[k];
+        }
+        assert_eq!((h, p), (hh, pp));
+    }
+
+    /// Positions before the first span and past the last (also a wrapped tick) are rigid ground.
+    #[test]
+    fn rigid_ground_outside_the_spans() {
+        let b = bowl(0.2);
+        // Tick 0: midpoint at −12.5 m, magnets at −3.1 … −21.9 m (the ahead term is on spans).
+        assert_eq!(b.rail_m(-12.5)[..4], [0.0; 4]);
+        assert!(b.shifts_m(0)[..4].iter().all(|s| *s >= 0.0));
+        assert_eq!(b.rail_m(1.0e9)[..4], [0.0; 4]);
+        assert_eq!(b.shifts_m(u32::MAX)[..4], [0.0; 4]);
     }
 
     #[test]
