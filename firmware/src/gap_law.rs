@@ -503,18 +503,12 @@ impl GapLaw {
 
     /// Shift each magnet's gap error by the car's own deflection bowl under it, less α times
     /// the bowl it meets after the preview time (module docs, item 7): e'_k = e_k + z_k(now) −
-    /// α z_k(now + τ_p); returns the projected (heave, pitch) errors (the measured ones if that
-    /// is not finite).
-    #[inline(never)]
+    /// α z_k(now + τ_p); returns the projected (heave, pitch) errors. Finite for finite `e`:
+    /// the bowl is on only with a finite table (`SpanBowl::new`) of a few mm.
+    #[inline(always)]
     fn bowl_errors(&self, e: [f32; 2]) -> [f32; 2] {
-        let [e_h, e_p] = self
-            .bowl
-            .project(self.tick, &self.heave_w, &self.slope_w, e);
-        if (e_h + e_p).is_finite() {
-            [e_h, e_p]
-        } else {
-            e
-        }
+        self.bowl
+            .project(self.tick, &self.heave_w, &self.slope_w, e)
     }
 
     /// Advance the force observer δ̂ (module docs, item 5) with the acceleration the measured

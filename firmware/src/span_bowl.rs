@@ -194,6 +194,8 @@ impl SpanBowl {
                 }
             }
             bowl.table_m = table;
+            // A finite table keeps the law's errors finite (`GapLaw::step` adds it unchecked).
+            bowl.on = table.iter().flatten().all(|t| t.is_finite());
         }
         bowl
     }
