@@ -82,11 +82,13 @@ const FRAC_BITS: u32 = 32 - BINS.trailing_zeros();
 const FRAC_MASK: u32 = (1u32 << FRAC_BITS) - 1;
 /// One bin's fraction as f32: 2^-FRAC_BITS (exact).
 const FRAC_SCALE: f32 = 1.0 / (1u32 << FRAC_BITS) as f32;
+/// One magnet's table: per bin i, (T(p_i), (T(p_{i+1}) − T(p_i)) · 2^-FRAC_BITS) [m].
+type Row = [[f32; 2]; BINS];
 /// One span in Q32 units, as f32 (exact).
 const SPAN_Q: f32 = 4_294_967_296.0;
 
 /// The car's own-weight deflection of the spans under its magnets (module docs). `Copy`, no
-/// heap; its table is (BINS + 1) · `MAX_MAGNETS` words (1 056 bytes).
+/// heap; its table is 2 · BINS · `MAX_MAGNETS` words (2 048 bytes).
 /// `#[repr(C)]`: the fields a tick reads first (flags, counts, the Q32 step and offsets), what
 /// only [`Self::new`] and [`Self::rail_m`] read next, the table last.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -112,8 +114,9 @@ pub struct SpanBowl {
     flexibility: f32,
     positions_m: [f32; MAX_MAGNETS],
     load_n: [f32; MAX_MAGNETS],
-    /// T_k(p) at p = i L / BINS, i = 0 … BINS, per magnet (module docs, "The table") [m].
-    table_m: [[f32; BINS + 1]; MAX_MAGNETS],
+    /// Per magnet and bin i: T_k(p_i) and the bin's slope per phase unit, p_i = i L / BINS
+    /// (module docs, "The table") [m].
+    table_m: [Row; MAX_MAGNETS],
 }
 
 /// `x_m` [m] as a Q32 span position (module docs, "The position"); non-finite or out of
@@ -124,15 +127,16 @@ fn to_q(x_m: f32, inv_span: f32) -> u64 {
 }
 
 /// T at the Q32 position `pos` from one magnet's table `row`: 0 off the `spans` spans, else
-/// the lerp between the bin's ends (module docs, "The table").
+/// the lerp between the bin's ends (module docs, "The table"): a + u (b − a) with
+/// u = frac · 2^-FRAC_BITS, as a + frac · ((b − a) 2^-FRAC_BITS) — the same real product (the
+/// power-of-two scale is exact), so the same f32 bits, without the scaling on the tick.
 #[inline(always)]
-fn lerp_q(row: &[f32; BINS + 1], spans: u32, pos: u64) -> f32 {
+fn lerp_q(row: &Row, spans: u32, pos: u64) -> f32 {
     if ((pos >> 32) as u32) < spans {
         let ph = pos as u32;
         let i = (ph >> FRAC_BITS) as usize; // < BINS
-        let u = (ph & FRAC_MASK) as f32 * FRAC_SCALE;
-        if let (Some(a), Some(b)) = (row.get(i), row.get(i + 1)) {
-            return a + u * (b - a);
+        if let Some([a, slope]) = row.get(i) {
+            return a + (ph & FRAC_MASK) as f32 * slope;
         }
     }
     0.0
@@ -184,18 +188,21 @@ impl SpanBowl {
             flexibility,
             positions_m: *positions_m,
             load_n: *load_n,
-            table_m: [[0.0; BINS + 1]; MAX_MAGNETS],
+            table_m: [[[0.0; 2]; BINS]; MAX_MAGNETS],
         };
         if bowl.on {
-            let mut table = [[0.0f32; BINS + 1]; MAX_MAGNETS];
+            let mut table = [[[0.0f32; 2]; BINS]; MAX_MAGNETS];
             for (kk, row) in table.iter_mut().enumerate().take(bowl.k) {
+                let mut a = bowl.own_span_rail_m(kk, 0.0);
                 for (i, t) in row.iter_mut().enumerate() {
-                    *t = bowl.own_span_rail_m(kk, l * i as f32 / BINS as f32);
+                    let b = bowl.own_span_rail_m(kk, l * (i + 1) as f32 / BINS as f32);
+                    *t = [a, (b - a) * FRAC_SCALE];
+                    a = b;
                 }
             }
             bowl.table_m = table;
             // A finite table keeps the law's errors finite (`GapLaw::step` adds it unchecked).
-            bowl.on = table.iter().flatten().all(|t| t.is_finite());
+            bowl.on = table.iter().flatten().flatten().all(|t| t.is_finite());
         }
         bowl
     }
@@ -257,7 +264,7 @@ impl SpanBowl {
 
     /// One magnet's shift at Q32 position `pos` (its table `row`).
     #[inline(always)]
-    fn shift_m(&self, row: &[f32; BINS + 1], pos: u64) -> f32 {
+    fn shift_m(&self, row: &Row, pos: u64) -> f32 {
         let now = lerp_q(row, self.spans, pos);
         if self.ahead_on {
             now - self.follow * lerp_q(row, self.spans, pos.wrapping_add(self.ahead_q))
