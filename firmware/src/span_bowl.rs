@@ -108,6 +108,12 @@ pub struct SpanBowl {
     ahead_q: u64,
     /// (start + d_k) / L: magnet k's guideway position on tick 0 [span / 2³², two's complement].
     offset_q: [u64; MAX_MAGNETS],
+    /// The first sample tick with every magnet on a span, and how many follow (0: none): the
+    /// fast loop's range, computed in [`Self::new`] (`level_ticks`).
+    level_from: u32,
+    level_ticks: u32,
+    /// The low words of `offset_q`: the phases on tick 0 (the fast loop's only per-magnet word).
+    phase0_q: [u32; MAX_MAGNETS],
     span_m: f32,
     inv_span: f32,
     /// 1/(6 E I L) [1/(N·m³)].
@@ -126,6 +132,36 @@ fn to_q(x_m: f32, inv_span: f32) -> u64 {
     ((x_m * inv_span) * SPAN_Q) as i64 as u64
 }
 
+/// The ticks with every magnet on one of `spans` spans, for tick-0 positions `offset_q` and
+/// travel `step_q` a tick (all Q32): (first, count), with first + count ≤ 2³² (so that
+/// `tick − first < count`, wrapping, is the test). None if there are none or on an overflow
+/// (the general loop then runs on every tick, which is exact too). The spans are contiguous,
+/// so all magnets are on them iff the rearmost and the foremost are.
+fn level_ticks(offset_q: &[u64], spans: u32, step_q: u32) -> Option<(u32, u32)> {
+    let rear = offset_q.iter().map(|o| *o as i64).min()?;
+    let front = offset_q.iter().map(|o| *o as i64).max()?;
+    let end = i64::from(spans).checked_mul(1i64 << 32)?;
+    let step = i64::from(step_q);
+    if step == 0 {
+        return None;
+    }
+    // Smallest n ≥ 0 with n · step + rear ≥ 0, and with n · step + front ≥ end.
+    let first_ge = |target: i64, at0: i64| -> Option<i64> {
+        let gap = target.checked_sub(at0)?;
+        if gap <= 0 {
+            Some(0)
+        } else {
+            gap.checked_add(step - 1)?.checked_div(step)
+        }
+    };
+    let from = first_ge(0, rear)?;
+    let until = first_ge(end, front)?.min(1i64 << 32);
+    if from >= until {
+        return None;
+    }
+    Some((u32::try_from(from).ok()?, u32::try_from(until - from).ok()?))
+}
+
 /// T at the Q32 position `pos` from one magnet's table `row`: 0 off the `spans` spans, else
 /// the lerp between the bin's ends (module docs, "The table"): a + u (b − a) with
 /// u = frac · 2^-FRAC_BITS, as a + frac · ((b − a) 2^-FRAC_BITS) — the same real product (the
@@ -133,13 +169,20 @@ fn to_q(x_m: f32, inv_span: f32) -> u64 {
 #[inline(always)]
 fn lerp_q(row: &Row, spans: u32, pos: u64) -> f32 {
     if ((pos >> 32) as u32) < spans {
-        let ph = pos as u32;
-        let i = (ph >> FRAC_BITS) as usize; // < BINS
-        if let Some([a, slope]) = row.get(i) {
-            return a + (ph & FRAC_MASK) as f32 * slope;
-        }
+        lerp_phase(row, pos as u32)
+    } else {
+        0.0
     }
-    0.0
+}
+
+/// T at phase `ph` within a span from one magnet's table `row` ([`lerp_q`] on a span).
+#[inline(always)]
+fn lerp_phase(row: &Row, ph: u32) -> f32 {
+    let i = (ph >> FRAC_BITS) as usize; // < BINS
+    match row.get(i) {
+        Some([a, slope]) => a + (ph & FRAC_MASK) as f32 * slope,
+        None => 0.0,
+    }
 }
 
 impl SpanBowl {
@@ -169,20 +212,34 @@ impl SpanBowl {
         let inv_span = if on { 1.0 / l } else { 0.0 };
         let follow = crate::pid::clampf(finite_or(follow, 1.0), 0.0, 1.0);
         let start = finite_or(start_m, 0.0);
+        let kk = k.min(MAX_MAGNETS);
         let mut offset_q = [0u64; MAX_MAGNETS];
-        for (o, d) in offset_q.iter_mut().zip(positions_m.iter()) {
+        let mut phase0_q = [0u32; MAX_MAGNETS];
+        for ((o, ph), d) in offset_q
+            .iter_mut()
+            .zip(phase0_q.iter_mut())
+            .zip(positions_m.iter())
+            .take(kk)
+        {
             *o = to_q(start + finite_or(*d, 0.0), inv_span);
+            *ph = *o as u32;
         }
+        let step_q = ((v * t * inv_span) * SPAN_Q) as u32;
+        let (level_from, level_ticks) =
+            level_ticks(&offset_q[..kk], n as u32, step_q).unwrap_or((0, 0));
         let mut bowl = Self {
             on: on && flexibility.is_finite(),
             ahead_on: follow > 0.0,
-            k: k.min(MAX_MAGNETS),
+            k: kk,
             // f32 → u32 `as` saturates.
             spans: n as u32,
-            step_q: ((v * t * inv_span) * SPAN_Q) as u32,
+            step_q,
             follow,
             ahead_q: to_q(v * tp, inv_span),
             offset_q,
+            level_from,
+            level_ticks,
+            phase0_q,
             span_m: l,
             inv_span,
             flexibility,
@@ -284,10 +341,22 @@ impl SpanBowl {
         slope_w: &[f32; MAX_MAGNETS],
         e: [f32; 2],
     ) -> [f32; 2] {
-        let travel = u64::from(tick) * u64::from(self.step_q);
         let [mut e_h, mut e_p] = e;
-        let rows = self.offset_q.iter().zip(self.table_m.iter());
         let weights = heave_w.iter().zip(slope_w.iter());
+        if !self.ahead_on && tick.wrapping_sub(self.level_from) < self.level_ticks {
+            // Every magnet on a span (all but the entry and exit ticks): a 32-bit phase each,
+            // no span test — the low word of the general loop's position, so the same result.
+            let t = tick.wrapping_mul(self.step_q);
+            let rows = self.phase0_q.iter().zip(self.table_m.iter());
+            for ((ph0, row), (hw, sw)) in rows.zip(weights).take(self.k) {
+                let s = lerp_phase(row, t.wrapping_add(*ph0));
+                e_h += hw * s;
+                e_p += sw * s;
+            }
+            return [e_h, e_p];
+        }
+        let travel = u64::from(tick) * u64::from(self.step_q);
+        let rows = self.offset_q.iter().zip(self.table_m.iter());
         if self.ahead_on {
             for ((off, row), (hw, sw)) in rows.zip(weights).take(self.k) {
                 let s = self.shift_m(row, travel.wrapping_add(*off));
@@ -417,6 +486,63 @@ mod tests {
             pp += d[k] * z[k];
         }
         assert_eq!((h, p), (hh, pp));
+    }
+
+    /// The fast loop (every magnet on a span, its tick range from `new`) gives the general
+    /// loop's bits on every tick from before the entry to after the exit, at K = 4 and K = 2.
+    #[test]
+    fn the_level_loop_agrees_with_the_general_one_through_entry_and_exit() {
+        let mut d = [0.0f32; MAX_MAGNETS];
+        d[..4].copy_from_slice(&[9.375, 3.125, -3.125, -9.375]);
+        let w = [0.3f32, 0.2, 0.25, 0.25, 0.0, 0.0, 0.0, 0.0];
+        for (k, spans) in [(4usize, 3.0f32), (2, 1.0), (4, 1.0)] {
+            let b = SpanBowl::new(
+                &d,
+                &[1.3e5; MAX_MAGNETS],
+                k,
+                [25.0, spans, 2.5e10, -12.5, 0.0],
+                83.333,
+                0.2,
+                1.0e-3,
+            );
+            let (mut level, mut other) = (0, 0);
+            for tick in 0..(spans as u32 * 300 + 400) {
+                let z = b.shifts_m(tick);
+                let (mut h, mut p) = (0.5f32, -0.5f32);
+                for kk in 0..k {
+                    h += w[kk] * z[kk];
+                    p += d[kk] * z[kk];
+                }
+                assert_eq!(
+                    b.project(tick, &w, &d, [0.5, -0.5]),
+                    [h, p],
+                    "K={k} tick {tick}"
+                );
+                if tick.wrapping_sub(b.level_from) < b.level_ticks {
+                    level += 1;
+                    let travel = u64::from(tick) * u64::from(b.step_q);
+                    assert!(
+                        b.offset_q[..k]
+                            .iter()
+                            .all(|o| ((travel.wrapping_add(*o) >> 32) as u32) < b.spans)
+                    );
+                } else {
+                    other += 1;
+                }
+            }
+            assert!(level > 0 && other > 0, "K={k}: {level} {other}");
+        }
+        // One span, magnets 18.75 m apart: all on it for 25 − 18.75 = 6.25 m = 75 ticks.
+        let b = SpanBowl::new(
+            &d,
+            &[1.3e5; MAX_MAGNETS],
+            4,
+            [25.0, 1.0, 2.5e10, -12.5, 0.0],
+            83.333,
+            0.2,
+            1.0e-3,
+        );
+        assert!((74..=76).contains(&b.level_ticks), "{}", b.level_ticks);
     }
 
     /// Positions before the first span and past the last (also a wrapped tick) are rigid ground.
