@@ -655,6 +655,8 @@ impl Controller {
             *hold = clampf(r * *i, self.pid.voltage_min_v, self.pid.voltage_max_v);
         }
         self.join_left = JOIN_BLEND_TICKS;
+        // Its tick is the link's reconstruction, not the plant's (CAN: mod 256): no position.
+        self.gap.lose_position();
     }
 
     /// The measured pitch acceleration a_p,m = (a_front − a_mid)/d_1 [rad/s²] (`gap_law` module

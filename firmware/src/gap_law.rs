@@ -199,6 +199,7 @@ impl GapLaw {
         self.front_cal_sum = old.front_cal_sum;
         self.preview.carry_state_from(&old.preview);
         self.tick = old.tick;
+        self.bowl.carry_state_from(&old.bowl);
     }
 
     /// Precompute from the parameters (non-finite values → 0; a non-positive τ_c → 10 ms).
@@ -367,6 +368,12 @@ impl GapLaw {
     /// The own-deflection model (module docs, item 7).
     pub fn bowl(&self) -> &SpanBowl {
         &self.bowl
+    }
+
+    /// The car's position is unknown (a controller joining a running plant): the own-deflection
+    /// model goes off for good (module docs, item 7; [`SpanBowl::lose_position`]).
+    pub fn lose_position(&mut self) {
+        self.bowl.lose_position();
     }
 
     /// The sample tick of the coming [`Self::step`] (the own-deflection model's position, item 7).

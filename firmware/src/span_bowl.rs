@@ -97,6 +97,8 @@ pub struct SpanBowl {
     on: bool,
     /// α > 0: the ahead term is computed.
     ahead_on: bool,
+    /// The position is not known (a controller that joined a running plant; [`Self::lose_position`]).
+    lost: bool,
     k: usize,
     /// Number of spans N (magnets on span index ≥ N, or before span 0, are on rigid ground).
     spans: u32,
@@ -230,6 +232,7 @@ impl SpanBowl {
         let mut bowl = Self {
             on: on && flexibility.is_finite(),
             ahead_on: follow > 0.0,
+            lost: false,
             k: kk,
             // f32 → u32 `as` saturates.
             spans: n as u32,
@@ -285,6 +288,24 @@ impl SpanBowl {
     #[inline]
     pub fn active(&self) -> bool {
         self.on
+    }
+
+    /// Stop using the model: the car's position is not known. A controller that joins a running
+    /// plant has the sample's tick only as its link reconstructs it (CAN: from an 8-bit rolling
+    /// counter, so ≡ the plant's tick mod 256, not equal to it), and a bowl out of phase is a
+    /// wrong reference for the rest of the run (the restarted controller's first step was
+    /// 75.30 V with it, sixth session). Kept through live parameter changes.
+    #[cold]
+    pub fn lose_position(&mut self) {
+        self.on = false;
+        self.lost = true;
+    }
+
+    /// Keep a lost position lost under new constants (a live parameter change).
+    pub fn carry_state_from(&mut self, old: &SpanBowl) {
+        if old.lost {
+            self.lose_position();
+        }
     }
 
     /// The rail height under each magnet [m] (negative: deflected down) with the car midpoint

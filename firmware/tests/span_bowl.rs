@@ -188,3 +188,27 @@ fn following_the_bowl_shifts_the_error_by_its_change_ahead() {
         );
     }
 }
+
+/// A controller that joins a running plant (its first good sample is not tick 0) does not know
+/// where the car is — on CAN its tick is the assembler's reconstruction from an 8-bit rolling
+/// counter (≡ the plant's mod 256) — so it drops the model for good, also through a live
+/// parameter change; one that started with the plant keeps it.
+#[test]
+fn a_controller_joining_a_running_plant_drops_the_bowl() {
+    use maglev_firmware::Controller;
+    let s = scenario(0.0, 1.0);
+    let p = maglev_scenario::controller_params(&s);
+    let plant = common::Plant::at_rest(&s);
+    let mut fresh = Controller::new(p);
+    fresh.step(&plant.sense(0));
+    assert!(fresh.gap_law().bowl().active());
+    let mut joined = Controller::new(p);
+    joined.step(&plant.sense(1000));
+    assert!(!joined.gap_law().bowl().active());
+    let mut q = p;
+    q.gap_k_gap *= 1.01;
+    joined.apply_params(q);
+    assert!(!joined.gap_law().bowl().active());
+    fresh.apply_params(q);
+    assert!(fresh.gap_law().bowl().active());
+}
