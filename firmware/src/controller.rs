@@ -600,10 +600,10 @@ impl Controller {
                 pitch_status = command::PITCH_FORCE_MODEL;
                 self.diag.accel_front_missing = self.diag.accel_front_missing.saturating_add(1);
             }
-            self.gap.set_tick(s.tick);
             limited = self
                 .gap
                 .step(
+                    s.tick,
                     &s.gap_m,
                     &s.current_a,
                     [disp, vel],

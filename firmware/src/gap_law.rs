@@ -178,8 +178,6 @@ pub struct GapLaw {
     inv_front_m: f32,
     /// a_F of the last tick (`force_accel_mps2`).
     accel_forces_mps2: f32,
-    /// The sample tick of the coming step (`set_tick`; the own-deflection model's position).
-    tick: u32,
     /// The leading magnet's rail record (module docs, item 6).
     preview: RailPreview,
     /// The car's own-deflection model (module docs, item 7; its 2 kB table last).
@@ -198,7 +196,6 @@ impl GapLaw {
         self.front_cal_ticks = old.front_cal_ticks;
         self.front_cal_sum = old.front_cal_sum;
         self.preview.carry_state_from(&old.preview);
-        self.tick = old.tick;
         self.bowl.carry_state_from(&old.bowl);
     }
 
@@ -226,6 +223,21 @@ impl GapLaw {
             finite_or(p.voltage_max_v, 0.0),
         );
         let (lo, hi) = if lo <= hi { (lo, hi) } else { (hi, lo) };
+        let bowl = SpanBowl::new(
+            &positions,
+            &split_f.map(|f| f * mass * GRAVITY_MPS2),
+            k,
+            [
+                p.gap_bowl_span_length_m,
+                p.gap_bowl_spans as f32,
+                p.gap_bowl_flexural_rigidity_nm2,
+                p.gap_bowl_start_m,
+                p.gap_bowl_follow,
+            ],
+            p.gap_preview_speed_mps,
+            p.gap_bowl_preview_s,
+            period_s,
+        );
         Self {
             k,
             period_s,
@@ -272,27 +284,14 @@ impl GapLaw {
                 0.0
             },
             accel_forces_mps2: 0.0,
-            tick: 0,
-            bowl: SpanBowl::new(
-                &positions,
-                &split_f.map(|f| f * mass * GRAVITY_MPS2),
-                k,
-                [
-                    p.gap_bowl_span_length_m,
-                    p.gap_bowl_spans as f32,
-                    p.gap_bowl_flexural_rigidity_nm2,
-                    p.gap_bowl_start_m,
-                    p.gap_bowl_follow,
-                ],
-                p.gap_preview_speed_mps,
-                p.gap_bowl_preview_s,
-                period_s,
-            ),
+            bowl,
             preview: RailPreview::new(
                 &positions,
                 k,
                 p.gap_preview_speed_mps,
-                p.gap_preview_s,
+                // The bowl replaces the rail record (module docs, item 7): off when it is on,
+                // so the record's path is tested first and pays nothing for the bowl.
+                if bowl.active() { 0.0 } else { p.gap_preview_s },
                 period_s,
             ),
         }
@@ -376,21 +375,17 @@ impl GapLaw {
         self.bowl.lose_position();
     }
 
-    /// The sample tick of the coming [`Self::step`] (the own-deflection model's position, item 7).
-    #[inline]
-    pub fn set_tick(&mut self, tick: u32) {
-        self.tick = tick;
-    }
-
-    /// One tick: gaps `gap_m` and currents `current_a` (first K finite and plausible, checked
+    /// One tick on sample tick `tick` (the own-deflection model's position, item 7): gaps `gap_m` and currents `current_a` (first K finite and plausible, checked
     /// by the caller), estimated heave `heave_disp_m` and absolute heave velocity
     /// `heave_vel_mps`, the accelerometer reading less its estimated bias `accel_mps2` (None:
     /// missing, the force observer holds), the measured pitch acceleration of the two
     /// accelerometers a_p,m = (a_front − a_mid)/d_1 `pitch_accel_radps2` (None: no front reading,
     /// the pitch mode falls back to the force model, module docs item 5b); writes the voltages.
     #[inline]
+    #[allow(clippy::too_many_arguments)]
     pub fn step(
         &mut self,
+        tick: u32,
         gap_m: &[f32; MAX_MAGNETS],
         current_a: &[f32; MAX_MAGNETS],
         [heave_disp_m, heave_vel_mps]: [f32; 2],
@@ -419,10 +414,10 @@ impl GapLaw {
         }
         let acc_p_forces = moment * self.inv_inertia;
         let (acc_p, pitch_ff) = self.observe_pitch(e_p, acc_p_forces, pitch_accel_radps2);
-        let [e_h, e_p] = if self.bowl.active() {
-            self.bowl_errors([e_h, e_p])
-        } else if self.preview.active() {
+        let [e_h, e_p] = if self.preview.active() {
             self.previewed_errors(gap_m, [e_h, e_p], heave_disp_m)
+        } else if self.bowl.active() {
+            self.bowl_errors(tick, [e_h, e_p])
         } else {
             [e_h, e_p]
         };
@@ -513,9 +508,8 @@ impl GapLaw {
     /// α z_k(now + τ_p); returns the projected (heave, pitch) errors. Finite for finite `e`:
     /// the bowl is on only with a finite table (`SpanBowl::new`) of a few mm.
     #[inline(always)]
-    fn bowl_errors(&self, e: [f32; 2]) -> [f32; 2] {
-        self.bowl
-            .project(self.tick, &self.heave_w, &self.slope_w, e)
+    fn bowl_errors(&self, tick: u32, e: [f32; 2]) -> [f32; 2] {
+        self.bowl.project(tick, &self.heave_w, &self.slope_w, e)
     }
 
     /// Advance the force observer δ̂ (module docs, item 5) with the acceleration the measured

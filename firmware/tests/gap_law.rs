@@ -245,6 +245,7 @@ fn pitch_observer_learns_a_step_in_the_measured_pitch_acceleration_at_its_time_c
     // Settle with the measured pitch acceleration equal to the forces' (nothing to learn).
     for _ in 0..200 {
         law.step(
+            0,
             &gap,
             &cur,
             [0.0, 0.0],
@@ -265,7 +266,7 @@ fn pitch_observer_learns_a_step_in_the_measured_pitch_acceleration_at_its_time_c
     );
     for n in 1..=3 * tau_ticks {
         let meas = (a_forces + step) as f32;
-        law.step(&gap, &cur, [0.0, 0.0], Some(0.0), Some(meas), &mut v);
+        law.step(0, &gap, &cur, [0.0, 0.0], Some(0.0), Some(meas), &mut v);
         let want = d0 + step * (1.0 - (1.0 - alpha).powi(n as i32));
         let got = f64::from(law.pitch_deficit_radps2());
         assert!(
@@ -277,7 +278,7 @@ fn pitch_observer_learns_a_step_in_the_measured_pitch_acceleration_at_its_time_c
     assert!(f64::from(after) > 0.9 * step, "{after}");
     // No front reading: the force model, δ̂_p held.
     for _ in 0..50 {
-        law.step(&gap, &cur, [0.0, 0.0], Some(0.0), None, &mut v);
+        law.step(0, &gap, &cur, [0.0, 0.0], Some(0.0), None, &mut v);
         assert_eq!(law.pitch_deficit_radps2().to_bits(), after.to_bits());
     }
 }

@@ -101,9 +101,8 @@ fn errors_over_the_bowl(s: &ValidScenario, tick: u32) -> ([f32; 2], [f64; 2]) {
     let var: f64 = d.iter().map(|x| (x - mean_d).powi(2)).sum();
     let slope = d.iter().zip(&e).map(|(x, e)| (x - mean_d) * e).sum::<f64>() / var;
     let icpt = e.iter().sum::<f64>() / 4.0 - slope * mean_d;
-    law.set_tick(tick);
     let mut v = [0.0f32; MAX_MAGNETS];
-    let out = law.step(&gap, &cur, [0.0, 0.0], Some(0.0), None, &mut v);
+    let out = law.step(tick, &gap, &cur, [0.0, 0.0], Some(0.0), None, &mut v);
     (out.gap_error, [icpt, slope])
 }
 
