@@ -85,7 +85,9 @@
 //!    α z_k(now + τ_p) (α = `gap_bowl_follow`: 1 follows the bowl without lag, 0 rides level
 //!    over it), computed from the span length, E I, the speed and the car's position (tick ×
 //!    v T from its known start). It replaces item 6 when on (the record carries the bowl the car
-//!    dragged when it was recorded; both would count it twice). Chosen over a learned
+//!    dragged when it was recorded; both would count it twice; the record is then off). A
+//!    controller that joins a running plant drops it for good (its tick is the link's
+//!    reconstruction, on CAN ≡ the plant's mod 256: no position). Chosen over a learned
 //!    span-periodic map after measuring (sixth session of `docs/gap-law-measurements.md`).
 //!
 //! Anti-windup: when a modal command is at its limit, or so many voltages are that fewer than
