@@ -79,6 +79,17 @@
 //!    lag), capped at what the leading magnet has already seen. `gap_preview_speed_mps = 0`
 //!    switches it off (then every magnet uses h_k − h0).
 //!
+//! 7. **Own-deflection preview** ([`crate::span_bowl`], `gap_bowl_preview_s > 0`, off by
+//!    default): every magnet, the leading one too, regulates against the car's own static
+//!    deflection of the simply supported spans τ_p ahead, e'_k = (h_k − h0) + z_k(now) −
+//!    α z_k(now + τ_p) (α = `gap_bowl_follow`: 1 follows the bowl without lag, 0 rides level
+//!    over it), computed from the span length, E I, the speed and the car's position (tick ×
+//!    v T from its known start). It replaces item 6 when on (the record carries the bowl the car
+//!    dragged when it was recorded; both would count it twice; the record is then off). A
+//!    controller that joins a running plant drops it for good (its tick is the link's
+//!    reconstruction, on CAN ≡ the plant's mod 256: no position). Chosen over a learned
+//!    span-periodic map after measuring (sixth session of `docs/gap-law-measurements.md`).
+//!
 //! Anti-windup: when a modal command is at its limit, or so many voltages are that fewer than
 //! two magnets are free (K = 2: any), an integrator is not moved further from zero. The paper's LQR actuator (χ, Eq. 14) runs beside it unchanged
 //! ([`crate::controller`]).
@@ -98,6 +109,7 @@ use maglev_shared::params::ControllerParams;
 use crate::estimator::VerticalEstimator;
 use crate::pid::{clampf, finite_or};
 use crate::preview::RailPreview;
+use crate::span_bowl::SpanBowl;
 
 /// Front accelerometer readings of the start-up calibration of the two accelerometers'
 /// differential bias (module docs, item 5b): 100 ms.
@@ -170,6 +182,8 @@ pub struct GapLaw {
     accel_forces_mps2: f32,
     /// The leading magnet's rail record (module docs, item 6).
     preview: RailPreview,
+    /// The car's own-deflection model (module docs, item 7; its 2 kB table last).
+    bowl: SpanBowl,
 }
 
 impl GapLaw {
@@ -184,6 +198,7 @@ impl GapLaw {
         self.front_cal_ticks = old.front_cal_ticks;
         self.front_cal_sum = old.front_cal_sum;
         self.preview.carry_state_from(&old.preview);
+        self.bowl.carry_state_from(&old.bowl);
     }
 
     /// Precompute from the parameters (non-finite values → 0; a non-positive τ_c → 10 ms).
@@ -210,6 +225,21 @@ impl GapLaw {
             finite_or(p.voltage_max_v, 0.0),
         );
         let (lo, hi) = if lo <= hi { (lo, hi) } else { (hi, lo) };
+        let bowl = SpanBowl::new(
+            &positions,
+            &split_f.map(|f| f * mass * GRAVITY_MPS2),
+            k,
+            [
+                p.gap_bowl_span_length_m,
+                p.gap_bowl_spans as f32,
+                p.gap_bowl_flexural_rigidity_nm2,
+                p.gap_bowl_start_m,
+                p.gap_bowl_follow,
+            ],
+            p.gap_preview_speed_mps,
+            p.gap_bowl_preview_s,
+            period_s,
+        );
         Self {
             k,
             period_s,
@@ -256,11 +286,14 @@ impl GapLaw {
                 0.0
             },
             accel_forces_mps2: 0.0,
+            bowl,
             preview: RailPreview::new(
                 &positions,
                 k,
                 p.gap_preview_speed_mps,
-                p.gap_preview_s,
+                // The bowl replaces the rail record (module docs, item 7): off when it is on,
+                // so the record's path is tested first and pays nothing for the bowl.
+                if bowl.active() { 0.0 } else { p.gap_preview_s },
                 period_s,
             ),
         }
@@ -333,15 +366,28 @@ impl GapLaw {
         &self.preview
     }
 
-    /// One tick: gaps `gap_m` and currents `current_a` (first K finite and plausible, checked
+    /// The own-deflection model (module docs, item 7).
+    pub fn bowl(&self) -> &SpanBowl {
+        &self.bowl
+    }
+
+    /// The car's position is unknown (a controller joining a running plant): the own-deflection
+    /// model goes off for good (module docs, item 7; [`SpanBowl::lose_position`]).
+    pub fn lose_position(&mut self) {
+        self.bowl.lose_position();
+    }
+
+    /// One tick on sample tick `tick` (the own-deflection model's position, item 7): gaps `gap_m` and currents `current_a` (first K finite and plausible, checked
     /// by the caller), estimated heave `heave_disp_m` and absolute heave velocity
     /// `heave_vel_mps`, the accelerometer reading less its estimated bias `accel_mps2` (None:
     /// missing, the force observer holds), the measured pitch acceleration of the two
     /// accelerometers a_p,m = (a_front − a_mid)/d_1 `pitch_accel_radps2` (None: no front reading,
     /// the pitch mode falls back to the force model, module docs item 5b); writes the voltages.
     #[inline]
+    #[allow(clippy::too_many_arguments)]
     pub fn step(
         &mut self,
+        tick: u32,
         gap_m: &[f32; MAX_MAGNETS],
         current_a: &[f32; MAX_MAGNETS],
         [heave_disp_m, heave_vel_mps]: [f32; 2],
@@ -372,6 +418,8 @@ impl GapLaw {
         let (acc_p, pitch_ff) = self.observe_pitch(e_p, acc_p_forces, pitch_accel_radps2);
         let [e_h, e_p] = if self.preview.active() {
             self.previewed_errors(gap_m, [e_h, e_p], heave_disp_m)
+        } else if self.bowl.active() {
+            self.bowl_errors(tick, [e_h, e_p])
         } else {
             [e_h, e_p]
         };
@@ -455,6 +503,15 @@ impl GapLaw {
         } else {
             e
         }
+    }
+
+    /// Shift each magnet's gap error by the car's own deflection bowl under it, less α times
+    /// the bowl it meets after the preview time (module docs, item 7): e'_k = e_k + z_k(now) −
+    /// α z_k(now + τ_p); returns the projected (heave, pitch) errors. Finite for finite `e`:
+    /// the bowl is on only with a finite table (`SpanBowl::new`) of a few mm.
+    #[inline(always)]
+    fn bowl_errors(&self, tick: u32, e: [f32; 2]) -> [f32; 2] {
+        self.bowl.project(tick, &self.heave_w, &self.slope_w, e)
     }
 
     /// Advance the force observer δ̂ (module docs, item 5) with the acceleration the measured

@@ -123,8 +123,12 @@ section! {
         /// Bandwidth of the heave force observer (accelerometer vs the measured forces; it learns
         /// a weight or κ0 error, or a steady lift, within ~1/(2π f) s) [Hz] (0 = off).
         force_observer_hz: f64 = 20.0, unit "Hz", closed(0.0, 100.0);
-        /// Rail preview of the magnets behind the leading one, in units of the modal loop's lag k_vel/k_gap; 0 = off, the default: on, it fits the K = 4 step budget (986 ≤ 1 000 instructions) but a 1 mm offset on the second gap sensor takes the smallest gap from 5.1 to 0.3 mm) [-].
+        /// Rail preview of the magnets behind the leading one, in units of the modal loop's lag k_vel/k_gap; 0 = off (this default, for scenarios that do not name it); the shipped `hil-configs` set 1: with the front accelerometer a 1 mm gap-sensor offset no longer defeats it, and it fits the Cortex-M4F budget (K = 4 step 968, tick 1901 instructions) [-].
         preview_scale: f64 = 0.0, unit "-", closed(0.0, 10.0);
+        /// Own-deflection preview for every magnet (maglev_firmware::span_bowl: the car's static weight on the simply supported spans of `[guideway]`, quasi-static), preview time in units of k_vel/k_gap; 0 = off, the default; on, it replaces `preview_scale`'s record preview [-].
+        bowl_preview_scale: f64 = 0.0, unit "-", closed(0.0, 10.0);
+        /// How much of its own deflection bowl the car follows with the own-deflection preview: 1 = all (τ_p ahead), 0 = none, the default (it rides level at the supports' height: the bowl can only widen the gaps; the grid's best) [-].
+        bowl_follow: f64 = 0.0, unit "-", closed(0.0, 1.0);
         /// Gains (k_int, k_gap, k_vel, k_acc, k_prev) given directly instead of designed.
         gains: Option<[f64; 5]> = None, unit "-", closed(-1e9, 1e9);
     }

@@ -96,6 +96,7 @@ pub fn execute(args: Args) -> anyhow::Result<()> {
         "  gap_preview_speed_mps: {:e}  gap_preview_s: {:e}  (rail preview from the leading magnet: tau_p = preview_scale * k_vel/k_gap)",
         p.gap_preview_speed_mps, p.gap_preview_s
     );
+    print_bowl(&p);
     println!(
         "  resistance_ohm: {:e}  inductance_hm: {:e}  kappa0: {:e}  pitch_inertia_kgm2: {:e}  total_mass_kg: {:e}",
         p.resistance_ohm, p.inductance_hm, p.kappa0, p.pitch_inertia_kgm2, p.total_mass_kg
@@ -148,4 +149,42 @@ fn print_tracking(s: &maglev_scenario::Scenario, d: &design::Design) {
             at.join(", ")
         );
     }
+}
+
+/// The own-deflection preview's parameters and what the firmware's model computes from them
+/// (`maglev_firmware::span_bowl`): the deepest rail under each magnet over one span passage.
+fn print_bowl(p: &maglev_shared::params::ControllerParams) {
+    println!(
+        "  gap_bowl_preview_s: {:e}  gap_bowl_follow: {:e}  gap_bowl_span_length_m: {:e}  gap_bowl_spans: {}  gap_bowl_flexural_rigidity_nm2: {:e}  gap_bowl_start_m: {:e}  (own-deflection preview, every magnet: tau_p = bowl_preview_scale * k_vel/k_gap)",
+        p.gap_bowl_preview_s,
+        p.gap_bowl_follow,
+        p.gap_bowl_span_length_m,
+        p.gap_bowl_spans,
+        p.gap_bowl_flexural_rigidity_nm2,
+        p.gap_bowl_start_m
+    );
+    let law = maglev_firmware::gap_law::GapLaw::new(p, p.period_s, p.magnet_count);
+    let bowl = law.bowl();
+    if !bowl.active() {
+        return;
+    }
+    // The car's midpoint over the first two spans (or the only one), in 5 cm steps.
+    let reach_m = p.gap_bowl_span_length_m * p.gap_bowl_spans.min(2) as f32;
+    let mut deepest = [0.0f32; maglev_shared::MAX_MAGNETS];
+    let steps = (reach_m / 0.05) as u32;
+    for n in 0..=steps {
+        let z = bowl.rail_m(0.05 * n as f32);
+        for (d, z) in deepest.iter_mut().zip(z.iter()) {
+            *d = d.min(*z);
+        }
+    }
+    let k = p.magnet_count.min(maglev_shared::MAX_MAGNETS);
+    let mm: Vec<String> = deepest[..k]
+        .iter()
+        .map(|z| format!("{:.2}", z * 1.0e3))
+        .collect();
+    println!(
+        "  own-weight bowl: deepest rail under each magnet over a span passage [mm]: {}",
+        mm.join(" ")
+    );
 }
