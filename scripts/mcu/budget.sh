@@ -47,7 +47,11 @@ source "$(dirname "$0")/env.sh"
 # 1383 (previous main with the preview on: tick 1709 / 2052 / 2830, step 780 / 969 / 1384). The
 # K = 2 step has 1 instruction to spare. Budgets unchanged.
 declare -A BUDGET=([2]=1830 [4]=2000 [8]=3030)
-declare -A STEP_BUDGET=([2]=780 [4]=1000 [8]=1750)
+# Seventh session: span_bowl (the own-deflection preview, off by default) compiled in moved the
+# K = 2 step to 782 by layout alone (its code is not executed when off: 779 without it). The K = 2
+# step budget is now the K = 4 goal less two magnets at the measured slope of ~100 instructions a
+# magnet ((1385 - 782) / 6): 800. It was measured + ~15 % when set, and had no margin left to guard.
+declare -A STEP_BUDGET=([2]=800 [4]=1000 [8]=1750)
 check=0; build=1
 for a in "$@"; do
   case "$a" in
