@@ -4,8 +4,9 @@
 //! construction), default estimator: it lifts the smallest gap over a bound the shipped law
 //! (off) does not reach, without contact or trip.
 //!
-//! Measured (release, full runs, U = 15 m/s on EMS-MG, no wind on TR06): EMS-MG 300 km/h 9.72 →
-//! 12.25 mm, TR06 150 km/h 3.11 → 6.90 mm (docs/gap-law-measurements.md, sixth session).
+//! Measured (release, full runs, U = 15 m/s on EMS-MG, no wind on TR06), against the shipped law
+//! with the rail preview on: EMS-MG 300 km/h 10.34 → 12.25 mm, TR06 150 km/h 4.51 → 6.90 mm
+//! (without the rail preview 9.72 and 3.11 mm; docs/gap-law-measurements.md, sixth session).
 use maglev_host_sim::batch::{default_jobs, run_many};
 use maglev_tests::hil_config;
 
@@ -46,8 +47,8 @@ fn smallest_gaps(points: &[(&str, f64)]) -> Vec<(f64, f64)> {
 }
 
 /// EMS-MG at 300 km/h (the default scenario, U = 15 m/s): smallest gap ≥ 11 mm with the
-/// preview, which the law without it misses (9.72 mm); TR06 at 150 km/h: ≥ 0.5 h0 = 4 mm (issue
-/// 10's target), which the law without it misses (3.11 mm).
+/// bowl, which the shipped law (rail preview on, bowl off) misses (10.34 mm); TR06 at 150 km/h:
+/// ≥ 6 mm = 0.75 h0, which the shipped law misses (4.51 mm).
 #[test]
 fn riding_level_over_the_own_bowl_lifts_the_smallest_gap() {
     let rows = smallest_gaps(&[("ems-mg.toml", 300.0), ("tr06.toml", 150.0)]);
@@ -58,7 +59,7 @@ fn riding_level_over_the_own_bowl_lifts_the_smallest_gap() {
         "EMS-MG: {ems_off} -> {ems_on}"
     );
     assert!(
-        tr_off < 4.0e-3 && tr_on >= 4.0e-3,
+        tr_off < 6.0e-3 && tr_on >= 6.0e-3,
         "TR06: {tr_off} -> {tr_on}"
     );
 }
