@@ -10,6 +10,8 @@ pub const RIDE_LIMIT_MPS2: f64 = 0.49;
 pub const EDS_ACCEL_MPS2: f64 = 0.15;
 /// EMS-MG at 600 km/h, U = 15: half-band at most this multiple of the bound's.
 pub const BOUND_FACTOR: f64 = 1.5;
+/// The speed at which the half-band is held to [`BOUND_FACTOR`] × the bound (EMS-MG, U = 15) [km/h].
+pub const BOUND_SPEED_KMH: f64 = 600.0;
 
 /// The three vehicles of the grid.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize)]
@@ -203,7 +205,7 @@ pub fn check(
             if speed_kmh <= 300.0 + 1e-9 && !in_25 {
                 out.push(Failure::Band25(fig.gap_min_m, fig.gap_max_m));
             }
-            if (speed_kmh - 600.0).abs() < 1e-9 && (wind_mps - 15.0).abs() < 1e-9 {
+            if (speed_kmh - BOUND_SPEED_KMH).abs() < 1e-9 && (wind_mps - 15.0).abs() < 1e-9 {
                 match fig.bound_half_band_m {
                     Some(b) if b > 0.0 => {
                         let r = fig.half_band_m / b;

@@ -177,16 +177,16 @@ fn grid_table(dir: &Path, cases: &[Case], out: &[Outcome]) -> Result<String> {
 
 fn bound_table(dir: &Path, cases: &[Case], out: &[Outcome]) -> Result<String> {
     let mut md = String::from(
-        "## Beside the rigid-car bound (U = 15 m/s, first seed)\n\n\
+        "## Beside the rigid-car bound (U = 15 m/s, first seed; every seed at 600 km/h)\n\n\
          The half-band bound, and the floor of the last-second mean: the smallest worst \
          per-magnet |mean gap over the last second − h0| any rigid car reaches on the run's own \
          track at the run's a_v,max (`bound::min_last_mean`), alone and with every gap also \
          within the run's half-band. \"out of reach\" only where that floor is over 1 % of h0.\n\n\
-         | vehicle | speed [km/h] | run half-band [mm] | run a_v,max [m/s²] | bound at the run's a_v,max [mm] | run / bound | bound at 0.49 m/s² [mm] | run last-second mean − h0 [mm] | floor [mm] | floor within the run's band [mm] | 1 % of h0 [mm] | last-second mean |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|\n",
+         | vehicle | speed [km/h] | seed | run half-band [mm] | run a_v,max [m/s²] | bound at the run's a_v,max [mm] | run / bound | bound at 0.49 m/s² [mm] | run last-second mean − h0 [mm] | floor [mm] | floor within the run's band [mm] | 1 % of h0 [mm] | last-second mean |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let mut csv = String::from(
-        "vehicle,speed_kmh,run_half_band_m,run_a_v_max_mps2,bound_at_run_accel_m,ratio,bound_at_0p49_m,run_mean_off_m,mean_floor_m,mean_floor_in_band_m,one_percent_h0_m\n",
+        "vehicle,speed_kmh,seed,run_half_band_m,run_a_v_max_mps2,bound_at_run_accel_m,ratio,bound_at_0p49_m,run_mean_off_m,mean_floor_m,mean_floor_in_band_m,one_percent_h0_m\n",
     );
     for (c, o) in cases.iter().zip(out).filter(|(c, _)| c.with_bound) {
         let f = &o.fig;
@@ -208,9 +208,10 @@ fn bound_table(dir: &Path, cases: &[Case], out: &[Outcome]) -> Result<String> {
         };
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {verdict} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {verdict} |",
             c.vehicle.name(),
             c.scenario.speed_kmh,
+            c.scenario.seed,
             mm(f.half_band_m),
             num(f.a_v_max_mps2),
             mm(b),
@@ -223,9 +224,10 @@ fn bound_table(dir: &Path, cases: &[Case], out: &[Outcome]) -> Result<String> {
         );
         let _ = writeln!(
             csv,
-            "{},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
+            "{},{},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
             c.vehicle.name(),
             c.scenario.speed_kmh,
+            c.scenario.seed,
             f.half_band_m,
             f.a_v_max_mps2,
             b,
