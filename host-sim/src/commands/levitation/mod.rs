@@ -191,7 +191,8 @@ pub fn grid_cases(v: Vehicle, base: &Scenario, speeds: &[f64], seeds: u64) -> Re
                         .with_context(|| format!("{} grid", v.name()))?,
                     link: LinkSpec::Inproc,
                     // The bound's target speed (600 km/h, U = 15) is checked on every seed.
-                    with_bound: u == 15.0 && (s == 0 || (speed - checks::BOUND_SPEED_KMH).abs() < 1e-9),
+                    with_bound: u == 15.0
+                        && (s == 0 || (speed - checks::BOUND_SPEED_KMH).abs() < 1e-9),
                 });
             }
         }
