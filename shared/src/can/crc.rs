@@ -136,22 +136,23 @@ mod tests {
         assert_eq!(crc8_sae_j1850(&[0xFF, 0xFF, 0xFF, 0xFF]), 0x74);
     }
 
+    /// The polynomial division of one byte's worth of bits, bit by bit, no table: the
+    /// independent reference both table tests check against.
+    fn divide_8_bits(mut c: u8) -> u8 {
+        for _ in 0..8 {
+            c = if c & 0x80 != 0 {
+                (c << 1) ^ CRC8_POLY
+            } else {
+                c << 1
+            };
+        }
+        c
+    }
+
     #[test]
     fn table_walk_equals_the_bitwise_definition() {
-        // Independent reference: the polynomial division bit by bit, no table.
         fn bitwise(bytes: &[u8]) -> u8 {
-            let mut c = CRC8_INIT;
-            for &b in bytes {
-                c ^= b;
-                for _ in 0..8 {
-                    c = if c & 0x80 != 0 {
-                        (c << 1) ^ CRC8_POLY
-                    } else {
-                        c << 1
-                    };
-                }
-            }
-            c ^ CRC8_XOR_OUT
+            bytes.iter().fold(CRC8_INIT, |c, &b| divide_8_bits(c ^ b)) ^ CRC8_XOR_OUT
         }
         let data: [u8; 67] = core::array::from_fn(|i| (i as u8).wrapping_mul(37) ^ 0x5A);
         for n in 0..=data.len() {
@@ -192,19 +193,7 @@ mod tests {
     fn the_pair_table_is_two_byte_steps() {
         // Every entry against two steps of the bitwise division (not of TABLE).
         for i in 0..=u16::MAX {
-            let mut c = (i & 0xFF) as u8;
-            for b in [None, Some((i >> 8) as u8)] {
-                if let Some(b) = b {
-                    c ^= b;
-                }
-                for _ in 0..8 {
-                    c = if c & 0x80 != 0 {
-                        (c << 1) ^ CRC8_POLY
-                    } else {
-                        c << 1
-                    };
-                }
-            }
+            let c = divide_8_bits(divide_8_bits((i & 0xFF) as u8) ^ (i >> 8) as u8);
             assert_eq!(TABLE16[i as usize], c, "entry {i:#06x}");
         }
     }
