@@ -15,6 +15,9 @@ fn scenario(follow: f64, scale: f64) -> ValidScenario {
     s.guideway.spans = 4;
     s.guideway.flexural_rigidity_nm2 = 2.5e10;
     s.guideway.approach_length_m = 0.0;
+    // Against the law without any preview (the rail preview is on by default; the bowl, when on,
+    // replaces it).
+    s.controller.gap.preview_scale = 0.0;
     s.controller.gap.bowl_preview_scale = scale;
     s.controller.gap.bowl_follow = follow;
     s.speed_kmh = 300.0;

@@ -123,8 +123,8 @@ section! {
         /// Bandwidth of the heave force observer (accelerometer vs the measured forces; it learns
         /// a weight or κ0 error, or a steady lift, within ~1/(2π f) s) [Hz] (0 = off).
         force_observer_hz: f64 = 20.0, unit "Hz", closed(0.0, 100.0);
-        /// Rail preview of the magnets behind the leading one, in units of the modal loop's lag k_vel/k_gap; 0 = off (this default, for scenarios that do not name it); the shipped `hil-configs` set 1: with the front accelerometer a 1 mm gap-sensor offset no longer defeats it, and it fits the Cortex-M4F budget (K = 4 step 968, tick 1901 instructions) [-].
-        preview_scale: f64 = 0.0, unit "-", closed(0.0, 10.0);
+        /// Rail preview of the magnets behind the leading one, in units of the modal loop's lag k_vel/k_gap; 0 = off; 1, the default (as in every shipped `hil-configs` file): with the front accelerometer a 1 mm gap-sensor offset no longer defeats it, and it fits the Cortex-M4F budget (K = 4 step 968, tick 1901 instructions) [-].
+        preview_scale: f64 = 1.0, unit "-", closed(0.0, 10.0);
         /// Own-deflection preview for every magnet (maglev_firmware::span_bowl: the car's static weight on the simply supported spans of `[guideway]`, quasi-static), preview time in units of k_vel/k_gap; 0 = off, the default; on, it replaces `preview_scale`'s record preview [-].
         bowl_preview_scale: f64 = 0.0, unit "-", closed(0.0, 10.0);
         /// How much of its own deflection bowl the car follows with the own-deflection preview: 1 = all (τ_p ahead), 0 = none, the default (it rides level at the supports' height: the bowl can only widen the gaps; the grid's best) [-].
