@@ -141,7 +141,13 @@ pub fn comparable_summary(json: &str) -> Result<serde_json::Value, HarnessError>
     let mut v: serde_json::Value =
         serde_json::from_str(json).map_err(|e| HarnessError::NotJson(Arc::new(e)))?;
     let obj = v.as_object_mut().ok_or(HarnessError::NotAnObject)?;
-    for key in ["wall_s", "realtime_factor", "files_after_s", "link", "service"] {
+    for key in [
+        "wall_s",
+        "realtime_factor",
+        "files_after_s",
+        "link",
+        "service",
+    ] {
         obj.remove(key);
     }
     Ok(v)
