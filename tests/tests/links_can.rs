@@ -36,31 +36,18 @@ use maglev_tests::{hil_config, temp_dir};
 
 mod can_common;
 
-use can_common::{QuantisedInproc, run_link, short_scenario};
+use can_common::{QuantisedInproc, assert_same_ticks, run_link, short_scenario};
 
 #[test]
 fn can_loopback_is_exactly_inproc_with_the_protocols_rounding() {
     for fd in ["can.fd=true", "can.fd=false"] {
         let s = short_scenario(&[fd]);
-        let mut reference = QuantisedInproc {
-            controller: maglev_firmware::Controller::new(maglev_scenario::controller_params(&s)),
-            pending: None,
-            k: s.magnet_count(),
-        };
+        let mut reference = QuantisedInproc::new(&s);
         let (a, _) = run_link(&s, &mut reference, |_, _| {}, |_| None);
         let mut can = CanLoopback::new(&s, None).expect("opens");
         let (b, _) = run_link(&s, &mut can, |_, _| {}, |_| None);
         assert_eq!((a.ticks, b.ticks), (400, 400), "{fd}");
-        for (i, (ra, rb)) in a.records.iter().zip(&b.records).enumerate() {
-            assert_eq!(ra.sample, rb.sample, "{fd}: tick {i}: plant diverged");
-            let (ca, cb) = (&ra.command, &rb.command);
-            assert!(
-                ca.voltage_v.map(f32::to_bits) == cb.voltage_v.map(f32::to_bits)
-                    && ca.lqr_force_n.to_bits() == cb.lqr_force_n.to_bits()
-                    && ca.status == cb.status,
-                "{fd}: tick {i}: reference {ca:?} vs can-loopback {cb:?}"
-            );
-        }
+        assert_same_ticks(&a, &b, fd);
         let (sa, sb) = (Summary::new(&s, &a), Summary::new(&s, &b));
         assert_eq!(
             sa.metrics.gap_min_m.to_bits(),

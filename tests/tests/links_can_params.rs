@@ -11,7 +11,7 @@ use maglev_plant::Plant;
 
 mod can_common;
 
-use can_common::{QuantisedInproc, run_link, short_scenario};
+use can_common::{QuantisedInproc, assert_same_ticks, run_link, short_scenario};
 
 /// The live change the tests below make: the gap law's bandwidth doubled (the scenario
 /// reloaded with it, its gains redesigned: several configuration items change).
@@ -61,13 +61,7 @@ fn a_live_change_over_can_is_the_quantised_reference_changed_at_the_announced_ti
             "{fd}: the node runs the new set"
         );
         let reference = |apply: bool| {
-            let mut r = QuantisedInproc {
-                controller: maglev_firmware::Controller::new(maglev_scenario::controller_params(
-                    &s,
-                )),
-                pending: None,
-                k: s.magnet_count(),
-            };
+            let mut r = QuantisedInproc::new(&s);
             let (a, _) = run_link(
                 &s,
                 &mut r,
@@ -82,16 +76,7 @@ fn a_live_change_over_can_is_the_quantised_reference_changed_at_the_announced_ti
         };
         let (a, plain) = (reference(true), reference(false));
         assert_eq!((a.ticks, b.ticks), (400, 400), "{fd}");
-        for (i, (ra, rb)) in a.records.iter().zip(&b.records).enumerate() {
-            assert_eq!(ra.sample, rb.sample, "{fd}: tick {i}: plant diverged");
-            let (ca, cb) = (&ra.command, &rb.command);
-            assert!(
-                ca.voltage_v.map(f32::to_bits) == cb.voltage_v.map(f32::to_bits)
-                    && ca.lqr_force_n.to_bits() == cb.lqr_force_n.to_bits()
-                    && ca.status == cb.status,
-                "{fd}: tick {i}: reference {ca:?} vs can-loopback {cb:?}"
-            );
-        }
+        assert_same_ticks(&a, &b, fd);
         let first = plain
             .records
             .iter()

@@ -15,6 +15,13 @@ use maglev_host_sim::runner::{LinkSpec, RunOptions, RunResult, run_scenario};
 use maglev_scenario::ValidScenario;
 use maglev_tests::{comparable_summary, hil_config, host_sim_bins, temp_dir};
 
+mod can_common;
+
+// The controller in-process, but every sample and command rounded exactly as the CAN codec
+// rounds it: if `can-loopback` changes nothing but the quantisation, it must equal this bit
+// for bit — the "exact reason" for its difference from `inproc`.
+use can_common::QuantisedInproc;
+
 /// EMS-MG at 300 km/h, 0.4 s (400 ticks) with wind and irregularity as in the file.
 fn short_scenario() -> (ValidScenario, Vec<String>) {
     let sets = vec!["sim.duration_s=0.4".to_string(), "seed=7".to_string()];
@@ -222,62 +229,6 @@ fn killed_controller_is_reported_and_data_kept() {
     let _ = std::fs::remove_dir_all(&out);
 }
 
-/// The controller in-process, but every sample and command rounded exactly as the CAN codec
-/// rounds it (`maglev_shared::can::scaling`: quantise to the signal's step, saturate to its
-/// range). If `can-loopback` changes nothing but the quantisation, it must equal this bit for
-/// bit — which is the "exact reason" for its difference from `inproc`.
-struct QuantisedInproc {
-    controller: maglev_firmware::Controller,
-    pending: Option<maglev_shared::CommandSample>,
-    stats: maglev_host_sim::link::LinkStats,
-}
-
-fn q(scale: &maglev_shared::can::scaling::Scale, v: f32) -> f32 {
-    scale.physical(scale.quantise(v).raw)
-}
-
-impl maglev_host_sim::link::ControllerLink for QuantisedInproc {
-    fn name(&self) -> &str {
-        "inproc-quantised"
-    }
-    fn send(
-        &mut self,
-        sample: &maglev_shared::SensorSample,
-    ) -> Result<(), maglev_host_sim::link::LinkError> {
-        use maglev_shared::can::scaling::*;
-        let mut s = *sample;
-        let k = s.magnet_count as usize;
-        for i in 0..k {
-            s.gap_m[i] = q(&GAP, s.gap_m[i]);
-            s.current_a[i] = q(&CURRENT, s.current_a[i]);
-        }
-        s.accel_mps2 = q(&ACCEL, s.accel_mps2);
-        s.accel_front_mps2 = q(&ACCEL, s.accel_front_mps2);
-        s.truth_disp_m = q(&TRUTH_DISP, s.truth_disp_m);
-        s.truth_vel_mps = q(&TRUTH_VEL, s.truth_vel_mps);
-        let mut c = self.controller.step(&s);
-        for i in 0..k {
-            c.voltage_v[i] = q(&VOLTAGE, c.voltage_v[i]);
-        }
-        c.lqr_force_n = q(&LQR_FORCE, c.lqr_force_n);
-        self.pending = Some(c);
-        self.stats.samples_sent += 1;
-        Ok(())
-    }
-    fn receive(
-        &mut self,
-        tick: u32,
-        _deadline: Instant,
-    ) -> Result<Option<maglev_shared::CommandSample>, maglev_host_sim::link::LinkError> {
-        Ok(self.pending.take().filter(|c| c.tick == tick).inspect(|_| {
-            self.stats.commands_received += 1;
-        }))
-    }
-    fn stats(&self) -> maglev_host_sim::link::LinkStats {
-        self.stats
-    }
-}
-
 #[test]
 fn can_loopback_is_inproc_plus_exactly_the_can_quantisation() {
     let (s, _) = short_scenario();
@@ -287,11 +238,7 @@ fn can_loopback_is_inproc_plus_exactly_the_can_quantisation() {
     let quantised = maglev_host_sim::runner::run_scenario_with_link(
         &s,
         &opts,
-        Box::new(QuantisedInproc {
-            controller: maglev_firmware::Controller::new(maglev_scenario::controller_params(&s)),
-            pending: None,
-            stats: Default::default(),
-        }),
+        Box::new(QuantisedInproc::new(&s)),
     )
     .expect("quantised inproc starts");
     let exact = run_scenario(&s, &RunOptions::new(LinkSpec::Inproc)).expect("inproc");

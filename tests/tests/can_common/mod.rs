@@ -1,5 +1,6 @@
-//! What the CAN link tests share (`links_can.rs`, `links_can_params.rs`): the short scenario,
-//! a lockstep loop over any link, and the quantised in-process reference.
+//! What the CAN link tests share (`links_can.rs`, `links_can_params.rs`; `links_ipc.rs` takes
+//! the reference): the short scenario, a lockstep loop over any link, and the quantised
+//! in-process reference.
 #![allow(dead_code)]
 
 use std::sync::Arc;
@@ -92,12 +93,38 @@ pub fn run_link<L: ControllerLink>(
     (r, ctl)
 }
 
+/// Every tick of `b` equals the reference `a`: the same sample, and commands equal bit for bit
+/// (voltages, LQR force, status); `label` names the case in a failure.
+pub fn assert_same_ticks(a: &RunResult, b: &RunResult, label: &str) {
+    for (i, (ra, rb)) in a.records.iter().zip(&b.records).enumerate() {
+        assert_eq!(ra.sample, rb.sample, "{label}: tick {i}: plant diverged");
+        let (ca, cb) = (&ra.command, &rb.command);
+        assert!(
+            ca.voltage_v.map(f32::to_bits) == cb.voltage_v.map(f32::to_bits)
+                && ca.lqr_force_n.to_bits() == cb.lqr_force_n.to_bits()
+                && ca.status == cb.status,
+            "{label}: tick {i}: reference {ca:?} vs can-loopback {cb:?}"
+        );
+    }
+}
+
 /// The reference for can-loopback: the same `Controller`, in-process, with every field the CAN
 /// protocol carries rounded by the protocol's own `Scale`s (no frames, no assembler).
 pub struct QuantisedInproc {
     pub controller: maglev_firmware::Controller,
     pub pending: Option<maglev_shared::CommandSample>,
     pub k: usize,
+}
+
+impl QuantisedInproc {
+    /// The scenario's controller behind the CAN codec's rounding.
+    pub fn new(s: &ValidScenario) -> Self {
+        Self {
+            controller: maglev_firmware::Controller::new(maglev_scenario::controller_params(s)),
+            pending: None,
+            k: s.magnet_count(),
+        }
+    }
 }
 
 fn q(scale: &maglev_shared::can::scaling::Scale, v: f32) -> f32 {
