@@ -383,34 +383,32 @@ mod tests {
     /// The plant's initiator against the adapter over three mailboxes: drive both until the
     /// initiator decides (bounded).
     fn exchange(plant: ConfigSet, adapter: &mut HandshakeCan<Mailboxes>) -> Outcome {
-        let mut init = Initiator::new(plant);
-        let req: RawFrame = init.request().expect("request");
-        adapter.inner_mut().rx.push_back(req);
-        for _ in 0..200 {
-            assert!(matches!(adapter.receive(), Err(nb::Error::WouldBlock)));
-            for f in adapter.inner_mut().drain() {
-                for reply in init.on_frame(&f) {
-                    adapter.inner_mut().rx.push_back(reply);
-                }
-            }
-            if init.outcome() != Outcome::Pending {
-                return init.outcome();
-            }
-        }
-        init.outcome()
+        exchange_with(plant, adapter, |a| {
+            matches!(a.receive(), Err(nb::Error::WouldBlock))
+        })
     }
 
     /// [`exchange`] with the adapter's frames read through `CanInPlace::receive_with` (the
     /// board's path) instead of `receive`.
     fn exchange_lent(plant: ConfigSet, adapter: &mut HandshakeCan<Mailboxes>) -> Outcome {
+        exchange_with(plant, adapter, |a| {
+            matches!(a.receive_with(|f| *f), Err(nb::Error::WouldBlock))
+        })
+    }
+
+    /// The plant's initiator against `adapter` until an outcome (at most 200 rounds);
+    /// `nothing_for_the_app` polls the adapter once and says that no frame reached the
+    /// application (the handshake frames must all be taken by the adapter).
+    fn exchange_with(
+        plant: ConfigSet,
+        adapter: &mut HandshakeCan<Mailboxes>,
+        nothing_for_the_app: impl Fn(&mut HandshakeCan<Mailboxes>) -> bool,
+    ) -> Outcome {
         let mut init = Initiator::new(plant);
         let req: RawFrame = init.request().expect("request");
         adapter.inner_mut().rx.push_back(req);
         for _ in 0..200 {
-            assert!(matches!(
-                adapter.receive_with(|f| *f),
-                Err(nb::Error::WouldBlock)
-            ));
+            assert!(nothing_for_the_app(adapter));
             for f in adapter.inner_mut().drain() {
                 for reply in init.on_frame(&f) {
                     adapter.inner_mut().rx.push_back(reply);
