@@ -109,7 +109,7 @@ use maglev_shared::params::ControllerParams;
 use crate::estimator::VerticalEstimator;
 use crate::pid::{clampf, finite_or};
 use crate::preview::RailPreview;
-use crate::span_bowl::SpanBowl;
+use crate::span_bowl::{BowlParams, SpanBowl};
 
 /// Front accelerometer readings of the start-up calibration of the two accelerometers'
 /// differential bias (module docs, item 5b): 100 ms.
@@ -229,13 +229,13 @@ impl GapLaw {
             &positions,
             &split_f.map(|f| f * mass * GRAVITY_MPS2),
             k,
-            [
-                p.gap_bowl_span_length_m,
-                p.gap_bowl_spans as f32,
-                p.gap_bowl_flexural_rigidity_nm2,
-                p.gap_bowl_start_m,
-                p.gap_bowl_follow,
-            ],
+            BowlParams {
+                span_length_m: p.gap_bowl_span_length_m,
+                spans: p.gap_bowl_spans,
+                flexural_rigidity_nm2: p.gap_bowl_flexural_rigidity_nm2,
+                start_m: p.gap_bowl_start_m,
+                follow: p.gap_bowl_follow,
+            },
             p.gap_preview_speed_mps,
             p.gap_bowl_preview_s,
             period_s,

@@ -187,29 +187,49 @@ fn lerp_phase(row: &Row, ph: u32) -> f32 {
     }
 }
 
+/// The guideway and the bowl's use, as [`SpanBowl::new`] takes them (`ControllerParams`'
+/// `gap_bowl_*`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BowlParams {
+    /// Span length L [m].
+    pub span_length_m: f32,
+    /// Spans in the guideway.
+    pub spans: u32,
+    /// Flexural rigidity E I [N·m²].
+    pub flexural_rigidity_nm2: f32,
+    /// The car's midpoint on tick 0 [m].
+    pub start_m: f32,
+    /// The fraction α of the bowl followed (clamped to [0, 1]; non-finite: 1).
+    pub follow: f32,
+}
+
 impl SpanBowl {
-    /// For `k` magnets at `positions_m` (from the midpoint) carrying `load_n` each [N]: spans of
-    /// `span_m` [m], `spans` of them, flexural rigidity `ei_nm2` [N·m²], the midpoint at
-    /// `start_m` [m] on tick 0, speed `speed_mps`, preview time `preview_s`, period `period_s`,
-    /// following the fraction `follow` of the bowl (clamped to [0, 1]; non-finite: 1). Off unless
-    /// span length, rigidity, span count, speed, preview time and period are finite and > 0.
-    #[allow(clippy::too_many_arguments)]
+    /// For `k` magnets at `positions_m` (from the midpoint) carrying `load_n` each [N] on the
+    /// guideway `g`, at speed `speed_mps`, preview time `preview_s`, period `period_s`. Off
+    /// unless span length, rigidity, span count, speed, preview time and period are finite and
+    /// > 0.
     pub fn new(
         positions_m: &[f32; MAX_MAGNETS],
         load_n: &[f32; MAX_MAGNETS],
         k: usize,
-        [span_m, spans, ei_nm2, start_m, follow]: [f32; 5],
+        g: BowlParams,
         speed_mps: f32,
         preview_s: f32,
         period_s: f32,
     ) -> Self {
+        let BowlParams {
+            span_length_m: span_m,
+            spans,
+            flexural_rigidity_nm2: ei_nm2,
+            start_m,
+            follow,
+        } = g;
         let l = finite_or(span_m, 0.0);
-        let n = finite_or(spans, 0.0);
         let ei = finite_or(ei_nm2, 0.0);
         let v = finite_or(speed_mps, 0.0);
         let tp = finite_or(preview_s, 0.0);
         let t = finite_or(period_s, 0.0);
-        let on = l > 0.0 && n >= 1.0 && ei > 0.0 && v > 0.0 && tp > 0.0 && t > 0.0;
+        let on = l > 0.0 && spans >= 1 && ei > 0.0 && v > 0.0 && tp > 0.0 && t > 0.0;
         let flexibility = if on { 1.0 / (6.0 * ei * l) } else { 0.0 };
         let inv_span = if on { 1.0 / l } else { 0.0 };
         let follow = crate::pid::clampf(finite_or(follow, 1.0), 0.0, 1.0);
@@ -228,14 +248,14 @@ impl SpanBowl {
         }
         let step_q = ((v * t * inv_span) * SPAN_Q) as u32;
         let (level_from, level_ticks) =
-            level_ticks(&offset_q[..kk], n as u32, step_q).unwrap_or((0, 0));
+            level_ticks(&offset_q[..kk], spans, step_q).unwrap_or((0, 0));
         let mut bowl = Self {
             on: on && flexibility.is_finite(),
             ahead_on: follow > 0.0,
             lost: false,
             k: kk,
             // f32 → u32 `as` saturates.
-            spans: n as u32,
+            spans,
             step_q,
             follow,
             ahead_q: to_q(v * tp, inv_span),
@@ -399,6 +419,17 @@ impl SpanBowl {
 mod tests {
     use super::*;
 
+    /// The guideway positionally (span length, spans, E I, start, α), as the tests vary it.
+    fn geometry(span_m: f32, spans: f32, ei: f32, start_m: f32, follow: f32) -> BowlParams {
+        BowlParams {
+            span_length_m: span_m,
+            spans: spans as u32,
+            flexural_rigidity_nm2: ei,
+            start_m,
+            follow,
+        }
+    }
+
     fn bowl(preview_s: f32) -> SpanBowl {
         let mut d = [0.0f32; MAX_MAGNETS];
         d[..4].copy_from_slice(&[9.375, 3.125, -3.125, -9.375]);
@@ -408,7 +439,7 @@ mod tests {
             &d,
             &f,
             4,
-            [25.0, 3.0, 2.5e10, -12.5, 1.0],
+            geometry(25.0, 3.0, 2.5e10, -12.5, 1.0),
             83.333,
             preview_s,
             1.0e-3,
@@ -424,7 +455,7 @@ mod tests {
         let mut f = [0.0f32; MAX_MAGNETS];
         f[0] = 1.0e5;
         let (l, ei) = (25.0f32, 2.5e10f32);
-        let b = SpanBowl::new(&d, &f, 2, [l, 1.0, ei, 0.0, 1.0], 50.0, 0.2, 1.0e-3);
+        let b = SpanBowl::new(&d, &f, 2, geometry(l, 1.0, ei, 0.0, 1.0), 50.0, 0.2, 1.0e-3);
         let z = b.rail_m(l / 2.0);
         let want = -1.0e5 * l * l * l / (48.0 * ei);
         assert!((z[0] - want).abs() < 1.0e-6 * want.abs(), "{} {want}", z[0]);
@@ -441,7 +472,7 @@ mod tests {
             let mut f = [0.0f32; MAX_MAGNETS];
             f[0] = f0;
             f[1] = f1;
-            SpanBowl::new(&d, &f, 2, [l, 2.0, ei, 0.0, 1.0], 50.0, 0.2, 1.0e-3)
+            SpanBowl::new(&d, &f, 2, geometry(l, 2.0, ei, 0.0, 1.0), 50.0, 0.2, 1.0e-3)
         };
         let z01 = mk(0.0, 1.0e5).rail_m(4.0)[0];
         let z10 = mk(1.0e5, 0.0).rail_m(4.0)[1];
@@ -490,7 +521,7 @@ mod tests {
             &d,
             &[1.3e5; MAX_MAGNETS],
             4,
-            [25.0, 3.0, 2.5e10, -12.5, 0.0],
+            geometry(25.0, 3.0, 2.5e10, -12.5, 0.0),
             83.333,
             0.2,
             1.0e-3,
@@ -521,7 +552,7 @@ mod tests {
                 &d,
                 &[1.3e5; MAX_MAGNETS],
                 k,
-                [25.0, spans, 2.5e10, -12.5, 0.0],
+                geometry(25.0, spans, 2.5e10, -12.5, 0.0),
                 83.333,
                 0.2,
                 1.0e-3,
@@ -558,7 +589,7 @@ mod tests {
             &d,
             &[1.3e5; MAX_MAGNETS],
             4,
-            [25.0, 1.0, 2.5e10, -12.5, 0.0],
+            geometry(25.0, 1.0, 2.5e10, -12.5, 0.0),
             83.333,
             0.2,
             1.0e-3,
@@ -586,7 +617,7 @@ mod tests {
             (2.5e10, 0.0, 0.2),
             (2.5e10, 80.0, f32::NAN),
         ] {
-            let b = SpanBowl::new(&d, &f, 4, [25.0, 1.0, ei, 0.0, 1.0], v, tp, 1.0e-3);
+            let b = SpanBowl::new(&d, &f, 4, geometry(25.0, 1.0, ei, 0.0, 1.0), v, tp, 1.0e-3);
             assert!(!b.active());
         }
         assert!(!bowl(0.0).active());
